@@ -1,0 +1,59 @@
+cmake_minimum_required(VERSION 3.20)
+# C is enabled because PCL's VTK dependency needs MPI::MPI_C (DESIGN.md, Debian trap).
+project(s2d VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(S2D_BUILD_TESTS "Build the GoogleTest suite" ON)
+# Shared libraries keep the heavy PRIVATE dependencies (Ceres, PCL, LibTorch) out of
+# a consumer's link line: find_package(s2d) then needs only Eigen and OpenCV.
+option(BUILD_SHARED_LIBS "Build s2d libraries as shared libraries" ON)
+option(S2D_SANITIZE "Build with ASan + UBSan" OFF)
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+  set(CMAKE_C_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+endif()
+
+if(S2D_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+include(GNUInstallDirs)
+set(CMAKE_INSTALL_RPATH "${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_LIBDIR}")
+include(cmake/s2d_helpers.cmake)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs features2d calib3d)
+find_package(Threads REQUIRED)
+
+add_subdirectory(core)
+add_subdirectory(vo)
+add_subdirectory(densify)
+add_subdirectory(mapping)
+add_subdirectory(apps)
+
+if(S2D_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+
+# Installable CMake package: find_package(s2d) gives s2d::core, s2d::vo, s2d::densify, s2d::mapping.
+include(CMakePackageConfigHelpers)
+install(EXPORT s2dTargets NAMESPACE s2d:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/s2d)
+configure_package_config_file(cmake/s2dConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/s2dConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/s2d)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/s2dConfigVersion.cmake
+  COMPATIBILITY SameMajorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/s2dConfig.cmake
+  ${CMAKE_CURRENT_BINARY_DIR}/s2dConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/s2d)

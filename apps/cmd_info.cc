@@ -1,0 +1,10 @@
+// Placeholder: `s2d info` is not implemented yet (see the open issues).
+#include "commands.h"
+#include "s2d/core/error.h"
+
+namespace s2d::app {
+void AddInfoCommand(CLI::App& app) {
+  auto* cmd = app.add_subcommand("info", "(not implemented yet)");
+  cmd->callback([] { throw Error("s2d info is not implemented yet"); });
+}
+}  // namespace s2d::app

@@ -1,0 +1,137 @@
+#pragma once
+// YAML <-> config structs through their VisitFields (s2d/core/config.h).
+// Unknown keys are an error naming the file and the key path.
+#include <set>
+#include <sstream>
+#include <string>
+#include <type_traits>
+#include <vector>
+
+#include <yaml-cpp/yaml.h>
+
+#include "s2d/core/error.h"
+
+namespace s2d::app {
+
+template <class T>
+constexpr bool IsConfigStruct() {
+  return std::is_class_v<T> && !std::is_same_v<T, std::string> &&
+         !std::is_same_v<T, std::vector<int>> && !std::is_same_v<T, std::vector<double>>;
+}
+
+class YamlReader {
+ public:
+  YamlReader(const YAML::Node& node, std::string where) : node_(node), where_(std::move(where)) {}
+
+  template <class T>
+  void operator()(const char* name, T& field) {
+    known_.insert(name);
+    const YAML::Node child = node_[name];
+    if (!child) return;
+    const std::string path = where_ + "." + name;
+    if constexpr (IsConfigStruct<T>()) {
+      if (!child.IsMap()) throw Error(path + ": expected a map");
+      YamlReader sub(child, path);
+      field.VisitFields(sub);
+      sub.RejectUnknownKeys();
+    } else {
+      try {
+        field = child.as<T>();
+      } catch (const YAML::Exception&) {
+        std::ostringstream s;
+        s << child;
+        throw Error(path + ": cannot read '" + s.str() + "' as " + TypeName<T>());
+      }
+    }
+  }
+
+  void RejectUnknownKeys() const {
+    for (const auto& kv : node_) {
+      const std::string key = kv.first.as<std::string>();
+      if (!known_.count(key)) throw Error(where_ + ": unknown key '" + key + "'");
+    }
+  }
+
+ private:
+  template <class T>
+  static const char* TypeName() {
+    if constexpr (std::is_same_v<T, bool>) return "a boolean";
+    if constexpr (std::is_same_v<T, int>) return "an integer";
+    if constexpr (std::is_same_v<T, double>) return "a number";
+    if constexpr (std::is_same_v<T, std::string>) return "a string";
+    return "a list";
+  }
+  YAML::Node node_;
+  std::string where_;
+  std::set<std::string> known_;
+};
+
+class YamlWriter {
+ public:
+  explicit YamlWriter(YAML::Emitter& out) : out_(out) {}
+  template <class T>
+  void operator()(const char* name, T& field) {
+    out_ << YAML::Key << name << YAML::Value;
+    if constexpr (IsConfigStruct<T>()) {
+      out_ << YAML::BeginMap;
+      YamlWriter sub(out_);
+      field.VisitFields(sub);
+      out_ << YAML::EndMap;
+    } else if constexpr (std::is_same_v<T, std::vector<int>> ||
+                         std::is_same_v<T, std::vector<double>>) {
+      out_ << YAML::Flow << field;
+    } else {
+      out_ << field;
+    }
+  }
+
+ private:
+  YAML::Emitter& out_;
+};
+
+// Overwrites the fields of `config` present in the YAML file at `path`; throws
+// s2d::Error "<path>: ..." on a missing file, bad YAML, unknown key or wrong type.
+// Calls config.Check() afterwards.
+template <class Config>
+void LoadYamlConfig(const std::string& path, Config& config) {
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const YAML::BadFile&) {
+    throw Error(path + ": cannot open config file");
+  } catch (const YAML::Exception& e) {
+    throw Error(path + ": invalid YAML: " + e.what());
+  }
+  if (root.IsNull()) {
+    config.Check();
+    return;
+  }
+  if (!root.IsMap()) throw Error(path + ": expected a map of config keys at the top level");
+  YamlReader reader(root, path);
+  config.VisitFields(reader);
+  reader.RejectUnknownKeys();
+  try {
+    config.Check();
+  } catch (const Error& e) {
+    throw Error(path + ": " + e.what());
+  }
+}
+
+template <class Config>
+std::string ConfigToYaml(const Config& config) {
+  Config copy = config;
+  YAML::Emitter out;
+  out << YAML::BeginMap;
+  YamlWriter writer(out);
+  copy.VisitFields(writer);
+  out << YAML::EndMap;
+  return out.c_str();
+}
+
+// Prints "# effective <what> config" and the YAML to stdout (DESIGN.md).
+template <class Config>
+void PrintEffectiveConfig(const std::string& what, const Config& config) {
+  std::printf("# effective %s config\n%s\n", what.c_str(), ConfigToYaml(config).c_str());
+}
+
+}  // namespace s2d::app

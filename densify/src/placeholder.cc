@@ -1,0 +1,1 @@
+// Placeholder until densify lands (issue 4).

@@ -1,0 +1,1 @@
+// Placeholder until mapping lands (issue 5).

@@ -1,0 +1,25 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Shared helpers for every test: paths to ../shared/data and a scratch dir.
+add_library(s2d_testing STATIC testing/testing.cc)
+target_include_directories(s2d_testing PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(s2d_testing PUBLIC s2d::core GTest::gtest)
+target_compile_definitions(s2d_testing PRIVATE
+  S2D_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
+  S2D_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# s2d_add_gtest(<name> SOURCES ... LIBS ...): one test binary, its cases
+# registered with ctest one by one (so ctest -R and -j work per case).
+function(s2d_add_gtest name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE s2d_testing GTest::gtest_main ${ARG_LIBS})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endfunction()
+
+add_subdirectory(core)
+add_subdirectory(apps)
+add_subdirectory(vo)
+add_subdirectory(densify)
+add_subdirectory(mapping)

@@ -1,0 +1,3 @@
+s2d_add_gtest(apps_tests
+  SOURCES config_test.cc
+  LIBS s2d_apps)

@@ -1,0 +1,5 @@
+s2d_add_gtest(core_tests
+  SOURCES
+    camera_test.cc
+    pose_test.cc
+  LIBS s2d::core opencv_imgcodecs opencv_calib3d)

@@ -1,0 +1,1 @@
+# Tests for densify land here.

@@ -1,0 +1,1 @@
+# Tests for mapping land here.

@@ -1,0 +1,14 @@
+#pragma once
+#include <string>
+
+namespace s2d::testing {
+
+// ../shared/data beside the repository (real sample data, see its README).
+std::string SharedDataDir();
+std::string SharedData(const std::string& relative);
+// The repository root (configs/, models/).
+std::string SourceDir();
+// A fresh empty directory under the system temp dir, unique to this test.
+std::string MakeTempDir();
+
+}  // namespace s2d::testing

@@ -1,0 +1,1 @@
+# Tests for vo land here.

@@ -1,0 +1,7 @@
+# Monocular VO (issue 3). OpenGV and Ceres are PRIVATE: they never reach a public header.
+find_package(opengv REQUIRED)
+find_package(Ceres REQUIRED)
+s2d_add_module(vo
+  SOURCES src/placeholder.cc
+  PUBLIC_DEPS s2d::core
+  PRIVATE_DEPS opengv Ceres::ceres opencv_features2d opencv_calib3d)
