@@ -1,0 +1,72 @@
+#pragma once
+// One interface for every way of turning sparse depth into dense depth: the
+// CNN (LibTorch, built in), a user's TorchScript model, and classical fills.
+// Modelled on COLMAP's feature extractor: options -> Create() factory; the heavy
+// runtime stays behind it in densify/src.
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+namespace s2d {
+
+struct DepthPredictorOptions {
+  // "cnn", "torchscript", "nearest", "delaunay", "ipbasic", "bilateral".
+  std::string backend = "cnn";
+  // Model file for "cnn" (our format, see model_file.h) or "torchscript" (a traced module).
+  std::string model_path;
+  int num_threads = 2;  // intra-op threads for LibTorch backends
+  // Trusted region: the convex hull of the samples, further limited to pixels
+  // within this distance of a sample (px, at input resolution); <= 0 = no cap.
+  double max_distance_to_sample_px = 0;
+
+  template <class V>
+  void VisitFields(V& v) {
+    v("backend", backend);
+    v("model_path", model_path);
+    v("num_threads", num_threads);
+    v("max_distance_to_sample_px", max_distance_to_sample_px);
+  }
+  void Check() const;  // throws s2d::Error naming the bad field
+};
+
+struct DensePrediction {
+  cv::Mat depth;    // CV_32F metres at the input image's resolution
+  cv::Mat trusted;  // CV_8U, 255 inside the trusted region (convex hull of the samples)
+  double elapsed_ms = 0;
+};
+
+class DepthPredictor {
+ public:
+  virtual ~DepthPredictor() = default;
+  // Builds the backend; throws s2d::Error for an unknown backend, a missing or
+  // mismatched model file (naming the path and what differs).
+  static std::unique_ptr<DepthPredictor> Create(const DepthPredictorOptions& options);
+
+  virtual std::string Name() const = 0;
+  // Whether Predict needs rgb (image-guided methods and RGB/RGBd networks).
+  virtual bool NeedsRgb() const = 0;
+
+  // rgb: CV_8UC3 in RGB order (may be empty when !NeedsRgb()); sparse: CV_32F
+  // metres, 0 = no sample, same size as rgb. Any size: resizing and cropping to a
+  // network's input happens inside and the result comes back at the input size.
+  // Throws s2d::Error for wrong types or mismatched sizes.
+  virtual cv::Mat PredictDepth(const cv::Mat& rgb, const cv::Mat& sparse) = 0;
+
+  // PredictDepth + trusted region + timing.
+  DensePrediction Predict(const cv::Mat& rgb, const cv::Mat& sparse);
+
+  // Names of all backends this build has, for --help and errors.
+  static std::vector<std::string> AvailableBackends();
+
+ protected:
+  DepthPredictorOptions options_;
+};
+
+// CV_8U mask, 255 inside the convex hull of the non-zero pixels of `sparse`
+// and (when max_distance_px > 0) within that distance of one. Fewer than 3
+// non-collinear samples -> empty (all zero) mask.
+cv::Mat TrustedRegion(const cv::Mat& sparse, double max_distance_px = 0);
+
+}  // namespace s2d

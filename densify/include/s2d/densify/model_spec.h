@@ -1,0 +1,46 @@
+#pragma once
+// Architecture and preprocessing of a Sparse-to-Dense network. A model file
+// carries one of these, so `--model M` is all a user passes.
+#include <string>
+#include <vector>
+
+namespace s2d {
+
+struct ModelSpec {
+  std::string modality = "rgbd";     // "rgb", "rgbd" or "d"
+  int encoder_layers = 18;           // ResNet depth: 18, 34 or 50
+  std::string first_layer = "conv";  // "conv", "depthwise" (separable) or "chandrop"
+  std::string decoder = "upproj";    // "deconv2", "deconv3", "upconv" or "upproj"
+  int input_height = 228;            // px, network input (after resize + centre crop)
+  int input_width = 304;             // px
+  int output_height = 228;           // px, bilinear upsampling target of the head
+  int output_width = 304;            // px
+  // Input preprocessing: the frame is resized so that its height becomes
+  // resize_height (aspect kept), then centre-cropped to input size.
+  int resize_height = 240;                              // px (NYU: 480 -> 240)
+  std::vector<double> rgb_mean = {0.485, 0.456, 0.406};  // on RGB in [0, 1]
+  std::vector<double> rgb_std = {0.229, 0.224, 0.225};
+  double depth_scale = 1.0;  // network depth units per metre (input and output)
+
+  template <class V>
+  void VisitFields(V& v) {
+    v("modality", modality);
+    v("encoder_layers", encoder_layers);
+    v("first_layer", first_layer);
+    v("decoder", decoder);
+    v("input_height", input_height);
+    v("input_width", input_width);
+    v("output_height", output_height);
+    v("output_width", output_width);
+    v("resize_height", resize_height);
+    v("rgb_mean", rgb_mean);
+    v("rgb_std", rgb_std);
+    v("depth_scale", depth_scale);
+  }
+  void Check() const;  // throws s2d::Error naming the bad field and value
+  int InputChannels() const { return modality == "rgbd" ? 4 : modality == "rgb" ? 3 : 1; }
+  bool UsesRgb() const { return modality != "d"; }
+  bool UsesDepth() const { return modality != "rgb"; }
+};
+
+}  // namespace s2d
