@@ -1,6 +1,8 @@
-# Densification (issue 4). LibTorch is PRIVATE and confined to a few .cc files.
+# Densification (issue 4). LibTorch is PRIVATE and confined to a few .cc files
+# (cnn_backend.cc, network.cc, model_file.cc, training.cc, torchscript_backend.cc).
 find_package(Torch REQUIRED)
 s2d_add_module(densify
-  SOURCES src/placeholder.cc
+  SOURCES
+    src/cnn_backend.cc
   PUBLIC_DEPS s2d::core
-  PRIVATE_DEPS torch)
+  PRIVATE_DEPS torch opencv_imgproc opencv_imgcodecs)

@@ -1,1 +1,0 @@
-// Placeholder until densify lands (issue 4).
