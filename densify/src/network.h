@@ -1,0 +1,60 @@
+#pragma once
+// Sparse-to-Dense network (Ma & Karaman 2018) in LibTorch. Internal header:
+// LibTorch must stay out of public headers. Parameter names follow the
+// authors' PyTorch code (torchvision ResNet names + decoder names in
+// shared/paper/NOTES.md) so their checkpoints convert 1:1.
+#include <torch/torch.h>
+
+#include <opencv2/core.hpp>
+#include <string>
+
+#include "s2d/densify/model_spec.h"
+
+namespace s2d::net {
+
+class SparseToDenseNetImpl : public torch::nn::Module {
+ public:
+  explicit SparseToDenseNetImpl(const ModelSpec& spec);
+  // x: N x C x H x W float32, C = spec.InputChannels(): normalised RGB
+  // channels first, then sparse depth in network units (0 = none).
+  // Returns N x 1 x output_height x output_width.
+  torch::Tensor forward(torch::Tensor x);
+  const ModelSpec& spec() const { return spec_; }
+  // Inference speed-ups: fold BN into convs, switch UpProj to the fast
+  // 4-conv form; output unchanged (<= 1e-4). Puts the net in eval mode.
+  // Irreversible for training (folded BN is gone); parameters keep names.
+  void PrepareForInference(bool fold_batchnorm, bool fast_upproj);
+
+ private:
+  ModelSpec spec_;
+  struct Impl;  // layer bookkeeping, defined in network.cc
+  std::shared_ptr<Impl> impl_;
+};
+TORCH_MODULE(SparseToDenseNet);
+
+// Shared by training and inference: rgb CV_8UC3 in RGB order and sparse
+// CV_32F metres, both already at input size -> 1 x C x H x W tensor.
+// Either Mat may be empty when the modality does not use it.
+torch::Tensor MakeInputTensor(const ModelSpec& spec, const cv::Mat& rgb,
+                              const cv::Mat& sparse_m);
+
+// Resize (height -> spec.resize_height, aspect kept, nearest for depth) +
+// centre crop to input size. crop is the rectangle in resized coordinates;
+// scale = resized / original.
+struct NetworkInput {
+  cv::Mat rgb;
+  cv::Mat sparse_m;
+  cv::Rect crop;
+  double scale = 1.0;
+};
+NetworkInput PrepareFrame(const ModelSpec& spec, const cv::Mat& rgb,
+                          const cv::Mat& sparse_m);
+
+// Model file I/O (format: model_file.h). Save is atomic; fp16_storage
+// halves the file, load converts back to f32.
+void SaveModelFile(const std::string& path, SparseToDenseNet& net,
+                   bool fp16_storage, const std::string& notes = "");
+// Spec read from the file; throws s2d::Error naming path + what differs.
+SparseToDenseNet LoadModelFile(const std::string& path);
+
+}  // namespace s2d::net
