@@ -1,0 +1,214 @@
+#pragma once
+// Monocular feature-based visual odometry (issue 3): ORB with spatial bucketing,
+// OpenGV five-point initialisation and P3P tracking in RANSAC, Ceres motion-only
+// refinement and local bundle adjustment. OpenGV and Ceres stay in vo/src (pimpl).
+//
+// Embedding it takes a few lines:
+//   s2d::VisualOdometry vo(camera, s2d::VoConfig{});
+//   vo.SetKeyframeCallback([](const s2d::Keyframe& kf) { /* densify kf */ });
+//   for (...) { s2d::TrackResult r = vo.Track(rgb, t, first ? depth : cv::Mat()); }
+//   s2d::Trajectory traj = vo.TrajectoryEstimate();
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <opencv2/core.hpp>
+
+#include "s2d/core/camera.h"
+#include "s2d/core/pose.h"
+
+namespace s2d {
+
+struct VoConfig {
+  // --- Features ---
+  int num_features = 1500;          // ORB keypoints per frame (upper bound)
+  int orb_levels = 8;               // ORB pyramid levels
+  double orb_scale_factor = 1.2;    // ORB pyramid scale between levels
+  int orb_fast_threshold = 12;      // FAST threshold of ORB (intensity units)
+  int bucket_cols = 8;              // spatial bucketing grid: columns
+  int bucket_rows = 6;              // spatial bucketing grid: rows
+  // --- Matching ---
+  int max_hamming = 64;             // max descriptor distance for a match (bits of 256)
+  double ratio_test = 0.8;          // best / second-best distance ratio (1 = off)
+  bool cross_check = true;          // initialisation matches must be mutual best
+  double search_radius_px = 15;     // projection-guided search window radius, pixels
+  double search_radius_lost_px = 40;  // window after a weak frame (relocalisation), pixels
+  // --- Initialisation ---
+  int init_min_matches = 100;       // matches needed to try a pair
+  double init_min_parallax_deg = 1.0;  // median parallax needed to accept a pair, degrees
+  int init_min_landmarks = 80;      // triangulated points needed to accept a pair
+  int init_max_frames = 30;         // frames to wait for parallax before replacing the first frame
+  double ransac_threshold_px = 1.5;  // RANSAC inlier threshold (reprojection), pixels
+  int ransac_max_iterations = 500;  // RANSAC iteration cap
+  double ransac_probability = 0.999;  // RANSAC confidence
+  // --- Triangulation / landmarks ---
+  double min_triangulation_angle_deg = 1.0;  // parallax for a new landmark, degrees
+  double max_reprojection_error_px = 3.0;    // landmark / observation rejection, pixels
+  int min_landmark_observations = 2;   // culled if fewer after cull_after_keyframes
+  int cull_after_keyframes = 3;        // keyframes after creation before culling
+  // --- Scale ---
+  bool use_first_frame_depth = true;   // apps: pass the first frame's depth as metric_depth
+  double min_depth_m = 0.1;            // valid measured depth range, metres
+  double max_depth_m = 20.0;           // valid measured depth range, metres
+  int min_scale_samples = 10;          // depth samples needed for a metric scale
+  // --- Tracking ---
+  int min_tracked_inliers = 30;     // fewer -> LOST
+  int motion_refine_iterations = 10;  // Ceres iterations of the motion-only refinement
+  double huber_px = 2.0;            // Huber loss width, pixels
+  // --- Keyframes ---
+  double kf_min_tracked_ratio = 0.7;  // new keyframe when inliers < ratio * last keyframe's
+  int kf_max_interval = 10;          // new keyframe at least every N frames
+  int kf_min_interval = 2;           // and at most every N frames (unless tracking weakens)
+  double kf_min_translation_ratio = 0.06;  // or when moved > ratio * median scene depth
+  // --- Bundle adjustment ---
+  bool local_ba = true;             // run local BA on every new keyframe
+  int ba_window = 8;                // keyframes optimised
+  int ba_fixed = 2;                 // oldest keyframes of the window held fixed (gauge + scale)
+  int ba_iterations = 10;           // Ceres iterations per local BA
+  bool ba_thread = false;           // run local BA on its own thread
+  // --- Recovery ---
+  int reloc_keyframes = 5;          // recent keyframes tried for relocalisation
+  int max_lost_before_reinit = 5;   // consecutive LOST frames before a new segment starts
+  int random_seed = 0;              // seed of RANSAC and sampling
+
+  template <class V>
+  void VisitFields(V& v) {
+    v("num_features", num_features);
+    v("orb_levels", orb_levels);
+    v("orb_scale_factor", orb_scale_factor);
+    v("orb_fast_threshold", orb_fast_threshold);
+    v("bucket_cols", bucket_cols);
+    v("bucket_rows", bucket_rows);
+    v("max_hamming", max_hamming);
+    v("ratio_test", ratio_test);
+    v("cross_check", cross_check);
+    v("search_radius_px", search_radius_px);
+    v("search_radius_lost_px", search_radius_lost_px);
+    v("init_min_matches", init_min_matches);
+    v("init_min_parallax_deg", init_min_parallax_deg);
+    v("init_min_landmarks", init_min_landmarks);
+    v("init_max_frames", init_max_frames);
+    v("ransac_threshold_px", ransac_threshold_px);
+    v("ransac_max_iterations", ransac_max_iterations);
+    v("ransac_probability", ransac_probability);
+    v("min_triangulation_angle_deg", min_triangulation_angle_deg);
+    v("max_reprojection_error_px", max_reprojection_error_px);
+    v("min_landmark_observations", min_landmark_observations);
+    v("cull_after_keyframes", cull_after_keyframes);
+    v("use_first_frame_depth", use_first_frame_depth);
+    v("min_depth_m", min_depth_m);
+    v("max_depth_m", max_depth_m);
+    v("min_scale_samples", min_scale_samples);
+    v("min_tracked_inliers", min_tracked_inliers);
+    v("motion_refine_iterations", motion_refine_iterations);
+    v("huber_px", huber_px);
+    v("kf_min_tracked_ratio", kf_min_tracked_ratio);
+    v("kf_max_interval", kf_max_interval);
+    v("kf_min_interval", kf_min_interval);
+    v("kf_min_translation_ratio", kf_min_translation_ratio);
+    v("local_ba", local_ba);
+    v("ba_window", ba_window);
+    v("ba_fixed", ba_fixed);
+    v("ba_iterations", ba_iterations);
+    v("ba_thread", ba_thread);
+    v("reloc_keyframes", reloc_keyframes);
+    v("max_lost_before_reinit", max_lost_before_reinit);
+    v("random_seed", random_seed);
+  }
+  void Check() const;  // throws s2d::Error naming the bad field and value
+};
+
+enum class TrackStatus {
+  kInitializing,    // no map yet (waiting for a pair with parallax); no pose
+  kOk,              // pose tracked
+  kLost,            // tracking failed this frame; no pose
+  kReinitialized,   // a (new) map segment started at this frame; pose valid
+};
+const char* TrackStatusName(TrackStatus status);
+
+struct StageTimes {
+  double features_ms = 0;  // ORB detection + bucketing + undistortion
+  double matching_ms = 0;  // descriptor / projection matching
+  double pose_ms = 0;      // RANSAC + motion-only refinement (or initialisation)
+  double mapping_ms = 0;   // keyframe insertion, triangulation, culling
+  double ba_ms = 0;        // local bundle adjustment (0 when on its own thread)
+};
+
+struct TrackResult {
+  TrackStatus status = TrackStatus::kInitializing;
+  // Valid only when HasPose(); identity otherwise.
+  Eigen::Isometry3d world_from_cam = Eigen::Isometry3d::Identity();
+  int num_inliers = 0;       // pose inliers (or initialisation landmarks)
+  int num_features = 0;      // keypoints detected
+  bool is_keyframe = false;
+  double elapsed_ms = 0;     // whole Track() call
+  StageTimes stages;
+  bool HasPose() const {
+    return status == TrackStatus::kOk || status == TrackStatus::kReinitialized;
+  }
+};
+
+struct LandmarkObservation {
+  int64_t landmark_id = -1;
+  Eigen::Vector2d pixel = Eigen::Vector2d::Zero();  // raw (distorted) image pixel
+  Eigen::Vector3d point_in_world = Eigen::Vector3d::Zero();
+};
+
+struct Keyframe {
+  int frame_index = -1;  // index of the Track() call (0-based)
+  double timestamp = 0;  // seconds
+  Eigen::Isometry3d world_from_cam = Eigen::Isometry3d::Identity();
+  cv::Mat rgb;           // CV_8UC3 RGB (shared, not copied)
+  std::vector<LandmarkObservation> landmarks;
+};
+
+struct VoStatistics {
+  int frames = 0;
+  int ok = 0;               // kOk frames
+  int lost = 0;             // kLost frames
+  int initializing = 0;     // kInitializing frames
+  int reinitializations = 0;  // kReinitialized frames (the first initialisation included)
+  int relocalizations = 0;  // LOST -> OK without a new segment
+  int keyframes = 0;
+  int landmarks = 0;        // landmarks alive now
+  StageTimes median;        // per-stage medians over frames, ms
+  double median_total_ms = 0;
+};
+
+class VisualOdometry {
+ public:
+  VisualOdometry(const PinholeCamera& camera, const VoConfig& config);
+  ~VisualOdometry();
+  VisualOdometry(const VisualOdometry&) = delete;
+  VisualOdometry& operator=(const VisualOdometry&) = delete;
+
+  // rgb: CV_8UC3 (RGB order) or CV_8UC1, size of the camera. metric_depth:
+  // optional CV_32F metres (0 = none), e.g. the first frame's depth for the
+  // paper's scale protocol or a low-resolution sensor; empty = none.
+  // Never throws on bad image content (black, repeated, textureless): those give
+  // kLost / kInitializing. Throws s2d::Error on a wrong image size or type.
+  TrackResult Track(const cv::Mat& rgb, double timestamp,
+                    const cv::Mat& metric_depth = cv::Mat());
+
+  std::vector<Keyframe> Keyframes() const;  // current state (after BA)
+  // Poses of tracked frames only (lost frames are absent, not invented).
+  Trajectory TrajectoryEstimate() const;
+  // All live landmarks in world coordinates (for landmarks.ply).
+  std::vector<Eigen::Vector3d> Landmarks() const;
+  // "depth of the first keyframe" / "sparse metric depth" / "unit scale (none given)"
+  std::string ScaleSource() const;
+  // Fires (on the tracking thread) when a keyframe is inserted, so densify can
+  // run as a plug-in while tracking continues.
+  void SetKeyframeCallback(std::function<void(const Keyframe&)> callback);
+  VoStatistics Statistics() const;
+  const VoConfig& config() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace s2d
