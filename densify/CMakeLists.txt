@@ -4,5 +4,12 @@ find_package(Torch REQUIRED)
 s2d_add_module(densify
   SOURCES
     src/cnn_backend.cc
+    src/depth_predictor.cc
+    src/sparse_depth.cc
+    src/fills/classical.cc
+    src/fills/nearest.cc
+    src/fills/delaunay.cc
+    src/fills/ipbasic.cc
+    src/fills/bilateral.cc
   PUBLIC_DEPS s2d::core
-  PRIVATE_DEPS torch opencv_imgproc opencv_imgcodecs)
+  PRIVATE_DEPS torch opencv_imgproc opencv_imgcodecs opencv_features2d)

@@ -64,6 +64,12 @@ class DepthPredictor {
   DepthPredictorOptions options_;
 };
 
+// The input checks every backend's PredictDepth runs: sparse non-empty CV_32FC1;
+// rgb CV_8UC3 of the same size (required when needs_rgb, else may be empty).
+// Throws s2d::Error "<backend>: ..." saying what is wrong.
+void CheckPredictorInputs(const cv::Mat& rgb, const cv::Mat& sparse, bool needs_rgb,
+                          const std::string& backend);
+
 // CV_8U mask, 255 inside the convex hull of the non-zero pixels of `sparse`
 // and (when max_distance_px > 0) within that distance of one. Fewer than 3
 // non-collinear samples -> empty (all zero) mask.

@@ -1,0 +1,104 @@
+#include "s2d/densify/depth_predictor.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <vector>
+
+#include <opencv2/imgproc.hpp>
+
+#include "backends.h"
+#include "fills/fills.h"
+#include "s2d/core/config.h"
+#include "s2d/core/error.h"
+
+namespace s2d {
+namespace {
+
+std::string Join(const std::vector<std::string>& names) {
+  std::string s;
+  for (const std::string& n : names) s += (s.empty() ? "" : ", ") + n;
+  return s;
+}
+
+std::string SizeString(const cv::Mat& m) {
+  return std::to_string(m.cols) + "x" + std::to_string(m.rows);
+}
+
+std::string TypeString(const cv::Mat& m) { return cv::typeToString(m.type()); }
+
+}  // namespace
+
+std::vector<std::string> DepthPredictor::AvailableBackends() {
+  return {"cnn", "torchscript", "nearest", "delaunay", "ipbasic", "bilateral"};
+}
+
+void DepthPredictorOptions::Check() const {
+  const auto backends = DepthPredictor::AvailableBackends();
+  CheckField(std::find(backends.begin(), backends.end(), backend) != backends.end(),
+             "densify", "backend", backend, ("unknown backend (" + Join(backends) + ")").c_str());
+  CheckField(num_threads >= 1, "densify", "num_threads", num_threads, "must be >= 1");
+  CheckField(std::isfinite(max_distance_to_sample_px), "densify", "max_distance_to_sample_px",
+             max_distance_to_sample_px, "must be finite (<= 0 = no cap)");
+}
+
+std::unique_ptr<DepthPredictor> DepthPredictor::Create(const DepthPredictorOptions& options) {
+  options.Check();
+  if (options.backend == "cnn") return internal::CreateCnnPredictor(options);
+  if (options.backend == "torchscript") return internal::CreateTorchScriptPredictor(options);
+  if (auto fill = internal::CreateClassicalFill(options)) return fill;
+  throw Error("unknown depth predictor backend '" + options.backend + "' (available: " +
+              Join(AvailableBackends()) + ")");
+}
+
+void CheckPredictorInputs(const cv::Mat& rgb, const cv::Mat& sparse, bool needs_rgb,
+                          const std::string& backend) {
+  Require(!sparse.empty(), backend + ": the sparse depth image is empty");
+  Require(sparse.type() == CV_32FC1, backend + ": sparse depth must be CV_32FC1 metres, got " +
+                                         TypeString(sparse));
+  if (rgb.empty()) {
+    Require(!needs_rgb, backend + ": this backend needs the RGB image, got none");
+    return;
+  }
+  Require(rgb.type() == CV_8UC3,
+          backend + ": rgb must be CV_8UC3 (RGB order), got " + TypeString(rgb));
+  Require(rgb.size() == sparse.size(), backend + ": rgb is " + SizeString(rgb) +
+                                           " but sparse depth is " + SizeString(sparse));
+}
+
+DensePrediction DepthPredictor::Predict(const cv::Mat& rgb, const cv::Mat& sparse) {
+  CheckPredictorInputs(rgb, sparse, NeedsRgb(), Name());
+  const auto start = std::chrono::steady_clock::now();
+  DensePrediction out;
+  out.depth = PredictDepth(rgb, sparse);
+  Require(out.depth.type() == CV_32FC1 && out.depth.size() == sparse.size(),
+          Name() + ": backend returned " + TypeString(out.depth) + " " + SizeString(out.depth) +
+              ", expected CV_32FC1 " + SizeString(sparse));
+  out.trusted = TrustedRegion(sparse, options_.max_distance_to_sample_px);
+  out.elapsed_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  return out;
+}
+
+cv::Mat TrustedRegion(const cv::Mat& sparse, double max_distance_px) {
+  Require(!sparse.empty() && sparse.type() == CV_32FC1,
+          "TrustedRegion: sparse depth must be a non-empty CV_32FC1 image");
+  cv::Mat mask = cv::Mat::zeros(sparse.size(), CV_8U);
+  const cv::Mat has_sample = sparse > 0;  // NaN compares false: not a sample
+  std::vector<cv::Point> points;
+  cv::findNonZero(has_sample, points);
+  if (points.size() < 3) return mask;
+  std::vector<cv::Point> hull;
+  cv::convexHull(points, hull);
+  // Integer points: a collinear set has exactly zero hull area.
+  if (hull.size() < 3 || cv::contourArea(hull) <= 0) return mask;
+  cv::fillConvexPoly(mask, hull, cv::Scalar(255), cv::LINE_8);
+  if (max_distance_px > 0) {
+    cv::Mat distance;
+    cv::distanceTransform(~has_sample, distance, cv::DIST_L2, cv::DIST_MASK_PRECISE);
+    mask.setTo(0, distance > max_distance_px);
+  }
+  return mask;
+}
+
+}  // namespace s2d
