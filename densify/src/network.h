@@ -19,6 +19,9 @@ class SparseToDenseNetImpl : public torch::nn::Module {
   // channels first, then sparse depth in network units (0 = none).
   // Returns N x 1 x output_height x output_width.
   torch::Tensor forward(torch::Tensor x);
+  // Same with another upsampling target (any input size works: the encoder
+  // rounds up, the head upsamples to the requested size).
+  torch::Tensor Forward(torch::Tensor x, int64_t output_height, int64_t output_width);
   const ModelSpec& spec() const { return spec_; }
   // Inference speed-ups: fold BN into convs, switch UpProj to the fast
   // 4-conv form; output unchanged (<= 1e-4). Puts the net in eval mode.
@@ -47,8 +50,16 @@ struct NetworkInput {
   cv::Rect crop;
   double scale = 1.0;
 };
+// sparse_m is treated as samples: each one moves to the resized pixel that
+// contains it (none lost or duplicated; the closer one wins a collision).
+// When the resized width would not cover the crop, the frame is enlarged
+// until it does. Either Mat may be empty.
 NetworkInput PrepareFrame(const ModelSpec& spec, const cv::Mat& rgb,
                           const cv::Mat& sparse_m);
+// The size PrepareFrame resizes a frame of `frame` size to (before the crop).
+cv::Size ResizedFrameSize(const ModelSpec& spec, cv::Size frame);
+// Moves each sample (> 0) of sparse_m to its pixel in an image of `size`.
+cv::Mat ResizeSparseDepth(const cv::Mat& sparse_m, cv::Size size);
 
 // Model file I/O (format: model_file.h). Save is atomic; fp16_storage
 // halves the file, load converts back to f32.

@@ -1,0 +1,56 @@
+#pragma once
+// Our model file ("*.s2d"): a network's architecture + preprocessing
+// (ModelSpec), free-text notes and its named weights. Torch-free, so tools can
+// inspect a model without LibTorch. Layout (all integers little-endian):
+//
+//   char[8]  "S2DMODEL"
+//   u32      format version (kModelFileVersion)
+//   u32 n, n bytes   ModelSpec as text, one "key: value" per line (vectors
+//                    comma-separated), every ModelSpec field present
+//   u32 n, n bytes   notes (UTF-8, free text: provenance, training command)
+//   u32      tensor count, then per tensor:
+//     u32 n, n bytes name (the authors' state-dict name, e.g. conv1.weight)
+//     u8 dtype (1 = f32, 2 = f16)   u8 ndim   i64[ndim] shape
+//     raw values, little-endian, row-major (product(shape) * 4 or 2 bytes)
+//   char[8]  "S2DEND\0\0"
+//
+// Weights are conv/BN parameters and BN running statistics (no
+// num_batches_tracked). f16 storage halves the file; readers return f32.
+// scripts/s2d_model_file.py reads and writes the same format.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "s2d/densify/model_spec.h"
+
+namespace s2d {
+
+constexpr uint32_t kModelFileVersion = 1;
+
+struct ModelTensor {
+  std::string name;
+  std::vector<int64_t> shape;
+  std::vector<float> values;  // product(shape) values, row-major
+};
+
+struct ModelFile {
+  uint32_t format_version = kModelFileVersion;
+  ModelSpec spec;
+  std::string notes;
+  std::vector<ModelTensor> tensors;
+};
+
+// Atomic. fp16_storage rounds values to half precision on disk.
+void WriteModelFile(const std::string& path, const ModelFile& file, bool fp16_storage);
+// Throws s2d::Error "<path>: <problem>" for a missing, truncated or corrupt
+// file, another format version, or a spec that fails ModelSpec::Check().
+ModelFile ReadModelFile(const std::string& path);
+
+// The spec text block ("key: value" lines) and its parser; the parser names
+// `origin` in errors and rejects unknown or missing keys.
+std::string ModelSpecToText(const ModelSpec& spec);
+ModelSpec ModelSpecFromText(const std::string& text, const std::string& origin);
+// "encoder_layers=18, first_layer=conv, decoder=upproj, modality=rgbd" for messages.
+std::string ArchitectureSummary(const ModelSpec& spec);
+
+}  // namespace s2d

@@ -1,0 +1,581 @@
+// Sparse-to-Dense network: ResNet encoder, 1x1 bottleneck, 4-layer decoder,
+// 3x3 head, bilinear upsampling (Ma & Karaman 2018; names as the authors').
+#include "network.h"
+
+#include <opencv2/imgproc.hpp>
+#include <cmath>
+#include <map>
+#include <sstream>
+
+#include "s2d/core/error.h"
+#include "s2d/densify/model_file.h"
+
+namespace s2d::net {
+namespace {
+
+namespace nn = torch::nn;
+
+// Channel dropout for the "chandrop" first layer (training only). No 1/(1-p)
+// rescaling: the depth channel is metric and must keep its units.
+constexpr double kChannelDropoutP = 0.2;
+
+nn::Conv2d MakeConv(int64_t in, int64_t out, int64_t k, int64_t stride, int64_t pad,
+                    int64_t groups = 1) {
+  return nn::Conv2d(
+      nn::Conv2dOptions(in, out, k).stride(stride).padding(pad).groups(groups).bias(false));
+}
+
+// BN scale and shift per channel, eval-mode statistics.
+std::pair<torch::Tensor, torch::Tensor> BnAffine(const nn::BatchNorm2d& bn) {
+  torch::Tensor scale = bn->weight / torch::sqrt(bn->running_var + bn->options.eps());
+  torch::Tensor shift = bn->bias - bn->running_mean * scale;
+  return {scale, shift};
+}
+
+// A convolution (or transposed convolution) followed by BN with nothing in
+// between. Runs as the two modules, or after Fold() as one convolution with
+// the BN folded into weight and bias (the registered parameters stay as they
+// are, so the state dict and the model file do not change).
+class ConvBn {
+ public:
+  ConvBn() = default;
+  ConvBn(nn::Conv2d conv, nn::BatchNorm2d bn) : conv_(conv), bn_(bn) {}
+  ConvBn(nn::ConvTranspose2d deconv, nn::BatchNorm2d bn) : deconv_(deconv), bn_(bn) {}
+
+  torch::Tensor Forward(const torch::Tensor& x) {
+    if (!weight_.defined()) {
+      return bn_->forward(conv_ ? conv_->forward(x) : deconv_->forward(x));
+    }
+    if (conv_) {
+      const auto& o = conv_->options;
+      return at::conv2d(x, weight_, bias_, *o.stride(), *c10::get<torch::ExpandingArray<2>>(o.padding()),
+                        *o.dilation(), o.groups());
+    }
+    const auto& o = deconv_->options;
+    return at::conv_transpose2d(x, weight_, bias_, *o.stride(),
+                                *c10::get<torch::ExpandingArray<2>>(o.padding()), *o.output_padding(),
+                                o.groups(), *o.dilation());
+  }
+
+  void Fold() {
+    torch::NoGradGuard no_grad;
+    auto [scale, shift] = BnAffine(bn_);
+    if (conv_) {
+      weight_ = conv_->weight * scale.view({-1, 1, 1, 1});
+    } else {
+      // ConvTranspose weight is [in, out / groups, kh, kw].
+      weight_ = deconv_->weight * scale.view({1, -1, 1, 1});
+    }
+    bias_ = shift.clone();
+  }
+
+ private:
+  nn::Conv2d conv_{nullptr};
+  nn::ConvTranspose2d deconv_{nullptr};
+  nn::BatchNorm2d bn_{nullptr};
+  torch::Tensor weight_, bias_;  // folded; undefined until Fold()
+};
+
+// Zero-insertion unpooling x2: each value goes to the top-left of its 2x2 cell.
+torch::Tensor Unpool(const torch::Tensor& x) {
+  const int64_t n = x.size(0), c = x.size(1), h = x.size(2), w = x.size(3);
+  torch::Tensor out = torch::zeros({n, c, h, 2, w, 2}, x.options());
+  out.select(5, 0).select(3, 0).copy_(x);
+  return out.view({n, c, 2 * h, 2 * w});
+}
+
+// Unpool + 5x5 convolution(s) (padding 2) on the shared input, computed the
+// fast way (Laina et al. 2016): output pixel (2i+a, 2j+b) only sees the kernel
+// taps that land on non-zero unpooled values, i.e. rows {0,2,4} (a = 0) or
+// {1,3} (a = 1) of the kernel applied to low-resolution rows i-1..i+1 or
+// i..i+1; likewise for columns. Four small convolutions, interleaved.
+// Several 5x5 convolutions of the same input are concatenated into one.
+class FastUnpoolConv5 {
+ public:
+  FastUnpoolConv5() = default;
+  FastUnpoolConv5(std::vector<nn::Conv2d> convs, std::vector<nn::BatchNorm2d> bns)
+      : convs_(std::move(convs)), bns_(std::move(bns)) {}
+
+  bool Ready() const { return !kernels_.empty(); }
+
+  void Prepare(bool fold_batchnorm) {
+    torch::NoGradGuard no_grad;
+    std::vector<torch::Tensor> weights, biases;
+    for (size_t i = 0; i < convs_.size(); ++i) {
+      torch::Tensor w = convs_[i]->weight;
+      if (fold_batchnorm) {
+        auto [scale, shift] = BnAffine(bns_[i]);
+        w = w * scale.view({-1, 1, 1, 1});
+        biases.push_back(shift);
+      }
+      weights.push_back(w);
+    }
+    torch::Tensor w = torch::cat(weights, 0);
+    bias_ = fold_batchnorm ? torch::cat(biases, 0) : torch::Tensor();
+    folded_ = fold_batchnorm;
+    const auto even = torch::tensor({0, 2, 4}, torch::kLong);
+    const auto odd = torch::tensor({1, 3}, torch::kLong);
+    kernels_.clear();
+    for (int a = 0; a < 2; ++a) {
+      for (int b = 0; b < 2; ++b) {
+        kernels_.push_back(
+            w.index_select(2, a == 0 ? even : odd).index_select(3, b == 0 ? even : odd).contiguous());
+      }
+    }
+  }
+
+  // Returns one tensor per convolution (in construction order), each after
+  // its BN (folded or applied).
+  std::vector<torch::Tensor> Forward(const torch::Tensor& x) {
+    std::vector<torch::Tensor> y;
+    for (int a = 0; a < 2; ++a) {
+      for (int b = 0; b < 2; ++b) {
+        // Pad (left, right, top, bottom): a/b = 0 -> 3 taps centred, 1 -> 2 taps forward.
+        torch::Tensor xp = torch::constant_pad_nd(x, {b == 0 ? 1 : 0, 1, a == 0 ? 1 : 0, 1});
+        y.push_back(at::conv2d(xp, kernels_[2 * a + b], bias_));
+      }
+    }
+    const int64_t n = x.size(0), c = y[0].size(1), h = x.size(2), w = x.size(3);
+    torch::Tensor top = torch::stack({y[0], y[1]}, 4).view({n, c, h, 2 * w});
+    torch::Tensor bottom = torch::stack({y[2], y[3]}, 4).view({n, c, h, 2 * w});
+    torch::Tensor out = torch::stack({top, bottom}, 3).view({n, c, 2 * h, 2 * w});
+    std::vector<torch::Tensor> parts;
+    int64_t start = 0;
+    for (size_t i = 0; i < convs_.size(); ++i) {
+      const int64_t channels = convs_[i]->options.out_channels();
+      torch::Tensor part = out.narrow(1, start, channels);
+      start += channels;
+      parts.push_back(folded_ ? part : bns_[i]->forward(part));
+    }
+    return parts;
+  }
+
+ private:
+  std::vector<nn::Conv2d> convs_;
+  std::vector<nn::BatchNorm2d> bns_;
+  std::vector<torch::Tensor> kernels_;  // 3x3, 3x2, 2x3, 2x2 for (a, b) = 00, 01, 10, 11
+  torch::Tensor bias_;
+  bool folded_ = false;
+};
+
+// torchvision BasicBlock (expansion 1) or Bottleneck (expansion 4, stride on
+// the 3x3 conv), names conv1/bn1/conv2/bn2[/conv3/bn3]/downsample.{0,1}.
+class BlockImpl : public nn::Module {
+ public:
+  BlockImpl(int64_t in, int64_t planes, int64_t stride, bool bottleneck)
+      : bottleneck_(bottleneck) {
+    const int64_t out = planes * (bottleneck ? 4 : 1);
+    if (bottleneck) {
+      cb_.emplace_back(register_module("conv1", MakeConv(in, planes, 1, 1, 0)),
+                       register_module("bn1", nn::BatchNorm2d(planes)));
+      cb_.emplace_back(register_module("conv2", MakeConv(planes, planes, 3, stride, 1)),
+                       register_module("bn2", nn::BatchNorm2d(planes)));
+      cb_.emplace_back(register_module("conv3", MakeConv(planes, out, 1, 1, 0)),
+                       register_module("bn3", nn::BatchNorm2d(out)));
+    } else {
+      cb_.emplace_back(register_module("conv1", MakeConv(in, planes, 3, stride, 1)),
+                       register_module("bn1", nn::BatchNorm2d(planes)));
+      cb_.emplace_back(register_module("conv2", MakeConv(planes, planes, 3, 1, 1)),
+                       register_module("bn2", nn::BatchNorm2d(planes)));
+    }
+    if (stride != 1 || in != out) {
+      nn::Conv2d conv = MakeConv(in, out, 1, stride, 0);
+      nn::BatchNorm2d bn(out);
+      register_module("downsample", nn::Sequential(conv, bn));
+      downsample_ = ConvBn(conv, bn);
+      has_downsample_ = true;
+    }
+  }
+
+  torch::Tensor forward(const torch::Tensor& x) {
+    torch::Tensor out = x;
+    for (size_t i = 0; i < cb_.size(); ++i) {
+      out = cb_[i].Forward(out);
+      if (i + 1 < cb_.size()) out = torch::relu(out);
+    }
+    out = out + (has_downsample_ ? downsample_.Forward(x) : x);
+    return torch::relu(out);
+  }
+
+  void Fold() {
+    for (auto& cb : cb_) cb.Fold();
+    if (has_downsample_) downsample_.Fold();
+  }
+
+ private:
+  bool bottleneck_;
+  std::vector<ConvBn> cb_;
+  ConvBn downsample_;
+  bool has_downsample_ = false;
+};
+TORCH_MODULE(Block);
+
+// One decoder layer: halves the channels, doubles the resolution.
+class DecoderLayerImpl : public nn::Module {
+ public:
+  DecoderLayerImpl(const std::string& type, int64_t in) : type_(type) {
+    const int64_t out = in / 2;
+    if (type == "deconv2" || type == "deconv3") {
+      const int64_t k = type == "deconv2" ? 2 : 3;
+      auto deconv = register_module(
+          type, nn::ConvTranspose2d(nn::ConvTranspose2dOptions(in, out, k)
+                                        .stride(2)
+                                        .padding((k - 1) / 2)
+                                        .output_padding(k % 2)
+                                        .bias(false)));
+      main_ = ConvBn(deconv, register_module("batchnorm", nn::BatchNorm2d(out)));
+    } else if (type == "upconv") {
+      auto conv = register_module("conv", MakeConv(in, out, 5, 1, 2));
+      auto bn = register_module("batchnorm", nn::BatchNorm2d(out));
+      main_ = ConvBn(conv, bn);
+      fast_ = FastUnpoolConv5({conv}, {bn});
+    } else if (type == "upproj") {
+      auto upper = register_module("upper_branch", std::make_shared<nn::Module>());
+      auto conv1 = upper->register_module("conv1", MakeConv(in, out, 5, 1, 2));
+      auto bn1 = upper->register_module("batchnorm1", nn::BatchNorm2d(out));
+      auto conv2 = upper->register_module("conv2", MakeConv(out, out, 3, 1, 1));
+      auto bn2 = upper->register_module("batchnorm2", nn::BatchNorm2d(out));
+      auto bottom = register_module("bottom_branch", std::make_shared<nn::Module>());
+      auto conv = bottom->register_module("conv", MakeConv(in, out, 5, 1, 2));
+      auto bn = bottom->register_module("batchnorm", nn::BatchNorm2d(out));
+      main_ = ConvBn(conv1, bn1);
+      upper2_ = ConvBn(conv2, bn2);
+      bottom_ = ConvBn(conv, bn);
+      fast_ = FastUnpoolConv5({conv1, conv}, {bn1, bn});
+    } else {
+      throw Error("decoder '" + type + "' is not one of deconv2, deconv3, upconv, upproj");
+    }
+  }
+
+  torch::Tensor forward(const torch::Tensor& x) {
+    if (type_ == "deconv2" || type_ == "deconv3") return torch::relu(main_.Forward(x));
+    if (type_ == "upconv") {
+      return torch::relu(use_fast_ ? fast_.Forward(x)[0] : main_.Forward(Unpool(x)));
+    }
+    torch::Tensor upper, bottom;
+    if (use_fast_) {
+      auto parts = fast_.Forward(x);
+      upper = parts[0];
+      bottom = parts[1];
+    } else {
+      torch::Tensor u = Unpool(x);
+      upper = main_.Forward(u);
+      bottom = bottom_.Forward(u);
+    }
+    upper = upper2_.Forward(torch::relu(upper));
+    return torch::relu(upper + bottom);
+  }
+
+  void Prepare(bool fold_batchnorm, bool fast_upproj) {
+    if (fold_batchnorm) {
+      main_.Fold();
+      if (type_ == "upproj") {
+        upper2_.Fold();
+        bottom_.Fold();
+      }
+    }
+    use_fast_ = fast_upproj && (type_ == "upconv" || type_ == "upproj");
+    if (use_fast_) fast_.Prepare(fold_batchnorm);
+  }
+
+ private:
+  std::string type_;
+  ConvBn main_;    // deconv / conv / upper conv1
+  ConvBn upper2_;  // upproj upper conv2
+  ConvBn bottom_;  // upproj bottom conv
+  FastUnpoolConv5 fast_;
+  bool use_fast_ = false;
+};
+TORCH_MODULE(DecoderLayer);
+
+std::string ShapeText(c10::IntArrayRef shape) {
+  std::ostringstream s;
+  s << "[";
+  for (size_t i = 0; i < shape.size(); ++i) s << (i ? ", " : "") << shape[i];
+  s << "]";
+  return s.str();
+}
+
+}  // namespace
+
+struct SparseToDenseNetImpl::Impl {
+  nn::Conv2d depthwise{nullptr};  // "depthwise" first layer only
+  ConvBn stem;
+  std::vector<Block> blocks;
+  ConvBn bottleneck;
+  std::vector<DecoderLayer> decoder;
+  nn::Conv2d conv3{nullptr};
+};
+
+SparseToDenseNetImpl::SparseToDenseNetImpl(const ModelSpec& spec)
+    : spec_(spec), impl_(std::make_shared<Impl>()) {
+  spec_.Check();
+  const int64_t in_channels = spec_.InputChannels();
+  nn::BatchNorm2d bn1(64);
+  if (spec_.first_layer == "depthwise") {
+    // Depthwise separable 7x7/2: one 7x7 filter per input channel, then 1x1.
+    auto conv1 = register_module("conv1", std::make_shared<nn::Module>());
+    impl_->depthwise = conv1->register_module(
+        "depthwise", MakeConv(in_channels, in_channels, 7, 2, 3, in_channels));
+    auto pointwise = conv1->register_module("pointwise", MakeConv(in_channels, 64, 1, 1, 0));
+    impl_->stem = ConvBn(pointwise, register_module("bn1", bn1));
+  } else {
+    impl_->stem = ConvBn(register_module("conv1", MakeConv(in_channels, 64, 7, 2, 3)),
+                         register_module("bn1", bn1));
+  }
+
+  const bool bottleneck = spec_.encoder_layers >= 50;
+  const std::vector<int> counts = spec_.encoder_layers == 18 ? std::vector<int>{2, 2, 2, 2}
+                                                             : std::vector<int>{3, 4, 6, 3};
+  const int expansion = bottleneck ? 4 : 1;
+  int64_t channels = 64;
+  for (int layer = 0; layer < 4; ++layer) {
+    const int64_t planes = 64 << layer;
+    nn::Sequential seq;
+    for (int b = 0; b < counts[layer]; ++b) {
+      Block block(channels, planes, (b == 0 && layer > 0) ? 2 : 1, bottleneck);
+      seq->push_back(block);
+      impl_->blocks.push_back(block);
+      channels = planes * expansion;
+    }
+    register_module("layer" + std::to_string(layer + 1), seq);
+  }
+  // 512 (ResNet-18/34) or 2048 (ResNet-50) -> half.
+  impl_->bottleneck = ConvBn(register_module("conv2", MakeConv(channels, channels / 2, 1, 1, 0)),
+                             register_module("bn2", nn::BatchNorm2d(channels / 2)));
+  auto decoder = register_module("decoder", std::make_shared<nn::Module>());
+  int64_t decoder_channels = channels / 2;
+  for (int layer = 0; layer < 4; ++layer) {
+    DecoderLayer d(spec_.decoder, decoder_channels);
+    decoder->register_module("layer" + std::to_string(layer + 1), d);
+    impl_->decoder.push_back(d);
+    decoder_channels /= 2;
+  }
+  impl_->conv3 = register_module("conv3", MakeConv(decoder_channels, 1, 3, 1, 1));
+
+  // The authors' init: N(0, sqrt(2 / n)), n = k*k*out (conv) or k*k*in
+  // (transposed conv); BN weight 1, bias 0 (LibTorch's default).
+  torch::NoGradGuard no_grad;
+  for (auto& m : modules(/*include_self=*/false)) {
+    if (auto* conv = m->as<nn::Conv2d>()) {
+      const auto k = *conv->options.kernel_size();
+      const double n = double(k[0] * k[1] * conv->options.out_channels());
+      conv->weight.normal_(0, std::sqrt(2.0 / n));
+    } else if (auto* deconv = m->as<nn::ConvTranspose2d>()) {
+      const auto k = *deconv->options.kernel_size();
+      const double n = double(k[0] * k[1] * deconv->options.in_channels());
+      deconv->weight.normal_(0, std::sqrt(2.0 / n));
+    }
+  }
+}
+
+torch::Tensor SparseToDenseNetImpl::forward(torch::Tensor x) {
+  return Forward(x, spec_.output_height, spec_.output_width);
+}
+
+torch::Tensor SparseToDenseNetImpl::Forward(torch::Tensor x, int64_t output_height,
+                                            int64_t output_width) {
+  if (x.dim() != 4 || x.size(1) != spec_.InputChannels()) {
+    throw Error("network input has shape " + ShapeText(x.sizes()) + " but modality '" +
+                spec_.modality + "' needs N x " + std::to_string(spec_.InputChannels()) +
+                " x H x W");
+  }
+  if (spec_.first_layer == "chandrop" && is_training()) {
+    torch::Tensor keep = torch::bernoulli(
+        torch::full({x.size(0), x.size(1), 1, 1}, 1.0 - kChannelDropoutP, x.options()));
+    x = x * keep;
+  }
+  if (impl_->depthwise) x = impl_->depthwise->forward(x);
+  x = torch::relu(impl_->stem.Forward(x));
+  x = torch::max_pool2d(x, {3, 3}, {2, 2}, {1, 1});
+  for (auto& block : impl_->blocks) x = block->forward(x);
+  x = impl_->bottleneck.Forward(x);
+  for (auto& layer : impl_->decoder) x = layer->forward(x);
+  x = impl_->conv3->forward(x);
+  return torch::nn::functional::interpolate(
+      x, torch::nn::functional::InterpolateFuncOptions()
+             .size(std::vector<int64_t>{output_height, output_width})
+             .mode(torch::kBilinear)
+             .align_corners(true));
+}
+
+void SparseToDenseNetImpl::PrepareForInference(bool fold_batchnorm, bool fast_upproj) {
+  eval();
+  if (fold_batchnorm) {
+    impl_->stem.Fold();
+    for (auto& block : impl_->blocks) block->Fold();
+    impl_->bottleneck.Fold();
+  }
+  for (auto& layer : impl_->decoder) layer->Prepare(fold_batchnorm, fast_upproj);
+}
+
+torch::Tensor MakeInputTensor(const ModelSpec& spec, const cv::Mat& rgb, const cv::Mat& sparse_m) {
+  const cv::Size size = spec.UsesRgb() ? rgb.size() : sparse_m.size();
+  if (spec.UsesRgb()) {
+    Require(!rgb.empty() && rgb.type() == CV_8UC3,
+            "network input: modality '" + spec.modality + "' needs an RGB image of type CV_8UC3");
+  }
+  if (spec.UsesDepth()) {
+    Require(!sparse_m.empty() && sparse_m.type() == CV_32F,
+            "network input: modality '" + spec.modality + "' needs sparse depth of type CV_32F");
+    Require(sparse_m.size() == size, "network input: sparse depth is " +
+                                         std::to_string(sparse_m.cols) + "x" +
+                                         std::to_string(sparse_m.rows) + " but the RGB image is " +
+                                         std::to_string(size.width) + "x" +
+                                         std::to_string(size.height));
+  }
+  const int64_t h = size.height, w = size.width, plane = h * w;
+  torch::Tensor t = torch::empty({1, spec.InputChannels(), h, w}, torch::kFloat32);
+  float* data = t.data_ptr<float>();
+  if (spec.UsesRgb()) {
+    float scale[3], offset[3];  // (v / 255 - mean) / std = v * scale + offset
+    for (int c = 0; c < 3; ++c) {
+      scale[c] = float(1.0 / (255.0 * spec.rgb_std[c]));
+      offset[c] = float(-spec.rgb_mean[c] / spec.rgb_std[c]);
+    }
+    for (int y = 0; y < h; ++y) {
+      const uint8_t* p = rgb.ptr<uint8_t>(y);
+      for (int x = 0; x < w; ++x) {
+        for (int c = 0; c < 3; ++c) data[c * plane + y * w + x] = p[3 * x + c] * scale[c] + offset[c];
+      }
+    }
+  }
+  if (spec.UsesDepth()) {
+    float* d = data + (spec.InputChannels() - 1) * plane;
+    const float depth_scale = float(spec.depth_scale);
+    for (int y = 0; y < h; ++y) {
+      const float* p = sparse_m.ptr<float>(y);
+      for (int x = 0; x < w; ++x) d[y * w + x] = p[x] > 0 ? p[x] * depth_scale : 0.f;
+    }
+  }
+  return t;
+}
+
+cv::Mat ResizeSparseDepth(const cv::Mat& sparse_m, cv::Size size) {
+  cv::Mat out(size, CV_32F, cv::Scalar(0));
+  const double sx = double(size.width) / sparse_m.cols, sy = double(size.height) / sparse_m.rows;
+  for (int y = 0; y < sparse_m.rows; ++y) {
+    const float* p = sparse_m.ptr<float>(y);
+    const int ty = std::min(size.height - 1, int(std::floor((y + 0.5) * sy)));
+    for (int x = 0; x < sparse_m.cols; ++x) {
+      if (!(p[x] > 0)) continue;
+      const int tx = std::min(size.width - 1, int(std::floor((x + 0.5) * sx)));
+      float& t = out.at<float>(ty, tx);
+      if (t == 0 || p[x] < t) t = p[x];
+    }
+  }
+  return out;
+}
+
+namespace {
+double ResizeScale(const ModelSpec& spec, cv::Size size) {
+  // Height to resize_height; enlarged further if the width would not cover the crop.
+  double scale = double(spec.resize_height) / size.height;
+  if (size.width * scale < spec.input_width) scale = double(spec.input_width) / size.width;
+  if (size.height * scale < spec.input_height) scale = double(spec.input_height) / size.height;
+  return scale;
+}
+
+cv::Size ResizedSize(double scale, cv::Size size) {
+  return {std::max(1, int(std::lround(size.width * scale))),
+          std::max(1, int(std::lround(size.height * scale)))};
+}
+}  // namespace
+
+cv::Size ResizedFrameSize(const ModelSpec& spec, cv::Size frame) {
+  return ResizedSize(ResizeScale(spec, frame), frame);
+}
+
+NetworkInput PrepareFrame(const ModelSpec& spec, const cv::Mat& rgb, const cv::Mat& sparse_m) {
+  const cv::Size size = !rgb.empty() ? rgb.size() : sparse_m.size();
+  Require(size.area() > 0, "PrepareFrame: empty frame");
+  Require(rgb.empty() || sparse_m.empty() || rgb.size() == sparse_m.size(),
+          "PrepareFrame: RGB and sparse depth differ in size");
+  NetworkInput in;
+  in.scale = ResizeScale(spec, size);
+  const cv::Size resized = ResizedSize(in.scale, size);
+  in.crop = cv::Rect((resized.width - spec.input_width) / 2,
+                     (resized.height - spec.input_height) / 2, spec.input_width,
+                     spec.input_height);
+  if (!rgb.empty()) {
+    cv::Mat r;
+    cv::resize(rgb, r, resized, 0, 0, cv::INTER_LINEAR);
+    in.rgb = r(in.crop).clone();
+  }
+  if (!sparse_m.empty()) {
+    Require(sparse_m.type() == CV_32F, "PrepareFrame: sparse depth must be CV_32F");
+    in.sparse_m = ResizeSparseDepth(sparse_m, resized)(in.crop).clone();
+  }
+  return in;
+}
+
+namespace {
+// Parameters and buffers that go into the model file, in state-dict order.
+std::vector<std::pair<std::string, torch::Tensor>> FileTensors(nn::Module& net) {
+  std::vector<std::pair<std::string, torch::Tensor>> out;
+  for (const auto& p : net.named_parameters()) out.emplace_back(p.key(), p.value());
+  for (const auto& b : net.named_buffers()) {
+    if (b.key().size() >= 19 && b.key().compare(b.key().size() - 19, 19, "num_batches_tracked") == 0) {
+      continue;
+    }
+    out.emplace_back(b.key(), b.value());
+  }
+  return out;
+}
+}  // namespace
+
+void SaveModelFile(const std::string& path, SparseToDenseNet& net, bool fp16_storage,
+                   const std::string& notes) {
+  ModelFile file;
+  file.spec = net->spec();
+  file.notes = notes;
+  torch::NoGradGuard no_grad;
+  for (const auto& [name, value] : FileTensors(*net)) {
+    torch::Tensor t = value.detach().to(torch::kCPU, torch::kFloat32).contiguous();
+    ModelTensor mt;
+    mt.name = name;
+    mt.shape.assign(t.sizes().begin(), t.sizes().end());
+    mt.values.assign(t.data_ptr<float>(), t.data_ptr<float>() + t.numel());
+    file.tensors.push_back(std::move(mt));
+  }
+  WriteModelFile(path, file, fp16_storage);
+}
+
+SparseToDenseNet LoadModelFile(const std::string& path) {
+  ModelFile file = ReadModelFile(path);
+  SparseToDenseNet net(file.spec);
+  const std::string arch = ArchitectureSummary(file.spec);
+  std::map<std::string, const ModelTensor*> in_file;
+  for (const ModelTensor& t : file.tensors) {
+    if (!in_file.emplace(t.name, &t).second) ThrowFileError(path, "tensor " + t.name + " appears twice");
+  }
+  torch::NoGradGuard no_grad;
+  for (auto& [name, value] : FileTensors(*net)) {
+    auto it = in_file.find(name);
+    if (it == in_file.end()) {
+      ThrowFileError(path, "tensor " + name + " " + ShapeText(value.sizes()) +
+                               " is missing, but the network (" + arch + ") needs it");
+    }
+    const ModelTensor& t = *it->second;
+    if (c10::IntArrayRef(t.shape) != value.sizes()) {
+      ThrowFileError(path, "tensor " + name + " has shape " + ShapeText(t.shape) +
+                               " but the network (" + arch + ") expects " +
+                               ShapeText(value.sizes()));
+    }
+    value.copy_(torch::from_blob(const_cast<float*>(t.values.data()), value.sizes(),
+                                 torch::kFloat32));
+    in_file.erase(it);
+  }
+  if (!in_file.empty()) {
+    ThrowFileError(path, "tensor " + in_file.begin()->first + " " +
+                             ShapeText(in_file.begin()->second->shape) +
+                             " is not part of the network (" + arch + ")" +
+                             (in_file.size() > 1
+                                  ? " (and " + std::to_string(in_file.size() - 1) + " more)"
+                                  : ""));
+  }
+  net->eval();
+  return net;
+}
+
+}  // namespace s2d::net
