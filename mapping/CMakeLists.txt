@@ -1,9 +1,14 @@
-# Mapping (issue 5). PCL is PRIVATE; MPI first (Debian's VTK needs MPI::MPI_C).
+# Mapping (issue 5). PCL is PRIVATE and only in src/pcl_ops.cc; MPI first
+# (Debian's VTK needs MPI::MPI_C).
 find_package(MPI)
-find_package(PCL 1.13 REQUIRED COMPONENTS common io filters)
+find_package(PCL 1.13 REQUIRED COMPONENTS common io filters kdtree)
 s2d_add_module(mapping
-  SOURCES src/placeholder.cc
+  SOURCES
+    src/dense_map.cc
+    src/ply.cc
+    src/pcl_ops.cc
+    src/render.cc
   PUBLIC_DEPS s2d::core
-  PRIVATE_DEPS ${PCL_LIBRARIES})
+  PRIVATE_DEPS ${PCL_LIBRARIES} opencv_imgproc)
 target_include_directories(s2d_mapping SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(s2d_mapping PRIVATE ${PCL_DEFINITIONS})

@@ -1,0 +1,161 @@
+#pragma once
+// Dense maps from densified keyframes (the paper's "dense map from VO features"):
+// back-project the trusted pixels of each keyframe's dense depth with its pose,
+// fuse them along the trajectory in a voxel grid (running average of position and
+// colour per voxel, so memory grows with the mapped volume, not the frame count),
+// optionally drop statistical outliers, and export PLY. PCL stays in mapping/src.
+//
+// Embedding it (keyframes from any SLAM system):
+//   s2d::DenseMap map(s2d::MappingConfig{});
+//   map.AddKeyframe(id, {camera, world_from_cam, rgb, dense_depth, trusted_mask});
+//   ...
+//   map.UpdatePoses(refined_poses);   // optional: re-stitch after BA / loop closure
+//   s2d::WritePly("map.ply", map.Cloud());
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <opencv2/core.hpp>
+
+#include "s2d/core/camera.h"
+
+namespace s2d {
+
+struct MappingConfig {
+  double voxel_size_m = 0.02;     // fusion voxel edge, metres (<= 0: no fusion, keep every point)
+  double min_depth_m = 0.1;       // depths outside [min, max] are not mapped, metres
+  double max_depth_m = 10.0;      // metres
+  int pixel_stride = 2;           // back-project every n-th pixel in x and y (1 = all)
+  int min_voxel_points = 1;       // voxels with fewer fused points are left out of Cloud()
+  bool keep_keyframe_clouds = true;  // keep per-keyframe clouds (camera frame, voxelised) so
+                                     // UpdatePoses() can re-stitch with refined poses
+  bool remove_outliers = false;   // statistical outlier removal in Cloud() (PCL)
+  int outlier_neighbors = 16;     // k of the outlier filter (neighbours per point)
+  double outlier_std_ratio = 2.0; // drop points whose mean k-NN distance > mean + ratio * std
+
+  template <class V>
+  void VisitFields(V& v) {
+    v("voxel_size_m", voxel_size_m);
+    v("min_depth_m", min_depth_m);
+    v("max_depth_m", max_depth_m);
+    v("pixel_stride", pixel_stride);
+    v("min_voxel_points", min_voxel_points);
+    v("keep_keyframe_clouds", keep_keyframe_clouds);
+    v("remove_outliers", remove_outliers);
+    v("outlier_neighbors", outlier_neighbors);
+    v("outlier_std_ratio", outlier_std_ratio);
+  }
+  void Check() const;  // throws s2d::Error naming the bad field and value
+};
+
+// A coloured point cloud; colors (RGB) and normals are either empty or the size of points.
+struct PointCloud {
+  std::vector<Eigen::Vector3f> points;  // metres
+  std::vector<cv::Vec3b> colors;        // R, G, B
+  std::vector<Eigen::Vector3f> normals;  // unit, optional
+
+  size_t size() const { return points.size(); }
+  bool empty() const { return points.empty(); }
+  bool HasColors() const { return !colors.empty(); }
+  bool HasNormals() const { return !normals.empty(); }
+  void Append(const PointCloud& other);  // keeps colours/normals only if both have them
+};
+
+// One densified keyframe, as mapping needs it.
+struct KeyframeDepth {
+  PinholeCamera camera;             // intrinsics of rgb/depth (distortion honoured)
+  Eigen::Isometry3d world_from_cam = Eigen::Isometry3d::Identity();
+  cv::Mat rgb;      // CV_8UC3 RGB (optional: empty -> grey points)
+  cv::Mat depth;    // CV_32F metres, 0 = none
+  cv::Mat trusted;  // CV_8U, non-zero = trusted; empty = every pixel with depth is trusted
+};
+
+// Back-projects the trusted pixels of `keyframe` (every config.pixel_stride-th
+// pixel, depth within [min_depth_m, max_depth_m]) into the world frame, with colour.
+// Throws s2d::Error on mismatched sizes or types.
+PointCloud BackProjectTrusted(const KeyframeDepth& keyframe, const MappingConfig& config);
+
+class DenseMap {
+ public:
+  explicit DenseMap(const MappingConfig& config = {});
+  ~DenseMap();
+  DenseMap(DenseMap&&) noexcept;
+  DenseMap& operator=(DenseMap&&) noexcept;
+
+  // Back-projects and fuses one keyframe; returns the number of points it gave.
+  // Re-adding an id replaces that keyframe's contribution only when
+  // keep_keyframe_clouds is on (then the map is re-fused).
+  size_t AddKeyframe(int64_t keyframe_id, const KeyframeDepth& keyframe);
+  // Re-stitches the map with new poses for the given keyframes (others keep
+  // theirs). Needs keep_keyframe_clouds; throws s2d::Error otherwise.
+  void UpdatePoses(const std::map<int64_t, Eigen::Isometry3d>& world_from_cam);
+
+  // The fused cloud: one point per voxel (mean position and colour), after the
+  // optional outlier removal.
+  PointCloud Cloud() const;
+  size_t NumVoxels() const;
+  size_t NumKeyframes() const;
+  size_t NumInputPoints() const;  // points back-projected so far
+  const MappingConfig& config() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// Statistical outlier removal (PCL): drops points whose mean distance to their k
+// nearest neighbours exceeds the global mean by std_ratio standard deviations.
+PointCloud RemoveStatisticalOutliers(const PointCloud& cloud, int k, double std_ratio);
+// Voxel-grid average (the same fusion DenseMap uses) of any cloud.
+PointCloud VoxelDownsample(const PointCloud& cloud, double voxel_size_m);
+
+// ---- PLY ----
+struct PlyWriteOptions {
+  bool binary = true;           // binary_little_endian (default) or ascii
+  bool write_normals = true;    // when the cloud has them
+  // Called every ~64k points with the number written so far (progress; a throw
+  // aborts the write and leaves no file behind).
+  std::function<void(size_t)> on_progress;
+};
+// x y z (float) red green blue (uchar) [nx ny nz (float)]; readable by PCL,
+// MeshLab, CloudCompare. Written atomically: temporary file + rename.
+void WritePly(const std::string& path, const PointCloud& cloud,
+              const PlyWriteOptions& options = {});
+// Reads vertex x y z [red green blue] [nx ny nz] from ascii or binary_little_endian
+// PLY (any scalar types; other properties and elements are skipped). Throws
+// s2d::Error naming the file on bad headers or truncated data.
+PointCloud ReadPly(const std::string& path);
+
+// ---- Map accuracy ----
+struct MapAccuracy {
+  size_t map_points = 0;
+  size_t gt_points = 0;
+  double median_m = 0;      // median distance of map points to the nearest GT point
+  double mean_m = 0;        // mean of the same
+  double p90_m = 0;         // 90th percentile of the same
+  double completeness = 0;  // fraction of GT points with a map point within threshold_m
+  double threshold_m = 0.05;
+};
+// Nearest-neighbour distances through PCL kd-trees (the GT cloud should be dense,
+// e.g. back-projected GT depth, so NN distance approximates distance to the surface).
+MapAccuracy EvaluateMap(const PointCloud& map, const PointCloud& gt, double threshold_m = 0.05);
+
+// ---- Pictures ----
+struct MapViewOptions {
+  int width = 800;         // px per view
+  int height = 600;        // px
+  // World "up" direction; zero = estimate (least-variance axis of the cloud).
+  Eigen::Vector3d up = Eigen::Vector3d::Zero();
+  std::vector<Eigen::Vector3d> trajectory;  // camera centres, drawn as a line (optional)
+  int point_radius_px = 1;  // splat half-size at the reference distance
+};
+// Two z-buffered point-splat renderings side by side (RGB, CV_8UC3): a top-down
+// orthographic view and a perspective view from above one side.
+cv::Mat RenderMapViews(const PointCloud& cloud, const MapViewOptions& options = {});
+
+}  // namespace s2d

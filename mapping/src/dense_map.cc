@@ -1,0 +1,314 @@
+#include "s2d/mapping/dense_map.h"
+
+#include <cmath>
+#include <unordered_map>
+#include <utility>
+
+#include "s2d/core/config.h"
+#include "s2d/core/error.h"
+#include "voxel_grid.h"
+
+namespace s2d {
+
+void MappingConfig::Check() const {
+  CheckField(std::isfinite(voxel_size_m), "mapping", "voxel_size_m", voxel_size_m,
+             "must be finite (<= 0 disables fusion)");
+  CheckField(min_depth_m >= 0, "mapping", "min_depth_m", min_depth_m, "must be >= 0");
+  CheckField(max_depth_m > min_depth_m, "mapping", "max_depth_m", max_depth_m,
+             "must be > min_depth_m");
+  CheckField(pixel_stride >= 1 && pixel_stride <= 64, "mapping", "pixel_stride", pixel_stride,
+             "must be in [1, 64]");
+  CheckField(min_voxel_points >= 1, "mapping", "min_voxel_points", min_voxel_points,
+             "must be >= 1");
+  CheckField(outlier_neighbors >= 2, "mapping", "outlier_neighbors", outlier_neighbors,
+             "must be >= 2");
+  CheckField(outlier_std_ratio > 0, "mapping", "outlier_std_ratio", outlier_std_ratio,
+             "must be > 0");
+}
+
+void PointCloud::Append(const PointCloud& other) {
+  const bool keep_colors = (HasColors() || empty()) && other.HasColors();
+  const bool keep_normals = (HasNormals() || empty()) && other.HasNormals();
+  points.insert(points.end(), other.points.begin(), other.points.end());
+  if (keep_colors) {
+    colors.insert(colors.end(), other.colors.begin(), other.colors.end());
+  } else {
+    colors.clear();
+  }
+  if (keep_normals) {
+    normals.insert(normals.end(), other.normals.begin(), other.normals.end());
+  } else {
+    normals.clear();
+  }
+}
+
+namespace {
+
+void CheckKeyframe(const KeyframeDepth& kf) {
+  Require(kf.camera.IsValid(), "mapping: keyframe camera is not set");
+  Require(kf.depth.type() == CV_32FC1, "mapping: keyframe depth must be CV_32F metres");
+  Require(kf.depth.cols == kf.camera.width() && kf.depth.rows == kf.camera.height(),
+          "mapping: keyframe depth is " + std::to_string(kf.depth.cols) + "x" +
+              std::to_string(kf.depth.rows) + " but the camera is " + kf.camera.ToString());
+  if (!kf.trusted.empty()) {
+    Require(kf.trusted.type() == CV_8UC1 && kf.trusted.size() == kf.depth.size(),
+            "mapping: trusted mask must be CV_8U of the depth's size");
+  }
+  if (!kf.rgb.empty()) {
+    Require(kf.rgb.type() == CV_8UC3 && kf.rgb.size() == kf.depth.size(),
+            "mapping: keyframe rgb must be CV_8UC3 of the depth's size");
+  }
+}
+
+}  // namespace
+
+namespace internal {
+
+// Normalised ray (x/z, y/z) of every pixel; with distortion this is the
+// expensive part of back-projection, so DenseMap caches one table per camera.
+RayTable::RayTable(const PinholeCamera& camera) : camera_(camera) {
+  if (!camera.HasDistortion()) return;
+  table_.resize(static_cast<size_t>(camera.width()) * camera.height());
+  for (int v = 0; v < camera.height(); ++v) {
+    for (int u = 0; u < camera.width(); ++u) {
+      const Eigen::Vector3d ray = camera.Unproject(Eigen::Vector2d(u, v), 1.0);
+      table_[static_cast<size_t>(v) * camera.width() + u] =
+          Eigen::Vector2f(static_cast<float>(ray.x()), static_cast<float>(ray.y()));
+    }
+  }
+}
+
+Eigen::Vector2f RayTable::Ray(int u, int v) const {
+  if (!table_.empty()) return table_[static_cast<size_t>(v) * camera_.width() + u];
+  return Eigen::Vector2f(static_cast<float>((u - camera_.cx()) / camera_.fx()),
+                         static_cast<float>((v - camera_.cy()) / camera_.fy()));
+}
+
+PointCloud BackProject(const KeyframeDepth& kf, const MappingConfig& config,
+                       const RayTable& rays, const Eigen::Isometry3d& world_from_cam) {
+  CheckKeyframe(kf);
+  const Eigen::Matrix3f rotation = world_from_cam.rotation().cast<float>();
+  const Eigen::Vector3f translation = world_from_cam.translation().cast<float>();
+  const float min_depth = static_cast<float>(config.min_depth_m);
+  const float max_depth = static_cast<float>(config.max_depth_m);
+  const int stride = config.pixel_stride;
+  PointCloud cloud;
+  cloud.points.reserve(static_cast<size_t>(kf.depth.total() / (stride * stride)));
+  cloud.colors.reserve(cloud.points.capacity());
+  for (int v = 0; v < kf.depth.rows; v += stride) {
+    const float* depth = kf.depth.ptr<float>(v);
+    const uint8_t* trusted = kf.trusted.empty() ? nullptr : kf.trusted.ptr<uint8_t>(v);
+    const cv::Vec3b* rgb = kf.rgb.empty() ? nullptr : kf.rgb.ptr<cv::Vec3b>(v);
+    for (int u = 0; u < kf.depth.cols; u += stride) {
+      const float z = depth[u];
+      // NaN fails both comparisons and is dropped too.
+      if (!(z >= min_depth && z <= max_depth)) continue;
+      if (trusted && trusted[u] == 0) continue;
+      const Eigen::Vector2f ray = rays.Ray(u, v);
+      const Eigen::Vector3f point_in_cam(ray.x() * z, ray.y() * z, z);
+      cloud.points.push_back(rotation * point_in_cam + translation);
+      cloud.colors.push_back(rgb ? rgb[u] : cv::Vec3b(160, 160, 160));
+    }
+  }
+  return cloud;
+}
+
+// ---- VoxelGrid ----
+int64_t VoxelGrid::Key(const Eigen::Vector3f& p) const {
+  // 21 bits per axis: +-1M voxels (20 km at 2 cm) is plenty for a room-scale map.
+  constexpr int64_t kHalf = 1 << 20;
+  constexpr int64_t kMask = (1 << 21) - 1;
+  const auto index = [&](float x) {
+    int64_t i = static_cast<int64_t>(std::floor(x * inv_size_)) + kHalf;
+    return std::min<int64_t>(std::max<int64_t>(i, 0), kMask);
+  };
+  return (index(p.x()) << 42) | (index(p.y()) << 21) | index(p.z());
+}
+
+void VoxelGrid::Add(const Eigen::Vector3f& p, const cv::Vec3b& c, float weight) {
+  Voxel& voxel = voxels_[Key(p)];
+  voxel.sum += weight * p.cast<double>();
+  voxel.color_sum += weight * Eigen::Vector3d(c[0], c[1], c[2]);
+  voxel.weight += weight;
+}
+
+PointCloud VoxelGrid::Cloud(double min_weight) const {
+  PointCloud cloud;
+  cloud.points.reserve(voxels_.size());
+  cloud.colors.reserve(voxels_.size());
+  for (const auto& [key, voxel] : voxels_) {
+    if (voxel.weight < min_weight) continue;
+    cloud.points.push_back((voxel.sum / voxel.weight).cast<float>());
+    const Eigen::Vector3d c = voxel.color_sum / voxel.weight;
+    cloud.colors.emplace_back(static_cast<uint8_t>(std::lround(c.x())),
+                              static_cast<uint8_t>(std::lround(c.y())),
+                              static_cast<uint8_t>(std::lround(c.z())));
+  }
+  return cloud;
+}
+
+// Per-voxel weights of Cloud() in the same order (for keyframe clouds).
+std::vector<float> VoxelGrid::Weights() const {
+  std::vector<float> weights;
+  weights.reserve(voxels_.size());
+  for (const auto& [key, voxel] : voxels_) weights.push_back(static_cast<float>(voxel.weight));
+  return weights;
+}
+
+}  // namespace internal
+
+PointCloud BackProjectTrusted(const KeyframeDepth& keyframe, const MappingConfig& config) {
+  config.Check();
+  CheckKeyframe(keyframe);
+  return internal::BackProject(keyframe, config, internal::RayTable(keyframe.camera),
+                               keyframe.world_from_cam);
+}
+
+PointCloud VoxelDownsample(const PointCloud& cloud, double voxel_size_m) {
+  Require(voxel_size_m > 0, "VoxelDownsample: voxel_size_m must be > 0");
+  internal::VoxelGrid grid(voxel_size_m);
+  const cv::Vec3b grey(160, 160, 160);
+  for (size_t i = 0; i < cloud.size(); ++i) {
+    grid.Add(cloud.points[i], cloud.HasColors() ? cloud.colors[i] : grey, 1.f);
+  }
+  PointCloud out = grid.Cloud(0);
+  if (!cloud.HasColors()) out.colors.clear();
+  return out;
+}
+
+// ---- DenseMap ----
+struct DenseMap::Impl {
+  // A keyframe's contribution in its own camera frame, already voxelised there
+  // (bounded size per keyframe), so it can be re-posed without the depth image.
+  struct KeyframeCloud {
+    Eigen::Isometry3d world_from_cam;
+    std::vector<Eigen::Vector3f> points_in_cam;
+    std::vector<cv::Vec3b> colors;
+    std::vector<float> weights;
+  };
+
+  explicit Impl(const MappingConfig& c)
+      : config(c), grid(c.voxel_size_m > 0 ? c.voxel_size_m : 1.0) {}
+
+  const internal::RayTable& Rays(const PinholeCamera& camera) {
+    const std::string key = camera.ToString();
+    auto it = ray_tables.find(key);
+    if (it == ray_tables.end()) {
+      if (ray_tables.size() > 8) ray_tables.clear();  // bounded cache
+      it = ray_tables.emplace(key, std::make_unique<internal::RayTable>(camera)).first;
+    }
+    return *it->second;
+  }
+
+  void Fuse(const KeyframeCloud& kf) {
+    const Eigen::Matrix3f rotation = kf.world_from_cam.rotation().cast<float>();
+    const Eigen::Vector3f translation = kf.world_from_cam.translation().cast<float>();
+    for (size_t i = 0; i < kf.points_in_cam.size(); ++i) {
+      AddWorldPoint(rotation * kf.points_in_cam[i] + translation, kf.colors[i], kf.weights[i]);
+    }
+  }
+
+  void AddWorldPoint(const Eigen::Vector3f& p, const cv::Vec3b& c, float w) {
+    if (config.voxel_size_m > 0) {
+      grid.Add(p, c, w);
+    } else {
+      raw.points.push_back(p);
+      raw.colors.push_back(c);
+    }
+  }
+
+  void Refuse() {
+    grid.Clear();
+    raw = PointCloud();
+    for (const auto& [id, kf] : keyframes) Fuse(kf);
+  }
+
+  MappingConfig config;
+  internal::VoxelGrid grid;
+  PointCloud raw;  // voxel_size_m <= 0: every point
+  std::map<int64_t, KeyframeCloud> keyframes;
+  std::map<int64_t, bool> seen;
+  std::unordered_map<std::string, std::unique_ptr<internal::RayTable>> ray_tables;
+  size_t input_points = 0;
+};
+
+DenseMap::DenseMap(const MappingConfig& config) {
+  config.Check();
+  impl_ = std::make_unique<Impl>(config);
+}
+DenseMap::~DenseMap() = default;
+DenseMap::DenseMap(DenseMap&&) noexcept = default;
+DenseMap& DenseMap::operator=(DenseMap&&) noexcept = default;
+
+size_t DenseMap::AddKeyframe(int64_t keyframe_id, const KeyframeDepth& keyframe) {
+  CheckKeyframe(keyframe);
+  Impl& m = *impl_;
+  const MappingConfig& config = m.config;
+  if (!config.keep_keyframe_clouds) {
+    const PointCloud cloud =
+        internal::BackProject(keyframe, config, m.Rays(keyframe.camera), keyframe.world_from_cam);
+    for (size_t i = 0; i < cloud.size(); ++i) m.AddWorldPoint(cloud.points[i], cloud.colors[i], 1.f);
+    m.input_points += cloud.size();
+    m.seen[keyframe_id] = true;
+    return cloud.size();
+  }
+  const PointCloud in_cam = internal::BackProject(keyframe, config, m.Rays(keyframe.camera),
+                                                  Eigen::Isometry3d::Identity());
+  Impl::KeyframeCloud kf;
+  kf.world_from_cam = keyframe.world_from_cam;
+  if (config.voxel_size_m > 0) {
+    // Half the map voxel: keeps detail for re-posing while bounding the size.
+    internal::VoxelGrid local(config.voxel_size_m * 0.5);
+    for (size_t i = 0; i < in_cam.size(); ++i) local.Add(in_cam.points[i], in_cam.colors[i], 1.f);
+    PointCloud down = local.Cloud(0);
+    kf.points_in_cam = std::move(down.points);
+    kf.colors = std::move(down.colors);
+    kf.weights = local.Weights();
+  } else {
+    kf.points_in_cam = in_cam.points;
+    kf.colors = in_cam.colors;
+    kf.weights.assign(in_cam.size(), 1.f);
+  }
+  m.input_points += in_cam.size();
+  const bool replaced = m.keyframes.count(keyframe_id) > 0;
+  m.keyframes[keyframe_id] = std::move(kf);
+  m.seen[keyframe_id] = true;
+  if (replaced) {
+    m.Refuse();
+  } else {
+    m.Fuse(m.keyframes[keyframe_id]);
+  }
+  return in_cam.size();
+}
+
+void DenseMap::UpdatePoses(const std::map<int64_t, Eigen::Isometry3d>& world_from_cam) {
+  Impl& m = *impl_;
+  Require(m.config.keep_keyframe_clouds,
+          "DenseMap::UpdatePoses needs mapping.keep_keyframe_clouds = true");
+  bool changed = false;
+  for (const auto& [id, pose] : world_from_cam) {
+    auto it = m.keyframes.find(id);
+    if (it == m.keyframes.end()) continue;
+    it->second.world_from_cam = pose;
+    changed = true;
+  }
+  if (changed) m.Refuse();
+}
+
+PointCloud DenseMap::Cloud() const {
+  const Impl& m = *impl_;
+  PointCloud cloud = m.config.voxel_size_m > 0 ? m.grid.Cloud(m.config.min_voxel_points) : m.raw;
+  if (m.config.remove_outliers && cloud.size() > static_cast<size_t>(m.config.outlier_neighbors)) {
+    cloud = RemoveStatisticalOutliers(cloud, m.config.outlier_neighbors, m.config.outlier_std_ratio);
+  }
+  return cloud;
+}
+
+size_t DenseMap::NumVoxels() const {
+  return impl_->config.voxel_size_m > 0 ? impl_->grid.size() : impl_->raw.size();
+}
+size_t DenseMap::NumKeyframes() const { return impl_->seen.size(); }
+size_t DenseMap::NumInputPoints() const { return impl_->input_points; }
+const MappingConfig& DenseMap::config() const { return impl_->config; }
+
+}  // namespace s2d

@@ -1,1 +1,0 @@
-// Placeholder until mapping lands (issue 5).

@@ -1,0 +1,210 @@
+// Pictures of a map without a viewer: z-buffered square splats, one
+// orthographic top-down view and one perspective view, side by side.
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include <Eigen/Eigenvalues>
+#include <opencv2/imgproc.hpp>
+
+#include "s2d/core/error.h"
+#include "s2d/mapping/dense_map.h"
+
+namespace s2d {
+namespace {
+
+double Percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  const size_t i = std::min(v.size() - 1, static_cast<size_t>(q * v.size()));
+  std::nth_element(v.begin(), v.begin() + i, v.end());
+  return v[i];
+}
+
+// Projection of one view: world point -> (pixel x, pixel y, depth for the
+// z-buffer, smaller = nearer), false when not visible.
+struct View {
+  virtual ~View() = default;
+  virtual bool Project(const Eigen::Vector3d& p, double* x, double* y, double* depth,
+                       double* radius_px) const = 0;
+};
+
+struct OrthoView : View {
+  Eigen::Vector3d center, e1, e2, up;
+  double scale = 1;  // px per metre
+  double cx = 0, cy = 0, spacing_m = 0.02, min_radius = 1;
+  bool Project(const Eigen::Vector3d& p, double* x, double* y, double* depth,
+               double* radius_px) const override {
+    const Eigen::Vector3d d = p - center;
+    *x = cx + scale * d.dot(e1);
+    *y = cy - scale * d.dot(e2);
+    *depth = -d.dot(up);  // highest point wins
+    *radius_px = std::max(min_radius, 0.6 * spacing_m * scale);
+    return true;
+  }
+};
+
+struct PerspectiveView : View {
+  Eigen::Matrix3d cam_from_world;
+  Eigen::Vector3d eye;
+  double f = 500, cx = 0, cy = 0, spacing_m = 0.02, min_radius = 1;
+  bool Project(const Eigen::Vector3d& p, double* x, double* y, double* depth,
+               double* radius_px) const override {
+    const Eigen::Vector3d q = cam_from_world * (p - eye);
+    if (q.z() <= 0.05) return false;
+    *x = cx + f * q.x() / q.z();
+    *y = cy + f * q.y() / q.z();
+    *depth = q.z();
+    *radius_px = std::max(min_radius, 0.6 * spacing_m * f / q.z());
+    return true;
+  }
+};
+
+void Splat(const PointCloud& cloud, const std::vector<bool>& keep, const View& view,
+           cv::Mat& image) {
+  cv::Mat zbuf(image.size(), CV_64F, cv::Scalar(std::numeric_limits<double>::infinity()));
+  for (size_t i = 0; i < cloud.size(); ++i) {
+    if (!keep[i]) continue;
+    double x, y, z, r;
+    if (!view.Project(cloud.points[i].cast<double>(), &x, &y, &z, &r)) continue;
+    const int ri = std::min(8, static_cast<int>(std::lround(r)));
+    const int xi = static_cast<int>(std::lround(x)), yi = static_cast<int>(std::lround(y));
+    if (xi + ri < 0 || yi + ri < 0 || xi - ri >= image.cols || yi - ri >= image.rows) continue;
+    const cv::Vec3b c = cloud.HasColors() ? cloud.colors[i] : cv::Vec3b(200, 200, 200);
+    for (int v = std::max(0, yi - ri); v <= std::min(image.rows - 1, yi + ri); ++v) {
+      double* zrow = zbuf.ptr<double>(v);
+      cv::Vec3b* row = image.ptr<cv::Vec3b>(v);
+      for (int u = std::max(0, xi - ri); u <= std::min(image.cols - 1, xi + ri); ++u) {
+        if (z < zrow[u]) {
+          zrow[u] = z;
+          row[u] = c;
+        }
+      }
+    }
+  }
+}
+
+void DrawTrajectory(const std::vector<Eigen::Vector3d>& trajectory, const View& view,
+                    cv::Mat& image) {
+  std::vector<cv::Point> pts;
+  for (const Eigen::Vector3d& p : trajectory) {
+    double x, y, z, r;
+    if (view.Project(p, &x, &y, &z, &r)) pts.emplace_back(static_cast<int>(x), static_cast<int>(y));
+  }
+  if (pts.size() >= 2) cv::polylines(image, pts, false, cv::Scalar(255, 220, 0), 2, cv::LINE_AA);
+  if (!pts.empty()) cv::circle(image, pts.front(), 5, cv::Scalar(0, 255, 0), -1, cv::LINE_AA);
+}
+
+}  // namespace
+
+cv::Mat RenderMapViews(const PointCloud& cloud, const MapViewOptions& options) {
+  Require(options.width >= 64 && options.height >= 64, "RenderMapViews: views must be >= 64 px");
+  const cv::Scalar background(30, 30, 36);
+  cv::Mat top(options.height, options.width, CV_8UC3, background);
+  cv::Mat persp(options.height, options.width, CV_8UC3, background);
+  const auto label = [](cv::Mat& img, const std::string& text) {
+    cv::putText(img, text, cv::Point(10, 24), cv::FONT_HERSHEY_SIMPLEX, 0.6,
+                cv::Scalar(240, 240, 240), 1, cv::LINE_AA);
+  };
+  if (cloud.empty()) {
+    label(top, "empty map");
+    label(persp, "empty map");
+    cv::Mat out;
+    cv::hconcat(top, persp, out);
+    return out;
+  }
+
+  // Frame of the pictures: centroid, up, principal horizontal axis.
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();
+  for (const auto& p : cloud.points) center += p.cast<double>();
+  center /= cloud.size();
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  const size_t step = std::max<size_t>(1, cloud.size() / 200000);
+  size_t n = 0;
+  for (size_t i = 0; i < cloud.size(); i += step, ++n) {
+    const Eigen::Vector3d d = cloud.points[i].cast<double>() - center;
+    cov += d * d.transpose();
+  }
+  cov /= std::max<size_t>(1, n);
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+  Eigen::Vector3d up = options.up.norm() > 0 ? options.up.normalized() : eig.eigenvectors().col(0);
+  Eigen::Vector3d e1 = eig.eigenvectors().col(2);
+  e1 = (e1 - e1.dot(up) * up);
+  if (e1.norm() < 1e-6) e1 = up.unitOrthogonal();
+  e1.normalize();
+  const Eigen::Vector3d e2 = up.cross(e1);
+
+  // Robust extents in that frame, and a ceiling cut: a dense layer of points at
+  // the very top (a room's ceiling) would hide everything from above.
+  std::vector<double> a1, a2, h;
+  a1.reserve(cloud.size() / step + 1);
+  for (size_t i = 0; i < cloud.size(); i += step) {
+    const Eigen::Vector3d d = cloud.points[i].cast<double>() - center;
+    a1.push_back(d.dot(e1));
+    a2.push_back(d.dot(e2));
+    h.push_back(d.dot(up));
+  }
+  const double x_lo = Percentile(a1, 0.01), x_hi = Percentile(a1, 0.99);
+  const double y_lo = Percentile(a2, 0.01), y_hi = Percentile(a2, 0.99);
+  const double h_lo = Percentile(h, 0.01), h_hi = Percentile(h, 0.99);
+  const double h_range = std::max(1e-6, h_hi - h_lo);
+  size_t near_top = 0;
+  for (double v : h) near_top += v > h_hi - 0.08 * h_range;
+  const bool has_ceiling = near_top > 0.10 * h.size();
+  const double cut = has_ceiling ? h_hi - 0.12 * h_range : std::numeric_limits<double>::infinity();
+  std::vector<bool> keep(cloud.size());
+  for (size_t i = 0; i < cloud.size(); ++i) {
+    keep[i] = (cloud.points[i].cast<double>() - center).dot(up) <= cut;
+  }
+  // Point spacing from the surface area of the robust box (surfaces, not volume).
+  const double ex = std::max(0.05, x_hi - x_lo), ey = std::max(0.05, y_hi - y_lo),
+               ez = std::max(0.05, h_range);
+  const double area = 2 * (ex * ey + ey * ez + ez * ex);
+  const double spacing = std::sqrt(area / cloud.size());
+
+  OrthoView ortho;
+  ortho.center = center + e1 * 0.5 * (x_lo + x_hi) + e2 * 0.5 * (y_lo + y_hi);
+  ortho.e1 = e1;
+  ortho.e2 = e2;
+  ortho.up = up;
+  ortho.scale = 0.9 * std::min(options.width / ex, options.height / ey);
+  ortho.cx = options.width / 2.0;
+  ortho.cy = options.height / 2.0;
+  ortho.spacing_m = spacing;
+  ortho.min_radius = options.point_radius_px;
+  Splat(cloud, keep, ortho, top);
+  DrawTrajectory(options.trajectory, ortho, top);
+
+  PerspectiveView view;
+  const double elevation = 50.0 * M_PI / 180.0;
+  const double half_fov = 30.0 * M_PI / 180.0;
+  const double radius = 0.5 * std::sqrt(ex * ex + ey * ey + ez * ez);
+  const Eigen::Vector3d target = ortho.center + up * (0.5 * (h_lo + h_hi));
+  view.eye = target + (radius / std::tan(half_fov)) *
+                          (-e2 * std::cos(elevation) + up * std::sin(elevation));
+  const Eigen::Vector3d z = (target - view.eye).normalized();
+  const Eigen::Vector3d y = -(up - up.dot(z) * z).normalized();
+  const Eigen::Vector3d x = y.cross(z);
+  view.cam_from_world.row(0) = x.transpose();
+  view.cam_from_world.row(1) = y.transpose();
+  view.cam_from_world.row(2) = z.transpose();
+  view.f = 0.5 * std::min(options.width, options.height) / std::tan(half_fov);
+  view.cx = options.width / 2.0;
+  view.cy = options.height / 2.0;
+  view.spacing_m = spacing;
+  view.min_radius = options.point_radius_px;
+  Splat(cloud, keep, view, persp);
+  DrawTrajectory(options.trajectory, view, persp);
+
+  char text[160];
+  std::snprintf(text, sizeof(text), "top-down, %.1f x %.1f m%s", ex, ey,
+                has_ceiling ? " (ceiling cut)" : "");
+  label(top, text);
+  std::snprintf(text, sizeof(text), "perspective, %zu points", cloud.size());
+  label(persp, text);
+  cv::Mat out;
+  cv::hconcat(top, persp, out);
+  return out;
+}
+
+}  // namespace s2d

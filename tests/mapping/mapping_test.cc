@@ -1,0 +1,392 @@
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include <gtest/gtest.h>
+#include <pcl/io/ply_io.h>
+#include <pcl/point_types.h>
+
+#include "s2d/core/error.h"
+#include "s2d/core/file_util.h"
+#include "s2d/core/image_io.h"
+#include "s2d/mapping/dense_map.h"
+#include "test_scene.h"
+#include "testing/testing.h"
+
+namespace s2d {
+namespace {
+
+using testing::BoxRoom;
+using testing::PoseAt;
+
+PinholeCamera SmallCamera() { return PinholeCamera(130, 130, 79.5, 59.5, 160, 120); }
+
+// Mean and 95th percentile of the distances of the points to the true surface.
+std::pair<double, double> SurfaceErrorStats(const BoxRoom& room, const PointCloud& cloud) {
+  std::vector<double> d;
+  for (const auto& p : cloud.points) d.push_back(room.DistanceToSurface(p.cast<double>()));
+  double sum = 0;
+  for (double x : d) sum += x;
+  std::sort(d.begin(), d.end());
+  return {sum / d.size(), d[d.size() * 95 / 100]};
+}
+
+double MaxSurfaceDistance(const BoxRoom& room, const PointCloud& cloud) {
+  double worst = 0;
+  for (const auto& p : cloud.points) worst = std::max(worst, room.DistanceToSurface(p.cast<double>()));
+  return worst;
+}
+
+TEST(BackProject, PointsLieOnTheSurfaceWithItsColour) {
+  const BoxRoom room;
+  const KeyframeDepth kf = room.Render(SmallCamera(), PoseAt({0.1, -0.2, 0.3}, 0.4));
+  MappingConfig config;
+  config.pixel_stride = 1;
+  const PointCloud cloud = BackProjectTrusted(kf, config);
+  ASSERT_EQ(cloud.size(), 160u * 120u);  // closed room: every pixel has depth
+  ASSERT_EQ(cloud.colors.size(), cloud.size());
+  EXPECT_LT(MaxSurfaceDistance(room, cloud), 1e-4);
+  // Colours come from the pixel of the point: compare with the scene texture,
+  // away from checker edges.
+  int agree = 0;
+  for (size_t i = 0; i < cloud.size(); ++i) agree += cloud.colors[i] == BoxRoom::Color(cloud.points[i].cast<double>());
+  EXPECT_GT(agree, 0.97 * cloud.size());
+}
+
+TEST(BackProject, HonoursDistortion) {
+  const BoxRoom room;
+  // NYU's strong Kinect distortion (k1 0.21, k2 -0.59, k3 0.50) at 160x120.
+  const PinholeCamera camera = PinholeCamera::NyuColor().Resized(160, 120);
+  ASSERT_TRUE(camera.HasDistortion());
+  const Eigen::Isometry3d world_from_cam = PoseAt({0.0, 0.1, 0.0}, -0.3);
+  const KeyframeDepth kf = room.Render(camera, world_from_cam);
+  MappingConfig config;
+  config.pixel_stride = 1;
+  const PointCloud cloud = BackProjectTrusted(kf, config);
+  ASSERT_EQ(cloud.size(), 160u * 120u);
+  EXPECT_LT(MaxSurfaceDistance(room, cloud), 1e-4);
+  // Row-major order: point i came from pixel (i % w, i / w); it must project back there.
+  const Eigen::Isometry3d cam_from_world = world_from_cam.inverse();
+  double worst_px = 0;
+  for (size_t i = 0; i < cloud.size(); i += 7) {
+    const Eigen::Vector2d pixel = camera.Project(cam_from_world * cloud.points[i].cast<double>());
+    worst_px = std::max(worst_px, (pixel - Eigen::Vector2d(i % 160, i / 160)).norm());
+  }
+  EXPECT_LT(worst_px, 0.01);
+}
+
+TEST(BackProject, UntrustedAndOutOfRangePixelsNeverReachTheMap) {
+  const BoxRoom room;
+  KeyframeDepth kf = room.Render(SmallCamera(), PoseAt({0, 0, 0}, 0.2));
+  // Corrupt the right half (untrusted) so any leak lands far from the surface.
+  kf.trusted = cv::Mat(kf.depth.size(), CV_8U, cv::Scalar(0));
+  kf.trusted(cv::Rect(0, 0, 80, 120)).setTo(255);
+  kf.depth(cv::Rect(80, 0, 80, 120)) *= 0.5;
+  // And a trusted block beyond max_depth_m.
+  kf.depth(cv::Rect(0, 0, 10, 10)).setTo(50.0);
+  MappingConfig config;
+  config.pixel_stride = 1;
+  const PointCloud cloud = BackProjectTrusted(kf, config);
+  EXPECT_EQ(cloud.size(), 80u * 120u - 100u);
+  EXPECT_LT(MaxSurfaceDistance(room, cloud), 1e-4);
+
+  DenseMap map(config);
+  map.AddKeyframe(0, kf);
+  const PointCloud fused = map.Cloud();
+  ASSERT_GT(fused.size(), 1000u);
+  EXPECT_LT(MaxSurfaceDistance(room, fused), 0.01);
+  const Eigen::Isometry3d cam_from_world = kf.world_from_cam.inverse();
+  for (const auto& p : fused.points) {
+    EXPECT_LT(SmallCamera().Project(cam_from_world * p.cast<double>()).x(), 80.5);
+  }
+}
+
+TEST(BackProject, RejectsMismatchedInputs) {
+  const BoxRoom room;
+  KeyframeDepth kf = room.Render(SmallCamera(), PoseAt({0, 0, 0}, 0));
+  KeyframeDepth bad = kf;
+  bad.trusted = cv::Mat(10, 10, CV_8U, cv::Scalar(255));
+  EXPECT_THROW(BackProjectTrusted(bad, {}), Error);
+  bad = kf;
+  bad.depth.convertTo(bad.depth, CV_64F);
+  EXPECT_THROW(BackProjectTrusted(bad, {}), Error);
+  bad = kf;
+  bad.camera = SmallCamera().Resized(80, 60);
+  EXPECT_THROW(BackProjectTrusted(bad, {}), Error);
+}
+
+std::vector<KeyframeDepth> TrajectoryKeyframes(const BoxRoom& room, int n) {
+  std::vector<KeyframeDepth> kfs;
+  for (int i = 0; i < n; ++i) {
+    const double s = static_cast<double>(i) / std::max(1, n - 1);
+    kfs.push_back(room.Render(SmallCamera(), PoseAt({-0.6 + 1.2 * s, 0.1 * s, 0.2 * s}, -0.8 + 1.6 * s)));
+  }
+  return kfs;
+}
+
+TEST(DenseMap, FusesKeyframesAccuratelyWithBoundedMemory) {
+  const BoxRoom room;
+  const auto kfs = TrajectoryKeyframes(room, 6);
+  MappingConfig config;
+  config.voxel_size_m = 0.03;
+  config.pixel_stride = 1;
+  DenseMap map(config);
+  for (size_t i = 0; i < kfs.size(); ++i) map.AddKeyframe(static_cast<int64_t>(i), kfs[i]);
+  EXPECT_EQ(map.NumKeyframes(), 6u);
+  const PointCloud cloud = map.Cloud();
+  EXPECT_EQ(cloud.size(), map.NumVoxels());
+  EXPECT_LT(cloud.size(), map.NumInputPoints() / 3);  // fusion merged overlapping views
+  // Averaging inside a voxel is exact on planes; only voxels across an edge
+  // (wall/floor, the sphere's rim) move off the surface, by a fraction of a voxel.
+  const auto [mean_m, p95_m] = SurfaceErrorStats(room, cloud);
+  EXPECT_LT(mean_m, 0.002);
+  EXPECT_LT(p95_m, 0.01);
+  EXPECT_LT(MaxSurfaceDistance(room, cloud), 0.03);
+  // Seeing the same place again adds no voxels.
+  const size_t voxels = map.NumVoxels();
+  for (size_t i = 0; i < kfs.size(); ++i) map.AddKeyframe(100 + static_cast<int64_t>(i), kfs[i]);
+  EXPECT_LE(map.NumVoxels(), voxels + voxels / 100);
+}
+
+TEST(DenseMap, UpdatePosesReStitchesWithRefinedPoses) {
+  const BoxRoom room;
+  const auto kfs = TrajectoryKeyframes(room, 4);
+  DenseMap map;
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0, 0.05);
+  std::map<int64_t, Eigen::Isometry3d> truth;
+  for (size_t i = 0; i < kfs.size(); ++i) {
+    KeyframeDepth drifted = kfs[i];
+    drifted.world_from_cam.translation() += Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+    drifted.world_from_cam.rotate(Eigen::AngleAxisd(0.05, Eigen::Vector3d::UnitX()));
+    map.AddKeyframe(static_cast<int64_t>(i), drifted);
+    truth[static_cast<int64_t>(i)] = kfs[i].world_from_cam;
+  }
+  EXPECT_GT(MaxSurfaceDistance(room, map.Cloud()), 0.05);
+  map.UpdatePoses(truth);
+  EXPECT_LT(MaxSurfaceDistance(room, map.Cloud()), 0.01);
+
+  MappingConfig no_keep;
+  no_keep.keep_keyframe_clouds = false;
+  DenseMap streaming(no_keep);
+  streaming.AddKeyframe(0, kfs[0]);
+  EXPECT_THROW(streaming.UpdatePoses(truth), Error);
+  EXPECT_LT(MaxSurfaceDistance(room, streaming.Cloud()), 0.01);
+}
+
+TEST(DenseMap, OutlierRemovalDropsIsolatedPoints) {
+  const BoxRoom room;
+  MappingConfig config;
+  config.remove_outliers = true;
+  DenseMap map(config);
+  KeyframeDepth kf = room.Render(SmallCamera(), PoseAt({0, 0, 0}, 0));
+  // Isolated wrong depths (a bad densifier's speckle), 1 pixel in 400.
+  std::mt19937 rng(5);
+  for (int i = 0; i < 48; ++i) kf.depth.at<float>(rng() % 60 * 2, rng() % 80 * 2) *= 0.6f;
+  map.AddKeyframe(0, kf);
+  const PointCloud cloud = map.Cloud();
+  EXPECT_LT(MaxSurfaceDistance(room, cloud), 0.02);
+  config.remove_outliers = false;
+  DenseMap raw(config);
+  raw.AddKeyframe(0, kf);
+  EXPECT_GT(MaxSurfaceDistance(room, raw.Cloud()), 0.2);
+  EXPECT_GT(cloud.size(), raw.Cloud().size() * 9 / 10);
+}
+
+TEST(MappingConfig, CheckNamesTheBadField) {
+  MappingConfig config;
+  config.pixel_stride = 0;
+  try {
+    config.Check();
+    FAIL() << "no throw";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("mapping.pixel_stride = 0"), std::string::npos);
+  }
+  config = MappingConfig();
+  config.max_depth_m = 0.05;
+  EXPECT_THROW(config.Check(), Error);
+  EXPECT_THROW(DenseMap{config}, Error);
+}
+
+PointCloud RandomCloud(size_t n, bool normals) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> u(-5, 5);
+  PointCloud c;
+  for (size_t i = 0; i < n; ++i) {
+    c.points.emplace_back(u(rng), u(rng), u(rng));
+    c.colors.emplace_back(rng() % 256, rng() % 256, rng() % 256);
+    if (normals) c.normals.push_back(Eigen::Vector3f(u(rng), u(rng), u(rng)).normalized());
+  }
+  return c;
+}
+
+void ExpectSameCloud(const PointCloud& a, const PointCloud& b, float tol) {
+  ASSERT_EQ(a.size(), b.size());
+  ASSERT_EQ(a.colors.size(), b.colors.size());
+  ASSERT_EQ(a.normals.size(), b.normals.size());
+  for (size_t i = 0; i < a.size(); ++i) {
+    ASSERT_LE((a.points[i] - b.points[i]).cwiseAbs().maxCoeff(), tol) << i;
+    ASSERT_EQ(a.colors[i], b.colors[i]) << i;
+    if (a.HasNormals()) ASSERT_LE((a.normals[i] - b.normals[i]).cwiseAbs().maxCoeff(), 1e-6f);
+  }
+}
+
+TEST(Ply, RoundTripBinaryAndAscii) {
+  const std::string dir = testing::MakeTempDir();
+  for (bool normals : {false, true}) {
+    const PointCloud cloud = RandomCloud(70000, normals);  // > one write chunk
+    PlyWriteOptions options;
+    WritePly(dir + "/b.ply", cloud, options);
+    ExpectSameCloud(cloud, ReadPly(dir + "/b.ply"), 0.f);  // binary: bit exact
+    EXPECT_EQ(std::filesystem::file_size(dir + "/b.ply"),
+              ReadTextFile(dir + "/b.ply").find("end_header\n") + 11 + cloud.size() * (normals ? 27 : 15));
+    options.binary = false;
+    WritePly(dir + "/a.ply", cloud, options);
+    EXPECT_EQ(ReadTextFile(dir + "/a.ply").find("format ascii 1.0"), 4u);
+    ExpectSameCloud(cloud, ReadPly(dir + "/a.ply"), 1e-6f);
+  }
+  WritePly(dir + "/empty.ply", PointCloud());
+  EXPECT_TRUE(ReadPly(dir + "/empty.ply").empty());
+}
+
+TEST(Ply, PclReadsOurFiles) {
+  const std::string dir = testing::MakeTempDir();
+  const PointCloud cloud = RandomCloud(1000, false);
+  for (bool binary : {true, false}) {
+    PlyWriteOptions options;
+    options.binary = binary;
+    WritePly(dir + "/m.ply", cloud, options);
+    pcl::PointCloud<pcl::PointXYZRGB> pcl_cloud;
+    ASSERT_EQ(pcl::io::loadPLYFile(dir + "/m.ply", pcl_cloud), 0);
+    ASSERT_EQ(pcl_cloud.size(), cloud.size());
+    for (size_t i = 0; i < cloud.size(); ++i) {
+      EXPECT_NEAR(pcl_cloud[i].x, cloud.points[i].x(), 1e-5);
+      EXPECT_NEAR(pcl_cloud[i].z, cloud.points[i].z(), 1e-5);
+      EXPECT_EQ(pcl_cloud[i].r, cloud.colors[i][0]);
+      EXPECT_EQ(pcl_cloud[i].g, cloud.colors[i][1]);
+      EXPECT_EQ(pcl_cloud[i].b, cloud.colors[i][2]);
+    }
+  }
+  // And we read PCL's own binary PLY.
+  pcl::PointCloud<pcl::PointXYZRGB> pcl_cloud;
+  for (size_t i = 0; i < 10; ++i) {
+    pcl::PointXYZRGB p;
+    p.x = i;
+    p.y = 2.0f * i;
+    p.z = -1.0f;
+    p.r = 10 * i;
+    p.g = 1;
+    p.b = 2;
+    pcl_cloud.push_back(p);
+  }
+  ASSERT_EQ(pcl::io::savePLYFileBinary(dir + "/pcl.ply", pcl_cloud), 0);
+  const PointCloud ours = ReadPly(dir + "/pcl.ply");
+  ASSERT_EQ(ours.size(), 10u);
+  ASSERT_TRUE(ours.HasColors());
+  EXPECT_FLOAT_EQ(ours.points[7].y(), 14.f);
+  EXPECT_EQ(ours.colors[7][0], 70);
+}
+
+TEST(Ply, InterruptedWriteLeavesNoHalfWrittenFile) {
+  const std::string dir = testing::MakeTempDir();
+  const PointCloud small = RandomCloud(10, false);
+  WritePly(dir + "/map.ply", small);
+  const std::string before = ReadTextFile(dir + "/map.ply");
+  PlyWriteOptions options;
+  int calls = 0;
+  options.on_progress = [&](size_t written) {
+    ++calls;
+    if (written >= 65536) throw std::runtime_error("interrupted");
+  };
+  EXPECT_THROW(WritePly(dir + "/map.ply", RandomCloud(200000, false), options), std::runtime_error);
+  EXPECT_THROW(WritePly(dir + "/new.ply", RandomCloud(200000, false), options), std::runtime_error);
+  EXPECT_EQ(calls, 2);
+  EXPECT_EQ(ReadTextFile(dir + "/map.ply"), before);  // the old map is intact
+  EXPECT_FALSE(FileExists(dir + "/new.ply"));
+  EXPECT_EQ(ListDirectory(dir), std::vector<std::string>{"map.ply"});  // no temporary left
+}
+
+TEST(Ply, BadFilesGiveClearErrors) {
+  const std::string dir = testing::MakeTempDir();
+  WritePly(dir + "/m.ply", RandomCloud(100, false));
+  std::string bytes = ReadTextFile(dir + "/m.ply");
+  AtomicWriteText(dir + "/trunc.ply", bytes.substr(0, bytes.size() - 20));
+  AtomicWriteText(dir + "/nohdr.ply", "ply\nformat ascii 1.0\nelement vertex 3\n");
+  AtomicWriteText(dir + "/notply.ply", "hello\n");
+  const auto message = [](const std::string& path) {
+    try {
+      ReadPly(path);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(message(dir + "/trunc.ply").find("trunc.ply: truncated"), std::string::npos);
+  EXPECT_NE(message(dir + "/nohdr.ply").find("end_header"), std::string::npos);
+  EXPECT_NE(message(dir + "/notply.ply").find("not a PLY"), std::string::npos);
+  EXPECT_NE(message(dir + "/missing.ply").find("missing.ply"), std::string::npos);
+}
+
+PointCloud PlaneGrid(double z, double step, double half) {
+  PointCloud c;
+  for (double x = -half; x <= half + 1e-9; x += step)
+    for (double y = -half; y <= half + 1e-9; y += step) c.points.emplace_back(x, y, z);
+  return c;
+}
+
+TEST(EvaluateMap, DistancesAndCompletenessOfKnownClouds) {
+  const PointCloud gt = PlaneGrid(0, 0.005, 1.0);
+  const PointCloud shifted = PlaneGrid(0.03, 0.02, 1.0);
+  MapAccuracy acc = EvaluateMap(shifted, gt, 0.05);
+  EXPECT_NEAR(acc.median_m, 0.03, 1e-4);
+  EXPECT_NEAR(acc.mean_m, 0.03, 1e-4);
+  EXPECT_NEAR(acc.completeness, 1.0, 1e-9);
+  EXPECT_EQ(acc.map_points, shifted.size());
+  // Threshold below the offset: nothing of the GT is covered.
+  EXPECT_NEAR(EvaluateMap(shifted, gt, 0.02).completeness, 0.0, 1e-9);
+  // Half of the GT mapped (x < 0), exactly on the surface.
+  PointCloud half;
+  for (const auto& p : PlaneGrid(0, 0.01, 1.0).points)
+    if (p.x() < -1e-6) half.points.push_back(p);
+  acc = EvaluateMap(half, gt, 0.05);
+  EXPECT_LT(acc.median_m, 1e-6);
+  EXPECT_NEAR(acc.completeness, 0.5 + 0.05 / 2.0, 0.01);  // + the 5 cm band
+  EXPECT_EQ(EvaluateMap(PointCloud(), gt).completeness, 0.0);
+}
+
+TEST(VoxelDownsample, OnePointPerOccupiedVoxel) {
+  const PointCloud grid = PlaneGrid(0.001, 0.01, 0.495);  // 100 x 100 points in 1 m^2
+  const PointCloud down = VoxelDownsample(grid, 0.1);
+  EXPECT_EQ(down.size(), 100u);
+  for (const auto& p : down.points) EXPECT_NEAR(p.z(), 0.001, 1e-6);
+}
+
+TEST(RenderMapViews, ShowsTheMapFromAboveAndInPerspective) {
+  const BoxRoom room;
+  DenseMap map;
+  std::vector<Eigen::Vector3d> centres;
+  for (const auto& kf : TrajectoryKeyframes(room, 5)) {
+    map.AddKeyframe(static_cast<int64_t>(centres.size()), kf);
+    centres.push_back(kf.world_from_cam.translation());
+  }
+  MapViewOptions options;
+  options.up = -Eigen::Vector3d::UnitY();  // camera y points down
+  options.trajectory = centres;
+  const cv::Mat views = RenderMapViews(map.Cloud(), options);
+  ASSERT_EQ(views.type(), CV_8UC3);
+  ASSERT_EQ(views.cols, 2 * options.width);
+  for (int half = 0; half < 2; ++half) {
+    const cv::Mat view = views(cv::Rect(half * options.width, 0, options.width, options.height));
+    cv::Mat diff;
+    cv::absdiff(view, cv::Scalar(30, 30, 36), diff);
+    cv::Mat grey;
+    cv::transform(diff, grey, cv::Matx13f(1, 1, 1));
+    EXPECT_GT(cv::countNonZero(grey > 0), 0.15 * view.total()) << "view " << half;
+  }
+  WriteImage(testing::MakeTempDir() + "/views.png", views);
+  EXPECT_EQ(RenderMapViews(PointCloud()).cols, 1600);
+}
+
+}  // namespace
+}  // namespace s2d
