@@ -12,12 +12,15 @@ namespace s2d {
 class RgbdSequence {
  public:
   virtual ~RgbdSequence() = default;
-  virtual std::string Format() const = 0;  // "tum", "frame", "nyu_raw", "nyu_h5", "kitti", "images"
+  // "tum", "frame", "nyu_raw", "nyu_h5", "kitti", "color_depth", "images" (docs/datasets.md)
+  virtual std::string Format() const = 0;
   virtual std::string Name() const = 0;    // folder name
   virtual size_t size() const = 0;
   // Loads frame i. Throws s2d::Error naming the file on unreadable / bad data.
   virtual RgbdFrame Frame(size_t i) const = 0;
-  virtual PinholeCamera Camera() const = 0;
+  virtual PinholeCamera Camera() const = 0;  // of frame 0; KITTI frames carry their own
+  // Where Camera() came from, e.g. "intrinsics.txt", "TUM fr1 (folder name)", "guess".
+  virtual std::string CameraSource() const { return ""; }
   virtual bool HasGroundTruthPoses() const = 0;
   virtual bool HasDepth() const = 0;
 };
@@ -25,7 +28,8 @@ class RgbdSequence {
 struct SequenceOptions {
   // Format name to force instead of detecting it from the folder ("" = detect).
   std::string format;
-  // Intrinsics to use when the folder has none (frame layout without intrinsics file).
+  // Intrinsics that override the dataset's (used when fx != 0); width/height 0 =
+  // take them from the images.
   PinholeCamera camera;
 };
 

@@ -1,0 +1,538 @@
+// Dataset readers on the real sample data in ../shared/data, plus small
+// folders built in a temp dir for layouts (and broken inputs) the data lacks.
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include "s2d/core/dataset.h"
+#include "s2d/core/error.h"
+#include "s2d/core/file_util.h"
+#include "s2d/core/frame_readers.h"
+#include "s2d/core/image_io.h"
+#include "testing/testing.h"
+
+namespace fs = std::filesystem;
+
+namespace s2d {
+namespace {
+
+using testing::MakeTempDir;
+using testing::SharedData;
+
+// Runs `f`, expects s2d::Error whose message contains every one of `parts`.
+template <class F>
+void ExpectErrorContaining(F f, const std::vector<std::string>& parts) {
+  try {
+    f();
+    ADD_FAILURE() << "no s2d::Error thrown (expected one mentioning " << parts.front() << ")";
+  } catch (const Error& e) {
+    for (const std::string& p : parts) {
+      EXPECT_NE(std::string(e.what()).find(p), std::string::npos)
+          << "message '" << e.what() << "' lacks '" << p << "'";
+    }
+  }
+}
+
+struct DepthStats {
+  size_t valid = 0;
+  double min = 1e9, max = 0;
+};
+
+DepthStats Stats(const cv::Mat& depth) {
+  DepthStats s;
+  for (int r = 0; r < depth.rows; ++r) {
+    for (int c = 0; c < depth.cols; ++c) {
+      const float d = depth.at<float>(r, c);
+      if (!(d > 0)) continue;
+      ++s.valid;
+      s.min = std::min<double>(s.min, d);
+      s.max = std::max<double>(s.max, d);
+    }
+  }
+  return s;
+}
+
+void WriteText(const std::string& path, const std::string& text) {
+  std::ofstream out(path);
+  out << text;
+}
+
+// ---------------------------------------------------------------- NYU raw
+
+TEST(NyuRaw, DisparityIsLittleEndianAnd2047BecomesNoDepth) {
+  const std::string pgm = SharedData("single_frames/NYU_depth.pgm");
+  const cv::Mat disparity = ReadNyuRawDisparity(pgm);
+  ASSERT_EQ(disparity.size(), cv::Size(640, 480));
+  EXPECT_EQ(disparity.at<uint16_t>(0, 0), 2047);  // README: the first sample is 2047
+  const cv::Mat depth = NyuDisparityToDepth(disparity);
+  size_t none = 0, measured = 0;
+  for (int r = 0; r < 480; ++r) {
+    for (int c = 0; c < 640; ++c) {
+      const uint16_t d = disparity.at<uint16_t>(r, c);
+      const float z = depth.at<float>(r, c);
+      if (d == 2047) {
+        EXPECT_EQ(z, 0.f);
+        ++none;
+      } else {
+        ASSERT_GE(z, 0.5f) << "at " << r << "," << c << " d=" << d;
+        ASSERT_LE(z, 10.f);
+        EXPECT_NEAR(z, std::min(10.0, 351.3 / (1092.5 - d)), 1e-5);
+        ++measured;
+      }
+    }
+  }
+  EXPECT_GT(none, 1000u);
+  EXPECT_GT(measured, 200000u);
+  // Big-endian reading (the PGM standard) would give nonsense like 0xFF07.
+  const cv::Mat standard = ReadNetpbm(pgm, /*little_endian=*/false);
+  EXPECT_EQ(standard.at<uint16_t>(0, 0), 0xFF07);
+}
+
+TEST(NyuRaw, CalibrationIsAProperRigidMotion) {
+  const Eigen::Isometry3d t = NyuRgbFromDepth();
+  EXPECT_NEAR(t.linear().determinant(), 1.0, 1e-6);
+  EXPECT_LT((t.linear() - Eigen::Matrix3d::Identity()).norm(), 0.02);
+  // The colour camera sits 2.5 cm along +x of the depth camera.
+  EXPECT_NEAR(t.translation().x(), -0.025, 1e-3);
+  EXPECT_LT(t.translation().tail<2>().norm(), 2e-3);
+}
+
+TEST(NyuRaw, FrameProjectsDepthIntoColourCamera) {
+  const RgbdFrame f = ReadNyuRawFrame(SharedData("single_frames/NYU_color.ppm"),
+                                      SharedData("single_frames/NYU_depth.pgm"));
+  ASSERT_EQ(f.rgb.type(), CV_8UC3);
+  ASSERT_EQ(f.depth.type(), CV_32F);
+  EXPECT_EQ(f.rgb.size(), cv::Size(640, 480));
+  EXPECT_TRUE(f.camera.HasDistortion());
+  EXPECT_NEAR(f.camera.fx(), 518.858, 1e-3);
+  const DepthStats s = Stats(f.depth);
+  // Projection leaves some holes (occlusion, the two cameras' different fields of view).
+  EXPECT_GT(s.valid, 0.6 * 640 * 480);
+  EXPECT_GE(s.min, 0.5);
+  EXPECT_LE(s.max, 10.0);
+  // Depth changes by at most the baseline-induced amount between cameras: the
+  // median depth of the projected map matches that of the raw map within 5 cm.
+  auto median = [](const cv::Mat& d) {
+    std::vector<float> v;
+    for (int r = 0; r < d.rows; ++r)
+      for (int c = 0; c < d.cols; ++c)
+        if (d.at<float>(r, c) > 0) v.push_back(d.at<float>(r, c));
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return v[v.size() / 2];
+  };
+  const cv::Mat raw =
+      NyuDisparityToDepth(ReadNyuRawDisparity(SharedData("single_frames/NYU_depth.pgm")));
+  EXPECT_NEAR(median(f.depth), median(raw), 0.05);
+}
+
+// A raw scene folder built from the single frame under raw names.
+std::string MakeNyuRawScene(const std::string& index_extra = "") {
+  const std::string dir = JoinPath(MakeTempDir(), "bedroom_0001");
+  MakeDirectories(dir);
+  const std::string r = "r-1294886362.677570-3144091341.ppm";
+  const std::string d = "d-1294886362.665769-3143255701.pgm";
+  fs::copy_file(SharedData("single_frames/NYU_color.ppm"), JoinPath(dir, r));
+  fs::copy_file(SharedData("single_frames/NYU_depth.pgm"), JoinPath(dir, d));
+  WriteText(JoinPath(dir, "INDEX.txt"),
+            "a-1294886362.670000-3143500000.dump\n" + d + "\n" + r + "\n" + index_extra);
+  return dir;
+}
+
+TEST(NyuRaw, SceneFolderSyncsByTimestamp) {
+  const std::string dir = MakeNyuRawScene();
+  EXPECT_EQ(DetectSequenceFormat(dir), "nyu_raw");
+  const auto seq = OpenSequence(dir);
+  ASSERT_EQ(seq->size(), 1u);
+  EXPECT_FALSE(seq->HasGroundTruthPoses());
+  const RgbdFrame f = seq->Frame(0);
+  EXPECT_NEAR(f.timestamp, 1294886362.677570, 1e-6);
+  const RgbdFrame direct = ReadNyuRawFrame(SharedData("single_frames/NYU_color.ppm"),
+                                           SharedData("single_frames/NYU_depth.pgm"));
+  EXPECT_EQ(cv::norm(f.depth, direct.depth, cv::NORM_INF), 0.0);
+  fs::remove_all(fs::path(dir).parent_path());
+}
+
+TEST(NyuRaw, BadIndexLineNamesFileAndLine) {
+  const std::string dir = MakeNyuRawScene("r-notatime-12.ppm\n");
+  ExpectErrorContaining([&] { OpenSequence(dir); }, {JoinPath(dir, "INDEX.txt") + ":4"});
+  fs::remove_all(fs::path(dir).parent_path());
+}
+
+TEST(NyuRaw, TruncatedPgmNamesFile) {
+  const std::string dir = MakeTempDir();
+  const std::string bad = JoinPath(dir, "d-1.0-1.pgm");
+  const std::string data = ReadTextFile(SharedData("single_frames/NYU_depth.pgm"));
+  WriteText(bad, data.substr(0, data.size() / 2));
+  ExpectErrorContaining([&] { ReadNyuRawDisparity(bad); }, {bad, "truncated"});
+  fs::remove_all(dir);
+}
+
+// ------------------------------------------------------------ frame layout
+
+TEST(FrameLayout, BoxSequenceOpens) {
+  const std::string dir = SharedData("box_sequence");
+  EXPECT_EQ(DetectSequenceFormat(dir), "frame");
+  const auto seq = OpenSequence(dir);
+  EXPECT_EQ(seq->Format(), "frame");
+  EXPECT_EQ(seq->size(), 50u);
+  EXPECT_TRUE(seq->HasGroundTruthPoses());
+  EXPECT_TRUE(seq->HasDepth());
+  EXPECT_NEAR(seq->Camera().fx(), 615.195, 1e-3);
+  EXPECT_NEAR(seq->Camera().cy(), 247.519, 1e-3);
+  EXPECT_EQ(seq->CameraSource(), "intrinsics.K.txt");
+  const RgbdFrame f0 = seq->Frame(0);
+  EXPECT_EQ(f0.name, "frame-000015");
+  ASSERT_TRUE(f0.world_from_cam.has_value());
+  EXPECT_LT((f0.world_from_cam->matrix() - Eigen::Matrix4d::Identity()).norm(), 1e-12);
+  const DepthStats s = Stats(f0.depth);
+  EXPECT_GT(s.valid, 0.2 * 640 * 480);
+  EXPECT_LT(s.valid, 0.5 * 640 * 480);  // ~66 % empty (projected grid)
+  EXPECT_GT(s.min, 0.1);
+  EXPECT_LT(s.max, 3.0);
+  EXPECT_EQ(seq->Frame(49).name, "frame-000113");
+}
+
+// Fraction of pixels of frame i (with depth) whose back-projection, moved by
+// the poses and projected into frame j, meets frame j's depth within tol.
+double Agreement(const RgbdFrame& fi, const RgbdFrame& fj, const Eigen::Isometry3d& j_from_i,
+                 double tol) {
+  size_t overlap = 0, agree = 0;
+  for (int r = 0; r < fi.depth.rows; r += 2) {
+    for (int c = 0; c < fi.depth.cols; c += 2) {
+      const float z = fi.depth.at<float>(r, c);
+      if (!(z > 0)) continue;
+      const Eigen::Vector3d p = j_from_i * fi.camera.Unproject(Eigen::Vector2d(c, r), z);
+      Eigen::Vector2d px;
+      if (!fj.camera.Project(p, &px)) continue;
+      const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
+      if (u < 0 || v < 0 || u >= fj.depth.cols || v >= fj.depth.rows) continue;
+      const float zj = fj.depth.at<float>(v, u);
+      if (!(zj > 0)) continue;
+      ++overlap;
+      agree += std::abs(zj - p.z()) < tol;
+    }
+  }
+  return overlap > 1000 ? static_cast<double>(agree) / overlap : 0.0;
+}
+
+TEST(FrameLayout, BoxSequenceFramesConsistentUnderPoses) {
+  const auto seq = OpenSequence(SharedData("box_sequence"));
+  for (size_t i : {0, 20, 40}) {
+    const size_t j = i + 5;
+    const RgbdFrame fi = seq->Frame(i), fj = seq->Frame(j);
+    const Eigen::Isometry3d j_from_i = fj.world_from_cam->inverse() * *fi.world_from_cam;
+    const double with_poses = Agreement(fi, fj, j_from_i, 0.02);
+    const double without = Agreement(fi, fj, Eigen::Isometry3d::Identity(), 0.02);
+    std::printf("box_sequence %zu -> %zu: %.3f agree within 2 cm (%.3f ignoring poses)\n", i, j,
+                with_poses, without);
+    EXPECT_GT(with_poses, 0.8) << "frames " << i << ", " << j;
+    // The poses carry information: ignoring them agrees clearly less.
+    EXPECT_LT(without, with_poses - 0.1) << "frames " << i << ", " << j;
+  }
+}
+
+TEST(FrameLayout, MissingPoseAndTruncatedImageAreErrors) {
+  const std::string dir = MakeTempDir();
+  const std::string src = SharedData("box_sequence");
+  for (const char* n : {"frame-000015", "frame-000017"}) {
+    for (const char* ext : {".color.png", ".depth.png", ".pose.txt"}) {
+      fs::copy_file(JoinPath(src, std::string(n) + ext), JoinPath(dir, std::string(n) + ext));
+    }
+  }
+  // No intrinsics: asks for them.
+  ExpectErrorContaining([&] { OpenSequence(dir); }, {dir, "intrinsics"});
+  fs::copy_file(JoinPath(src, "intrinsics.K.txt"), JoinPath(dir, "intrinsics.K.txt"));
+  EXPECT_EQ(OpenSequence(dir)->size(), 2u);
+  // A pose file that does not parse.
+  WriteText(JoinPath(dir, "frame-000017.pose.txt"), "1 0 0\n0 1 zero\n");
+  ExpectErrorContaining([&] { OpenSequence(dir); }, {JoinPath(dir, "frame-000017.pose.txt")});
+  // One pose missing.
+  fs::remove(JoinPath(dir, "frame-000017.pose.txt"));
+  ExpectErrorContaining([&] { OpenSequence(dir); },
+                        {JoinPath(dir, "frame-000017.pose.txt"), "missing"});
+  fs::copy_file(JoinPath(src, "frame-000017.pose.txt"), JoinPath(dir, "frame-000017.pose.txt"));
+  // A truncated colour image fails when the frame is loaded, naming the file.
+  const std::string png = JoinPath(dir, "frame-000017.color.png");
+  const std::string data = ReadTextFile(png);
+  WriteText(png, data.substr(0, 1000));
+  const auto seq = OpenSequence(dir);
+  ExpectErrorContaining([&] { seq->Frame(1); }, {png});
+  fs::remove_all(dir);
+}
+
+// --------------------------------------------------- NYU HDF5 and color/depth
+
+TEST(NyuH5, ParentFolderDescendsAndMatchesNyuFive) {
+  const std::string parent = SharedData("nyu_h5");
+  EXPECT_EQ(DetectSequenceFormat(parent), "nyu_h5");
+  const auto h5 = OpenSequence(parent);
+  EXPECT_EQ(h5->Name(), "official");
+  const auto five = OpenSequence(SharedData("nyu_five"));
+  EXPECT_EQ(five->Format(), "color_depth");
+  ASSERT_EQ(h5->size(), 5u);
+  ASSERT_EQ(five->size(), 5u);
+  EXPECT_TRUE(five->HasGroundTruthPoses());
+  EXPECT_FALSE(h5->HasGroundTruthPoses());
+  EXPECT_NE(five->CameraSource().find("guess"), std::string::npos);
+  for (size_t i = 0; i < 5; ++i) {
+    const RgbdFrame a = h5->Frame(i), b = five->Frame(i);
+    ASSERT_EQ(a.depth.size(), b.depth.size());
+    EXPECT_LT(cv::norm(a.depth, b.depth, cv::NORM_INF), 1e-3) << "frame " << i;
+    EXPECT_LT(cv::norm(a.rgb, b.rgb, cv::NORM_L1) / a.rgb.total(), 1.0) << "frame " << i;
+    const DepthStats s = Stats(a.depth);
+    EXPECT_GT(s.valid, 0.5 * a.depth.total());
+    EXPECT_GT(s.min, 0.3);
+    EXPECT_LT(s.max, 10.0);
+    EXPECT_FALSE(a.camera.HasDistortion());
+    EXPECT_NEAR(a.camera.fx(), PinholeCamera::NyuColor().fx(), 1e-9);
+  }
+}
+
+TEST(NyuH5, BadFilesNameThePath) {
+  const std::string dir = MakeTempDir();
+  const std::string bad = JoinPath(dir, "00001.h5");
+  WriteText(bad, "not hdf5 at all");
+  ExpectErrorContaining([&] { OpenSequence(dir); }, {bad});
+  fs::remove_all(dir);
+}
+
+TEST(ColorDepth, IclNuimUsesNegativeFyAndFiveThousandUnits) {
+  const auto seq = OpenSequence(SharedData("iclnuim_five"));
+  EXPECT_EQ(seq->Format(), "color_depth");
+  EXPECT_EQ(seq->size(), 5u);
+  EXPECT_DOUBLE_EQ(seq->Camera().fy(), -480.0);
+  EXPECT_NE(seq->CameraSource().find("ICL"), std::string::npos);
+  const RgbdFrame f = seq->Frame(0);
+  const DepthStats s = Stats(f.depth);
+  EXPECT_EQ(s.valid, f.depth.total());  // synthetic: no holes
+  EXPECT_GT(s.min, 0.3);
+  EXPECT_LT(s.max, 10.0);
+  // A pixel below the centre unprojects to y < 0 with ICL's negative fy.
+  EXPECT_LT(f.camera.Unproject({319.5, 400}, 2.0).y(), 0);
+  EXPECT_NEAR(f.camera.Project(f.camera.Unproject({100, 400}, 2.0)).y(), 400, 1e-9);
+}
+
+TEST(ColorDepth, BadPoseLineAndUnknownCameraAreErrors) {
+  const std::string dir = JoinPath(MakeTempDir(), "my_scans");
+  MakeDirectories(JoinPath(dir, "color"));
+  MakeDirectories(JoinPath(dir, "depth"));
+  const std::string src = SharedData("iclnuim_five");
+  for (const char* n : {"1", "2"}) {
+    fs::copy_file(JoinPath(src, std::string("color/") + n + ".png"),
+                  JoinPath(dir, std::string("color/") + n + ".png"));
+    fs::copy_file(JoinPath(src, std::string("depth/") + n + ".png"),
+                  JoinPath(dir, std::string("depth/") + n + ".png"));
+  }
+  ExpectErrorContaining([&] { OpenSequence(dir); }, {dir, "intrinsics"});
+  WriteText(JoinPath(dir, "intrinsics.txt"), "# fx fy cx cy w h\n481.2 -480 319.5 239.5 640 480\n");
+  EXPECT_EQ(OpenSequence(dir)->CameraSource(), "intrinsics.txt");
+  WriteText(JoinPath(dir, "pose.txt"), "# poses\n0 0 0 0 0 0 1\n0 0 x 0 0 0 1\n");
+  ExpectErrorContaining([&] { OpenSequence(dir); }, {JoinPath(dir, "pose.txt") + ":3"});
+  WriteText(JoinPath(dir, "pose.txt"), "0 0 0 0 0 0 1\n");
+  ExpectErrorContaining([&] { OpenSequence(dir); }, {JoinPath(dir, "pose.txt"), "1 poses"});
+  fs::remove(JoinPath(dir, "depth/2.png"));
+  ExpectErrorContaining([&] { OpenSequence(dir); }, {JoinPath(dir, "depth"), "missing"});
+  WriteText(JoinPath(dir, "intrinsics.txt"), "481.2 -480 319.5\n");
+  ExpectErrorContaining([&] { ReadIntrinsicsFile(JoinPath(dir, "intrinsics.txt")); },
+                        {JoinPath(dir, "intrinsics.txt") + ":1"});
+  fs::remove_all(fs::path(dir).parent_path());
+}
+
+// ----------------------------------------------------------- single frames
+
+TEST(ImagePairs, SingleFramesDecodePerDataset) {
+  const auto seq = OpenSequence(SharedData("single_frames"));
+  EXPECT_EQ(seq->Format(), "images");
+  ASSERT_EQ(seq->size(), 3u);
+  EXPECT_NE(seq->CameraSource().find("GUESS"), std::string::npos);
+  bool saw_tum = false, saw_sun = false, saw_nyu = false;
+  for (size_t i = 0; i < seq->size(); ++i) {
+    const RgbdFrame f = seq->Frame(i);
+    const DepthStats s = Stats(f.depth);
+    EXPECT_EQ(f.depth.size(), f.rgb.size());
+    if (f.name == "TUM") {
+      saw_tum = true;
+      EXPECT_NEAR(f.camera.fx(), 517.3, 1e-9);
+      EXPECT_GT(s.valid, 0.5 * f.depth.total());
+      EXPECT_GT(s.min, 0.3);  // Kinect minimum range
+      EXPECT_LT(s.max, 10.0);
+      // /5000 checked against the raw PNG value at a valid pixel.
+      const cv::Mat raw =
+          cv::imread(SharedData("single_frames/TUM_depth.png"), cv::IMREAD_ANYDEPTH);
+      for (int r = 200; r < 480; ++r) {
+        if (raw.at<uint16_t>(r, 320) == 0) continue;
+        EXPECT_FLOAT_EQ(f.depth.at<float>(r, 320), raw.at<uint16_t>(r, 320) / 5000.0f);
+        break;
+      }
+    } else if (f.name == "SUN") {
+      saw_sun = true;
+      EXPECT_GT(s.valid, 0.3 * f.depth.total());
+      EXPECT_GT(s.min, 0.2);
+      EXPECT_LT(s.max, 12.0);
+    } else if (f.name == "NYU") {
+      saw_nyu = true;
+      EXPECT_TRUE(f.camera.HasDistortion());
+      EXPECT_GE(s.min, 0.5);
+    }
+  }
+  EXPECT_TRUE(saw_tum && saw_sun && saw_nyu);
+}
+
+// -------------------------------------------------------------------- KITTI
+
+TEST(Kitti, SparseLidarDepthInCamera2) {
+  const auto seq = OpenSequence(SharedData("kitti_three"));
+  EXPECT_EQ(seq->Format(), "kitti");
+  ASSERT_EQ(seq->size(), 3u);
+  EXPECT_FALSE(seq->HasDepth());
+  for (size_t i = 0; i < 3; ++i) {
+    const RgbdFrame f = seq->Frame(i);
+    EXPECT_TRUE(f.depth.empty());
+    ASSERT_EQ(f.sparse_depth.size(), f.rgb.size());
+    EXPECT_EQ(f.camera.width(), f.rgb.cols);  // sizes vary per frame
+    EXPECT_NEAR(f.camera.fx(), 721.5, 15.0);
+    const DepthStats s = Stats(f.sparse_depth);
+    EXPECT_GT(s.valid, 10000u) << f.name;
+    EXPECT_LT(s.valid, 0.2 * f.sparse_depth.total()) << f.name;  // sparse
+    EXPECT_GT(s.min, 1.0);
+    EXPECT_LT(s.max, 80.0 + 1e-3);
+  }
+  EXPECT_NE(seq->Frame(0).rgb.size(), seq->Frame(1).rgb.size());
+}
+
+TEST(Kitti, MissingScanAndBadScanSizeAreErrors) {
+  const std::string dir = MakeTempDir();
+  const std::string src = SharedData("kitti_three");
+  for (const char* sub : {"image_2", "velodyne", "calib"}) MakeDirectories(JoinPath(dir, sub));
+  fs::copy_file(JoinPath(src, "image_2/000001.png"), JoinPath(dir, "image_2/000001.png"));
+  fs::copy_file(JoinPath(src, "calib/000001.txt"), JoinPath(dir, "calib/000001.txt"));
+  ExpectErrorContaining([&] { OpenSequence(dir); }, {JoinPath(dir, "velodyne/000001.bin")});
+  WriteText(JoinPath(dir, "velodyne/000001.bin"), "abcdefg");
+  const auto seq = OpenSequence(dir);
+  ExpectErrorContaining([&] { seq->Frame(0); }, {JoinPath(dir, "velodyne/000001.bin"), "16"});
+  WriteText(JoinPath(dir, "calib/000001.txt"), "P2: 1 2 3\n");
+  ExpectErrorContaining([&] { ReadKittiCalibration(JoinPath(dir, "calib/000001.txt")); },
+                        {JoinPath(dir, "calib/000001.txt") + ":1", "P2"});
+  fs::remove_all(dir);
+}
+
+// ---------------------------------------------------------------------- TUM
+
+// Writes a small TUM-layout folder: 3 frames, depth time stamps jittered by
+// < 0.02 s, one extra depth image far from any colour image.
+std::string MakeTumFolder(const std::string& name, bool with_intrinsics) {
+  const std::string dir = JoinPath(MakeTempDir(), name);
+  MakeDirectories(JoinPath(dir, "rgb"));
+  MakeDirectories(JoinPath(dir, "depth"));
+  std::string rgb_txt = "# color images\n", depth_txt = "# depth maps\n";
+  std::string gt_txt = "# timestamp tx ty tz qx qy qz qw\n";
+  for (int i = 0; i < 3; ++i) {
+    cv::Mat rgb(480, 640, CV_8UC3, cv::Scalar(10 * i, 20, 30));
+    cv::Mat depth(480, 640, CV_32F, cv::Scalar(1.0 + i));
+    depth.at<float>(0, 0) = 0;
+    const double t = 10 + i * 0.1;
+    const std::string stem = std::to_string(i);
+    WriteRgb(JoinPath(dir, "rgb/" + stem + ".png"), rgb);
+    WriteDepth16(JoinPath(dir, "depth/" + stem + ".png"), depth, 5000);
+    rgb_txt += std::to_string(t) + " rgb/" + stem + ".png\n";
+    depth_txt += std::to_string(t + 0.011 * (i - 1)) + " depth/" + stem + ".png\n";
+    gt_txt += std::to_string(t + 0.005) + " " + std::to_string(i) + " 0 0 0 0 0 1\n";
+  }
+  depth_txt += "50.0 depth/0.png\n";
+  WriteText(JoinPath(dir, "rgb.txt"), rgb_txt);
+  WriteText(JoinPath(dir, "depth.txt"), depth_txt);
+  WriteText(JoinPath(dir, "groundtruth.txt"), gt_txt);
+  if (with_intrinsics) {
+    WriteIntrinsicsFile(JoinPath(dir, "intrinsics.txt"),
+                        PinholeCamera(600, 601, 320, 240, 640, 480, {0.1, 0, 0, 0, 0}));
+  }
+  return dir;
+}
+
+TEST(Tum, AssociatesDepthAndGroundTruthByTimestamp) {
+  const std::string dir = MakeTumFolder("synthetic_room", true);
+  EXPECT_EQ(DetectSequenceFormat(dir), "tum");
+  const auto seq = OpenSequence(dir);
+  ASSERT_EQ(seq->size(), 3u);
+  EXPECT_TRUE(seq->HasGroundTruthPoses());
+  EXPECT_EQ(seq->CameraSource(), "intrinsics.txt");
+  EXPECT_DOUBLE_EQ(seq->Camera().fy(), 601);
+  EXPECT_DOUBLE_EQ(seq->Camera().distortion().k1, 0.1);
+  for (size_t i = 0; i < 3; ++i) {
+    const RgbdFrame f = seq->Frame(i);
+    EXPECT_NEAR(f.timestamp, 10 + 0.1 * i, 1e-6);
+    EXPECT_FLOAT_EQ(f.depth.at<float>(100, 100), 1.0f + i);  // right depth file paired
+    EXPECT_EQ(f.depth.at<float>(0, 0), 0.f);
+    ASSERT_TRUE(f.world_from_cam.has_value());
+    EXPECT_NEAR(f.world_from_cam->translation().x(), i, 1e-12);
+    EXPECT_EQ(f.rgb.at<cv::Vec3b>(5, 5)[0], 10 * i);  // RGB order
+  }
+  fs::remove_all(fs::path(dir).parent_path());
+}
+
+TEST(Tum, IntrinsicsFromFolderNameAndOverride) {
+  const std::string fr2 = MakeTumFolder("rgbd_dataset_freiburg2_xyz", false);
+  auto seq = OpenSequence(fr2);
+  EXPECT_DOUBLE_EQ(seq->Camera().fx(), 520.9);
+  EXPECT_NE(seq->CameraSource().find("fr2"), std::string::npos);
+  const std::string icl = MakeTumFolder("living_room_traj0_frei_png", false);
+  EXPECT_DOUBLE_EQ(OpenSequence(icl)->Camera().fy(), -480.0);
+  const std::string other = MakeTumFolder("my_capture", false);
+  EXPECT_DOUBLE_EQ(OpenSequence(other)->Camera().fx(), 525.0);
+  EXPECT_NE(OpenSequence(other)->CameraSource().find("default"), std::string::npos);
+  SequenceOptions options;
+  options.camera = PinholeCamera(400, 410, 300, 200, 0, 0);
+  seq = OpenSequence(other, options);
+  EXPECT_DOUBLE_EQ(seq->Frame(0).camera.fy(), 410);
+  EXPECT_EQ(seq->Frame(0).camera.width(), 640);
+  EXPECT_EQ(seq->CameraSource(), "given by the caller");
+  for (const auto& d : {fr2, icl, other}) fs::remove_all(fs::path(d).parent_path());
+}
+
+TEST(Tum, BadIndexLineAndMissingImageAreErrors) {
+  const std::string dir = MakeTumFolder("broken", true);
+  WriteText(JoinPath(dir, "rgb.txt"), "10.0 rgb/0.png\nten rgb/1.png\n");
+  ExpectErrorContaining([&] { OpenSequence(dir); }, {JoinPath(dir, "rgb.txt") + ":2"});
+  WriteText(JoinPath(dir, "rgb.txt"), "10.0 rgb/0.png\n10.1 rgb/missing.png\n");
+  const auto seq = OpenSequence(dir);
+  ExpectErrorContaining([&] { seq->Frame(1); }, {JoinPath(dir, "rgb/missing.png")});
+  ExpectErrorContaining([&] { seq->Frame(7); }, {"out of range"});
+  WriteText(JoinPath(dir, "groundtruth.txt"), "10.0 1 2 3\n");
+  ExpectErrorContaining([&] { OpenSequence(dir); }, {JoinPath(dir, "groundtruth.txt") + ":1"});
+  fs::remove_all(fs::path(dir).parent_path());
+}
+
+// ------------------------------------------------------------------ detection
+
+TEST(Detection, MissingEmptyAndUnknownFoldersAreErrors) {
+  const std::string dir = MakeTempDir();
+  ExpectErrorContaining([&] { OpenSequence(JoinPath(dir, "nope")); },
+                        {JoinPath(dir, "nope"), "does not exist"});
+  ExpectErrorContaining([&] { OpenSequence(dir); }, {dir, "empty folder"});
+  WriteText(JoinPath(dir, "notes.txt"), "hello\n");
+  ExpectErrorContaining([&] { OpenSequence(dir); }, {dir, "unknown dataset layout"});
+  MakeDirectories(JoinPath(dir, "a"));
+  MakeDirectories(JoinPath(dir, "b"));
+  fs::remove(JoinPath(dir, "notes.txt"));
+  ExpectErrorContaining([&] { OpenSequence(dir); }, {dir, "a, b"});
+  SequenceOptions forced;
+  forced.format = "bogus";
+  ExpectErrorContaining([&] { OpenSequence(dir, forced); }, {"bogus"});
+  fs::remove_all(dir);
+}
+
+TEST(Detection, EveryFolderInSharedDataOpens) {
+  const std::vector<std::pair<std::string, std::string>> expected = {
+      {"box_sequence", "frame"}, {"nyu_five", "color_depth"}, {"nyu_h5", "nyu_h5"},
+      {"iclnuim_five", "color_depth"}, {"single_frames", "images"}, {"kitti_three", "kitti"}};
+  for (const auto& [folder, format] : expected) {
+    EXPECT_EQ(DetectSequenceFormat(SharedData(folder)), format) << folder;
+    EXPECT_GT(OpenSequence(SharedData(folder))->size(), 0u) << folder;
+  }
+}
+
+}  // namespace
+}  // namespace s2d
