@@ -5,6 +5,7 @@
 #include <utility>
 #include <vector>
 
+#include "s2d/core/synthetic.h"
 #include "yaml_config.h"
 
 namespace s2d::app {
@@ -24,7 +25,9 @@ struct Entry {
 
 const std::vector<Entry>& Registry() {
   // Each module's config struct registers its file-name prefix here.
-  static const std::vector<Entry> entries = {};
+  static const std::vector<Entry> entries = {
+      {"synth", Load<SynthConfig>},
+  };
   return entries;
 }
 }  // namespace

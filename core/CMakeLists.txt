@@ -8,5 +8,7 @@ s2d_add_module(core
     src/progress.cc
     src/metrics.cc
     src/dataset.cc
+    src/synthetic.cc
+    src/synthetic_render.cc
   PUBLIC_DEPS Eigen3::Eigen opencv_core opencv_imgproc
   PRIVATE_DEPS opencv_imgcodecs opencv_calib3d)
