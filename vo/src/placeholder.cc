@@ -1,0 +1,1 @@
+// Placeholder until the VO lands (issue 3).
