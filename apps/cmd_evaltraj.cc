@@ -1,10 +1,50 @@
-// Placeholder: `s2d evaltraj` is not implemented yet (see the open issues).
+// `s2d evaltraj gt.txt est.txt`: ATE after Sim(3) and SE(3) Umeyama alignment
+// and RPE over a frame delta, TUM trajectories in, association as TUM's tools.
+#include <cstdio>
+#include <string>
+
 #include "commands.h"
 #include "s2d/core/error.h"
+#include "s2d/core/metrics.h"
+#include "s2d/core/pose.h"
 
 namespace s2d::app {
+
 void AddEvalTrajCommand(CLI::App& app) {
-  auto* cmd = app.add_subcommand("evaltraj", "(not implemented yet)");
-  cmd->callback([] { throw Error("s2d evaltraj is not implemented yet"); });
+  auto* cmd = app.add_subcommand(
+      "evaltraj",
+      "Compare an estimated trajectory with ground truth (TUM format 'timestamp tx ty tz qx "
+      "qy qz qw'): ATE after Sim(3) and SE(3) alignment, RPE");
+  static std::string gt_path, est_path;
+  static int delta = 1;
+  static double max_dt = 0.02;
+  cmd->add_option("groundtruth", gt_path, "ground-truth trajectory (TUM format)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  cmd->add_option("estimate", est_path, "estimated trajectory (TUM format)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--delta", delta, "RPE frame delta (matched poses)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--max-dt", max_dt, "timestamp association window, s")
+      ->check(CLI::PositiveNumber);
+  cmd->callback([] {
+    const Trajectory gt = ReadTumTrajectory(gt_path);
+    const Trajectory est = ReadTumTrajectory(est_path);
+    const TrajectoryErrors e = EvaluateTrajectory(gt, est, delta, max_dt);
+    std::printf("ground truth:    %s (%zu poses)\n", gt_path.c_str(), gt.size());
+    std::printf("estimate:        %s (%zu poses)\n", est_path.c_str(), est.size());
+    std::printf("matched poses:   %zu (within %.3f s)\n", e.matched_poses, max_dt);
+    std::printf("gt path length:  %.4f m\n", e.gt_path_length);
+    std::printf("ATE Sim(3):      %.4f m RMSE (scale est->gt %.4f)\n", e.ate_sim3_rmse,
+                e.sim3_scale);
+    std::printf("ATE SE(3):       %.4f m RMSE\n", e.ate_se3_rmse);
+    std::printf("RPE (delta %d):   %.4f m, %.3f deg RMSE (estimate scaled by the Sim(3) scale)\n",
+                e.rpe_delta, e.rpe_trans_rmse, e.rpe_rot_rmse_deg);
+    if (e.gt_path_length > 0) {
+      std::printf("ATE Sim(3) / path length: %.2f %%\n", 100 * e.ate_sim3_rmse / e.gt_path_length);
+    }
+  });
 }
+
 }  // namespace s2d::app

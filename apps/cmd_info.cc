@@ -1,10 +1,139 @@
-// Placeholder: `s2d info` is not implemented yet (see the open issues).
+// `s2d info <path>`: detect a dataset's layout and summarise it (format, frames,
+// resolution, depth range over sampled frames, intrinsics and their source,
+// ground-truth poses).
+#include <algorithm>
+#include <cstdio>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
 #include "commands.h"
+#include "s2d/core/dataset.h"
 #include "s2d/core/error.h"
 
 namespace s2d::app {
-void AddInfoCommand(CLI::App& app) {
-  auto* cmd = app.add_subcommand("info", "(not implemented yet)");
-  cmd->callback([] { throw Error("s2d info is not implemented yet"); });
+namespace {
+
+// "fx,fy,cx,cy" -> camera with width/height 0 (taken from the images).
+PinholeCamera ParseCamera(const std::string& text) {
+  std::vector<double> v;
+  std::stringstream s(text);
+  std::string item;
+  while (std::getline(s, item, ',')) {
+    try {
+      size_t used = 0;
+      v.push_back(std::stod(item, &used));
+      if (used != item.size()) throw std::invalid_argument(item);
+    } catch (const std::exception&) {
+      throw Error("--camera '" + text + "': '" + item + "' is not a number");
+    }
+  }
+  if (v.size() != 4 || v[0] == 0 || v[1] == 0) {
+    throw Error("--camera '" + text + "': expected fx,fy,cx,cy with fx, fy non-zero");
+  }
+  return PinholeCamera(v[0], v[1], v[2], v[3], 0, 0);
 }
+
+struct Range {
+  size_t valid = 0, total = 0;
+  std::vector<float> values;  // subsampled, for the median
+  float min = 0, max = 0;
+  void Add(const cv::Mat& depth) {
+    if (depth.empty()) return;
+    total += depth.total();
+    for (int r = 0; r < depth.rows; ++r) {
+      const float* p = depth.ptr<float>(r);
+      for (int c = 0; c < depth.cols; ++c) {
+        if (!(p[c] > 0)) continue;
+        if (valid == 0 || p[c] < min) min = p[c];
+        if (valid == 0 || p[c] > max) max = p[c];
+        if (valid % 7 == 0) values.push_back(p[c]);
+        ++valid;
+      }
+    }
+  }
+  std::string ToString() const {
+    if (total == 0) return "none";
+    char buf[256];
+    if (valid == 0) return "no valid pixels";
+    std::vector<float> v = values;
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    std::snprintf(buf, sizeof(buf), "%.3f .. %.3f m (median %.3f m), %.1f %% of pixels valid",
+                  min, max, v[v.size() / 2], 100.0 * valid / total);
+    return buf;
+  }
+};
+
+void PrintInfo(const std::string& path, const SequenceOptions& options, int max_samples) {
+  const std::unique_ptr<RgbdSequence> seq = OpenSequence(path, options);
+  std::vector<size_t> samples;
+  const size_t n = seq->size();
+  const size_t k = std::min<size_t>(n, static_cast<size_t>(std::max(1, max_samples)));
+  for (size_t i = 0; i < k; ++i) samples.push_back(k == 1 ? 0 : i * (n - 1) / (k - 1));
+  Range dense, sparse;
+  std::set<std::pair<int, int>> sizes;
+  size_t with_pose = 0;
+  double t0 = 0, t1 = 0;
+  for (size_t j = 0; j < samples.size(); ++j) {
+    const RgbdFrame f = seq->Frame(samples[j]);
+    sizes.insert({f.rgb.cols, f.rgb.rows});
+    dense.Add(f.depth);
+    sparse.Add(f.sparse_depth);
+    with_pose += f.world_from_cam.has_value();
+    if (j == 0) t0 = f.timestamp;
+    t1 = f.timestamp;
+  }
+  std::string resolution;
+  for (const auto& [w, h] : sizes) {
+    resolution += (resolution.empty() ? "" : ", ") + std::to_string(w) + "x" + std::to_string(h);
+  }
+  const PinholeCamera cam = seq->Camera();
+  std::printf("path:          %s\n", path.c_str());
+  std::printf("format:        %s\n", seq->Format().c_str());
+  std::printf("name:          %s\n", seq->Name().c_str());
+  std::printf("frames:        %zu\n", n);
+  std::printf("resolution:    %s%s\n", resolution.c_str(),
+              sizes.size() > 1 ? " (varies per frame)" : "");
+  std::printf("time span:     %.3f .. %.3f s (sampled frames)\n", t0, t1);
+  std::printf("intrinsics:    %s\n", cam.ToString().c_str());
+  std::printf("  source:      %s\n", seq->CameraSource().c_str());
+  std::printf("depth:         %s\n",
+              seq->HasDepth() ? dense.ToString().c_str() : "none (no dense depth)");
+  if (sparse.total > 0) {
+    std::printf("sparse depth:  %s, %.0f points per frame\n", sparse.ToString().c_str(),
+                static_cast<double>(sparse.valid) / samples.size());
+  }
+  std::printf("ground truth:  %s\n",
+              seq->HasGroundTruthPoses()
+                  ? ("poses (world_from_cam), " + std::to_string(with_pose) + " of " +
+                     std::to_string(samples.size()) + " sampled frames posed")
+                        .c_str()
+                  : "no poses");
+  std::printf("sampled:       %zu of %zu frames\n", samples.size(), n);
+}
+
+}  // namespace
+
+void AddInfoCommand(CLI::App& app) {
+  auto* cmd = app.add_subcommand(
+      "info", "Detect a dataset folder's layout and print format, frames, resolution, depth "
+              "range, intrinsics and ground truth (see docs/datasets.md)");
+  static std::string path, format, camera;
+  static int samples = 10;
+  cmd->add_option("path", path, "dataset folder (TUM, frame-%06d, NYU raw / HDF5, KITTI, ...)")
+      ->required();
+  cmd->add_option("--format", format,
+                  "force a format: tum, frame, nyu_raw, nyu_h5, kitti, color_depth, images");
+  cmd->add_option("--camera", camera, "override intrinsics: fx,fy,cx,cy (pixels)");
+  cmd->add_option("--samples", samples, "frames sampled for the depth range (evenly spaced)")
+      ->check(CLI::PositiveNumber);
+  cmd->callback([] {
+    SequenceOptions options;
+    options.format = format;
+    if (!camera.empty()) options.camera = ParseCamera(camera);
+    PrintInfo(path, options, samples);
+  });
+}
+
 }  // namespace s2d::app
