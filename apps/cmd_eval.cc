@@ -1,10 +1,60 @@
-// Placeholder: `s2d eval` is not implemented yet (see the open issues).
+// `s2d eval --model M | --method <classical> ... --dataset D --samples 0,20,50,200,500`
+#include <cstdio>
+#include <sstream>
+
 #include "commands.h"
 #include "s2d/core/error.h"
+#include "s2d/densify/evaluation.h"
 
 namespace s2d::app {
+
 void AddEvalCommand(CLI::App& app) {
-  auto* cmd = app.add_subcommand("eval", "(not implemented yet)");
-  cmd->callback([] { throw Error("s2d eval is not implemented yet"); });
+  auto* cmd = app.add_subcommand(
+      "eval", "Evaluate models and classical fills side by side (the paper's table, fig. 7)");
+  static std::vector<std::string> models, methods;
+  static std::string dataset, samples_text = "0,20,50,200,500";
+  static EvalOptions options;
+  cmd->add_option("--model", models, "trained model file(s) (.s2dm)");
+  cmd->add_option("--method", methods,
+                  "classical fill(s): nearest, delaunay, ipbasic, bilateral (comma or repeat)")
+      ->delimiter(',');
+  cmd->add_option("--dataset,-d", dataset,
+                  "sequence folder with ground-truth depth, or synthetic:<seed>:<frames>")
+      ->required();
+  cmd->add_option("--samples", samples_text, "comma-separated sample counts")
+      ->capture_default_str();
+  cmd->add_option("--sampler", options.sampler.method,
+                  "uniform, exact, orb, edge, lidar")
+      ->capture_default_str();
+  cmd->add_option("--max-frames", options.max_frames, "at most this many frames (0 = all)");
+  cmd->add_option("--threads", options.num_threads, "threads")->capture_default_str();
+  cmd->add_option("--panels", options.num_panels, "frames with a panel PNG")
+      ->capture_default_str();
+  cmd->add_option("--seed", options.seed, "sampling seed")->capture_default_str();
+  cmd->add_option("-o,--output", options.output_dir,
+                  "folder for eval.csv, eval.md, accuracy_vs_samples.png, panel_*.png");
+  cmd->callback([] {
+    options.methods.clear();
+    for (const auto& m : models) options.methods.push_back("model:" + m);
+    for (const auto& m : methods) options.methods.push_back(m);
+    options.dataset = dataset;
+    options.samples.clear();
+    std::stringstream in(samples_text);
+    std::string item;
+    while (std::getline(in, item, ',')) {
+      try {
+        options.samples.push_back(std::stoi(item));
+      } catch (const std::exception&) {
+        throw Error("--samples: '" + item + "' is not an integer");
+      }
+    }
+    const EvalReport report = RunEvaluation(options);
+    std::printf("# %s, sampler %s\n\n%s", report.dataset.c_str(),
+                options.sampler.method.c_str(), EvalTableMarkdown(report).c_str());
+    if (!options.output_dir.empty())
+      std::printf("\nwrote %s/{eval.csv,eval.md,accuracy_vs_samples.png,panel_*.png}\n",
+                  options.output_dir.c_str());
+  });
 }
+
 }  // namespace s2d::app

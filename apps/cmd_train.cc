@@ -1,10 +1,62 @@
-// Placeholder: `s2d train` is not implemented yet (see the open issues).
+// `s2d train --config configs/train_<name>.yaml [--resume] [-o dir]`
+#include <atomic>
+#include <csignal>
+#include <cstdio>
+
 #include "commands.h"
 #include "s2d/core/error.h"
+#include "s2d/densify/training.h"
+#include "yaml_config.h"
 
 namespace s2d::app {
-void AddTrainCommand(CLI::App& app) {
-  auto* cmd = app.add_subcommand("train", "(not implemented yet)");
-  cmd->callback([] { throw Error("s2d train is not implemented yet"); });
+namespace {
+
+std::atomic<bool> g_stop{false};
+
+// First Ctrl-C (or SIGTERM): finish the iteration, checkpoint, exit cleanly;
+// a second one kills the process as usual.
+void HandleStop(int signal_number) {
+  g_stop.store(true);
+  std::signal(signal_number, SIG_DFL);
 }
+
+}  // namespace
+
+void AddTrainCommand(CLI::App& app) {
+  auto* cmd = app.add_subcommand(
+      "train", "Train the Sparse-to-Dense network (checkpoints, --resume, Ctrl-C safe)");
+  static std::string config_path;
+  static std::string output_dir = "train_out";
+  static bool resume = false;
+  static int max_iterations = 0;
+  cmd->add_option("--config,-c", config_path, "training config (configs/train_*.yaml)")
+      ->required();
+  cmd->add_option("-o,--output", output_dir,
+                  "output folder: checkpoint.pt, model.s2dm, metrics.csv, loss_log.csv, "
+                  "curves.png, loss.png")
+      ->capture_default_str();
+  cmd->add_flag("--resume", resume, "continue from <output>/checkpoint.pt");
+  cmd->add_option("--max-iterations", max_iterations,
+                  "stop (with a checkpoint) after this many iterations in this run; 0 = no limit");
+  cmd->callback([] {
+    TrainConfig config;
+    LoadYamlConfig(config_path, config);
+    PrintEffectiveConfig("train", config);
+    std::fflush(stdout);
+    std::signal(SIGINT, HandleStop);
+    std::signal(SIGTERM, HandleStop);
+    TrainOptions options;
+    options.output_dir = output_dir;
+    options.resume = resume;
+    options.stop = &g_stop;
+    options.max_iterations = max_iterations;
+    const TrainReport r = RunTraining(config, options);
+    std::printf("%s after %lld iterations (%d epochs), last loss %.4f, %.2f images/s\n",
+                r.finished ? "finished" : "stopped", static_cast<long long>(r.iterations),
+                r.epochs_done, r.last_loss, r.images_per_second);
+    std::printf("model: %s\ncheckpoint: %s%s\n", r.model_path.c_str(), r.checkpoint_path.c_str(),
+                r.finished ? "" : " (continue with --resume)");
+  });
+}
+
 }  // namespace s2d::app

@@ -1,0 +1,40 @@
+# The shipped model (models/s2d_rgbd_r18_upproj_synth.s2dm): the paper's default
+# RGBd network (ResNet-18, UpProj, L1, 200 uniform samples, 228x304), random
+# init (no ImageNet weights here), trained on synthetic rooms rendered on the fly.
+#   s2d train --config configs/train_synth.yaml -o /tmp/s2d_train/rgbd
+model:
+  modality: rgbd
+  encoder_layers: 18
+  first_layer: conv
+  decoder: upproj
+  input_height: 228
+  input_width: 304
+  output_height: 228
+  output_width: 304
+  resize_height: 240
+sampler:
+  method: uniform
+  num_samples: 200
+train_data: synthetic
+synthetic:
+  seed: 1000          # rooms 1000 .. 1000 + num_scenes - 1
+  num_scenes: 60
+  views_per_scene: 40
+  render_width: 320
+  render_height: 240
+val_data: "synthetic:900000:24"   # hold-out rooms, never used for training
+max_val_frames: 24
+loss: l1
+batch_size: 8
+epochs: 20
+iterations_per_epoch: 30   # 20 short epochs: the paper's schedule compressed to ~1 h of 2 CPU cores
+learning_rate: 0.01
+lr_decay: 0.2
+lr_step_epochs: 5
+momentum: 0.9
+weight_decay: 0.0001
+num_threads: 2
+num_loader_threads: 1
+checkpoint_every_iterations: 10
+seed: 1
+fp16_export: true

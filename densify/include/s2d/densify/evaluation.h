@@ -1,0 +1,76 @@
+#pragma once
+// Evaluation as the paper (`s2d eval`): methods (trained models and classical
+// fills) side by side on a dataset, for several sample counts; RMSE, REL,
+// delta1..3, MAE, iRMSE on the network crop (NYU-style resize + centre crop).
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "s2d/core/metrics.h"
+#include "s2d/densify/sparse_depth.h"
+
+namespace s2d {
+
+// A frame with ground truth, full size.
+struct EvalFrame {
+  std::string name;
+  cv::Mat rgb;    // CV_8UC3 RGB
+  cv::Mat depth;  // CV_32F metres, 0 = invalid
+};
+
+// "synthetic:<seed>:<frames>": random views (8 per room) of procedural rooms
+// with seeds seed, seed + 1, ... rendered at 320x240 (keep the seed away from
+// the training seeds); anything else: a folder OpenSequence() reads. At most
+// max_frames frames (evenly spaced; 0 = all). Frames without depth are an error.
+std::vector<EvalFrame> LoadEvalFrames(const std::string& dataset, int max_frames,
+                                      int num_threads = 2);
+
+struct EvalOptions {
+  // "model:<path>" (or a path ending in .s2dm) = a trained model; otherwise a
+  // classical DepthPredictor backend: nearest, delaunay, ipbasic, bilateral.
+  std::vector<std::string> methods;
+  std::string dataset;
+  std::vector<int> samples = {0, 20, 50, 200, 500};
+  SamplerOptions sampler;  // num_samples is replaced by each entry of `samples`
+  int max_frames = 0;      // 0 = all
+  // Crop geometry for classical methods when no model gives one (NYU: 240 then 228x304).
+  int resize_height = 240;  // px
+  int crop_height = 228;    // px
+  int crop_width = 304;     // px
+  int num_threads = 2;
+  int num_panels = 3;       // frames with a panel image (at the panel sample count)
+  int panel_samples = 200;  // sample count of the panels
+  std::string output_dir;   // "" = write nothing (table, CSV, plot, panels)
+  bool quiet = false;
+  uint64_t seed = 7;        // sampling seed (per frame and count: mixed)
+};
+
+struct EvalRow {
+  std::string method;
+  int samples = 0;
+  size_t frames = 0;        // frames with valid ground truth
+  DepthMetrics metrics;     // mean over frames
+  double ms_per_frame = 0;  // prediction time
+  std::string note;         // e.g. "needs samples" (row skipped)
+};
+
+struct EvalReport {
+  std::string dataset;
+  std::vector<EvalRow> rows;
+  // Per frame predictions are not kept; tests use EvaluateFrames directly.
+};
+
+EvalReport RunEvaluation(const EvalOptions& options);
+
+// The paper's table as markdown / CSV.
+std::string EvalTableMarkdown(const EvalReport& report);
+std::string EvalTableCsv(const EvalReport& report);
+// RMSE and delta1 against the number of samples (the paper's fig. 7), one
+// line per method.
+void WriteEvalPlot(const std::string& path, const EvalReport& report);
+// RGB | sparse | prediction | ground truth | |error| map, one row (CV_8UC3 RGB).
+cv::Mat MakePanel(const cv::Mat& rgb, const cv::Mat& sparse, const cv::Mat& pred,
+                  const cv::Mat& gt);
+
+}  // namespace s2d

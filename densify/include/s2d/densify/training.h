@@ -1,0 +1,169 @@
+#pragma once
+// Training the Sparse-to-Dense network (`s2d train`): data sources, the paper's
+// augmentation, L1 / L2 / berHu losses on valid pixels, SGD with step decay,
+// multi-threaded loading, atomic checkpoints with exact resume, per-epoch
+// validation into a CSV and a PNG plot. LibTorch stays in densify/src.
+#include <atomic>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "s2d/densify/model_spec.h"
+#include "s2d/densify/sparse_depth.h"
+
+namespace s2d {
+
+// The paper's augmentation (../shared/paper/NOTES.md). The same geometric
+// transform goes to RGB and depth; depth uses nearest-neighbour interpolation
+// (no invented depth values), RGB bilinear.
+struct AugmentConfig {
+  bool enabled = true;
+  double scale_min = 1.0;      // s drawn in [scale_min, scale_max]; depth is divided by s
+  double scale_max = 1.5;
+  double rotation_deg = 5.0;   // rotation drawn in [-rotation_deg, rotation_deg], degrees
+  double jitter_min = 0.6;     // brightness / contrast / saturation factors in [min, max]
+  double jitter_max = 1.4;
+  double flip_probability = 0.5;  // horizontal flip
+
+  template <class V>
+  void VisitFields(V& v) {
+    v("enabled", enabled);
+    v("scale_min", scale_min);
+    v("scale_max", scale_max);
+    v("rotation_deg", rotation_deg);
+    v("jitter_min", jitter_min);
+    v("jitter_max", jitter_max);
+    v("flip_probability", flip_probability);
+  }
+  void Check() const;
+};
+
+// On-the-fly synthetic data (core/synthetic.h): a pool of random views of
+// random procedural rooms, rendered once and kept in memory, then augmented and
+// re-sampled every time they are drawn.
+struct SyntheticDataConfig {
+  int seed = 1000;             // first scene seed; scene k uses seed + k
+  int num_scenes = 60;         // distinct random rooms in the pool
+  int views_per_scene = 40;    // random camera poses per room
+  int render_width = 320;      // px (NYU Kinect intrinsics resized to this size)
+  int render_height = 240;     // px
+
+  template <class V>
+  void VisitFields(V& v) {
+    v("seed", seed);
+    v("num_scenes", num_scenes);
+    v("views_per_scene", views_per_scene);
+    v("render_width", render_width);
+    v("render_height", render_height);
+  }
+  void Check() const;
+};
+
+struct TrainConfig {
+  ModelSpec model;          // architecture + preprocessing (saved into the model file)
+  SamplerOptions sampler;   // sparse samples drawn on the final crop
+  // Training data: comma-separated list of sources. "synthetic" = on the fly
+  // (see `synthetic`); any other entry is a folder OpenSequence() reads (TUM,
+  // frame layout, NYU HDF5, ...) or a folder of such folders (nyudepthv2/train).
+  std::string train_data = "synthetic";
+  SyntheticDataConfig synthetic;
+  // Validation data: "synthetic:<seed>:<frames>" (a hold-out of random views of
+  // rooms not used for training) or a sequence folder; "" = no validation.
+  std::string val_data = "synthetic:900000:48";
+  int max_val_frames = 48;    // cap on validation frames (evenly spaced), 0 = all
+  AugmentConfig augment;
+
+  std::string loss = "l1";    // "l1", "l2" or "berhu" (c = 0.2 max |error| in the batch)
+  int batch_size = 8;         // images per SGD step
+  int epochs = 20;
+  // Iterations per epoch; 0 = one pass over the (finite) training frames.
+  int iterations_per_epoch = 500;
+  double learning_rate = 0.01;
+  double lr_decay = 0.2;        // multiplied every lr_step_epochs
+  int lr_step_epochs = 5;
+  double momentum = 0.9;
+  double weight_decay = 1e-4;
+  bool nesterov = false;        // the paper's Lua code uses Nesterov; the PyTorch one not
+
+  int num_threads = 2;          // LibTorch intra-op threads
+  int num_loader_threads = 1;   // data producer threads
+  int queue_batches = 4;        // bounded queue of prepared batches
+  int checkpoint_every_iterations = 100;  // also at every epoch end; 0 = epoch end only
+  int seed = 1;                 // network init, augmentation and sampling seeds
+  bool fp16_export = true;      // model file stored as fp16 (half the size)
+
+  template <class V>
+  void VisitFields(V& v) {
+    v("model", model);
+    v("sampler", sampler);
+    v("train_data", train_data);
+    v("synthetic", synthetic);
+    v("val_data", val_data);
+    v("max_val_frames", max_val_frames);
+    v("augment", augment);
+    v("loss", loss);
+    v("batch_size", batch_size);
+    v("epochs", epochs);
+    v("iterations_per_epoch", iterations_per_epoch);
+    v("learning_rate", learning_rate);
+    v("lr_decay", lr_decay);
+    v("lr_step_epochs", lr_step_epochs);
+    v("momentum", momentum);
+    v("weight_decay", weight_decay);
+    v("nesterov", nesterov);
+    v("num_threads", num_threads);
+    v("num_loader_threads", num_loader_threads);
+    v("queue_batches", queue_batches);
+    v("checkpoint_every_iterations", checkpoint_every_iterations);
+    v("seed", seed);
+    v("fp16_export", fp16_export);
+  }
+  void Check() const;  // throws s2d::Error naming the bad field and value
+};
+
+struct TrainOptions {
+  std::string output_dir = "train_out";  // checkpoint.pt, model.s2dm, metrics.csv, curves.png
+  bool resume = false;                   // continue from output_dir/checkpoint.pt
+  // Set (e.g. by a SIGINT handler) to stop after the current iteration with a
+  // checkpoint. Not owned.
+  const std::atomic<bool>* stop = nullptr;
+  // Stop after this many iterations in this call (0 = run to the end); tests.
+  int64_t max_iterations = 0;
+  bool quiet = false;  // no progress line
+};
+
+struct EpochRecord {
+  int epoch = 0;            // 1-based
+  int64_t iteration = 0;    // global iterations done at its end
+  double train_loss = 0;    // mean over the epoch
+  double learning_rate = 0;
+  double images_per_second = 0;
+  bool has_validation = false;
+  double val_rmse = 0, val_mae = 0, val_rel = 0, val_delta1 = 0, val_delta2 = 0,
+         val_delta3 = 0;
+};
+
+struct TrainReport {
+  int64_t iterations = 0;           // global iterations done
+  int epochs_done = 0;              // complete epochs
+  bool finished = false;            // all epochs done
+  bool interrupted = false;         // stopped by TrainOptions::stop / max_iterations
+  double last_loss = 0;             // loss of the last iteration
+  double images_per_second = 0;     // in this call
+  std::vector<double> iteration_losses;  // every iteration of this call
+  std::vector<EpochRecord> epochs;  // all epochs so far (from the CSV on resume)
+  std::string model_path;           // exported model file
+  std::string checkpoint_path;
+};
+
+// Runs (or resumes) training. Throws s2d::Error on bad config or data, or when
+// resuming without a checkpoint / with a checkpoint of another config.
+TrainReport RunTraining(const TrainConfig& config, const TrainOptions& options);
+
+// Converts a training checkpoint into a model file (fp16 optional).
+void ExportCheckpoint(const std::string& checkpoint_path, const ModelSpec& spec,
+                      const std::string& model_path, bool fp16, const std::string& notes);
+
+}  // namespace s2d

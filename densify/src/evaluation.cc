@@ -1,0 +1,292 @@
+#include "s2d/densify/evaluation.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <memory>
+#include <sstream>
+
+#include <opencv2/imgproc.hpp>
+
+#include "s2d/core/dataset.h"
+#include "s2d/core/error.h"
+#include "s2d/core/file_util.h"
+#include "s2d/core/image_io.h"
+#include "s2d/core/plot.h"
+#include "s2d/core/progress.h"
+#include "s2d/densify/depth_predictor.h"
+#include "training_data.h"
+#include "training_internal.h"
+
+namespace s2d {
+namespace {
+
+constexpr int kSyntheticViewsPerRoom = 8;
+constexpr int kSyntheticWidth = 320, kSyntheticHeight = 240;
+
+bool IsModelMethod(const std::string& m, std::string* path) {
+  if (m.rfind("model:", 0) == 0) {
+    *path = m.substr(6);
+    return true;
+  }
+  if (m.size() > 5 && m.substr(m.size() - 5) == ".s2dm") {
+    *path = m;
+    return true;
+  }
+  return false;
+}
+
+// A method under test: a trained model (on the crop) or a classical fill.
+struct Method {
+  std::string name;
+  std::unique_ptr<train::CropPredictor> model;
+  std::unique_ptr<DepthPredictor> classical;
+  cv::Mat Predict(const cv::Mat& rgb, const cv::Mat& sparse) {
+    return model ? model->Predict(rgb, sparse) : classical->PredictDepth(rgb, sparse);
+  }
+  bool NeedsSamples() const { return !model; }
+};
+
+std::string Fmt(double v, int digits = 3) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.*f", digits, v);
+  return buf;
+}
+
+}  // namespace
+
+std::vector<EvalFrame> LoadEvalFrames(const std::string& dataset, int max_frames,
+                                      int num_threads) {
+  std::vector<EvalFrame> frames;
+  if (dataset.rfind("synthetic:", 0) == 0) {
+    int seed = 0, count = 0;
+    char extra = 0;
+    if (std::sscanf(dataset.c_str(), "synthetic:%d:%d%c", &seed, &count, &extra) != 2 ||
+        count <= 0) {
+      throw Error("dataset '" + dataset + "': expected synthetic:<seed>:<frames>");
+    }
+    if (max_frames > 0) count = std::min(count, max_frames);
+    for (int k = 0; static_cast<int>(frames.size()) < count; ++k) {
+      std::vector<cv::Mat> rgbs, depths;
+      train::RenderSyntheticViews(seed + k, kSyntheticViewsPerRoom, kSyntheticWidth,
+                                  kSyntheticHeight, num_threads, &rgbs, &depths);
+      for (size_t v = 0; v < rgbs.size() && static_cast<int>(frames.size()) < count; ++v) {
+        frames.push_back({"synthetic_" + std::to_string(seed + k) + "_" + std::to_string(v),
+                          rgbs[v], depths[v]});
+      }
+    }
+    return frames;
+  }
+  const auto sequence = OpenSequence(dataset);
+  if (!sequence->HasDepth())
+    throw Error(dataset + ": the sequence has no ground-truth depth to evaluate against");
+  const size_t n = sequence->size();
+  const size_t take = max_frames > 0 ? std::min<size_t>(n, max_frames) : n;
+  for (size_t k = 0; k < take; ++k) {
+    const size_t i = take == n ? k : k * n / take;
+    RgbdFrame f = sequence->Frame(i);
+    if (f.depth.empty()) throw Error(dataset + ": frame " + std::to_string(i) + " has no depth");
+    frames.push_back({f.name.empty() ? std::to_string(i) : f.name, f.rgb, f.depth});
+  }
+  return frames;
+}
+
+cv::Mat MakePanel(const cv::Mat& rgb, const cv::Mat& sparse, const cv::Mat& pred,
+                  const cv::Mat& gt) {
+  double max_gt = 0;
+  cv::minMaxLoc(gt, nullptr, &max_gt);
+  if (max_gt <= 0) max_gt = 1;
+  // Dilate samples so single pixels are visible; keep their value.
+  cv::Mat sparse_big;
+  cv::dilate(sparse, sparse_big, cv::getStructuringElement(cv::MORPH_RECT, {3, 3}));
+  cv::Mat err(gt.size(), CV_32F, cv::Scalar(0));
+  for (int r = 0; r < gt.rows; ++r)
+    for (int c = 0; c < gt.cols; ++c)
+      if (gt.at<float>(r, c) > 0)
+        err.at<float>(r, c) = std::abs(pred.at<float>(r, c) - gt.at<float>(r, c)) + 1e-6f;
+  std::vector<cv::Mat> tiles = {rgb.clone(), ColorizeDepth(sparse_big, 0, max_gt),
+                                ColorizeDepth(pred, 0, max_gt), ColorizeDepth(gt, 0, max_gt),
+                                ColorizeDepth(err, 0, std::max(0.05, 0.25 * max_gt))};
+  cv::Mat row;
+  cv::hconcat(tiles, row);
+  return row;
+}
+
+EvalReport RunEvaluation(const EvalOptions& options) {
+  if (options.methods.empty()) throw Error("eval: no method given (--model or --method)");
+  if (options.samples.empty()) throw Error("eval: no sample counts given (--samples)");
+  for (int m : options.samples)
+    if (m < 0) throw Error("eval: --samples " + std::to_string(m) + ": must be >= 0");
+  options.sampler.Check();
+
+  std::vector<Method> methods;
+  ModelSpec geometry;
+  geometry.resize_height = options.resize_height;
+  geometry.input_height = options.crop_height;
+  geometry.input_width = options.crop_width;
+  bool have_model_geometry = false;
+  for (const std::string& m : options.methods) {
+    Method method;
+    std::string path;
+    if (IsModelMethod(m, &path)) {
+      method.model = train::CropPredictor::Load(path, options.num_threads);
+      const ModelSpec& spec = method.model->spec();
+      std::string stem = path.substr(path.find_last_of('/') + 1);
+      if (stem.size() > 5 && stem.substr(stem.size() - 5) == ".s2dm")
+        stem = stem.substr(0, stem.size() - 5);
+      method.name = stem + " (" + spec.modality + ")";
+      if (have_model_geometry &&
+          (spec.input_height != geometry.input_height || spec.input_width != geometry.input_width ||
+           spec.resize_height != geometry.resize_height)) {
+        throw Error("eval: " + path + " has another input geometry than the first model");
+      }
+      geometry.resize_height = spec.resize_height;
+      geometry.input_height = spec.input_height;
+      geometry.input_width = spec.input_width;
+      have_model_geometry = true;
+    } else {
+      DepthPredictorOptions o;
+      o.backend = m;
+      o.num_threads = options.num_threads;
+      method.classical = DepthPredictor::Create(o);
+      method.name = m;
+    }
+    methods.push_back(std::move(method));
+  }
+
+  const std::vector<EvalFrame> frames =
+      LoadEvalFrames(options.dataset, options.max_frames, options.num_threads);
+  if (frames.empty()) throw Error("eval: " + options.dataset + ": no frames");
+  if (!options.output_dir.empty()) MakeDirectories(options.output_dir);
+
+  EvalReport report;
+  report.dataset = options.dataset;
+  // Panels at the requested count, or the largest count given.
+  int panel_m = options.samples.back();
+  for (int m : options.samples)
+    if (m == options.panel_samples) panel_m = m;
+
+  ProgressBar progress("eval", options.samples.size() * frames.size());
+  size_t done = 0;
+  for (int m : options.samples) {
+    std::vector<DepthMetricsAverage> averages(methods.size());
+    std::vector<double> ms(methods.size(), 0);
+    SamplerOptions sampler = options.sampler;
+    sampler.num_samples = m;
+    for (size_t i = 0; i < frames.size(); ++i) {
+      // The same crop and samples for every method.
+      const train::Sample s =
+          train::MakeEvalSample(frames[i].rgb, frames[i].depth, geometry, sampler,
+                                train::MixSeed(options.seed, i * 100003 + m));
+      std::vector<cv::Mat> panel_rows;
+      for (size_t k = 0; k < methods.size(); ++k) {
+        if (m == 0 && methods[k].NeedsSamples()) continue;
+        const auto t0 = std::chrono::steady_clock::now();
+        const cv::Mat pred = methods[k].Predict(s.rgb, s.sparse);
+        ms[k] += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
+                     .count();
+        averages[k].Add(ComputeDepthMetrics(pred, s.depth));
+        if (!options.output_dir.empty() && m == panel_m &&
+            static_cast<int>(i) < options.num_panels) {
+          cv::Mat row = MakePanel(s.rgb, s.sparse, pred, s.depth);
+          cv::putText(row, methods[k].name, {s.rgb.cols * 2 + 6, 18}, cv::FONT_HERSHEY_SIMPLEX,
+                      0.5, {255, 255, 255}, 1, cv::LINE_AA);
+          panel_rows.push_back(row);
+        }
+      }
+      if (!panel_rows.empty()) {
+        cv::Mat panel;
+        cv::vconcat(panel_rows, panel);
+        WriteImage(JoinPath(options.output_dir, "panel_" + std::to_string(i) + "_m" +
+                                                   std::to_string(m) + ".png"),
+                   panel, true);
+      }
+      if (!options.quiet) progress.Update(++done);
+    }
+    for (size_t k = 0; k < methods.size(); ++k) {
+      EvalRow row;
+      row.method = methods[k].name;
+      row.samples = m;
+      if (m == 0 && methods[k].NeedsSamples()) {
+        row.note = "needs samples";
+      } else {
+        row.frames = averages[k].count();
+        row.metrics = averages[k].Mean();
+        row.ms_per_frame = ms[k] / frames.size();
+      }
+      report.rows.push_back(row);
+    }
+  }
+  if (!options.quiet) progress.Finish();
+  if (!options.output_dir.empty()) {
+    AtomicWriteText(JoinPath(options.output_dir, "eval.csv"), EvalTableCsv(report));
+    AtomicWriteText(JoinPath(options.output_dir, "eval.md"), EvalTableMarkdown(report));
+    WriteEvalPlot(JoinPath(options.output_dir, "accuracy_vs_samples.png"), report);
+  }
+  return report;
+}
+
+std::string EvalTableMarkdown(const EvalReport& report) {
+  std::ostringstream s;
+  s << "| method | samples | frames | RMSE (m) | MAE (m) | REL | iRMSE (1/m) | delta1 | delta2 "
+       "| delta3 | ms/frame |\n";
+  s << "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+  for (const EvalRow& r : report.rows) {
+    s << "| " << r.method << " | " << r.samples << " | ";
+    if (!r.note.empty()) {
+      s << "- | " << r.note << " | | | | | | | |\n";
+      continue;
+    }
+    const DepthMetrics& m = r.metrics;
+    s << r.frames << " | " << Fmt(m.rmse) << " | " << Fmt(m.mae) << " | " << Fmt(m.rel) << " | "
+      << Fmt(m.irmse) << " | " << Fmt(m.delta1) << " | " << Fmt(m.delta2) << " | "
+      << Fmt(m.delta3) << " | " << Fmt(r.ms_per_frame, 1) << " |\n";
+  }
+  return s.str();
+}
+
+std::string EvalTableCsv(const EvalReport& report) {
+  std::ostringstream s;
+  s << "dataset,method,samples,frames,rmse,mae,rel,irmse,imae,lg10,delta1,delta2,delta3,"
+       "ms_per_frame,note\n";
+  for (const EvalRow& r : report.rows) {
+    const DepthMetrics& m = r.metrics;
+    s << report.dataset << "," << r.method << "," << r.samples << "," << r.frames << ",";
+    if (r.note.empty()) {
+      s << Fmt(m.rmse, 6) << "," << Fmt(m.mae, 6) << "," << Fmt(m.rel, 6) << ","
+        << Fmt(m.irmse, 6) << "," << Fmt(m.imae, 6) << "," << Fmt(m.lg10, 6) << ","
+        << Fmt(m.delta1, 6) << "," << Fmt(m.delta2, 6) << "," << Fmt(m.delta3, 6) << ","
+        << Fmt(r.ms_per_frame, 3) << ",\n";
+    } else {
+      s << ",,,,,,,,,," << r.note << "\n";
+    }
+  }
+  return s.str();
+}
+
+void WriteEvalPlot(const std::string& path, const EvalReport& report) {
+  std::map<std::string, PlotSeries> rmse;
+  std::vector<std::string> order;
+  for (const EvalRow& r : report.rows) {
+    if (!r.note.empty()) continue;
+    if (!rmse.count(r.method)) {
+      order.push_back(r.method);
+      rmse[r.method].label = r.method;
+    }
+    // log x axis: plot 0 samples at 1 (labelled in the legend of the figure caption).
+    rmse[r.method].x.push_back(std::max(1, r.samples));
+    rmse[r.method].y.push_back(r.metrics.rmse);
+  }
+  std::vector<PlotSeries> series;
+  for (const std::string& m : order) series.push_back(rmse[m]);
+  PlotOptions o;
+  o.title = "RMSE vs number of samples (" + report.dataset + "; 0 samples drawn at x = 1)";
+  o.x_label = "number of depth samples";
+  o.y_label = "RMSE (m)";
+  o.log_x = true;
+  WritePlot(path, series, o);
+}
+
+}  // namespace s2d

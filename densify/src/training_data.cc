@@ -1,0 +1,274 @@
+#include "training_data.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <random>
+#include <sstream>
+
+#include "augmentation.h"
+#include "s2d/core/error.h"
+#include "s2d/core/file_util.h"
+#include "s2d/core/synthetic.h"
+
+namespace s2d::train {
+
+uint64_t MixSeed(uint64_t seed, uint64_t index) {
+  uint64_t z = seed * 0x9E3779B97F4A7C15ull + index + 0x632BE59BD9B4E019ull;
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
+namespace {
+
+class MemorySource : public FrameSource {
+ public:
+  size_t size() const override { return rgbs_.size(); }
+  void Get(size_t i, cv::Mat* rgb, cv::Mat* depth) const override {
+    *rgb = rgbs_.at(i);
+    *depth = depths_.at(i);
+  }
+  std::vector<cv::Mat> rgbs_, depths_;
+};
+
+// Frames of RgbdSequences read lazily; one mutex per sequence because readers
+// are not promised to be thread-safe.
+class SequenceSource : public FrameSource {
+ public:
+  void Add(std::unique_ptr<RgbdSequence> sequence) {
+    for (size_t i = 0; i < sequence->size(); ++i) index_.push_back({sequences_.size(), i});
+    sequences_.push_back(std::move(sequence));
+    mutexes_.push_back(std::make_unique<std::mutex>());
+  }
+  size_t size() const override { return index_.size(); }
+  void Get(size_t i, cv::Mat* rgb, cv::Mat* depth) const override {
+    const auto [s, f] = index_.at(i);
+    RgbdFrame frame;
+    {
+      std::lock_guard<std::mutex> lock(*mutexes_[s]);
+      frame = sequences_[s]->Frame(f);
+    }
+    if (frame.rgb.empty() || frame.depth.empty())
+      throw Error(sequences_[s]->Name() + " frame " + std::to_string(f) +
+                  ": training needs RGB and ground-truth depth");
+    *rgb = frame.rgb;
+    *depth = frame.depth;
+  }
+
+ private:
+  std::vector<std::unique_ptr<RgbdSequence>> sequences_;
+  std::vector<std::unique_ptr<std::mutex>> mutexes_;
+  std::vector<std::pair<size_t, size_t>> index_;
+};
+
+class ConcatSource : public FrameSource {
+ public:
+  void Add(std::unique_ptr<FrameSource> s) {
+    offsets_.push_back(total_);
+    total_ += s->size();
+    sources_.push_back(std::move(s));
+  }
+  size_t size() const override { return total_; }
+  void Get(size_t i, cv::Mat* rgb, cv::Mat* depth) const override {
+    size_t k = sources_.size() - 1;
+    while (offsets_[k] > i) --k;
+    sources_[k]->Get(i - offsets_[k], rgb, depth);
+  }
+
+ private:
+  std::vector<std::unique_ptr<FrameSource>> sources_;
+  std::vector<size_t> offsets_;
+  size_t total_ = 0;
+};
+
+std::vector<std::string> SplitList(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream in(s);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    item.erase(0, item.find_first_not_of(" \t"));
+    item.erase(item.find_last_not_of(" \t") + 1);
+    if (!item.empty()) out.push_back(item);
+  }
+  return out;
+}
+
+// A sequence folder, or a folder of sequence folders (nyudepthv2/train/<scene>).
+void AddSequences(const std::string& path, SequenceSource* source, bool verbose) {
+  if (!IsDirectory(path)) throw Error(path + ": training data folder does not exist");
+  try {
+    DetectSequenceFormat(path);
+  } catch (const Error&) {
+    int added = 0;
+    for (const std::string& name : ListDirectory(path)) {
+      const std::string sub = JoinPath(path, name);
+      if (!IsDirectory(sub)) continue;
+      AddSequences(sub, source, false);
+      ++added;
+    }
+    if (added == 0) throw;
+    if (verbose) std::fprintf(stderr, "train data: %s: %d sequences\n", path.c_str(), added);
+    return;
+  }
+  auto sequence = OpenSequence(path);
+  if (!sequence->HasDepth())
+    throw Error(path + ": this sequence has no ground-truth depth to train on");
+  if (verbose)
+    std::fprintf(stderr, "train data: %s (%s): %zu frames\n", path.c_str(),
+                 sequence->Format().c_str(), sequence->size());
+  source->Add(std::move(sequence));
+}
+
+}  // namespace
+
+void RenderSyntheticViews(int scene_seed, int num_views, int width, int height,
+                          int num_threads, std::vector<cv::Mat>* rgbs,
+                          std::vector<cv::Mat>* depths) {
+  SynthConfig synth;
+  synth.seed = scene_seed;
+  synth.width = width;
+  synth.height = height;
+  // A long hand-held path; the views are spread along it (about 1 s apart) so
+  // they look at different parts of the room.
+  synth.num_frames = std::max(30, num_views * 30);
+  synth.num_threads = num_threads;
+  const SyntheticScene scene = SyntheticScene::Generate(synth, scene_seed);
+  const Trajectory trajectory = scene.MakeTrajectory(synth);
+  const PinholeCamera camera = synth.Camera();
+  std::mt19937_64 rng(MixSeed(static_cast<uint64_t>(scene_seed), 77));
+  const size_t stride = trajectory.size() / num_views;
+  for (int v = 0; v < num_views; ++v) {
+    const size_t i = std::min(trajectory.size() - 1, v * stride + rng() % std::max<size_t>(1, stride));
+    RgbdFrame frame = scene.Render(camera, trajectory[i].world_from_cam, num_threads);
+    rgbs->push_back(frame.rgb);
+    depths->push_back(frame.depth);
+  }
+}
+
+std::unique_ptr<FrameSource> MakeSyntheticPool(const SyntheticDataConfig& config,
+                                               int num_threads, bool verbose) {
+  auto pool = std::make_unique<MemorySource>();
+  const auto start = std::chrono::steady_clock::now();
+  for (int k = 0; k < config.num_scenes; ++k) {
+    RenderSyntheticViews(config.seed + k, config.views_per_scene, config.render_width,
+                         config.render_height, num_threads, &pool->rgbs_, &pool->depths_);
+    if (verbose) {
+      const double s =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      std::fprintf(stderr, "\rsynthetic pool: scene %d/%d, %zu frames, %.0f s", k + 1,
+                   config.num_scenes, pool->rgbs_.size(), s);
+    }
+  }
+  if (verbose) std::fprintf(stderr, "\n");
+  return pool;
+}
+
+std::unique_ptr<FrameSource> MakeTrainSource(const TrainConfig& config, bool verbose) {
+  auto all = std::make_unique<ConcatSource>();
+  auto sequences = std::make_unique<SequenceSource>();
+  for (const std::string& item : SplitList(config.train_data)) {
+    if (item == "synthetic") {
+      all->Add(MakeSyntheticPool(config.synthetic, config.num_threads, verbose));
+    } else {
+      AddSequences(item, sequences.get(), verbose);
+    }
+  }
+  if (sequences->size() > 0) all->Add(std::move(sequences));
+  if (all->size() == 0) throw Error("train.train_data = '" + config.train_data + "': no frames");
+  return all;
+}
+
+Sample MakeTrainSample(const FrameSource& source, const TrainConfig& config,
+                       int64_t sample_index) {
+  std::mt19937_64 rng(MixSeed(static_cast<uint64_t>(config.seed), sample_index));
+  const size_t frame = rng() % source.size();
+  cv::Mat rgb, depth;
+  source.Get(frame, &rgb, &depth);
+  const AugmentParams params = DrawAugmentParams(config.augment, rng);
+  const ModelSpec& spec = config.model;
+  Sample s;
+  AugmentAndCrop(rgb, depth, params, spec.resize_height,
+                 cv::Size(spec.input_width, spec.input_height), &s.rgb, &s.depth);
+  if (spec.UsesDepth()) {
+    s.sparse = SampleSparseDepth(s.depth, s.rgb, config.sampler, rng());
+  } else {
+    s.sparse = cv::Mat::zeros(s.depth.size(), CV_32F);
+  }
+  return s;
+}
+
+Sample MakeEvalSample(const cv::Mat& rgb, const cv::Mat& depth, const ModelSpec& spec,
+                      const SamplerOptions& sampler, uint64_t seed) {
+  Sample s;
+  AugmentAndCrop(rgb, depth, AugmentParams(), spec.resize_height,
+                 cv::Size(spec.input_width, spec.input_height), &s.rgb, &s.depth);
+  if (sampler.num_samples > 0) {
+    s.sparse = SampleSparseDepth(s.depth, s.rgb, sampler, seed);
+  } else {
+    s.sparse = cv::Mat::zeros(s.depth.size(), CV_32F);
+  }
+  return s;
+}
+
+BatchLoader::BatchLoader(const FrameSource& source, const TrainConfig& config,
+                         int64_t first_batch, int num_threads, int capacity)
+    : source_(source),
+      config_(config),
+      capacity_(std::max(1, capacity)),
+      next_to_claim_(first_batch),
+      next_to_return_(first_batch) {
+  for (int t = 0; t < std::max(1, num_threads); ++t) threads_.emplace_back([this] { Work(); });
+}
+
+BatchLoader::~BatchLoader() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stop_ = true;
+  }
+  cv_consumed_.notify_all();
+  for (auto& t : threads_) t.join();
+}
+
+void BatchLoader::Work() {
+  while (true) {
+    int64_t index;
+    {
+      std::unique_lock<std::mutex> lock(mutex_);
+      cv_consumed_.wait(lock, [&] {
+        return stop_ || next_to_claim_ < next_to_return_ + capacity_;
+      });
+      if (stop_) return;
+      index = next_to_claim_++;
+    }
+    Batch batch;
+    batch.index = index;
+    try {
+      for (int b = 0; b < config_.batch_size; ++b)
+        batch.samples.push_back(
+            MakeTrainSample(source_, config_, index * config_.batch_size + b));
+    } catch (const std::exception& e) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      error_ = e.what();
+    }
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      ready_[index] = std::move(batch);
+    }
+    cv_produced_.notify_all();
+  }
+}
+
+Batch BatchLoader::Next() {
+  std::unique_lock<std::mutex> lock(mutex_);
+  cv_produced_.wait(lock, [&] { return !error_.empty() || ready_.count(next_to_return_); });
+  if (!error_.empty()) throw Error("training data: " + error_);
+  Batch batch = std::move(ready_[next_to_return_]);
+  ready_.erase(next_to_return_);
+  ++next_to_return_;
+  lock.unlock();
+  cv_consumed_.notify_all();
+  return batch;
+}
+
+}  // namespace s2d::train

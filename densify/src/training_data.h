@@ -1,0 +1,87 @@
+#pragma once
+// Training data (internal, torch-free): frame sources and an ordered,
+// multi-threaded batch loader whose output depends only on the seed and the
+// batch index, never on thread timing (so a resumed run sees the same data).
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "s2d/core/dataset.h"
+#include "s2d/densify/training.h"
+
+namespace s2d::train {
+
+// Full frames (any size) with ground-truth depth.
+class FrameSource {
+ public:
+  virtual ~FrameSource() = default;
+  virtual size_t size() const = 0;
+  // Thread-safe. rgb CV_8UC3 RGB, depth CV_32F metres.
+  virtual void Get(size_t i, cv::Mat* rgb, cv::Mat* depth) const = 0;
+};
+
+// Renders `views_per_scene` random views of each of `num_scenes` rooms (seeds
+// seed, seed + 1, ...) with `num_threads` workers; frames kept in memory.
+std::unique_ptr<FrameSource> MakeSyntheticPool(const SyntheticDataConfig& config,
+                                               int num_threads, bool verbose);
+// Random views of synthetic rooms, frame i of scene seed + i / views, deterministic.
+void RenderSyntheticViews(int scene_seed, int num_views, int width, int height,
+                          int num_threads, std::vector<cv::Mat>* rgbs,
+                          std::vector<cv::Mat>* depths);
+// The train_data list of TrainConfig ("synthetic" and sequence folders).
+std::unique_ptr<FrameSource> MakeTrainSource(const TrainConfig& config, bool verbose);
+
+// One network-ready sample: crop-size rgb (CV_8UC3), sparse and dense depth (CV_32F m).
+struct Sample {
+  cv::Mat rgb, sparse, depth;
+};
+struct Batch {
+  int64_t index = 0;  // global batch (iteration) index
+  std::vector<Sample> samples;
+};
+
+// Deterministic sample: frame choice, augmentation and sparse sampling are all
+// seeded from (seed, global sample index).
+Sample MakeTrainSample(const FrameSource& source, const TrainConfig& config,
+                       int64_t sample_index);
+// Non-augmented sample (resize + centre crop, sampling seeded by `seed`).
+Sample MakeEvalSample(const cv::Mat& rgb, const cv::Mat& depth, const ModelSpec& spec,
+                      const SamplerOptions& sampler, uint64_t seed);
+
+// Producer pool filling a bounded window of batches [next, next + capacity);
+// Next() returns them strictly in index order.
+class BatchLoader {
+ public:
+  BatchLoader(const FrameSource& source, const TrainConfig& config, int64_t first_batch,
+              int num_threads, int capacity);
+  ~BatchLoader();
+  Batch Next();
+
+ private:
+  void Work();
+  const FrameSource& source_;
+  const TrainConfig& config_;
+  int capacity_;
+  std::mutex mutex_;
+  std::condition_variable cv_produced_, cv_consumed_;
+  std::map<int64_t, Batch> ready_;
+  int64_t next_to_claim_;
+  int64_t next_to_return_;
+  bool stop_ = false;
+  std::string error_;
+  std::vector<std::thread> threads_;
+};
+
+// splitmix64: decorrelated seeds from (seed, index).
+uint64_t MixSeed(uint64_t seed, uint64_t index);
+
+}  // namespace s2d::train

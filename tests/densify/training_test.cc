@@ -1,0 +1,343 @@
+// Training and evaluation: losses, augmentation alignment, over-fitting one
+// batch, exact resume, and the evaluation table against ComputeDepthMetrics.
+#define S2D_TRAINING_WITH_TORCH
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <set>
+
+#include <opencv2/imgproc.hpp>
+
+#include "augmentation.h"
+#include "network.h"
+#include "s2d/core/file_util.h"
+#include "s2d/core/metrics.h"
+#include "s2d/core/plot.h"
+#include "s2d/densify/depth_predictor.h"
+#include "s2d/densify/evaluation.h"
+#include "s2d/densify/training.h"
+#include "testing/testing.h"
+#include "training_data.h"
+#include "training_internal.h"
+
+namespace s2d {
+namespace {
+
+ModelSpec TinySpec(const std::string& modality = "rgbd") {
+  ModelSpec spec;
+  spec.modality = modality;
+  spec.encoder_layers = 18;
+  spec.decoder = "upproj";
+  spec.input_height = spec.output_height = 64;
+  spec.input_width = spec.output_width = 80;
+  spec.resize_height = 64;
+  return spec;
+}
+
+TrainConfig TinyConfig() {
+  TrainConfig c;
+  c.model = TinySpec();
+  c.sampler.num_samples = 50;
+  c.synthetic.num_scenes = 1;
+  c.synthetic.views_per_scene = 4;
+  c.synthetic.render_width = 96;
+  c.synthetic.render_height = 72;
+  c.val_data = "synthetic:4242:2";
+  c.batch_size = 2;
+  c.epochs = 2;
+  c.iterations_per_epoch = 3;
+  c.checkpoint_every_iterations = 2;
+  c.num_threads = 2;
+  c.seed = 3;
+  return c;
+}
+
+TEST(TrainingLoss, MatchesHandComputedValues) {
+  // Errors on valid pixels: 1, -2, 0.5, 4 (target 0 = invalid, ignored).
+  const torch::Tensor target = torch::tensor({1.f, 2.f, 3.f, 0.f, 5.f, 0.f}).view({1, 1, 2, 3});
+  const torch::Tensor pred = torch::tensor({2.f, 0.f, 3.5f, 9.f, 9.f, -7.f}).view({1, 1, 2, 3});
+  const double l1 = (1 + 2 + 0.5 + 4) / 4.0;
+  const double l2 = (1 + 4 + 0.25 + 16) / 4.0;
+  // berHu: c = 0.2 * 4 = 0.8; |e| <= c -> |e|, else (e^2 + c^2) / (2c).
+  const double c = 0.8;
+  const auto berhu = [c](double e) { return e <= c ? e : (e * e + c * c) / (2 * c); };
+  const double bh = (berhu(1) + berhu(2) + berhu(0.5) + berhu(4)) / 4.0;
+  EXPECT_NEAR(train::MaskedLoss("l1", pred, target).item<double>(), l1, 1e-6);
+  EXPECT_NEAR(train::MaskedLoss("l2", pred, target).item<double>(), l2, 1e-6);
+  EXPECT_NEAR(train::MaskedLoss("berhu", pred, target).item<double>(), bh, 1e-6);
+  EXPECT_THROW(train::MaskedLoss("l3", pred, target), Error);
+  // No valid pixel: zero loss, still differentiable.
+  torch::Tensor p = pred.clone().set_requires_grad(true);
+  torch::Tensor loss = train::MaskedLoss("l1", p, torch::zeros_like(target));
+  EXPECT_EQ(loss.item<double>(), 0);
+  loss.backward();
+  EXPECT_EQ(p.grad().abs().sum().item<double>(), 0);
+}
+
+// A frame with a bright square on a dark background whose depth differs from
+// the background's: after any augmentation the square must be in the same
+// place in RGB and depth.
+void SquareFrame(cv::Mat* rgb, cv::Mat* depth) {
+  *rgb = cv::Mat(240, 320, CV_8UC3, cv::Scalar(20, 20, 20));
+  *depth = cv::Mat(240, 320, CV_32F, cv::Scalar(5.0f));
+  const cv::Rect square(180, 60, 70, 50);
+  (*rgb)(square).setTo(cv::Scalar(230, 230, 230));
+  (*depth)(square).setTo(2.0f);
+  (*depth)(cv::Rect(0, 0, 20, 20)).setTo(0.0f);  // a hole
+  depth->at<float>(200, 40) = 3.25f;               // a lone value
+}
+
+TEST(Augmentation, RgbAndDepthStayAlignedAndDepthKeepsOriginalValues) {
+  cv::Mat rgb, depth;
+  SquareFrame(&rgb, &depth);
+  const std::set<float> original = {0.0f, 2.0f, 3.25f, 5.0f};
+  AugmentConfig config;
+  std::mt19937_64 rng(11);
+  int flips = 0;
+  for (int trial = 0; trial < 12; ++trial) {
+    SCOPED_TRACE(trial);
+    train::AugmentParams p = train::DrawAugmentParams(config, rng);
+    if (trial == 0) p.rotation_deg = 5, p.scale = 1.5, p.flip = true;  // the extremes
+    flips += p.flip;
+    EXPECT_GE(p.scale, 1.0);
+    EXPECT_LE(p.scale, 1.5);
+    EXPECT_LE(std::abs(p.rotation_deg), 5.0);
+    EXPECT_GE(p.brightness, 0.6);
+    EXPECT_LE(p.saturation, 1.4);
+    cv::Mat rgb_out, depth_out;
+    train::AugmentAndCrop(rgb, depth, p, 240, {304, 228}, &rgb_out, &depth_out);
+    ASSERT_EQ(rgb_out.size(), cv::Size(304, 228));
+    ASSERT_EQ(depth_out.size(), cv::Size(304, 228));
+    // Nearest: every depth value is an original value divided by s.
+    for (int r = 0; r < depth_out.rows; ++r)
+      for (int c = 0; c < depth_out.cols; ++c) {
+        const float d = depth_out.at<float>(r, c);
+        bool found = false;
+        for (float o : original) found |= std::abs(d - o / p.scale) < 1e-5;
+        ASSERT_TRUE(found) << d << " at " << r << "," << c;
+      }
+    // The square: depth 2 / s in depth, bright in RGB (jitter keeps it brighter
+    // than the background); the two masks must coincide.
+    cv::Mat grey;
+    cv::cvtColor(rgb_out, grey, cv::COLOR_RGB2GRAY);
+    const cv::Mat background_grey = grey.clone();
+    double lo, hi;
+    cv::minMaxLoc(grey, &lo, &hi);
+    const cv::Mat rgb_mask = grey > (lo + hi) / 2;
+    cv::Mat depth_mask;
+    cv::inRange(depth_out, 2.0 / p.scale - 1e-4, 2.0 / p.scale + 1e-4, depth_mask);
+    const double inter = cv::countNonZero(rgb_mask & depth_mask);
+    const double uni = cv::countNonZero(rgb_mask | depth_mask);
+    ASSERT_GT(uni, 1000);
+    EXPECT_GT(inter / uni, 0.95);
+    // The square's centre moves where AugmentTransform says.
+    const cv::Matx23d m = train::AugmentTransform({320, 240}, p, 240, {304, 228});
+    const cv::Point2d centre_in(214.5, 84.5);
+    const cv::Point2d expected(m(0, 0) * centre_in.x + m(0, 1) * centre_in.y + m(0, 2),
+                               m(1, 0) * centre_in.x + m(1, 1) * centre_in.y + m(1, 2));
+    const cv::Moments mo = cv::moments(depth_mask, true);
+    EXPECT_NEAR(mo.m10 / mo.m00, expected.x, 1.5);
+    EXPECT_NEAR(mo.m01 / mo.m00, expected.y, 1.5);
+  }
+  EXPECT_GT(flips, 0);
+  EXPECT_LT(flips, 12);
+}
+
+TEST(Augmentation, IdentityIsResizeAndCentreCrop) {
+  cv::Mat rgb, depth;
+  SquareFrame(&rgb, &depth);
+  cv::Mat rgb_out, depth_out;
+  train::AugmentAndCrop(rgb, depth, {}, 240, {304, 228}, &rgb_out, &depth_out);
+  // 320x240 at height 240: a pure crop at (8, 6).
+  EXPECT_EQ(cv::norm(depth_out, depth(cv::Rect(8, 6, 304, 228)), cv::NORM_INF), 0);
+  EXPECT_EQ(cv::norm(rgb_out, rgb(cv::Rect(8, 6, 304, 228)), cv::NORM_INF), 0);
+  EXPECT_THROW(train::AugmentAndCrop(rgb, depth, {}, 200, {304, 228}, &rgb_out, &depth_out),
+               Error);
+}
+
+TEST(Augmentation, ColorJitterFactors) {
+  cv::Mat rgb(4, 4, CV_8UC3, cv::Scalar(100, 50, 150));
+  EXPECT_EQ(train::ColorJitter(rgb, 1, 1, 1).at<cv::Vec3b>(0, 0), cv::Vec3b(100, 50, 150));
+  EXPECT_EQ(train::ColorJitter(rgb, 2, 1, 1).at<cv::Vec3b>(0, 0), cv::Vec3b(200, 100, 255));
+  // Saturation 0: grey.
+  const cv::Vec3b g = train::ColorJitter(rgb, 1, 1, 0).at<cv::Vec3b>(0, 0);
+  EXPECT_NEAR(g[0], g[1], 1);
+  EXPECT_NEAR(g[1], g[2], 1);
+}
+
+TEST(Training, LossFallsWhenOverfittingOneBatch) {
+  torch::manual_seed(5);
+  torch::set_num_threads(2);
+  const ModelSpec spec = TinySpec();
+  net::SparseToDenseNet net(spec);
+  net->train();
+  // A batch of two smooth depth ramps with samples.
+  std::vector<torch::Tensor> xs;
+  std::vector<torch::Tensor> ts;
+  for (int b = 0; b < 2; ++b) {
+    cv::Mat depth(64, 80, CV_32F), rgb(64, 80, CV_8UC3);
+    for (int r = 0; r < 64; ++r)
+      for (int c = 0; c < 80; ++c) {
+        depth.at<float>(r, c) = 1.0f + 0.03f * (b ? r : c);
+        rgb.at<cv::Vec3b>(r, c) = cv::Vec3b(3 * c, 3 * r, 100 * b);
+      }
+    const cv::Mat sparse = SampleSparseDepth(depth, rgb, SamplerOptions{}, 9 + b);
+    xs.push_back(net::MakeInputTensor(spec, rgb, sparse));
+    ts.push_back(torch::from_blob(depth.data, {1, 1, 64, 80}).clone());
+  }
+  const torch::Tensor x = torch::cat(xs), target = torch::cat(ts);
+  torch::optim::SGD opt(net->parameters(), torch::optim::SGDOptions(0.01).momentum(0.9));
+  double first = 0, last = 0;
+  for (int it = 0; it < 25; ++it) {
+    torch::Tensor loss = train::MaskedLoss("l1", net->forward(x), target);
+    opt.zero_grad();
+    loss.backward();
+    opt.step();
+    if (it == 0) first = loss.item<double>();
+    last = loss.item<double>();
+  }
+  EXPECT_LT(last, 0.5 * first) << "first " << first << " last " << last;
+}
+
+TEST(Training, BatchLoaderIsDeterministicAcrossThreadCounts) {
+  TrainConfig c = TinyConfig();
+  const auto source = train::MakeTrainSource(c, false);
+  train::BatchLoader one(*source, c, 5, 1, 2);
+  train::BatchLoader two(*source, c, 5, 2, 3);
+  for (int k = 0; k < 3; ++k) {
+    const train::Batch a = one.Next(), b = two.Next();
+    ASSERT_EQ(a.index, 5 + k);
+    ASSERT_EQ(b.index, 5 + k);
+    for (int i = 0; i < c.batch_size; ++i) {
+      EXPECT_EQ(cv::norm(a.samples[i].depth, b.samples[i].depth, cv::NORM_INF), 0);
+      EXPECT_EQ(cv::norm(a.samples[i].sparse, b.samples[i].sparse, cv::NORM_INF), 0);
+      EXPECT_EQ(cv::norm(a.samples[i].rgb, b.samples[i].rgb, cv::NORM_INF), 0);
+      EXPECT_GT(CountSamples(a.samples[i].sparse), 10);
+    }
+  }
+}
+
+TEST(Training, ResumeGivesTheSameRunAsNoInterruption) {
+  const TrainConfig c = TinyConfig();  // 2 epochs x 3 iterations
+  TrainOptions whole;
+  whole.output_dir = testing::MakeTempDir() + "/whole";
+  whole.quiet = true;
+  const TrainReport a = RunTraining(c, whole);
+  ASSERT_TRUE(a.finished);
+  ASSERT_EQ(a.iteration_losses.size(), 6u);
+  ASSERT_EQ(a.epochs.size(), 2u);
+  EXPECT_TRUE(a.epochs[1].has_validation);
+  EXPECT_GT(a.epochs[1].val_rmse, 0);
+
+  TrainOptions part;
+  part.output_dir = testing::MakeTempDir() + "/part";
+  part.quiet = true;
+  part.max_iterations = 4;  // stops inside epoch 2, checkpoint written on stop
+  const TrainReport b1 = RunTraining(c, part);
+  EXPECT_FALSE(b1.finished);
+  EXPECT_EQ(b1.iterations, 4);
+  part.resume = true;
+  part.max_iterations = 0;
+  const TrainReport b2 = RunTraining(c, part);
+  ASSERT_TRUE(b2.finished);
+  ASSERT_EQ(b2.iteration_losses.size(), 2u);
+  for (int i = 0; i < 4; ++i) EXPECT_DOUBLE_EQ(b1.iteration_losses[i], a.iteration_losses[i]);
+  EXPECT_NEAR(b2.iteration_losses[0], a.iteration_losses[4], 1e-5 * a.iteration_losses[4]);
+  EXPECT_NEAR(b2.iteration_losses[1], a.iteration_losses[5], 1e-5 * a.iteration_losses[5]);
+  ASSERT_EQ(b2.epochs.size(), 2u);
+  EXPECT_NEAR(b2.epochs[1].train_loss, a.epochs[1].train_loss, 1e-5 * a.epochs[1].train_loss);
+  EXPECT_NEAR(b2.epochs[1].val_rmse, a.epochs[1].val_rmse, 1e-4);
+  EXPECT_TRUE(FileExists(part.output_dir + "/metrics.csv"));
+  EXPECT_TRUE(FileExists(part.output_dir + "/curves.png"));
+  EXPECT_TRUE(FileExists(part.output_dir + "/model.s2dm"));
+
+  // Resuming with another config is refused, naming the checkpoint.
+  TrainConfig other = c;
+  other.batch_size = 3;
+  part.resume = true;
+  try {
+    RunTraining(other, part);
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("checkpoint.pt"), std::string::npos) << e.what();
+  }
+
+  // The exported model evaluates like the network it came from.
+  EvalOptions eo;
+  eo.methods = {"model:" + part.output_dir + "/model.s2dm", "nearest"};
+  eo.dataset = "synthetic:4242:2";
+  eo.samples = {0, 30};
+  eo.quiet = true;
+  const EvalReport r = RunEvaluation(eo);
+  ASSERT_EQ(r.rows.size(), 4u);
+  EXPECT_EQ(r.rows[1].note, "needs samples");  // nearest at 0 samples
+  EXPECT_GT(r.rows[2].metrics.rmse, 0);
+}
+
+TEST(Evaluation, TableMatchesComputeDepthMetricsOnTheSamePredictions) {
+  EvalOptions o;
+  o.methods = {"nearest", "delaunay"};
+  o.dataset = "synthetic:777:3";
+  o.samples = {20, 100};
+  o.quiet = true;
+  o.output_dir = testing::MakeTempDir();
+  o.num_panels = 1;
+  o.panel_samples = 100;
+  const EvalReport report = RunEvaluation(o);
+  ASSERT_EQ(report.rows.size(), 4u);
+
+  // Independently: the same crops and samples, predictions, metrics, averages.
+  const std::vector<EvalFrame> frames = LoadEvalFrames(o.dataset, 0);
+  ASSERT_EQ(frames.size(), 3u);
+  ModelSpec geometry;  // eval's default crop geometry
+  size_t row = 0;
+  for (int m : o.samples) {
+    for (const std::string& method : o.methods) {
+      DepthPredictorOptions po;
+      po.backend = method;
+      auto predictor = DepthPredictor::Create(po);
+      DepthMetricsAverage average;
+      for (size_t i = 0; i < frames.size(); ++i) {
+        SamplerOptions sampler;
+        sampler.num_samples = m;
+        const train::Sample s = train::MakeEvalSample(frames[i].rgb, frames[i].depth, geometry,
+                                                      sampler, train::MixSeed(o.seed, i * 100003 + m));
+        average.Add(ComputeDepthMetrics(predictor->PredictDepth(s.rgb, s.sparse), s.depth));
+      }
+      const EvalRow& r = report.rows[row++];
+      EXPECT_EQ(r.method, method);
+      EXPECT_EQ(r.samples, m);
+      EXPECT_EQ(r.frames, 3u);
+      EXPECT_NEAR(r.metrics.rmse, average.Mean().rmse, 1e-9);
+      EXPECT_NEAR(r.metrics.rel, average.Mean().rel, 1e-9);
+      EXPECT_NEAR(r.metrics.delta1, average.Mean().delta1, 1e-9);
+      EXPECT_NEAR(r.metrics.irmse, average.Mean().irmse, 1e-9);
+    }
+  }
+  // More samples help a nearest fill.
+  EXPECT_LT(report.rows[2].metrics.rmse, report.rows[0].metrics.rmse);
+  const std::string md = EvalTableMarkdown(report);
+  EXPECT_NE(md.find("| nearest | 20 | 3 |"), std::string::npos) << md;
+  const std::string csv = ReadTextFile(o.output_dir + "/eval.csv");
+  EXPECT_NE(csv.find("synthetic:777:3,delaunay,100,3,"), std::string::npos) << csv;
+  EXPECT_TRUE(FileExists(o.output_dir + "/accuracy_vs_samples.png"));
+  EXPECT_TRUE(FileExists(o.output_dir + "/panel_0_m100.png"));
+  EXPECT_THROW(LoadEvalFrames("synthetic:oops", 0), Error);
+}
+
+TEST(Plot, DrawsSeriesInsideTheImage) {
+  PlotSeries s{"a", {1, 2, 3}, {0.5, 0.2, 0.1}};
+  PlotOptions o;
+  const cv::Mat img = DrawPlot({s}, o);
+  ASSERT_EQ(img.size(), cv::Size(o.width, o.height));
+  // The series colour appears (blue-ish line), the plot is not blank.
+  cv::Mat blue;
+  cv::inRange(img, cv::Scalar(170, 110, 20), cv::Scalar(190, 130, 45), blue);
+  EXPECT_GT(cv::countNonZero(blue), 100);
+  const cv::Mat empty = DrawPlot({}, o);
+  EXPECT_EQ(empty.size(), img.size());
+}
+
+}  // namespace
+}  // namespace s2d
