@@ -5,6 +5,11 @@ s2d_add_gtest(core_tests
     metrics_test.cc
     readers_test.cc
   LIBS s2d::core opencv_imgcodecs opencv_calib3d)
+# readers_test writes small malformed .h5 files.
+find_package(HDF5 REQUIRED COMPONENTS C CXX)
+target_include_directories(core_tests SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
+target_compile_definitions(core_tests PRIVATE ${HDF5_DEFINITIONS})
+target_link_libraries(core_tests PRIVATE ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES})
 
 # The synthetic renderer (its own binary: the core readers' tests change often).
 s2d_add_gtest(synthetic_tests

@@ -4,8 +4,10 @@
 #include <filesystem>
 #include <fstream>
 
+#include <H5Cpp.h>
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "s2d/core/dataset.h"
 #include "s2d/core/error.h"
@@ -126,6 +128,58 @@ TEST(NyuRaw, FrameProjectsDepthIntoColourCamera) {
   const cv::Mat raw =
       NyuDisparityToDepth(ReadNyuRawDisparity(SharedData("single_frames/NYU_depth.pgm")));
   EXPECT_NEAR(median(f.depth), median(raw), 0.05);
+}
+
+// Mean colour-gradient magnitude at depth discontinuities: high when depth
+// edges land on colour edges, i.e. when depth is registered to colour.
+double EdgeAlignment(const cv::Mat& depth, const cv::Mat& rgb) {
+  cv::Mat grey, gx, gy, mag;
+  cv::cvtColor(rgb, grey, cv::COLOR_RGB2GRAY);
+  grey.convertTo(grey, CV_32F);
+  cv::Sobel(grey, gx, CV_32F, 1, 0);
+  cv::Sobel(grey, gy, CV_32F, 0, 1);
+  cv::magnitude(gx, gy, mag);
+  double sum = 0;
+  size_t n = 0;
+  for (int r = 1; r + 1 < depth.rows; ++r) {
+    for (int c = 1; c + 1 < depth.cols; ++c) {
+      const float a = depth.at<float>(r, c - 1), b = depth.at<float>(r, c + 1);
+      if (a > 0 && b > 0 && std::abs(a - b) > 0.15) {
+        sum += mag.at<float>(r, c);
+        ++n;
+      }
+    }
+  }
+  return n > 500 ? sum / n : 0;
+}
+
+TEST(NyuRaw, ProjectedDepthEdgesMeetColourEdges) {
+  const RgbdFrame f = ReadNyuRawFrame(SharedData("single_frames/NYU_color.ppm"),
+                                      SharedData("single_frames/NYU_depth.pgm"));
+  const cv::Mat raw =
+      NyuDisparityToDepth(ReadNyuRawDisparity(SharedData("single_frames/NYU_depth.pgm")));
+  // The same projection with the baseline's sign flipped (the toolbox's R is
+  // -rotation, an easy sign to get wrong) must align clearly worse.
+  Eigen::Isometry3d flipped = NyuRgbFromDepth();
+  flipped.translation() *= -1;
+  const PinholeCamera depth_cam = NyuDepthCamera(), rgb_cam = PinholeCamera::NyuColor();
+  cv::Mat wrong(480, 640, CV_32F, cv::Scalar(0));
+  for (int r = 0; r < 480; ++r) {
+    for (int c = 0; c < 640; ++c) {
+      const float z = raw.at<float>(r, c);
+      if (!(z > 0)) continue;
+      const Eigen::Vector3d p = flipped * depth_cam.Unproject(Eigen::Vector2d(c, r), z);
+      Eigen::Vector2d px;
+      if (!rgb_cam.Project(p, &px)) continue;
+      const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
+      if (u < 0 || v < 0 || u >= 640 || v >= 480) continue;
+      float& o = wrong.at<float>(v, u);
+      if (o == 0 || p.z() < o) o = static_cast<float>(p.z());
+    }
+  }
+  const double good = EdgeAlignment(f.depth, f.rgb), bad = EdgeAlignment(wrong, f.rgb);
+  std::printf("NYU raw edge alignment: %.1f (flipped baseline %.1f)\n", good, bad);
+  EXPECT_GT(good, 1.3 * bad);
 }
 
 // A raw scene folder built from the single frame under raw names.
@@ -296,6 +350,48 @@ TEST(NyuH5, BadFilesNameThePath) {
   const std::string bad = JoinPath(dir, "00001.h5");
   WriteText(bad, "not hdf5 at all");
   ExpectErrorContaining([&] { OpenSequence(dir); }, {bad});
+  fs::remove_all(dir);
+}
+
+// Writes an .h5 file with the given uint8 / float32 datasets.
+void WriteH5(const std::string& path, const std::vector<std::pair<std::string, std::vector<hsize_t>>>& u8,
+             const std::vector<std::pair<std::string, std::vector<hsize_t>>>& f32) {
+  H5::H5File file(path, H5F_ACC_TRUNC);
+  for (const auto& [name, dims] : u8) {
+    H5::DataSpace space(static_cast<int>(dims.size()), dims.data());
+    size_t n = 1;
+    for (hsize_t d : dims) n *= d;
+    std::vector<uint8_t> data(n, 7);
+    file.createDataSet(name, H5::PredType::NATIVE_UINT8, space)
+        .write(data.data(), H5::PredType::NATIVE_UINT8);
+  }
+  for (const auto& [name, dims] : f32) {
+    H5::DataSpace space(static_cast<int>(dims.size()), dims.data());
+    size_t n = 1;
+    for (hsize_t d : dims) n *= d;
+    std::vector<float> data(n, 2.5f);
+    file.createDataSet(name, H5::PredType::NATIVE_FLOAT, space)
+        .write(data.data(), H5::PredType::NATIVE_FLOAT);
+  }
+}
+
+TEST(NyuH5, MissingDatasetAndWrongShapeAreErrors) {
+  const std::string dir = MakeTempDir();
+  const std::string path = JoinPath(dir, "00001.h5");
+  WriteH5(path, {}, {{"depth", {48, 64}}});
+  ExpectErrorContaining([&] { OpenSequence(dir); }, {path, "'rgb'"});
+  WriteH5(path, {{"rgb", {48, 64, 3}}}, {{"depth", {48, 64}}});  // channel-last: wrong
+  ExpectErrorContaining([&] { OpenSequence(dir); }, {path, "shape (48, 64, 3)"});
+  WriteH5(path, {{"rgb", {3, 48, 64}}}, {{"depth", {48, 60}}});
+  ExpectErrorContaining([&] { OpenSequence(dir); }, {path, "'depth' has shape (48, 60)"});
+  // A well-formed small file reads, with the NYU camera rescaled to its size.
+  WriteH5(path, {{"rgb", {3, 48, 64}}}, {{"depth", {48, 64}}});
+  const auto seq = OpenSequence(dir);
+  const RgbdFrame f = seq->Frame(0);
+  EXPECT_EQ(f.rgb.size(), cv::Size(64, 48));
+  EXPECT_EQ(f.rgb.at<cv::Vec3b>(3, 3), cv::Vec3b(7, 7, 7));
+  EXPECT_FLOAT_EQ(f.depth.at<float>(10, 10), 2.5f);
+  EXPECT_NEAR(f.camera.fx(), PinholeCamera::NyuColor().fx() / 10, 1e-9);
   fs::remove_all(dir);
 }
 
