@@ -1,0 +1,620 @@
+// Sparse-to-Dense network, model file and the cnn / torchscript backends.
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include <opencv2/imgproc.hpp>
+
+#include <cstdlib>
+#include <fstream>
+#include <random>
+#include <set>
+#include <sstream>
+
+#include "network.h"
+#include "s2d/core/error.h"
+#include "s2d/densify/depth_predictor.h"
+#include "s2d/densify/model_file.h"
+#include "testing/testing.h"
+
+namespace s2d::net {
+namespace {
+
+constexpr char kPython[] = "/usr/bin/python3";
+
+ModelSpec SmallSpec(int layers, const std::string& decoder, const std::string& modality,
+                    const std::string& first_layer, int h = 40, int w = 52) {
+  ModelSpec spec;
+  spec.encoder_layers = layers;
+  spec.decoder = decoder;
+  spec.modality = modality;
+  spec.first_layer = first_layer;
+  spec.input_height = spec.output_height = h;
+  spec.input_width = spec.output_width = w;
+  spec.resize_height = h;
+  return spec;
+}
+
+// Random BN affine parameters and running statistics, so that folding and
+// file round trips are tested on non-trivial values.
+void RandomiseBatchNorm(torch::nn::Module& net, uint64_t seed) {
+  torch::manual_seed(seed);
+  torch::NoGradGuard no_grad;
+  for (auto& m : net.modules(false)) {
+    if (auto* bn = m->as<torch::nn::BatchNorm2d>()) {
+      const int64_t c = bn->options.num_features();
+      bn->weight.copy_(0.5 + torch::rand({c}));
+      bn->bias.copy_(0.1 * torch::randn({c}));
+      bn->running_mean.copy_(0.1 * torch::randn({c}));
+      bn->running_var.copy_(0.5 + torch::rand({c}));
+    }
+  }
+}
+
+torch::Tensor RandomInput(const ModelSpec& spec, int64_t n, int64_t h, int64_t w) {
+  torch::Tensor x = torch::randn({n, spec.InputChannels(), h, w});
+  if (spec.UsesDepth()) {
+    torch::Tensor d = 0.5 + 4 * torch::rand({n, 1, h, w});
+    x.narrow(1, spec.InputChannels() - 1, 1).copy_(d * (torch::rand({n, 1, h, w}) < 0.05));
+  }
+  return x;
+}
+
+// Scales the head so that max |output| = 3 (metres, like a trained model):
+// random BN statistics otherwise blow ResNet outputs up to 1e4, where an
+// absolute 1e-4 tolerance would test float rounding, not equivalence.
+void ScaleOutput(SparseToDenseNet& net, const torch::Tensor& x) {
+  torch::NoGradGuard no_grad;
+  const bool training = net->is_training();
+  net->eval();
+  const double peak = net->forward(x).abs().max().item<double>();
+  net->named_parameters()["conv3.weight"].mul_(3.0 / peak);
+  net->train(training);
+}
+
+// A second network with the same spec and weights.
+SparseToDenseNet CloneNet(SparseToDenseNet& net) {
+  SparseToDenseNet copy(net->spec());
+  torch::NoGradGuard no_grad;
+  auto params = net->named_parameters();
+  for (auto& p : copy->named_parameters()) p.value().copy_(params[p.key()]);
+  auto buffers = net->named_buffers();
+  for (auto& b : copy->named_buffers()) b.value().copy_(buffers[b.key()]);
+  copy->eval();
+  return copy;
+}
+
+double MaxAbsDiff(const torch::Tensor& a, const torch::Tensor& b) {
+  return (a - b).abs().max().item<double>();
+}
+
+std::string ErrorOf(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "(no s2d::Error thrown)";
+}
+
+bool PythonTorchAvailable() {
+  static const bool ok =
+      std::system((std::string(kPython) + " -c 'import torch' >/dev/null 2>&1").c_str()) == 0;
+  return ok;
+}
+
+// ---------------------------------------------------------------- shapes
+
+struct Combination {
+  int layers;
+  std::string decoder, modality, first_layer;
+};
+
+class NetworkShapeTest : public ::testing::TestWithParam<Combination> {};
+
+TEST_P(NetworkShapeTest, OutputShapeAndTrainingStep) {
+  const Combination& c = GetParam();
+  // Odd sizes on purpose: the encoder rounds up, the head upsamples to the output size.
+  ModelSpec spec = SmallSpec(c.layers, c.decoder, c.modality, c.first_layer, 37, 45);
+  spec.output_height = 50;
+  spec.output_width = 61;
+  torch::manual_seed(1);
+  SparseToDenseNet net(spec);
+  net->train();
+  torch::Tensor x = RandomInput(spec, 2, 37, 45);
+  torch::Tensor y = net->forward(x);
+  EXPECT_EQ(y.sizes(), torch::IntArrayRef({2, 1, 50, 61}));
+  EXPECT_TRUE(torch::isfinite(y).all().item<bool>());
+  // Gradients reach the first layer (the graph is connected end to end).
+  y.mean().backward();
+  torch::Tensor first_grad;
+  for (const auto& p : net->named_parameters()) {
+    if (p.key().rfind("conv1.", 0) == 0) first_grad = p.value().grad();
+  }
+  ASSERT_TRUE(first_grad.defined());
+  EXPECT_GT(first_grad.abs().sum().item<double>(), 0);
+  // Eval-mode forward with another target size.
+  net->eval();
+  torch::NoGradGuard no_grad;
+  EXPECT_EQ(net->Forward(x.narrow(0, 0, 1), 20, 30).sizes(), torch::IntArrayRef({1, 1, 20, 30}));
+}
+
+std::vector<Combination> AllCombinations() {
+  std::vector<Combination> out;
+  for (int layers : {18, 34, 50}) {
+    for (const char* decoder : {"deconv2", "deconv3", "upconv", "upproj"}) {
+      for (const char* modality : {"rgb", "rgbd", "d"}) {
+        for (const char* first : {"conv", "depthwise", "chandrop"}) {
+          out.push_back({layers, decoder, modality, first});
+        }
+      }
+    }
+  }
+  return out;
+}
+
+INSTANTIATE_TEST_SUITE_P(AllVariants, NetworkShapeTest, ::testing::ValuesIn(AllCombinations()),
+                         [](const ::testing::TestParamInfo<Combination>& info) {
+                           const Combination& c = info.param;
+                           return "resnet" + std::to_string(c.layers) + "_" + c.decoder + "_" +
+                                  c.modality + "_" + c.first_layer;
+                         });
+
+TEST(Network, ParameterNamesFollowTheAuthors) {
+  SparseToDenseNet net(SmallSpec(18, "upproj", "rgbd", "conv"));
+  std::set<std::string> names;
+  for (const auto& p : net->named_parameters()) names.insert(p.key());
+  for (const auto& b : net->named_buffers()) names.insert(b.key());
+  for (const char* name :
+       {"conv1.weight", "bn1.running_mean", "layer1.0.conv1.weight", "layer2.0.downsample.0.weight",
+        "layer2.0.downsample.1.running_var", "layer4.1.bn2.bias", "conv2.weight", "bn2.weight",
+        "decoder.layer1.upper_branch.conv1.weight", "decoder.layer1.upper_branch.batchnorm2.weight",
+        "decoder.layer4.bottom_branch.batchnorm.running_var", "conv3.weight"}) {
+    EXPECT_TRUE(names.count(name)) << name;
+  }
+  EXPECT_FALSE(names.count("conv3.bias"));
+  EXPECT_FALSE(names.count("layer1.0.downsample.0.weight"));  // 64 -> 64, stride 1
+  // ResNet-18 UpProj: 512 -> 256 bottleneck, decoder 256 -> 16, head 16 -> 1.
+  auto params = net->named_parameters();
+  EXPECT_EQ(params["conv2.weight"].sizes(), torch::IntArrayRef({256, 512, 1, 1}));
+  EXPECT_EQ(params["decoder.layer4.bottom_branch.conv.weight"].sizes(),
+            torch::IntArrayRef({16, 32, 5, 5}));
+  EXPECT_EQ(params["conv3.weight"].sizes(), torch::IntArrayRef({1, 16, 3, 3}));
+  SparseToDenseNet r50(SmallSpec(50, "deconv3", "d", "conv"));
+  auto p50 = r50->named_parameters();
+  EXPECT_EQ(p50["conv1.weight"].sizes(), torch::IntArrayRef({64, 1, 7, 7}));
+  EXPECT_EQ(p50["layer1.0.conv3.weight"].sizes(), torch::IntArrayRef({256, 64, 1, 1}));
+  EXPECT_EQ(p50["decoder.layer1.deconv3.weight"].sizes(), torch::IntArrayRef({1024, 512, 3, 3}));
+  EXPECT_EQ(p50["conv3.weight"].sizes(), torch::IntArrayRef({1, 64, 3, 3}));
+}
+
+TEST(Network, AuthorsInitialisation) {
+  torch::manual_seed(3);
+  SparseToDenseNet net(SmallSpec(18, "upproj", "rgbd", "conv"));
+  auto params = net->named_parameters();
+  // N(0, sqrt(2 / (k*k*out))): conv2 of layer4 blocks: 3*3*512.
+  const double expected_std = std::sqrt(2.0 / (9 * 512));
+  const double std = params["layer4.0.conv2.weight"].std().item<double>();
+  EXPECT_NEAR(std, expected_std, 0.02 * expected_std);
+  EXPECT_NEAR(params["layer4.0.conv2.weight"].mean().item<double>(), 0, 0.02 * expected_std);
+  EXPECT_EQ(params["bn1.weight"].min().item<double>(), 1.0);
+  EXPECT_EQ(params["bn1.bias"].abs().max().item<double>(), 0.0);
+}
+
+// The authors' 228x304 sizes: 114x152 after conv1, 8x10 after layer4, 128x160 after the decoder.
+TEST(Network, AuthorsSizesAt228x304) {
+  ModelSpec spec;  // defaults: ResNet-18 UpProj RGBd 228x304
+  SparseToDenseNet net(spec);
+  net->eval();
+  torch::NoGradGuard no_grad;
+  torch::Tensor x = RandomInput(spec, 1, 228, 304);
+  EXPECT_EQ(net->forward(x).sizes(), torch::IntArrayRef({1, 1, 228, 304}));
+}
+
+// ---------------------------------------------------------------- inference speed-ups
+
+class InferenceEquivalenceTest : public ::testing::TestWithParam<std::tuple<int, std::string>> {};
+
+TEST_P(InferenceEquivalenceTest, FastUpProjectionAndFoldedBatchNormMatch) {
+  const auto& [layers, decoder] = GetParam();
+  const ModelSpec spec = SmallSpec(layers, decoder, "rgbd", layers == 18 ? "depthwise" : "conv");
+  torch::manual_seed(5);
+  SparseToDenseNet reference(spec);
+  RandomiseBatchNorm(*reference, 6);
+  torch::Tensor x = RandomInput(spec, 1, 41, 55);  // odd: borders of the fast form
+  ScaleOutput(reference, x);
+  reference->eval();
+  torch::NoGradGuard no_grad;
+  const torch::Tensor y = reference->forward(x);
+  for (auto [fold, fast] : {std::pair{false, true}, {true, false}, {true, true}}) {
+    SparseToDenseNet net = CloneNet(reference);
+    net->PrepareForInference(fold, fast);
+    torch::InferenceMode inference;
+    EXPECT_LE(MaxAbsDiff(net->forward(x), y), 1e-4)
+        << "fold_batchnorm=" << fold << " fast_upproj=" << fast;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Decoders, InferenceEquivalenceTest,
+    ::testing::Values(std::tuple{18, "deconv2"}, std::tuple{18, "deconv3"}, std::tuple{18, "upconv"},
+                      std::tuple{18, "upproj"}, std::tuple{34, "upproj"},
+                      std::tuple{50, "deconv3"}));
+
+// At the authors' 228x304 with the default model, fast up-projection alone.
+TEST(Network, FastUpProjectionEqualsUnpoolAtDefaultSize) {
+  ModelSpec spec;
+  torch::manual_seed(8);
+  SparseToDenseNet slow(spec);
+  RandomiseBatchNorm(*slow, 9);
+  torch::Tensor x = RandomInput(spec, 1, 228, 304);
+  ScaleOutput(slow, x);
+  slow->eval();
+  torch::NoGradGuard no_grad;
+  const torch::Tensor y = slow->forward(x);
+  SparseToDenseNet fast = CloneNet(slow);
+  fast->PrepareForInference(false, true);
+  EXPECT_LE(MaxAbsDiff(fast->forward(x), y), 1e-4);
+  // Sanity of the comparison itself: a perturbed weight is detected.
+  SparseToDenseNet wrong = CloneNet(slow);
+  wrong->named_parameters()["decoder.layer2.bottom_branch.conv.weight"].mul_(1.01);
+  wrong->PrepareForInference(false, true);
+  EXPECT_GT(MaxAbsDiff(wrong->forward(x), y), 1e-3);
+}
+
+// ---------------------------------------------------------------- authors' weights
+
+std::vector<float> ReadFloats(const std::string& path, size_t n) {
+  std::ifstream f(path, std::ios::binary);
+  std::vector<float> v(n);
+  f.read(reinterpret_cast<char*>(v.data()), std::streamsize(n * 4));
+  EXPECT_TRUE(f.good()) << path;
+  return v;
+}
+
+TEST(AuthorsWeights, PythonModelAndOursAgree) {
+  if (!PythonTorchAvailable()) GTEST_SKIP() << kPython << " with torch is not installed";
+  const std::string dir = testing::MakeTempDir();
+  const std::string command = std::string(kPython) + " " + testing::SourceDir() +
+                              "/tests/densify/make_authors_fixture.py " + testing::SourceDir() +
+                              " " + dir;
+  ASSERT_EQ(std::system(command.c_str()), 0) << command;
+  std::ifstream manifest(dir + "/cases.txt");
+  std::string line;
+  int cases = 0;
+  while (std::getline(manifest, line)) {
+    std::istringstream in(line);
+    std::string name, decoder, modality, first_layer;
+    int layers, h, w;
+    ASSERT_TRUE(in >> name >> layers >> decoder >> modality >> first_layer >> h >> w) << line;
+    SCOPED_TRACE(line);
+    SparseToDenseNet net = LoadModelFile(dir + "/" + name + ".s2d");
+    const ModelSpec& spec = net->spec();
+    EXPECT_EQ(spec.encoder_layers, layers);
+    EXPECT_EQ(spec.decoder, decoder);
+    EXPECT_EQ(spec.modality, modality);
+    EXPECT_EQ(spec.first_layer, first_layer);
+    EXPECT_EQ(spec.output_height, h);
+    EXPECT_EQ(spec.rgb_std[0], 1.0);  // the authors feed RGB / 255 without normalisation
+    const int64_t c = spec.InputChannels();
+    std::vector<float> input = ReadFloats(dir + "/" + name + "_input.bin", size_t(c * h * w));
+    std::vector<float> expected = ReadFloats(dir + "/" + name + "_output.bin", size_t(h * w));
+    torch::Tensor x = torch::from_blob(input.data(), {1, c, h, w}).clone();
+    torch::Tensor y_expected = torch::from_blob(expected.data(), {1, 1, h, w}).clone();
+    torch::NoGradGuard no_grad;
+    torch::Tensor y = net->forward(x);
+    ASSERT_EQ(y.sizes(), y_expected.sizes());
+    ASSERT_GT(y_expected.abs().max().item<double>(), 1e-2);
+    EXPECT_LE(MaxAbsDiff(y, y_expected), 1e-4);
+    net->PrepareForInference(true, true);
+    EXPECT_LE(MaxAbsDiff(net->forward(x), y_expected), 1e-4) << "folded + fast";
+    ++cases;
+  }
+  EXPECT_EQ(cases, 4);
+}
+
+// ---------------------------------------------------------------- model file
+
+class ModelFileTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = testing::MakeTempDir();
+    path_ = dir_ + "/model.s2d";
+    torch::manual_seed(11);
+    net_ = SparseToDenseNet(SmallSpec(18, "upproj", "rgbd", "conv"));
+    RandomiseBatchNorm(*net_, 12);
+    net_->eval();
+    SaveModelFile(path_, net_, false, "unit test notes");
+  }
+  std::string ReadBytes() {
+    std::ifstream f(path_, std::ios::binary);
+    return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  }
+  void WriteBytes(const std::string& path, const std::string& bytes) {
+    std::ofstream(path, std::ios::binary) << bytes;
+  }
+  std::string dir_, path_;
+  SparseToDenseNet net_{nullptr};
+};
+
+TEST_F(ModelFileTest, RoundTripF32IsExact) {
+  ModelFile file = ReadModelFile(path_);
+  EXPECT_EQ(file.format_version, kModelFileVersion);
+  EXPECT_EQ(file.notes, "unit test notes");
+  EXPECT_EQ(ModelSpecToText(file.spec), ModelSpecToText(net_->spec()));
+  SparseToDenseNet loaded = LoadModelFile(path_);
+  auto original = net_->named_parameters();
+  size_t compared = 0;
+  for (const auto& p : loaded->named_parameters()) {
+    EXPECT_TRUE(torch::equal(p.value(), original[p.key()])) << p.key();
+    ++compared;
+  }
+  auto buffers = net_->named_buffers();
+  for (const auto& b : loaded->named_buffers()) {
+    if (b.key().find("num_batches_tracked") != std::string::npos) continue;
+    EXPECT_TRUE(torch::equal(b.value(), buffers[b.key()])) << b.key();
+  }
+  EXPECT_GT(compared, 60u);
+  torch::NoGradGuard no_grad;
+  torch::Tensor x = RandomInput(net_->spec(), 1, 40, 52);
+  EXPECT_TRUE(torch::equal(loaded->forward(x), net_->forward(x)));
+}
+
+TEST_F(ModelFileTest, RoundTripF16WithinTolerance) {
+  const std::string half = dir_ + "/half.s2d";
+  SaveModelFile(half, net_, true);
+  std::ifstream a(path_, std::ios::binary | std::ios::ate), b(half, std::ios::binary | std::ios::ate);
+  EXPECT_LT(double(b.tellg()), 0.51 * double(a.tellg()));
+  SparseToDenseNet loaded = LoadModelFile(half);
+  auto original = net_->named_parameters();
+  for (const auto& p : loaded->named_parameters()) {
+    const torch::Tensor& o = original[p.key()];
+    // Half precision: relative error <= 2^-11, plus subnormal slack.
+    EXPECT_LE((p.value() - o).abs().max().item<double>(),
+              o.abs().max().item<double>() / 2048 + 1e-7)
+        << p.key();
+  }
+  torch::NoGradGuard no_grad;
+  torch::Tensor x = RandomInput(net_->spec(), 1, 40, 52);
+  const torch::Tensor y = net_->forward(x);
+  EXPECT_LE(MaxAbsDiff(loaded->forward(x), y), 0.02 * y.abs().max().item<double>());
+}
+
+TEST_F(ModelFileTest, MissingFileNamesThePath) {
+  const std::string missing = dir_ + "/nope.s2d";
+  EXPECT_NE(ErrorOf([&] { LoadModelFile(missing); }).find(missing), std::string::npos);
+}
+
+TEST_F(ModelFileTest, NotAModelFile) {
+  const std::string other = dir_ + "/other.pt";
+  WriteBytes(other, "PK\x03\x04 this is a zip / TorchScript archive");
+  const std::string e = ErrorOf([&] { LoadModelFile(other); });
+  EXPECT_NE(e.find(other), std::string::npos) << e;
+  EXPECT_NE(e.find("not an s2d model file"), std::string::npos) << e;
+}
+
+TEST_F(ModelFileTest, TruncatedFile) {
+  const std::string bytes = ReadBytes();
+  for (size_t keep : {size_t(10), size_t(40), bytes.size() / 2, bytes.size() - 3}) {
+    const std::string cut = dir_ + "/cut.s2d";
+    WriteBytes(cut, bytes.substr(0, keep));
+    const std::string e = ErrorOf([&] { LoadModelFile(cut); });
+    EXPECT_NE(e.find(cut), std::string::npos) << e;
+    EXPECT_TRUE(e.find("truncated") != std::string::npos || e.find("corrupt") != std::string::npos)
+        << "kept " << keep << " bytes: " << e;
+  }
+}
+
+TEST_F(ModelFileTest, WrongVersion) {
+  std::string bytes = ReadBytes();
+  bytes[8] = 2;  // u32 version right after the 8-byte magic
+  const std::string v2 = dir_ + "/v2.s2d";
+  WriteBytes(v2, bytes);
+  const std::string e = ErrorOf([&] { LoadModelFile(v2); });
+  EXPECT_NE(e.find(v2 + ": format version 2, this build reads 1"), std::string::npos) << e;
+}
+
+TEST_F(ModelFileTest, OtherArchitectureSaysWhatDiffers) {
+  ModelFile file = ReadModelFile(path_);
+  // Spec claims RGB, weights are RGBd.
+  ModelFile rgb = file;
+  rgb.spec.modality = "rgb";
+  const std::string p1 = dir_ + "/rgb.s2d";
+  WriteModelFile(p1, rgb, false);
+  std::string e = ErrorOf([&] { LoadModelFile(p1); });
+  EXPECT_NE(e.find(p1 + ": tensor conv1.weight has shape [64, 4, 7, 7] but the network "
+                        "(encoder_layers=18, first_layer=conv, decoder=upproj, modality=rgb) "
+                        "expects [64, 3, 7, 7]"),
+            std::string::npos)
+      << e;
+  // Spec claims another decoder: its tensors are missing.
+  ModelFile deconv = file;
+  deconv.spec.decoder = "deconv3";
+  const std::string p2 = dir_ + "/deconv.s2d";
+  WriteModelFile(p2, deconv, false);
+  e = ErrorOf([&] { LoadModelFile(p2); });
+  EXPECT_NE(e.find("tensor decoder.layer1.deconv3.weight [256, 128, 3, 3] is missing"),
+            std::string::npos)
+      << e;
+  // An extra tensor the network does not have.
+  ModelFile extra = file;
+  extra.tensors.push_back({"fc.weight", {2}, {1.f, 2.f}});
+  const std::string p3 = dir_ + "/extra.s2d";
+  WriteModelFile(p3, extra, false);
+  e = ErrorOf([&] { LoadModelFile(p3); });
+  EXPECT_NE(e.find("tensor fc.weight [2] is not part of the network"), std::string::npos) << e;
+  // A spec field out of range names the field.
+  ModelFile bad = file;
+  bad.spec.encoder_layers = 19;
+  const std::string p4 = dir_ + "/bad.s2d";
+  WriteModelFile(p4, bad, false);
+  e = ErrorOf([&] { LoadModelFile(p4); });
+  EXPECT_NE(e.find(p4), std::string::npos) << e;
+  EXPECT_NE(e.find("encoder_layers = 19"), std::string::npos) << e;
+}
+
+TEST(ModelSpecText, RoundTripAndUnknownKeys) {
+  ModelSpec spec = SmallSpec(34, "deconv2", "d", "chandrop");
+  spec.rgb_mean = {0.1, 0.2, 1.0 / 3};
+  spec.depth_scale = 0.1;
+  const ModelSpec back = ModelSpecFromText(ModelSpecToText(spec), "x");
+  EXPECT_EQ(ModelSpecToText(back), ModelSpecToText(spec));
+  EXPECT_EQ(back.rgb_mean[2], 1.0 / 3);
+  EXPECT_NE(ErrorOf([&] { ModelSpecFromText(ModelSpecToText(spec) + "colour: blue\n", "m.s2d"); })
+                .find("m.s2d: unknown spec field 'colour'"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf([&] { ModelSpecFromText("modality: rgb\n", "m.s2d"); }).find("lacks field"),
+            std::string::npos);
+}
+
+// ---------------------------------------------------------------- preprocessing
+
+TEST(Preprocessing, MakeInputTensorNormalisesAndOrdersChannels) {
+  ModelSpec spec = SmallSpec(18, "upproj", "rgbd", "conv", 4, 5);
+  spec.depth_scale = 10;
+  cv::Mat rgb(4, 5, CV_8UC3, cv::Scalar(0, 0, 0));
+  rgb.at<cv::Vec3b>(2, 3) = cv::Vec3b(255, 128, 0);  // R, G, B
+  cv::Mat sparse(4, 5, CV_32F, cv::Scalar(0));
+  sparse.at<float>(1, 4) = 2.5f;
+  torch::Tensor t = MakeInputTensor(spec, rgb, sparse);
+  ASSERT_EQ(t.sizes(), torch::IntArrayRef({1, 4, 4, 5}));
+  auto a = t.accessor<float, 4>();
+  EXPECT_NEAR(a[0][0][2][3], (1.0 - 0.485) / 0.229, 1e-5);
+  EXPECT_NEAR(a[0][1][2][3], (128 / 255.0 - 0.456) / 0.224, 1e-5);
+  EXPECT_NEAR(a[0][2][2][3], (0 - 0.406) / 0.225, 1e-5);
+  EXPECT_NEAR(a[0][0][0][0], -0.485 / 0.229, 1e-5);
+  EXPECT_FLOAT_EQ(a[0][3][1][4], 25.f);
+  EXPECT_FLOAT_EQ(a[0][3][0][0], 0.f);
+  // Wrong type / size -> s2d::Error.
+  EXPECT_NE(ErrorOf([&] { MakeInputTensor(spec, cv::Mat(4, 5, CV_8UC1), sparse); }).find("CV_8UC3"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf([&] { MakeInputTensor(spec, rgb, cv::Mat(3, 5, CV_32F)); }).find("sparse"),
+            std::string::npos);
+}
+
+TEST(Preprocessing, PrepareFrameResizesCropsAndKeepsSamples) {
+  ModelSpec spec;  // 480x640 -> 240x320 -> centre crop 228x304
+  cv::Mat rgb(480, 640, CV_8UC3, cv::Scalar(10, 20, 30));
+  cv::Mat sparse(480, 640, CV_32F, cv::Scalar(0));
+  std::mt19937 rng(4);
+  int inside = 0;
+  for (int i = 0; i < 300; ++i) {
+    const int y = int(rng() % 240) * 2, x = int(rng() % 320) * 2;  // distinct resized pixels
+    if (sparse.at<float>(y, x) > 0) continue;
+    sparse.at<float>(y, x) = 1.0f + float(i);
+    const int ry = y / 2, rx = x / 2;
+    if (ry >= 6 && ry < 234 && rx >= 8 && rx < 312) ++inside;
+  }
+  NetworkInput in = PrepareFrame(spec, rgb, sparse);
+  EXPECT_EQ(in.crop, cv::Rect(8, 6, 304, 228));
+  EXPECT_DOUBLE_EQ(in.scale, 0.5);
+  EXPECT_EQ(in.rgb.size(), cv::Size(304, 228));
+  EXPECT_EQ(in.rgb.at<cv::Vec3b>(100, 100), cv::Vec3b(10, 20, 30));
+  EXPECT_EQ(cv::countNonZero(in.sparse_m), inside);
+  // A narrow frame is enlarged until the crop fits.
+  NetworkInput narrow = PrepareFrame(spec, cv::Mat(480, 400, CV_8UC3, cv::Scalar(0)), cv::Mat());
+  EXPECT_EQ(narrow.rgb.size(), cv::Size(304, 228));
+  EXPECT_DOUBLE_EQ(narrow.scale, 304.0 / 400);
+}
+
+// ---------------------------------------------------------------- backends
+
+TEST(CnnBackend, PredictsAtInputResolutionAndMatchesTheNetwork) {
+  const std::string dir = testing::MakeTempDir();
+  const std::string path = dir + "/small.s2d";
+  ModelSpec spec = SmallSpec(18, "upproj", "rgbd", "conv", 48, 64);
+  torch::manual_seed(21);
+  SparseToDenseNet net(spec);
+  RandomiseBatchNorm(*net, 22);
+  net->eval();
+  SaveModelFile(path, net, false);
+
+  DepthPredictorOptions options;
+  options.backend = "cnn";
+  options.model_path = path;
+  options.num_threads = 2;
+  auto predictor = DepthPredictor::Create(options);
+  EXPECT_EQ(predictor->Name(), "cnn");
+  EXPECT_TRUE(predictor->NeedsRgb());
+
+  // Frame height == resize_height: the network sees the whole frame as is.
+  cv::Mat rgb(48, 70, CV_8UC3), sparse(48, 70, CV_32F, cv::Scalar(0));
+  cv::randu(rgb, 0, 255);
+  cv::RNG rng(3);
+  for (int i = 0; i < 60; ++i) sparse.at<float>(rng.uniform(0, 48), rng.uniform(0, 70)) = rng.uniform(0.5f, 5.f);
+  cv::Mat depth = predictor->PredictDepth(rgb, sparse);
+  ASSERT_EQ(depth.size(), rgb.size());
+  ASSERT_EQ(depth.type(), CV_32F);
+  torch::NoGradGuard no_grad;
+  torch::Tensor expected = net->Forward(MakeInputTensor(spec, rgb, sparse), 48, 70);
+  cv::Mat expected_mat(48, 70, CV_32F, expected.data_ptr<float>());
+  EXPECT_LE(cv::norm(depth, expected_mat, cv::NORM_INF), 1e-4);
+
+  // Another size: resized inside, returned at the input size, finite.
+  cv::Mat rgb2, sparse2(97, 131, CV_32F, cv::Scalar(0));
+  cv::resize(rgb, rgb2, cv::Size(131, 97));
+  sparse2.at<float>(50, 60) = 2.f;
+  cv::Mat depth2 = predictor->PredictDepth(rgb2, sparse2);
+  EXPECT_EQ(depth2.size(), cv::Size(131, 97));
+  EXPECT_TRUE(cv::checkRange(depth2));
+
+  // Missing RGB for an RGBd model is refused clearly.
+  EXPECT_NE(ErrorOf([&] { predictor->PredictDepth(cv::Mat(), sparse); }).find("RGB"),
+            std::string::npos);
+}
+
+TEST(CnnBackend, BadModelPathIsAnError) {
+  DepthPredictorOptions options;
+  options.backend = "cnn";
+  options.model_path = testing::MakeTempDir() + "/missing.s2d";
+  EXPECT_NE(ErrorOf([&] { DepthPredictor::Create(options); }).find(options.model_path),
+            std::string::npos);
+  options.model_path = "";
+  EXPECT_NE(ErrorOf([&] { DepthPredictor::Create(options); }).find("no model file"),
+            std::string::npos);
+}
+
+TEST(TorchScriptBackend, RunsTracedModulesWithEitherInputContract) {
+  if (!PythonTorchAvailable()) GTEST_SKIP() << kPython << " with torch is not installed";
+  const std::string dir = testing::MakeTempDir();
+  // depth = sparse + mean(rgb) (+ returned at half resolution for the one-input module).
+  const std::string script = dir + "/make.py";
+  std::ofstream(script) << "import sys, torch\n"
+                           "class Two(torch.nn.Module):\n"
+                           "    def forward(self, rgb, sparse):\n"
+                           "        return sparse + rgb.mean(1, keepdim=True)\n"
+                           "class One(torch.nn.Module):\n"
+                           "    def forward(self, x):\n"
+                           "        return (x[:, 3:4] + x[:, 0:3].mean(1, keepdim=True))\n"
+                           "torch.jit.script(Two()).save(sys.argv[1] + '/two.pt')\n"
+                           "torch.jit.script(One()).save(sys.argv[1] + '/one.pt')\n";
+  ASSERT_EQ(std::system((std::string(kPython) + " " + script + " " + dir).c_str()), 0);
+  cv::Mat rgb(30, 40, CV_8UC3), sparse(30, 40, CV_32F, cv::Scalar(0));
+  cv::randu(rgb, 0, 255);
+  sparse.at<float>(10, 20) = 3.f;
+  cv::Mat expected(30, 40, CV_32F);
+  for (int y = 0; y < 30; ++y) {
+    for (int x = 0; x < 40; ++x) {
+      const cv::Vec3b p = rgb.at<cv::Vec3b>(y, x);
+      expected.at<float>(y, x) = sparse.at<float>(y, x) + (p[0] + p[1] + p[2]) / (3 * 255.f);
+    }
+  }
+  for (const char* file : {"two.pt", "one.pt"}) {
+    DepthPredictorOptions options;
+    options.backend = "torchscript";
+    options.model_path = dir + "/" + file;
+    auto predictor = DepthPredictor::Create(options);
+    cv::Mat depth = predictor->PredictDepth(rgb, sparse);
+    ASSERT_EQ(depth.size(), rgb.size()) << file;
+    EXPECT_LE(cv::norm(depth, expected, cv::NORM_INF), 1e-5) << file;
+  }
+  // An s2d model file is not TorchScript.
+  DepthPredictorOptions options;
+  options.backend = "torchscript";
+  options.model_path = dir + "/make.py";
+  const std::string e = ErrorOf([&] { DepthPredictor::Create(options); });
+  EXPECT_NE(e.find(options.model_path + ": cannot load as a TorchScript module"), std::string::npos)
+      << e;
+}
+
+}  // namespace
+}  // namespace s2d::net
