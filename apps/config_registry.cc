@@ -6,6 +6,8 @@
 #include <vector>
 
 #include "s2d/core/synthetic.h"
+#include "densemap_pipeline.h"
+#include "s2d/mapping/dense_map.h"
 #include "yaml_config.h"
 
 namespace s2d::app {
@@ -27,6 +29,8 @@ const std::vector<Entry>& Registry() {
   // Each module's config struct registers its file-name prefix here.
   static const std::vector<Entry> entries = {
       {"synth", Load<SynthConfig>},
+      {"mapping", Load<MappingConfig>},
+      {"densemap", Load<DensemapConfig>},
   };
   return entries;
 }

@@ -1,0 +1,506 @@
+#include "densemap_pipeline.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <cstdio>
+#include <deque>
+#include <exception>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <sstream>
+#include <thread>
+
+#include <opencv2/imgproc.hpp>
+
+#include "s2d/core/dataset.h"
+#include "s2d/core/error.h"
+#include "s2d/core/file_util.h"
+#include "s2d/core/image_io.h"
+#include "s2d/core/pose.h"
+#include "s2d/core/progress.h"
+#include "s2d/core/synthetic.h"
+#include "s2d/densify/sparse_depth.h"
+
+namespace s2d::app {
+
+void DensemapConfig::Check() const {
+  const auto backends = DepthPredictor::AvailableBackends();
+  CheckField(backend == "gt" || std::find(backends.begin(), backends.end(), backend) != backends.end(),
+             "densemap", "backend", backend, "unknown backend (see s2d densemap --help)");
+  CheckField(max_frames >= 0, "densemap", "max_frames", max_frames, "must be >= 0");
+  CheckField(pose_source == "vo" || pose_source == "gt", "densemap", "pose_source", pose_source,
+             "must be 'vo' or 'gt'");
+  CheckField(min_sparse_samples >= 3, "densemap", "min_sparse_samples", min_sparse_samples,
+             "must be >= 3 (a trusted region needs a triangle)");
+  CheckField(queue_capacity >= 1, "densemap", "queue_capacity", queue_capacity, "must be >= 1");
+  CheckField(preview_every >= 0, "densemap", "preview_every", preview_every, "must be >= 0");
+  CheckField(gt_frame_step >= 1, "densemap", "gt_frame_step", gt_frame_step, "must be >= 1");
+  CheckField(gt_voxel_size_m > 0, "densemap", "gt_voxel_size_m", gt_voxel_size_m, "must be > 0");
+  CheckField(completeness_threshold_m > 0, "densemap", "completeness_threshold_m",
+             completeness_threshold_m, "must be > 0");
+  CheckField(synth_frames >= 2, "densemap", "synth_frames", synth_frames, "must be >= 2");
+  vo.Check();
+  mapping.Check();
+  DepthPredictorOptions d = densify;
+  if (backend != "gt") d.backend = backend;
+  d.Check();
+}
+
+std::string ResolveModelPath(const std::string& path) {
+  if (path.empty() || FileExists(path) || path.front() == '/') return path;
+  const std::string in_repo = JoinPath(S2D_SOURCE_DIR, path);
+  return FileExists(in_repo) ? in_repo : path;
+}
+
+std::string EnsureDefaultSequence(const std::string& dir, const DensemapConfig& config) {
+  const std::string rgb_txt = JoinPath(dir, "rgb.txt");
+  if (FileExists(rgb_txt) && FileExists(JoinPath(dir, "groundtruth.txt"))) {
+    int lines = 0;
+    std::istringstream s(ReadTextFile(rgb_txt));
+    for (std::string line; std::getline(s, line);) lines += !line.empty() && line[0] != '#';
+    if (lines == config.synth_frames) return dir;
+  }
+  SynthConfig synth;
+  synth.seed = config.synth_seed;
+  synth.num_frames = config.synth_frames;
+  std::fprintf(stderr, "[densemap] rendering the default synthetic sequence (%d frames, seed %d) into %s\n",
+               synth.num_frames, synth.seed, dir.c_str());
+  const SynthSummary summary = WriteSyntheticSequence(synth, dir);
+  std::fprintf(stderr, "[densemap] rendered %d frames in %.1f s\n", summary.frames, summary.seconds);
+  return dir;
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double MsSince(Clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+}
+
+// Per-stage wall time, shared between the tracking and the worker thread.
+class Stages {
+ public:
+  void Add(const std::string& name, double ms) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    auto it = std::find_if(stages_.begin(), stages_.end(),
+                           [&](const StageTime& s) { return s.name == name; });
+    if (it == stages_.end()) {
+      stages_.push_back({name, 0, 0});
+      it = stages_.end() - 1;
+    }
+    it->total_ms += ms;
+    ++it->calls;
+  }
+  std::vector<StageTime> Get() const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return stages_;
+  }
+
+ private:
+  mutable std::mutex mutex_;
+  std::vector<StageTime> stages_;
+};
+
+struct Job {
+  Keyframe keyframe;
+  cv::Mat gt_depth;                          // the frame's GT depth, if any
+  std::optional<Eigen::Isometry3d> gt_pose;  // the frame's GT pose, if any
+};
+
+// Bounded FIFO with a blocking Push: when densification falls behind, tracking
+// waits instead of dropping keyframes.
+class JobQueue {
+ public:
+  explicit JobQueue(size_t capacity) : capacity_(capacity) {}
+  void Push(Job job) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    not_full_.wait(lock, [&] { return jobs_.size() < capacity_ || aborted_; });
+    if (aborted_) return;  // the worker failed; its error is rethrown after join
+    jobs_.push_back(std::move(job));
+    not_empty_.notify_one();
+  }
+  // False when closed and drained.
+  bool Pop(Job* job) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    not_empty_.wait(lock, [&] { return !jobs_.empty() || closed_; });
+    if (jobs_.empty()) return false;
+    *job = std::move(jobs_.front());
+    jobs_.pop_front();
+    not_full_.notify_one();
+    return true;
+  }
+  void Close() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    closed_ = true;
+    not_empty_.notify_all();
+  }
+  void Abort() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    aborted_ = true;
+    not_full_.notify_all();
+  }
+  size_t MaxDepth() const { return max_depth_; }
+
+ private:
+  size_t capacity_;
+  size_t max_depth_ = 0;
+  std::mutex mutex_;
+  std::condition_variable not_full_, not_empty_;
+  std::deque<Job> jobs_;
+  bool closed_ = false, aborted_ = false;
+};
+
+// Sparse samples drawn bigger so that they are visible in a preview.
+cv::Mat SparsePreview(const cv::Mat& sparse, double max_m) {
+  cv::Mat grown;
+  cv::dilate(sparse, grown, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(5, 5)));
+  return ColorizeDepth(grown, 0, max_m);
+}
+
+double Percentile99(const cv::Mat& depth) {
+  std::vector<float> v;
+  for (int r = 0; r < depth.rows; r += 4)
+    for (int c = 0; c < depth.cols; c += 4)
+      if (depth.at<float>(r, c) > 0) v.push_back(depth.at<float>(r, c));
+  if (v.empty()) return 1;
+  std::nth_element(v.begin(), v.begin() + v.size() * 99 / 100, v.end());
+  return v[v.size() * 99 / 100];
+}
+
+}  // namespace
+
+DensemapResult RunDensemap(const std::string& sequence_path, const std::string& out_dir,
+                           const DensemapConfig& config, bool show_progress) {
+  config.Check();
+  const auto run_start = Clock::now();
+  std::unique_ptr<RgbdSequence> sequence = OpenSequence(sequence_path);
+  if (sequence->size() == 0) throw Error(sequence_path + ": the sequence has no frames");
+  const size_t num_frames = config.max_frames > 0
+                                ? std::min<size_t>(sequence->size(), config.max_frames)
+                                : sequence->size();
+  const PinholeCamera camera = sequence->Camera();
+  Require(camera.IsValid(), sequence_path + ": the sequence has no valid camera intrinsics");
+
+  const bool use_gt_depth = config.backend == "gt";
+  if (use_gt_depth && !sequence->HasDepth())
+    throw Error(sequence_path + ": --backend gt needs a sequence with ground-truth depth");
+  if (config.pose_source == "gt" && !sequence->HasGroundTruthPoses())
+    throw Error(sequence_path + ": pose_source gt needs a sequence with ground-truth poses");
+  std::unique_ptr<DepthPredictor> predictor;
+  DepthPredictorOptions densify_options = config.densify;
+  if (!use_gt_depth) {
+    densify_options.backend = config.backend;
+    if (config.backend == "cnn" || config.backend == "torchscript") {
+      densify_options.model_path = ResolveModelPath(config.model_path);
+      if (!FileExists(densify_options.model_path)) {
+        throw Error(densify_options.model_path +
+                    ": model file not found (the shipped CNN model; train it with `s2d train`, "
+                    "pass --model M, or pick a classical fill with --backend delaunay)");
+      }
+    }
+    predictor = DepthPredictor::Create(densify_options);
+  }
+
+  MakeDirectories(out_dir);
+  const std::string preview_dir = JoinPath(out_dir, "keyframes");
+  if (config.preview_every > 0) MakeDirectories(preview_dir);
+
+  DensemapResult result;
+  result.sequence = sequence_path;
+  result.backend = config.backend;
+  Stages stages;
+  DenseMap map(config.mapping);
+  std::map<int, Eigen::Isometry3d> gt_pose_of_keyframe;  // frame index -> GT pose (worker)
+  std::vector<int> densified;                              // frame indices (worker)
+  double densify_abs_sum = 0;
+  size_t densify_abs_count = 0;
+
+  // ---- worker: sparse depth -> densify -> trusted region -> mapping ----
+  JobQueue queue(config.queue_capacity);
+  std::exception_ptr worker_error;
+  std::thread worker([&] {
+    Job job;
+    int count = 0;
+    try {
+      while (queue.Pop(&job)) {
+        const Keyframe& kf = job.keyframe;
+        auto t = Clock::now();
+        std::vector<Eigen::Vector3d> points;
+        points.reserve(kf.landmarks.size());
+        for (const auto& obs : kf.landmarks) points.push_back(obs.point_in_world);
+        const cv::Mat sparse = SparseDepthFromPoints(points, kf.world_from_cam, camera);
+        stages.Add("sparse depth", MsSince(t));
+        if (CountSamples(sparse) < config.min_sparse_samples) continue;
+
+        t = Clock::now();
+        cv::Mat dense, trusted;
+        if (use_gt_depth) {
+          dense = job.gt_depth;
+          trusted = TrustedRegion(sparse, densify_options.max_distance_to_sample_px);
+        } else {
+          DensePrediction prediction = predictor->Predict(kf.rgb, sparse);
+          dense = prediction.depth;
+          trusted = prediction.trusted;
+        }
+        stages.Add("densify", MsSince(t));
+        if (!job.gt_depth.empty()) {
+          for (int r = 0; r < dense.rows; r += 2) {
+            for (int c = 0; c < dense.cols; c += 2) {
+              const float g = job.gt_depth.at<float>(r, c);
+              if (g > 0 && trusted.at<uint8_t>(r, c)) {
+                densify_abs_sum += std::abs(dense.at<float>(r, c) - g);
+                ++densify_abs_count;
+              }
+            }
+          }
+        }
+
+        t = Clock::now();
+        KeyframeDepth kd;
+        kd.camera = camera;
+        kd.world_from_cam = config.pose_source == "gt" ? *job.gt_pose : kf.world_from_cam;
+        kd.rgb = kf.rgb;
+        kd.depth = dense;
+        kd.trusted = trusted;
+        map.AddKeyframe(kf.frame_index, kd);
+        stages.Add("mapping", MsSince(t));
+        densified.push_back(kf.frame_index);
+        if (job.gt_pose) gt_pose_of_keyframe[kf.frame_index] = *job.gt_pose;
+
+        if (config.preview_every > 0 && count++ % config.preview_every == 0) {
+          t = Clock::now();
+          char stem[64];
+          std::snprintf(stem, sizeof(stem), "%06d", kf.frame_index);
+          const std::string base = JoinPath(preview_dir, stem);
+          const double max_m = Percentile99(dense);
+          WriteRgb(base + "_rgb.jpg", kf.rgb);
+          WriteImage(base + "_sparse.png", SparsePreview(sparse, max_m));
+          cv::Mat dense_vis = ColorizeDepth(dense, 0, max_m);
+          WriteImage(base + "_dense.png", dense_vis);
+          cv::Mat trusted_vis = dense_vis * 0.3;
+          dense_vis.copyTo(trusted_vis, trusted);
+          WriteImage(base + "_trusted.png", trusted_vis);
+          stages.Add("previews", MsSince(t));
+        }
+      }
+    } catch (...) {
+      worker_error = std::current_exception();
+      queue.Abort();
+    }
+  });
+
+  // ---- tracking thread (this one) ----
+  VisualOdometry vo(camera, config.vo);
+  RgbdFrame current;
+  int current_index = -1;
+  vo.SetKeyframeCallback([&](const Keyframe& kf) {
+    Job job;
+    job.keyframe = kf;
+    if (kf.frame_index == current_index) {
+      job.gt_depth = current.depth;
+      job.gt_pose = current.world_from_cam;
+    } else {
+      RgbdFrame f = sequence->Frame(kf.frame_index);
+      job.gt_depth = f.depth;
+      job.gt_pose = f.world_from_cam;
+    }
+    if (use_gt_depth && job.gt_depth.empty())
+      throw Error(sequence_path + ": frame " + std::to_string(kf.frame_index) + " has no depth");
+    const auto t = Clock::now();
+    queue.Push(std::move(job));
+    stages.Add("queue wait (tracking blocked)", MsSince(t));
+  });
+
+  Trajectory gt_trajectory;
+  MappingConfig gt_mapping;
+  gt_mapping.voxel_size_m = config.gt_voxel_size_m;
+  gt_mapping.pixel_stride = 2;
+  gt_mapping.keep_keyframe_clouds = false;
+  gt_mapping.max_depth_m = config.mapping.max_depth_m;
+  DenseMap gt_map(gt_mapping);
+  double evaluation_ms = 0;
+  bool initialized = false;
+  std::optional<ProgressBar> bar;
+  if (show_progress) bar.emplace("densemap", num_frames);
+  try {
+    for (size_t i = 0; i < num_frames && !worker_error; ++i) {
+      auto t = Clock::now();
+      current = sequence->Frame(i);
+      current_index = static_cast<int>(i);
+      stages.Add("load frame", MsSince(t));
+      // The paper's scale protocol: metric depth of the first frame(s) until VO
+      // has initialised its map.
+      cv::Mat metric_depth;
+      if (config.vo.use_first_frame_depth && !initialized) metric_depth = current.depth;
+      t = Clock::now();
+      const TrackResult r = vo.Track(current.rgb, current.timestamp, metric_depth);
+      stages.Add("vo (incl. keyframe hand-off)", MsSince(t));
+      initialized = initialized || r.HasPose();
+      ++result.frames;
+      result.tracked += r.HasPose();
+      result.lost += r.status == TrackStatus::kLost;
+      result.initializing += r.status == TrackStatus::kInitializing;
+      if (current.world_from_cam) gt_trajectory.push_back({current.timestamp, *current.world_from_cam});
+      if (config.evaluate && !current.depth.empty() && current.world_from_cam &&
+          i % config.gt_frame_step == 0) {
+        t = Clock::now();
+        gt_map.AddKeyframe(static_cast<int64_t>(i),
+                           {camera, *current.world_from_cam, current.rgb, current.depth, {}});
+        evaluation_ms += MsSince(t);
+      }
+      if (bar) {
+        char extra[96];
+        std::snprintf(extra, sizeof(extra), "%s, %zu keyframes", TrackStatusName(r.status),
+                      vo.Keyframes().size());
+        bar->Update(i + 1, extra);
+      }
+    }
+  } catch (...) {
+    queue.Close();
+    queue.Abort();
+    worker.join();
+    throw;
+  }
+  queue.Close();
+  auto t = Clock::now();
+  worker.join();
+  stages.Add("drain densify queue", MsSince(t));
+  if (worker_error) std::rethrow_exception(worker_error);
+  if (bar) bar->Finish();
+
+  // ---- final stitching with the refined poses ----
+  const std::vector<Keyframe> keyframes = vo.Keyframes();
+  result.keyframes = static_cast<int>(keyframes.size());
+  result.densified_keyframes = static_cast<int>(densified.size());
+  result.scale_source = vo.ScaleSource();
+  std::map<int, Eigen::Isometry3d> final_pose;
+  for (const Keyframe& kf : keyframes) final_pose[kf.frame_index] = kf.world_from_cam;
+  if (config.restitch_final_poses && config.pose_source == "vo" && config.mapping.keep_keyframe_clouds) {
+    t = Clock::now();
+    std::map<int64_t, Eigen::Isometry3d> poses;
+    for (int idx : densified) {
+      auto it = final_pose.find(idx);
+      if (it != final_pose.end()) poses[idx] = it->second;
+    }
+    map.UpdatePoses(poses);
+    stages.Add("re-stitch with final poses", MsSince(t));
+  }
+  t = Clock::now();
+  const PointCloud cloud = map.Cloud();
+  stages.Add("fuse / filter cloud", MsSince(t));
+  result.map_points = cloud.size();
+
+  t = Clock::now();
+  const Trajectory trajectory = vo.TrajectoryEstimate();
+  result.trajectory_path = JoinPath(out_dir, "trajectory.txt");
+  WriteTumTrajectory(result.trajectory_path, trajectory);
+  result.map_path = JoinPath(out_dir, "map.ply");
+  WritePly(result.map_path, cloud);
+  MapViewOptions view_options;
+  Eigen::Vector3d up = Eigen::Vector3d::Zero();
+  for (const auto& [idx, pose] : final_pose) {
+    const Eigen::Isometry3d& p =
+        config.pose_source == "gt" && gt_pose_of_keyframe.count(idx) ? gt_pose_of_keyframe[idx] : pose;
+    up += p.rotation() * Eigen::Vector3d(0, -1, 0);  // camera y points down
+    view_options.trajectory.push_back(p.translation());
+  }
+  view_options.up = up;
+  result.views_path = JoinPath(out_dir, "map_views.png");
+  WriteImage(result.views_path, RenderMapViews(cloud, view_options));
+  stages.Add("write outputs", MsSince(t));
+  result.wall_s = std::chrono::duration<double>(Clock::now() - run_start).count() -
+                  evaluation_ms / 1000.0;
+  result.frames_per_second = result.wall_s > 0 ? result.frames / result.wall_s : 0;
+
+  // ---- evaluation where ground truth exists ----
+  if (config.evaluate && gt_trajectory.size() >= 3) {
+    result.has_ground_truth = true;
+    if (trajectory.size() >= 3) {
+      try {
+        result.ate = EvaluateTrajectory(gt_trajectory, trajectory);
+      } catch (const Error& e) {
+        std::fprintf(stderr, "[densemap] ATE not computed: %s\n", e.what());
+      }
+    }
+    if (!cloud.empty() && gt_map.NumVoxels() > 0) {
+      t = Clock::now();
+      Similarity3 map_to_gt;  // identity for GT poses
+      if (config.pose_source == "vo") {
+        std::vector<Eigen::Vector3d> src, dst;
+        for (const auto& [idx, gt_pose] : gt_pose_of_keyframe) {
+          auto it = final_pose.find(idx);
+          if (it == final_pose.end()) continue;
+          src.push_back(it->second.translation());
+          dst.push_back(gt_pose.translation());
+        }
+        if (src.size() >= 3) map_to_gt = AlignUmeyama(src, dst, /*with_scale=*/true);
+      }
+      PointCloud aligned = cloud;
+      for (auto& p : aligned.points) p = map_to_gt(p.cast<double>()).cast<float>();
+      result.map_accuracy = EvaluateMap(aligned, gt_map.Cloud(), config.completeness_threshold_m);
+      result.has_map_accuracy = true;
+      if (densify_abs_count > 0) result.densify_mae_m = densify_abs_sum / densify_abs_count;
+      stages.Add("evaluation (not in frames/s)", MsSince(t) + evaluation_ms);
+    }
+  }
+  result.stages = stages.Get();
+  result.report_path = JoinPath(out_dir, "report.md");
+  AtomicWriteText(result.report_path, FormatReport(result, config));
+  return result;
+}
+
+std::string FormatReport(const DensemapResult& r, const DensemapConfig& config) {
+  std::ostringstream s;
+  char line[256];
+  s << "# s2d densemap report\n\n";
+  s << "| item | value |\n|---|---|\n";
+  s << "| sequence | " << r.sequence << " |\n";
+  s << "| densify backend | " << r.backend << " |\n";
+  s << "| poses for stitching | " << config.pose_source
+    << (config.pose_source == "vo" && config.restitch_final_poses ? " (final BA-refined keyframe poses)" : "")
+    << " |\n";
+  s << "| scale | " << r.scale_source << " |\n";
+  s << "| frames | " << r.frames << " |\n";
+  s << "| tracked / lost / initialising | " << r.tracked << " / " << r.lost << " / "
+    << r.initializing << " |\n";
+  s << "| keyframes (densified) | " << r.keyframes << " (" << r.densified_keyframes << ") |\n";
+  s << "| map points | " << r.map_points << " (voxel " << config.mapping.voxel_size_m << " m) |\n";
+  std::snprintf(line, sizeof(line), "| wall time | %.2f s (%.1f input frames/s) |\n", r.wall_s,
+                r.frames_per_second);
+  s << line;
+  if (r.has_ground_truth) {
+    std::snprintf(line, sizeof(line),
+                  "| ATE (Sim(3) / SE(3) aligned, RMSE) | %.4f m / %.4f m over %zu poses, scale %.4f |\n",
+                  r.ate.ate_sim3_rmse, r.ate.ate_se3_rmse, r.ate.matched_poses, r.ate.sim3_scale);
+    s << line;
+  }
+  if (r.has_map_accuracy) {
+    const MapAccuracy& a = r.map_accuracy;
+    std::snprintf(line, sizeof(line),
+                  "| map accuracy (to GT surface) | median %.4f m, mean %.4f m, p90 %.4f m |\n",
+                  a.median_m, a.mean_m, a.p90_m);
+    s << line;
+    std::snprintf(line, sizeof(line), "| map completeness | %.1f %% of %zu GT points within %.2f m |\n",
+                  100 * a.completeness, a.gt_points, a.threshold_m);
+    s << line;
+    std::snprintf(line, sizeof(line), "| densified depth MAE in trusted region | %.4f m |\n",
+                  r.densify_mae_m);
+    s << line;
+  }
+  s << "\n## Time per stage\n\n| stage | total s | calls | ms per call |\n|---|---|---|---|\n";
+  for (const StageTime& st : r.stages) {
+    std::snprintf(line, sizeof(line), "| %s | %.2f | %d | %.1f |\n", st.name.c_str(),
+                  st.total_ms / 1000, st.calls, st.calls ? st.total_ms / st.calls : 0);
+    s << line;
+  }
+  s << "\nVO runs on the calling thread; sparse depth, densification and mapping run on one "
+       "worker thread fed through a bounded queue (tracking blocks when it is full, no keyframe "
+       "is dropped). The map is re-fused at the end with the keyframe poses after local bundle "
+       "adjustment.\n\nFiles: map.ply, trajectory.txt (TUM), map_views.png, keyframes/.\n";
+  return s.str();
+}
+
+}  // namespace s2d::app

@@ -1,0 +1,108 @@
+#pragma once
+// The VO -> sparse depth -> densify -> mapping chain behind `s2d densemap`
+// (the only place that knows that order), callable from tests.
+#include <string>
+#include <vector>
+
+#include "s2d/core/config.h"
+#include "s2d/core/metrics.h"
+#include "s2d/densify/depth_predictor.h"
+#include "s2d/mapping/dense_map.h"
+#include "s2d/vo/visual_odometry.h"
+
+namespace s2d::app {
+
+struct DensemapConfig {
+  // Densifier: any DepthPredictor backend, or "gt" (the frame's ground-truth
+  // depth inside the same trusted region: the ideal densifier, for evaluation).
+  std::string backend = "cnn";
+  std::string model_path = "models/s2d_rgbd_r18_upproj_synth.s2dm";  // relative: cwd, then repo
+  int max_frames = 0;          // frames of the sequence to use (0 = all)
+  // "vo": stitch with the VO keyframe poses; "gt": with ground-truth poses
+  // (isolates densification from VO error; needs a sequence with poses).
+  std::string pose_source = "vo";
+  bool restitch_final_poses = true;  // re-fuse at the end with the BA-refined keyframe poses
+  int min_sparse_samples = 20;  // keyframes with fewer projected landmarks are not densified
+  int queue_capacity = 4;       // keyframes waiting for densify + mapping (tracking blocks when full)
+  int preview_every = 5;        // write previews of every n-th densified keyframe (0 = none)
+  // Evaluation where the sequence has ground truth.
+  bool evaluate = true;            // ATE + map accuracy/completeness
+  int gt_frame_step = 5;           // GT map from every n-th frame
+  double gt_voxel_size_m = 0.01;   // voxel of the GT map, metres
+  double completeness_threshold_m = 0.05;  // GT point counts as covered within this, metres
+  // Built-in default sequence (no sequence argument).
+  int synth_frames = 300;  // frames of the default synthetic sequence
+  int synth_seed = 1;      // its scene seed
+
+  VoConfig vo;
+  DepthPredictorOptions densify;  // backend/model_path above override densify.backend/model_path
+  MappingConfig mapping;
+
+  template <class V>
+  void VisitFields(V& v) {
+    v("backend", backend);
+    v("model_path", model_path);
+    v("max_frames", max_frames);
+    v("pose_source", pose_source);
+    v("restitch_final_poses", restitch_final_poses);
+    v("min_sparse_samples", min_sparse_samples);
+    v("queue_capacity", queue_capacity);
+    v("preview_every", preview_every);
+    v("evaluate", evaluate);
+    v("gt_frame_step", gt_frame_step);
+    v("gt_voxel_size_m", gt_voxel_size_m);
+    v("completeness_threshold_m", completeness_threshold_m);
+    v("synth_frames", synth_frames);
+    v("synth_seed", synth_seed);
+    v("vo", vo);
+    v("densify", densify);
+    v("mapping", mapping);
+  }
+  void Check() const;  // throws s2d::Error naming the bad field
+};
+
+struct StageTime {
+  std::string name;
+  double total_ms = 0;
+  int calls = 0;
+};
+
+struct DensemapResult {
+  std::string sequence;         // path or "default synthetic"
+  std::string backend;
+  int frames = 0;
+  int tracked = 0;
+  int lost = 0;
+  int initializing = 0;
+  int keyframes = 0;
+  int densified_keyframes = 0;
+  size_t map_points = 0;
+  double wall_s = 0;            // VO + densify + mapping (+ writing), without evaluation
+  double frames_per_second = 0;
+  std::vector<StageTime> stages;
+  std::string scale_source;
+  bool has_ground_truth = false;
+  TrajectoryErrors ate;
+  bool has_map_accuracy = false;
+  MapAccuracy map_accuracy;     // after the Sim(3) alignment of the trajectory
+  double densify_mae_m = 0;     // mean |dense - gt| inside the trusted region (GT depth)
+  std::string map_path, report_path, views_path, trajectory_path;
+};
+
+// Runs the whole chain on `sequence_path` (any OpenSequence layout) and writes
+// out_dir/{map.ply, trajectory.txt, keyframes/, report.md, map_views.png}.
+// Throws s2d::Error for an unreadable or empty sequence, a missing model, ...
+DensemapResult RunDensemap(const std::string& sequence_path, const std::string& out_dir,
+                           const DensemapConfig& config, bool show_progress = true);
+
+// Writes the default synthetic sequence (config.synth_*) into `dir` unless it is
+// already there; returns dir.
+std::string EnsureDefaultSequence(const std::string& dir, const DensemapConfig& config);
+
+// Resolves a model path: as given if it exists, else relative to the repository.
+std::string ResolveModelPath(const std::string& path);
+
+// report.md text of a result.
+std::string FormatReport(const DensemapResult& result, const DensemapConfig& config);
+
+}  // namespace s2d::app

@@ -1,0 +1,25 @@
+# DensemapConfig (apps/densemap_pipeline.h): `s2d densemap` / `s2d evalmap`.
+# Nested sections (vo, densify, mapping) override only the keys they list.
+backend: cnn               # gt (ideal) | cnn | torchscript | nearest | delaunay | ipbasic | bilateral
+model_path: models/s2d_rgbd_r18_upproj_synth.s2dm   # relative: current folder, then the repository
+max_frames: 0              # 0 = all frames
+pose_source: vo            # vo | gt (ground-truth poses for stitching)
+restitch_final_poses: true # re-fuse at the end with the BA-refined keyframe poses
+min_sparse_samples: 20     # keyframes with fewer landmarks in view are not densified
+queue_capacity: 4          # keyframes waiting for densify + mapping (tracking blocks when full)
+preview_every: 5           # previews of every n-th densified keyframe in <out>/keyframes (0 = none)
+evaluate: true             # ATE and map accuracy where the sequence has ground truth
+gt_frame_step: 5           # ground-truth map from every n-th frame
+gt_voxel_size_m: 0.01      # voxel of the ground-truth map, metres
+completeness_threshold_m: 0.05  # a GT point is covered by a map point within this, metres
+synth_frames: 300          # frames of the default synthetic sequence (no sequence argument)
+synth_seed: 1              # its scene seed
+vo:
+  use_first_frame_depth: true   # the paper's scale protocol: metric depth of the first frame
+densify:
+  num_threads: 2
+  max_distance_to_sample_px: 0  # trusted region = convex hull of the samples (no cap)
+mapping:
+  voxel_size_m: 0.02
+  pixel_stride: 2
+  remove_outliers: false

@@ -1,0 +1,11 @@
+# MappingConfig (mapping/include/s2d/mapping/dense_map.h): back-projection and
+# voxel fusion of densified keyframes.
+voxel_size_m: 0.02         # fusion voxel edge, metres (<= 0: keep every point)
+min_depth_m: 0.1           # depths outside [min, max] are not mapped, metres
+max_depth_m: 10.0          # metres
+pixel_stride: 2            # back-project every n-th pixel in x and y
+min_voxel_points: 1        # voxels with fewer fused points are dropped
+keep_keyframe_clouds: true # keep per-keyframe clouds so the map can be re-stitched with refined poses
+remove_outliers: false     # statistical outlier removal (PCL) on the final cloud
+outlier_neighbors: 16      # k of the outlier filter
+outlier_std_ratio: 2.0     # drop points with mean k-NN distance > mean + ratio * std
