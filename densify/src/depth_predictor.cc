@@ -93,6 +93,15 @@ cv::Mat TrustedRegion(const cv::Mat& sparse, double max_distance_px) {
   // Integer points: a collinear set has exactly zero hull area.
   if (hull.size() < 3 || cv::contourArea(hull) <= 0) return mask;
   cv::fillConvexPoly(mask, hull, cv::Scalar(255), cv::LINE_8);
+  // The polygon fill also sets boundary pixels whose centre is up to half a pixel
+  // outside the hull; keep exactly the centres inside or on it, so that what is
+  // trusted is what an interpolation inside the hull covers.
+  cv::Mat interior;
+  cv::erode(mask, interior, cv::Mat(), cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+  std::vector<cv::Point> border;
+  cv::findNonZero(mask - interior, border);
+  for (const cv::Point& p : border)
+    if (cv::pointPolygonTest(hull, cv::Point2f(p), false) < 0) mask.at<uint8_t>(p) = 0;
   if (max_distance_px > 0) {
     cv::Mat distance;
     cv::distanceTransform(~has_sample, distance, cv::DIST_L2, cv::DIST_MASK_PRECISE);

@@ -9,13 +9,15 @@
 namespace s2d::internal {
 namespace {
 
-// Rasterises one triangle: pixel centres with all barycentric coordinates >=
-// -kEps get the barycentric blend of the vertices' inverse depths.
+// Rasterises one triangle: pixel centres inside it or on its edges get the
+// barycentric blend of the vertices' inverse depths. Pixel centres on or inside
+// the convex hull are exactly the trusted region (TrustedRegion), so every
+// trusted pixel is interpolated, none extrapolated.
 void RasteriseTriangle(const cv::Point2f v[3], const float inverse_depth[3], cv::Mat& inverse,
                        cv::Mat& covered) {
   constexpr double kEps = 1e-9;
   const double x0 = v[0].x, y0 = v[0].y, x1 = v[1].x, y1 = v[1].y, x2 = v[2].x, y2 = v[2].y;
-  const double area = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0);
+  const double area = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0);  // twice the area, signed
   if (std::abs(area) < 1e-12) return;  // degenerate (collinear) triangle
   const int c_min = std::max(0, static_cast<int>(std::floor(std::min({x0, x1, x2}))));
   const int c_max = std::min(inverse.cols - 1, static_cast<int>(std::ceil(std::max({x0, x1, x2}))));
@@ -49,7 +51,12 @@ cv::Mat FillDelaunay(const cv::Mat& sparse) {
   }
   if (points.size() < 3) return dense;
   const cv::Rect rect(0, 0, sparse.cols, sparse.rows);
-  cv::Subdiv2D subdiv(rect);
+  // Subdiv2D closes the triangulation with three virtual vertices a few image
+  // sizes away; near-collinear hull points then form triangles with them instead
+  // of with each other, leaving gaps along the hull. A far larger bounding box
+  // pushes those vertices out so the real triangles cover the convex hull.
+  const int margin = 50 * std::max(sparse.cols, sparse.rows);
+  cv::Subdiv2D subdiv(cv::Rect(-margin, -margin, sparse.cols + 2 * margin, sparse.rows + 2 * margin));
   subdiv.insert(points);
   std::vector<cv::Vec6f> triangles;
   subdiv.getTriangleList(triangles);
