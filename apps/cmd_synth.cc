@@ -16,24 +16,47 @@
 namespace s2d::app {
 namespace {
 
-// A contact sheet: one row per frame, colour | colourised depth, half size.
-void WritePreview(const SynthConfig& config, const std::string& path, int rows) {
-  const SyntheticScene scene = SyntheticScene::Generate(config, config.seed);
-  const Trajectory trajectory = scene.MakeTrajectory(config);
-  const PinholeCamera camera = config.Camera();
+// A contact sheet at half size. One seed: one row per frame, colour | depth.
+// Several seeds: one row per seed (config.seed, +1, ...), colour of the first
+// and middle frame | depth of the middle frame.
+void WritePreview(const SynthConfig& config, const std::string& path, int rows, int seeds) {
   const int w = std::max(1, config.width / 2), h = std::max(1, config.height / 2);
-  rows = std::max(1, std::min<int>(rows, static_cast<int>(trajectory.size())));
-  cv::Mat sheet(rows * h, 2 * w, CV_8UC3, cv::Scalar::all(0));
-  for (int r = 0; r < rows; ++r) {
-    const size_t i = rows == 1 ? 0 : r * (trajectory.size() - 1) / (rows - 1);
+  const PinholeCamera camera = config.Camera();
+  auto half = [&](const cv::Mat& image, int interpolation) {
+    cv::Mat out;
+    cv::resize(image, out, cv::Size(w, h), 0, 0, interpolation);
+    return out;
+  };
+  auto render = [&](const SyntheticScene& scene, const Trajectory& trajectory, size_t i) {
     RgbdFrame frame = scene.Render(camera, trajectory[i].world_from_cam);
     ApplySensorEffects(config, static_cast<uint64_t>(config.seed) * 1000003ull + i, &frame);
-    cv::Mat rgb, depth;
-    cv::resize(frame.rgb, rgb, cv::Size(w, h), 0, 0, cv::INTER_AREA);
-    cv::resize(ColorizeDepth(frame.depth, 0, 10), depth, cv::Size(w, h), 0, 0,
-               cv::INTER_NEAREST);
-    rgb.copyTo(sheet(cv::Rect(0, r * h, w, h)));
-    depth.copyTo(sheet(cv::Rect(w, r * h, w, h)));
+    return frame;
+  };
+  cv::Mat sheet;
+  if (seeds <= 1) {
+    const SyntheticScene scene = SyntheticScene::Generate(config, config.seed);
+    const Trajectory trajectory = scene.MakeTrajectory(config);
+    rows = std::max(1, std::min<int>(rows, static_cast<int>(trajectory.size())));
+    sheet = cv::Mat(rows * h, 2 * w, CV_8UC3, cv::Scalar::all(0));
+    for (int r = 0; r < rows; ++r) {
+      const size_t i = rows == 1 ? 0 : r * (trajectory.size() - 1) / (rows - 1);
+      const RgbdFrame frame = render(scene, trajectory, i);
+      half(frame.rgb, cv::INTER_AREA).copyTo(sheet(cv::Rect(0, r * h, w, h)));
+      half(ColorizeDepth(frame.depth, 0, 10), cv::INTER_NEAREST)
+          .copyTo(sheet(cv::Rect(w, r * h, w, h)));
+    }
+  } else {
+    sheet = cv::Mat(seeds * h, 3 * w, CV_8UC3, cv::Scalar::all(0));
+    for (int r = 0; r < seeds; ++r) {
+      const SyntheticScene scene = SyntheticScene::Generate(config, config.seed + r);
+      const Trajectory trajectory = scene.MakeTrajectory(config);
+      const RgbdFrame first = render(scene, trajectory, 0);
+      const RgbdFrame mid = render(scene, trajectory, trajectory.size() / 2);
+      half(first.rgb, cv::INTER_AREA).copyTo(sheet(cv::Rect(0, r * h, w, h)));
+      half(mid.rgb, cv::INTER_AREA).copyTo(sheet(cv::Rect(w, r * h, w, h)));
+      half(ColorizeDepth(mid.depth, 0, 10), cv::INTER_NEAREST)
+          .copyTo(sheet(cv::Rect(2 * w, r * h, w, h)));
+    }
   }
   WriteImage(path, sheet, true);
 }
@@ -44,7 +67,8 @@ void AddSynthCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "synth", "Render a procedural indoor RGB-D sequence (TUM layout, ground-truth poses)");
   static std::string out_dir, config_path;
-  static int frames = 0, seed = -1, width = 0, height = 0, threads = 0, preview_rows = 6;
+  static int frames = 0, seed = -1, width = 0, height = 0, threads = 0, preview_rows = 6,
+             preview_seeds = 1;
   static bool noise = false, preview = false, preview_only = false;
   cmd->add_option("-o,--output", out_dir, "output folder (rgb/, depth/, rgb.txt, ...)")
       ->required();
@@ -61,6 +85,9 @@ void AddSynthCommand(CLI::App& app) {
                 "also write <output>/preview.png: a contact sheet of frames (colour | depth)");
   cmd->add_flag("--preview-only", preview_only, "write only <output>/preview.png");
   cmd->add_option("--preview-rows", preview_rows, "frames in the contact sheet")
+      ->capture_default_str();
+  cmd->add_option("--preview-seeds", preview_seeds,
+                  "rooms in the contact sheet (seed, seed + 1, ...; > 1: one row per room)")
       ->capture_default_str();
   cmd->callback([] {
     SynthConfig config;
@@ -87,7 +114,7 @@ void AddSynthCommand(CLI::App& app) {
     if (preview || preview_only) {
       MakeDirectories(out_dir);
       const std::string path = JoinPath(out_dir, "preview.png");
-      WritePreview(config, path, preview_rows);
+      WritePreview(config, path, preview_rows, preview_seeds);
       std::printf("wrote %s\n", path.c_str());
     }
   });

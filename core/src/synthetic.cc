@@ -252,7 +252,8 @@ class SceneBuilder {
     s_.path_direction = rng_.Chance(0.5) ? 1 : -1;
     const double top = std::min(config_.camera_height_max_m, s_.room.z() - margin);
     s_.camera_height = rng_.Uniform(std::min(config_.camera_height_min_m, top), top);
-    s_.pitch0 = -rng_.Uniform(5, 22) * kPi / 180;
+    s_.pitch0 = -rng_.Uniform(5, 25) * kPi / 180;
+    s_.yaw_offset = rng_.Uniform(-0.6, 0.6);
     const double rot = config_.rotation_jitter_deg * kPi / 180;
     for (int axis = 0; axis < 6; ++axis) {
       const double amplitude = axis < 3 ? config_.position_jitter_m : rot;
@@ -414,6 +415,50 @@ class SceneBuilder {
     return n[w];
   }
 
+  // An open bookshelf against a wall: sides, back, boards and rows of books
+  // (one box per row, its front face striped like book spines).
+  void PlaceBookshelf() {
+    for (int attempt = 0; attempt < 20; ++attempt) {
+      const int w = rng_.Int(0, 3);
+      const double a = rng_.Uniform(0.6, 1.6), b = rng_.Uniform(0.25, 0.4);
+      const double c = rng_.Uniform(1.0, 2.2), th = rng_.Uniform(0.015, 0.03);
+      if (WallLength(w) < a + 0.1) continue;
+      const double along = rng_.Uniform(a / 2 + 0.02, WallLength(w) - a / 2 - 0.02);
+      Vec2 center;
+      double yaw;
+      WallFrame(w, along, b, &center, &yaw);
+      const Vec2 inward = WallInward(w), along_dir(-inward.y(), inward.x());
+      auto at = [&](double x_along, double x_in, double z) {
+        const Vec2 p = center + along_dir * x_along + inward * x_in;
+        return Vec3(p.x(), p.y(), z);
+      };
+      std::vector<Primitive> group;
+      const int wood = FurnitureMaterial();
+      group.push_back(Box(at(-a / 2 + th / 2, 0, c / 2), Vec3(th / 2, b / 2, c / 2), yaw, wood));
+      group.push_back(Box(at(a / 2 - th / 2, 0, c / 2), Vec3(th / 2, b / 2, c / 2), yaw, wood));
+      group.push_back(Box(at(0, -b / 2 + th / 2, c / 2), Vec3(a / 2 - th, th / 2, c / 2), yaw, wood));
+      const int levels = std::max(2, static_cast<int>(c / rng_.Uniform(0.3, 0.42)));
+      const double gap = c / levels;
+      for (int i = 0; i <= levels; ++i) {
+        const double z = std::clamp(i * gap, th / 2, c - th / 2);
+        group.push_back(Box(at(0, th / 2, z), Vec3(a / 2 - th, b / 2 - th / 2, th / 2), yaw, wood));
+        if (i == levels || rng_.Chance(0.15)) continue;
+        const double book_h = rng_.Uniform(0.55, 0.9) * (gap - th), book_d = (b - th) * rng_.Uniform(0.6, 0.9);
+        const double len = (a - 2 * th) * rng_.Uniform(0.5, 0.98);
+        const double x0 = rng_.Uniform(-(a / 2 - th) + len / 2, (a / 2 - th) - len / 2);
+        const Material spines = Make(Texture::kStripes, VividColor(), VividColor(), AnyColor(),
+                                     rng_.Uniform(0.02, 0.045));
+        const int books = AddMaterial(spines);
+        Material tops = spines;
+        tops.texture = Texture::kPlaster;
+        group.push_back(Box(at(x0, -b / 2 + th + book_d / 2, z + th / 2 + book_h / 2),
+                            Vec3(len / 2, book_d / 2, book_h / 2), yaw, books, AddMaterial(tops)));
+        s_.materials[books].angle = 0;  // vertical spines
+      }
+      if (TryAdd(group)) return;
+    }
+  }
+
   void PlaceWallUnit() {
     for (int attempt = 0; attempt < 20; ++attempt) {
       const int w = rng_.Int(0, 3);
@@ -518,9 +563,11 @@ class SceneBuilder {
 
   void PlaceObject() {
     const double r = rng_.Uniform();
-    if (r < 0.4) {
+    if (r < 0.3) {
       PlaceWallUnit();
-    } else if (r < 0.6) {
+    } else if (r < 0.45) {
+      PlaceBookshelf();
+    } else if (r < 0.65) {
       PlaceTable();
     } else {
       PlaceFloorThing();
@@ -688,6 +735,7 @@ SyntheticScene SyntheticScene::Generate(const SynthConfig& config, int seed) {
   auto impl = std::make_shared<Impl>();
   impl->seed = seed;
   SceneBuilder(config, seed, impl.get()).Build();
+  impl->BuildLightBuffers();
   SyntheticScene scene;
   scene.impl_ = std::move(impl);
   return scene;
@@ -707,7 +755,7 @@ Eigen::Isometry3d SyntheticScene::Impl::PoseAt(double t) const {
   // Look towards the room centre (across the room, at the furniture on the far
   // side), with a slow look-around and the hand's rotation shake.
   const Vec2 to_center = path_center - position.head<2>();
-  const double yaw = std::atan2(to_center.y(), to_center.x()) + SineAt(look_sweep, t) +
+  const double yaw = std::atan2(to_center.y(), to_center.x()) + yaw_offset + SineAt(look_sweep, t) +
                      SumOfSines(jitter[3], t);
   const double pitch = pitch0 + SineAt(pitch_sweep, t) + SumOfSines(jitter[4], t);
   const double roll = SumOfSines(jitter[5], t);

@@ -81,6 +81,7 @@ struct SyntheticScene::Impl {
   double path_phase0 = 0, path_direction = 1;
   double camera_height = 1.4;
   double pitch0 = -0.25;  // radians, negative = looking down
+  double yaw_offset = 0;  // radians, from the direction to the path centre
   struct Sine {
     double amplitude = 0, frequency_hz = 0, phase = 0;
   };
@@ -93,8 +94,14 @@ struct SyntheticScene::Impl {
   // (t_min, t_max). `candidates` (indices into primitives) or all when null.
   bool Intersect(const synth::Vec3& o, const synth::Vec3& d, double t_min, double t_max,
                  const std::vector<int>* candidates, synth::Hit* hit) const;
-  // Any object between o and o + d (t in (0, 1))?
-  bool Occluded(const synth::Vec3& o, const synth::Vec3& d) const;
+  // Any object between `point` and light `light` (excluding the end points)?
+  bool Occluded(const synth::Vec3& point, int light) const;
+  // Light buffers (Haines & Greenberg 1986): per light a cube map of directions,
+  // each cell listing the objects whose bounding sphere it may see, so that a
+  // shadow ray tests only a few objects. Built once per scene (lights are static).
+  static constexpr int kLightCells = 24;  // per cube face side
+  std::vector<std::vector<std::vector<int>>> light_buffers;  // [light][cell] -> primitives
+  void BuildLightBuffers();
   synth::Vec3 Shade(const synth::Vec3& point, const synth::Hit& hit) const;  // linear RGB
   double DistanceToSurfaces(const synth::Vec3& p) const;
   Eigen::Isometry3d PoseAt(double t) const;

@@ -9,10 +9,12 @@
 #include "synthetic_internal.h"
 
 namespace s2d {
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+}  // namespace
 namespace synth {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 // Integer hash (murmur3 finaliser on a mix of the lattice coordinates).
 inline uint32_t Hash(int32_t x, int32_t y, uint32_t seed) {
@@ -383,10 +385,76 @@ bool SyntheticScene::Impl::Intersect(const Vec3& o, const Vec3& d, double t_min,
   return found;
 }
 
-bool SyntheticScene::Impl::Occluded(const Vec3& o, const Vec3& d) const {
-  for (const Primitive& p : primitives) {
-    if (!synth::MayHit(p, o, d, 0, 1)) continue;
-    const Vec3 ol = p.local_from_world * o;
+namespace {
+// Cube-map cell of a direction: face (major axis and sign) and a
+// kLightCells x kLightCells grid on it.
+int CubeCell(const Vec3& d, int n) {
+  const Vec3 a = d.cwiseAbs();
+  int axis = 0;
+  if (a.y() > a[axis]) axis = 1;
+  if (a.z() > a[axis]) axis = 2;
+  const int face = 2 * axis + (d[axis] < 0 ? 1 : 0);
+  const double u = d[(axis + 1) % 3] / a[axis], v = d[(axis + 2) % 3] / a[axis];
+  const int iu = std::clamp(static_cast<int>((u + 1) * 0.5 * n), 0, n - 1);
+  const int iv = std::clamp(static_cast<int>((v + 1) * 0.5 * n), 0, n - 1);
+  return (face * n + iv) * n + iu;
+}
+// Unit direction through (u, v) in [-1, 1]^2 on a cube face.
+Vec3 CubeDirection(int face, double u, double v) {
+  const int axis = face / 2;
+  Vec3 d;
+  d[axis] = face % 2 ? -1 : 1;
+  d[(axis + 1) % 3] = u;
+  d[(axis + 2) % 3] = v;
+  return d.normalized();
+}
+}  // namespace
+
+void SyntheticScene::Impl::BuildLightBuffers() {
+  const int n = kLightCells;
+  // Centre direction and angular radius of every cell.
+  std::vector<Vec3> centers(6 * n * n);
+  std::vector<double> radii(6 * n * n);
+  for (int face = 0; face < 6; ++face) {
+    for (int iv = 0; iv < n; ++iv) {
+      for (int iu = 0; iu < n; ++iu) {
+        const int cell = (face * n + iv) * n + iu;
+        const double u0 = -1 + 2.0 * iu / n, v0 = -1 + 2.0 * iv / n, step = 2.0 / n;
+        centers[cell] = CubeDirection(face, u0 + step / 2, v0 + step / 2);
+        double r = 0;
+        for (int k = 0; k < 4; ++k) {
+          const Vec3 corner = CubeDirection(face, u0 + (k & 1) * step, v0 + (k / 2) * step);
+          r = std::max(r, std::acos(std::clamp(corner.dot(centers[cell]), -1.0, 1.0)));
+        }
+        radii[cell] = r;
+      }
+    }
+  }
+  light_buffers.assign(lights.size(), std::vector<std::vector<int>>(6 * n * n));
+  for (size_t l = 0; l < lights.size(); ++l) {
+    for (size_t i = 0; i < primitives.size(); ++i) {
+      const Vec3 to = primitives[i].bound_center - lights[l].position_in_world;
+      const double dist = to.norm(), r = primitives[i].bound_radius * 1.001 + 1e-6;
+      const bool all = dist <= r;
+      const double half_angle = all ? kPi : std::asin(r / dist);
+      const Vec3 dir = all ? Vec3::UnitZ() : Vec3(to / dist);
+      for (int cell = 0; cell < 6 * n * n; ++cell) {
+        const double angle = std::acos(std::clamp(centers[cell].dot(dir), -1.0, 1.0));
+        if (all || angle <= half_angle + radii[cell]) {
+          light_buffers[l][cell].push_back(static_cast<int>(i));
+        }
+      }
+    }
+  }
+}
+
+bool SyntheticScene::Impl::Occluded(const Vec3& point, int light) const {
+  const Vec3& light_position = lights[light].position_in_world;
+  const Vec3 d = light_position - point;
+  for (const int i : light_buffers[light][CubeCell(-d, kLightCells)]) {
+    const Primitive& p = primitives[i];
+    if (!synth::MayHit(p, point, d, 0, 1)) continue;
+    const Vec3 ol = p.local_from_world * point;
     const Vec3 dl = p.local_from_world.linear() * d;
     double t;
     Vec3 n;
@@ -403,12 +471,13 @@ Vec3 SyntheticScene::Impl::Shade(const Vec3& point, const Hit& hit) const {
   // the ceiling and walls is not simulated).
   double irradiance = ambient * (0.8 + 0.2 * hit.normal.z());
   const Vec3 start = point + 1e-5 * hit.normal;
-  for (const synth::Light& light : lights) {
+  for (size_t l = 0; l < lights.size(); ++l) {
+    const synth::Light& light = lights[l];
     const Vec3 to_light = light.position_in_world - point;
     const double d2 = to_light.squaredNorm();
     const double cos_theta = hit.normal.dot(to_light) / std::sqrt(d2);
     if (cos_theta <= 0) continue;
-    if (config.shadows && Occluded(start, light.position_in_world - start)) continue;
+    if (config.shadows && Occluded(start, static_cast<int>(l))) continue;
     irradiance += light.power * cos_theta / (d2 + 1.0);
   }
   return albedo * irradiance;

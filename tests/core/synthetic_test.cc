@@ -2,14 +2,18 @@
 
 #include <cmath>
 #include <fstream>
+#include <random>
 #include <sstream>
 
 #include <gtest/gtest.h>
 
+#include "s2d/core/dataset.h"
 #include "s2d/core/error.h"
 #include "s2d/core/file_util.h"
 #include "s2d/core/image_io.h"
 #include "testing/testing.h"
+// White-box: the shadow light buffers are checked against brute force.
+#include "../../core/src/synthetic_internal.h"
 
 namespace s2d {
 namespace {
@@ -362,6 +366,57 @@ TEST(WriteSyntheticSequence, WritesTumLayoutThatRoundTrips) {
     const cv::Mat rgb = ReadRgb(JoinPath(dir, rgb_files[i].second));
     EXPECT_LE(cv::norm(depth, frame.depth, cv::NORM_INF), 0.5 / 5000 + 1e-6);
     EXPECT_EQ(cv::norm(rgb, frame.rgb, cv::NORM_INF), 0);
+  }
+
+  // The dataset readers read it back as a TUM sequence with poses and intrinsics.
+  const auto sequence = OpenSequence(dir);
+  EXPECT_EQ(sequence->Format(), "tum");
+  ASSERT_EQ(sequence->size(), 6u);
+  EXPECT_TRUE(sequence->HasGroundTruthPoses());
+  EXPECT_TRUE(sequence->HasDepth());
+  EXPECT_NEAR(sequence->Camera().fx(), cam.fx(), 1e-9);
+  EXPECT_NEAR(sequence->Camera().cx(), cam.cx(), 1e-9);
+  EXPECT_EQ(sequence->Camera().width(), 80);
+  for (size_t i : {size_t{0}, size_t{5}}) {
+    const RgbdFrame read = sequence->Frame(i);
+    const RgbdFrame frame = scene.Render(cam, expected[i].world_from_cam);
+    EXPECT_NEAR(read.timestamp, expected[i].timestamp, 1e-6);
+    EXPECT_LE(cv::norm(read.depth, frame.depth, cv::NORM_INF), 0.5 / 5000 + 1e-6);
+    EXPECT_EQ(cv::norm(read.rgb, frame.rgb, cv::NORM_INF), 0);
+    ASSERT_TRUE(read.world_from_cam.has_value());
+    EXPECT_LT((read.world_from_cam->translation() - expected[i].world_from_cam.translation()).norm(),
+              1e-5);
+    EXPECT_LT(Eigen::AngleAxisd(read.world_from_cam->linear().transpose() *
+                                expected[i].world_from_cam.linear())
+                  .angle(),
+              1e-5);
+  }
+}
+
+TEST(SyntheticScene, LightBufferShadowsMatchBruteForce) {
+  SynthConfig config = SmallConfig();
+  config.max_lights = 3;
+  for (int seed : {6, 9}) {
+    SyntheticScene::Impl scene = *SyntheticScene::Generate(config, seed).impl_for_testing();
+    ASSERT_FALSE(scene.light_buffers.empty());
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> u(0, 1);
+    int occluded = 0, total = 0;
+    for (int k = 0; k < 4000; ++k) {
+      const Eigen::Vector3d p(u(rng) * scene.room.x(), u(rng) * scene.room.y(),
+                              u(rng) * scene.room.z());
+      for (int l = 0; l < static_cast<int>(scene.lights.size()); ++l) {
+        const Eigen::Vector3d d = scene.lights[l].position_in_world - p;
+        synth::Hit hit;
+        const bool brute = scene.Intersect(p, d, 1e-9, 1 - 1e-6, nullptr, &hit);
+        EXPECT_EQ(scene.Occluded(p, l), brute) << "seed " << seed << " point " << p.transpose();
+        occluded += brute;
+        ++total;
+      }
+    }
+    // Both cases occur, so the comparison means something.
+    EXPECT_GT(occluded, total / 50);
+    EXPECT_LT(occluded, total - total / 50);
   }
 }
 

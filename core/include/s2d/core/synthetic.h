@@ -118,6 +118,7 @@ class SyntheticScene {
   int NumLights() const;
 
   struct Impl;
+  const Impl* impl_for_testing() const { return impl_.get(); }
 
  private:
   std::shared_ptr<const Impl> impl_;
