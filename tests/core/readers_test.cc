@@ -596,6 +596,10 @@ TEST(Tum, BadIndexLineAndMissingImageAreErrors) {
   const auto seq = OpenSequence(dir);
   ExpectErrorContaining([&] { seq->Frame(1); }, {JoinPath(dir, "rgb/missing.png")});
   ExpectErrorContaining([&] { seq->Frame(7); }, {"out of range"});
+  // A depth image of the wrong size.
+  WriteDepth16(JoinPath(dir, "depth/0.png"), cv::Mat(240, 320, CV_32F, cv::Scalar(1)), 5000);
+  ExpectErrorContaining([&] { seq->Frame(0); },
+                        {JoinPath(dir, "depth/0.png"), "320x240, expected 640x480"});
   WriteText(JoinPath(dir, "groundtruth.txt"), "10.0 1 2 3\n");
   ExpectErrorContaining([&] { OpenSequence(dir); }, {JoinPath(dir, "groundtruth.txt") + ":1"});
   fs::remove_all(fs::path(dir).parent_path());
