@@ -1,10 +1,184 @@
-// Placeholder: `s2d densify` is not implemented yet (see the open issues).
+// `s2d densify`: one image + sparse depth -> dense depth (16-bit PNG, mm) and a
+// preview (rgb | sparse | dense | trusted). The sparse input is a 16-bit PNG
+// (--sparse) or is sampled from a dense depth image (--depth + --samples), in
+// which case the metrics against that depth are printed too.
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <limits>
+#include <string>
+
+#include <opencv2/imgproc.hpp>
+
 #include "commands.h"
 #include "s2d/core/error.h"
+#include "s2d/core/image_io.h"
+#include "s2d/core/metrics.h"
+#include "s2d/densify/depth_predictor.h"
+#include "s2d/densify/sparse_depth.h"
+#include "yaml_config.h"
 
 namespace s2d::app {
-void AddDensifyCommand(CLI::App& app) {
-  auto* cmd = app.add_subcommand("densify", "(not implemented yet)");
-  cmd->callback([] { throw Error("s2d densify is not implemented yet"); });
+namespace {
+
+struct DensifyArgs {
+  std::string config_path;
+  std::string rgb_path, sparse_path, depth_path, output_path;
+  double sparse_scale = 1000;  // 16-bit units per metre of --sparse
+  double depth_scale = 1000;   // 16-bit units per metre of --depth
+  std::string backend, model_path;
+  double max_distance_px = -1;  // < 0: keep the config's value
+  int threads = 0;              // 0: keep the config's value
+  SamplerOptions sampler;
+  uint64_t seed = 0;
+};
+
+// "dir/out.png" -> "dir/out_preview.png".
+std::string PreviewPath(const std::string& output_path) {
+  const std::filesystem::path p(output_path);
+  return (p.parent_path() / (p.stem().string() + "_preview.png")).string();
 }
+
+cv::Mat Labelled(cv::Mat panel, const std::string& text) {
+  const double scale = std::max(0.4, panel.cols / 640.0);
+  cv::putText(panel, text, cv::Point(8, static_cast<int>(24 * scale)), cv::FONT_HERSHEY_SIMPLEX,
+              0.7 * scale, cv::Scalar(255, 255, 255), std::max(1, static_cast<int>(2 * scale)),
+              cv::LINE_AA);
+  return panel;
+}
+
+// rgb | sparse (dilated so single pixels show) | dense | dense inside the trusted
+// region, dimmed outside; one depth colour scale for all.
+cv::Mat Preview(const cv::Mat& rgb, const cv::Mat& sparse, const DensePrediction& pred) {
+  double max_m = 0;
+  cv::minMaxLoc(pred.depth, nullptr, &max_m);
+  double sparse_max = 0;
+  cv::minMaxLoc(sparse, nullptr, &sparse_max);
+  max_m = std::max(1e-3, sparse_max > 0 ? 1.05 * sparse_max : max_m);
+  const cv::Size size = sparse.size();
+  cv::Mat rgb_panel = rgb.empty() ? cv::Mat(size, CV_8UC3, cv::Scalar::all(64)) : rgb.clone();
+  // Grow each sample to a dot; where dots overlap the nearer sample wins (erode
+  // = min over the dot, with "no sample" as +inf).
+  cv::Mat grown = sparse.clone();
+  grown.setTo(std::numeric_limits<float>::infinity(), sparse <= 0);
+  const int radius = std::max(1, size.width / 200);
+  cv::erode(grown, grown, cv::getStructuringElement(cv::MORPH_ELLIPSE,
+                                                    cv::Size(2 * radius + 1, 2 * radius + 1)));
+  grown.setTo(0, grown == std::numeric_limits<float>::infinity());
+  const cv::Mat sparse_panel = ColorizeDepth(grown, 0, max_m);
+  const cv::Mat dense_panel = ColorizeDepth(pred.depth, 0, max_m);
+  cv::Mat trusted_panel = dense_panel * 0.25;
+  dense_panel.copyTo(trusted_panel, pred.trusted);
+  cv::Mat sheet;
+  cv::hconcat(std::vector<cv::Mat>{Labelled(rgb_panel, "rgb"),
+                                   Labelled(sparse_panel.clone(), "sparse"),
+                                   Labelled(dense_panel.clone(), "dense"),
+                                   Labelled(trusted_panel, "trusted")},
+              sheet);
+  return sheet;
+}
+
+void PrintMetrics(const char* what, const DepthMetrics& m) {
+  std::printf("| %-8s | %8.4f | %8.4f | %8.4f | %8.4f | %6.2f | %6.2f | %6.2f | %8zu |\n", what,
+              m.rmse, m.mae, m.rel, m.irmse, 100 * m.delta1, 100 * m.delta2, 100 * m.delta3,
+              m.valid_pixels);
+}
+
+void RunDensify(const DensifyArgs& args) {
+  DepthPredictorOptions options;
+  if (!args.config_path.empty()) LoadYamlConfig(args.config_path, options);
+  if (!args.backend.empty()) options.backend = args.backend;
+  if (!args.model_path.empty()) options.model_path = args.model_path;
+  if (args.max_distance_px >= 0) options.max_distance_to_sample_px = args.max_distance_px;
+  if (args.threads > 0) options.num_threads = args.threads;
+  options.Check();
+  PrintEffectiveConfig("densify", options);
+  if ((options.backend == "cnn" || options.backend == "torchscript") && options.model_path.empty())
+    throw Error("--backend " + options.backend + " needs --model <file>");
+  if (args.sparse_path.empty() && args.depth_path.empty())
+    throw Error("give --sparse <16-bit png> or --depth <dense depth png> (to sample from)");
+
+  cv::Mat rgb;
+  if (!args.rgb_path.empty()) rgb = ReadRgb(args.rgb_path);
+  cv::Mat gt;
+  if (!args.depth_path.empty())
+    gt = ReadDepth16(args.depth_path, args.depth_scale, -1, rgb.empty() ? cv::Size() : rgb.size());
+  cv::Mat sparse;
+  if (!args.sparse_path.empty()) {
+    const cv::Size expected = !rgb.empty() ? rgb.size() : gt.size();
+    sparse = ReadDepth16(args.sparse_path, args.sparse_scale, -1, expected);
+  } else {
+    args.sampler.Check();
+    sparse = SampleSparseDepth(gt, rgb, args.sampler, args.seed);
+    std::printf("sampled %d points from %s (%s, m = %d, seed %llu)\n", CountSamples(sparse),
+                args.depth_path.c_str(), args.sampler.method.c_str(), args.sampler.num_samples,
+                static_cast<unsigned long long>(args.seed));
+  }
+
+  const std::unique_ptr<DepthPredictor> predictor = DepthPredictor::Create(options);
+  if (predictor->NeedsRgb() && rgb.empty())
+    throw Error("backend " + predictor->Name() + " needs the colour image: pass --rgb");
+  // The first call may include one-off costs (allocation, model warm-up).
+  const DensePrediction pred = predictor->Predict(rgb, sparse);
+  std::printf("%s: %dx%d, %d samples, %.1f%% trusted, %.2f ms\n", predictor->Name().c_str(),
+              sparse.cols, sparse.rows, CountSamples(sparse),
+              100.0 * cv::countNonZero(pred.trusted) / pred.trusted.total(), pred.elapsed_ms);
+
+  WriteDepth16(args.output_path, pred.depth, 1000);
+  const std::string preview_path = PreviewPath(args.output_path);
+  WriteImage(preview_path, Preview(rgb, sparse, pred), true);
+  std::printf("wrote %s (16-bit, mm) and %s\n", args.output_path.c_str(), preview_path.c_str());
+
+  if (!gt.empty()) {
+    std::printf("\n| region   |   RMSE m |    MAE m |      REL | iRMSE/m | d1 %%  | d2 %%  | d3 %%  |   pixels |\n");
+    std::printf("|----------|----------|----------|----------|----------|--------|--------|--------|----------|\n");
+    PrintMetrics("all", ComputeDepthMetrics(pred.depth, gt));
+    PrintMetrics("trusted", ComputeDepthMetrics(pred.depth, gt, pred.trusted));
+  }
+}
+
+std::string JoinNames(const std::vector<std::string>& names, const char* sep) {
+  std::string s;
+  for (const std::string& n : names) s += (s.empty() ? "" : sep) + n;
+  return s;
+}
+
+}  // namespace
+
+void AddDensifyCommand(CLI::App& app) {
+  static DensifyArgs args;
+  auto* cmd = app.add_subcommand(
+      "densify", "dense depth from one image and sparse depth (16-bit PNG + preview)");
+  cmd->add_option("--config,-c", args.config_path, "predictor config (configs/densify.yaml)")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--rgb", args.rgb_path, "colour image")->check(CLI::ExistingFile);
+  cmd->add_option("--sparse", args.sparse_path, "sparse depth, 16-bit PNG, 0 = none")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--sparse-scale", args.sparse_scale, "--sparse units per metre")
+      ->capture_default_str();
+  cmd->add_option("--depth", args.depth_path,
+                  "dense depth (16-bit PNG/PGM): sample the sparse input from it "
+                  "(without --sparse) and print metrics against it")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--depth-scale", args.depth_scale, "--depth units per metre")
+      ->capture_default_str();
+  cmd->add_option("--samples", args.sampler.num_samples, "number of samples for --depth")
+      ->capture_default_str();
+  cmd->add_option("--sampler", args.sampler.method,
+                  "sampler for --depth: " + JoinNames(SamplerMethods(), ", "))
+      ->capture_default_str();
+  cmd->add_option("--lidar-beams", args.sampler.lidar_beams, "beams for --sampler lidar")
+      ->capture_default_str();
+  cmd->add_option("--seed", args.seed, "sampler seed")->capture_default_str();
+  cmd->add_option("--backend", args.backend,
+                  JoinNames(DepthPredictor::AvailableBackends(), "|") +
+                      " (default: the config's, cnn)");
+  cmd->add_option("--model", args.model_path, "model file for cnn / torchscript");
+  cmd->add_option("--max-distance-px", args.max_distance_px,
+                  "trusted region: also within this distance of a sample (px, 0 = no cap)");
+  cmd->add_option("--threads", args.threads, "intra-op threads for the network backends");
+  cmd->add_option("-o,--output", args.output_path, "output depth PNG (16-bit, mm)")->required();
+  cmd->callback([] { RunDensify(args); });
+}
+
 }  // namespace s2d::app

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "s2d/core/synthetic.h"
+#include "s2d/densify/depth_predictor.h"
 #include "densemap_pipeline.h"
 #include "s2d/mapping/dense_map.h"
 #include "yaml_config.h"
@@ -31,6 +32,7 @@ const std::vector<Entry>& Registry() {
       {"synth", Load<SynthConfig>},
       {"mapping", Load<MappingConfig>},
       {"densemap", Load<DensemapConfig>},
+      {"densify", Load<DepthPredictorOptions>},
   };
   return entries;
 }

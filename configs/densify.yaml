@@ -1,0 +1,8 @@
+# `s2d densify --config configs/densify.yaml` (DepthPredictorOptions,
+# densify/include/s2d/densify/depth_predictor.h). Command-line flags override.
+# Backends: cnn (needs model_path), torchscript (needs model_path), nearest,
+# delaunay, ipbasic, bilateral.
+backend: delaunay
+model_path: ""
+num_threads: 2                   # intra-op threads for the LibTorch backends
+max_distance_to_sample_px: 0     # trusted region cap (px at input resolution); 0 = convex hull only
