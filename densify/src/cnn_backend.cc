@@ -58,8 +58,9 @@ class CnnPredictor : public DepthPredictor {
     torch::InferenceMode inference;
     torch::Tensor x = net::MakeInputTensor(spec, rgb_resized, sparse_resized);
     torch::Tensor y = net_->Forward(x, out_h, out_w).contiguous();
-    cv::Mat depth(int(out_h), int(out_w), CV_32F, y.data_ptr<float>());
-    depth = depth * (1.0 / spec.depth_scale);  // copies out of the tensor
+    cv::Mat depth;  // owns its pixels (the tensor's memory goes away with y)
+    cv::Mat(int(out_h), int(out_w), CV_32F, y.data_ptr<float>())
+        .convertTo(depth, CV_32F, 1.0 / spec.depth_scale);
     if (depth.size() != sparse.size()) {
       cv::Mat full;
       cv::resize(depth, full, sparse.size(), 0, 0, cv::INTER_LINEAR);

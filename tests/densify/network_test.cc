@@ -525,6 +525,12 @@ TEST(CnnBackend, PredictsAtInputResolutionAndMatchesTheNetwork) {
   torch::manual_seed(21);
   SparseToDenseNet net(spec);
   RandomiseBatchNorm(*net, 22);
+  // Frame height == resize_height: the network sees the whole frame as is.
+  cv::Mat rgb(48, 70, CV_8UC3), sparse(48, 70, CV_32F, cv::Scalar(0));
+  cv::randu(rgb, 0, 255);
+  cv::RNG rng(3);
+  for (int i = 0; i < 60; ++i) sparse.at<float>(rng.uniform(0, 48), rng.uniform(0, 70)) = rng.uniform(0.5f, 5.f);
+  ScaleOutput(net, MakeInputTensor(spec, rgb, sparse));
   net->eval();
   SaveModelFile(path, net, false);
 
@@ -536,11 +542,6 @@ TEST(CnnBackend, PredictsAtInputResolutionAndMatchesTheNetwork) {
   EXPECT_EQ(predictor->Name(), "cnn");
   EXPECT_TRUE(predictor->NeedsRgb());
 
-  // Frame height == resize_height: the network sees the whole frame as is.
-  cv::Mat rgb(48, 70, CV_8UC3), sparse(48, 70, CV_32F, cv::Scalar(0));
-  cv::randu(rgb, 0, 255);
-  cv::RNG rng(3);
-  for (int i = 0; i < 60; ++i) sparse.at<float>(rng.uniform(0, 48), rng.uniform(0, 70)) = rng.uniform(0.5f, 5.f);
   cv::Mat depth = predictor->PredictDepth(rgb, sparse);
   ASSERT_EQ(depth.size(), rgb.size());
   ASSERT_EQ(depth.type(), CV_32F);
