@@ -411,6 +411,28 @@ TEST(ColorDepth, IclNuimUsesNegativeFyAndFiveThousandUnits) {
   EXPECT_NEAR(f.camera.Project(f.camera.Unproject({100, 400}, 2.0)).y(), 400, 1e-9);
 }
 
+TEST(ColorDepth, IclNuimFramesConsistentUnderPosesWithNegativeFy) {
+  // Checks the negative-fy camera and pose.txt's convention together: frames
+  // far apart, so only part of each view overlaps.
+  const auto seq = OpenSequence(SharedData("iclnuim_five"));
+  for (const auto& [i, j] : std::vector<std::pair<size_t, size_t>>{{0, 1}, {3, 4}}) {
+    const RgbdFrame fi = seq->Frame(i), fj = seq->Frame(j);
+    const Eigen::Isometry3d j_from_i = fj.world_from_cam->inverse() * *fi.world_from_cam;
+    const double with_poses = Agreement(fi, fj, j_from_i, 0.05);
+    const double without = Agreement(fi, fj, Eigen::Isometry3d::Identity(), 0.05);
+    std::printf("iclnuim_five %zu -> %zu: %.3f agree within 5 cm (%.3f ignoring poses)\n", i,
+                j, with_poses, without);
+    EXPECT_GT(with_poses, 0.55);
+    EXPECT_LT(without, with_poses - 0.3);
+  }
+  // Control: the same poses with a positive fy do not fit.
+  SequenceOptions positive_fy;
+  positive_fy.camera = PinholeCamera(481.2, 480.0, 319.5, 239.5, 640, 480);
+  const auto wrong = OpenSequence(SharedData("iclnuim_five"), positive_fy);
+  const RgbdFrame f3 = wrong->Frame(3), f4 = wrong->Frame(4);
+  EXPECT_LT(Agreement(f3, f4, f4.world_from_cam->inverse() * *f3.world_from_cam, 0.05), 0.3);
+}
+
 TEST(ColorDepth, BadPoseLineAndUnknownCameraAreErrors) {
   const std::string dir = JoinPath(MakeTempDir(), "my_scans");
   MakeDirectories(JoinPath(dir, "color"));
