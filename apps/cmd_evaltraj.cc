@@ -24,8 +24,7 @@ void AddEvalTrajCommand(CLI::App& app) {
   cmd->add_option("estimate", est_path, "estimated trajectory (TUM format)")
       ->required()
       ->check(CLI::ExistingFile);
-  cmd->add_option("--delta", delta, "RPE frame delta (matched poses)")
-      ->check(CLI::PositiveNumber);
+  cmd->add_option("--delta", delta, "RPE frame delta (matched poses)")->check(CLI::PositiveNumber);
   cmd->add_option("--max-dt", max_dt, "timestamp association window, s")
       ->check(CLI::PositiveNumber);
   cmd->callback([] {

@@ -59,8 +59,8 @@ struct Range {
     if (valid == 0) return "no valid pixels";
     std::vector<float> v = values;
     std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-    std::snprintf(buf, sizeof(buf), "%.3f .. %.3f m (median %.3f m), %.1f %% of pixels valid",
-                  min, max, v[v.size() / 2], 100.0 * valid / total);
+    std::snprintf(buf, sizeof(buf), "%.3f .. %.3f m (median %.3f m), %.1f %% of pixels valid", min,
+                  max, v[v.size() / 2], 100.0 * valid / total);
     return buf;
   }
 };
@@ -117,8 +117,9 @@ void PrintInfo(const std::string& path, const SequenceOptions& options, int max_
 
 void AddInfoCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand(
-      "info", "Detect a dataset folder's layout and print format, frames, resolution, depth "
-              "range, intrinsics and ground truth (see docs/datasets.md)");
+      "info",
+      "Detect a dataset folder's layout and print format, frames, resolution, depth "
+      "range, intrinsics and ground truth (see docs/datasets.md)");
   static std::string path, format, camera;
   static int samples = 10;
   cmd->add_option("path", path, "dataset folder (TUM, frame-%06d, NYU raw / HDF5, KITTI, ...)")

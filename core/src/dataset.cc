@@ -11,8 +11,8 @@
 namespace s2d {
 namespace {
 
-using Opener = std::function<std::unique_ptr<RgbdSequence>(const std::string&,
-                                                           const SequenceOptions&)>;
+using Opener =
+    std::function<std::unique_ptr<RgbdSequence>(const std::string&, const SequenceOptions&)>;
 struct Layout {
   const char* format;
   bool (*probe)(const std::string&);
@@ -81,8 +81,8 @@ std::string Resolve(const std::string& path, const Layout** layout) {
     }
     break;
   }
-  ThrowFileError(dir, "unknown dataset layout (known: " + KnownFormats() +
-                          "; see docs/datasets.md)");
+  ThrowFileError(dir,
+                 "unknown dataset layout (known: " + KnownFormats() + "; see docs/datasets.md)");
 }
 
 }  // namespace
@@ -101,8 +101,7 @@ std::unique_ptr<RgbdSequence> OpenSequence(const std::string& path,
       if (!IsDirectory(path)) ThrowFileError(path, "is not a folder");
       return l.open(path, options);
     }
-    throw Error("unknown dataset format '" + options.format + "' (known: " + KnownFormats() +
-                ")");
+    throw Error("unknown dataset format '" + options.format + "' (known: " + KnownFormats() + ")");
   }
   const Layout* layout = nullptr;
   const std::string dir = Resolve(path, &layout);

@@ -1,25 +1,22 @@
 #include "s2d/core/metrics.h"
 
+#include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
 #include <numeric>
 #include <string>
 
-#include <Eigen/SVD>
-
 #include "s2d/core/error.h"
 
 namespace s2d {
 
-DepthMetrics ComputeDepthMetrics(const cv::Mat& pred_m, const cv::Mat& gt_m,
-                                 const cv::Mat& mask) {
+DepthMetrics ComputeDepthMetrics(const cv::Mat& pred_m, const cv::Mat& gt_m, const cv::Mat& mask) {
   Require(pred_m.type() == CV_32F && gt_m.type() == CV_32F,
           "ComputeDepthMetrics: prediction and ground truth must be CV_32F");
-  Require(pred_m.size() == gt_m.size(), "ComputeDepthMetrics: prediction is " +
-                                            std::to_string(pred_m.cols) + "x" +
-                                            std::to_string(pred_m.rows) +
-                                            ", ground truth " + std::to_string(gt_m.cols) +
-                                            "x" + std::to_string(gt_m.rows));
+  Require(pred_m.size() == gt_m.size(),
+          "ComputeDepthMetrics: prediction is " + std::to_string(pred_m.cols) + "x" +
+              std::to_string(pred_m.rows) + ", ground truth " + std::to_string(gt_m.cols) + "x" +
+              std::to_string(gt_m.rows));
   Require(mask.empty() || (mask.type() == CV_8U && mask.size() == gt_m.size()),
           "ComputeDepthMetrics: mask must be CV_8U of the ground truth's size");
   // Sums in double; a 640x480 image has 3e5 terms.
@@ -102,8 +99,7 @@ DepthMetrics DepthMetricsAverage::Mean() const {
 }
 
 std::vector<std::pair<size_t, size_t>> AssociateByTimestamp(const Trajectory& gt,
-                                                            const Trajectory& est,
-                                                            double max_dt) {
+                                                            const Trajectory& est, double max_dt) {
   // As TUM's associate.py: every candidate pair within max_dt, taken greedily by
   // increasing time difference, each pose used at most once.
   std::vector<size_t> est_order(est.size());
@@ -141,8 +137,8 @@ Similarity3 AlignUmeyama(const std::vector<Eigen::Vector3d>& src,
   Require(src.size() == dst.size(), "AlignUmeyama: " + std::to_string(src.size()) +
                                         " source points but " + std::to_string(dst.size()) +
                                         " destination points");
-  Require(src.size() >= 3, "AlignUmeyama: need at least 3 point pairs, got " +
-                               std::to_string(src.size()));
+  Require(src.size() >= 3,
+          "AlignUmeyama: need at least 3 point pairs, got " + std::to_string(src.size()));
   const double n = static_cast<double>(src.size());
   Eigen::Vector3d mean_src = Eigen::Vector3d::Zero(), mean_dst = Eigen::Vector3d::Zero();
   for (size_t i = 0; i < src.size(); ++i) {
@@ -177,8 +173,8 @@ Similarity3 AlignUmeyama(const std::vector<Eigen::Vector3d>& src,
 
 namespace {
 
-double AlignedRmse(const std::vector<Eigen::Vector3d>& src,
-                   const std::vector<Eigen::Vector3d>& dst, const Similarity3& sim) {
+double AlignedRmse(const std::vector<Eigen::Vector3d>& src, const std::vector<Eigen::Vector3d>& dst,
+                   const Similarity3& sim) {
   double se = 0;
   for (size_t i = 0; i < src.size(); ++i) se += (dst[i] - sim(src[i])).squaredNorm();
   return std::sqrt(se / static_cast<double>(src.size()));
@@ -186,10 +182,10 @@ double AlignedRmse(const std::vector<Eigen::Vector3d>& src,
 
 }  // namespace
 
-TrajectoryErrors EvaluateTrajectory(const Trajectory& gt, const Trajectory& est,
-                                    int rpe_delta, double max_dt) {
-  Require(rpe_delta >= 1, "EvaluateTrajectory: rpe_delta = " + std::to_string(rpe_delta) +
-                              ": must be >= 1");
+TrajectoryErrors EvaluateTrajectory(const Trajectory& gt, const Trajectory& est, int rpe_delta,
+                                    double max_dt) {
+  Require(rpe_delta >= 1,
+          "EvaluateTrajectory: rpe_delta = " + std::to_string(rpe_delta) + ": must be >= 1");
   const auto matches = AssociateByTimestamp(gt, est, max_dt);
   if (matches.size() < 3) {
     throw Error("EvaluateTrajectory: only " + std::to_string(matches.size()) +
@@ -210,7 +206,8 @@ TrajectoryErrors EvaluateTrajectory(const Trajectory& gt, const Trajectory& est,
   out.sim3_scale = sim3.scale;
   out.ate_sim3_rmse = AlignedRmse(est_pos, gt_pos, sim3);
   out.ate_se3_rmse = AlignedRmse(est_pos, gt_pos, se3);
-  for (size_t k = 1; k < gt_pos.size(); ++k) out.gt_path_length += (gt_pos[k] - gt_pos[k - 1]).norm();
+  for (size_t k = 1; k < gt_pos.size(); ++k)
+    out.gt_path_length += (gt_pos[k] - gt_pos[k - 1]).norm();
 
   // RPE over pairs (k, k + delta) of matched poses. The estimate's relative
   // translation is scaled by the Sim(3) scale so that monocular estimates compare

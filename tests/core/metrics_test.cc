@@ -1,9 +1,9 @@
 #include "s2d/core/metrics.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <random>
-
-#include <gtest/gtest.h>
 
 #include "s2d/core/error.h"
 
@@ -161,7 +161,8 @@ TEST(EvaluateTrajectory, NoisyPositionsGiveNoiseSizedAte) {
   std::normal_distribution<double> noise(0, 0.01);
   const Trajectory gt = MakeGroundTruth();
   Trajectory est = gt;
-  for (StampedPose& p : est) p.world_from_cam.translation() += Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+  for (StampedPose& p : est)
+    p.world_from_cam.translation() += Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
   const TrajectoryErrors err = EvaluateTrajectory(gt, est, 1);
   const double expected = 0.01 * std::sqrt(3.0);
   EXPECT_GT(err.ate_sim3_rmse, 0.7 * expected);

@@ -1,11 +1,11 @@
 // Dataset readers on the real sample data in ../shared/data, plus small
 // folders built in a temp dir for layouts (and broken inputs) the data lacks.
+#include <H5Cpp.h>
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-
-#include <H5Cpp.h>
-#include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -171,7 +171,8 @@ TEST(NyuRaw, ProjectedDepthEdgesMeetColourEdges) {
       const Eigen::Vector3d p = flipped * depth_cam.Unproject(Eigen::Vector2d(c, r), z);
       Eigen::Vector2d px;
       if (!rgb_cam.Project(p, &px)) continue;
-      const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
+      const int u = static_cast<int>(std::lround(px.x())),
+                v = static_cast<int>(std::lround(px.y()));
       if (u < 0 || v < 0 || u >= 640 || v >= 480) continue;
       float& o = wrong.at<float>(v, u);
       if (o == 0 || p.z() < o) o = static_cast<float>(p.z());
@@ -261,7 +262,8 @@ double Agreement(const RgbdFrame& fi, const RgbdFrame& fj, const Eigen::Isometry
       const Eigen::Vector3d p = j_from_i * fi.camera.Unproject(Eigen::Vector2d(c, r), z);
       Eigen::Vector2d px;
       if (!fj.camera.Project(p, &px)) continue;
-      const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
+      const int u = static_cast<int>(std::lround(px.x())),
+                v = static_cast<int>(std::lround(px.y()));
       if (u < 0 || v < 0 || u >= fj.depth.cols || v >= fj.depth.rows) continue;
       const float zj = fj.depth.at<float>(v, u);
       if (!(zj > 0)) continue;
@@ -354,7 +356,8 @@ TEST(NyuH5, BadFilesNameThePath) {
 }
 
 // Writes an .h5 file with the given uint8 / float32 datasets.
-void WriteH5(const std::string& path, const std::vector<std::pair<std::string, std::vector<hsize_t>>>& u8,
+void WriteH5(const std::string& path,
+             const std::vector<std::pair<std::string, std::vector<hsize_t>>>& u8,
              const std::vector<std::pair<std::string, std::vector<hsize_t>>>& f32) {
   H5::H5File file(path, H5F_ACC_TRUNC);
   for (const auto& [name, dims] : u8) {
@@ -420,8 +423,8 @@ TEST(ColorDepth, IclNuimFramesConsistentUnderPosesWithNegativeFy) {
     const Eigen::Isometry3d j_from_i = fj.world_from_cam->inverse() * *fi.world_from_cam;
     const double with_poses = Agreement(fi, fj, j_from_i, 0.05);
     const double without = Agreement(fi, fj, Eigen::Isometry3d::Identity(), 0.05);
-    std::printf("iclnuim_five %zu -> %zu: %.3f agree within 5 cm (%.3f ignoring poses)\n", i,
-                j, with_poses, without);
+    std::printf("iclnuim_five %zu -> %zu: %.3f agree within 5 cm (%.3f ignoring poses)\n", i, j,
+                with_poses, without);
     EXPECT_GT(with_poses, 0.55);
     EXPECT_LT(without, with_poses - 0.3);
   }
@@ -648,7 +651,7 @@ TEST(Detection, MissingEmptyAndUnknownFoldersAreErrors) {
 
 TEST(Detection, EveryFolderInSharedDataOpens) {
   const std::vector<std::pair<std::string, std::string>> expected = {
-      {"box_sequence", "frame"}, {"nyu_five", "color_depth"}, {"nyu_h5", "nyu_h5"},
+      {"box_sequence", "frame"},       {"nyu_five", "color_depth"}, {"nyu_h5", "nyu_h5"},
       {"iclnuim_five", "color_depth"}, {"single_frames", "images"}, {"kitti_three", "kitti"}};
   for (const auto& [folder, format] : expected) {
     EXPECT_EQ(DetectSequenceFormat(SharedData(folder)), format) << folder;

@@ -32,8 +32,7 @@ bool StemLess(const std::string& a, const std::string& b) {
   return sa < sb;
 }
 
-cv::Mat ReadDepthAnyFormat(const std::string& path, double png_units_per_metre,
-                           cv::Size expected) {
+cv::Mat ReadDepthAnyFormat(const std::string& path, double png_units_per_metre, cv::Size expected) {
   if (Extension(path) == ".pgm") {
     const cv::Mat raw = ReadNetpbm(path);  // standard big-endian
     if (raw.type() != CV_16UC1) ThrowFileError(path, "depth PGM is not 16-bit single channel");
@@ -142,11 +141,11 @@ std::unique_ptr<RgbdSequence> OpenColorDepth(const std::string& dir, const Seque
                    "the camera (--camera fx,fy,cx,cy)");
   }
   if (size != cv::Size(d.camera.width(), d.camera.height())) {
-    ThrowFileError(entries.front().rgb_path,
-                   "colour image is " + std::to_string(size.width) + "x" +
-                       std::to_string(size.height) + " but the intrinsics (" + d.camera_source +
-                       ") are for " + std::to_string(d.camera.width()) + "x" +
-                       std::to_string(d.camera.height()));
+    ThrowFileError(entries.front().rgb_path, "colour image is " + std::to_string(size.width) + "x" +
+                                                 std::to_string(size.height) +
+                                                 " but the intrinsics (" + d.camera_source +
+                                                 ") are for " + std::to_string(d.camera.width()) +
+                                                 "x" + std::to_string(d.camera.height()));
   }
   const PinholeCamera camera = d.camera;
   auto decode = [camera, png_units](const FrameEntry& e, RgbdFrame* f) {
@@ -155,8 +154,7 @@ std::unique_ptr<RgbdSequence> OpenColorDepth(const std::string& dir, const Seque
     f->depth = ReadDepthAnyFormat(e.depth_path, png_units, f->rgb.size());
     f->camera = camera;
   };
-  return std::make_unique<EntrySequence>(std::move(d), std::move(entries), decode,
-                                         PinholeCamera());
+  return std::make_unique<EntrySequence>(std::move(d), std::move(entries), decode, PinholeCamera());
 }
 
 }  // namespace s2d::readers

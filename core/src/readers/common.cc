@@ -6,9 +6,8 @@
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
-#include <sstream>
-
 #include <opencv2/imgcodecs.hpp>
+#include <sstream>
 
 #include "readers/readers.h"
 #include "s2d/core/error.h"
@@ -22,7 +21,9 @@ namespace readers {
 
 EntrySequence::EntrySequence(SequenceDescription description, std::vector<FrameEntry> entries,
                              FrameDecoder decoder, const PinholeCamera& override_camera)
-    : d_(std::move(description)), entries_(std::move(entries)), decoder_(std::move(decoder)),
+    : d_(std::move(description)),
+      entries_(std::move(entries)),
+      decoder_(std::move(decoder)),
       override_(override_camera) {
   if (entries_.empty()) ThrowFileError(d_.name, "sequence has no frames");
 }
@@ -39,9 +40,9 @@ RgbdFrame EntrySequence::Frame(size_t i) const {
   frame.name = e.name;
   frame.world_from_cam = e.world_from_cam;
   if (HasOverride(override_)) {
-    frame.camera = ResolveOverride(override_, frame.rgb.empty() ? cv::Size(frame.camera.width(),
-                                                                           frame.camera.height())
-                                                                : frame.rgb.size());
+    frame.camera = ResolveOverride(
+        override_, frame.rgb.empty() ? cv::Size(frame.camera.width(), frame.camera.height())
+                                     : frame.rgb.size());
   }
   return frame;
 }
@@ -102,8 +103,7 @@ bool HasOverride(const PinholeCamera& camera) { return camera.fx() != 0; }
 
 PinholeCamera ResolveOverride(const PinholeCamera& c, cv::Size size) {
   if (c.width() > 0 && c.height() > 0) return c;
-  return PinholeCamera(c.fx(), c.fy(), c.cx(), c.cy(), size.width, size.height,
-                       c.distortion());
+  return PinholeCamera(c.fx(), c.fy(), c.cx(), c.cy(), size.width, size.height, c.distortion());
 }
 
 void CheckSameSize(const cv::Mat& image, cv::Size expected, const std::string& path,
@@ -111,8 +111,7 @@ void CheckSameSize(const cv::Mat& image, cv::Size expected, const std::string& p
   if (image.size() == expected) return;
   ThrowFileError(path, what + " is " + std::to_string(image.cols) + "x" +
                            std::to_string(image.rows) + ", expected " +
-                           std::to_string(expected.width) + "x" +
-                           std::to_string(expected.height));
+                           std::to_string(expected.width) + "x" + std::to_string(expected.height));
 }
 
 PinholeCamera TumCamera(int freiburg) {
@@ -169,8 +168,7 @@ PinholeCamera ReadIntrinsicsFile(const std::string& path) {
   }
   Distortion d;
   if (v.size() == 11) d = {v[6], v[7], v[8], v[9], v[10]};
-  return PinholeCamera(v[0], v[1], v[2], v[3], static_cast<int>(v[4]), static_cast<int>(v[5]),
-                       d);
+  return PinholeCamera(v[0], v[1], v[2], v[3], static_cast<int>(v[4]), static_cast<int>(v[5]), d);
 }
 
 void WriteIntrinsicsFile(const std::string& path, const PinholeCamera& c) {
@@ -256,8 +254,8 @@ cv::Mat ReadNetpbm(const std::string& path, bool little_endian) {
   in.read(reinterpret_cast<char*>(image.data), static_cast<std::streamsize>(bytes));
   if (static_cast<size_t>(in.gcount()) != bytes) {
     ThrowFileError(path, "truncated image data: " + std::to_string(in.gcount()) + " of " +
-                             std::to_string(bytes) + " bytes for " + std::to_string(width) +
-                             "x" + std::to_string(height));
+                             std::to_string(bytes) + " bytes for " + std::to_string(width) + "x" +
+                             std::to_string(height));
   }
   if (wide) {
     uint16_t* p = image.ptr<uint16_t>();

@@ -48,8 +48,8 @@ std::unique_ptr<RgbdSequence> OpenFrameLayout(const std::string& dir, const Sequ
     const int n = ColorFrameNumber(name);
     if (n < 0) continue;
     if (colors.count(n)) {
-      ThrowFileError(JoinPath(dir, name), "frame " + std::to_string(n) +
-                                              " has both a .png and a .jpg colour image");
+      ThrowFileError(JoinPath(dir, name),
+                     "frame " + std::to_string(n) + " has both a .png and a .jpg colour image");
     }
     colors[n] = JoinPath(dir, name);
   }
@@ -117,8 +117,7 @@ std::unique_ptr<RgbdSequence> OpenFrameLayout(const std::string& dir, const Sequ
     if (!e.depth_path.empty()) f->depth = ReadDepth16(e.depth_path, 1000, 65535, f->rgb.size());
     f->camera = camera;
   };
-  return std::make_unique<EntrySequence>(std::move(d), std::move(entries), decode,
-                                         PinholeCamera());
+  return std::make_unique<EntrySequence>(std::move(d), std::move(entries), decode, PinholeCamera());
 }
 
 }  // namespace s2d::readers

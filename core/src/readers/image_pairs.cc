@@ -3,7 +3,6 @@
 // TUM (depth / 5000, fr1 camera), NYU (raw Kinect frame), SUN (SUN RGB-D
 // bit-rotated millimetres, intrinsics guessed).
 #include <map>
-
 #include <opencv2/imgcodecs.hpp>
 
 #include "readers/readers.h"
@@ -120,7 +119,7 @@ std::unique_ptr<RgbdSequence> OpenImagePairs(const std::string& dir, const Seque
   d.name = FolderName(dir);
   d.camera_source = "per frame from the name prefix (" + sources + ")";
   const std::string first = entries.front().aux_path;
-  d.camera = first == "tum" ? TumCamera(1)
+  d.camera = first == "tum"   ? TumCamera(1)
              : first == "nyu" ? PinholeCamera::NyuColor()
                               : SunGuessCamera();
   if (HasOverride(o.camera)) {

@@ -42,8 +42,9 @@ KittiCalibration ReadKittiCalibration(const std::string& path) {
       auto it = values.find(key);
       if (it == values.end()) continue;
       if (it->second.second.size() != count) {
-        ThrowFileError(path, key + " has " + std::to_string(it->second.second.size()) +
-                                 " numbers, expected " + std::to_string(count),
+        ThrowFileError(path,
+                       key + " has " + std::to_string(it->second.second.size()) +
+                           " numbers, expected " + std::to_string(count),
                        it->second.first);
       }
       return &it->second.second;
@@ -90,8 +91,7 @@ PinholeCamera KittiCamera2(const KittiCalibration& calib, cv::Size size) {
                        size.height);
 }
 
-cv::Mat ProjectLidarToCamera2(const cv::Mat& points, const KittiCalibration& calib,
-                              cv::Size size) {
+cv::Mat ProjectLidarToCamera2(const cv::Mat& points, const KittiCalibration& calib, cv::Size size) {
   Require(points.type() == CV_32F && points.cols >= 3,
           "ProjectLidarToCamera2: points must be N x (3 or 4) CV_32F");
   Eigen::Matrix4d velo_to_cam = Eigen::Matrix4d::Identity();
@@ -120,8 +120,8 @@ RgbdFrame ReadKittiFrame(const std::string& image_png, const std::string& velody
   frame.rgb = ReadRgb(image_png);
   const KittiCalibration calib = ReadKittiCalibration(calib_txt);
   frame.camera = KittiCamera2(calib, frame.rgb.size());
-  frame.sparse_depth = ProjectLidarToCamera2(ReadVelodyneBin(velodyne_bin), calib,
-                                             frame.rgb.size());
+  frame.sparse_depth =
+      ProjectLidarToCamera2(ReadVelodyneBin(velodyne_bin), calib, frame.rgb.size());
   frame.name = readers::Stem(image_png);
   return frame;
 }

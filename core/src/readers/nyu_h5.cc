@@ -133,8 +133,7 @@ std::unique_ptr<RgbdSequence> OpenNyuH5(const std::string& dir, const SequenceOp
     CheckSameSize(f->rgb, {camera.width(), camera.height()}, e.rgb_path, "dataset 'rgb'");
     f->camera = camera;
   };
-  return std::make_unique<EntrySequence>(std::move(d), std::move(entries), decode,
-                                         PinholeCamera());
+  return std::make_unique<EntrySequence>(std::move(d), std::move(entries), decode, PinholeCamera());
 }
 
 }  // namespace s2d::readers

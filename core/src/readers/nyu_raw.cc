@@ -1,12 +1,11 @@
 // NYU Depth v2 raw scene folders (INDEX.txt, r-<t>-<n>.ppm, d-<t>-<n>.pgm) and
 // the frame decoder they share with single_frames: little-endian Kinect
 // disparity -> metres -> projected into the colour camera (toolbox semantics).
+#include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
 #include <map>
 #include <mutex>
-
-#include <Eigen/LU>
 
 #include "readers/readers.h"
 #include "s2d/core/error.h"
@@ -69,11 +68,9 @@ Eigen::Isometry3d NyuRgbFromDepth() {
   // close to -I (det -1 times a rotation): the toolbox's points come out with
   // negative z and its projection x/z hides the sign. The same pixels come from
   // the proper rigid motion p_rgb = -p_rgb' = (-R) p_depth - T, used here.
-  const double v[9] = {9.9997798940829263e-01,  5.0518419386157446e-03,
-                       4.3011152014118693e-03,  -5.0359919480810989e-03,
-                       9.9998051861143999e-01,  -3.6879781309514218e-03,
-                       -4.3196624923060242e-03, 3.6662365748484798e-03,
-                       9.9998394948385538e-01};
+  const double v[9] = {9.9997798940829263e-01,  5.0518419386157446e-03, 4.3011152014118693e-03,
+                       -5.0359919480810989e-03, 9.9998051861143999e-01, -3.6879781309514218e-03,
+                       -4.3196624923060242e-03, 3.6662365748484798e-03, 9.9998394948385538e-01};
   Eigen::Matrix3d filled;
   for (int c = 0; c < 3; ++c) {
     for (int r = 0; r < 3; ++r) filled(r, c) = -v[3 * c + r];  // column-major fill
@@ -209,12 +206,13 @@ std::unique_ptr<RgbdSequence> OpenNyuRaw(const std::string& dir, const SequenceO
       if (!ParseRawName(name, &f)) {
         ThrowFileError(index,
                        "expected a file name like r-<time>-<n>.ppm, d-<time>-<n>.pgm or "
-                       "a-<time>-<n>.dump, got '" + line + "'",
+                       "a-<time>-<n>.dump, got '" +
+                           line + "'",
                        number);
       }
       if (f.kind != 'a' && !FileExists(JoinPath(dir, name))) {
-        ThrowFileError(JoinPath(dir, name), "listed in INDEX.txt line " + std::to_string(number) +
-                                                " but missing");
+        ThrowFileError(JoinPath(dir, name),
+                       "listed in INDEX.txt line " + std::to_string(number) + " but missing");
       }
       add(f);
     }
@@ -250,8 +248,8 @@ std::unique_ptr<RgbdSequence> OpenNyuRaw(const std::string& dir, const SequenceO
     entries.push_back(e);
   }
   if (entries.empty()) {
-    ThrowFileError(dir, "no depth frame has a colour frame within " +
-                            std::to_string(kNyuSyncMaxDt) + " s");
+    ThrowFileError(
+        dir, "no depth frame has a colour frame within " + std::to_string(kNyuSyncMaxDt) + " s");
   }
   SequenceDescription desc;
   desc.format = "nyu_raw";

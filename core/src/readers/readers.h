@@ -62,7 +62,7 @@ std::string Stem(const std::string& file_name);       // "a/b.c.png" -> "b.c"
 std::string Extension(const std::string& file_name);  // lower case, with dot
 // Non-empty, non-comment lines with their 1-based line numbers.
 std::vector<std::pair<int, std::string>> ReadDataLines(const std::string& path);
-// Size of an image without decoding all of it twice (decodes once).
+// Size of an image (decodes it; throws naming the file).
 cv::Size ReadImageSize(const std::string& path);
 // True when the override camera is set (fx != 0).
 bool HasOverride(const PinholeCamera& camera);

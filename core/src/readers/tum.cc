@@ -2,9 +2,8 @@
 // rgb.txt, depth.txt ("timestamp file" lines), optional groundtruth.txt, depth
 // PNGs in 1/5000 m.
 #include <cmath>
-#include <sstream>
-
 #include <opencv2/imgcodecs.hpp>
+#include <sstream>
 
 #include "readers/readers.h"
 #include "s2d/core/error.h"
@@ -139,8 +138,7 @@ std::unique_ptr<RgbdSequence> OpenTum(const std::string& dir, const SequenceOpti
     }
     f->camera = camera;
   };
-  return std::make_unique<EntrySequence>(std::move(d), std::move(entries), decode,
-                                         PinholeCamera());
+  return std::make_unique<EntrySequence>(std::move(d), std::move(entries), decode, PinholeCamera());
 }
 
 }  // namespace s2d::readers

@@ -3,10 +3,9 @@
 // own: intrinsics files, raw NYU Kinect frames, KITTI LiDAR + calibration, SUN
 // RGB-D depth. Every function throws s2d::Error naming the file on bad input.
 // Formats and their units: docs/datasets.md.
-#include <string>
-
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
+#include <string>
 
 #include "s2d/core/camera.h"
 #include "s2d/core/rgbd_frame.h"
@@ -48,9 +47,9 @@ RgbdFrame ReadNyuRawFrame(const std::string& rgb_ppm, const std::string& depth_p
 
 // ---- KITTI ---------------------------------------------------------------
 struct KittiCalibration {
-  Eigen::Matrix<double, 3, 4> p2;          // rectified camera-2 projection
+  Eigen::Matrix<double, 3, 4> p2;  // rectified camera-2 projection
   Eigen::Matrix3d r0_rect = Eigen::Matrix3d::Identity();
-  Eigen::Matrix<double, 3, 4> velo_to_cam; // Tr_velo_to_cam (camera 0, unrectified)
+  Eigen::Matrix<double, 3, 4> velo_to_cam;  // Tr_velo_to_cam (camera 0, unrectified)
 };
 // Object-benchmark calib/<n>.txt (P2, R0_rect, Tr_velo_to_cam) or odometry
 // calib.txt (P2, Tr; R0_rect absent = identity).
