@@ -94,6 +94,10 @@ class SceneBuilder {
     if (config_.num_objects > 0 && rng_.Chance(0.6)) PlaceDoor();
     for (int i = 0; i < config_.num_objects; ++i) PlaceObject();
     for (int i = 0; i < config_.num_pictures; ++i) PlacePicture();
+    if (config_.num_objects > 0) {
+      PlaceBaseboards();
+      for (int i = rng_.Int(3, 8); i > 0; --i) PlaceWallFixture();
+    }
     if (config_.num_objects > 0 && rng_.Chance(0.5)) PlaceRug();
     PlaceLights();
   }
@@ -335,7 +339,8 @@ class SceneBuilder {
 
   // Accepts a group of primitives if it lies inside the room, keeps the path
   // margin and does not overlap earlier groups.
-  bool TryAdd(const std::vector<Primitive>& group, bool check_overlap = true) {
+  bool TryAdd(std::vector<Primitive> group, bool check_overlap = true, bool casts_shadow = true) {
+    for (Primitive& p : group) p.casts_shadow = casts_shadow;
     Aabb box{Vec3::Constant(1e300), Vec3::Constant(-1e300)};
     for (const Primitive& p : group) {
       const Aabb b = BoundsOf(p);
@@ -620,7 +625,48 @@ class SceneBuilder {
       group.push_back(Box(Vec3(canvas.x(), canvas.y(), z),
                           Vec3(width / 2 - border, thick / 2, height / 2 - border), yaw,
                           PosterMaterial()));
-      if (TryAdd(group)) return;
+      if (TryAdd(group, true, false)) return;
+    }
+  }
+
+  // Skirting boards along the walls (under the furniture: no overlap test).
+  void PlaceBaseboards() {
+    const double h = rng_.Uniform(0.05, 0.14), th = rng_.Uniform(0.01, 0.02);
+    const int material = rng_.Chance(0.5) ? FurnitureMaterial()
+                                          : AddMaterial(Make(Texture::kPlaster, PaleColor(),
+                                                             PaleColor(), PaleColor(), 0.3));
+    for (int w = 0; w < 4; ++w) {
+      Vec2 center;
+      double yaw;
+      WallFrame(w, WallLength(w) / 2, th, &center, &yaw);
+      TryAdd({Box(Vec3(center.x(), center.y(), h / 2), Vec3(WallLength(w) / 2 - 0.006, th / 2, h / 2),
+                  yaw, material)},
+             false, false);
+    }
+  }
+
+  // Light switches and sockets: small plates with a darker insert.
+  void PlaceWallFixture() {
+    for (int attempt = 0; attempt < 10; ++attempt) {
+      const int w = rng_.Int(0, 3);
+      const double size = rng_.Uniform(0.07, 0.12);
+      const double z = rng_.Chance(0.5) ? rng_.Uniform(0.25, 0.4) : rng_.Uniform(1.0, 1.2);
+      const double along = rng_.Uniform(0.2, WallLength(w) - 0.2);
+      Vec2 center;
+      double yaw;
+      WallFrame(w, along, 0.012, &center, &yaw);
+      const Vec3 plate = Hsv(rng_.Uniform(), rng_.Uniform(0, 0.15), rng_.Uniform(0.6, 0.9));
+      const int plate_material = AddMaterial(Make(Texture::kPlaster, plate, plate, plate, 0.05));
+      const int insert_material = AddMaterial(
+          Make(Texture::kPlaster, plate * 0.3, plate * 0.2, plate * 0.2, 0.05));
+      const Vec2 front = center + WallInward(w) * 0.004;
+      if (TryAdd({Box(Vec3(center.x(), center.y(), z), Vec3(size / 2, 0.006, size / 2), yaw,
+                      plate_material),
+                  Box(Vec3(front.x(), front.y(), z), Vec3(size / 5, 0.006, size / 4), yaw,
+                      insert_material)},
+                 true, false)) {
+        return;
+      }
     }
   }
 
@@ -634,7 +680,7 @@ class SceneBuilder {
     // A rug lies under furniture: no overlap test, only the room bounds.
     TryAdd({Box(Vec3(c.x(), c.y(), 0.004), Vec3(w / 2, d / 2, 0.004), rng_.Uniform(-0.3, 0.3),
                 material)},
-           false);
+           false, false);
   }
 
   void PlaceLights() {

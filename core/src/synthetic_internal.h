@@ -44,6 +44,9 @@ struct Primitive {
   Vec3 half{0.5, 0.5, 0.5};
   int material = 0;      // sides
   int top_material = 0;  // box +z face, cylinder caps
+  // Flat things on a wall or the floor (pictures, rugs, skirting) shadow only a
+  // band a few millimetres wide; skipping them keeps the shadow rays cheap.
+  bool casts_shadow = true;
   Vec3 bound_center{0, 0, 0};  // bounding sphere, world
   double bound_radius = 0;
 };

@@ -38,14 +38,23 @@ inline double SmoothStep(double e0, double e1, double x) {
   return Smooth(std::clamp((x - e0) / (e1 - e0), 0.0, 1.0));
 }
 
-// Value noise in [0, 1) on the integer lattice.
+// Gradient (Perlin) noise mapped to about [0, 1]; value noise looked blocky.
 double Noise(double x, double y, uint32_t seed) {
+  static const double kGx[8] = {1, -1, 0, 0, 0.70710678, -0.70710678, 0.70710678, -0.70710678};
+  static const double kGy[8] = {0, 0, 1, -1, 0.70710678, 0.70710678, -0.70710678, -0.70710678};
   const double fx = std::floor(x), fy = std::floor(y);
   const int32_t ix = static_cast<int32_t>(fx), iy = static_cast<int32_t>(fy);
-  const double tx = Smooth(x - fx), ty = Smooth(y - fy);
-  const double a = Hash01(ix, iy, seed), b = Hash01(ix + 1, iy, seed);
-  const double c = Hash01(ix, iy + 1, seed), d = Hash01(ix + 1, iy + 1, seed);
-  return Lerp(Lerp(a, b, tx), Lerp(c, d, tx), ty);
+  const double tx = x - fx, ty = y - fy;
+  auto grad = [&](int32_t i, int32_t j, double dx, double dy) {
+    const uint32_t h = Hash(i, j, seed) & 7u;
+    return kGx[h] * dx + kGy[h] * dy;
+  };
+  auto fade = [](double t) { return t * t * t * (t * (6 * t - 15) + 10); };
+  const double u = fade(tx), v = fade(ty);
+  const double n = Lerp(Lerp(grad(ix, iy, tx, ty), grad(ix + 1, iy, tx - 1, ty), u),
+                        Lerp(grad(ix, iy + 1, tx, ty - 1), grad(ix + 1, iy + 1, tx - 1, ty - 1), u),
+                        v);
+  return std::clamp(0.5 + 0.75 * n, 0.0, 1.0);
 }
 
 // Fractal (fBm) value noise in [0, 1].
@@ -76,9 +85,12 @@ Vec3 Albedo(const Material& m, const Vec2& uv_m) {
   Vec3 c = m.c1;
   switch (m.texture) {
     case Texture::kPlaster: {
-      const double n = Fbm(u, v, seed, 4);
+      const double n = Fbm(u, v, seed, 5);
       c = Mix(m.c1, m.c2, SmoothStep(0.3, 0.7, n));
-      c *= 0.88 + 0.24 * Noise(u * 6, v * 6, seed + 7);
+      c *= 0.78 + 0.44 * Fbm(u * 5, v * 5, seed + 7, 2);
+      // Sparse small stains: corners for feature detectors on plain walls.
+      const double speck = Noise(u * 14, v * 14, seed + 8);
+      if (speck > 0.72) c *= 1 - 0.35 * SmoothStep(0.72, 0.8, speck);
       break;
     }
     case Texture::kWood: {
@@ -433,6 +445,7 @@ void SyntheticScene::Impl::BuildLightBuffers() {
   light_buffers.assign(lights.size(), std::vector<std::vector<int>>(6 * n * n));
   for (size_t l = 0; l < lights.size(); ++l) {
     for (size_t i = 0; i < primitives.size(); ++i) {
+      if (!primitives[i].casts_shadow) continue;
       const Vec3 to = primitives[i].bound_center - lights[l].position_in_world;
       const double dist = to.norm(), r = primitives[i].bound_radius * 1.001 + 1e-6;
       const bool all = dist <= r;

@@ -401,6 +401,10 @@ TEST(SyntheticScene, LightBufferShadowsMatchBruteForce) {
     ASSERT_FALSE(scene.light_buffers.empty());
     std::mt19937 rng(seed);
     std::uniform_real_distribution<double> u(0, 1);
+    std::vector<int> casters;
+    for (size_t i = 0; i < scene.primitives.size(); ++i)
+      if (scene.primitives[i].casts_shadow) casters.push_back(static_cast<int>(i));
+    EXPECT_LT(casters.size(), scene.primitives.size());  // flat things do not cast
     int occluded = 0, total = 0;
     for (int k = 0; k < 4000; ++k) {
       const Eigen::Vector3d p(u(rng) * scene.room.x(), u(rng) * scene.room.y(),
@@ -408,7 +412,7 @@ TEST(SyntheticScene, LightBufferShadowsMatchBruteForce) {
       for (int l = 0; l < static_cast<int>(scene.lights.size()); ++l) {
         const Eigen::Vector3d d = scene.lights[l].position_in_world - p;
         synth::Hit hit;
-        const bool brute = scene.Intersect(p, d, 1e-9, 1 - 1e-6, nullptr, &hit);
+        const bool brute = scene.Intersect(p, d, 1e-9, 1 - 1e-6, &casters, &hit);
         EXPECT_EQ(scene.Occluded(p, l), brute) << "seed " << seed << " point " << p.transpose();
         occluded += brute;
         ++total;
