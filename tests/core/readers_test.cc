@@ -302,6 +302,17 @@ TEST(FrameLayout, MissingPoseAndTruncatedImageAreErrors) {
   ExpectErrorContaining([&] { OpenSequence(dir); }, {dir, "intrinsics"});
   fs::copy_file(JoinPath(src, "intrinsics.K.txt"), JoinPath(dir, "intrinsics.K.txt"));
   EXPECT_EQ(OpenSequence(dir)->size(), 2u);
+  // Depth is millimetres; 0 and 65535 mean no measurement.
+  {
+    cv::Mat raw(480, 640, CV_16U, cv::Scalar(1234));
+    raw.at<uint16_t>(1, 2) = 65535;
+    raw.at<uint16_t>(3, 4) = 0;
+    cv::imwrite(JoinPath(dir, "frame-000015.depth.png"), raw);
+    const RgbdFrame f = OpenSequence(dir)->Frame(0);
+    EXPECT_FLOAT_EQ(f.depth.at<float>(0, 0), 1.234f);
+    EXPECT_EQ(f.depth.at<float>(1, 2), 0.f);
+    EXPECT_EQ(f.depth.at<float>(3, 4), 0.f);
+  }
   // A pose file that does not parse.
   WriteText(JoinPath(dir, "frame-000017.pose.txt"), "1 0 0\n0 1 zero\n");
   ExpectErrorContaining([&] { OpenSequence(dir); }, {JoinPath(dir, "frame-000017.pose.txt")});
