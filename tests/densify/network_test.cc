@@ -120,15 +120,19 @@ TEST_P(NetworkShapeTest, OutputShapeAndTrainingStep) {
   torch::manual_seed(1);
   SparseToDenseNet net(spec);
   net->train();
-  torch::Tensor x = RandomInput(spec, 2, 37, 45);
+  // chandrop drops a sample's whole 1-channel "d" input 20 % of the time: a
+  // larger batch keeps some input alive for the gradient check.
+  const int64_t n = c.first_layer == "chandrop" ? 8 : 2;
+  torch::Tensor x = RandomInput(spec, n, 37, 45);
   torch::Tensor y = net->forward(x);
-  EXPECT_EQ(y.sizes(), torch::IntArrayRef({2, 1, 50, 61}));
+  EXPECT_EQ(y.sizes(), torch::IntArrayRef({n, 1, 50, 61}));
   EXPECT_TRUE(torch::isfinite(y).all().item<bool>());
   // Gradients reach the first layer (the graph is connected end to end).
   y.mean().backward();
+  const std::string probe = "conv1.";
   torch::Tensor first_grad;
   for (const auto& p : net->named_parameters()) {
-    if (p.key().rfind("conv1.", 0) == 0) first_grad = p.value().grad();
+    if (p.key().rfind(probe, 0) == 0) first_grad = p.value().grad();
   }
   ASSERT_TRUE(first_grad.defined());
   EXPECT_GT(first_grad.abs().sum().item<double>(), 0);
@@ -138,15 +142,23 @@ TEST_P(NetworkShapeTest, OutputShapeAndTrainingStep) {
   EXPECT_EQ(net->Forward(x.narrow(0, 0, 1), 20, 30).sizes(), torch::IntArrayRef({1, 1, 20, 30}));
 }
 
+// Every decoder x modality x first layer on ResNet-18; ResNet-34 and -50
+// (which only change the encoder's blocks and channel counts) with every
+// decoder, the modalities and first layers rotating. The full 108-way product
+// takes 2 minutes on 2 cores, mostly building ResNet-50 UpProj 36 times.
 std::vector<Combination> AllCombinations() {
+  const std::vector<std::string> decoders = {"deconv2", "deconv3", "upconv", "upproj"};
+  const std::vector<std::string> modalities = {"rgb", "rgbd", "d"};
+  const std::vector<std::string> firsts = {"conv", "depthwise", "chandrop"};
   std::vector<Combination> out;
-  for (int layers : {18, 34, 50}) {
-    for (const char* decoder : {"deconv2", "deconv3", "upconv", "upproj"}) {
-      for (const char* modality : {"rgb", "rgbd", "d"}) {
-        for (const char* first : {"conv", "depthwise", "chandrop"}) {
-          out.push_back({layers, decoder, modality, first});
-        }
-      }
+  for (const auto& decoder : decoders) {
+    for (const auto& modality : modalities) {
+      for (const auto& first : firsts) out.push_back({18, decoder, modality, first});
+    }
+  }
+  for (int layers : {34, 50}) {
+    for (size_t i = 0; i < decoders.size(); ++i) {
+      out.push_back({layers, decoders[i], modalities[(i + layers) % 3], firsts[(i + layers / 2) % 3]});
     }
   }
   return out;
