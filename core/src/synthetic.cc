@@ -793,15 +793,19 @@ int SyntheticScene::NumLights() const { return static_cast<int>(impl_->lights.si
 
 Eigen::Isometry3d SyntheticScene::Impl::PoseAt(double t) const {
   const double mean_axis = 0.5 * (path_axes.x() + path_axes.y());
-  const double phase = path_phase0 + path_direction * config.camera_speed_mps / mean_axis * t;
+  // In small rooms the orbit would turn the view fast: cap its rate (VO-friendly).
+  constexpr double kMaxOrbitRate = 0.5;  // rad/s
+  const double rate = std::min(config.camera_speed_mps / mean_axis, kMaxOrbitRate);
+  const double phase = path_phase0 + path_direction * rate * t;
   Vec3 position(path_center.x() + path_axes.x() * std::cos(phase),
                 path_center.y() + path_axes.y() * std::sin(phase),
                 camera_height + SineAt(height_sweep, t));
   for (int i = 0; i < 3; ++i) position[i] += SumOfSines(jitter[i], t);
   // Look towards the room centre (across the room, at the furniture on the far
   // side), with a slow look-around and the hand's rotation shake.
-  const Vec2 to_center = path_center - position.head<2>();
-  const double yaw = std::atan2(to_center.y(), to_center.x()) + yaw_offset + SineAt(look_sweep, t) +
+  // The ellipse angle + pi points (for a circle exactly) at the centre; unlike the
+  // direction to the centre it turns at a bounded rate even on thin ellipses.
+  const double yaw = phase + kPi + yaw_offset + SineAt(look_sweep, t) +
                      SumOfSines(jitter[3], t);
   const double pitch = pitch0 + SineAt(pitch_sweep, t) + SumOfSines(jitter[4], t);
   const double roll = SumOfSines(jitter[5], t);

@@ -106,6 +106,26 @@ TEST(SyntheticScene, RenderedDepthAgreesWithCastRay) {
   }
 }
 
+TEST(SyntheticScene, RendersThroughADistortedCamera) {
+  const SynthConfig config = SmallConfig();
+  const SyntheticScene scene = SyntheticScene::Generate(config, 2);
+  const Eigen::Isometry3d world_from_cam = scene.MakeTrajectory(config)[5].world_from_cam;
+  const PinholeCamera distorted = PinholeCamera::NyuColor().Resized(160, 120);
+  ASSERT_TRUE(distorted.HasDistortion());
+  const RgbdFrame frame = scene.Render(distorted, world_from_cam);
+  const RgbdFrame pinhole = scene.Render(distorted.WithoutDistortion(), world_from_cam);
+  EXPECT_GT(cv::norm(frame.depth, pinhole.depth, cv::NORM_L1), 0);
+  for (int y = 0; y < 120; y += 11) {
+    for (int x = 0; x < 160; x += 13) {
+      const Eigen::Vector3d ray = distorted.Unproject(Eigen::Vector2d(x, y), 1.0);
+      const double z =
+          *scene.CastRay(world_from_cam.translation(), world_from_cam.linear() * ray.normalized()) /
+          ray.norm();
+      EXPECT_NEAR(frame.depth.at<float>(y, x), z, 1e-5 * z);
+    }
+  }
+}
+
 // Inverse depth is affine in the pixel coordinates on a plane, so bilinear
 // interpolation of 1/z is exact on the planar surfaces that dominate the scene.
 std::optional<double> InterpolateDepth(const cv::Mat& depth, const Eigen::Vector2d& px) {
@@ -225,7 +245,11 @@ TEST(SyntheticScene, DepthRangeIsNyuLikeAndImagesAreTextured) {
 TEST(SyntheticScene, TrajectoryIsSmoothAndKeepsClearance) {
   SynthConfig config;
   config.num_frames = 300;
-  for (int seed = 1; seed <= 12; ++seed) {
+  SynthConfig small_room = config;  // the tightest room the config allows
+  small_room.room_size_max_m = small_room.room_size_min_m;
+  small_room.position_jitter_m = 0.08;
+  for (int seed = 1; seed <= 16; ++seed) {
+    if (seed == 13) config = small_room;
     const SyntheticScene scene = SyntheticScene::Generate(config, seed);
     const Trajectory t = scene.MakeTrajectory(config);
     ASSERT_EQ(t.size(), 300u);
@@ -255,7 +279,7 @@ TEST(SyntheticScene, TrajectoryIsSmoothAndKeepsClearance) {
       }
     }
     // It moves (roughly at the configured speed).
-    EXPECT_GT(path_length, 0.5 * config.camera_speed_mps * t.back().timestamp);
+    EXPECT_GT(path_length, 0.4 * config.camera_speed_mps * t.back().timestamp);
     EXPECT_LT(path_length, 2.5 * config.camera_speed_mps * t.back().timestamp);
   }
 }

@@ -37,7 +37,7 @@ struct SynthConfig {
   bool shadows = true;             // cast shadow rays to the lights
 
   // Camera (hand-held).
-  double camera_speed_mps = 0.35;     // mean translation speed, m/s
+  double camera_speed_mps = 0.35;     // mean translation speed, m/s (less in small rooms)
   double camera_height_min_m = 1.1;   // metres above the floor
   double camera_height_max_m = 1.6;   // metres
   double position_jitter_m = 0.04;    // amplitude of the smooth hand shake, metres
