@@ -29,7 +29,10 @@ std::unique_ptr<DepthPredictor> MakeFill(const std::string& backend, double max_
 
 cv::Mat Samples(cv::Size size, const std::vector<std::pair<cv::Point, float>>& samples) {
   cv::Mat sparse = cv::Mat::zeros(size, CV_32F);
-  for (const auto& [p, d] : samples) sparse.at<float>(p) = d;
+  for (const auto& [p, d] : samples) {
+    CV_Assert(cv::Rect(cv::Point(), size).contains(p));
+    sparse.at<float>(p) = d;
+  }
   return sparse;
 }
 
@@ -251,7 +254,7 @@ TEST(DepthPredictor, FactoryAndInputErrors) {
 
   const auto delaunay = MakeFill("delaunay");
   EXPECT_FALSE(delaunay->NeedsRgb());
-  const cv::Mat sparse = Samples({40, 30}, {{{5, 5}, 1.f}, {{20, 5}, 2.f}, {{5, 30}, 3.f}});
+  const cv::Mat sparse = Samples({40, 30}, {{{5, 5}, 1.f}, {{20, 5}, 2.f}, {{5, 25}, 3.f}});
   EXPECT_NO_THROW(delaunay->Predict(cv::Mat(), sparse));
   cv::Mat sparse16;
   sparse.convertTo(sparse16, CV_16U, 1000);
