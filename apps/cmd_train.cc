@@ -29,6 +29,7 @@ void AddTrainCommand(CLI::App& app) {
   static std::string output_dir = "train_out";
   static bool resume = false;
   static int max_iterations = 0;
+  static int threads = 0;
   cmd->add_option("--config,-c", config_path, "training config (configs/train_*.yaml)")
       ->required();
   cmd->add_option("-o,--output", output_dir,
@@ -38,9 +39,12 @@ void AddTrainCommand(CLI::App& app) {
   cmd->add_flag("--resume", resume, "continue from <output>/checkpoint.pt");
   cmd->add_option("--max-iterations", max_iterations,
                   "stop (with a checkpoint) after this many iterations in this run; 0 = no limit");
+  cmd->add_option("--threads", threads,
+                  "override the config's num_threads (LibTorch threads); 0 = the config's");
   cmd->callback([] {
     TrainConfig config;
     LoadYamlConfig(config_path, config);
+    if (threads > 0) config.num_threads = threads;
     PrintEffectiveConfig("train", config);
     std::fflush(stdout);
     std::signal(SIGINT, HandleStop);

@@ -70,7 +70,8 @@ std::vector<EvalFrame> LoadEvalFrames(const std::string& dataset, int max_frames
     if (max_frames > 0) count = std::min(count, max_frames);
     for (int k = 0; static_cast<int>(frames.size()) < count; ++k) {
       std::vector<cv::Mat> rgbs, depths;
-      train::RenderSyntheticViews(seed + k, kSyntheticViewsPerRoom, kSyntheticWidth,
+      const int views = std::min(kSyntheticViewsPerRoom, count - static_cast<int>(frames.size()));
+      train::RenderSyntheticViews(seed + k, views, kSyntheticWidth,
                                   kSyntheticHeight, num_threads, &rgbs, &depths);
       for (size_t v = 0; v < rgbs.size() && static_cast<int>(frames.size()) < count; ++v) {
         frames.push_back({"synthetic_" + std::to_string(seed + k) + "_" + std::to_string(v),
@@ -101,14 +102,23 @@ cv::Mat MakePanel(const cv::Mat& rgb, const cv::Mat& sparse, const cv::Mat& pred
   // Dilate samples so single pixels are visible; keep their value.
   cv::Mat sparse_big;
   cv::dilate(sparse, sparse_big, cv::getStructuringElement(cv::MORPH_RECT, {3, 3}));
-  cv::Mat err(gt.size(), CV_32F, cv::Scalar(0));
+  // |error| map: turbo from blue (0) to red (>= 10 % of the farthest depth);
+  // black where there is no ground truth.
+  const double max_err = std::max(0.05, 0.1 * max_gt);
+  cv::Mat err8(gt.size(), CV_8U, cv::Scalar(0));
   for (int r = 0; r < gt.rows; ++r)
     for (int c = 0; c < gt.cols; ++c)
-      if (gt.at<float>(r, c) > 0)
-        err.at<float>(r, c) = std::abs(pred.at<float>(r, c) - gt.at<float>(r, c)) + 1e-6f;
+      if (gt.at<float>(r, c) > 0) {
+        const double e = std::abs(pred.at<float>(r, c) - gt.at<float>(r, c)) / max_err;
+        err8.at<uint8_t>(r, c) = cv::saturate_cast<uint8_t>(255 * std::min(1.0, e));
+      }
+  cv::Mat err_bgr, err_rgb;
+  cv::applyColorMap(err8, err_bgr, cv::COLORMAP_TURBO);
+  cv::cvtColor(err_bgr, err_rgb, cv::COLOR_BGR2RGB);
+  err_rgb.setTo(cv::Scalar::all(0), gt <= 0);
   std::vector<cv::Mat> tiles = {rgb.clone(), ColorizeDepth(sparse_big, 0, max_gt),
                                 ColorizeDepth(pred, 0, max_gt), ColorizeDepth(gt, 0, max_gt),
-                                ColorizeDepth(err, 0, std::max(0.05, 0.25 * max_gt))};
+                                err_rgb};
   cv::Mat row;
   cv::hconcat(tiles, row);
   return row;
@@ -267,26 +277,37 @@ std::string EvalTableCsv(const EvalReport& report) {
 }
 
 void WriteEvalPlot(const std::string& path, const EvalReport& report) {
-  std::map<std::string, PlotSeries> rmse;
-  std::vector<std::string> order;
-  for (const EvalRow& r : report.rows) {
-    if (!r.note.empty()) continue;
-    if (!rmse.count(r.method)) {
-      order.push_back(r.method);
-      rmse[r.method].label = r.method;
+  // Two figures as the paper's fig. 7: RMSE (path) and delta1 (path with
+  // "_delta1" before the extension), one line per method, log x axis.
+  for (int which = 0; which < 2; ++which) {
+    std::map<std::string, PlotSeries> by_method;
+    std::vector<std::string> order;
+    bool has_zero = false;
+    for (const EvalRow& r : report.rows) {
+      if (!r.note.empty()) continue;
+      if (!by_method.count(r.method)) {
+        order.push_back(r.method);
+        by_method[r.method].label = r.method;
+      }
+      has_zero |= r.samples == 0;
+      by_method[r.method].x.push_back(std::max(1, r.samples));  // 0 drawn at x = 1 (log axis)
+      by_method[r.method].y.push_back(which == 0 ? r.metrics.rmse : r.metrics.delta1);
     }
-    // log x axis: plot 0 samples at 1 (labelled in the legend of the figure caption).
-    rmse[r.method].x.push_back(std::max(1, r.samples));
-    rmse[r.method].y.push_back(r.metrics.rmse);
+    std::vector<PlotSeries> series;
+    for (const std::string& m : order) series.push_back(by_method[m]);
+    PlotOptions o;
+    o.title = std::string(which == 0 ? "RMSE" : "delta1") + " vs samples, " + report.dataset +
+              (has_zero ? " (x = 1: no samples)" : "");
+    o.x_label = "number of depth samples";
+    o.y_label = which == 0 ? "RMSE (m)" : "delta1";
+    o.log_x = true;
+    std::string out = path;
+    if (which == 1) {
+      const size_t dot = out.find_last_of('.');
+      out = dot == std::string::npos ? out + "_delta1" : out.substr(0, dot) + "_delta1" + out.substr(dot);
+    }
+    WritePlot(out, series, o);
   }
-  std::vector<PlotSeries> series;
-  for (const std::string& m : order) series.push_back(rmse[m]);
-  PlotOptions o;
-  o.title = "RMSE vs number of samples (" + report.dataset + "; 0 samples drawn at x = 1)";
-  o.x_label = "number of depth samples";
-  o.y_label = "RMSE (m)";
-  o.log_x = true;
-  WritePlot(path, series, o);
 }
 
 }  // namespace s2d

@@ -332,14 +332,16 @@ void LoadCheckpoint(const std::string& path, net::SparseToDenseNet& net,
   if (opt == nullptr) return;
   archive.read("optimizer", opt_archive);
   opt->load(opt_archive);
-  torch::Tensor t;
-  archive.read("iteration", t);
-  state->iteration = t.item<int64_t>();
-  archive.read("epoch_loss_sum", t);
-  state->epoch_loss_sum = t.item<double>();
-  archive.read("epoch_loss_count", t);
-  state->epoch_loss_count = t.item<int64_t>();
-  archive.read("torch_rng", t);
+  // A fresh tensor per key: read() into a defined tensor would resize its storage.
+  const auto read = [&](const char* key) {
+    torch::Tensor t;
+    archive.read(key, t);
+    return t;
+  };
+  state->iteration = read("iteration").item<int64_t>();
+  state->epoch_loss_sum = read("epoch_loss_sum").item<double>();
+  state->epoch_loss_count = read("epoch_loss_count").item<int64_t>();
+  const torch::Tensor t = read("torch_rng");
   {
     at::Generator generator = at::detail::getDefaultCPUGenerator();
     std::lock_guard<std::mutex> lock(generator.mutex());

@@ -11,6 +11,7 @@
 
 #include "augmentation.h"
 #include "network.h"
+#include "s2d/core/error.h"
 #include "s2d/core/file_util.h"
 #include "s2d/core/metrics.h"
 #include "s2d/core/plot.h"
@@ -48,7 +49,7 @@ TrainConfig TinyConfig() {
   c.epochs = 2;
   c.iterations_per_epoch = 3;
   c.checkpoint_every_iterations = 2;
-  c.num_threads = 2;
+  c.num_threads = 1;  // tests run beside others on 2 cores
   c.seed = 3;
   return c;
 }
@@ -168,7 +169,7 @@ TEST(Augmentation, ColorJitterFactors) {
 
 TEST(Training, LossFallsWhenOverfittingOneBatch) {
   torch::manual_seed(5);
-  torch::set_num_threads(2);
+  torch::set_num_threads(1);
   const ModelSpec spec = TinySpec();
   net::SparseToDenseNet net(spec);
   net->train();
@@ -322,6 +323,7 @@ TEST(Evaluation, TableMatchesComputeDepthMetricsOnTheSamePredictions) {
   const std::string csv = ReadTextFile(o.output_dir + "/eval.csv");
   EXPECT_NE(csv.find("synthetic:777:3,delaunay,100,3,"), std::string::npos) << csv;
   EXPECT_TRUE(FileExists(o.output_dir + "/accuracy_vs_samples.png"));
+  EXPECT_TRUE(FileExists(o.output_dir + "/accuracy_vs_samples_delta1.png"));
   EXPECT_TRUE(FileExists(o.output_dir + "/panel_0_m100.png"));
   EXPECT_THROW(LoadEvalFrames("synthetic:oops", 0), Error);
 }
