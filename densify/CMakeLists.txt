@@ -4,8 +4,15 @@ find_package(Torch REQUIRED)
 s2d_add_module(densify
   SOURCES
     src/cnn_backend.cc
+    src/network.cc
+    src/model_file.cc
+    src/torchscript_backend.cc
     src/depth_predictor.cc
     src/sparse_depth.cc
+    src/augmentation.cc
+    src/training_data.cc
+    src/training.cc
+    src/evaluation.cc
     src/fills/classical.cc
     src/fills/nearest.cc
     src/fills/delaunay.cc
@@ -13,3 +20,8 @@ s2d_add_module(densify
     src/fills/bilateral.cc
   PUBLIC_DEPS s2d::core
   PRIVATE_DEPS torch opencv_imgproc opencv_imgcodecs opencv_features2d)
+
+# Inference benchmark (not a test): unpool vs fast up-projection, BN folding.
+add_executable(s2d_bench_inference bench/bench_inference.cc)
+target_include_directories(s2d_bench_inference PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(s2d_bench_inference PRIVATE s2d::densify torch)

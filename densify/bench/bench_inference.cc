@@ -1,0 +1,164 @@
+// s2d_bench_inference: median CNN inference time per frame (issue 4 benchmark).
+// Compares unpool + 5x5 conv against the fast up-projection, with and without
+// BN folding, all in one process and interleaved (round-robin per iteration)
+// so that machine speed drift hits every variant alike.
+//
+//   s2d_bench_inference [--threads 2] [--iters 30] [--layers 18] [--decoder upproj]
+//                       [--modality rgbd] [--height 228] [--width 304] [--model M.s2d]
+#include <torch/torch.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <iostream>
+#include <unistd.h>
+#include <string>
+#include <vector>
+
+#include "network.h"
+#include "s2d/densify/depth_predictor.h"
+
+namespace {
+
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int threads = 2, iters = 30, warmup = 3;
+  s2d::ModelSpec spec;  // ResNet-18 UpProj RGBd 228x304
+  std::string model_path;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto next = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::cerr << a << " needs a value\n";
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    if (a == "--threads") threads = std::stoi(next());
+    else if (a == "--iters") iters = std::stoi(next());
+    else if (a == "--layers") spec.encoder_layers = std::stoi(next());
+    else if (a == "--decoder") spec.decoder = next();
+    else if (a == "--modality") spec.modality = next();
+    else if (a == "--height") spec.input_height = spec.output_height = std::stoi(next());
+    else if (a == "--width") spec.input_width = spec.output_width = std::stoi(next());
+    else if (a == "--model") model_path = next();
+    else {
+      std::cerr << "usage: s2d_bench_inference [--threads N] [--iters N] [--layers 18|34|50] "
+                   "[--decoder D] [--modality M] [--height H] [--width W] [--model M.s2d]\n";
+      return a == "--help" ? 0 : 2;
+    }
+  }
+  try {
+    torch::set_num_threads(threads);
+    torch::manual_seed(1);
+    s2d::net::SparseToDenseNet base =
+        model_path.empty() ? s2d::net::SparseToDenseNet(spec) : s2d::net::LoadModelFile(model_path);
+    spec = base->spec();
+    const std::string tmp = "/tmp/s2d_bench_inference_" + std::to_string(getpid()) + ".s2d";
+    s2d::net::SaveModelFile(tmp, base, false);
+
+    struct Variant {
+      std::string name;
+      bool fold, fast;
+      s2d::net::SparseToDenseNet net{nullptr};
+      std::vector<double> ms;
+    };
+    std::vector<Variant> variants = {{"unpool + conv", false, false},
+                                     {"unpool + conv, BN folded", true, false},
+                                     {"fast up-projection", false, true},
+                                     {"fast up-projection, BN folded", true, true}};
+    for (auto& v : variants) {
+      v.net = s2d::net::LoadModelFile(tmp);
+      v.net->PrepareForInference(v.fold, v.fast);
+    }
+    std::remove(tmp.c_str());
+    torch::Tensor x = torch::randn({1, spec.InputChannels(), spec.input_height, spec.input_width});
+    if (spec.UsesDepth()) {
+      auto d = x.narrow(1, spec.InputChannels() - 1, 1);
+      d.copy_((torch::rand_like(d) < 0.003).to(torch::kFloat32) * 3.0);  // ~200 samples
+    }
+    torch::InferenceMode inference;
+    // Machine-speed probe, timed in the same rounds: one 3x3 conv, 128 -> 128
+    // channels on 57x76 (the size of ResNet layer1 at 228x304), 1.28 GFLOP.
+    const torch::Tensor probe_x = torch::randn({1, 128, 57, 76});
+    const torch::Tensor probe_w = torch::randn({128, 128, 3, 3});
+    const double probe_gflop = 2.0 * 128 * 128 * 9 * 57 * 76 / 1e9;
+    std::vector<double> probe_ms;
+    const torch::Tensor reference = variants[0].net->forward(x);
+    double max_diff = 0;
+    for (int it = 0; it < warmup + iters; ++it) {
+      {
+        const auto start = std::chrono::steady_clock::now();
+        at::conv2d(probe_x, probe_w, {}, 1, 1);
+        const double ms =
+            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+                .count();
+        if (it >= warmup) probe_ms.push_back(ms);
+      }
+      for (auto& v : variants) {
+        const auto start = std::chrono::steady_clock::now();
+        torch::Tensor y = v.net->forward(x);
+        const double ms =
+            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+                .count();
+        if (it >= warmup) v.ms.push_back(ms);
+        if (it == 0) max_diff = std::max(max_diff, (y - reference).abs().max().item<double>());
+      }
+    }
+
+    // The whole cnn backend on a 640x480 frame (resize to 240x320, network on
+    // the full resized frame, resize back), fast + folded as it ships.
+    std::vector<double> backend_ms;
+    {
+      const std::string path = "/tmp/s2d_bench_backend_" + std::to_string(getpid()) + ".s2d";
+      s2d::net::SaveModelFile(path, base, false);
+      s2d::DepthPredictorOptions options;
+      options.backend = "cnn";
+      options.model_path = path;
+      options.num_threads = threads;
+      auto predictor = s2d::DepthPredictor::Create(options);
+      std::remove(path.c_str());
+      cv::Mat rgb(480, 640, CV_8UC3), sparse(480, 640, CV_32F, cv::Scalar(0));
+      cv::randu(rgb, 0, 255);
+      cv::RNG rng(2);
+      for (int i = 0; i < 200; ++i) sparse.at<float>(rng.uniform(0, 480), rng.uniform(0, 640)) = rng.uniform(0.5f, 5.f);
+      for (int it = 0; it < warmup + iters / 2; ++it) {
+        const auto start = std::chrono::steady_clock::now();
+        predictor->PredictDepth(rgb, sparse);
+        const double ms =
+            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+                .count();
+        if (it >= warmup) backend_ms.push_back(ms);
+      }
+    }
+
+    std::printf("ResNet-%d %s %s %dx%d, %d threads, %d iterations (median ms per frame)\n\n",
+                spec.encoder_layers, spec.decoder.c_str(), spec.modality.c_str(),
+                spec.input_height, spec.input_width, threads, iters);
+    std::printf("| variant | median ms | min ms | speed-up vs unpool |\n|---|---|---|---|\n");
+    const double base_ms = Median(variants[0].ms);
+    for (const auto& v : variants) {
+      const double m = Median(v.ms);
+      std::printf("| %s | %.1f | %.1f | %.2fx |\n", v.name.c_str(), m,
+                  *std::min_element(v.ms.begin(), v.ms.end()), base_ms / m);
+    }
+    std::printf("| cnn backend, 640x480 frame (network at 240x320) | %.1f | %.1f | |\n",
+                Median(backend_ms), *std::min_element(backend_ms.begin(), backend_ms.end()));
+    std::printf("\nmax |output - unpool output| over variants: %.2g\n", max_diff);
+    std::printf("machine probe (3x3 conv, %.2f GFLOP): median %.1f ms = %.0f GFLOP/s "
+                "(this machine is shared; compare rows only within one run)\n",
+                probe_gflop, Median(probe_ms), probe_gflop / Median(probe_ms) * 1e3);
+  } catch (const std::exception& e) {
+    std::cerr << "s2d_bench_inference: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}
