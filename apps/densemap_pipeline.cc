@@ -5,6 +5,7 @@
 #include <cmath>
 #include <condition_variable>
 #include <cstdio>
+#include <cstdlib>
 #include <deque>
 #include <exception>
 #include <map>
@@ -13,6 +14,7 @@
 #include <sstream>
 #include <thread>
 
+#include <Eigen/SVD>
 #include <opencv2/imgproc.hpp>
 
 #include "s2d/core/dataset.h"
@@ -170,6 +172,53 @@ double Percentile99(const cv::Mat& depth) {
   return v[v.size() * 99 / 100];
 }
 
+// Median of sparse / reference over pixels where both are valid (1 if none).
+double MedianRatio(const cv::Mat& sparse, const cv::Mat& reference) {
+  std::vector<double> ratios;
+  for (int r = 0; r < sparse.rows; ++r) {
+    const float* s = sparse.ptr<float>(r);
+    const float* g = reference.ptr<float>(r);
+    for (int c = 0; c < sparse.cols; ++c)
+      if (s[c] > 0 && g[c] > 0) ratios.push_back(s[c] / g[c]);
+  }
+  if (ratios.empty()) return 1;
+  std::nth_element(ratios.begin(), ratios.begin() + ratios.size() / 2, ratios.end());
+  return ratios[ratios.size() / 2];
+}
+
+// Similarity taking the VO map frame to the GT world from keyframe pose pairs:
+// rotation = chordal mean of gt_R * vo_R^T (a short, nearly straight path leaves
+// a position-only Umeyama fit free to roll about it), scale = fixed_scale when
+// > 0, else fitted to the positions.
+Similarity3 AlignMapToGroundTruth(const std::vector<Eigen::Isometry3d>& vo,
+                                  const std::vector<Eigen::Isometry3d>& gt, double fixed_scale) {
+  Similarity3 sim;
+  if (vo.size() < 2) return sim;
+  Eigen::Matrix3d sum = Eigen::Matrix3d::Zero();
+  for (size_t i = 0; i < vo.size(); ++i) sum += gt[i].rotation() * vo[i].rotation().transpose();
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(sum, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
+  d(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1 : 1;
+  sim.rotation = svd.matrixU() * d * svd.matrixV().transpose();
+  Eigen::Vector3d mean_vo = Eigen::Vector3d::Zero(), mean_gt = Eigen::Vector3d::Zero();
+  for (size_t i = 0; i < vo.size(); ++i) {
+    mean_vo += vo[i].translation();
+    mean_gt += gt[i].translation();
+  }
+  mean_vo /= vo.size();
+  mean_gt /= gt.size();
+  double num = 0, den = 0;
+  for (size_t i = 0; i < vo.size(); ++i) {
+    const Eigen::Vector3d a = sim.rotation * (vo[i].translation() - mean_vo);
+    num += a.dot(gt[i].translation() - mean_gt);
+    den += a.squaredNorm();
+  }
+  sim.scale = fixed_scale > 0 ? fixed_scale : den > 1e-12 ? num / den : 1.0;
+  if (!(sim.scale > 0)) sim.scale = 1.0;
+  sim.translation = mean_gt - sim.scale * sim.rotation * mean_vo;
+  return sim;
+}
+
 }  // namespace
 
 DensemapResult RunDensemap(const std::string& sequence_path, const std::string& out_dir,
@@ -215,6 +264,7 @@ DensemapResult RunDensemap(const std::string& sequence_path, const std::string& 
   DenseMap map(config.mapping);
   std::map<int, Eigen::Isometry3d> gt_pose_of_keyframe;  // frame index -> GT pose (worker)
   std::vector<int> densified;                              // frame indices (worker)
+  std::vector<double> sparse_to_gt_ratios;                 // per keyframe (worker)
   double densify_abs_sum = 0;
   size_t densify_abs_count = 0;
 
@@ -235,10 +285,16 @@ DensemapResult RunDensemap(const std::string& sequence_path, const std::string& 
         stages.Add("sparse depth", MsSince(t));
         if (CountSamples(sparse) < config.min_sparse_samples) continue;
 
+        // VO map units per metre, measured at the landmarks (evaluation only).
+        if (!job.gt_depth.empty()) sparse_to_gt_ratios.push_back(MedianRatio(sparse, job.gt_depth));
         t = Clock::now();
         cv::Mat dense, trusted;
         if (use_gt_depth) {
-          dense = job.gt_depth;
+          // The ideal densifier outputs the true depth in the units of the sparse
+          // samples (VO's scale), so rescale GT depth by the samples' median ratio.
+          // (With GT poses the map is metric: keep GT depth as it is.)
+          dense = config.pose_source == "gt" ? job.gt_depth
+                                             : job.gt_depth * MedianRatio(sparse, job.gt_depth);
           trusted = TrustedRegion(sparse, densify_options.max_distance_to_sample_px);
         } else {
           DensePrediction prediction = predictor->Predict(kf.rgb, sparse);
@@ -429,14 +485,24 @@ DensemapResult RunDensemap(const std::string& sequence_path, const std::string& 
       t = Clock::now();
       Similarity3 map_to_gt;  // identity for GT poses
       if (config.pose_source == "vo") {
-        std::vector<Eigen::Vector3d> src, dst;
+        std::vector<Eigen::Isometry3d> src, dst;
         for (const auto& [idx, gt_pose] : gt_pose_of_keyframe) {
           auto it = final_pose.find(idx);
           if (it == final_pose.end()) continue;
-          src.push_back(it->second.translation());
-          dst.push_back(gt_pose.translation());
+          src.push_back(it->second);
+          dst.push_back(gt_pose);
         }
-        if (src.size() >= 3) map_to_gt = AlignUmeyama(src, dst, /*with_scale=*/true);
+        // Scale: the VO map's own units per metre at its landmarks. A scale fitted
+        // to the camera positions is ill-conditioned on a short path (1 cm of
+        // position noise over 30 cm is 3 %, i.e. 6 cm at 2 m depth).
+        double scale = 0;
+        if (!sparse_to_gt_ratios.empty()) {
+          std::vector<double> r = sparse_to_gt_ratios;
+          std::nth_element(r.begin(), r.begin() + r.size() / 2, r.end());
+          scale = 1.0 / r[r.size() / 2];
+        }
+        map_to_gt = AlignMapToGroundTruth(src, dst, scale);
+        result.map_scale = map_to_gt.scale;
       }
       PointCloud aligned = cloud;
       for (auto& p : aligned.points) p = map_to_gt(p.cast<double>()).cast<float>();
@@ -488,6 +554,11 @@ std::string FormatReport(const DensemapResult& r, const DensemapConfig& config) 
     s << line;
     std::snprintf(line, sizeof(line), "| densified depth MAE in trusted region | %.4f m |\n",
                   r.densify_mae_m);
+    s << line;
+    std::snprintf(line, sizeof(line),
+                  "| map alignment | rotation + translation from keyframe poses, scale %.4f "
+                  "(GT m per map unit, from GT depth at the landmarks) |\n",
+                  r.map_scale);
     s << line;
   }
   s << "\n## Time per stage\n\n| stage | total s | calls | ms per call |\n|---|---|---|---|\n";

@@ -85,6 +85,7 @@ struct DensemapResult {
   TrajectoryErrors ate;
   bool has_map_accuracy = false;
   MapAccuracy map_accuracy;     // after the Sim(3) alignment of the trajectory
+  double map_scale = 1;         // GT metres per map unit used to align the map
   double densify_mae_m = 0;     // mean |dense - gt| inside the trusted region (GT depth)
   std::string map_path, report_path, views_path, trajectory_path;
 };

@@ -1,7 +1,10 @@
 // The only file that includes PCL: outlier removal and nearest-neighbour queries.
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <vector>
+
+#include <Eigen/Eigenvalues>
 
 #include <pcl/filters/statistical_outlier_removal.h>
 #include <pcl/kdtree/kdtree_flann.h>
@@ -38,6 +41,46 @@ std::vector<double> NearestDistances(const PointCloud& query,
   return distances;
 }
 
+// Distance from each point of `query` to the surface sampled by `surface`: to
+// the plane through its k nearest surface points when the point lies over that
+// patch, else to the nearest point. Without the plane, the spacing of the
+// samples alone (e.g. 1 cm) would add ~0.4 spacing to every distance.
+std::vector<double> SurfaceDistances(const PointCloud& query, const pcl::PointCloud<pcl::PointXYZ>& surface,
+                                     const pcl::KdTreeFLANN<pcl::PointXYZ>& tree) {
+  constexpr int kNeighbours = 8;
+  std::vector<double> distances(query.size(), std::numeric_limits<double>::infinity());
+  pcl::Indices index(kNeighbours);
+  std::vector<float> sq(kNeighbours);
+  for (size_t i = 0; i < query.size(); ++i) {
+    pcl::PointXYZ p;
+    p.getVector3fMap() = query.points[i];
+    const int found = tree.nearestKSearch(p, kNeighbours, index, sq);
+    if (found <= 0) continue;
+    const double nearest = std::sqrt(sq[0]);
+    distances[i] = nearest;
+    if (found < 3) continue;
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (int k = 0; k < found; ++k) mean += surface[index[k]].getVector3fMap().cast<double>();
+    mean /= found;
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    double radius = 0;
+    for (int k = 0; k < found; ++k) {
+      const Eigen::Vector3d d = surface[index[k]].getVector3fMap().cast<double>() - mean;
+      cov += d * d.transpose();
+      radius = std::max(radius, d.norm());
+    }
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+    // Only a flat patch (smallest spread well below the others) defines a plane.
+    if (eig.eigenvalues()(0) > 0.1 * eig.eigenvalues()(1)) continue;
+    const Eigen::Vector3d normal = eig.eigenvectors().col(0);
+    const Eigen::Vector3d d = query.points[i].cast<double>() - mean;
+    const double along = d.dot(normal);
+    const double lateral = (d - along * normal).norm();
+    if (lateral <= radius) distances[i] = std::min(nearest, std::abs(along));
+  }
+  return distances;
+}
+
 }  // namespace
 
 PointCloud RemoveStatisticalOutliers(const PointCloud& cloud, int k, double std_ratio) {
@@ -68,9 +111,10 @@ MapAccuracy EvaluateMap(const PointCloud& map, const PointCloud& gt, double thre
   acc.threshold_m = threshold_m;
   if (map.empty() || gt.empty()) return acc;
 
+  const auto gt_pcl = ToPcl(gt);
   pcl::KdTreeFLANN<pcl::PointXYZ> gt_tree;
-  gt_tree.setInputCloud(ToPcl(gt));
-  std::vector<double> d = NearestDistances(map, gt_tree);
+  gt_tree.setInputCloud(gt_pcl);
+  std::vector<double> d = SurfaceDistances(map, *gt_pcl, gt_tree);
   double sum = 0;
   for (double x : d) sum += x;
   acc.mean_m = sum / d.size();

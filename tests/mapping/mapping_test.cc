@@ -353,6 +353,15 @@ TEST(EvaluateMap, DistancesAndCompletenessOfKnownClouds) {
   EXPECT_LT(acc.median_m, 1e-6);
   EXPECT_NEAR(acc.completeness, 0.5 + 0.05 / 2.0, 0.01);  // + the 5 cm band
   EXPECT_EQ(EvaluateMap(PointCloud(), gt).completeness, 0.0);
+  // Points on the surface between coarse GT samples are on it (point-to-plane),
+  // not 0.7 spacing away; and a point beyond the GT patch keeps its NN distance.
+  const PointCloud coarse = PlaneGrid(0, 0.02, 1.0);
+  PointCloud between;
+  for (double x = -0.5; x < 0.5; x += 0.1) between.points.emplace_back(x + 0.01, 0.31, 0.0);
+  EXPECT_LT(EvaluateMap(between, coarse).median_m, 1e-6);
+  PointCloud beyond;
+  beyond.points.emplace_back(1.3f, 0.f, 0.f);
+  EXPECT_NEAR(EvaluateMap(beyond, coarse).median_m, 0.3, 1e-5);
 }
 
 TEST(VoxelDownsample, OnePointPerOccupiedVoxel) {

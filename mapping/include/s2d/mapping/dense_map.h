@@ -135,14 +135,16 @@ PointCloud ReadPly(const std::string& path);
 struct MapAccuracy {
   size_t map_points = 0;
   size_t gt_points = 0;
-  double median_m = 0;      // median distance of map points to the nearest GT point
+  double median_m = 0;      // median distance of map points to the GT surface
   double mean_m = 0;        // mean of the same
   double p90_m = 0;         // 90th percentile of the same
   double completeness = 0;  // fraction of GT points with a map point within threshold_m
   double threshold_m = 0.05;
 };
-// Nearest-neighbour distances through PCL kd-trees (the GT cloud should be dense,
-// e.g. back-projected GT depth, so NN distance approximates distance to the surface).
+// Distances through PCL kd-trees. Accuracy: map point to the GT surface, i.e. to
+// the plane of its 8 nearest GT points where they are flat and the point lies
+// over them, else to the nearest GT point (so the GT cloud must be dense, e.g.
+// back-projected GT depth). Completeness: GT point to the nearest map point.
 MapAccuracy EvaluateMap(const PointCloud& map, const PointCloud& gt, double threshold_m = 0.05);
 
 // ---- Pictures ----
