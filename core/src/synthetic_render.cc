@@ -85,7 +85,7 @@ Vec3 Albedo(const Material& m, const Vec2& uv_m) {
   Vec3 c = m.c1;
   switch (m.texture) {
     case Texture::kPlaster: {
-      const double n = Fbm(u, v, seed, 5);
+      const double n = Fbm(u, v, seed, 4);
       c = Mix(m.c1, m.c2, SmoothStep(0.3, 0.7, n));
       c *= 0.78 + 0.44 * Fbm(u * 5, v * 5, seed + 7, 2);
       // Sparse small stains: corners for feature detectors on plain walls.
