@@ -1,7 +1,8 @@
 // `s2d densify`: one image + sparse depth -> dense depth (16-bit PNG, mm) and a
 // preview (rgb | sparse | dense | trusted). The sparse input is a 16-bit PNG
 // (--sparse) or is sampled from a dense depth image (--depth + --samples), in
-// which case the metrics against that depth are printed too.
+// which case the metrics against that depth are printed too. Beside -o out.png:
+// out_trusted.png (8-bit mask), out_preview.png, and out_sparse.png when sampled.
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
@@ -33,17 +34,21 @@ struct DensifyArgs {
   uint64_t seed = 0;
 };
 
-// "dir/out.png" -> "dir/out_preview.png".
-std::string PreviewPath(const std::string& output_path) {
+// ("dir/out.png", "_preview.png") -> "dir/out_preview.png".
+std::string SiblingPath(const std::string& output_path, const std::string& suffix) {
   const std::filesystem::path p(output_path);
-  return (p.parent_path() / (p.stem().string() + "_preview.png")).string();
+  return (p.parent_path() / (p.stem().string() + suffix)).string();
 }
 
 cv::Mat Labelled(cv::Mat panel, const std::string& text) {
   const double scale = std::max(0.4, panel.cols / 640.0);
-  cv::putText(panel, text, cv::Point(8, static_cast<int>(24 * scale)), cv::FONT_HERSHEY_SIMPLEX,
-              0.7 * scale, cv::Scalar(255, 255, 255), std::max(1, static_cast<int>(2 * scale)),
-              cv::LINE_AA);
+  const cv::Point at(8, static_cast<int>(24 * scale));
+  const int thickness = std::max(1, static_cast<int>(2 * scale));
+  // Black outline, white text: readable on any background.
+  cv::putText(panel, text, at, cv::FONT_HERSHEY_SIMPLEX, 0.7 * scale, cv::Scalar::all(0),
+              thickness + 2, cv::LINE_AA);
+  cv::putText(panel, text, at, cv::FONT_HERSHEY_SIMPLEX, 0.7 * scale, cv::Scalar::all(255),
+              thickness, cv::LINE_AA);
   return panel;
 }
 
@@ -110,9 +115,12 @@ void RunDensify(const DensifyArgs& args) {
   } else {
     args.sampler.Check();
     sparse = SampleSparseDepth(gt, rgb, args.sampler, args.seed);
-    std::printf("sampled %d points from %s (%s, m = %d, seed %llu)\n", CountSamples(sparse),
+    // Saved so that the run can be repeated with --sparse.
+    const std::string sparse_out = SiblingPath(args.output_path, "_sparse.png");
+    WriteDepth16(sparse_out, sparse, 1000);
+    std::printf("sampled %d points from %s (%s, m = %d, seed %llu) -> %s\n", CountSamples(sparse),
                 args.depth_path.c_str(), args.sampler.method.c_str(), args.sampler.num_samples,
-                static_cast<unsigned long long>(args.seed));
+                static_cast<unsigned long long>(args.seed), sparse_out.c_str());
   }
 
   const std::unique_ptr<DepthPredictor> predictor = DepthPredictor::Create(options);
@@ -125,9 +133,12 @@ void RunDensify(const DensifyArgs& args) {
               100.0 * cv::countNonZero(pred.trusted) / pred.trusted.total(), pred.elapsed_ms);
 
   WriteDepth16(args.output_path, pred.depth, 1000);
-  const std::string preview_path = PreviewPath(args.output_path);
+  const std::string preview_path = SiblingPath(args.output_path, "_preview.png");
+  const std::string trusted_path = SiblingPath(args.output_path, "_trusted.png");
   WriteImage(preview_path, Preview(rgb, sparse, pred), true);
-  std::printf("wrote %s (16-bit, mm) and %s\n", args.output_path.c_str(), preview_path.c_str());
+  WriteImage(trusted_path, pred.trusted, false);
+  std::printf("wrote %s (16-bit, mm), %s (mask, 255 = trusted) and %s\n",
+              args.output_path.c_str(), trusted_path.c_str(), preview_path.c_str());
 
   if (!gt.empty()) {
     std::printf("\n| region   |   RMSE m |    MAE m |      REL | iRMSE/m | d1 %%  | d2 %%  | d3 %%  |   pixels |\n");
