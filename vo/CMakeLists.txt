@@ -2,6 +2,6 @@
 find_package(opengv REQUIRED)
 find_package(Ceres REQUIRED)
 s2d_add_module(vo
-  SOURCES src/placeholder.cc
+  SOURCES src/orb_features.cc src/geometry.cc src/visual_odometry.cc
   PUBLIC_DEPS s2d::core
-  PRIVATE_DEPS opengv Ceres::ceres opencv_features2d opencv_calib3d)
+  PRIVATE_DEPS opengv Ceres::ceres opencv_features2d opencv_calib3d opencv_imgproc)

@@ -1,1 +1,8 @@
-# Tests for vo land here.
+# vo tests: geometry on synthetic correspondences, the full pipeline on a
+# rendered synthetic sequence. The internal geometry header lives in vo/src.
+s2d_add_gtest(vo_tests
+  SOURCES
+    geometry_test.cc
+    visual_odometry_test.cc
+  LIBS s2d::vo s2d::core)
+target_include_directories(vo_tests PRIVATE ${PROJECT_SOURCE_DIR}/vo/src)

@@ -31,14 +31,14 @@ struct VoConfig {
   int bucket_cols = 8;              // spatial bucketing grid: columns
   int bucket_rows = 6;              // spatial bucketing grid: rows
   // --- Matching ---
-  int max_hamming = 64;             // max descriptor distance for a match (bits of 256)
+  int max_hamming = 80;             // max descriptor distance for a match (bits of 256)
   double ratio_test = 0.8;          // best / second-best distance ratio (1 = off)
   bool cross_check = true;          // initialisation matches must be mutual best
   double search_radius_px = 15;     // projection-guided search window radius, pixels
   double search_radius_lost_px = 40;  // window after a weak frame (relocalisation), pixels
   // --- Initialisation ---
   int init_min_matches = 100;       // matches needed to try a pair
-  double init_min_parallax_deg = 1.0;  // median parallax needed to accept a pair, degrees
+  double init_min_parallax_deg = 4.0;  // median parallax needed to accept a pair, degrees
   int init_min_landmarks = 80;      // triangulated points needed to accept a pair
   int init_max_frames = 30;         // frames to wait for parallax before replacing the first frame
   double ransac_threshold_px = 1.5;  // RANSAC inlier threshold (reprojection), pixels

@@ -1,0 +1,221 @@
+// Relative / absolute pose and bundle adjustment on synthetic correspondences
+// with known ground truth.
+#include "geometry.h"
+
+#include <cmath>
+#include <random>
+
+#include <gtest/gtest.h>
+
+namespace s2d::vo {
+namespace {
+
+constexpr double kFx = 520, kFy = 520;
+
+double RotationErrorDeg(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
+  return Eigen::AngleAxisd(a.rotation().transpose() * b.rotation()).angle() * 180 / M_PI;
+}
+
+Eigen::Isometry3d RandomPose(std::mt19937& rng, double rot_deg, double trans_m) {
+  std::normal_distribution<double> n(0, 1);
+  Eigen::Vector3d axis(n(rng), n(rng), n(rng));
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  t.linear() = Eigen::AngleAxisd(rot_deg * M_PI / 180, axis.normalized()).toRotationMatrix();
+  t.translation() = Eigen::Vector3d(n(rng), n(rng), n(rng)).normalized() * trans_m;
+  return t;
+}
+
+// Points in front of camera 1 (and of camera 2 for the small motions used here).
+std::vector<Eigen::Vector3d> RandomPoints(std::mt19937& rng, int n) {
+  std::uniform_real_distribution<double> xy(-1.5, 1.5), z(2.0, 6.0);
+  std::vector<Eigen::Vector3d> p(n);
+  for (auto& x : p) x = Eigen::Vector3d(xy(rng), xy(rng), z(rng));
+  return p;
+}
+
+// Normalised observation with pixel noise.
+Eigen::Vector2d Observe(const Eigen::Isometry3d& cam_from_world, const Eigen::Vector3d& x,
+                        std::mt19937& rng, double noise_px) {
+  std::normal_distribution<double> n(0, noise_px);
+  const Eigen::Vector3d p = cam_from_world * x;
+  return Eigen::Vector2d(p.x() / p.z() + n(rng) / kFx, p.y() / p.z() + n(rng) / kFy);
+}
+
+Eigen::Vector3d Bearing(const Eigen::Vector2d& n) { return Eigen::Vector3d(n.x(), n.y(), 1).normalized(); }
+
+// A random far-off observation: an outlier.
+Eigen::Vector2d RandomObservation(std::mt19937& rng) {
+  std::uniform_real_distribution<double> u(-0.6, 0.6);
+  return Eigen::Vector2d(u(rng), u(rng));
+}
+
+TEST(RelativePose, RecoversMotionWithNoiseAndOutliers) {
+  std::mt19937 rng(7);
+  int trials = 0;
+  for (int trial = 0; trial < 5; ++trial) {
+    const Eigen::Isometry3d cam2_from_cam1 = RandomPose(rng, 8, 0.5);
+    const auto points = RandomPoints(rng, 300);
+    std::vector<Eigen::Vector3d> b1, b2;
+    std::vector<char> truth;
+    std::uniform_real_distribution<double> u(0, 1);
+    for (const auto& x : points) {
+      const bool outlier = u(rng) < 0.3;
+      b1.push_back(Bearing(Observe(Eigen::Isometry3d::Identity(), x, rng, 0.5)));
+      b2.push_back(Bearing(outlier ? RandomObservation(rng) : Observe(cam2_from_cam1, x, rng, 0.5)));
+      truth.push_back(!outlier);
+    }
+    RansacOptions options;
+    options.threshold_px = 2.0;
+    options.focal_px = kFx;
+    const RelativePoseResult r = EstimateRelativePose(b1, b2, options);
+    ASSERT_TRUE(r.success);
+    // 0.5 px noise, baseline / depth ~ 1/8: errors of 0.05 deg typical, 0.3 deg worst seen.
+    EXPECT_LT(RotationErrorDeg(r.cam2_from_cam1, cam2_from_cam1), 0.5) << trial;
+    const Eigen::Vector3d t_true = cam2_from_cam1.translation().normalized();
+    EXPECT_NEAR(std::abs(r.cam2_from_cam1.translation().normalized().dot(t_true)), 1.0, 1e-3) << trial;
+    // Direction, not just the line: the cheirality check must pick the right sign.
+    EXPECT_GT(r.cam2_from_cam1.translation().dot(t_true), 0) << trial;
+    int agree = 0, true_inliers = 0, false_inliers = 0;
+    for (size_t i = 0; i < truth.size(); ++i) {
+      agree += (r.inliers[i] != 0) == (truth[i] != 0);
+      true_inliers += truth[i];
+      false_inliers += r.inliers[i] && !truth[i];
+    }
+    // Random outliers can fall on their epipolar line by chance: allow a few.
+    EXPECT_GT(agree, 0.95 * truth.size()) << trial;
+    EXPECT_LT(false_inliers, 0.05 * truth.size()) << trial;
+    EXPECT_GT(r.num_inliers, 0.9 * true_inliers) << trial;
+    ++trials;
+  }
+  EXPECT_EQ(trials, 5);
+}
+
+TEST(RelativePose, FailsOnTooFewCorrespondences) {
+  std::vector<Eigen::Vector3d> b(5, Eigen::Vector3d::UnitZ());
+  RansacOptions options;
+  EXPECT_FALSE(EstimateRelativePose(b, b, options).success);
+}
+
+TEST(AbsolutePose, RecoversPoseWithNoiseAndOutliers) {
+  std::mt19937 rng(11);
+  for (int trial = 0; trial < 5; ++trial) {
+    const Eigen::Isometry3d cam_from_world = RandomPose(rng, 10, 0.3);
+    const auto points = RandomPoints(rng, 200);
+    std::vector<Eigen::Vector3d> bearings;
+    std::vector<char> truth;
+    std::uniform_real_distribution<double> u(0, 1);
+    for (const auto& x : points) {
+      const bool outlier = u(rng) < 0.3;
+      bearings.push_back(Bearing(outlier ? RandomObservation(rng) : Observe(cam_from_world, x, rng, 0.5)));
+      truth.push_back(!outlier);
+    }
+    RansacOptions options;
+    options.threshold_px = 2.0;
+    options.focal_px = kFx;
+    const AbsolutePoseResult r = EstimateAbsolutePose(bearings, points, options);
+    ASSERT_TRUE(r.success);
+    EXPECT_LT(RotationErrorDeg(r.cam_from_world, cam_from_world), 0.3) << trial;
+    EXPECT_LT((r.cam_from_world.inverse().translation() - cam_from_world.inverse().translation()).norm(), 0.03)
+        << trial;
+    int mismatched = 0;
+    for (size_t i = 0; i < truth.size(); ++i) mismatched += (r.inliers[i] != 0) != (truth[i] != 0);
+    EXPECT_LT(mismatched, 0.03 * truth.size()) << trial;
+
+    // The motion-only refinement on the inliers lands at least as close.
+    std::vector<Eigen::Vector3d> p_in;
+    std::vector<Eigen::Vector2d> n_in;
+    for (size_t i = 0; i < truth.size(); ++i) {
+      if (!r.inliers[i]) continue;
+      p_in.push_back(points[i]);
+      n_in.push_back(bearings[i].head<2>() / bearings[i].z());
+    }
+    Eigen::Isometry3d refined = r.cam_from_world;
+    RefinePose(p_in, n_in, kFx, kFy, 2.0, 20, &refined);
+    EXPECT_LT((refined.inverse().translation() - cam_from_world.inverse().translation()).norm(), 0.02) << trial;
+  }
+}
+
+TEST(Triangulate, ExactWithoutNoise) {
+  std::mt19937 rng(3);
+  const Eigen::Isometry3d c1 = Eigen::Isometry3d::Identity();
+  const Eigen::Isometry3d c2 = RandomPose(rng, 5, 0.4);
+  for (const auto& x : RandomPoints(rng, 50)) {
+    Eigen::Vector3d y;
+    ASSERT_TRUE(Triangulate(c1, c2, Observe(c1, x, rng, 0), Observe(c2, x, rng, 0), &y));
+    EXPECT_LT((x - y).norm(), 1e-6);
+    EXPECT_GT(ParallaxAngle(c1, c2, x), 0);
+  }
+}
+
+// COLMAP-style: perturb poses and points, solve, compare with ground truth.
+TEST(BundleAdjustment, PerturbedProblemConvergesBack) {
+  std::mt19937 rng(5);
+  std::normal_distribution<double> n(0, 1);
+  BaProblem gt;
+  for (int c = 0; c < 6; ++c) {
+    Eigen::Isometry3d world_from_cam = Eigen::Isometry3d::Identity();
+    world_from_cam.translation() = Eigen::Vector3d(0.15 * c, 0.02 * n(rng), 0.05 * c);
+    world_from_cam.linear() = Eigen::AngleAxisd(0.03 * c, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    gt.cam_from_world.push_back(world_from_cam.inverse());
+    gt.camera_fixed.push_back(c < 2);  // two fixed cameras fix gauge and scale
+  }
+  gt.points_in_world = RandomPoints(rng, 200);
+  for (size_t p = 0; p < gt.points_in_world.size(); ++p) {
+    for (int c = 0; c < 6; ++c) {
+      gt.observations.push_back({c, static_cast<int>(p), Observe(gt.cam_from_world[c], gt.points_in_world[p], rng, 0)});
+    }
+  }
+  // Cost at ground truth is ~0.
+  BaProblem at_gt = gt;
+  const BaSummary s0 = BundleAdjust(kFx, kFy, 2.0, 5, &at_gt);
+  ASSERT_TRUE(s0.usable);
+  EXPECT_LT(s0.initial_cost, 1e-12);
+
+  BaProblem perturbed = gt;
+  for (int c = 2; c < 6; ++c) {
+    perturbed.cam_from_world[c].translation() += 0.02 * Eigen::Vector3d(n(rng), n(rng), n(rng));
+    perturbed.cam_from_world[c].linear() =
+        Eigen::AngleAxisd(0.01, Eigen::Vector3d(n(rng), n(rng), n(rng)).normalized()).toRotationMatrix() *
+        perturbed.cam_from_world[c].linear();
+  }
+  for (auto& x : perturbed.points_in_world) x += 0.05 * Eigen::Vector3d(n(rng), n(rng), n(rng));
+  const BaSummary s = BundleAdjust(kFx, kFy, 2.0, 50, &perturbed);
+  ASSERT_TRUE(s.usable);
+  EXPECT_GT(s.initial_cost, 1.0);
+  EXPECT_LT(s.final_cost, 1e-8);
+  for (int c = 0; c < 6; ++c) {
+    EXPECT_LT((perturbed.cam_from_world[c].inverse().translation() - gt.cam_from_world[c].inverse().translation()).norm(),
+              1e-5) << c;
+    EXPECT_LT(RotationErrorDeg(perturbed.cam_from_world[c], gt.cam_from_world[c]), 1e-4) << c;
+  }
+  double max_point_error = 0;
+  for (size_t p = 0; p < gt.points_in_world.size(); ++p) {
+    max_point_error = std::max(max_point_error, (perturbed.points_in_world[p] - gt.points_in_world[p]).norm());
+  }
+  EXPECT_LT(max_point_error, 1e-4);
+}
+
+TEST(BundleAdjustment, RobustToAnOutlierObservation) {
+  std::mt19937 rng(9);
+  BaProblem gt;
+  for (int c = 0; c < 4; ++c) {
+    Eigen::Isometry3d world_from_cam = Eigen::Isometry3d::Identity();
+    world_from_cam.translation() = Eigen::Vector3d(0.2 * c, 0, 0);
+    gt.cam_from_world.push_back(world_from_cam.inverse());
+    gt.camera_fixed.push_back(c < 2);
+  }
+  gt.points_in_world = RandomPoints(rng, 100);
+  for (size_t p = 0; p < gt.points_in_world.size(); ++p) {
+    for (int c = 0; c < 4; ++c) {
+      gt.observations.push_back({c, static_cast<int>(p), Observe(gt.cam_from_world[c], gt.points_in_world[p], rng, 0.3)});
+    }
+  }
+  for (int k = 0; k < 10; ++k) gt.observations[4 * k * 7 + 3].normalized += Eigen::Vector2d(0.05, -0.04);
+  BaProblem solved = gt;
+  solved.cam_from_world[3].translation() += Eigen::Vector3d(0.01, 0.02, -0.01);
+  ASSERT_TRUE(BundleAdjust(kFx, kFy, 2.0, 50, &solved).usable);
+  EXPECT_LT((solved.cam_from_world[3].translation() - gt.cam_from_world[3].translation()).norm(), 5e-3);
+}
+
+}  // namespace
+}  // namespace s2d::vo

@@ -1,0 +1,194 @@
+// The full VO on a rendered synthetic sequence (core/synthetic.h) and on bad input.
+#include "s2d/vo/visual_odometry.h"
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+
+#include <gtest/gtest.h>
+
+#include "s2d/core/error.h"
+#include "s2d/core/metrics.h"
+#include "s2d/core/synthetic.h"
+
+namespace s2d {
+namespace {
+
+// 300 frames at 320x240 (rescaled NYU intrinsics) keep the test fast; rendered
+// once and shared by the tests below.
+struct SynthSequence {
+  PinholeCamera camera;
+  Trajectory gt;
+  std::vector<RgbdFrame> frames;
+};
+
+const SynthSequence& Sequence() {
+  static const SynthSequence* seq = [] {
+    auto* s = new SynthSequence;
+    SynthConfig config;
+    config.seed = 3;
+    config.num_frames = 300;
+    config.width = 320;
+    config.height = 240;
+    const SyntheticScene scene = SyntheticScene::Generate(config, config.seed);
+    s->camera = config.Camera();
+    s->gt = scene.MakeTrajectory(config);
+    for (const StampedPose& p : s->gt) {
+      RgbdFrame f = scene.Render(s->camera, p.world_from_cam, 2);
+      f.timestamp = p.timestamp;
+      s->frames.push_back(std::move(f));
+    }
+    return s;
+  }();
+  return *seq;
+}
+
+VoConfig TestConfig() {
+  VoConfig c;
+  c.num_features = 800;  // 320x240
+  return c;
+}
+
+bool AllFinite(const Trajectory& t) {
+  for (const auto& p : t) {
+    if (!p.world_from_cam.matrix().allFinite() || !std::isfinite(p.timestamp)) return false;
+  }
+  return true;
+}
+
+TEST(VisualOdometry, SyntheticSequenceWithFirstFrameDepth) {
+  const SynthSequence& seq = Sequence();
+  VisualOdometry vo(seq.camera, TestConfig());
+  int callbacks = 0;
+  vo.SetKeyframeCallback([&](const Keyframe& kf) {
+    ++callbacks;
+    EXPECT_FALSE(kf.rgb.empty());
+    EXPECT_TRUE(kf.world_from_cam.matrix().allFinite());
+  });
+  int lost = 0;
+  for (size_t i = 0; i < seq.frames.size(); ++i) {
+    const TrackResult r = vo.Track(seq.frames[i].rgb, seq.frames[i].timestamp,
+                                   i == 0 ? seq.frames[0].depth : cv::Mat());
+    lost += r.status == TrackStatus::kLost;
+    if (std::getenv("S2D_VO_TRACE")) {
+      std::printf("frame %zu %s inl %d feat %d kf %d ms %.1f\n", i, TrackStatusName(r.status), r.num_inliers,
+                  r.num_features, r.is_keyframe, r.elapsed_ms);
+    }
+    ASSERT_TRUE(r.world_from_cam.matrix().allFinite());
+  }
+  const VoStatistics stats = vo.Statistics();
+  const Trajectory est = vo.TrajectoryEstimate();
+  const TrajectoryErrors e = EvaluateTrajectory(seq.gt, est);
+  std::printf("frames %d ok %d lost %d init %d reinit %d kf %d landmarks %d | ATE sim3 %.4f m, path %.3f m "
+              "(%.2f %%), scale %.4f, RPE %.4f m %.3f deg\n",
+              stats.frames, stats.ok, stats.lost, stats.initializing, stats.reinitializations, stats.keyframes,
+              stats.landmarks, e.ate_sim3_rmse, e.gt_path_length, 100 * e.ate_sim3_rmse / e.gt_path_length,
+              e.sim3_scale, e.rpe_trans_rmse, e.rpe_rot_rmse_deg);
+  if (std::getenv("S2D_VO_TRACE")) {
+    for (size_t n : {20, 40, 80, 120, 160, 200, 250, 300}) {
+      Trajectory part;
+      for (const auto& p : est) if (p.timestamp < seq.gt[n - 1].timestamp + 1e-6) part.push_back(p);
+      const TrajectoryErrors pe = EvaluateTrajectory(Trajectory(seq.gt.begin(), seq.gt.begin() + n), part);
+      std::printf("prefix %zu: ATE %.4f scale %.4f path %.3f\n", n, pe.ate_sim3_rmse, pe.sim3_scale, pe.gt_path_length);
+    }
+  }
+  EXPECT_EQ(lost, 0);
+  EXPECT_EQ(stats.reinitializations, 1);
+  EXPECT_EQ(vo.ScaleSource(), "depth of the first keyframe");
+  EXPECT_TRUE(AllFinite(est));
+  // Frames before the map exists have no pose; all later ones do.
+  EXPECT_GE(est.size(), seq.frames.size() - 15);
+  EXPECT_LE(e.ate_sim3_rmse, 0.01 * e.gt_path_length);
+  EXPECT_NEAR(e.sim3_scale, 1.0, 0.02);
+  const auto kfs = vo.Keyframes();
+  EXPECT_EQ(callbacks, static_cast<int>(kfs.size()));
+  ASSERT_GE(kfs.size(), 5u);
+  // Landmarks reproject onto their pixels in the keyframe that observes them.
+  int checked = 0;
+  for (const Keyframe& kf : kfs) {
+    for (const LandmarkObservation& o : kf.landmarks) {
+      Eigen::Vector2d px;
+      ASSERT_TRUE(seq.camera.Project(kf.world_from_cam.inverse() * o.point_in_world, &px));
+      EXPECT_LT((px - o.pixel).norm(), TestConfig().max_reprojection_error_px + 1e-6);
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 1000);
+}
+
+TEST(VisualOdometry, UnitScaleWithoutDepth) {
+  const SynthSequence& seq = Sequence();
+  VisualOdometry vo(seq.camera, TestConfig());
+  for (size_t i = 0; i < 120; ++i) vo.Track(seq.frames[i].rgb, seq.frames[i].timestamp);
+  EXPECT_EQ(vo.ScaleSource(), "unit scale (none given)");
+  const Trajectory est = vo.TrajectoryEstimate();
+  ASSERT_GE(est.size(), 100u);
+  const TrajectoryErrors e = EvaluateTrajectory(Trajectory(seq.gt.begin(), seq.gt.begin() + 120), est);
+  EXPECT_LE(e.ate_sim3_rmse, 0.02 * e.gt_path_length);
+}
+
+// Black frames, one frame repeated 30 times and a textureless stretch: LOST or
+// still OK, never NaN, and tracking continues afterwards.
+TEST(VisualOdometry, BadInputRecovers) {
+  const SynthSequence& seq = Sequence();
+  VisualOdometry vo(seq.camera, TestConfig());
+  const cv::Mat black = cv::Mat::zeros(seq.camera.height(), seq.camera.width(), CV_8UC3);
+  const cv::Mat gray(seq.camera.height(), seq.camera.width(), CV_8UC3, cv::Scalar(128, 128, 128));
+  double t = 0;
+  std::vector<TrackStatus> status;
+  auto track = [&](const cv::Mat& image, const cv::Mat& depth = cv::Mat()) {
+    t += 1.0 / 30;
+    const TrackResult r = vo.Track(image, t, depth);
+    EXPECT_TRUE(r.world_from_cam.matrix().allFinite());
+    status.push_back(r.status);
+  };
+  for (int i = 0; i < 3; ++i) track(black);  // black before anything
+  for (int i = 0; i < 60; ++i) track(seq.frames[i].rgb, i == 0 ? seq.frames[0].depth : cv::Mat());
+  for (int i = 0; i < 30; ++i) track(seq.frames[59].rgb);  // a frozen camera
+  const size_t after_repeat = status.size();
+  for (int i = 60; i < 100; ++i) track(seq.frames[i].rgb);
+  for (int i = 0; i < 10; ++i) track(black);
+  for (int i = 100; i < 140; ++i) track(seq.frames[i].rgb);
+  for (int i = 0; i < 10; ++i) track(gray);  // textureless
+  const size_t before_tail = status.size();
+  for (int i = 140; i < 200; ++i) track(seq.frames[i].rgb);
+
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(status[i], TrackStatus::kInitializing);
+  // The repeated frame does not break tracking (zero motion is a valid motion).
+  for (size_t i = after_repeat - 30; i < after_repeat; ++i) EXPECT_EQ(status[i], TrackStatus::kOk) << i;
+  const VoStatistics stats = vo.Statistics();
+  EXPECT_GE(stats.lost, 20);  // black + textureless frames
+  int tail_ok = 0;
+  for (size_t i = before_tail; i < status.size(); ++i) {
+    tail_ok += status[i] == TrackStatus::kOk || status[i] == TrackStatus::kReinitialized;
+  }
+  EXPECT_GE(tail_ok, 40);
+  const Trajectory est = vo.TrajectoryEstimate();
+  EXPECT_TRUE(AllFinite(est));
+  for (size_t i = 1; i < est.size(); ++i) EXPECT_GT(est[i].timestamp, est[i - 1].timestamp);
+  // Lost frames are absent, not invented.
+  EXPECT_EQ(static_cast<int>(est.size()) + stats.lost + stats.initializing, stats.frames);
+}
+
+TEST(VisualOdometry, RejectsWrongImageAndConfig) {
+  const PinholeCamera camera = PinholeCamera::NyuColorUndistorted().Resized(320, 240);
+  VisualOdometry vo(camera, VoConfig{});
+  EXPECT_THROW(vo.Track(cv::Mat::zeros(100, 100, CV_8UC3), 0), Error);
+  EXPECT_THROW(vo.Track(cv::Mat::zeros(240, 320, CV_32F), 0), Error);
+  EXPECT_THROW(vo.Track(cv::Mat::zeros(240, 320, CV_8UC3), 0, cv::Mat::zeros(240, 320, CV_16U)), Error);
+  VoConfig bad;
+  bad.ba_fixed = bad.ba_window;
+  EXPECT_THROW(bad.Check(), Error);
+  bad = VoConfig{};
+  bad.ratio_test = 1.5;
+  try {
+    bad.Check();
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("ratio_test"), std::string::npos);
+  }
+  EXPECT_THROW(VisualOdometry(camera, bad), Error);
+}
+
+}  // namespace
+}  // namespace s2d

@@ -1,0 +1,83 @@
+#pragma once
+// Internal geometry of the VO (not installed): OpenGV RANSAC wrappers,
+// triangulation and Ceres refinement / bundle adjustment. Only Eigen types
+// cross this header, so tests can drive it without OpenGV or Ceres headers.
+// Observations are normalised image coordinates (x/z, y/z) of undistorted
+// points; residuals are scaled by the focal lengths to be in pixels.
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+namespace s2d::vo {
+
+struct RansacOptions {
+  double threshold_px = 1.5;   // reprojection threshold, pixels
+  double focal_px = 500;       // focal length used to turn pixels into an angle
+  int max_iterations = 500;
+  double probability = 0.999;
+  // OpenGV's threshold: 1 - cos(angle) of the bearing error.
+  double OpenGvThreshold() const;
+};
+
+struct RelativePoseResult {
+  bool success = false;
+  // Pose of camera 2 relative to camera 1, |translation| = 1.
+  Eigen::Isometry3d cam2_from_cam1 = Eigen::Isometry3d::Identity();
+  std::vector<char> inliers;  // per correspondence
+  int num_inliers = 0;
+};
+// Five-point (Stewenius) in RANSAC on unit bearing vectors.
+RelativePoseResult EstimateRelativePose(const std::vector<Eigen::Vector3d>& bearings1,
+                                        const std::vector<Eigen::Vector3d>& bearings2,
+                                        const RansacOptions& options);
+
+struct AbsolutePoseResult {
+  bool success = false;
+  Eigen::Isometry3d cam_from_world = Eigen::Isometry3d::Identity();
+  std::vector<char> inliers;
+  int num_inliers = 0;
+};
+// P3P (Kneip) in RANSAC.
+AbsolutePoseResult EstimateAbsolutePose(const std::vector<Eigen::Vector3d>& bearings,
+                                        const std::vector<Eigen::Vector3d>& points_in_world,
+                                        const RansacOptions& options);
+
+// Linear (DLT) triangulation of normalised observations n1, n2 of two cameras.
+// False when the result is not finite.
+bool Triangulate(const Eigen::Isometry3d& cam1_from_world, const Eigen::Isometry3d& cam2_from_world,
+                 const Eigen::Vector2d& n1, const Eigen::Vector2d& n2,
+                 Eigen::Vector3d* point_in_world);
+// Angle between the two viewing rays of a point, radians.
+double ParallaxAngle(const Eigen::Isometry3d& cam1_from_world,
+                     const Eigen::Isometry3d& cam2_from_world, const Eigen::Vector3d& point_in_world);
+// Squared reprojection error in pixels (infinity for points behind the camera).
+double ReprojectionErrorSq(const Eigen::Isometry3d& cam_from_world, const Eigen::Vector3d& point_in_world,
+                           const Eigen::Vector2d& normalized, double fx, double fy);
+
+// Motion-only refinement of cam_from_world with a Huber loss; points fixed.
+void RefinePose(const std::vector<Eigen::Vector3d>& points_in_world,
+                const std::vector<Eigen::Vector2d>& normalized, double fx, double fy,
+                double huber_px, int max_iterations, Eigen::Isometry3d* cam_from_world);
+
+struct BaObservation {
+  int camera = 0;
+  int point = 0;
+  Eigen::Vector2d normalized = Eigen::Vector2d::Zero();
+};
+struct BaProblem {
+  std::vector<Eigen::Isometry3d> cam_from_world;
+  std::vector<char> camera_fixed;
+  std::vector<Eigen::Vector3d> points_in_world;
+  std::vector<BaObservation> observations;
+};
+struct BaSummary {
+  bool usable = false;
+  double initial_cost = 0;  // Ceres cost (0.5 sum of robustified squared px residuals)
+  double final_cost = 0;
+  int iterations = 0;
+};
+// Bundle adjustment of the free cameras and all points, Huber loss.
+BaSummary BundleAdjust(double fx, double fy, double huber_px, int max_iterations, BaProblem* problem);
+
+}  // namespace s2d::vo

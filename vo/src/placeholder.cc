@@ -1,1 +1,0 @@
-// Placeholder until the VO lands (issue 3).
