@@ -45,6 +45,7 @@ cv::Mat DrawPlot(const std::vector<PlotSeries>& series, const PlotOptions& optio
   cv::Mat img(options.height, options.width, CV_8UC3, cv::Scalar(255, 255, 255));
   const int left = 80, right = 20, top = 40, bottom = 60;
   const cv::Rect area(left, top, options.width - left - right, options.height - top - bottom);
+  const auto font = cv::FONT_HERSHEY_SIMPLEX;
   auto tx = [&](double x) { return options.log_x ? std::log10(x) : x; };
   auto usable = [&](double x, double y) {
     return std::isfinite(x) && std::isfinite(y) && (!options.log_x || x > 0);
@@ -59,8 +60,11 @@ cv::Mat DrawPlot(const std::vector<PlotSeries>& series, const PlotOptions& optio
       y1 = std::max(y1, s.y[i]);
     }
   }
-  const auto font = cv::FONT_HERSHEY_SIMPLEX;
-  cv::putText(img, options.title, {left, 26}, font, 0.65, {0, 0, 0}, 1, cv::LINE_AA);
+  // Title centred over the plot area (the y label sits at the top left).
+  int baseline = 0;
+  const cv::Size title_size = cv::getTextSize(options.title, font, 0.6, 1, &baseline);
+  const int title_x = std::max(left + 90, area.x + (area.width - title_size.width) / 2);
+  cv::putText(img, options.title, {title_x, 22}, font, 0.6, {0, 0, 0}, 1, cv::LINE_AA);
   if (!std::isfinite(x0)) {
     cv::putText(img, "(no data)", {area.x + area.width / 2 - 40, area.y + area.height / 2}, font,
                 0.6, {0, 0, 0}, 1, cv::LINE_AA);
