@@ -95,6 +95,49 @@ void DrawTrajectory(const std::vector<Eigen::Vector3d>& trajectory, const View& 
   if (!pts.empty()) cv::circle(image, pts.front(), 5, cv::Scalar(0, 255, 0), -1, cv::LINE_AA);
 }
 
+// A hand-held camera's "up" is tilted by its pitch; the floor is not. Fits a
+// plane (RANSAC) to the lowest points along `up` and returns its normal when it
+// is a clear, roughly horizontal plane, else `up` unchanged.
+Eigen::Vector3d RefineUpWithFloor(const PointCloud& cloud, const Eigen::Vector3d& center,
+                                  const Eigen::Vector3d& up) {
+  std::vector<double> h;
+  const size_t step = std::max<size_t>(1, cloud.size() / 20000);
+  for (size_t i = 0; i < cloud.size(); i += step) h.push_back((cloud.points[i].cast<double>() - center).dot(up));
+  if (h.size() < 100) return up;
+  const double low = Percentile(h, 0.25);
+  std::vector<Eigen::Vector3d> candidates;
+  for (size_t i = 0; i < cloud.size(); i += step) {
+    const Eigen::Vector3d p = cloud.points[i].cast<double>();
+    if ((p - center).dot(up) <= low) candidates.push_back(p);
+  }
+  if (candidates.size() < 50) return up;
+  uint64_t state = 88172645463325252ull;  // xorshift: deterministic, no <random> state
+  const auto next = [&]() {
+    state ^= state << 13;
+    state ^= state >> 7;
+    state ^= state << 17;
+    return state % candidates.size();
+  };
+  const double threshold = 0.03;  // m
+  size_t best_inliers = 0;
+  Eigen::Vector3d best = up;
+  for (int iter = 0; iter < 200; ++iter) {
+    const Eigen::Vector3d a = candidates[next()], b = candidates[next()], c = candidates[next()];
+    Eigen::Vector3d n = (b - a).cross(c - a);
+    if (n.norm() < 1e-9) continue;
+    n.normalize();
+    if (n.dot(up) < 0) n = -n;
+    if (n.dot(up) < std::cos(40.0 * M_PI / 180.0)) continue;
+    size_t inliers = 0;
+    for (const auto& p : candidates) inliers += std::abs((p - a).dot(n)) < threshold;
+    if (inliers > best_inliers) {
+      best_inliers = inliers;
+      best = n;
+    }
+  }
+  return best_inliers > 0.3 * candidates.size() ? best : up;
+}
+
 }  // namespace
 
 cv::Mat RenderMapViews(const PointCloud& cloud, const MapViewOptions& options) {
@@ -128,6 +171,7 @@ cv::Mat RenderMapViews(const PointCloud& cloud, const MapViewOptions& options) {
   cov /= std::max<size_t>(1, n);
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
   Eigen::Vector3d up = options.up.norm() > 0 ? options.up.normalized() : eig.eigenvectors().col(0);
+  up = RefineUpWithFloor(cloud, center, up);
   Eigen::Vector3d e1 = eig.eigenvectors().col(2);
   e1 = (e1 - e1.dot(up) * up);
   if (e1.norm() < 1e-6) e1 = up.unitOrthogonal();
@@ -144,8 +188,15 @@ cv::Mat RenderMapViews(const PointCloud& cloud, const MapViewOptions& options) {
     a2.push_back(d.dot(e2));
     h.push_back(d.dot(up));
   }
-  const double x_lo = Percentile(a1, 0.01), x_hi = Percentile(a1, 0.99);
-  const double y_lo = Percentile(a2, 0.01), y_hi = Percentile(a2, 0.99);
+  double x_lo = Percentile(a1, 0.01), x_hi = Percentile(a1, 0.99);
+  double y_lo = Percentile(a2, 0.01), y_hi = Percentile(a2, 0.99);
+  // The cameras usually stand outside the part of the room they mapped.
+  for (const Eigen::Vector3d& p : options.trajectory) {
+    x_lo = std::min(x_lo, (p - center).dot(e1) - 0.1);
+    x_hi = std::max(x_hi, (p - center).dot(e1) + 0.1);
+    y_lo = std::min(y_lo, (p - center).dot(e2) - 0.1);
+    y_hi = std::max(y_hi, (p - center).dot(e2) + 0.1);
+  }
   const double h_lo = Percentile(h, 0.01), h_hi = Percentile(h, 0.99);
   const double h_range = std::max(1e-6, h_hi - h_lo);
   size_t near_top = 0;

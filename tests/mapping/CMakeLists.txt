@@ -5,3 +5,8 @@ s2d_add_gtest(mapping_tests
   SOURCES mapping_test.cc
   LIBS s2d::mapping ${PCL_LIBRARIES})
 target_include_directories(mapping_tests SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+
+# End-to-end densemap tests (the apps pipeline on a short synthetic sequence).
+s2d_add_gtest(densemap_tests
+  SOURCES densemap_test.cc
+  LIBS s2d_apps)

@@ -1,0 +1,7 @@
+# A project outside s2d that embeds it through the installed CMake package.
+cmake_minimum_required(VERSION 3.20)
+project(s2d_consumer LANGUAGES C CXX)
+set(CMAKE_CXX_STANDARD 17)
+find_package(s2d 0.1 REQUIRED)
+add_executable(consumer main.cc)
+target_link_libraries(consumer PRIVATE s2d::densify s2d::mapping s2d::vo)

@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# Installs the build tree into a temporary prefix and builds + runs an outside
+# project against it with find_package(s2d). Args: <build dir> <consumer source dir>.
+set -euo pipefail
+BUILD=$1
+CONSUMER=$2
+WORK=$(mktemp -d "${TMPDIR:-/tmp}/s2d_install_test.XXXXXX")
+trap 'rm -rf "$WORK"' EXIT
+cmake --install "$BUILD" --prefix "$WORK/prefix" >"$WORK/install.log" || { cat "$WORK/install.log"; exit 1; }
+test -f "$WORK/prefix/include/s2d/mapping/dense_map.h"
+test -f "$WORK/prefix/lib/cmake/s2d/s2dConfig.cmake" || test -f "$WORK/prefix/lib/x86_64-linux-gnu/cmake/s2d/s2dConfig.cmake"
+# No heavy dependency may leak into a public header.
+if grep -rlE '#include <(pcl|torch|ceres|opengv)/' "$WORK/prefix/include/s2d"; then
+  echo "a public header includes PCL / LibTorch / Ceres / OpenGV"; exit 1
+fi
+GEN=()
+command -v ninja >/dev/null && GEN=(-G Ninja)
+cmake -S "$CONSUMER" -B "$WORK/build" "${GEN[@]}" -DCMAKE_PREFIX_PATH="$WORK/prefix" \
+  -DCMAKE_BUILD_TYPE=Release >"$WORK/configure.log" || { cat "$WORK/configure.log"; exit 1; }
+cmake --build "$WORK/build" >"$WORK/build.log" 2>&1 || { cat "$WORK/build.log"; exit 1; }
+"$WORK/build/consumer" "$WORK/map.ply"
+test -s "$WORK/map.ply"
+echo "install test: OK"

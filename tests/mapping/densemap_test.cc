@@ -1,0 +1,152 @@
+// End-to-end: synthetic sequence -> VO -> sparse -> densify -> map, against GT.
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "densemap_pipeline.h"
+#include "s2d/core/error.h"
+#include "s2d/core/file_util.h"
+#include "s2d/core/synthetic.h"
+#include "s2d/mapping/dense_map.h"
+#include "testing/testing.h"
+
+namespace s2d::app {
+namespace {
+
+namespace fs = std::filesystem;
+
+class Densemap : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new std::string(testing::MakeTempDir());
+    SynthConfig synth;
+    synth.seed = 1;  // the default scene; VO tracks it at full resolution
+    synth.num_frames = 45;
+    WriteSyntheticSequence(synth, *dir_ + "/seq");
+  }
+  static void TearDownTestSuite() {
+    delete dir_;
+    dir_ = nullptr;
+  }
+  static DensemapConfig Config(const std::string& backend, const std::string& poses) {
+    DensemapConfig c;
+    c.backend = backend;
+    c.pose_source = poses;
+    c.preview_every = 3;
+    c.gt_frame_step = 3;
+    c.mapping.pixel_stride = 1;
+    c.mapping.voxel_size_m = 0.02;
+    return c;
+  }
+  static std::string Seq() { return *dir_ + "/seq"; }
+  static std::string Out(const std::string& name) { return *dir_ + "/" + name; }
+  static std::string* dir_;
+};
+std::string* Densemap::dir_ = nullptr;
+
+TEST_F(Densemap, GroundTruthDepthAndPosesGiveAMapWithinOneCentimetre) {
+  const DensemapResult r = RunDensemap(Seq(), Out("gt_gt"), Config("gt", "gt"), false);
+  EXPECT_EQ(r.frames, 45);
+  EXPECT_GE(r.densified_keyframes, 3);
+  ASSERT_TRUE(r.has_map_accuracy);
+  EXPECT_LE(r.map_accuracy.median_m, 0.01);
+  EXPECT_LE(r.map_accuracy.mean_m, 0.01);
+  EXPECT_GT(r.map_accuracy.completeness, 0.3);
+  EXPECT_LT(r.densify_mae_m, 1e-6);
+}
+
+TEST_F(Densemap, GroundTruthDepthWithVoPosesIsBoundedByVoError) {
+  const DensemapResult r = RunDensemap(Seq(), Out("gt_vo"), Config("gt", "vo"), false);
+  ASSERT_GE(r.tracked, 30);
+  ASSERT_TRUE(r.has_ground_truth);
+  EXPECT_LT(r.ate.ate_sim3_rmse, 0.05);
+  ASSERT_TRUE(r.has_map_accuracy);
+  EXPECT_LE(r.map_accuracy.median_m, 0.03);
+  EXPECT_GT(r.map_accuracy.completeness, 0.3);
+  std::printf("gt depth + VO poses: ATE %.4f m, map median %.4f m mean %.4f m, completeness %.3f\n",
+              r.ate.ate_sim3_rmse, r.map_accuracy.median_m, r.map_accuracy.mean_m,
+              r.map_accuracy.completeness);
+}
+
+TEST_F(Densemap, ClassicalFillWritesEveryOutputAndIsBounded) {
+  const std::string out = Out("delaunay");
+  const DensemapResult r = RunDensemap(Seq(), out, Config("delaunay", "vo"), false);
+  ASSERT_TRUE(r.has_map_accuracy);
+  EXPECT_LE(r.map_accuracy.median_m, 0.15);
+  EXPECT_GT(r.map_points, 1000u);
+  const PointCloud map = ReadPly(out + "/map.ply");
+  EXPECT_EQ(map.size(), r.map_points);
+  EXPECT_TRUE(map.HasColors());
+  EXPECT_TRUE(FileExists(out + "/trajectory.txt"));
+  EXPECT_TRUE(FileExists(out + "/map_views.png"));
+  const std::string report = ReadTextFile(out + "/report.md");
+  for (const char* item : {"frames", "keyframes", "lost", "map points", "ATE", "map accuracy",
+                           "densify", "mapping"}) {
+    EXPECT_NE(report.find(item), std::string::npos) << item;
+  }
+  int previews = 0;
+  for (const auto& name : ListDirectory(out + "/keyframes")) previews += name.find("_trusted.png") != std::string::npos;
+  EXPECT_GE(previews, 1);
+  std::printf("delaunay: map median %.4f m mean %.4f m, completeness %.3f, depth MAE %.4f m\n",
+              r.map_accuracy.median_m, r.map_accuracy.mean_m, r.map_accuracy.completeness,
+              r.densify_mae_m);
+}
+
+TEST_F(Densemap, ShippedCnnModelIsBoundedAndReported) {
+  DensemapConfig c = Config("cnn", "vo");
+  if (!FileExists(ResolveModelPath(c.model_path))) {
+    GTEST_SKIP() << "shipped model " << c.model_path << " not present in this checkout";
+  }
+  c.max_frames = 30;
+  const DensemapResult r = RunDensemap(Seq(), Out("cnn"), c, false);
+  ASSERT_TRUE(r.has_map_accuracy);
+  EXPECT_LE(r.map_accuracy.median_m, 0.3);
+  std::printf("cnn: map median %.4f m mean %.4f m, completeness %.3f, depth MAE %.4f m\n",
+              r.map_accuracy.median_m, r.map_accuracy.mean_m, r.map_accuracy.completeness,
+              r.densify_mae_m);
+}
+
+TEST_F(Densemap, MissingModelIsAClearError) {
+  DensemapConfig c = Config("cnn", "vo");
+  c.model_path = Out("no_such_model.s2dm");
+  try {
+    RunDensemap(Seq(), Out("nomodel"), c, false);
+    FAIL() << "no throw";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("no_such_model.s2dm"), std::string::npos) << e.what();
+  }
+}
+
+TEST_F(Densemap, EmptyOrUnreadableSequencesGiveClearErrors) {
+  const std::string empty = Out("empty_seq");
+  MakeDirectories(empty);
+  try {
+    RunDensemap(empty, Out("o1"), Config("gt", "gt"), false);
+    FAIL() << "no throw";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("empty_seq"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(RunDensemap(Out("does_not_exist"), Out("o2"), Config("gt", "gt"), false), Error);
+}
+
+TEST_F(Densemap, RunInterruptedMidwayLeavesNoHalfWrittenMap) {
+  // A copy of the sequence whose frame 30 is corrupt: the run stops there.
+  const std::string broken = Out("broken_seq");
+  fs::copy(Seq(), broken, fs::copy_options::recursive);
+  std::vector<std::string> rgb = ListDirectory(broken + "/rgb");
+  ASSERT_GT(rgb.size(), 30u);
+  {
+    std::ofstream f(broken + "/rgb/" + rgb[30], std::ios::binary | std::ios::trunc);
+    f << "not a png";
+  }
+  const std::string out = Out("interrupted");
+  MakeDirectories(out);
+  AtomicWriteText(out + "/map.ply", "previous map");
+  EXPECT_THROW(RunDensemap(broken, out, Config("gt", "gt"), false), Error);
+  EXPECT_EQ(ReadTextFile(out + "/map.ply"), "previous map");
+  for (const auto& name : ListDirectory(out)) EXPECT_EQ(name.find(".tmp"), std::string::npos) << name;
+}
+
+}  // namespace
+}  // namespace s2d::app
