@@ -1,10 +1,200 @@
-// Placeholder: `s2d vo` is not implemented yet (see the open issues).
+// `s2d vo <sequence> [-o out/]`: monocular VO on any sequence reader's frames.
+// Outputs (in -o):
+//   trajectory.txt  TUM format (timestamp tx ty tz qx qy qz qw), tracked frames only
+//   keyframes.txt   per keyframe a line
+//                     "KF <frame_index> <timestamp> tx ty tz qx qy qz qw <n>"
+//                   (world_from_cam) followed by n lines
+//                     "<landmark_id> <u> <v> <x> <y> <z>"
+//                   (raw image pixel, landmark in world coordinates, metres)
+//   landmarks.ply   ASCII PLY, one vertex (x y z, metres, world) per live landmark
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <iomanip>
+#include <sstream>
+#include <string>
+#include <vector>
+
 #include "commands.h"
+#include "s2d/core/dataset.h"
 #include "s2d/core/error.h"
+#include "s2d/core/file_util.h"
+#include "s2d/core/metrics.h"
+#include "s2d/core/progress.h"
+#include "s2d/vo/visual_odometry.h"
+#include "yaml_config.h"
 
 namespace s2d::app {
-void AddVoCommand(CLI::App& app) {
-  auto* cmd = app.add_subcommand("vo", "(not implemented yet)");
-  cmd->callback([] { throw Error("s2d vo is not implemented yet"); });
+namespace {
+
+struct VoRun {
+  VoStatistics stats;
+  Trajectory estimate;
+  Trajectory ground_truth;
+  std::vector<Keyframe> keyframes;
+  std::vector<Eigen::Vector3d> landmarks;
+  std::string scale_source;
+  double seconds = 0;
+};
+
+VoRun RunVo(const RgbdSequence& sequence, const VoConfig& config, size_t max_frames, const std::string& label) {
+  VoRun run;
+  const size_t n = max_frames > 0 ? std::min(max_frames, sequence.size()) : sequence.size();
+  VisualOdometry vo(sequence.Camera(), config);
+  ProgressBar progress(label, n);
+  const auto t0 = std::chrono::steady_clock::now();
+  for (size_t i = 0; i < n; ++i) {
+    const RgbdFrame frame = sequence.Frame(i);
+    cv::Mat metric;
+    if (config.use_first_frame_depth && i == 0 && !frame.depth.empty()) {
+      metric = frame.depth;  // the paper's scale protocol
+    } else if (!frame.sparse_depth.empty()) {
+      metric = frame.sparse_depth;
+    }
+    const TrackResult r = vo.Track(frame.rgb, frame.timestamp, metric);
+    if (frame.world_from_cam) run.ground_truth.push_back({frame.timestamp, *frame.world_from_cam});
+    if (i % 10 == 0 || i + 1 == n) {
+      std::ostringstream extra;
+      extra << TrackStatusName(r.status) << " inliers " << r.num_inliers;
+      progress.Update(i + 1, extra.str());
+    }
+  }
+  run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  run.estimate = vo.TrajectoryEstimate();
+  progress.Finish();
+  run.stats = vo.Statistics();
+  run.keyframes = vo.Keyframes();
+  run.landmarks = vo.Landmarks();
+  run.scale_source = vo.ScaleSource();
+  return run;
 }
+
+std::string PoseLine(const Eigen::Isometry3d& world_from_cam) {
+  const Eigen::Quaterniond q(world_from_cam.rotation());
+  const Eigen::Vector3d t = world_from_cam.translation();
+  std::ostringstream s;
+  s << std::setprecision(9) << t.x() << " " << t.y() << " " << t.z() << " " << q.x() << " " << q.y() << " "
+    << q.z() << " " << q.w();
+  return s.str();
+}
+
+void WriteKeyframes(const std::string& path, const std::vector<Keyframe>& keyframes) {
+  std::ostringstream s;
+  s << "# s2d vo keyframes\n"
+       "# KF <frame_index> <timestamp> tx ty tz qx qy qz qw <n>   (world_from_cam)\n"
+       "# then n lines: <landmark_id> <u> <v> <x> <y> <z>   (raw pixel, point in world, m)\n";
+  for (const Keyframe& k : keyframes) {
+    s << "KF " << k.frame_index << " " << std::setprecision(17) << k.timestamp << " "
+      << PoseLine(k.world_from_cam) << " " << k.landmarks.size() << "\n";
+    for (const LandmarkObservation& o : k.landmarks) {
+      s << o.landmark_id << " " << std::setprecision(7) << o.pixel.x() << " " << o.pixel.y() << " "
+        << o.point_in_world.x() << " " << o.point_in_world.y() << " " << o.point_in_world.z() << "\n";
+    }
+  }
+  AtomicWriteText(path, s.str());
+}
+
+void WriteLandmarksPly(const std::string& path, const std::vector<Eigen::Vector3d>& points) {
+  std::ostringstream s;
+  s << "ply\nformat ascii 1.0\ncomment s2d vo landmarks, world frame, metres\nelement vertex "
+    << points.size() << "\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
+  for (const auto& p : points) s << p.x() << " " << p.y() << " " << p.z() << "\n";
+  AtomicWriteText(path, s.str());
+}
+
+void PrintRun(const VoRun& run) {
+  const VoStatistics& s = run.stats;
+  std::printf("frames %d: ok %d, lost %d, initializing %d, (re)initialisations %d, relocalisations %d\n",
+              s.frames, s.ok, s.lost, s.initializing, s.reinitializations, s.relocalizations);
+  std::printf("keyframes %d, landmarks %d, scale: %s, %.2f s (%.1f frames/s)\n", s.keyframes, s.landmarks,
+              run.scale_source.c_str(), run.seconds, run.seconds > 0 ? s.frames / run.seconds : 0.0);
+  std::printf("median ms per frame: features %.2f, matching %.2f, pose %.2f, mapping %.2f, total %.2f; "
+              "BA %.2f per keyframe\n",
+              s.median.features_ms, s.median.matching_ms, s.median.pose_ms, s.median.mapping_ms,
+              s.median_total_ms, s.median.ba_ms);
+}
+
+bool Evaluate(const VoRun& run, TrajectoryErrors* e) {
+  if (run.ground_truth.size() < 3 || run.estimate.size() < 3) return false;
+  try {
+    *e = EvaluateTrajectory(run.ground_truth, run.estimate);
+  } catch (const Error& err) {
+    std::printf("trajectory evaluation skipped: %s\n", err.what());
+    return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+void AddVoCommand(CLI::App& app) {
+  auto* cmd = app.add_subcommand("vo", "Monocular visual odometry: trajectory, keyframes, landmarks");
+  static std::string sequence_path, out_dir, config_path, format;
+  static int max_frames = 0;
+  static bool bench = false;
+  cmd->add_option("sequence", sequence_path, "sequence folder (any reader: tum, frame, nyu, synthetic ...)")
+      ->required();
+  cmd->add_option("-o,--output", out_dir, "output folder (trajectory.txt, keyframes.txt, landmarks.ply)");
+  cmd->add_option("--config", config_path, "YAML config (see configs/vo.yaml)");
+  cmd->add_option("--format", format, "force a sequence format instead of detecting it");
+  cmd->add_option("--max-frames", max_frames, "process at most N frames (0 = all)");
+  cmd->add_flag("--bench", bench,
+                "benchmark: run with BA on the tracking thread and on its own thread, print a table");
+  cmd->callback([] {
+    VoConfig config;
+    if (!config_path.empty()) LoadYamlConfig(config_path, config);
+    config.Check();
+    PrintEffectiveConfig("vo", config);
+    SequenceOptions options;
+    options.format = format;
+    const auto sequence = OpenSequence(sequence_path, options);
+    std::printf("sequence %s (%s): %zu frames, camera %s\n", sequence->Name().c_str(), sequence->Format().c_str(),
+                sequence->size(), sequence->Camera().ToString().c_str());
+    std::fflush(stdout);
+    const VoRun run = RunVo(*sequence, config, max_frames, "vo");
+    PrintRun(run);
+    TrajectoryErrors e;
+    const bool has_errors = Evaluate(run, &e);
+    if (has_errors) {
+      std::printf("ATE (Sim3) %.4f m = %.2f %% of the %.3f m path, ATE (SE3) %.4f m, Sim3 scale %.4f, "
+                  "RPE(%d) %.4f m %.3f deg, %zu poses matched\n",
+                  e.ate_sim3_rmse, e.gt_path_length > 0 ? 100 * e.ate_sim3_rmse / e.gt_path_length : 0.0,
+                  e.gt_path_length, e.ate_se3_rmse, e.sim3_scale, e.rpe_delta, e.rpe_trans_rmse,
+                  e.rpe_rot_rmse_deg, e.matched_poses);
+    }
+    if (!out_dir.empty()) {
+      MakeDirectories(out_dir);
+      WriteTumTrajectory(JoinPath(out_dir, "trajectory.txt"), run.estimate);
+      WriteKeyframes(JoinPath(out_dir, "keyframes.txt"), run.keyframes);
+      WriteLandmarksPly(JoinPath(out_dir, "landmarks.ply"), run.landmarks);
+      std::printf("wrote %s/{trajectory.txt, keyframes.txt, landmarks.ply}\n", out_dir.c_str());
+    }
+    if (bench) {
+      VoConfig threaded = config;
+      threaded.ba_thread = !config.ba_thread;
+      const VoRun run2 = RunVo(*sequence, threaded, max_frames, "vo (bench)");
+      TrajectoryErrors e2;
+      const bool has_errors2 = Evaluate(run2, &e2);
+      const VoRun* runs[2] = {config.ba_thread ? &run2 : &run, config.ba_thread ? &run : &run2};
+      const TrajectoryErrors* errs[2] = {config.ba_thread ? &e2 : &e, config.ba_thread ? &e : &e2};
+      const bool has[2] = {config.ba_thread ? has_errors2 : has_errors, config.ba_thread ? has_errors : has_errors2};
+      std::printf("\n| %s %dx%d | ORB ms | matching ms | pose ms | mapping ms | BA ms/KF | track ms/frame "
+                  "| ATE Sim3 m | ATE %% path | lost |\n|---|---|---|---|---|---|---|---|---|---|\n",
+                  sequence->Name().c_str(), sequence->Camera().width(), sequence->Camera().height());
+      for (int k = 0; k < 2; ++k) {
+        const VoStatistics& s = runs[k]->stats;
+        std::printf("| BA %s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %s | %s | %d |\n",
+                    k == 0 ? "on tracking thread" : "on own thread", s.median.features_ms, s.median.matching_ms,
+                    s.median.pose_ms, s.median.mapping_ms, s.median.ba_ms, s.median_total_ms,
+                    has[k] ? std::to_string(errs[k]->ate_sim3_rmse).c_str() : "-",
+                    has[k] && errs[k]->gt_path_length > 0
+                        ? std::to_string(100 * errs[k]->ate_sim3_rmse / errs[k]->gt_path_length).c_str()
+                        : "-",
+                    s.lost);
+      }
+    }
+  });
+}
+
 }  // namespace s2d::app

@@ -5,7 +5,9 @@
 #include <utility>
 #include <vector>
 
+#include "s2d/densify/training.h"
 #include "s2d/core/synthetic.h"
+#include "s2d/vo/visual_odometry.h"
 #include "s2d/densify/depth_predictor.h"
 #include "densemap_pipeline.h"
 #include "s2d/mapping/dense_map.h"
@@ -29,7 +31,9 @@ struct Entry {
 const std::vector<Entry>& Registry() {
   // Each module's config struct registers its file-name prefix here.
   static const std::vector<Entry> entries = {
+      {"train", Load<TrainConfig>},
       {"synth", Load<SynthConfig>},
+      {"vo", Load<VoConfig>},
       {"mapping", Load<MappingConfig>},
       {"densemap", Load<DensemapConfig>},
       {"densify", Load<DepthPredictorOptions>},

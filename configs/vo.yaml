@@ -1,0 +1,61 @@
+# Monocular VO (s2d vo, VisualOdometry). Every field of VoConfig with its default;
+# units in the names or comments.
+
+# Features
+num_features: 1500  # ORB keypoints per frame (upper bound)
+orb_levels: 8  # ORB pyramid levels
+orb_scale_factor: 1.2  # ORB pyramid scale between levels
+orb_fast_threshold: 12  # FAST threshold of ORB (intensity units)
+bucket_cols: 8  # spatial bucketing grid: columns
+bucket_rows: 6  # spatial bucketing grid: rows
+
+# Matching
+max_hamming: 80  # max descriptor distance for a match (bits of 256)
+ratio_test: 0.8  # best / second-best distance ratio (1 = off)
+cross_check: true  # initialisation matches must be mutual best
+search_radius_px: 15  # projection-guided search window radius, pixels
+search_radius_lost_px: 40  # window after a weak frame (relocalisation), pixels
+
+# Initialisation
+init_min_matches: 100  # matches needed to try a pair
+init_min_parallax_deg: 4.0  # median parallax needed to accept a pair, degrees
+init_min_landmarks: 80  # triangulated points needed to accept a pair
+init_max_frames: 30  # frames to wait for parallax before replacing the first frame
+ransac_threshold_px: 1.5  # RANSAC inlier threshold (reprojection), pixels
+ransac_max_iterations: 500  # RANSAC iteration cap
+ransac_probability: 0.999  # RANSAC confidence
+
+# Triangulation / landmarks
+min_triangulation_angle_deg: 1.0  # parallax for a new landmark, degrees
+max_reprojection_error_px: 3.0  # landmark / observation rejection, pixels
+min_landmark_observations: 2  # culled if fewer after cull_after_keyframes
+cull_after_keyframes: 3  # keyframes after creation before culling
+
+# Scale
+use_first_frame_depth: true  # apps: pass the first frame's depth as metric_depth
+min_depth_m: 0.1  # valid measured depth range, metres
+max_depth_m: 20.0  # valid measured depth range, metres
+min_scale_samples: 10  # depth samples needed for a metric scale
+
+# Tracking
+min_tracked_inliers: 30  # fewer -> LOST
+motion_refine_iterations: 10  # Ceres iterations of the motion-only refinement
+huber_px: 2.0  # Huber loss width, pixels
+
+# Keyframes
+kf_min_tracked_ratio: 0.7  # new keyframe when inliers < ratio * last keyframe's
+kf_max_interval: 10  # new keyframe at least every N frames
+kf_min_interval: 2  # and at most every N frames (unless tracking weakens)
+kf_min_translation_ratio: 0.06  # or when moved > ratio * median scene depth
+
+# Bundle adjustment
+local_ba: true  # run local BA on every new keyframe
+ba_window: 8  # keyframes optimised
+ba_fixed: 2  # oldest keyframes of the window held fixed (gauge + scale)
+ba_iterations: 10  # Ceres iterations per local BA
+ba_thread: false  # run local BA on its own thread
+
+# Recovery
+reloc_keyframes: 5  # recent keyframes tried for relocalisation
+max_lost_before_reinit: 5  # consecutive LOST frames before a new segment starts
+random_seed: 0  # seed of RANSAC and sampling
