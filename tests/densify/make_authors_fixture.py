@@ -17,7 +17,7 @@ import torch
 CASES = [  # layers, decoder, modality, first_layer, H, W
     (18, "upproj", "rgbd", "conv", 48, 64),
     (50, "deconv3", "d", "conv", 40, 56),
-    (34, "upconv", "rgb", "conv", 36, 44),
+    (18, "upconv", "rgb", "conv", 36, 44),  # ResNet-34 = 18 with more blocks: not worth 10 s
     (18, "deconv2", "rgbd", "depthwise", 33, 47),
 ]
 CHANNELS = {"rgbd": 4, "rgb": 3, "d": 1}

@@ -5,6 +5,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <random>
 #include <set>
@@ -322,13 +323,15 @@ TEST(AuthorsWeights, PythonModelAndOursAgree) {
     ++cases;
   }
   EXPECT_EQ(cases, 4);
+  std::filesystem::remove_all(dir);  // ~100 MB of models
 }
 
 // ---------------------------------------------------------------- model file
 
+// One saved ResNet-18 UpProj RGBd (random BN statistics) shared by the tests.
 class ModelFileTest : public ::testing::Test {
  protected:
-  void SetUp() override {
+  static void SetUpTestSuite() {
     dir_ = testing::MakeTempDir();
     path_ = dir_ + "/model.s2d";
     torch::manual_seed(11);
@@ -337,6 +340,10 @@ class ModelFileTest : public ::testing::Test {
     net_->eval();
     SaveModelFile(path_, net_, false, "unit test notes");
   }
+  static void TearDownTestSuite() {
+    net_ = SparseToDenseNet(nullptr);
+    std::filesystem::remove_all(dir_);
+  }
   std::string ReadBytes() {
     std::ifstream f(path_, std::ios::binary);
     return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
@@ -344,9 +351,11 @@ class ModelFileTest : public ::testing::Test {
   void WriteBytes(const std::string& path, const std::string& bytes) {
     std::ofstream(path, std::ios::binary) << bytes;
   }
-  std::string dir_, path_;
-  SparseToDenseNet net_{nullptr};
+  static std::string dir_, path_;
+  static SparseToDenseNet net_;
 };
+std::string ModelFileTest::dir_, ModelFileTest::path_;
+SparseToDenseNet ModelFileTest::net_{nullptr};
 
 TEST_F(ModelFileTest, RoundTripF32IsExact) {
   ModelFile file = ReadModelFile(path_);
@@ -551,6 +560,7 @@ TEST(CnnBackend, PredictsAtInputResolutionAndMatchesTheNetwork) {
   options.model_path = path;
   options.num_threads = 2;
   auto predictor = DepthPredictor::Create(options);
+  std::filesystem::remove_all(dir);  // loaded; 64 MB
   EXPECT_EQ(predictor->Name(), "cnn");
   EXPECT_TRUE(predictor->NeedsRgb());
 
