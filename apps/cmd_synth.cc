@@ -1,10 +1,9 @@
 // `s2d synth -o <dir>`: render a procedural indoor RGB-D sequence in TUM layout.
 #include <algorithm>
 #include <cstdio>
+#include <opencv2/imgproc.hpp>
 #include <string>
 #include <vector>
-
-#include <opencv2/imgproc.hpp>
 
 #include "commands.h"
 #include "s2d/core/error.h"
@@ -70,8 +69,7 @@ void AddSynthCommand(CLI::App& app) {
   static int frames = 0, seed = -1, width = 0, height = 0, threads = 0, preview_rows = 6,
              preview_seeds = 1;
   static bool noise = false, preview = false, preview_only = false;
-  cmd->add_option("-o,--output", out_dir, "output folder (rgb/, depth/, rgb.txt, ...)")
-      ->required();
+  cmd->add_option("-o,--output", out_dir, "output folder (rgb/, depth/, rgb.txt, ...)")->required();
   cmd->add_option("--config", config_path, "YAML config (see configs/synth.yaml)");
   cmd->add_option("--frames", frames, "number of frames (overrides the config)");
   cmd->add_option("--seed", seed, "scene seed (overrides the config)");

@@ -8,11 +8,10 @@
 #include <cstdio>
 #include <limits>
 #include <mutex>
+#include <opencv2/imgproc.hpp>
 #include <random>
 #include <sstream>
 #include <thread>
-
-#include <opencv2/imgproc.hpp>
 
 #include "s2d/core/error.h"
 #include "s2d/core/file_util.h"
@@ -61,12 +60,18 @@ Vec3 Hsv(double h, double s, double v) {
   h = h - std::floor(h);
   const double c = v * s, hp = h * 6, x = c * (1 - std::abs(std::fmod(hp, 2.0) - 1));
   Vec3 rgb;
-  if (hp < 1) rgb = {c, x, 0};
-  else if (hp < 2) rgb = {x, c, 0};
-  else if (hp < 3) rgb = {0, c, x};
-  else if (hp < 4) rgb = {0, x, c};
-  else if (hp < 5) rgb = {x, 0, c};
-  else rgb = {c, 0, x};
+  if (hp < 1)
+    rgb = {c, x, 0};
+  else if (hp < 2)
+    rgb = {x, c, 0};
+  else if (hp < 3)
+    rgb = {0, c, x};
+  else if (hp < 4)
+    rgb = {0, x, c};
+  else if (hp < 5)
+    rgb = {x, 0, c};
+  else
+    rgb = {c, 0, x};
   return rgb + Vec3::Constant(v - c);
 }
 
@@ -124,9 +129,13 @@ class SceneBuilder {
     return m;
   }
 
-  Vec3 PaleColor() { return Hsv(rng_.Uniform(), rng_.Uniform(0.03, 0.35), rng_.Uniform(0.5, 0.85)); }
+  Vec3 PaleColor() {
+    return Hsv(rng_.Uniform(), rng_.Uniform(0.03, 0.35), rng_.Uniform(0.5, 0.85));
+  }
   Vec3 VividColor() { return Hsv(rng_.Uniform(), rng_.Uniform(0.4, 0.9), rng_.Uniform(0.3, 0.85)); }
-  Vec3 WoodColor() { return Hsv(rng_.Uniform(0.04, 0.11), rng_.Uniform(0.4, 0.8), rng_.Uniform(0.2, 0.6)); }
+  Vec3 WoodColor() {
+    return Hsv(rng_.Uniform(0.04, 0.11), rng_.Uniform(0.4, 0.8), rng_.Uniform(0.2, 0.6));
+  }
   Vec3 AnyColor() { return rng_.Chance(0.5) ? VividColor() : PaleColor(); }
 
   int WallMaterial() {
@@ -139,10 +148,11 @@ class SceneBuilder {
         return AddMaterial(Make(Texture::kStripes, base, Vary(rng_, base, 0.4), AnyColor(),
                                 rng_.Uniform(0.05, 0.2)));
       case 2:
-        return AddMaterial(Make(Texture::kBricks, Hsv(rng_.Uniform(0.0, 0.08), rng_.Uniform(0.3, 0.7),
-                                                      rng_.Uniform(0.25, 0.6)),
-                                Vary(rng_, base, 0.3), Vec3::Constant(rng_.Uniform(0.4, 0.8)),
-                                rng_.Uniform(0.06, 0.1)));
+        return AddMaterial(
+            Make(Texture::kBricks,
+                 Hsv(rng_.Uniform(0.0, 0.08), rng_.Uniform(0.3, 0.7), rng_.Uniform(0.25, 0.6)),
+                 Vary(rng_, base, 0.3), Vec3::Constant(rng_.Uniform(0.4, 0.8)),
+                 rng_.Uniform(0.06, 0.1)));
       case 3:
         return AddMaterial(Make(Texture::kTiles, base, Vary(rng_, base, 0.25), base * 0.6,
                                 rng_.Uniform(0.1, 0.3)));
@@ -150,8 +160,8 @@ class SceneBuilder {
         return AddMaterial(Make(Texture::kBlotches, base, Vary(rng_, base, 0.4), AnyColor(),
                                 rng_.Uniform(0.2, 0.6)));
       default:
-        return AddMaterial(Make(Texture::kCarpet, base, Vary(rng_, base, 0.4), base,
-                                rng_.Uniform(0.05, 0.15)));
+        return AddMaterial(
+            Make(Texture::kCarpet, base, Vary(rng_, base, 0.4), base, rng_.Uniform(0.05, 0.15)));
     }
   }
 
@@ -159,8 +169,8 @@ class SceneBuilder {
     switch (rng_.Int(0, 3)) {
       case 0: {
         const Vec3 w = WoodColor();
-        return AddMaterial(Make(Texture::kWood, w, Vary(rng_, w, 0.5), w * 0.3,
-                                rng_.Uniform(0.1, 0.22)));
+        return AddMaterial(
+            Make(Texture::kWood, w, Vary(rng_, w, 0.5), w * 0.3, rng_.Uniform(0.1, 0.22)));
       }
       case 1: {
         const Vec3 c = AnyColor();
@@ -169,13 +179,12 @@ class SceneBuilder {
       }
       case 2: {
         const Vec3 c = AnyColor();
-        return AddMaterial(
-            Make(Texture::kChecker, c, PaleColor(), c, rng_.Uniform(0.25, 0.5)));
+        return AddMaterial(Make(Texture::kChecker, c, PaleColor(), c, rng_.Uniform(0.25, 0.5)));
       }
       default: {
         const Vec3 c = AnyColor();
-        return AddMaterial(Make(Texture::kCarpet, c, Vary(rng_, c, 0.5), c,
-                                rng_.Uniform(0.08, 0.25)));
+        return AddMaterial(
+            Make(Texture::kCarpet, c, Vary(rng_, c, 0.5), c, rng_.Uniform(0.08, 0.25)));
       }
     }
   }
@@ -185,23 +194,23 @@ class SceneBuilder {
       case 0:
       case 1: {
         const Vec3 w = WoodColor();
-        return AddMaterial(Make(Texture::kWood, w, Vary(rng_, w, 0.5), w * 0.4,
-                                rng_.Uniform(0.06, 0.2)));
+        return AddMaterial(
+            Make(Texture::kWood, w, Vary(rng_, w, 0.5), w * 0.4, rng_.Uniform(0.06, 0.2)));
       }
       case 2: {
         const Vec3 c = AnyColor();
-        return AddMaterial(Make(Texture::kPlaster, c, Vary(rng_, c, 0.4), c * 0.5,
-                                rng_.Uniform(0.05, 0.3)));
+        return AddMaterial(
+            Make(Texture::kPlaster, c, Vary(rng_, c, 0.4), c * 0.5, rng_.Uniform(0.05, 0.3)));
       }
       case 3: {
         const Vec3 c = AnyColor();
-        return AddMaterial(Make(Texture::kStripes, c, Vary(rng_, c, 0.5), AnyColor(),
-                                rng_.Uniform(0.03, 0.1)));
+        return AddMaterial(
+            Make(Texture::kStripes, c, Vary(rng_, c, 0.5), AnyColor(), rng_.Uniform(0.03, 0.1)));
       }
       default: {
         const Vec3 c = VividColor();
-        return AddMaterial(Make(Texture::kBlotches, c, Vary(rng_, c, 0.5), AnyColor(),
-                                rng_.Uniform(0.05, 0.25)));
+        return AddMaterial(
+            Make(Texture::kBlotches, c, Vary(rng_, c, 0.5), AnyColor(), rng_.Uniform(0.05, 0.25)));
       }
     }
   }
@@ -210,8 +219,8 @@ class SceneBuilder {
     const Texture kinds[] = {Texture::kPlaster, Texture::kStripes, Texture::kChecker,
                              Texture::kBlotches, Texture::kMosaic};
     const Vec3 c = VividColor();
-    return AddMaterial(Make(kinds[rng_.Int(0, 4)], c, Vary(rng_, c, 0.6), AnyColor(),
-                            rng_.Uniform(0.02, 0.08)));
+    return AddMaterial(
+        Make(kinds[rng_.Int(0, 4)], c, Vary(rng_, c, 0.6), AnyColor(), rng_.Uniform(0.02, 0.08)));
   }
 
   int PosterMaterial() {
@@ -225,11 +234,10 @@ class SceneBuilder {
     s_.floor_material = FloorMaterial();
     const Vec3 ceiling = Hsv(rng_.Uniform(), rng_.Uniform(0, 0.1), rng_.Uniform(0.6, 0.85));
     s_.ceiling_material =
-        rng_.Chance(0.5)
-            ? AddMaterial(Make(Texture::kTiles, ceiling, Vary(rng_, ceiling, 0.1), ceiling * 0.6,
-                               rng_.Uniform(0.5, 0.65)))
-            : AddMaterial(Make(Texture::kPlaster, ceiling, Vary(rng_, ceiling, 0.25), ceiling,
-                               rng_.Uniform(0.3, 0.8)));
+        rng_.Chance(0.5) ? AddMaterial(Make(Texture::kTiles, ceiling, Vary(rng_, ceiling, 0.1),
+                                            ceiling * 0.6, rng_.Uniform(0.5, 0.65)))
+                         : AddMaterial(Make(Texture::kPlaster, ceiling, Vary(rng_, ceiling, 0.25),
+                                            ceiling, rng_.Uniform(0.3, 0.8)));
     const int main_wall = WallMaterial();
     for (int w = 0; w < 4; ++w) s_.wall_materials[w] = main_wall;
     if (rng_.Chance(0.6)) s_.wall_materials[rng_.Int(0, 3)] = WallMaterial();  // accent wall
@@ -244,9 +252,9 @@ class SceneBuilder {
 
   void MakePath() {
     const double margin = PathMargin();
-    s_.path_center = Vec2(s_.room.x() / 2, s_.room.y() / 2) +
-                     Vec2(rng_.Uniform(-0.1, 0.1), rng_.Uniform(-0.1, 0.1)) *
-                         std::min(s_.room.x(), s_.room.y());
+    s_.path_center =
+        Vec2(s_.room.x() / 2, s_.room.y() / 2) +
+        Vec2(rng_.Uniform(-0.1, 0.1), rng_.Uniform(-0.1, 0.1)) * std::min(s_.room.x(), s_.room.y());
     for (int i = 0; i < 2; ++i) {
       const double to_wall =
           std::min(s_.path_center[i], s_.room[i] - s_.path_center[i]) - margin - 0.06;
@@ -300,8 +308,8 @@ class SceneBuilder {
                      int top_material = -1) {
     Primitive p;
     p.shape = Shape::kCylinder;
-    p.world_from_local = Eigen::Translation3d(center) *
-                         Eigen::AngleAxisd(rng_.Uniform(0, 2 * kPi), Vec3::UnitZ());
+    p.world_from_local =
+        Eigen::Translation3d(center) * Eigen::AngleAxisd(rng_.Uniform(0, 2 * kPi), Vec3::UnitZ());
     p.half = Vec3(radius, radius, half_height);
     p.material = material;
     p.top_material = top_material < 0 ? material : top_material;
@@ -324,7 +332,8 @@ class SceneBuilder {
   static Aabb BoundsOf(const Primitive& p) {
     Aabb b{Vec3::Constant(1e300), Vec3::Constant(-1e300)};
     if (p.shape == Shape::kSphere) {
-      return {p.bound_center - Vec3::Constant(p.half.x()), p.bound_center + Vec3::Constant(p.half.x())};
+      return {p.bound_center - Vec3::Constant(p.half.x()),
+              p.bound_center + Vec3::Constant(p.half.x())};
     }
     // Box corners (a cylinder's bounding box in its local frame is the same box).
     for (int i = 0; i < 8; ++i) {
@@ -359,7 +368,8 @@ class SceneBuilder {
     if (check_overlap) {
       for (const Aabb& o : groups_) {
         bool overlap = true;
-        for (int i = 0; i < 3; ++i) overlap = overlap && box.lo[i] < o.hi[i] + 0.02 && o.lo[i] < box.hi[i] + 0.02;
+        for (int i = 0; i < 3; ++i)
+          overlap = overlap && box.lo[i] < o.hi[i] + 0.02 && o.lo[i] < box.hi[i] + 0.02;
         if (overlap) return false;
       }
       groups_.push_back(box);
@@ -392,8 +402,8 @@ class SceneBuilder {
         }
         case 1: {
           const double h = rng_.Uniform(0.04, 0.18);
-          group->push_back(Cylinder(Vec3(w.x(), w.y(), z + h), r * 0.8, h, material,
-                                    ObjectMaterial()));
+          group->push_back(
+              Cylinder(Vec3(w.x(), w.y(), z + h), r * 0.8, h, material, ObjectMaterial()));
           break;
         }
         default:
@@ -407,10 +417,22 @@ class SceneBuilder {
   // `along`, and its yaw (local x along the wall).
   void WallFrame(int w, double along, double depth, Vec2* center, double* yaw) const {
     switch (w) {
-      case 0: *center = Vec2(depth / 2 + 0.005, along); *yaw = kPi / 2; break;
-      case 1: *center = Vec2(s_.room.x() - depth / 2 - 0.005, along); *yaw = kPi / 2; break;
-      case 2: *center = Vec2(along, depth / 2 + 0.005); *yaw = 0; break;
-      default: *center = Vec2(along, s_.room.y() - depth / 2 - 0.005); *yaw = 0; break;
+      case 0:
+        *center = Vec2(depth / 2 + 0.005, along);
+        *yaw = kPi / 2;
+        break;
+      case 1:
+        *center = Vec2(s_.room.x() - depth / 2 - 0.005, along);
+        *yaw = kPi / 2;
+        break;
+      case 2:
+        *center = Vec2(along, depth / 2 + 0.005);
+        *yaw = 0;
+        break;
+      default:
+        *center = Vec2(along, s_.room.y() - depth / 2 - 0.005);
+        *yaw = 0;
+        break;
     }
   }
   double WallLength(int w) const { return w < 2 ? s_.room.y() : s_.room.x(); }
@@ -441,14 +463,16 @@ class SceneBuilder {
       const int wood = FurnitureMaterial();
       group.push_back(Box(at(-a / 2 + th / 2, 0, c / 2), Vec3(th / 2, b / 2, c / 2), yaw, wood));
       group.push_back(Box(at(a / 2 - th / 2, 0, c / 2), Vec3(th / 2, b / 2, c / 2), yaw, wood));
-      group.push_back(Box(at(0, -b / 2 + th / 2, c / 2), Vec3(a / 2 - th, th / 2, c / 2), yaw, wood));
+      group.push_back(
+          Box(at(0, -b / 2 + th / 2, c / 2), Vec3(a / 2 - th, th / 2, c / 2), yaw, wood));
       const int levels = std::max(2, static_cast<int>(c / rng_.Uniform(0.3, 0.42)));
       const double gap = c / levels;
       for (int i = 0; i <= levels; ++i) {
         const double z = std::clamp(i * gap, th / 2, c - th / 2);
         group.push_back(Box(at(0, th / 2, z), Vec3(a / 2 - th, b / 2 - th / 2, th / 2), yaw, wood));
         if (i == levels || rng_.Chance(0.15)) continue;
-        const double book_h = rng_.Uniform(0.55, 0.9) * (gap - th), book_d = (b - th) * rng_.Uniform(0.6, 0.9);
+        const double book_h = rng_.Uniform(0.55, 0.9) * (gap - th),
+                     book_d = (b - th) * rng_.Uniform(0.6, 0.9);
         const double len = (a - 2 * th) * rng_.Uniform(0.5, 0.98);
         const double x0 = rng_.Uniform(-(a / 2 - th) + len / 2, (a / 2 - th) - len / 2);
         const Material spines = Make(Texture::kStripes, VividColor(), VividColor(), AnyColor(),
@@ -476,7 +500,8 @@ class SceneBuilder {
       WallFrame(w, along, b, &center, &yaw);
       std::vector<Primitive> group;
       const int body = FurnitureMaterial();
-      group.push_back(Box(Vec3(center.x(), center.y(), c / 2), Vec3(a / 2, b / 2, c / 2), yaw, body));
+      group.push_back(
+          Box(Vec3(center.x(), center.y(), c / 2), Vec3(a / 2, b / 2, c / 2), yaw, body));
       // Doors or drawers on the front: thin panels with their own colour and a handle.
       const int doors = rng_.Int(0, 3);
       const int panel = rng_.Chance(0.5) ? FurnitureMaterial() : body;
@@ -485,8 +510,7 @@ class SceneBuilder {
       const Vec2 along_dir(-inward.y(), inward.x());
       for (int k = 0; k < doors; ++k) {
         const double pw = a / doors;
-        const Vec2 pc = center + inward * (b / 2 + 0.008) +
-                        along_dir * (-a / 2 + pw * (k + 0.5));
+        const Vec2 pc = center + inward * (b / 2 + 0.008) + along_dir * (-a / 2 + pw * (k + 0.5));
         const double pz = c * 0.5, ph = c * 0.45;
         group.push_back(Box(Vec3(pc.x(), pc.y(), pz), Vec3(pw / 2 - 0.02, 0.008, ph), yaw, panel));
         const Vec2 hc = pc + inward * 0.02 + along_dir * (pw / 2 - 0.08) * (k % 2 ? -1 : 1);
@@ -507,8 +531,8 @@ class SceneBuilder {
       std::vector<Primitive> group;
       const int top = FurnitureMaterial();
       const int legs = rng_.Chance(0.5) ? top : FurnitureMaterial();
-      group.push_back(
-          Box(Vec3(center.x(), center.y(), h - thick / 2), Vec3(w / 2, d / 2, thick / 2), yaw, top));
+      group.push_back(Box(Vec3(center.x(), center.y(), h - thick / 2),
+                          Vec3(w / 2, d / 2, thick / 2), yaw, top));
       const double leg = rng_.Uniform(0.02, 0.04);
       const bool round_legs = rng_.Chance(0.4);
       for (int k = 0; k < 4; ++k) {
@@ -529,13 +553,14 @@ class SceneBuilder {
       std::vector<Primitive> group;
       const int kind = rng_.Int(0, 5);
       if (kind <= 1) {  // crate, maybe with a second one on top
-        const Vec3 half(rng_.Uniform(0.15, 0.45), rng_.Uniform(0.15, 0.45), rng_.Uniform(0.15, 0.4));
+        const Vec3 half(rng_.Uniform(0.15, 0.45), rng_.Uniform(0.15, 0.45),
+                        rng_.Uniform(0.15, 0.4));
         const double yaw = rng_.Uniform(0, kPi);
         group.push_back(Box(Vec3(c.x(), c.y(), half.z()), half, yaw,
                             rng_.Chance(0.5) ? FurnitureMaterial() : ObjectMaterial()));
         if (rng_.Chance(0.4)) {
-          const Vec3 h2 = half.cwiseProduct(Vec3(rng_.Uniform(0.5, 0.9), rng_.Uniform(0.5, 0.9),
-                                                 rng_.Uniform(0.6, 1.0)));
+          const Vec3 h2 = half.cwiseProduct(
+              Vec3(rng_.Uniform(0.5, 0.9), rng_.Uniform(0.5, 0.9), rng_.Uniform(0.6, 1.0)));
           group.push_back(Box(Vec3(c.x(), c.y(), 2 * half.z() + h2.z()), h2,
                               yaw + rng_.Uniform(-0.4, 0.4), ObjectMaterial()));
         }
@@ -556,7 +581,8 @@ class SceneBuilder {
         group.push_back(Cylinder(Vec3(c.x(), c.y(), pole_h / 2), 0.015, pole_h / 2, metal));
         const double shade = rng_.Uniform(0.12, 0.22);
         if (rng_.Chance(0.5)) {
-          group.push_back(Sphere(Vec3(c.x(), c.y(), pole_h + shade * 0.8), shade, ObjectMaterial()));
+          group.push_back(
+              Sphere(Vec3(c.x(), c.y(), pole_h + shade * 0.8), shade, ObjectMaterial()));
         } else {
           group.push_back(Cylinder(Vec3(c.x(), c.y(), pole_h + shade * 0.6), shade, shade * 0.6,
                                    ObjectMaterial()));
@@ -582,8 +608,8 @@ class SceneBuilder {
   void PlaceDoor() {
     for (int attempt = 0; attempt < 10; ++attempt) {
       const int w = rng_.Int(0, 3);
-      const double width = rng_.Uniform(0.8, 0.95), height = std::min(rng_.Uniform(1.95, 2.1),
-                                                                     s_.room.z() - 0.2);
+      const double width = rng_.Uniform(0.8, 0.95),
+                   height = std::min(rng_.Uniform(1.95, 2.1), s_.room.z() - 0.2);
       if (WallLength(w) < width + 0.3) continue;
       const double along = rng_.Uniform(width / 2 + 0.1, WallLength(w) - width / 2 - 0.1);
       Vec2 center;
@@ -614,12 +640,12 @@ class SceneBuilder {
       const double thick = rng_.Uniform(0.015, 0.03);
       WallFrame(w, along, thick, &center, &yaw);
       std::vector<Primitive> group;
-      const int frame = rng_.Chance(0.5) ? FurnitureMaterial()
-                                         : AddMaterial(Make(Texture::kPlaster, Vec3::Constant(0.05),
-                                                            Vec3::Constant(0.12),
-                                                            Vec3::Constant(0.1), 0.1));
-      group.push_back(Box(Vec3(center.x(), center.y(), z), Vec3(width / 2, thick / 2, height / 2),
-                          yaw, frame));
+      const int frame = rng_.Chance(0.5)
+                            ? FurnitureMaterial()
+                            : AddMaterial(Make(Texture::kPlaster, Vec3::Constant(0.05),
+                                               Vec3::Constant(0.12), Vec3::Constant(0.1), 0.1));
+      group.push_back(
+          Box(Vec3(center.x(), center.y(), z), Vec3(width / 2, thick / 2, height / 2), yaw, frame));
       const double border = rng_.Uniform(0.02, 0.06);
       const Vec2 canvas = center + WallInward(w) * 0.004;
       group.push_back(Box(Vec3(canvas.x(), canvas.y(), z),
@@ -632,15 +658,16 @@ class SceneBuilder {
   // Skirting boards along the walls (under the furniture: no overlap test).
   void PlaceBaseboards() {
     const double h = rng_.Uniform(0.05, 0.14), th = rng_.Uniform(0.01, 0.02);
-    const int material = rng_.Chance(0.5) ? FurnitureMaterial()
-                                          : AddMaterial(Make(Texture::kPlaster, PaleColor(),
-                                                             PaleColor(), PaleColor(), 0.3));
+    const int material =
+        rng_.Chance(0.5)
+            ? FurnitureMaterial()
+            : AddMaterial(Make(Texture::kPlaster, PaleColor(), PaleColor(), PaleColor(), 0.3));
     for (int w = 0; w < 4; ++w) {
       Vec2 center;
       double yaw;
       WallFrame(w, WallLength(w) / 2, th, &center, &yaw);
-      TryAdd({Box(Vec3(center.x(), center.y(), h / 2), Vec3(WallLength(w) / 2 - 0.006, th / 2, h / 2),
-                  yaw, material)},
+      TryAdd({Box(Vec3(center.x(), center.y(), h / 2),
+                  Vec3(WallLength(w) / 2 - 0.006, th / 2, h / 2), yaw, material)},
              false, false);
     }
   }
@@ -657,8 +684,8 @@ class SceneBuilder {
       WallFrame(w, along, 0.012, &center, &yaw);
       const Vec3 plate = Hsv(rng_.Uniform(), rng_.Uniform(0, 0.15), rng_.Uniform(0.6, 0.9));
       const int plate_material = AddMaterial(Make(Texture::kPlaster, plate, plate, plate, 0.05));
-      const int insert_material = AddMaterial(
-          Make(Texture::kPlaster, plate * 0.3, plate * 0.2, plate * 0.2, 0.05));
+      const int insert_material =
+          AddMaterial(Make(Texture::kPlaster, plate * 0.3, plate * 0.2, plate * 0.2, 0.05));
       const Vec2 front = center + WallInward(w) * 0.004;
       if (TryAdd({Box(Vec3(center.x(), center.y(), z), Vec3(size / 2, 0.006, size / 2), yaw,
                       plate_material),
@@ -689,9 +716,9 @@ class SceneBuilder {
     for (int i = 0; i < n; ++i) {
       synth::Light light;
       for (int attempt = 0; attempt < 20; ++attempt) {
-        light.position_in_world = Vec3(rng_.Uniform(0.2, 0.8) * s_.room.x(),
-                                       rng_.Uniform(0.2, 0.8) * s_.room.y(),
-                                       s_.room.z() - rng_.Uniform(0.15, 0.35));
+        light.position_in_world =
+            Vec3(rng_.Uniform(0.2, 0.8) * s_.room.x(), rng_.Uniform(0.2, 0.8) * s_.room.y(),
+                 s_.room.z() - rng_.Uniform(0.15, 0.35));
         if (s_.DistanceToSurfaces(light.position_in_world) > 0.1) break;
       }
       // Brighter lights for bigger rooms, shared among the lights.
@@ -756,8 +783,8 @@ void SynthConfig::Check() const {
              "must be in [0, 90] degrees");
   CheckField(depth_noise_std_m >= 0 && depth_noise_std_m <= 0.5, c, "depth_noise_std_m",
              depth_noise_std_m, "must be in [0, 0.5] metres");
-  CheckField(image_noise_std >= 0 && image_noise_std <= 100, c, "image_noise_std",
-             image_noise_std, "must be in [0, 100]");
+  CheckField(image_noise_std >= 0 && image_noise_std <= 100, c, "image_noise_std", image_noise_std,
+             "must be in [0, 100]");
   CheckField(blur_sigma_px >= 0 && blur_sigma_px <= 20, c, "blur_sigma_px", blur_sigma_px,
              "must be in [0, 20] px");
   CheckField(max_depth_m >= 0, c, "max_depth_m", max_depth_m, "must be >= 0 (0 = off)");
@@ -805,8 +832,7 @@ Eigen::Isometry3d SyntheticScene::Impl::PoseAt(double t) const {
   // side), with a slow look-around and the hand's rotation shake.
   // The ellipse angle + pi points (for a circle exactly) at the centre; unlike the
   // direction to the centre it turns at a bounded rate even on thin ellipses.
-  const double yaw = phase + kPi + yaw_offset + SineAt(look_sweep, t) +
-                     SumOfSines(jitter[3], t);
+  const double yaw = phase + kPi + yaw_offset + SineAt(look_sweep, t) + SumOfSines(jitter[3], t);
   const double pitch = pitch0 + SineAt(pitch_sweep, t) + SumOfSines(jitter[4], t);
   const double roll = SumOfSines(jitter[5], t);
   const Vec3 forward(std::cos(pitch) * std::cos(yaw), std::cos(pitch) * std::sin(yaw),
@@ -874,7 +900,8 @@ void ApplySensorEffects(const SynthConfig& config, uint64_t seed, RgbdFrame* fra
         }
         if (config.depth_noise_std_m > 0) {
           const double z = row[x];
-          row[x] = static_cast<float>(std::max(1e-3, z + config.depth_noise_std_m * z * z * rng.Normal()));
+          row[x] = static_cast<float>(
+              std::max(1e-3, z + config.depth_noise_std_m * z * z * rng.Normal()));
         }
       }
     }
@@ -963,8 +990,8 @@ SynthSummary WriteSyntheticSequence(const SynthConfig& config, const std::string
   WriteTumTrajectory(JoinPath(out_dir, "groundtruth.txt"), trajectory);
   std::ostringstream intrinsics;
   intrinsics.precision(17);
-  intrinsics << camera.fx() << " " << camera.fy() << " " << camera.cx() << " " << camera.cy()
-             << " " << camera.width() << " " << camera.height() << "\n";
+  intrinsics << camera.fx() << " " << camera.fy() << " " << camera.cx() << " " << camera.cy() << " "
+             << camera.width() << " " << camera.height() << "\n";
   AtomicWriteText(JoinPath(out_dir, "intrinsics.txt"), intrinsics.str());
 
   SynthSummary summary;
@@ -972,16 +999,15 @@ SynthSummary WriteSyntheticSequence(const SynthConfig& config, const std::string
   summary.room_size_m = scene.RoomSize();
   summary.num_primitives = scene.NumPrimitives();
   summary.num_lights = scene.NumLights();
-  summary.seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   summary.frames_per_second = n / std::max(summary.seconds, 1e-9);
   summary.min_depth_m = *std::min_element(min_depth.begin(), min_depth.end());
   summary.max_depth_m = *std::max_element(max_depth.begin(), max_depth.end());
   if (!std::isfinite(summary.min_depth_m)) summary.min_depth_m = 0;
   size_t total_valid = 0;
   for (size_t v : valid) total_valid += v;
-  summary.valid_depth_fraction =
-      static_cast<double>(total_valid) / (static_cast<double>(n) * camera.width() * camera.height());
+  summary.valid_depth_fraction = static_cast<double>(total_valid) /
+                                 (static_cast<double>(n) * camera.width() * camera.height());
   return summary;
 }
 

@@ -1,10 +1,9 @@
 #pragma once
 // Internals of the synthetic renderer shared by synthetic.cc (scene generation,
 // trajectories, writing) and synthetic_render.cc (ray casting, textures, shading).
+#include <Eigen/Geometry>
 #include <cstdint>
 #include <vector>
-
-#include <Eigen/Geometry>
 
 #include "s2d/core/synthetic.h"
 
@@ -57,9 +56,9 @@ struct Light {
 };
 
 struct Hit {
-  double t = 0;     // ray parameter (z-depth for camera rays with d.z = 1 in the camera)
+  double t = 0;          // ray parameter (z-depth for camera rays with d.z = 1 in the camera)
   Vec3 normal{0, 0, 1};  // world, unit, facing the ray origin side
-  Vec2 uv{0, 0};    // surface coordinates, metres
+  Vec2 uv{0, 0};         // surface coordinates, metres
   int material = 0;
 };
 
@@ -102,7 +101,7 @@ struct SyntheticScene::Impl {
   // Light buffers (Haines & Greenberg 1986): per light a cube map of directions,
   // each cell listing the objects whose bounding sphere it may see, so that a
   // shadow ray tests only a few objects. Built once per scene (lights are static).
-  static constexpr int kLightCells = 24;  // per cube face side
+  static constexpr int kLightCells = 24;                     // per cube face side
   std::vector<std::vector<std::vector<int>>> light_buffers;  // [light][cell] -> primitives
   void BuildLightBuffers();
   synth::Vec3 Shade(const synth::Vec3& point, const synth::Hit& hit) const;  // linear RGB

@@ -15,7 +15,6 @@ constexpr double kPi = 3.14159265358979323846;
 namespace synth {
 namespace {
 
-
 // Integer hash (murmur3 finaliser on a mix of the lattice coordinates).
 inline uint32_t Hash(int32_t x, int32_t y, uint32_t seed) {
   uint32_t h = seed * 0x9E3779B1u ^ static_cast<uint32_t>(x) * 0x85EBCA77u ^
@@ -51,9 +50,9 @@ double Noise(double x, double y, uint32_t seed) {
   };
   auto fade = [](double t) { return t * t * t * (t * (6 * t - 15) + 10); };
   const double u = fade(tx), v = fade(ty);
-  const double n = Lerp(Lerp(grad(ix, iy, tx, ty), grad(ix + 1, iy, tx - 1, ty), u),
-                        Lerp(grad(ix, iy + 1, tx, ty - 1), grad(ix + 1, iy + 1, tx - 1, ty - 1), u),
-                        v);
+  const double n =
+      Lerp(Lerp(grad(ix, iy, tx, ty), grad(ix + 1, iy, tx - 1, ty), u),
+           Lerp(grad(ix, iy + 1, tx, ty - 1), grad(ix + 1, iy + 1, tx - 1, ty - 1), u), v);
   return std::clamp(0.5 + 0.75 * n, 0.0, 1.0);
 }
 

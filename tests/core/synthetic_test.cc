@@ -1,11 +1,11 @@
 #include "s2d/core/synthetic.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <fstream>
 #include <random>
 #include <sstream>
-
-#include <gtest/gtest.h>
 
 #include "s2d/core/dataset.h"
 #include "s2d/core/error.h"
@@ -67,8 +67,8 @@ TEST(SyntheticScene, BareRoomRayDistancesAreExact) {
   EXPECT_NEAR(*scene.CastRay(p, d), p.z() / -d.z(), 1e-9);
   // Outside the room, looking away from it: nothing.
   EXPECT_FALSE(scene.CastRay(Eigen::Vector3d(-1, 1, 1), Eigen::Vector3d(-1, 0, 0)).has_value());
-  EXPECT_NEAR(scene.DistanceToSurfaces(p), std::min({p.x(), p.z(), room.x() - p.x(), p.y(),
-                                                     room.y() - p.y(), room.z() - p.z()}),
+  EXPECT_NEAR(scene.DistanceToSurfaces(p),
+              std::min({p.x(), p.z(), room.x() - p.x(), p.y(), room.y() - p.y(), room.z() - p.z()}),
               1e-12);
 }
 
@@ -96,8 +96,8 @@ TEST(SyntheticScene, RenderedDepthAgreesWithCastRay) {
           ASSERT_TRUE(distance.has_value());
           // Ray distance -> z-depth.
           const double z = *distance / ray_in_cam.norm();
-          EXPECT_NEAR(frame.depth.at<float>(y, x), z, 1e-5 * z) << "seed " << seed << " px " << x
-                                                                 << "," << y;
+          EXPECT_NEAR(frame.depth.at<float>(y, x), z, 1e-5 * z)
+              << "seed " << seed << " px " << x << "," << y;
           ++checked;
         }
       }
@@ -138,7 +138,8 @@ std::optional<double> InterpolateDepth(const cv::Mat& depth, const Eigen::Vector
     if (z <= 0) return std::nullopt;
     inv[k] = 1.0 / z;
   }
-  const double i = (1 - ay) * ((1 - ax) * inv[0] + ax * inv[1]) + ay * ((1 - ax) * inv[2] + ax * inv[3]);
+  const double i =
+      (1 - ay) * ((1 - ax) * inv[0] + ax * inv[1]) + ay * ((1 - ax) * inv[2] + ax * inv[3]);
   return 1.0 / i;
 }
 
@@ -266,10 +267,9 @@ TEST(SyntheticScene, TrajectoryIsSmoothAndKeepsClearance) {
       const Eigen::Vector3d v = (p - t[i - 1].world_from_cam.translation()) / dt;
       path_length += v.norm() * dt;
       EXPECT_LT(v.norm(), 1.5) << "seed " << seed << " frame " << i;
-      const double angle =
-          Eigen::AngleAxisd(t[i - 1].world_from_cam.linear().transpose() *
-                            t[i].world_from_cam.linear())
-              .angle();
+      const double angle = Eigen::AngleAxisd(t[i - 1].world_from_cam.linear().transpose() *
+                                             t[i].world_from_cam.linear())
+                               .angle();
       EXPECT_LT(angle / dt, 1.0) << "rad/s, seed " << seed << " frame " << i;
       if (i + 1 < t.size()) {
         const Eigen::Vector3d a = (t[i + 1].world_from_cam.translation() - 2 * p +
@@ -383,8 +383,9 @@ TEST(WriteSyntheticSequence, WritesTumLayoutThatRoundTrips) {
   for (size_t i = 0; i < gt.size(); ++i) {
     EXPECT_NEAR(gt[i].timestamp, expected[i].timestamp, 1e-6);
     EXPECT_NEAR(rgb_files[i].first, expected[i].timestamp, 1e-6);
-    EXPECT_LT((gt[i].world_from_cam.translation() - expected[i].world_from_cam.translation()).norm(),
-              1e-5);
+    EXPECT_LT(
+        (gt[i].world_from_cam.translation() - expected[i].world_from_cam.translation()).norm(),
+        1e-5);
     const RgbdFrame frame = scene.Render(cam, expected[i].world_from_cam);
     const cv::Mat depth = ReadDepth16(JoinPath(dir, depth_files[i].second), 5000);
     const cv::Mat rgb = ReadRgb(JoinPath(dir, rgb_files[i].second));
@@ -408,8 +409,9 @@ TEST(WriteSyntheticSequence, WritesTumLayoutThatRoundTrips) {
     EXPECT_LE(cv::norm(read.depth, frame.depth, cv::NORM_INF), 0.5 / 5000 + 1e-6);
     EXPECT_EQ(cv::norm(read.rgb, frame.rgb, cv::NORM_INF), 0);
     ASSERT_TRUE(read.world_from_cam.has_value());
-    EXPECT_LT((read.world_from_cam->translation() - expected[i].world_from_cam.translation()).norm(),
-              1e-5);
+    EXPECT_LT(
+        (read.world_from_cam->translation() - expected[i].world_from_cam.translation()).norm(),
+        1e-5);
     EXPECT_LT(Eigen::AngleAxisd(read.world_from_cam->linear().transpose() *
                                 expected[i].world_from_cam.linear())
                   .angle(),

@@ -5,12 +5,11 @@
 // surface coordinates (so they are view-consistent), Lambertian shading with
 // point lights, ray-cast analytically. World frame: z up, floor at z = 0, the
 // room spans [0, size_x] x [0, size_y] x [0, height].
+#include <Eigen/Geometry>
 #include <cstdint>
 #include <memory>
 #include <optional>
 #include <string>
-
-#include <Eigen/Geometry>
 
 #include "s2d/core/camera.h"
 #include "s2d/core/config.h"
@@ -20,11 +19,11 @@
 namespace s2d {
 
 struct SynthConfig {
-  int seed = 1;            // scene + trajectory seed
-  int num_frames = 300;    // frames in the written sequence
-  double fps = 30;         // frame rate, Hz
-  int width = 640;         // px; intrinsics: NYU colour camera rescaled to width x height
-  int height = 480;        // px
+  int seed = 1;          // scene + trajectory seed
+  int num_frames = 300;  // frames in the written sequence
+  double fps = 30;       // frame rate, Hz
+  int width = 640;       // px; intrinsics: NYU colour camera rescaled to width x height
+  int height = 480;      // px
 
   // Room.
   double room_size_min_m = 3.0;    // smallest room width/length, metres
@@ -37,13 +36,13 @@ struct SynthConfig {
   bool shadows = true;             // cast shadow rays to the lights
 
   // Camera (hand-held).
-  double camera_speed_mps = 0.35;     // mean translation speed, m/s (less in small rooms)
-  double camera_height_min_m = 1.1;   // metres above the floor
-  double camera_height_max_m = 1.6;   // metres
-  double position_jitter_m = 0.04;    // amplitude of the smooth hand shake, metres
-  double rotation_jitter_deg = 3.0;   // amplitude of the smooth rotation shake, degrees
-  double look_sweep_deg = 30.0;       // amplitude of the slow look-around (yaw), degrees
-  double min_clearance_m = 0.5;       // camera centre to any surface, metres
+  double camera_speed_mps = 0.35;    // mean translation speed, m/s (less in small rooms)
+  double camera_height_min_m = 1.1;  // metres above the floor
+  double camera_height_max_m = 1.6;  // metres
+  double position_jitter_m = 0.04;   // amplitude of the smooth hand shake, metres
+  double rotation_jitter_deg = 3.0;  // amplitude of the smooth rotation shake, degrees
+  double look_sweep_deg = 30.0;      // amplitude of the slow look-around (yaw), degrees
+  double min_clearance_m = 0.5;      // camera centre to any surface, metres
 
   // Sensor effects (all off by default; --noise turns on a Kinect-like set).
   double depth_noise_std_m = 0;   // depth noise std at 1 m, metres; grows with z^2 (Kinect)
@@ -130,7 +129,7 @@ void ApplySensorEffects(const SynthConfig& config, uint64_t seed, RgbdFrame* fra
 
 struct SynthSummary {
   int frames = 0;
-  double seconds = 0;            // wall time for rendering + writing
+  double seconds = 0;  // wall time for rendering + writing
   double frames_per_second = 0;
   double min_depth_m = 0, max_depth_m = 0;  // over valid pixels of all frames
   double valid_depth_fraction = 0;          // valid pixels / all pixels
