@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <ctime>
 #include <string>
 #include <vector>
 
@@ -70,17 +71,31 @@ std::vector<Dataset> LoadData(const std::string& data) {
   return sets;
 }
 
+double ProcessCpuMs() {
+  timespec t;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return t.tv_sec * 1e3 + t.tv_nsec * 1e-6;
+}
+
+struct Timing {
+  double wall_ms = 0;  // median wall-clock time
+  double cpu_ms = 0;   // median CPU time of the process (all threads): robust to a loaded machine
+};
+
 template <class F>
-double MedianMs(int runs, F&& f) {
-  std::vector<double> ms;
+Timing Median(int runs, F&& f) {
+  std::vector<double> wall, cpu;
   for (int i = 0; i < runs; ++i) {
+    const double c0 = ProcessCpuMs();
     const auto t0 = std::chrono::steady_clock::now();
     f();
-    ms.push_back(
+    wall.push_back(
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    cpu.push_back(ProcessCpuMs() - c0);
   }
-  std::nth_element(ms.begin(), ms.begin() + ms.size() / 2, ms.end());
-  return ms[ms.size() / 2];
+  std::nth_element(wall.begin(), wall.begin() + wall.size() / 2, wall.end());
+  std::nth_element(cpu.begin(), cpu.begin() + cpu.size() / 2, cpu.end());
+  return {wall[wall.size() / 2], cpu[cpu.size() / 2]};
 }
 
 void Run(const std::string& data, int runs, int samples) {
@@ -90,6 +105,8 @@ void Run(const std::string& data, int runs, int samples) {
 
   std::printf("## Speed: median ms per frame over %d runs, %d uniform samples (nyu_five frame 1)\n\n",
               runs, samples);
+  std::printf("Wall-clock ms, and in brackets CPU ms of the process (all threads; the\n"
+              "wall time on a loaded machine includes waiting for a core).\n\n");
   std::printf("| method | 228x304 fill | 228x304 trusted region | 640x480 fill | 640x480 trusted region |\n");
   std::printf("|---|---|---|---|---|\n");
   const Frame full = sets[0].frames[0];
@@ -101,11 +118,14 @@ void Run(const std::string& data, int runs, int samples) {
     o.backend = backend;
     const auto fill = DepthPredictor::Create(o);
     fill->PredictDepth(small.rgb, sparse_small);  // warm-up
-    const double fs = MedianMs(runs, [&] { fill->PredictDepth(small.rgb, sparse_small); });
-    const double ts = MedianMs(runs, [&] { TrustedRegion(sparse_small); });
-    const double ff = MedianMs(runs, [&] { fill->PredictDepth(full.rgb, sparse_full); });
-    const double tf = MedianMs(runs, [&] { TrustedRegion(sparse_full); });
-    std::printf("| %s | %.2f | %.2f | %.2f | %.2f |\n", backend.c_str(), fs, ts, ff, tf);
+    fill->PredictDepth(full.rgb, sparse_full);
+    const Timing fs = Median(runs, [&] { fill->PredictDepth(small.rgb, sparse_small); });
+    const Timing ts = Median(runs, [&] { TrustedRegion(sparse_small); });
+    const Timing ff = Median(runs, [&] { fill->PredictDepth(full.rgb, sparse_full); });
+    const Timing tf = Median(runs, [&] { TrustedRegion(sparse_full); });
+    std::printf("| %s | %.2f (%.2f) | %.2f (%.2f) | %.2f (%.2f) | %.2f (%.2f) |\n", backend.c_str(),
+                fs.wall_ms, fs.cpu_ms, ts.wall_ms, ts.cpu_ms, ff.wall_ms, ff.cpu_ms, tf.wall_ms,
+                tf.cpu_ms);
   }
 
   std::printf("\n## Accuracy at 228x304, %d uniform samples, mean of per-frame metrics\n\n", samples);
@@ -150,7 +170,11 @@ int main(int argc, char** argv) {
   app.add_option("--data", data, "the shared sample data folder")->capture_default_str();
   app.add_option("--runs", runs, "timing runs per case (median)")->capture_default_str();
   app.add_option("--samples", samples, "uniform samples per frame")->capture_default_str();
+  int cv_threads = -1;
+  app.add_option("--cv-threads", cv_threads, "OpenCV worker threads (-1: OpenCV's default)")
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
+  if (cv_threads >= 0) cv::setNumThreads(cv_threads);
   try {
     s2d::Run(data, std::max(1, runs), samples);
   } catch (const s2d::Error& e) {

@@ -1,6 +1,7 @@
 // The classical fills behind the DepthPredictor interface.
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <string>
 #include <utility>
 
@@ -21,7 +22,18 @@ class ClassicalFill : public DepthPredictor {
   bool NeedsRgb() const override { return needs_rgb_; }
   cv::Mat PredictDepth(const cv::Mat& rgb, const cv::Mat& sparse) override {
     CheckPredictorInputs(rgb, sparse, needs_rgb_, Name());
-    // Non-finite or negative samples are no samples.
+    // Non-finite or negative samples are no samples; copy only when there are any
+    // (a large allocation per frame is measurable).
+    bool is_clean = true;
+    for (int r = 0; r < sparse.rows && is_clean; ++r) {
+      const float* p = sparse.ptr<float>(r);
+      for (int c = 0; c < sparse.cols; ++c)
+        if (!(p[c] >= 0 && p[c] < std::numeric_limits<float>::infinity())) {
+          is_clean = false;
+          break;
+        }
+    }
+    if (is_clean) return fill_(rgb, sparse);
     cv::Mat clean = sparse.clone();
     for (int r = 0; r < clean.rows; ++r) {
       float* p = clean.ptr<float>(r);
