@@ -188,9 +188,12 @@ TEST(Training, LossFallsWhenOverfittingOneBatch) {
     ts.push_back(torch::from_blob(depth.data, {1, 1, 64, 80}).clone());
   }
   const torch::Tensor x = torch::cat(xs), target = torch::cat(ts);
+  // The best constant prediction (the median) bounds what a net that learned
+  // nothing spatial can reach; over-fitting must get well below it.
+  const double constant_l1 = (target - target.median()).abs().mean().item<double>();
   torch::optim::SGD opt(net->parameters(), torch::optim::SGDOptions(0.01).momentum(0.9));
   double first = 0, last = 0;
-  for (int it = 0; it < 25; ++it) {
+  for (int it = 0; it < 40; ++it) {
     torch::Tensor loss = train::MaskedLoss("l1", net->forward(x), target);
     opt.zero_grad();
     loss.backward();
@@ -199,6 +202,8 @@ TEST(Training, LossFallsWhenOverfittingOneBatch) {
     last = loss.item<double>();
   }
   EXPECT_LT(last, 0.5 * first) << "first " << first << " last " << last;
+  EXPECT_LT(last, 0.5 * constant_l1) << "constant " << constant_l1 << " last " << last;
+  std::printf("overfit: first %.4f last %.4f best constant %.4f\n", first, last, constant_l1);
 }
 
 TEST(Training, BatchLoaderIsDeterministicAcrossThreadCounts) {
