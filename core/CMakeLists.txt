@@ -6,8 +6,11 @@ s2d_add_module(core
     src/image_io.cc
     src/pose.cc
     src/progress.cc
+    src/plot.cc
     src/metrics.cc
     src/dataset.cc
+    src/synthetic.cc
+    src/synthetic_render.cc
     src/readers/common.cc
     src/readers/tum.cc
     src/readers/frame_layout.cc
@@ -16,8 +19,6 @@ s2d_add_module(core
     src/readers/kitti.cc
     src/readers/color_depth.cc
     src/readers/image_pairs.cc
-    src/synthetic.cc
-    src/synthetic_render.cc
   PUBLIC_DEPS Eigen3::Eigen opencv_core opencv_imgproc
   PRIVATE_DEPS opencv_imgcodecs opencv_calib3d)
 # Dataset readers: internal header readers/readers.h; HDF5 (NYU .h5 files) stays PRIVATE.
