@@ -152,7 +152,9 @@ int main(int argc, char** argv) {
     }
     std::printf("| cnn backend, 640x480 frame (network at 240x320) | %.1f | %.1f | |\n",
                 Median(backend_ms), *std::min_element(backend_ms.begin(), backend_ms.end()));
-    std::printf("\nmax |output - unpool output| over variants: %.2g\n", max_diff);
+    std::printf("\nmax |output - unpool output| over variants: %.2g (max |output| %.3g; "
+                "untrained weights, so the scale is arbitrary)\n",
+                max_diff, reference.abs().max().item<double>());
     std::printf("machine probe (3x3 conv, %.2f GFLOP): median %.1f ms = %.0f GFLOP/s "
                 "(this machine is shared; compare rows only within one run)\n",
                 probe_gflop, Median(probe_ms), probe_gflop / Median(probe_ms) * 1e3);
