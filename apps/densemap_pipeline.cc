@@ -155,6 +155,68 @@ class JobQueue {
   bool closed_ = false, aborted_ = false;
 };
 
+// Loads frames ahead on its own thread (decoding PNGs costs about a third of a
+// VO step), bounded like the keyframe queue. Frame() of a sequence is guarded by
+// `mutex`, which the caller shares for its own reads.
+class FramePrefetcher {
+ public:
+  FramePrefetcher(const RgbdSequence& sequence, size_t count, std::mutex& sequence_mutex)
+      : sequence_(sequence), count_(count), sequence_mutex_(sequence_mutex),
+        thread_([this] { Run(); }) {}
+  ~FramePrefetcher() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    changed_.notify_all();
+    thread_.join();
+  }
+  // The next frame in order; rethrows a loading error (naming the file).
+  RgbdFrame Next() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    changed_.wait(lock, [&] { return !frames_.empty() || error_; });
+    if (frames_.empty()) std::rethrow_exception(error_);
+    RgbdFrame f = std::move(frames_.front());
+    frames_.pop_front();
+    changed_.notify_all();
+    return f;
+  }
+
+ private:
+  void Run() {
+    for (size_t i = 0; i < count_; ++i) {
+      {
+        std::unique_lock<std::mutex> lock(mutex_);
+        changed_.wait(lock, [&] { return frames_.size() < kAhead || stop_; });
+        if (stop_) return;
+      }
+      RgbdFrame f;
+      try {
+        std::lock_guard<std::mutex> lock(sequence_mutex_);
+        f = sequence_.Frame(i);
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(mutex_);
+        error_ = std::current_exception();
+        changed_.notify_all();
+        return;
+      }
+      std::lock_guard<std::mutex> lock(mutex_);
+      frames_.push_back(std::move(f));
+      changed_.notify_all();
+    }
+  }
+  static constexpr size_t kAhead = 4;
+  const RgbdSequence& sequence_;
+  size_t count_;
+  std::mutex& sequence_mutex_;
+  std::mutex mutex_;
+  std::condition_variable changed_;
+  std::deque<RgbdFrame> frames_;
+  std::exception_ptr error_;
+  bool stop_ = false;
+  std::thread thread_;  // last: starts after the members above exist
+};
+
 // Sparse samples drawn bigger so that they are visible in a preview.
 cv::Mat SparsePreview(const cv::Mat& sparse, double max_m) {
   cv::Mat grown;
@@ -350,6 +412,7 @@ DensemapResult RunDensemap(const std::string& sequence_path, const std::string& 
 
   // ---- tracking thread (this one) ----
   VisualOdometry vo(camera, config.vo);
+  std::mutex sequence_mutex;
   RgbdFrame current;
   int current_index = -1;
   vo.SetKeyframeCallback([&](const Keyframe& kf) {
@@ -359,6 +422,7 @@ DensemapResult RunDensemap(const std::string& sequence_path, const std::string& 
       job.gt_depth = current.depth;
       job.gt_pose = current.world_from_cam;
     } else {
+      std::lock_guard<std::mutex> lock(sequence_mutex);
       RgbdFrame f = sequence->Frame(kf.frame_index);
       job.gt_depth = f.depth;
       job.gt_pose = f.world_from_cam;
@@ -382,11 +446,12 @@ DensemapResult RunDensemap(const std::string& sequence_path, const std::string& 
   std::optional<ProgressBar> bar;
   if (show_progress) bar.emplace("densemap", num_frames);
   try {
+    FramePrefetcher prefetcher(*sequence, num_frames, sequence_mutex);
     for (size_t i = 0; i < num_frames && !worker_error; ++i) {
       auto t = Clock::now();
-      current = sequence->Frame(i);
+      current = prefetcher.Next();
       current_index = static_cast<int>(i);
-      stages.Add("load frame", MsSince(t));
+      stages.Add("load frame (wait for prefetch)", MsSince(t));
       // The paper's scale protocol: metric depth of the first frame(s) until VO
       // has initialised its map.
       cv::Mat metric_depth;
