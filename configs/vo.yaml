@@ -18,7 +18,7 @@ search_radius_lost_px: 40  # window after a weak frame (relocalisation), pixels
 
 # Initialisation
 init_min_matches: 100  # matches needed to try a pair
-init_min_parallax_deg: 4.0  # median parallax needed to accept a pair, degrees
+init_min_parallax_deg: 0.6  # median parallax needed to accept a pair (after removing the best rotation), degrees
 init_min_landmarks: 80  # triangulated points needed to accept a pair
 init_max_frames: 30  # frames to wait for parallax before replacing the first frame
 ransac_threshold_px: 1.5  # RANSAC inlier threshold (reprojection), pixels

@@ -46,6 +46,8 @@ const SynthSequence& Sequence() {
 VoConfig TestConfig() {
   VoConfig c;
   c.num_features = 800;  // 320x240
+  c.init_min_matches = 60;
+  c.init_min_landmarks = 50;
   return c;
 }
 

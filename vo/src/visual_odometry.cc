@@ -347,6 +347,24 @@ struct VisualOdometry::Impl {
       return replace_ref();
     }
     if (Median(parallax) < config.init_min_parallax_deg * kDegToRad) return replace_ref();
+    // The five-point model can invent parallax on a near-rotation pair: measure
+    // it model-free, after removing the best pure rotation (Arun / Kabsch).
+    {
+      Eigen::Matrix3d h = Eigen::Matrix3d::Zero();
+      for (size_t m = 0; m < matches.size(); ++m) {
+        if (rel.inliers[m]) h += b2[m] * b1[m].transpose();
+      }
+      const Eigen::JacobiSVD<Eigen::Matrix3d> svd(h, Eigen::ComputeFullU | Eigen::ComputeFullV);
+      Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
+      d(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1 : 1;
+      const Eigen::Matrix3d r21 = svd.matrixU() * d * svd.matrixV().transpose();
+      std::vector<double> residual;
+      for (size_t m = 0; m < matches.size(); ++m) {
+        if (rel.inliers[m]) residual.push_back(std::acos(std::clamp((r21 * b1[m]).dot(b2[m]), -1.0, 1.0)));
+      }
+      if (std::getenv("S2D_VO_DEBUG")) std::fprintf(stderr, "init try ref %d cur %d matches %zu inl %d kept %zu rot-free parallax %.2f deg\n", init_ref.index, cur.index, matches.size(), rel.num_inliers, kept.size(), Median(residual) / kDegToRad);
+      if (Median(residual) < config.init_min_parallax_deg * kDegToRad) return replace_ref();
+    }
     vo::BundleAdjust(fx, fy, config.huber_px, 20, &ba);
     Eigen::Isometry3d cam2_from_cam1 = ba.cam_from_world[1];
     const double baseline = cam2_from_cam1.translation().norm();

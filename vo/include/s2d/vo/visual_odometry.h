@@ -38,7 +38,7 @@ struct VoConfig {
   double search_radius_lost_px = 40;  // window after a weak frame (relocalisation), pixels
   // --- Initialisation ---
   int init_min_matches = 100;       // matches needed to try a pair
-  double init_min_parallax_deg = 4.0;  // median parallax needed to accept a pair, degrees
+  double init_min_parallax_deg = 0.6;  // median parallax needed to accept a pair, degrees
   int init_min_landmarks = 80;      // triangulated points needed to accept a pair
   int init_max_frames = 30;         // frames to wait for parallax before replacing the first frame
   double ransac_threshold_px = 1.5;  // RANSAC inlier threshold (reprojection), pixels
