@@ -50,7 +50,7 @@ kf_min_translation_ratio: 0.06  # or when moved > ratio * median scene depth
 
 # Bundle adjustment
 local_ba: true  # run local BA on every new keyframe
-ba_window: 8  # keyframes optimised
+ba_window: 12  # keyframes optimised
 ba_fixed: 2  # oldest keyframes of the window held fixed (gauge + scale)
 ba_iterations: 10  # Ceres iterations per local BA
 ba_thread: false  # run local BA on its own thread

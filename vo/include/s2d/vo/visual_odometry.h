@@ -65,7 +65,7 @@ struct VoConfig {
   double kf_min_translation_ratio = 0.06;  // or when moved > ratio * median scene depth
   // --- Bundle adjustment ---
   bool local_ba = true;             // run local BA on every new keyframe
-  int ba_window = 8;                // keyframes optimised
+  int ba_window = 12;               // keyframes optimised
   int ba_fixed = 2;                 // oldest keyframes of the window held fixed (gauge + scale)
   int ba_iterations = 10;           // Ceres iterations per local BA
   bool ba_thread = false;           // run local BA on its own thread
