@@ -362,7 +362,6 @@ struct VisualOdometry::Impl {
       for (size_t m = 0; m < matches.size(); ++m) {
         if (rel.inliers[m]) residual.push_back(std::acos(std::clamp((r21 * b1[m]).dot(b2[m]), -1.0, 1.0)));
       }
-      if (std::getenv("S2D_VO_DEBUG")) std::fprintf(stderr, "init try ref %d cur %d matches %zu inl %d kept %zu rot-free parallax %.2f deg\n", init_ref.index, cur.index, matches.size(), rel.num_inliers, kept.size(), Median(residual) / kDegToRad);
       if (Median(residual) < config.init_min_parallax_deg * kDegToRad) return replace_ref();
     }
     vo::BundleAdjust(fx, fy, config.huber_px, 20, &ba);
@@ -398,10 +397,6 @@ struct VisualOdometry::Impl {
       scale_source = "unit scale (none given)";
     }
     if (!std::isfinite(scale) || scale <= 0) return replace_ref();
-    if (std::getenv("S2D_VO_DEBUG")) {
-      std::fprintf(stderr, "init ref %d cur %d: kept %zu ratios %zu scale %.4f baseline %.4f -> %.4f m, median z %.3f\n",
-                   init_ref.index, cur.index, kept.size(), ratios.size(), scale, baseline, baseline * scale, Median(z1));
-    }
     // The new segment's world frame: the first segment's first camera, or the
     // last tracked pose of the previous segment.
     const Eigen::Isometry3d world_from_cam1 = has_carry ? carry_world_from_cam : Eigen::Isometry3d::Identity();
@@ -705,7 +700,6 @@ struct VisualOdometry::Impl {
       for (size_t i = 0; i < g.landmark_of.size(); ++i) if (g.landmark_of[i] < 0) b.push_back(static_cast<int>(i));
       if (a.empty() || b.empty()) continue;
       const auto m = EpipolarMatches(f, g, a, b);
-      int created = 0;
       for (const auto& [i, j] : m) {
         Eigen::Vector3d x;
         if (!vo::Triangulate(f.cam_from_world, g.cam_from_world, f.features.normalized[i],
@@ -726,9 +720,7 @@ struct VisualOdometry::Impl {
         landmarks.emplace(lid, std::move(l));
         f.landmark_of[i] = lid;
         g.landmark_of[j] = lid;
-        ++created;
       }
-      if (std::getenv("S2D_VO_DEBUG")) std::fprintf(stderr, "KF %d nb %d: a %zu b %zu epi %zu created %d\n", id, nb, a.size(), b.size(), m.size(), created);
     }
     // Culling: landmarks rarely found where they should be visible, or seen by too few keyframes.
     std::vector<int64_t> dead;
@@ -742,7 +734,6 @@ struct VisualOdometry::Impl {
       }
     }
     for (int64_t lid : dead) RemoveLandmark(lid);
-    if (std::getenv("S2D_VO_DEBUG")) std::fprintf(stderr, "KF %d culled %zu alive %zu\n", id, dead.size(), landmarks.size());
     result->stages.mapping_ms += MsSince(t0);
     result->is_keyframe = true;
     cur.landmark_of = f.landmark_of;
