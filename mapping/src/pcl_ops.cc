@@ -114,7 +114,17 @@ MapAccuracy EvaluateMap(const PointCloud& map, const PointCloud& gt, double thre
   const auto gt_pcl = ToPcl(gt);
   pcl::KdTreeFLANN<pcl::PointXYZ> gt_tree;
   gt_tree.setInputCloud(gt_pcl);
-  std::vector<double> d = SurfaceDistances(map, *gt_pcl, gt_tree);
+  // Statistics over at most kMaxQueries evenly strided points per direction keep
+  // a room-sized evaluation to seconds.
+  constexpr size_t kMaxQueries = 200000;
+  const auto strided = [&](const PointCloud& c) {
+    if (c.size() <= kMaxQueries) return c;
+    PointCloud out;
+    const double step = static_cast<double>(c.size()) / kMaxQueries;
+    for (size_t k = 0; k < kMaxQueries; ++k) out.points.push_back(c.points[static_cast<size_t>(k * step)]);
+    return out;
+  };
+  std::vector<double> d = SurfaceDistances(strided(map), *gt_pcl, gt_tree);
   double sum = 0;
   for (double x : d) sum += x;
   acc.mean_m = sum / d.size();
@@ -129,7 +139,7 @@ MapAccuracy EvaluateMap(const PointCloud& map, const PointCloud& gt, double thre
 
   pcl::KdTreeFLANN<pcl::PointXYZ> map_tree;
   map_tree.setInputCloud(ToPcl(map));
-  const std::vector<double> back = NearestDistances(gt, map_tree);
+  const std::vector<double> back = NearestDistances(strided(gt), map_tree);
   size_t covered = 0;
   for (double x : back) covered += x <= threshold_m;
   acc.completeness = static_cast<double>(covered) / back.size();

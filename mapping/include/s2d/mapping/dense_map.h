@@ -145,6 +145,7 @@ struct MapAccuracy {
 // the plane of its 8 nearest GT points where they are flat and the point lies
 // over them, else to the nearest GT point (so the GT cloud must be dense, e.g.
 // back-projected GT depth). Completeness: GT point to the nearest map point.
+// Each statistic uses at most 200k evenly strided query points.
 MapAccuracy EvaluateMap(const PointCloud& map, const PointCloud& gt, double threshold_m = 0.05);
 
 // ---- Pictures ----
