@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <optional>
 
 #include <gtest/gtest.h>
 
@@ -17,6 +18,7 @@ namespace {
 // 300 frames at 320x240 (rescaled NYU intrinsics) keep the test fast; rendered
 // once and shared by the tests below.
 struct SynthSequence {
+  std::optional<SyntheticScene> scene;
   PinholeCamera camera;
   Trajectory gt;
   std::vector<RgbdFrame> frames;
@@ -31,6 +33,7 @@ const SynthSequence& Sequence() {
     config.width = 320;
     config.height = 240;
     const SyntheticScene scene = SyntheticScene::Generate(config, config.seed);
+    s->scene = scene;
     s->camera = config.Camera();
     s->gt = scene.MakeTrajectory(config);
     for (const StampedPose& p : s->gt) {
@@ -174,6 +177,35 @@ TEST(VisualOdometry, BadInputRecovers) {
   // pair (its reference frame gets its pose once the pair is accepted).
   EXPECT_EQ(stats.ok + stats.lost + stats.initializing + stats.reinitializations, stats.frames);
   EXPECT_EQ(static_cast<int>(est.size()), stats.ok + 2 * stats.reinitializations);
+}
+
+// A pure-rotation stretch (the camera pans 15 degrees in place and back): no
+// new landmarks can be triangulated, tracking must survive or recover.
+TEST(VisualOdometry, PureRotationStretch) {
+  const SynthSequence& seq = Sequence();
+  VisualOdometry vo(seq.camera, TestConfig());
+  double t = 0;
+  int ok_after = 0;
+  auto track = [&](const cv::Mat& rgb, const cv::Mat& depth, bool count) {
+    t += 1.0 / 30;
+    const TrackResult r = vo.Track(rgb, t, depth);
+    EXPECT_TRUE(r.world_from_cam.matrix().allFinite());
+    if (count) ok_after += r.HasPose();
+  };
+  for (int i = 0; i < 80; ++i) track(seq.frames[i].rgb, i == 0 ? seq.frames[0].depth : cv::Mat(), false);
+  const Eigen::Isometry3d pivot = seq.gt[79].world_from_cam;
+  for (int k = 1; k <= 30; ++k) {
+    const double yaw = (k <= 15 ? k : 30 - k) * M_PI / 180;  // out 15 degrees and back
+    Eigen::Isometry3d pose = pivot;
+    pose.linear() = pivot.linear() * Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    track(seq.scene->Render(seq.camera, pose, 2).rgb, cv::Mat(), false);
+  }
+  for (int i = 80; i < 120; ++i) track(seq.frames[i].rgb, cv::Mat(), true);
+  const VoStatistics stats = vo.Statistics();
+  std::printf("pure rotation: frames %d ok %d lost %d reinit %d reloc %d, ok after %d/40\n", stats.frames, stats.ok,
+              stats.lost, stats.reinitializations, stats.relocalizations, ok_after);
+  EXPECT_GE(ok_after, 35);
+  EXPECT_TRUE(AllFinite(vo.TrajectoryEstimate()));
 }
 
 TEST(VisualOdometry, RejectsWrongImageAndConfig) {
