@@ -15,7 +15,10 @@ namespace s2d::app {
 struct DensemapConfig {
   // Densifier: any DepthPredictor backend, or "gt" (the frame's ground-truth
   // depth inside the same trusted region: the ideal densifier, for evaluation).
-  std::string backend = "cnn";
+  // Default "bilateral", not "cnn": the shipped model is undertrained (CPU-only,
+  // ~1 h; models/README.md) and measured far worse than the classical fills, so
+  // the default map comes from the fill that measured best. --backend cnn uses it.
+  std::string backend = "bilateral";
   std::string model_path = "models/s2d_rgbd_r18_upproj_synth.s2dm";  // relative: cwd, then repo
   int max_frames = 0;          // frames of the sequence to use (0 = all)
   // "vo": stitch with the VO keyframe poses; "gt": with ground-truth poses
