@@ -22,6 +22,7 @@ ProgressBar::ProgressBar(std::string label, size_t total)
       last_print_(start_), tty_(isatty(fileno(stderr))) {}
 
 void ProgressBar::Update(size_t done, const std::string& extra) {
+  done_ = done;
   const auto now = std::chrono::steady_clock::now();
   const double elapsed = std::chrono::duration<double>(now - start_).count();
   const double fraction = total_ ? static_cast<double>(done) / total_ : 1.0;
@@ -50,7 +51,8 @@ void ProgressBar::Finish(const std::string& extra) {
   finished_ = true;
   const double elapsed =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-  std::fprintf(stderr, "%s%s done: %zu in %s %s%s\n", tty_ ? "\r" : "", label_.c_str(), total_,
+  // Items actually finished: a run stopped early (Ctrl-C) reports what it did.
+  std::fprintf(stderr, "%s%s done: %zu/%zu in %s %s%s\n", tty_ ? "\r" : "", label_.c_str(), done_, total_,
                FormatSeconds(elapsed).c_str(), extra.c_str(), tty_ ? "\033[K" : "");
 }
 

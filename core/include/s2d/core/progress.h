@@ -18,6 +18,7 @@ class ProgressBar {
   size_t total_;
   std::chrono::steady_clock::time_point start_;
   std::chrono::steady_clock::time_point last_print_;
+  size_t done_ = 0;  // last value given to Update, reported by Finish
   int last_decile_ = -1;
   bool tty_;
   bool finished_ = false;

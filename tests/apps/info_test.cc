@@ -1,0 +1,94 @@
+#include <gtest/gtest.h>
+
+#include "commands.h"
+#include <cmath>
+
+#include "s2d/core/error.h"
+#include "s2d/core/pose.h"
+#include "testing/testing.h"
+
+namespace s2d::app {
+namespace {
+
+std::string RunInfo(const std::string& path) {
+  CLI::App app;
+  AddInfoCommand(app);
+  const char* argv[] = {"s2d", "info", path.c_str()};
+  ::testing::internal::CaptureStdout();
+  try {
+    app.parse(3, argv);
+  } catch (...) {
+    ::testing::internal::GetCapturedStdout();
+    throw;
+  }
+  return ::testing::internal::GetCapturedStdout();
+}
+
+struct InfoCase {
+  const char* folder;
+  const char* format;
+  const char* frames;
+};
+
+// Issue 2: `s2d info` reads every folder in ../shared/data, with the format and
+// frame count the data README states.
+TEST(InfoCommand, ReadsEverySharedDataFolder) {
+  const InfoCase cases[] = {{"box_sequence", "format:        frame", "frames:        50"},
+                            {"nyu_five", "color_depth", "frames:        5"},
+                            {"iclnuim_five", "color_depth", "frames:        5"},
+                            {"nyu_h5", "nyu_h5", "frames:        5"},
+                            {"single_frames", "images", "frames:        3"},
+                            {"kitti_three", "kitti", "frames:        3"}};
+  for (const InfoCase& c : cases) {
+    SCOPED_TRACE(c.folder);
+    const std::string out = RunInfo(testing::SharedData(c.folder));
+    EXPECT_NE(out.find(c.format), std::string::npos) << out;
+    EXPECT_NE(out.find(c.frames), std::string::npos) << out;
+    EXPECT_NE(out.find("intrinsics:"), std::string::npos) << out;
+  }
+}
+
+TEST(InfoCommand, UnknownFolderIsAClearError) {
+  const std::string dir = testing::MakeTempDir();
+  try {
+    RunInfo(dir);
+    FAIL() << "no exception for an empty folder";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find(dir), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace s2d::app
+
+namespace s2d::app {
+namespace {
+
+// `s2d evaltraj` end to end: an estimate that is the ground truth scaled by 2
+// aligns back exactly with Sim(3) (scale 0.5) but not with SE(3).
+TEST(EvalTrajCommand, ScaledEstimateAlignsWithSim3Only) {
+  const std::string dir = testing::MakeTempDir();
+  Trajectory gt, est;
+  for (int i = 0; i < 20; ++i) {
+    const Eigen::Vector3d t(std::cos(0.3 * i), std::sin(0.3 * i), 0.05 * i);
+    const Eigen::Quaterniond q(Eigen::AngleAxisd(0.1 * i, Eigen::Vector3d::UnitZ()));
+    gt.push_back({1.0 + 0.1 * i, PoseFromTq(t, q)});
+    est.push_back({1.0 + 0.1 * i + 0.005, PoseFromTq(2.0 * t, q)});
+  }
+  WriteTumTrajectory(dir + "/gt.txt", gt);
+  WriteTumTrajectory(dir + "/est.txt", est);
+  CLI::App app;
+  AddEvalTrajCommand(app);
+  const std::string g = dir + "/gt.txt", e = dir + "/est.txt";
+  const char* argv[] = {"s2d", "evaltraj", g.c_str(), e.c_str()};
+  ::testing::internal::CaptureStdout();
+  app.parse(4, argv);
+  const std::string out = ::testing::internal::GetCapturedStdout();
+  EXPECT_NE(out.find("matched poses:   20"), std::string::npos) << out;
+  EXPECT_NE(out.find("ATE Sim(3):      0.0000 m RMSE (scale est->gt 0.5000)"), std::string::npos)
+      << out;
+  EXPECT_EQ(out.find("ATE SE(3):       0.0000"), std::string::npos) << out;
+}
+
+}  // namespace
+}  // namespace s2d::app
