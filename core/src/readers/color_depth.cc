@@ -123,12 +123,8 @@ std::unique_ptr<RgbdSequence> OpenColorDepth(const std::string& dir, const Seque
   d.has_ground_truth = has_gt;
   const cv::Size size = ReadImageSize(entries.front().rgb_path);
   const std::string name = ToLower(d.name);
-  if (HasOverride(o.camera)) {
-    d.camera = ResolveOverride(o.camera, size);
-    d.camera_source = "given by the caller";
-  } else if (FileExists(JoinPath(dir, "intrinsics.txt"))) {
-    d.camera = ReadIntrinsicsFile(JoinPath(dir, "intrinsics.txt"));
-    d.camera_source = "intrinsics.txt";
+  if (CameraFromCallerOrIntrinsicsFile(o, dir, size, &d)) {
+    // caller's camera or intrinsics.txt
   } else if (name.find("nyu") != std::string::npos) {
     d.camera = PinholeCamera::NyuColorUndistorted();
     d.camera_source = "guess from the folder name 'nyu': NYU colour camera without distortion";

@@ -92,6 +92,22 @@ std::vector<std::pair<int, std::string>> ReadDataLines(const std::string& path) 
   return lines;
 }
 
+std::vector<double> ParseNumbers(const std::string& text, const std::string& path, int line) {
+  std::istringstream s(text);
+  std::vector<double> v;
+  std::string token;
+  while (s >> token) {
+    try {
+      size_t used = 0;
+      v.push_back(std::stod(token, &used));
+      if (used != token.size()) throw std::invalid_argument(token);
+    } catch (const std::exception&) {
+      ThrowFileError(path, "not a number: '" + token + "'", line);
+    }
+  }
+  return v;
+}
+
 cv::Size ReadImageSize(const std::string& path) {
   if (!FileExists(path)) ThrowFileError(path, "image does not exist");
   const cv::Mat image = cv::imread(path, cv::IMREAD_UNCHANGED);
@@ -133,6 +149,22 @@ PinholeCamera TumCamera(int freiburg) {
 // ICL-NUIM renders with a negative fy (its y axis points up in the image).
 PinholeCamera IclNuimCamera() { return PinholeCamera(481.2, -480.0, 319.5, 239.5, 640, 480); }
 
+bool CameraFromCallerOrIntrinsicsFile(const SequenceOptions& options, const std::string& dir,
+                                      cv::Size image_size, SequenceDescription* d) {
+  if (HasOverride(options.camera)) {
+    d->camera = ResolveOverride(options.camera, image_size);
+    d->camera_source = "given by the caller";
+    return true;
+  }
+  const std::string file = JoinPath(dir, "intrinsics.txt");
+  if (FileExists(file)) {
+    d->camera = ReadIntrinsicsFile(file);
+    d->camera_source = "intrinsics.txt";
+    return true;
+  }
+  return false;
+}
+
 }  // namespace readers
 
 PinholeCamera ReadIntrinsicsFile(const std::string& path) {
@@ -143,18 +175,7 @@ PinholeCamera ReadIntrinsicsFile(const std::string& path) {
     ThrowFileError(path, "expected one line 'fx fy cx cy width height [k1 k2 p1 p2 k3]'",
                    lines[1].first);
   }
-  std::istringstream s(lines[0].second);
-  std::vector<double> v;
-  std::string token;
-  while (s >> token) {
-    try {
-      size_t used = 0;
-      v.push_back(std::stod(token, &used));
-      if (used != token.size()) throw std::invalid_argument(token);
-    } catch (const std::exception&) {
-      ThrowFileError(path, "not a number: '" + token + "'", lines[0].first);
-    }
-  }
+  const std::vector<double> v = readers::ParseNumbers(lines[0].second, path, lines[0].first);
   if (v.size() != 6 && v.size() != 11) {
     ThrowFileError(path,
                    "expected 6 or 11 numbers 'fx fy cx cy width height [k1 k2 p1 p2 k3]', got " +

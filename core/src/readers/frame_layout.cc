@@ -86,13 +86,7 @@ std::unique_ptr<RgbdSequence> OpenFrameLayout(const std::string& dir, const Sequ
   d.has_depth = with_depth > 0;
   d.has_ground_truth = with_pose > 0;
   const cv::Size size = ReadImageSize(entries.front().rgb_path);
-  if (HasOverride(o.camera)) {
-    d.camera = ResolveOverride(o.camera, size);
-    d.camera_source = "given by the caller";
-  } else if (FileExists(JoinPath(dir, "intrinsics.txt"))) {
-    d.camera = ReadIntrinsicsFile(JoinPath(dir, "intrinsics.txt"));
-    d.camera_source = "intrinsics.txt";
-  } else {
+  if (!CameraFromCallerOrIntrinsicsFile(o, dir, size, &d)) {
     std::string k_file;
     for (const char* name : {"camera-intrinsics.txt", "intrinsics.K.txt"}) {
       if (FileExists(JoinPath(dir, name))) {

@@ -22,19 +22,8 @@ KittiCalibration ReadKittiCalibration(const std::string& path) {
     if (colon == std::string::npos) {
       ThrowFileError(path, "expected 'KEY: numbers', got '" + line + "'", number);
     }
-    std::istringstream s(line.substr(colon + 1));
-    std::vector<double> v;
-    std::string token;
-    while (s >> token) {
-      try {
-        size_t used = 0;
-        v.push_back(std::stod(token, &used));
-        if (used != token.size()) throw std::invalid_argument(token);
-      } catch (const std::exception&) {
-        ThrowFileError(path, "not a number: '" + token + "'", number);
-      }
-    }
-    values[line.substr(0, colon)] = {number, v};
+    values[line.substr(0, colon)] = {number,
+                                     readers::ParseNumbers(line.substr(colon + 1), path, number)};
   }
   auto get = [&](const std::vector<std::string>& keys, size_t count,
                  bool required) -> const std::vector<double>* {

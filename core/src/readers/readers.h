@@ -62,12 +62,20 @@ std::string Stem(const std::string& file_name);       // "a/b.c.png" -> "b.c"
 std::string Extension(const std::string& file_name);  // lower case, with dot
 // Non-empty, non-comment lines with their 1-based line numbers.
 std::vector<std::pair<int, std::string>> ReadDataLines(const std::string& path);
+// Whitespace-separated numbers of `text` (line `line` of `path`); a token that
+// is not a whole number throws naming the file, line and token.
+std::vector<double> ParseNumbers(const std::string& text, const std::string& path, int line);
 // Size of an image (decodes it; throws naming the file).
 cv::Size ReadImageSize(const std::string& path);
 // True when the override camera is set (fx != 0).
 bool HasOverride(const PinholeCamera& camera);
 // The override with width/height filled from `size` when they are 0.
 PinholeCamera ResolveOverride(const PinholeCamera& camera, cv::Size size);
+// The first two sources of intrinsics every folder layout shares: the caller's
+// camera, then the folder's intrinsics.txt. Sets d->camera and d->camera_source
+// and returns true when one applies; false leaves the layout's own fallbacks.
+bool CameraFromCallerOrIntrinsicsFile(const SequenceOptions& options, const std::string& dir,
+                                      cv::Size image_size, SequenceDescription* d);
 // Throws naming `path` unless image sizes agree.
 void CheckSameSize(const cv::Mat& image, cv::Size expected, const std::string& path,
                    const std::string& what);
