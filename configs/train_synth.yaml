@@ -1,7 +1,10 @@
-# The shipped model (models/s2d_rgbd_r18_upproj_synth.s2dm): the paper's default
-# RGBd network (ResNet-18, UpProj, L1, 200 uniform samples, 228x304), random
-# init (no ImageNet weights here), trained on synthetic rooms rendered on the fly.
-#   s2d train --config configs/train_synth.yaml -o /tmp/s2d_train/rgbd
+# The shipped model (models/s2d_rgbd_r18_upproj_synth.s2dm): the paper's
+# default RGBd network (ResNet-18, UpProj, L1, 200 uniform samples, 228x304),
+# random init (no ImageNet weights here), trained on synthetic rooms rendered
+# on the fly. One change to the paper's input: the depth channel holds the
+# Delaunay fill of the samples and the network predicts a correction to it
+# (depth_prefill / predict_residual, model_spec.h); see models/README.md.
+#   s2d train --config configs/train_synth.yaml -o out-train/rgbd
 model:
   modality: rgbd
   encoder_layers: 18
@@ -12,22 +15,24 @@ model:
   output_height: 228
   output_width: 304
   resize_height: 240
+  depth_prefill: delaunay
+  predict_residual: true
 sampler:
   method: uniform
   num_samples: 200
 train_data: synthetic
 synthetic:
   seed: 1000          # rooms 1000 .. 1000 + num_scenes - 1
-  num_scenes: 60
-  views_per_scene: 40
+  num_scenes: 150
+  views_per_scene: 32
   render_width: 320
   render_height: 240
 val_data: "synthetic:900000:24"   # hold-out rooms, never used for training
 max_val_frames: 24
 loss: l1
 batch_size: 8
-epochs: 20
-iterations_per_epoch: 30   # 20 short epochs: the paper's schedule compressed to ~1 h of 2 CPU cores
+epochs: 15
+iterations_per_epoch: 160  # 15 epochs of 1280 images: the paper's schedule on ~1 h of 2 CPU cores
 learning_rate: 0.01
 lr_decay: 0.2
 lr_step_epochs: 5

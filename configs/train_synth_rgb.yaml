@@ -1,6 +1,6 @@
 # RGB-only twin of train_synth.yaml (the paper's RGB vs RGBd comparison).
 # Same data, schedule and seeds; only the input differs (no sparse depth).
-#   s2d train --config configs/train_synth_rgb.yaml -o /tmp/s2d_train/rgb
+#   s2d train --config configs/train_synth_rgb.yaml -o out-train/rgb
 model:
   modality: rgb
   encoder_layers: 18
@@ -17,16 +17,16 @@ sampler:
 train_data: synthetic
 synthetic:
   seed: 1000          # rooms 1000 .. 1000 + num_scenes - 1
-  num_scenes: 60
-  views_per_scene: 40
+  num_scenes: 150
+  views_per_scene: 32
   render_width: 320
   render_height: 240
 val_data: "synthetic:900000:24"   # hold-out rooms, never used for training
 max_val_frames: 24
 loss: l1
 batch_size: 8
-epochs: 20
-iterations_per_epoch: 30   # 20 short epochs: the paper's schedule compressed to ~1 h of 2 CPU cores
+epochs: 15
+iterations_per_epoch: 160  # 15 epochs of 1280 images: the paper's schedule on ~1 h of 2 CPU cores
 learning_rate: 0.01
 lr_decay: 0.2
 lr_step_epochs: 5

@@ -2,6 +2,7 @@
 #include "s2d/densify/model_file.h"
 
 #include <opencv2/core.hpp>
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -42,6 +43,7 @@ struct SpecWriter {
   std::ostringstream out;
   void operator()(const char* key, const std::string& v) { out << key << ": " << v << "\n"; }
   void operator()(const char* key, int v) { out << key << ": " << v << "\n"; }
+  void operator()(const char* key, bool v) { out << key << ": " << (v ? "true" : "false") << "\n"; }
   void operator()(const char* key, double v) {
     out << key << ": " << std::setprecision(17) << v << "\n";
   }
@@ -89,6 +91,14 @@ struct SpecReader {
   }
   void operator()(const char* key, double& v) {
     if (auto t = Take(key)) v = ParseDouble(key, *t);
+  }
+  void operator()(const char* key, bool& v) {
+    if (auto t = Take(key)) {
+      if (*t != "true" && *t != "false") {
+        throw Error(origin + ": spec field " + key + " = '" + *t + "' is not true or false");
+      }
+      v = *t == "true";
+    }
   }
   void operator()(const char* key, std::vector<double>& v) {
     if (auto t = Take(key)) {
@@ -186,6 +196,15 @@ void ModelSpec::Check() const {
   if (!(depth_scale > 0) || !std::isfinite(depth_scale)) {
     bad("depth_scale", std::to_string(depth_scale), "must be > 0");
   }
+  if (!OneOf(depth_prefill, {"none", "nearest", "delaunay"})) {
+    bad("depth_prefill", depth_prefill, "must be none, nearest or delaunay");
+  }
+  if (depth_prefill != "none" && !UsesDepth()) {
+    bad("depth_prefill", depth_prefill, "needs a modality with depth (rgbd or d), not " + modality);
+  }
+  if (predict_residual && depth_prefill == "none") {
+    bad("predict_residual", "true", "needs depth_prefill nearest or delaunay");
+  }
 }
 
 std::string ModelSpecToText(const ModelSpec& spec) {
@@ -216,6 +235,11 @@ ModelSpec ModelSpecFromText(const std::string& text, const std::string& origin) 
     throw Error(origin + ": unknown spec field '" + r.values.begin()->first +
                 "' (written by a newer s2d?)");
   }
+  // Fields added after the first model files: older files keep the defaults,
+  // which is what those files were trained with.
+  for (const char* added : {"depth_prefill", "predict_residual"}) {
+    r.missing.erase(std::remove(r.missing.begin(), r.missing.end(), added), r.missing.end());
+  }
   if (!r.missing.empty()) throw Error(origin + ": spec lacks field '" + r.missing.front() + "'");
   try {
     spec.Check();
@@ -228,7 +252,8 @@ ModelSpec ModelSpecFromText(const std::string& text, const std::string& origin) 
 std::string ArchitectureSummary(const ModelSpec& spec) {
   return "encoder_layers=" + std::to_string(spec.encoder_layers) +
          ", first_layer=" + spec.first_layer + ", decoder=" + spec.decoder +
-         ", modality=" + spec.modality;
+         ", modality=" + spec.modality + ", depth_prefill=" + spec.depth_prefill +
+         (spec.predict_residual ? ", residual" : "");
 }
 
 void WriteModelFile(const std::string& path, const ModelFile& file, bool fp16_storage) {

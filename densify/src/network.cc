@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "s2d/core/error.h"
+#include "fills/fills.h"
 #include "s2d/densify/model_file.h"
 
 namespace s2d::net {
@@ -96,10 +97,22 @@ class FastUnpoolConv5 {
   FastUnpoolConv5(std::vector<nn::Conv2d> convs, std::vector<nn::BatchNorm2d> bns)
       : convs_(std::move(convs)), bns_(std::move(bns)) {}
 
-  bool Ready() const { return !kernels_.empty(); }
+  bool Ready() const { return live_ || !kernels_.empty(); }
+
+  // Training: the four kernels are sliced from the live 5x5 weights on every
+  // forward, so gradients reach the registered parameters and BN runs as a
+  // module (batch statistics in train mode). Same output, about a quarter of
+  // the decoder's multiply-adds of unpool + 5x5.
+  void PrepareLive() {
+    live_ = true;
+    folded_ = false;
+    kernels_.clear();
+    bias_ = torch::Tensor();
+  }
 
   void Prepare(bool fold_batchnorm) {
     torch::NoGradGuard no_grad;
+    live_ = false;
     std::vector<torch::Tensor> weights, biases;
     for (size_t i = 0; i < convs_.size(); ++i) {
       torch::Tensor w = convs_[i]->weight;
@@ -113,26 +126,25 @@ class FastUnpoolConv5 {
     torch::Tensor w = torch::cat(weights, 0);
     bias_ = fold_batchnorm ? torch::cat(biases, 0) : torch::Tensor();
     folded_ = fold_batchnorm;
-    const auto even = torch::tensor({0, 2, 4}, torch::kLong);
-    const auto odd = torch::tensor({1, 3}, torch::kLong);
-    kernels_.clear();
-    for (int a = 0; a < 2; ++a) {
-      for (int b = 0; b < 2; ++b) {
-        kernels_.push_back(
-            w.index_select(2, a == 0 ? even : odd).index_select(3, b == 0 ? even : odd).contiguous());
-      }
-    }
+    kernels_ = SplitKernel(w);
   }
 
   // Returns one tensor per convolution (in construction order), each after
   // its BN (folded or applied).
   std::vector<torch::Tensor> Forward(const torch::Tensor& x) {
+    std::vector<torch::Tensor> live_kernels;
+    if (live_) {
+      std::vector<torch::Tensor> weights;
+      for (auto& conv : convs_) weights.push_back(conv->weight);
+      live_kernels = SplitKernel(torch::cat(weights, 0));
+    }
+    const std::vector<torch::Tensor>& kernels = live_ ? live_kernels : kernels_;
     std::vector<torch::Tensor> y;
     for (int a = 0; a < 2; ++a) {
       for (int b = 0; b < 2; ++b) {
         // Pad (left, right, top, bottom): a/b = 0 -> 3 taps centred, 1 -> 2 taps forward.
         torch::Tensor xp = torch::constant_pad_nd(x, {b == 0 ? 1 : 0, 1, a == 0 ? 1 : 0, 1});
-        y.push_back(at::conv2d(xp, kernels_[2 * a + b], bias_));
+        y.push_back(at::conv2d(xp, kernels[2 * a + b], bias_));
       }
     }
     const int64_t n = x.size(0), c = y[0].size(1), h = x.size(2), w = x.size(3);
@@ -151,11 +163,27 @@ class FastUnpoolConv5 {
   }
 
  private:
+  // 5x5 weights -> the taps seen by output parity (a, b) = 00, 01, 10, 11:
+  // 3x3, 3x2, 2x3, 2x2 kernels.
+  static std::vector<torch::Tensor> SplitKernel(const torch::Tensor& w) {
+    const auto even = torch::tensor({0, 2, 4}, torch::kLong);
+    const auto odd = torch::tensor({1, 3}, torch::kLong);
+    std::vector<torch::Tensor> kernels;
+    for (int a = 0; a < 2; ++a) {
+      for (int b = 0; b < 2; ++b) {
+        kernels.push_back(
+            w.index_select(2, a == 0 ? even : odd).index_select(3, b == 0 ? even : odd).contiguous());
+      }
+    }
+    return kernels;
+  }
+
   std::vector<nn::Conv2d> convs_;
   std::vector<nn::BatchNorm2d> bns_;
-  std::vector<torch::Tensor> kernels_;  // 3x3, 3x2, 2x3, 2x2 for (a, b) = 00, 01, 10, 11
+  std::vector<torch::Tensor> kernels_;  // precomputed (inference); empty when live_
   torch::Tensor bias_;
   bool folded_ = false;
+  bool live_ = false;
 };
 
 // torchvision BasicBlock (expansion 1) or Bottleneck (expansion 4, stride on
@@ -278,6 +306,11 @@ class DecoderLayerImpl : public nn::Module {
     if (use_fast_) fast_.Prepare(fold_batchnorm);
   }
 
+  void UseFastUpprojForTraining() {
+    use_fast_ = type_ == "upconv" || type_ == "upproj";
+    if (use_fast_) fast_.PrepareLive();
+  }
+
  private:
   std::string type_;
   ConvBn main_;    // deconv / conv / upper conv1
@@ -367,6 +400,8 @@ SparseToDenseNetImpl::SparseToDenseNetImpl(const ModelSpec& spec)
       deconv->weight.normal_(0, std::sqrt(2.0 / n));
     }
   }
+  // A residual net starts as the identity on its pre-filled depth input.
+  if (spec_.predict_residual) impl_->conv3->weight.zero_();
 }
 
 torch::Tensor SparseToDenseNetImpl::forward(torch::Tensor x) {
@@ -380,6 +415,9 @@ torch::Tensor SparseToDenseNetImpl::Forward(torch::Tensor x, int64_t output_heig
                 spec_.modality + "' needs N x " + std::to_string(spec_.InputChannels()) +
                 " x H x W");
   }
+  // The pre-filled depth channel, before any channel dropout touches it.
+  const torch::Tensor prefilled =
+      spec_.predict_residual ? x.narrow(1, x.size(1) - 1, 1) : torch::Tensor();
   if (spec_.first_layer == "chandrop" && is_training()) {
     torch::Tensor keep = torch::bernoulli(
         torch::full({x.size(0), x.size(1), 1, 1}, 1.0 - kChannelDropoutP, x.options()));
@@ -392,11 +430,19 @@ torch::Tensor SparseToDenseNetImpl::Forward(torch::Tensor x, int64_t output_heig
   x = impl_->bottleneck.Forward(x);
   for (auto& layer : impl_->decoder) x = layer->forward(x);
   x = impl_->conv3->forward(x);
-  return torch::nn::functional::interpolate(
-      x, torch::nn::functional::InterpolateFuncOptions()
-             .size(std::vector<int64_t>{output_height, output_width})
-             .mode(torch::kBilinear)
-             .align_corners(true));
+  namespace F = torch::nn::functional;
+  const auto to_output = F::InterpolateFuncOptions()
+                             .size(std::vector<int64_t>{output_height, output_width})
+                             .mode(torch::kBilinear)
+                             .align_corners(true);
+  x = F::interpolate(x, to_output);
+  if (!prefilled.defined()) return x;
+  const bool same_size = prefilled.size(2) == output_height && prefilled.size(3) == output_width;
+  return x + (same_size ? prefilled : F::interpolate(prefilled, to_output));
+}
+
+void SparseToDenseNetImpl::UseFastUpprojForTraining() {
+  for (auto& layer : impl_->decoder) layer->UseFastUpprojForTraining();
 }
 
 void SparseToDenseNetImpl::PrepareForInference(bool fold_batchnorm, bool fast_upproj) {
@@ -443,8 +489,11 @@ torch::Tensor MakeInputTensor(const ModelSpec& spec, const cv::Mat& rgb, const c
   if (spec.UsesDepth()) {
     float* d = data + (spec.InputChannels() - 1) * plane;
     const float depth_scale = float(spec.depth_scale);
+    const cv::Mat depth_m = spec.depth_prefill == "nearest"    ? internal::FillNearest(sparse_m)
+                            : spec.depth_prefill == "delaunay" ? internal::FillDelaunay(sparse_m)
+                                                               : sparse_m;
     for (int y = 0; y < h; ++y) {
-      const float* p = sparse_m.ptr<float>(y);
+      const float* p = depth_m.ptr<float>(y);
       for (int x = 0; x < w; ++x) d[y * w + x] = p[x] > 0 ? p[x] * depth_scale : 0.f;
     }
   }

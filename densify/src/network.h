@@ -16,7 +16,8 @@ class SparseToDenseNetImpl : public torch::nn::Module {
  public:
   explicit SparseToDenseNetImpl(const ModelSpec& spec);
   // x: N x C x H x W float32, C = spec.InputChannels(): normalised RGB
-  // channels first, then sparse depth in network units (0 = none).
+  // channels first, then depth in network units: the samples (0 = none), or
+  // their classical fill when spec.depth_prefill says so (MakeInputTensor).
   // Returns N x 1 x output_height x output_width.
   torch::Tensor forward(torch::Tensor x);
   // Same with another upsampling target (any input size works: the encoder
@@ -27,6 +28,9 @@ class SparseToDenseNetImpl : public torch::nn::Module {
   // 4-conv form; output unchanged (<= 1e-4). Puts the net in eval mode.
   // Irreversible for training (folded BN is gone); parameters keep names.
   void PrepareForInference(bool fold_batchnorm, bool fast_upproj);
+  // Training with the fast up-projection: same parameters and output as
+  // unpool + 5x5, less work; gradients flow to the 5x5 weights.
+  void UseFastUpprojForTraining();
 
  private:
   ModelSpec spec_;

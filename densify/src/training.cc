@@ -392,6 +392,7 @@ TrainReport RunTraining(const TrainConfig& config, const TrainOptions& options) 
   torch::set_num_threads(config.num_threads);
   torch::manual_seed(static_cast<uint64_t>(config.seed));
   net::SparseToDenseNet net(config.model);
+  net->UseFastUpprojForTraining();  // same output and gradients, ~1/3 less compute
   net->train();
   torch::optim::SGD opt(net->parameters(), torch::optim::SGDOptions(config.learning_rate)
                                                .momentum(config.momentum)

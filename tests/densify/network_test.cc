@@ -274,6 +274,127 @@ TEST(Network, FastUpProjectionEqualsUnpoolAtDefaultSize) {
   EXPECT_GT(MaxAbsDiff(wrong->forward(x), y), 1e-3);
 }
 
+// Training with the fast up-projection: the same forward output and the same
+// gradients on the registered 5x5 weights as unpool + 5x5, BN in train mode.
+TEST(Network, FastUpProjectionTrainsLikeUnpool) {
+  for (const std::string decoder : {"upproj", "upconv"}) {
+    const ModelSpec spec = SmallSpec(18, decoder, "rgbd", "conv");
+    torch::manual_seed(11);
+    SparseToDenseNet slow(spec);
+    RandomiseBatchNorm(*slow, 12);
+    SparseToDenseNet fast = CloneNet(slow);
+    fast->UseFastUpprojForTraining();
+    slow->train();
+    fast->train();
+    const torch::Tensor x = RandomInput(spec, 2, 40, 52);
+    const torch::Tensor y_slow = slow->forward(x), y_fast = fast->forward(x);
+    EXPECT_LE(MaxAbsDiff(y_fast, y_slow), 1e-4) << decoder;
+    y_slow.square().mean().backward();
+    y_fast.square().mean().backward();
+    const auto slow_params = slow->named_parameters(), fast_params = fast->named_parameters();
+    const std::string probe = decoder == "upproj" ? "decoder.layer2.upper_branch.conv1.weight"
+                                                  : "decoder.layer2.conv.weight";
+    const torch::Tensor g_slow = slow_params[probe].grad(), g_fast = fast_params[probe].grad();
+    ASSERT_TRUE(g_slow.defined() && g_fast.defined()) << probe;
+    EXPECT_GT(g_slow.abs().max().item<double>(), 0) << probe;
+    double worst = 0;
+    for (const auto& p : slow_params) {
+      const torch::Tensor gs = p.value().grad(), gf = fast_params[p.key()].grad();
+      ASSERT_EQ(gs.defined(), gf.defined()) << p.key();
+      if (gs.defined()) {
+        worst = std::max(worst, MaxAbsDiff(gs, gf) / (1e-6 + gs.abs().max().item<double>()));
+      }
+    }
+    EXPECT_LE(worst, 1e-3) << decoder << ": largest relative gradient difference";
+  }
+}
+
+// ---------------------------------------------------------------- pre-filled / residual depth
+
+TEST(Network, ResidualNetStartsAsItsPrefilledInputAndLearnsAwayFromIt) {
+  ModelSpec spec = SmallSpec(18, "upproj", "rgbd", "conv");
+  spec.depth_prefill = "delaunay";
+  spec.predict_residual = true;
+  torch::manual_seed(13);
+  SparseToDenseNet net(spec);
+  cv::Mat rgb(40, 52, CV_8UC3, cv::Scalar(90, 120, 30));
+  cv::Mat sparse(40, 52, CV_32F, cv::Scalar(0));
+  sparse.at<float>(3, 4) = 2.f;
+  sparse.at<float>(35, 6) = 3.f;
+  sparse.at<float>(20, 48) = 4.f;
+  sparse.at<float>(5, 40) = 2.5f;
+  const torch::Tensor x = MakeInputTensor(spec, rgb, sparse);
+  net->eval();
+  const torch::Tensor y = net->forward(x);
+  EXPECT_LE(MaxAbsDiff(y, x.narrow(1, 3, 1)), 1e-6);  // untrained = the fill
+  // One SGD step on a target away from the fill moves the output.
+  net->train();
+  torch::optim::SGD opt(net->parameters(), torch::optim::SGDOptions(0.1));
+  const torch::Tensor loss = (net->forward(x) - (x.narrow(1, 3, 1) + 1)).abs().mean();
+  loss.backward();
+  opt.step();
+  net->eval();
+  EXPECT_GT(MaxAbsDiff(net->forward(x), y), 1e-3);
+}
+
+TEST(Preprocessing, PrefilledDepthChannelIsTheClassicalFill) {
+  ModelSpec spec = SmallSpec(18, "upproj", "d", "conv", 20, 30);
+  cv::Mat sparse(20, 30, CV_32F, cv::Scalar(0));
+  sparse.at<float>(2, 2) = 1.f;
+  sparse.at<float>(2, 27) = 1.f;
+  sparse.at<float>(17, 2) = 2.f;
+  sparse.at<float>(17, 27) = 2.f;
+  spec.depth_prefill = "delaunay";
+  torch::Tensor t = MakeInputTensor(spec, cv::Mat(), sparse);
+  auto a = t.accessor<float, 4>();
+  EXPECT_FLOAT_EQ(a[0][0][2][2], 1.f);     // samples keep their value
+  EXPECT_FLOAT_EQ(a[0][0][17][27], 2.f);
+  // Inverse depth is linear between rows 2 and 17: halfway 1 / 0.75.
+  EXPECT_NEAR(a[0][0][9][15], 1.f / (1.f - 0.5f * 7.f / 15.f), 1e-4);
+  EXPECT_GT(a[0][0][0][0], 0.f);           // nearest outside the hull: dense
+  spec.depth_prefill = "nearest";
+  const torch::Tensor n = MakeInputTensor(spec, cv::Mat(), sparse);
+  auto b = n.accessor<float, 4>();
+  EXPECT_FLOAT_EQ(b[0][0][4][4], 1.f);
+  EXPECT_FLOAT_EQ(b[0][0][19][29], 2.f);
+}
+
+TEST(ModelSpecText, PrefillFieldsAreCheckedAndOptionalInOlderFiles) {
+  ModelSpec spec;
+  spec.depth_prefill = "delaunay";
+  spec.predict_residual = true;
+  const ModelSpec back = ModelSpecFromText(ModelSpecToText(spec), "x");
+  EXPECT_EQ(back.depth_prefill, "delaunay");
+  EXPECT_TRUE(back.predict_residual);
+  // A file written before these fields existed loads with the paper's input.
+  std::string old_text;
+  std::istringstream lines(ModelSpecToText(ModelSpec()));
+  for (std::string line; std::getline(lines, line);) {
+    if (line.rfind("depth_prefill", 0) != 0 && line.rfind("predict_residual", 0) != 0) {
+      old_text += line + "\n";
+    }
+  }
+  const ModelSpec old = ModelSpecFromText(old_text, "old.s2dm");
+  EXPECT_EQ(old.depth_prefill, "none");
+  EXPECT_FALSE(old.predict_residual);
+  ModelSpec bad;
+  bad.predict_residual = true;
+  EXPECT_NE(ErrorOf([&] { bad.Check(); }).find("predict_residual"), std::string::npos);
+  bad = ModelSpec();
+  bad.modality = "rgb";
+  bad.depth_prefill = "nearest";
+  EXPECT_NE(ErrorOf([&] { bad.Check(); }).find("depth_prefill"), std::string::npos);
+  bad.depth_prefill = "cubic";
+  EXPECT_NE(ErrorOf([&] { bad.Check(); }).find("none, nearest or delaunay"), std::string::npos);
+  EXPECT_NE(ErrorOf([&] { ModelSpecFromText(ModelSpecToText(spec) + "x: 1\n", "m"); })
+                .find("unknown spec field"),
+            std::string::npos);
+  std::string yes_text = ModelSpecToText(spec);
+  yes_text.replace(yes_text.find("predict_residual: true"), 22, "predict_residual: yes");
+  EXPECT_NE(ErrorOf([&] { ModelSpecFromText(yes_text, "m"); }).find("not true or false"),
+            std::string::npos);
+}
+
 // ---------------------------------------------------------------- authors' weights
 
 std::vector<float> ReadFloats(const std::string& path, size_t n) {

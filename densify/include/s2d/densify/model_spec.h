@@ -21,6 +21,16 @@ struct ModelSpec {
   std::vector<double> rgb_mean = {0.485, 0.456, 0.406};  // on RGB in [0, 1]
   std::vector<double> rgb_std = {0.229, 0.224, 0.225};
   double depth_scale = 1.0;  // network depth units per metre (input and output)
+  // What the depth channel holds. "none" is the paper: the samples, 0
+  // elsewhere. "nearest" / "delaunay" pre-fill it with that classical fill
+  // of the samples (densify/src/fills), so that a network trained from
+  // scratch on a small budget starts from a dense guess instead of having to
+  // learn to spread 0.3 % of pixels over the image.
+  std::string depth_prefill = "none";
+  // Output = network + the pre-filled depth channel: the network predicts a
+  // correction to the classical fill (its last conv starts at zero, so an
+  // untrained net equals the fill). Needs depth_prefill != "none".
+  bool predict_residual = false;
 
   template <class V>
   void VisitFields(V& v) {
@@ -36,6 +46,8 @@ struct ModelSpec {
     v("rgb_mean", rgb_mean);
     v("rgb_std", rgb_std);
     v("depth_scale", depth_scale);
+    v("depth_prefill", depth_prefill);
+    v("predict_residual", predict_residual);
   }
   void Check() const;  // throws s2d::Error naming the bad field and value
   int InputChannels() const { return modality == "rgbd" ? 4 : modality == "rgb" ? 3 : 1; }
