@@ -252,7 +252,8 @@ ModelSpec ModelSpecFromText(const std::string& text, const std::string& origin) 
 std::string ArchitectureSummary(const ModelSpec& spec) {
   return "encoder_layers=" + std::to_string(spec.encoder_layers) +
          ", first_layer=" + spec.first_layer + ", decoder=" + spec.decoder +
-         ", modality=" + spec.modality + ", depth_prefill=" + spec.depth_prefill +
+         ", modality=" + spec.modality +
+         (spec.depth_prefill != "none" ? ", depth_prefill=" + spec.depth_prefill : "") +
          (spec.predict_residual ? ", residual" : "");
 }
 
