@@ -1,6 +1,5 @@
 // `s2d evalmap`: map accuracy and completeness per densify backend, side by side.
 #include <cstdio>
-#include <sstream>
 
 #include "commands.h"
 #include "densemap_pipeline.h"
@@ -13,7 +12,8 @@ namespace s2d::app {
 void AddEvalmapCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "evalmap",
-      "Compare dense maps of densify backends against the ground-truth map (GT depth + poses)");
+      "Compare dense maps of densify backends against the ground-truth map (GT depth + poses); VO "
+      "runs once and every backend densifies the same keyframes");
   static std::string sequence, out_dir = "out_evalmap", config_path, model, poses;
   static std::vector<std::string> backends = {"gt", "cnn", "delaunay", "nearest", "ipbasic",
                                               "bilateral"};
@@ -37,42 +37,9 @@ void AddEvalmapCommand(CLI::App& app) {
     config.Check();
     std::string path = sequence;
     if (path.empty()) path = EnsureDefaultSequence(JoinPath(out_dir, "synthetic_sequence"), config);
-    std::ostringstream table;
-    table << "| backend | keyframes densified | map points | accuracy median (m) | mean (m) | "
-             "p90 (m) | completeness (<= "
-          << config.completeness_threshold_m
-          << " m) | depth MAE in trusted region (m) | densify ms/keyframe | ATE Sim(3) (m) |\n"
-             "|---|---|---|---|---|---|---|---|---|---|\n";
-    for (const std::string& backend : backends) {
-      DensemapConfig c = config;
-      c.backend = backend;
-      c.Check();
-      std::fprintf(stderr, "[evalmap] backend %s\n", backend.c_str());
-      DensemapResult r;
-      try {
-        r = RunDensemap(path, JoinPath(out_dir, backend), c);
-      } catch (const Error& e) {
-        std::fprintf(stderr, "[evalmap] %s: %s\n", backend.c_str(), e.what());
-        table << "| " << backend << " | failed: " << e.what() << " |||||||||\n";
-        continue;
-      }
-      if (!r.has_map_accuracy) throw Error(path + ": no ground truth to evaluate the map against");
-      double densify_ms = 0;
-      for (const StageTime& s : r.stages)
-        if (s.name == "densify" && s.calls) densify_ms = s.total_ms / s.calls;
-      char line[512];
-      std::snprintf(line, sizeof(line),
-                    "| %s | %d | %zu | %.4f | %.4f | %.4f | %.1f %% | %.4f | %.1f | %.4f |\n",
-                    backend.c_str(), r.densified_keyframes, r.map_points, r.map_accuracy.median_m,
-                    r.map_accuracy.mean_m, r.map_accuracy.p90_m, 100 * r.map_accuracy.completeness,
-                    r.densify_mae_m, densify_ms, r.ate.ate_sim3_rmse);
-      table << line;
-    }
-    const std::string text = "# s2d evalmap\n\nsequence: " + path + ", poses: " +
-                             config.pose_source + "\n\n" + table.str();
-    MakeDirectories(out_dir);
-    AtomicWriteText(JoinPath(out_dir, "report.md"), text);
-    std::printf("%s\nreport: %s\n", text.c_str(), JoinPath(out_dir, "report.md").c_str());
+    const EvalmapResult r = RunEvalmap(path, out_dir, config, backends);
+    std::printf("%s\nreport: %s\n", FormatEvalmapReport(r, config).c_str(), r.report_path.c_str());
+    if (r.backends.empty()) throw Error("evalmap: every backend failed (see " + r.report_path + ")");
   });
 }
 

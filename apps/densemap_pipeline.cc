@@ -1,6 +1,7 @@
 #include "densemap_pipeline.h"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
@@ -8,6 +9,7 @@
 #include <cstdlib>
 #include <deque>
 #include <exception>
+#include <functional>
 #include <map>
 #include <mutex>
 #include <optional>
@@ -281,136 +283,166 @@ Similarity3 AlignMapToGroundTruth(const std::vector<Eigen::Isometry3d>& vo,
   return sim;
 }
 
-}  // namespace
-
-DensemapResult RunDensemap(const std::string& sequence_path, const std::string& out_dir,
-                           const DensemapConfig& config, bool show_progress) {
-  config.Check();
-  const auto run_start = Clock::now();
-  std::unique_ptr<RgbdSequence> sequence = OpenSequence(sequence_path);
-  if (sequence->size() == 0) throw Error(sequence_path + ": the sequence has no frames");
-  const size_t num_frames = config.max_frames > 0
-                                ? std::min<size_t>(sequence->size(), config.max_frames)
-                                : sequence->size();
-  const PinholeCamera camera = sequence->Camera();
-  Require(camera.IsValid(), sequence_path + ": the sequence has no valid camera intrinsics");
-
-  const bool use_gt_depth = config.backend == "gt";
-  if (use_gt_depth && !sequence->HasDepth())
-    throw Error(sequence_path + ": --backend gt needs a sequence with ground-truth depth");
-  if (config.pose_source == "gt" && !sequence->HasGroundTruthPoses())
-    throw Error(sequence_path + ": pose_source gt needs a sequence with ground-truth poses");
-  std::unique_ptr<DepthPredictor> predictor;
-  DepthPredictorOptions densify_options = config.densify;
-  if (!use_gt_depth) {
-    densify_options.backend = config.backend;
-    if (config.backend == "cnn" || config.backend == "torchscript") {
-      densify_options.model_path = ResolveModelPath(config.model_path);
-      if (!FileExists(densify_options.model_path)) {
-        throw Error(densify_options.model_path +
-                    ": model file not found (the shipped CNN model; train it with `s2d train`, "
-                    "pass --model M, or pick a classical fill with --backend delaunay)");
-      }
+// The densifier of one run: the backend's predictor ("gt": none), or a clear
+// error for a missing model file.
+std::unique_ptr<DepthPredictor> CreatePredictor(const DensemapConfig& config) {
+  if (config.backend == "gt") return nullptr;
+  DepthPredictorOptions options = config.densify;
+  options.backend = config.backend;
+  if (config.backend == "cnn" || config.backend == "torchscript") {
+    options.model_path = ResolveModelPath(config.model_path);
+    if (!FileExists(options.model_path)) {
+      throw Error(options.model_path +
+                  ": model file not found (the shipped CNN model; train it with `s2d train`, "
+                  "pass --model M, or pick a classical fill with --backend delaunay)");
     }
-    predictor = DepthPredictor::Create(densify_options);
+  }
+  return DepthPredictor::Create(options);
+}
+
+// Sparse depth -> densify -> trusted region -> mapping, one keyframe at a time,
+// with what the evaluation needs. Not thread-safe: one thread calls Process.
+class KeyframeDensifier {
+ public:
+  KeyframeDensifier(const DensemapConfig& config, const PinholeCamera& camera,
+                    const std::string& out_dir, Stages* stages)
+      : config_(config),
+        camera_(camera),
+        stages_(stages),
+        predictor_(CreatePredictor(config)),
+        map_(config.mapping),
+        preview_dir_(JoinPath(out_dir, "keyframes")) {
+    MakeDirectories(out_dir);
+    if (config.preview_every > 0) MakeDirectories(preview_dir_);
   }
 
-  MakeDirectories(out_dir);
-  const std::string preview_dir = JoinPath(out_dir, "keyframes");
-  if (config.preview_every > 0) MakeDirectories(preview_dir);
+  void Process(const Job& job) {
+    const Keyframe& kf = job.keyframe;
+    auto t = Clock::now();
+    std::vector<Eigen::Vector3d> points;
+    points.reserve(kf.landmarks.size());
+    for (const auto& obs : kf.landmarks) points.push_back(obs.point_in_world);
+    const cv::Mat sparse = SparseDepthFromPoints(points, kf.world_from_cam, camera_);
+    stages_->Add("sparse depth", MsSince(t));
+    if (CountSamples(sparse) < config_.min_sparse_samples) return;
+    if (config_.pose_source == "gt" && !job.gt_pose)
+      throw Error("frame " + std::to_string(kf.frame_index) + " has no ground-truth pose (pose_source gt)");
 
-  DensemapResult result;
-  result.sequence = sequence_path;
-  result.backend = config.backend;
-  Stages stages;
-  DenseMap map(config.mapping);
-  std::map<int, Eigen::Isometry3d> gt_pose_of_keyframe;  // frame index -> GT pose (worker)
-  std::vector<int> densified;                              // frame indices (worker)
-  std::vector<double> sparse_to_gt_ratios;                 // per keyframe (worker)
-  double densify_abs_sum = 0;
-  size_t densify_abs_count = 0;
-
-  // ---- worker: sparse depth -> densify -> trusted region -> mapping ----
-  JobQueue queue(config.queue_capacity);
-  std::exception_ptr worker_error;
-  std::thread worker([&] {
-    Job job;
-    int count = 0;
-    try {
-      while (queue.Pop(&job)) {
-        const Keyframe& kf = job.keyframe;
-        auto t = Clock::now();
-        std::vector<Eigen::Vector3d> points;
-        points.reserve(kf.landmarks.size());
-        for (const auto& obs : kf.landmarks) points.push_back(obs.point_in_world);
-        const cv::Mat sparse = SparseDepthFromPoints(points, kf.world_from_cam, camera);
-        stages.Add("sparse depth", MsSince(t));
-        if (CountSamples(sparse) < config.min_sparse_samples) continue;
-
-        // VO map units per metre, measured at the landmarks (evaluation only).
-        if (!job.gt_depth.empty()) sparse_to_gt_ratios.push_back(MedianRatio(sparse, job.gt_depth));
-        t = Clock::now();
-        cv::Mat dense, trusted;
-        if (use_gt_depth) {
-          // The ideal densifier outputs the true depth in the units of the sparse
-          // samples (VO's scale), so rescale GT depth by the samples' median ratio.
-          // (With GT poses the map is metric: keep GT depth as it is.)
-          dense = config.pose_source == "gt" ? job.gt_depth
-                                             : job.gt_depth * MedianRatio(sparse, job.gt_depth);
-          trusted = TrustedRegion(sparse, densify_options.max_distance_to_sample_px);
-        } else {
-          DensePrediction prediction = predictor->Predict(kf.rgb, sparse);
-          dense = prediction.depth;
-          trusted = prediction.trusted;
-        }
-        stages.Add("densify", MsSince(t));
-        if (!job.gt_depth.empty()) {
-          for (int r = 0; r < dense.rows; r += 2) {
-            for (int c = 0; c < dense.cols; c += 2) {
-              const float g = job.gt_depth.at<float>(r, c);
-              if (g > 0 && trusted.at<uint8_t>(r, c)) {
-                densify_abs_sum += std::abs(dense.at<float>(r, c) - g);
-                ++densify_abs_count;
-              }
-            }
+    // VO map units per metre, measured at the landmarks (evaluation only).
+    if (!job.gt_depth.empty()) sparse_to_gt_ratios_.push_back(MedianRatio(sparse, job.gt_depth));
+    t = Clock::now();
+    cv::Mat dense, trusted;
+    if (!predictor_) {
+      // The ideal densifier outputs the true depth in the units of the sparse
+      // samples (VO's scale), so rescale GT depth by the samples' median ratio.
+      // (With GT poses the map is metric: keep GT depth as it is.)
+      dense = config_.pose_source == "gt" ? job.gt_depth
+                                          : job.gt_depth * MedianRatio(sparse, job.gt_depth);
+      trusted = TrustedRegion(sparse, config_.densify.max_distance_to_sample_px);
+    } else {
+      DensePrediction prediction = predictor_->Predict(kf.rgb, sparse);
+      dense = prediction.depth;
+      trusted = prediction.trusted;
+    }
+    stages_->Add("densify", MsSince(t));
+    if (!job.gt_depth.empty()) {
+      for (int r = 0; r < dense.rows; r += 2) {
+        for (int c = 0; c < dense.cols; c += 2) {
+          const float g = job.gt_depth.at<float>(r, c);
+          if (g > 0 && trusted.at<uint8_t>(r, c)) {
+            abs_error_sum_ += std::abs(dense.at<float>(r, c) - g);
+            ++abs_error_count_;
           }
         }
-
-        t = Clock::now();
-        KeyframeDepth kd;
-        kd.camera = camera;
-        kd.world_from_cam = config.pose_source == "gt" ? *job.gt_pose : kf.world_from_cam;
-        kd.rgb = kf.rgb;
-        kd.depth = dense;
-        kd.trusted = trusted;
-        map.AddKeyframe(kf.frame_index, kd);
-        stages.Add("mapping", MsSince(t));
-        densified.push_back(kf.frame_index);
-        if (job.gt_pose) gt_pose_of_keyframe[kf.frame_index] = *job.gt_pose;
-
-        if (config.preview_every > 0 && count++ % config.preview_every == 0) {
-          t = Clock::now();
-          char stem[64];
-          std::snprintf(stem, sizeof(stem), "%06d", kf.frame_index);
-          const std::string base = JoinPath(preview_dir, stem);
-          const double max_m = Percentile99(dense);
-          WriteRgb(base + "_rgb.jpg", kf.rgb);
-          WriteImage(base + "_sparse.png", SparsePreview(sparse, max_m));
-          cv::Mat dense_vis = ColorizeDepth(dense, 0, max_m);
-          WriteImage(base + "_dense.png", dense_vis);
-          cv::Mat trusted_vis = dense_vis * 0.3;
-          dense_vis.copyTo(trusted_vis, trusted);
-          WriteImage(base + "_trusted.png", trusted_vis);
-          stages.Add("previews", MsSince(t));
-        }
       }
-    } catch (...) {
-      worker_error = std::current_exception();
-      queue.Abort();
     }
-  });
 
-  // ---- tracking thread (this one) ----
+    t = Clock::now();
+    KeyframeDepth kd;
+    kd.camera = camera_;
+    kd.world_from_cam = config_.pose_source == "gt" ? *job.gt_pose : kf.world_from_cam;
+    kd.rgb = kf.rgb;
+    kd.depth = dense;
+    kd.trusted = trusted;
+    map_.AddKeyframe(kf.frame_index, kd);
+    stages_->Add("mapping", MsSince(t));
+    densified_.push_back(kf.frame_index);
+    if (job.gt_pose) gt_pose_of_keyframe_[kf.frame_index] = *job.gt_pose;
+
+    if (config_.preview_every > 0 && previews_++ % config_.preview_every == 0) {
+      t = Clock::now();
+      char stem[64];
+      std::snprintf(stem, sizeof(stem), "%06d", kf.frame_index);
+      const std::string base = JoinPath(preview_dir_, stem);
+      const double max_m = Percentile99(dense);
+      WriteRgb(base + "_rgb.jpg", kf.rgb);
+      WriteImage(base + "_sparse.png", SparsePreview(sparse, max_m));
+      cv::Mat dense_vis = ColorizeDepth(dense, 0, max_m);
+      WriteImage(base + "_dense.png", dense_vis);
+      cv::Mat trusted_vis = dense_vis * 0.3;
+      dense_vis.copyTo(trusted_vis, trusted);
+      WriteImage(base + "_trusted.png", trusted_vis);
+      stages_->Add("previews", MsSince(t));
+    }
+  }
+
+  DenseMap& map() { return map_; }
+  const std::vector<int>& densified() const { return densified_; }
+  const std::map<int, Eigen::Isometry3d>& gt_pose_of_keyframe() const { return gt_pose_of_keyframe_; }
+  // Median over keyframes of sparse / GT depth (0 = no GT depth seen).
+  double MedianSparseToGtRatio() const {
+    if (sparse_to_gt_ratios_.empty()) return 0;
+    std::vector<double> r = sparse_to_gt_ratios_;
+    std::nth_element(r.begin(), r.begin() + r.size() / 2, r.end());
+    return r[r.size() / 2];
+  }
+  double DensifyMae() const { return abs_error_count_ ? abs_error_sum_ / abs_error_count_ : 0; }
+
+ private:
+  const DensemapConfig& config_;
+  PinholeCamera camera_;
+  Stages* stages_;
+  std::unique_ptr<DepthPredictor> predictor_;
+  DenseMap map_;
+  std::string preview_dir_;
+  int previews_ = 0;
+  std::map<int, Eigen::Isometry3d> gt_pose_of_keyframe_;  // frame index -> GT pose
+  std::vector<int> densified_;                             // frame indices
+  std::vector<double> sparse_to_gt_ratios_;                // per keyframe
+  double abs_error_sum_ = 0;
+  size_t abs_error_count_ = 0;
+};
+
+// What one VO pass over a sequence leaves behind for stitching and evaluation.
+struct VoPass {
+  int frames = 0, tracked = 0, lost = 0, initializing = 0;
+  int track_calls = 0;
+  std::vector<Keyframe> keyframes;  // final (BA-refined) keyframe poses
+  std::string scale_source;
+  Trajectory trajectory, gt_trajectory;
+  DenseMap gt_map;                  // from GT depth + poses (when evaluating)
+  double evaluation_ms = 0;         // building gt_map (not in frames/s)
+  double wall_s = 0;
+};
+
+MappingConfig GroundTruthMappingConfig(const DensemapConfig& config) {
+  MappingConfig m;
+  m.voxel_size_m = config.gt_voxel_size_m;
+  m.pixel_stride = 2;
+  m.keep_keyframe_clouds = false;
+  m.max_depth_m = config.mapping.max_depth_m;
+  return m;
+}
+
+// Tracks the first num_frames frames on this thread; every new keyframe goes,
+// with its frame's GT depth and pose, to on_keyframe (also on this thread).
+// Stops early when stop() returns true.
+void RunVoPass(const RgbdSequence& sequence, const std::string& sequence_path, size_t num_frames,
+               const DensemapConfig& config, bool require_depth,
+               const std::function<void(Job)>& on_keyframe, const std::function<bool()>& stop,
+               bool show_progress, Stages* stages, VoPass* pass) {
+  const auto start = Clock::now();
+  const PinholeCamera camera = sequence.Camera();
   VisualOdometry vo(camera, config.vo);
   std::mutex sequence_mutex;
   RgbdFrame current;
@@ -423,130 +455,123 @@ DensemapResult RunDensemap(const std::string& sequence_path, const std::string& 
       job.gt_pose = current.world_from_cam;
     } else {
       std::lock_guard<std::mutex> lock(sequence_mutex);
-      RgbdFrame f = sequence->Frame(kf.frame_index);
+      RgbdFrame f = sequence.Frame(kf.frame_index);
       job.gt_depth = f.depth;
       job.gt_pose = f.world_from_cam;
     }
-    if (use_gt_depth && job.gt_depth.empty())
+    if (require_depth && job.gt_depth.empty())
       throw Error(sequence_path + ": frame " + std::to_string(kf.frame_index) + " has no depth");
-    const auto t = Clock::now();
-    queue.Push(std::move(job));
-    stages.Add("queue wait (tracking blocked)", MsSince(t));
+    on_keyframe(std::move(job));
   });
 
-  Trajectory gt_trajectory;
-  MappingConfig gt_mapping;
-  gt_mapping.voxel_size_m = config.gt_voxel_size_m;
-  gt_mapping.pixel_stride = 2;
-  gt_mapping.keep_keyframe_clouds = false;
-  gt_mapping.max_depth_m = config.mapping.max_depth_m;
-  DenseMap gt_map(gt_mapping);
-  double evaluation_ms = 0;
   bool initialized = false;
   std::optional<ProgressBar> bar;
   if (show_progress) bar.emplace("densemap", num_frames);
-  try {
-    FramePrefetcher prefetcher(*sequence, num_frames, sequence_mutex);
-    for (size_t i = 0; i < num_frames && !worker_error; ++i) {
-      auto t = Clock::now();
-      current = prefetcher.Next();
-      current_index = static_cast<int>(i);
-      stages.Add("load frame (wait for prefetch)", MsSince(t));
-      // The paper's scale protocol: metric depth of the first frame(s) until VO
-      // has initialised its map.
-      cv::Mat metric_depth;
-      if (config.vo.use_first_frame_depth && !initialized) metric_depth = current.depth;
-      t = Clock::now();
-      const TrackResult r = vo.Track(current.rgb, current.timestamp, metric_depth);
-      stages.Add("vo (incl. keyframe hand-off)", MsSince(t));
-      initialized = initialized || r.HasPose();
-      ++result.frames;
-      result.tracked += r.HasPose();
-      result.lost += r.status == TrackStatus::kLost;
-      result.initializing += r.status == TrackStatus::kInitializing;
-      if (current.world_from_cam) gt_trajectory.push_back({current.timestamp, *current.world_from_cam});
-      if (config.evaluate && !current.depth.empty() && current.world_from_cam &&
-          i % config.gt_frame_step == 0) {
-        t = Clock::now();
-        gt_map.AddKeyframe(static_cast<int64_t>(i),
-                           {camera, *current.world_from_cam, current.rgb, current.depth, {}});
-        evaluation_ms += MsSince(t);
-      }
-      if (bar) {
-        char extra[96];
-        std::snprintf(extra, sizeof(extra), "%s, %zu keyframes", TrackStatusName(r.status),
-                      vo.Keyframes().size());
-        bar->Update(i + 1, extra);
-      }
-    }
-  } catch (...) {
-    queue.Close();
-    queue.Abort();
-    worker.join();
-    throw;
-  }
-  queue.Close();
-  auto t = Clock::now();
-  worker.join();
-  stages.Add("drain densify queue", MsSince(t));
-  if (worker_error) std::rethrow_exception(worker_error);
-  if (bar) bar->Finish();
-
-  // ---- final stitching with the refined poses ----
-  const std::vector<Keyframe> keyframes = vo.Keyframes();
-  result.keyframes = static_cast<int>(keyframes.size());
-  result.densified_keyframes = static_cast<int>(densified.size());
-  result.scale_source = vo.ScaleSource();
-  std::map<int, Eigen::Isometry3d> final_pose;
-  for (const Keyframe& kf : keyframes) final_pose[kf.frame_index] = kf.world_from_cam;
-  if (config.restitch_final_poses && config.pose_source == "vo" && config.mapping.keep_keyframe_clouds) {
+  FramePrefetcher prefetcher(sequence, num_frames, sequence_mutex);
+  for (size_t i = 0; i < num_frames && !stop(); ++i) {
+    auto t = Clock::now();
+    current = prefetcher.Next();
+    current_index = static_cast<int>(i);
+    stages->Add("load frame (wait for prefetch)", MsSince(t));
+    // The paper's scale protocol: metric depth of the first frame(s) until VO
+    // has initialised its map.
+    cv::Mat metric_depth;
+    if (config.vo.use_first_frame_depth && !initialized) metric_depth = current.depth;
     t = Clock::now();
+    const TrackResult r = vo.Track(current.rgb, current.timestamp, metric_depth);
+    ++pass->track_calls;
+    stages->Add("vo (incl. keyframe hand-off)", MsSince(t));
+    initialized = initialized || r.HasPose();
+    ++pass->frames;
+    pass->tracked += r.HasPose();
+    pass->lost += r.status == TrackStatus::kLost;
+    pass->initializing += r.status == TrackStatus::kInitializing;
+    if (current.world_from_cam) pass->gt_trajectory.push_back({current.timestamp, *current.world_from_cam});
+    if (config.evaluate && !current.depth.empty() && current.world_from_cam &&
+        i % config.gt_frame_step == 0) {
+      t = Clock::now();
+      pass->gt_map.AddKeyframe(static_cast<int64_t>(i),
+                               {camera, *current.world_from_cam, current.rgb, current.depth, {}});
+      pass->evaluation_ms += MsSince(t);
+    }
+    if (bar) {
+      char extra[96];
+      std::snprintf(extra, sizeof(extra), "%s, %zu keyframes", TrackStatusName(r.status),
+                    vo.Keyframes().size());
+      bar->Update(i + 1, extra);
+    }
+  }
+  if (bar) bar->Finish();
+  pass->keyframes = vo.Keyframes();
+  pass->scale_source = vo.ScaleSource();
+  pass->trajectory = vo.TrajectoryEstimate();
+  pass->wall_s = std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+// Re-stitches with the final poses, fuses, writes map.ply, trajectory.txt and
+// map_views.png, evaluates against GT and writes report.md. `start` is when the
+// timed part began; excluded_ms (GT-map building) is taken out of wall_s.
+void FinishMap(KeyframeDensifier& densifier, const VoPass& pass, const DensemapConfig& config,
+               const std::string& out_dir, Clock::time_point start, double excluded_ms,
+               Stages* stages, DensemapResult* result) {
+  result->frames = pass.frames;
+  result->tracked = pass.tracked;
+  result->lost = pass.lost;
+  result->initializing = pass.initializing;
+  result->keyframes = static_cast<int>(pass.keyframes.size());
+  result->densified_keyframes = static_cast<int>(densifier.densified().size());
+  result->scale_source = pass.scale_source;
+  std::map<int, Eigen::Isometry3d> final_pose;
+  for (const Keyframe& kf : pass.keyframes) final_pose[kf.frame_index] = kf.world_from_cam;
+  DenseMap& map = densifier.map();
+  if (config.restitch_final_poses && config.pose_source == "vo" && config.mapping.keep_keyframe_clouds) {
+    const auto t = Clock::now();
     std::map<int64_t, Eigen::Isometry3d> poses;
-    for (int idx : densified) {
+    for (int idx : densifier.densified()) {
       auto it = final_pose.find(idx);
       if (it != final_pose.end()) poses[idx] = it->second;
     }
     map.UpdatePoses(poses);
-    stages.Add("re-stitch with final poses", MsSince(t));
+    stages->Add("re-stitch with final poses", MsSince(t));
   }
-  t = Clock::now();
+  auto t = Clock::now();
   const PointCloud cloud = map.Cloud();
-  stages.Add("fuse / filter cloud", MsSince(t));
-  result.map_points = cloud.size();
+  stages->Add("fuse / filter cloud", MsSince(t));
+  result->map_points = cloud.size();
 
   t = Clock::now();
-  const Trajectory trajectory = vo.TrajectoryEstimate();
-  result.trajectory_path = JoinPath(out_dir, "trajectory.txt");
-  WriteTumTrajectory(result.trajectory_path, trajectory);
-  result.map_path = JoinPath(out_dir, "map.ply");
-  WritePly(result.map_path, cloud);
+  result->trajectory_path = JoinPath(out_dir, "trajectory.txt");
+  WriteTumTrajectory(result->trajectory_path, pass.trajectory);
+  result->map_path = JoinPath(out_dir, "map.ply");
+  WritePly(result->map_path, cloud);
+  const auto& gt_pose_of_keyframe = densifier.gt_pose_of_keyframe();
   MapViewOptions view_options;
   Eigen::Vector3d up = Eigen::Vector3d::Zero();
   for (const auto& [idx, pose] : final_pose) {
+    auto gt = gt_pose_of_keyframe.find(idx);
     const Eigen::Isometry3d& p =
-        config.pose_source == "gt" && gt_pose_of_keyframe.count(idx) ? gt_pose_of_keyframe[idx] : pose;
+        config.pose_source == "gt" && gt != gt_pose_of_keyframe.end() ? gt->second : pose;
     up += p.rotation() * Eigen::Vector3d(0, -1, 0);  // camera y points down
     view_options.trajectory.push_back(p.translation());
   }
   view_options.up = up;
-  result.views_path = JoinPath(out_dir, "map_views.png");
-  WriteImage(result.views_path, RenderMapViews(cloud, view_options));
-  stages.Add("write outputs", MsSince(t));
-  result.wall_s = std::chrono::duration<double>(Clock::now() - run_start).count() -
-                  evaluation_ms / 1000.0;
-  result.frames_per_second = result.wall_s > 0 ? result.frames / result.wall_s : 0;
+  result->views_path = JoinPath(out_dir, "map_views.png");
+  WriteImage(result->views_path, RenderMapViews(cloud, view_options));
+  stages->Add("write outputs", MsSince(t));
+  result->wall_s = std::chrono::duration<double>(Clock::now() - start).count() - excluded_ms / 1000.0;
+  result->frames_per_second = result->wall_s > 0 ? result->frames / result->wall_s : 0;
 
   // ---- evaluation where ground truth exists ----
-  if (config.evaluate && gt_trajectory.size() >= 3) {
-    result.has_ground_truth = true;
-    if (trajectory.size() >= 3) {
+  if (config.evaluate && pass.gt_trajectory.size() >= 3) {
+    result->has_ground_truth = true;
+    if (pass.trajectory.size() >= 3) {
       try {
-        result.ate = EvaluateTrajectory(gt_trajectory, trajectory);
+        result->ate = EvaluateTrajectory(pass.gt_trajectory, pass.trajectory);
       } catch (const Error& e) {
         std::fprintf(stderr, "[densemap] ATE not computed: %s\n", e.what());
       }
     }
-    if (!cloud.empty() && gt_map.NumVoxels() > 0) {
+    if (!cloud.empty() && pass.gt_map.NumVoxels() > 0) {
       t = Clock::now();
       Similarity3 map_to_gt;  // identity for GT poses
       if (config.pose_source == "vo") {
@@ -560,27 +585,222 @@ DensemapResult RunDensemap(const std::string& sequence_path, const std::string& 
         // Scale: the VO map's own units per metre at its landmarks. A scale fitted
         // to the camera positions is ill-conditioned on a short path (1 cm of
         // position noise over 30 cm is 3 %, i.e. 6 cm at 2 m depth).
-        double scale = 0;
-        if (!sparse_to_gt_ratios.empty()) {
-          std::vector<double> r = sparse_to_gt_ratios;
-          std::nth_element(r.begin(), r.begin() + r.size() / 2, r.end());
-          scale = 1.0 / r[r.size() / 2];
-        }
-        map_to_gt = AlignMapToGroundTruth(src, dst, scale);
-        result.map_scale = map_to_gt.scale;
+        const double ratio = densifier.MedianSparseToGtRatio();
+        map_to_gt = AlignMapToGroundTruth(src, dst, ratio > 0 ? 1.0 / ratio : 0.0);
+        result->map_scale = map_to_gt.scale;
       }
       PointCloud aligned = cloud;
       for (auto& p : aligned.points) p = map_to_gt(p.cast<double>()).cast<float>();
-      result.map_accuracy = EvaluateMap(aligned, gt_map.Cloud(), config.completeness_threshold_m);
-      result.has_map_accuracy = true;
-      if (densify_abs_count > 0) result.densify_mae_m = densify_abs_sum / densify_abs_count;
-      stages.Add("evaluation (not in frames/s)", MsSince(t) + evaluation_ms);
+      result->map_accuracy = EvaluateMap(aligned, pass.gt_map.Cloud(), config.completeness_threshold_m);
+      result->has_map_accuracy = true;
+      result->densify_mae_m = densifier.DensifyMae();
+      stages->Add("evaluation (not in frames/s)", MsSince(t) + excluded_ms);
     }
   }
-  result.stages = stages.Get();
-  result.report_path = JoinPath(out_dir, "report.md");
-  AtomicWriteText(result.report_path, FormatReport(result, config));
+  result->stages = stages->Get();
+  result->report_path = JoinPath(out_dir, "report.md");
+  AtomicWriteText(result->report_path, FormatReport(*result, config));
+}
+
+struct OpenedSequence {
+  std::unique_ptr<RgbdSequence> sequence;
+  size_t num_frames = 0;
+};
+
+OpenedSequence OpenChecked(const std::string& sequence_path, const DensemapConfig& config,
+                           bool needs_depth) {
+  OpenedSequence s;
+  s.sequence = OpenSequence(sequence_path);
+  if (s.sequence->size() == 0) throw Error(sequence_path + ": the sequence has no frames");
+  s.num_frames = config.max_frames > 0 ? std::min<size_t>(s.sequence->size(), config.max_frames)
+                                       : s.sequence->size();
+  Require(s.sequence->Camera().IsValid(), sequence_path + ": the sequence has no valid camera intrinsics");
+  if (needs_depth && !s.sequence->HasDepth())
+    throw Error(sequence_path + ": --backend gt needs a sequence with ground-truth depth");
+  if (config.pose_source == "gt" && !s.sequence->HasGroundTruthPoses())
+    throw Error(sequence_path + ": pose_source gt needs a sequence with ground-truth poses");
+  return s;
+}
+
+}  // namespace
+
+DensemapResult RunDensemap(const std::string& sequence_path, const std::string& out_dir,
+                           const DensemapConfig& config, bool show_progress) {
+  config.Check();
+  const auto run_start = Clock::now();
+  const bool use_gt_depth = config.backend == "gt";
+  const OpenedSequence opened = OpenChecked(sequence_path, config, use_gt_depth);
+  const RgbdSequence& sequence = *opened.sequence;
+
+  DensemapResult result;
+  result.sequence = sequence_path;
+  result.backend = config.backend;
+  Stages stages;
+  KeyframeDensifier densifier(config, sequence.Camera(), out_dir, &stages);
+
+  // ---- worker: sparse depth -> densify -> trusted region -> mapping ----
+  JobQueue queue(config.queue_capacity);
+  std::exception_ptr worker_error;
+  std::atomic<bool> worker_failed{false};
+  std::thread worker([&] {
+    Job job;
+    try {
+      while (queue.Pop(&job)) densifier.Process(job);
+    } catch (...) {
+      worker_error = std::current_exception();
+      worker_failed = true;
+      queue.Abort();
+    }
+  });
+
+  // ---- tracking (this thread) ----
+  VoPass pass;
+  pass.gt_map = DenseMap(GroundTruthMappingConfig(config));
+  try {
+    RunVoPass(
+        sequence, sequence_path, opened.num_frames, config, use_gt_depth,
+        [&](Job job) {
+          const auto t = Clock::now();
+          queue.Push(std::move(job));
+          stages.Add("queue wait (tracking blocked)", MsSince(t));
+        },
+        [&] { return worker_failed.load(); }, show_progress, &stages, &pass);
+  } catch (...) {
+    queue.Close();
+    queue.Abort();
+    worker.join();
+    throw;
+  }
+  queue.Close();
+  const auto t = Clock::now();
+  worker.join();
+  stages.Add("drain densify queue", MsSince(t));
+  if (worker_error) std::rethrow_exception(worker_error);
+
+  FinishMap(densifier, pass, config, out_dir, run_start, pass.evaluation_ms, &stages, &result);
   return result;
+}
+
+EvalmapResult RunEvalmap(const std::string& sequence_path, const std::string& out_dir,
+                         const DensemapConfig& config, const std::vector<std::string>& backends,
+                         bool show_progress) {
+  Require(!backends.empty(), "evalmap: no backends given");
+  std::vector<DensemapConfig> configs;
+  for (const std::string& backend : backends) {
+    DensemapConfig c = config;
+    c.backend = backend;
+    c.evaluate = true;
+    c.Check();
+    configs.push_back(c);
+  }
+  const OpenedSequence opened = OpenChecked(sequence_path, configs.front(), true);
+  const RgbdSequence& sequence = *opened.sequence;
+  if (!sequence.HasGroundTruthPoses())
+    throw Error(sequence_path + ": evalmap needs a sequence with ground-truth poses");
+
+  EvalmapResult result;
+  result.sequence = sequence_path;
+  // One VO pass; its keyframes are kept (the images are shared, not copied).
+  Stages vo_stages;
+  VoPass pass;
+  pass.gt_map = DenseMap(GroundTruthMappingConfig(configs.front()));
+  std::vector<Job> jobs;
+  std::fprintf(stderr, "[evalmap] VO over %zu frames (once, for every backend)\n", opened.num_frames);
+  RunVoPass(
+      sequence, sequence_path, opened.num_frames, configs.front(), true,
+      [&](Job job) { jobs.push_back(std::move(job)); }, [] { return false; }, show_progress,
+      &vo_stages, &pass);
+  result.frames = pass.frames;
+  result.tracked = pass.tracked;
+  result.lost = pass.lost;
+  result.initializing = pass.initializing;
+  result.vo_track_calls = pass.track_calls;
+  result.keyframes = static_cast<int>(jobs.size());
+  result.vo_wall_s = pass.wall_s - pass.evaluation_ms / 1000.0;
+  result.vo_stages = vo_stages.Get();
+
+  for (const DensemapConfig& c : configs) {
+    std::fprintf(stderr, "[evalmap] backend %s on %zu keyframes\n", c.backend.c_str(), jobs.size());
+    const std::string dir = JoinPath(out_dir, c.backend);
+    try {
+      const auto start = Clock::now();
+      Stages stages;
+      KeyframeDensifier densifier(c, sequence.Camera(), dir, &stages);
+      for (const Job& job : jobs) densifier.Process(job);
+      DensemapResult r;
+      r.sequence = sequence_path;
+      r.backend = c.backend;
+      r.shared_vo_pass = true;
+      r.vo_wall_s = result.vo_wall_s;
+      FinishMap(densifier, pass, c, dir, start, 0, &stages, &r);
+      if (!r.has_map_accuracy) throw Error(sequence_path + ": no ground truth to evaluate the map against");
+      result.backends.push_back(std::move(r));
+    } catch (const Error& e) {
+      std::fprintf(stderr, "[evalmap] %s: %s\n", c.backend.c_str(), e.what());
+      result.failures.push_back(c.backend + ": " + e.what());
+    }
+  }
+  MakeDirectories(out_dir);
+  result.report_path = JoinPath(out_dir, "report.md");
+  AtomicWriteText(result.report_path, FormatEvalmapReport(result, config));
+  return result;
+}
+
+namespace {
+double MsPerCall(const std::vector<StageTime>& stages, const std::string& name) {
+  for (const StageTime& s : stages)
+    if (s.name == name && s.calls) return s.total_ms / s.calls;
+  return 0;
+}
+}  // namespace
+
+std::string FormatEvalmapReport(const EvalmapResult& r, const DensemapConfig& config) {
+  std::ostringstream s;
+  char line[512];
+  s << "# s2d evalmap\n\n";
+  s << "| item | value |\n|---|---|\n";
+  s << "| sequence | " << r.sequence << " |\n";
+  s << "| poses for stitching | " << config.pose_source << " |\n";
+  std::snprintf(line, sizeof(line),
+                "| VO (run once, shared by every backend) | %d frames, %d tracked, %d lost, %d "
+                "initialising, %d Track calls, %.2f s |\n",
+                r.frames, r.tracked, r.lost, r.initializing, r.vo_track_calls, r.vo_wall_s);
+  s << line;
+  s << "| keyframes given to every backend | " << r.keyframes << " |\n";
+  if (!r.backends.empty() && r.backends.front().has_ground_truth) {
+    std::snprintf(line, sizeof(line), "| ATE (Sim(3), RMSE) | %.4f m |\n",
+                  r.backends.front().ate.ate_sim3_rmse);
+    s << line;
+  }
+  s << "\n## Per backend (same keyframes, same poses)\n\n"
+       "| backend | keyframes densified | map points | accuracy median (m) | mean (m) | p90 (m) "
+       "| completeness (GT within "
+    << config.completeness_threshold_m
+    << " m) | depth MAE in trusted region (m) | densify ms/keyframe | mapping ms/keyframe |\n"
+       "|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const DensemapResult& b : r.backends) {
+    std::snprintf(line, sizeof(line),
+                  "| %s | %d | %zu | %.4f | %.4f | %.4f | %.1f %% | %.4f | %.1f | %.1f |\n",
+                  b.backend.c_str(), b.densified_keyframes, b.map_points, b.map_accuracy.median_m,
+                  b.map_accuracy.mean_m, b.map_accuracy.p90_m, 100 * b.map_accuracy.completeness,
+                  b.densify_mae_m, MsPerCall(b.stages, "densify"), MsPerCall(b.stages, "mapping"));
+    s << line;
+  }
+  for (const std::string& f : r.failures) s << "\nfailed: " << f << "\n";
+  s << "\n## VO stages (the single pass)\n\n| stage | total s | calls | ms per call |\n|---|---|---|---|\n";
+  for (const StageTime& st : r.vo_stages) {
+    std::snprintf(line, sizeof(line), "| %s | %.2f | %d | %.1f |\n", st.name.c_str(),
+                  st.total_ms / 1000, st.calls, st.calls ? st.total_ms / st.calls : 0);
+    s << line;
+  }
+  s << "\nAccuracy: distance of each map point to the ground-truth surface (GT depth + poses, "
+       "every "
+    << config.gt_frame_step
+    << "-th frame) after aligning the VO map to GT; completeness: fraction of GT points with a "
+       "map point within the threshold. Times are per densified keyframe, densification run "
+       "after VO on one thread (no competition with tracking). Per-backend maps and reports: "
+       "<backend>/.\n";
+  return s.str();
 }
 
 std::string FormatReport(const DensemapResult& r, const DensemapConfig& config) {
@@ -599,8 +819,15 @@ std::string FormatReport(const DensemapResult& r, const DensemapConfig& config) 
     << r.initializing << " |\n";
   s << "| keyframes (densified) | " << r.keyframes << " (" << r.densified_keyframes << ") |\n";
   s << "| map points | " << r.map_points << " (voxel " << config.mapping.voxel_size_m << " m) |\n";
-  std::snprintf(line, sizeof(line), "| wall time | %.2f s (%.1f input frames/s) |\n", r.wall_s,
-                r.frames_per_second);
+  if (r.shared_vo_pass) {
+    std::snprintf(line, sizeof(line),
+                  "| wall time | %.2f s densify + mapping of the kept keyframes (VO ran once for "
+                  "every backend of s2d evalmap: %.2f s) |\n",
+                  r.wall_s, r.vo_wall_s);
+  } else {
+    std::snprintf(line, sizeof(line), "| wall time | %.2f s (%.1f input frames/s) |\n", r.wall_s,
+                  r.frames_per_second);
+  }
   s << line;
   if (r.has_ground_truth) {
     std::snprintf(line, sizeof(line),
@@ -632,9 +859,14 @@ std::string FormatReport(const DensemapResult& r, const DensemapConfig& config) 
                   st.total_ms / 1000, st.calls, st.calls ? st.total_ms / st.calls : 0);
     s << line;
   }
-  s << "\nVO runs on the calling thread; sparse depth, densification and mapping run on one "
-       "worker thread fed through a bounded queue (tracking blocks when it is full, no keyframe "
-       "is dropped). The map is re-fused at the end with the keyframe poses after local bundle "
+  if (r.shared_vo_pass)
+    s << "\nVO ran once (s2d evalmap); this backend densified and mapped its kept keyframes on "
+         "one thread after it. The map";
+  else
+    s << "\nVO runs on the calling thread; sparse depth, densification and mapping run on one "
+         "worker thread fed through a bounded queue (tracking blocks when it is full, no keyframe "
+         "is dropped). The map";
+  s << " is re-fused at the end with the keyframe poses after local bundle "
        "adjustment.\n\nFiles: map.ply, trajectory.txt (TUM), map_views.png, keyframes/.\n";
   return s.str();
 }

@@ -90,6 +90,10 @@ struct DensemapResult {
   MapAccuracy map_accuracy;     // after the Sim(3) alignment of the trajectory
   double map_scale = 1;         // GT metres per map unit used to align the map
   double densify_mae_m = 0;     // mean |dense - gt| inside the trusted region (GT depth)
+  // Set by RunEvalmap: the keyframes came from one VO pass shared by every
+  // backend; wall_s is then this backend's densify + mapping pass only.
+  bool shared_vo_pass = false;
+  double vo_wall_s = 0;         // that VO pass, seconds
   std::string map_path, report_path, views_path, trajectory_path;
 };
 
@@ -98,6 +102,29 @@ struct DensemapResult {
 // Throws s2d::Error for an unreadable or empty sequence, a missing model, ...
 DensemapResult RunDensemap(const std::string& sequence_path, const std::string& out_dir,
                            const DensemapConfig& config, bool show_progress = true);
+
+// `s2d evalmap`: VO runs once over the sequence (or its first max_frames); its
+// keyframes (image, pose, landmarks) are kept and every backend densifies and
+// maps exactly those keyframes, so the results differ by the densifier only.
+struct EvalmapResult {
+  std::string sequence;
+  int frames = 0, tracked = 0, lost = 0, initializing = 0;
+  int vo_track_calls = 0;    // VisualOdometry::Track calls over all backends
+  int keyframes = 0;         // VO keyframes handed to every backend
+  double vo_wall_s = 0;      // the single VO pass (with frame loading), seconds
+  std::vector<StageTime> vo_stages;
+  std::vector<DensemapResult> backends;  // in the requested order
+  std::vector<std::string> failures;     // "<backend>: <error>" for backends that threw
+  std::string report_path;
+};
+
+// Writes out_dir/<backend>/{map.ply, report.md, ...} per backend and
+// out_dir/report.md (the side-by-side table). Needs GT depth and poses.
+EvalmapResult RunEvalmap(const std::string& sequence_path, const std::string& out_dir,
+                         const DensemapConfig& config, const std::vector<std::string>& backends,
+                         bool show_progress = true);
+
+std::string FormatEvalmapReport(const EvalmapResult& result, const DensemapConfig& config);
 
 // Writes the default synthetic sequence (config.synth_*) into `dir` unless it is
 // already there; returns dir.

@@ -110,6 +110,64 @@ TEST_F(Densemap, ShippedCnnModelIsBoundedAndReported) {
               r.densify_mae_m);
 }
 
+TEST_F(Densemap, EvalmapRunsVoOnceAndGroundTruthDepthBeatsTheClassicalFills) {
+  DensemapConfig c = Config("gt", "gt");  // GT poses: the map error is the densifier's alone
+  c.preview_every = 0;
+  const std::vector<std::string> backends = {"gt", "nearest", "delaunay", "ipbasic", "bilateral"};
+  const std::string out = Out("evalmap");
+  const EvalmapResult r = RunEvalmap(Seq(), out, c, backends, false);
+  EXPECT_TRUE(r.failures.empty()) << r.failures.front();
+  EXPECT_EQ(r.frames, 45);
+  EXPECT_EQ(r.vo_track_calls, r.frames);  // one VO pass, not one per backend
+  ASSERT_EQ(r.backends.size(), backends.size());
+  ASSERT_GE(r.keyframes, 3);
+  const DensemapResult& gt = r.backends[0];
+  ASSERT_EQ(gt.backend, "gt");
+  const std::string trajectory = ReadTextFile(out + "/gt/trajectory.txt");
+  for (size_t i = 0; i < backends.size(); ++i) {
+    const DensemapResult& b = r.backends[i];
+    SCOPED_TRACE(b.backend);
+    EXPECT_EQ(b.backend, backends[i]);
+    EXPECT_TRUE(b.shared_vo_pass);
+    // The same keyframes and trajectory for every backend.
+    EXPECT_EQ(b.keyframes, r.keyframes);
+    EXPECT_EQ(b.densified_keyframes, gt.densified_keyframes);
+    EXPECT_EQ(ReadTextFile(out + "/" + b.backend + "/trajectory.txt"), trajectory);
+    ASSERT_TRUE(b.has_map_accuracy);
+    int densify_calls = 0;
+    for (const StageTime& s : b.stages) {
+      EXPECT_EQ(s.name.find("vo"), std::string::npos) << s.name;  // no VO inside a backend
+      if (s.name == "densify") densify_calls = s.calls;
+    }
+    EXPECT_EQ(densify_calls, b.densified_keyframes);
+    EXPECT_TRUE(FileExists(out + "/" + b.backend + "/map.ply"));
+    if (i > 0) {
+      // The ideal densifier is more accurate than every classical fill.
+      EXPECT_LT(gt.map_accuracy.mean_m, b.map_accuracy.mean_m);
+      EXPECT_LT(gt.densify_mae_m, b.densify_mae_m);
+    }
+    std::printf("evalmap %-9s: median %.4f m mean %.4f m, completeness %.3f, depth MAE %.4f m\n",
+                b.backend.c_str(), b.map_accuracy.median_m, b.map_accuracy.mean_m,
+                b.map_accuracy.completeness, b.densify_mae_m);
+  }
+  EXPECT_LE(gt.map_accuracy.median_m, 0.01);
+  const std::string report = ReadTextFile(out + "/report.md");
+  for (const std::string& b : backends) EXPECT_NE(report.find("| " + b + " |"), std::string::npos) << b;
+  EXPECT_NE(report.find("run once"), std::string::npos);
+}
+
+TEST_F(Densemap, EvalmapWithVoPosesSharesOneTrajectory) {
+  DensemapConfig c = Config("gt", "vo");
+  c.preview_every = 0;
+  c.max_frames = 30;
+  const EvalmapResult r = RunEvalmap(Seq(), Out("evalmap_vo"), c, {"gt", "nearest"}, false);
+  ASSERT_EQ(r.backends.size(), 2u);
+  EXPECT_EQ(r.vo_track_calls, 30);
+  EXPECT_EQ(r.backends[0].ate.ate_sim3_rmse, r.backends[1].ate.ate_sim3_rmse);
+  EXPECT_EQ(r.backends[0].map_scale, r.backends[1].map_scale);  // same keyframes, same alignment
+  EXPECT_LE(r.backends[0].map_accuracy.median_m, 0.25);  // bounded by VO error, as above
+}
+
 TEST_F(Densemap, MissingModelIsAClearError) {
   DensemapConfig c = Config("cnn", "vo");
   c.model_path = Out("no_such_model.s2dm");
