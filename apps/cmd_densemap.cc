@@ -24,7 +24,7 @@ void AddDensemapCommand(CLI::App& app) {
       "synthetic demo)");
   static std::string sequence, out_dir = "out", config_path, backend, model, poses;
   static int max_frames = 0;
-  static bool no_eval = false;
+  static bool no_eval = false, ascii = false;
   cmd->add_option("sequence", sequence,
                   "sequence folder (TUM, frame-%06d, NYU raw / HDF5 scene, synthetic, ...); "
                   "none = render the default synthetic sequence into <out>/synthetic_sequence");
@@ -35,6 +35,7 @@ void AddDensemapCommand(CLI::App& app) {
   cmd->add_option("--max-frames", max_frames, "use only the first N frames");
   cmd->add_option("--poses", poses, "stitch with 'vo' (default) or 'gt' poses");
   cmd->add_flag("--no-eval", no_eval, "skip the ground-truth evaluation");
+  cmd->add_flag("--ascii", ascii, "write map.ply as ASCII (default: binary little-endian)");
   cmd->callback([] {
     DensemapConfig config;
     if (!config_path.empty()) LoadYamlConfig(config_path, config);
@@ -43,6 +44,7 @@ void AddDensemapCommand(CLI::App& app) {
     if (max_frames > 0) config.max_frames = max_frames;
     if (!poses.empty()) config.pose_source = poses;
     if (no_eval) config.evaluate = false;
+    if (ascii) config.ply_ascii = true;
     config.Check();
     PrintEffectiveConfig("densemap", config);
     std::fflush(stdout);

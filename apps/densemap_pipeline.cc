@@ -543,7 +543,9 @@ void FinishMap(KeyframeDensifier& densifier, const VoPass& pass, const DensemapC
   result->trajectory_path = JoinPath(out_dir, "trajectory.txt");
   WriteTumTrajectory(result->trajectory_path, pass.trajectory);
   result->map_path = JoinPath(out_dir, "map.ply");
-  WritePly(result->map_path, cloud);
+  PlyWriteOptions ply_options;
+  ply_options.binary = !config.ply_ascii;
+  WritePly(result->map_path, cloud, ply_options);
   const auto& gt_pose_of_keyframe = densifier.gt_pose_of_keyframe();
   MapViewOptions view_options;
   Eigen::Vector3d up = Eigen::Vector3d::Zero();

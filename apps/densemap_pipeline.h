@@ -28,6 +28,7 @@ struct DensemapConfig {
   int min_sparse_samples = 20;  // keyframes with fewer projected landmarks are not densified
   int queue_capacity = 4;       // keyframes waiting for densify + mapping (tracking blocks when full)
   int preview_every = 5;        // write previews of every n-th densified keyframe (0 = none)
+  bool ply_ascii = false;       // map.ply as ASCII instead of binary little-endian
   // Evaluation where the sequence has ground truth.
   bool evaluate = true;            // ATE + map accuracy/completeness
   int gt_frame_step = 5;           // GT map from every n-th frame
@@ -51,6 +52,7 @@ struct DensemapConfig {
     v("min_sparse_samples", min_sparse_samples);
     v("queue_capacity", queue_capacity);
     v("preview_every", preview_every);
+    v("ply_ascii", ply_ascii);
     v("evaluate", evaluate);
     v("gt_frame_step", gt_frame_step);
     v("gt_voxel_size_m", gt_voxel_size_m);

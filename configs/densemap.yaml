@@ -9,6 +9,7 @@ restitch_final_poses: true # re-fuse at the end with the BA-refined keyframe pos
 min_sparse_samples: 20     # keyframes with fewer landmarks in view are not densified
 queue_capacity: 4          # keyframes waiting for densify + mapping (tracking blocks when full)
 preview_every: 5           # previews of every n-th densified keyframe in <out>/keyframes (0 = none)
+ply_ascii: false           # map.ply as ASCII (default: binary little-endian; both read by PCL, MeshLab, CloudCompare)
 evaluate: true             # ATE and map accuracy where the sequence has ground truth
 gt_frame_step: 5           # ground-truth map from every n-th frame
 gt_voxel_size_m: 0.01      # voxel of the ground-truth map, metres
