@@ -16,6 +16,9 @@
 #include <sstream>
 #include <thread>
 
+#include <sys/resource.h>
+#include <time.h>
+
 #include <Eigen/SVD>
 #include <opencv2/imgproc.hpp>
 
@@ -82,6 +85,18 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double MsSince(Clock::time_point t) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+}
+
+// CPU seconds of the calling thread / of the whole process.
+double ThreadCpuSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+double ProcessCpuSeconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_utime.tv_sec + u.ru_stime.tv_sec + 1e-6 * (u.ru_utime.tv_usec + u.ru_stime.tv_usec);
 }
 
 // Per-stage wall time, shared between the tracking and the worker thread.
@@ -422,6 +437,8 @@ struct VoPass {
   Trajectory trajectory, gt_trajectory;
   DenseMap gt_map;                  // from GT depth + poses (when evaluating)
   double evaluation_ms = 0;         // building gt_map (not in frames/s)
+  double evaluation_cpu_s = 0;      // the same in CPU time of the tracking thread
+  double tracking_cpu_s = 0;        // tracking thread inside Track()
   double wall_s = 0;
 };
 
@@ -478,7 +495,9 @@ void RunVoPass(const RgbdSequence& sequence, const std::string& sequence_path, s
     cv::Mat metric_depth;
     if (config.vo.use_first_frame_depth && !initialized) metric_depth = current.depth;
     t = Clock::now();
+    const double cpu = ThreadCpuSeconds();
     const TrackResult r = vo.Track(current.rgb, current.timestamp, metric_depth);
+    pass->tracking_cpu_s += ThreadCpuSeconds() - cpu;
     ++pass->track_calls;
     stages->Add("vo (incl. keyframe hand-off)", MsSince(t));
     initialized = initialized || r.HasPose();
@@ -490,9 +509,11 @@ void RunVoPass(const RgbdSequence& sequence, const std::string& sequence_path, s
     if (config.evaluate && !current.depth.empty() && current.world_from_cam &&
         i % config.gt_frame_step == 0) {
       t = Clock::now();
+      const double cpu_gt = ThreadCpuSeconds();
       pass->gt_map.AddKeyframe(static_cast<int64_t>(i),
                                {camera, *current.world_from_cam, current.rgb, current.depth, {}});
       pass->evaluation_ms += MsSince(t);
+      pass->evaluation_cpu_s += ThreadCpuSeconds() - cpu_gt;
     }
     if (bar) {
       char extra[96];
@@ -512,8 +533,8 @@ void RunVoPass(const RgbdSequence& sequence, const std::string& sequence_path, s
 // map_views.png, evaluates against GT and writes report.md. `start` is when the
 // timed part began; excluded_ms (GT-map building) is taken out of wall_s.
 void FinishMap(KeyframeDensifier& densifier, const VoPass& pass, const DensemapConfig& config,
-               const std::string& out_dir, Clock::time_point start, double excluded_ms,
-               Stages* stages, DensemapResult* result) {
+               const std::string& out_dir, Clock::time_point start, double cpu_start_s,
+               double excluded_ms, double excluded_cpu_s, Stages* stages, DensemapResult* result) {
   result->frames = pass.frames;
   result->tracked = pass.tracked;
   result->lost = pass.lost;
@@ -562,6 +583,10 @@ void FinishMap(KeyframeDensifier& densifier, const VoPass& pass, const DensemapC
   stages->Add("write outputs", MsSince(t));
   result->wall_s = std::chrono::duration<double>(Clock::now() - start).count() - excluded_ms / 1000.0;
   result->frames_per_second = result->wall_s > 0 ? result->frames / result->wall_s : 0;
+  result->cpu_s = ProcessCpuSeconds() - cpu_start_s - excluded_cpu_s;
+  result->tracking_cpu_s = pass.tracking_cpu_s;
+  const double bound_s = std::max(result->tracking_cpu_s, result->cpu_s / 2);
+  result->two_core_bound_fps = bound_s > 0 ? result->frames / bound_s : 0;
 
   // ---- evaluation where ground truth exists ----
   if (config.evaluate && pass.gt_trajectory.size() >= 3) {
@@ -630,6 +655,7 @@ DensemapResult RunDensemap(const std::string& sequence_path, const std::string& 
                            const DensemapConfig& config, bool show_progress) {
   config.Check();
   const auto run_start = Clock::now();
+  const double cpu_start = ProcessCpuSeconds();
   const bool use_gt_depth = config.backend == "gt";
   const OpenedSequence opened = OpenChecked(sequence_path, config, use_gt_depth);
   const RgbdSequence& sequence = *opened.sequence;
@@ -679,7 +705,8 @@ DensemapResult RunDensemap(const std::string& sequence_path, const std::string& 
   stages.Add("drain densify queue", MsSince(t));
   if (worker_error) std::rethrow_exception(worker_error);
 
-  FinishMap(densifier, pass, config, out_dir, run_start, pass.evaluation_ms, &stages, &result);
+  FinishMap(densifier, pass, config, out_dir, run_start, cpu_start, pass.evaluation_ms,
+            pass.evaluation_cpu_s, &stages, &result);
   return result;
 }
 
@@ -726,6 +753,7 @@ EvalmapResult RunEvalmap(const std::string& sequence_path, const std::string& ou
     const std::string dir = JoinPath(out_dir, c.backend);
     try {
       const auto start = Clock::now();
+      const double cpu_start = ProcessCpuSeconds();
       Stages stages;
       KeyframeDensifier densifier(c, sequence.Camera(), dir, &stages);
       for (const Job& job : jobs) densifier.Process(job);
@@ -734,7 +762,7 @@ EvalmapResult RunEvalmap(const std::string& sequence_path, const std::string& ou
       r.backend = c.backend;
       r.shared_vo_pass = true;
       r.vo_wall_s = result.vo_wall_s;
-      FinishMap(densifier, pass, c, dir, start, 0, &stages, &r);
+      FinishMap(densifier, pass, c, dir, start, cpu_start, 0, 0, &stages, &r);
       if (!r.has_map_accuracy) throw Error(sequence_path + ": no ground truth to evaluate the map against");
       result.backends.push_back(std::move(r));
     } catch (const Error& e) {
@@ -829,6 +857,12 @@ std::string FormatReport(const DensemapResult& r, const DensemapConfig& config) 
   } else {
     std::snprintf(line, sizeof(line), "| wall time | %.2f s (%.1f input frames/s) |\n", r.wall_s,
                   r.frames_per_second);
+    s << line;
+    std::snprintf(line, sizeof(line),
+                  "| CPU time | %.2f s all threads, %.2f s tracking (%.1f ms/frame); 2-core bound "
+                  "%.1f input frames/s |\n",
+                  r.cpu_s, r.tracking_cpu_s, r.frames ? 1000 * r.tracking_cpu_s / r.frames : 0.0,
+                  r.two_core_bound_fps);
   }
   s << line;
   if (r.has_ground_truth) {

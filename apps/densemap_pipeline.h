@@ -84,6 +84,13 @@ struct DensemapResult {
   size_t map_points = 0;
   double wall_s = 0;            // VO + densify + mapping (+ writing), without evaluation
   double frames_per_second = 0;
+  // CPU time, less sensitive to other load than wall time: the whole process
+  // (all threads, evaluation excluded) and the tracking thread inside Track().
+  double cpu_s = 0;
+  double tracking_cpu_s = 0;
+  // frames / max(tracking_cpu_s, cpu_s / 2): the rate 2 otherwise idle cores
+  // could sustain if tracking overlaps everything else perfectly.
+  double two_core_bound_fps = 0;
   std::vector<StageTime> stages;
   std::string scale_source;
   bool has_ground_truth = false;

@@ -1,5 +1,6 @@
 #include "s2d/mapping/dense_map.h"
 
+#include <algorithm>
 #include <cmath>
 #include <unordered_map>
 #include <utility>
@@ -126,17 +127,67 @@ int64_t VoxelGrid::Key(const Eigen::Vector3f& p) const {
 }
 
 void VoxelGrid::Add(const Eigen::Vector3f& p, const cv::Vec3b& c, float weight) {
-  Voxel& voxel = voxels_[Key(p)];
+  Voxel& voxel = Find(Key(p));
   voxel.sum += weight * p.cast<double>();
   voxel.color_sum += weight * Eigen::Vector3d(c[0], c[1], c[2]);
   voxel.weight += weight;
+}
+
+VoxelGrid::Voxel& VoxelGrid::Find(int64_t key) {
+  // Load factor <= 1/2 keeps linear probes short.
+  if (2 * (voxels_.size() + 1) > slot_keys_.size()) Rehash(std::max<size_t>(1024, 2 * slot_keys_.size()));
+  const size_t mask = slot_keys_.size() - 1;
+  // Fibonacci hashing: neighbouring voxels differ in the low bits of each axis.
+  size_t slot = static_cast<size_t>((static_cast<uint64_t>(key) * 0x9E3779B97F4A7C15ull) >> shift_);
+  while (true) {
+    const int64_t k = slot_keys_[slot];
+    if (k == key) return voxels_[slot_voxels_[slot]];
+    if (k == kEmpty) break;
+    slot = (slot + 1) & mask;
+  }
+  slot_keys_[slot] = key;
+  slot_voxels_[slot] = static_cast<uint32_t>(voxels_.size());
+  keys_of_voxels_.push_back(key);
+  return voxels_.emplace_back();
+}
+
+void VoxelGrid::Rehash(size_t num_slots) {
+  size_t slots = 1;
+  int bits = 0;
+  while (slots < num_slots) {
+    slots <<= 1;
+    ++bits;
+  }
+  slot_keys_.assign(slots, kEmpty);
+  slot_voxels_.assign(slots, 0);
+  shift_ = 64 - bits;
+  const size_t mask = slots - 1;
+  for (size_t i = 0; i < keys_of_voxels_.size(); ++i) {
+    size_t slot =
+        static_cast<size_t>((static_cast<uint64_t>(keys_of_voxels_[i]) * 0x9E3779B97F4A7C15ull) >> shift_);
+    while (slot_keys_[slot] != kEmpty) slot = (slot + 1) & mask;
+    slot_keys_[slot] = keys_of_voxels_[i];
+    slot_voxels_[slot] = static_cast<uint32_t>(i);
+  }
+}
+
+void VoxelGrid::Reserve(size_t voxels) {
+  voxels_.reserve(voxels);
+  keys_of_voxels_.reserve(voxels);
+  if (2 * voxels > slot_keys_.size()) Rehash(2 * voxels);
+}
+
+void VoxelGrid::Clear() {
+  voxels_.clear();
+  keys_of_voxels_.clear();
+  std::fill(slot_keys_.begin(), slot_keys_.end(), kEmpty);
 }
 
 PointCloud VoxelGrid::Cloud(double min_weight) const {
   PointCloud cloud;
   cloud.points.reserve(voxels_.size());
   cloud.colors.reserve(voxels_.size());
-  for (const auto& [key, voxel] : voxels_) {
+  for (const Voxel& voxel : voxels_) {
     if (voxel.weight < min_weight) continue;
     cloud.points.push_back((voxel.sum / voxel.weight).cast<float>());
     const Eigen::Vector3d c = voxel.color_sum / voxel.weight;
@@ -151,7 +202,7 @@ PointCloud VoxelGrid::Cloud(double min_weight) const {
 std::vector<float> VoxelGrid::Weights() const {
   std::vector<float> weights;
   weights.reserve(voxels_.size());
-  for (const auto& [key, voxel] : voxels_) weights.push_back(static_cast<float>(voxel.weight));
+  for (const Voxel& voxel : voxels_) weights.push_back(static_cast<float>(voxel.weight));
   return weights;
 }
 
@@ -259,6 +310,7 @@ size_t DenseMap::AddKeyframe(int64_t keyframe_id, const KeyframeDepth& keyframe)
   if (config.voxel_size_m > 0) {
     // Half the map voxel: keeps detail for re-posing while bounding the size.
     internal::VoxelGrid local(config.voxel_size_m * 0.5);
+    local.Reserve(in_cam.size());
     for (size_t i = 0; i < in_cam.size(); ++i) local.Add(in_cam.points[i], in_cam.colors[i], 1.f);
     PointCloud down = local.Cloud(0);
     kf.points_in_cam = std::move(down.points);

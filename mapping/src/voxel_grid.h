@@ -27,6 +27,10 @@ class RayTable {
 PointCloud BackProject(const KeyframeDepth& kf, const MappingConfig& config, const RayTable& rays,
                        const Eigen::Isometry3d& world_from_cam);
 
+// Running average per voxel. An open-addressing table over a dense voxel array:
+// std::unordered_map's node per voxel (allocation, rehashing, pointer chasing)
+// was most of the mapping time per keyframe. Cloud() and Weights() list voxels
+// in insertion order.
 class VoxelGrid {
  public:
   explicit VoxelGrid(double voxel_size_m) : inv_size_(static_cast<float>(1.0 / voxel_size_m)) {}
@@ -34,7 +38,8 @@ class VoxelGrid {
   PointCloud Cloud(double min_weight) const;
   std::vector<float> Weights() const;
   size_t size() const { return voxels_.size(); }
-  void Clear() { voxels_.clear(); }
+  void Clear();
+  void Reserve(size_t voxels);
 
  private:
   struct Voxel {
@@ -42,9 +47,16 @@ class VoxelGrid {
     Eigen::Vector3d color_sum = Eigen::Vector3d::Zero();
     double weight = 0;
   };
+  static constexpr int64_t kEmpty = -1;  // keys are >= 0
   int64_t Key(const Eigen::Vector3f& p) const;
+  Voxel& Find(int64_t key);  // inserts an empty voxel for a new key
+  void Rehash(size_t num_slots);
   float inv_size_;
-  std::unordered_map<int64_t, Voxel> voxels_;
+  std::vector<Voxel> voxels_;
+  std::vector<int64_t> slot_keys_;     // kEmpty or a key; size a power of two
+  std::vector<uint32_t> slot_voxels_;  // index into voxels_
+  std::vector<int64_t> keys_of_voxels_;  // key of voxels_[i], for rehashing
+  int shift_ = 64;                     // 64 - log2(slots)
 };
 
 }  // namespace s2d::internal
