@@ -1,15 +1,21 @@
 // s2d_bench_inference: median CNN inference time per frame (issue 4 benchmark).
 // Compares unpool + 5x5 conv against the fast up-projection, with and without
-// BN folding, all in one process and interleaved (round-robin per iteration)
-// so that machine speed drift hits every variant alike.
+// BN folding and the oneDNN-layout encoder, all in one process and
+// interleaved (round-robin per iteration) so that machine speed drift hits
+// every variant alike. Besides wall time it reports process CPU time per
+// frame: with --threads 1 on a loaded machine that is the stable number
+// (wall time there mostly measures the scheduler).
 //
 //   s2d_bench_inference [--threads 2] [--iters 30] [--layers 18] [--decoder upproj]
 //                       [--modality rgbd] [--height 228] [--width 304] [--model M.s2d]
+//                       [--variants 0,4] [--no-backend] [--trace T.json]
+#include <torch/csrc/autograd/profiler_legacy.h>
 #include <torch/torch.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <ctime>
 #include <cstdlib>
 #include <iostream>
 #include <unistd.h>
@@ -27,12 +33,21 @@ double Median(std::vector<double> v) {
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
+double CpuMs() {
+  timespec t;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return t.tv_sec * 1e3 + t.tv_nsec * 1e-6;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   int threads = 2, iters = 30, warmup = 3;
   s2d::ModelSpec spec;  // ResNet-18 UpProj RGBd 228x304
   std::string model_path;
+  std::string only;  // comma-separated variant indices; empty = all
+  bool backend = true;
+  std::string trace_path;  // chrome://tracing file of the last variant's frames
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string {
@@ -50,9 +65,16 @@ int main(int argc, char** argv) {
     else if (a == "--height") spec.input_height = spec.output_height = std::stoi(next());
     else if (a == "--width") spec.input_width = spec.output_width = std::stoi(next());
     else if (a == "--model") model_path = next();
+    else if (a == "--variants") only = "," + next() + ",";
+    else if (a == "--no-backend") backend = false;
+    else if (a == "--trace") trace_path = next();
     else {
       std::cerr << "usage: s2d_bench_inference [--threads N] [--iters N] [--layers 18|34|50] "
-                   "[--decoder D] [--modality M] [--height H] [--width W] [--model M.s2d]\n";
+                   "[--decoder D] [--modality M] [--height H] [--width W] [--model M.s2d] "
+                   "[--variants I,J,..] [--no-backend] [--trace T.json]\n"
+                   "variants: 0 unpool + conv (the baseline of the ratios), 1 same + BN folded, "
+                   "2 fast up-projection, 3 fast + BN folded, 4 fast + BN folded + oneDNN "
+                   "encoder (what the cnn backend runs)\n";
       return a == "--help" ? 0 : 2;
     }
   }
@@ -67,17 +89,25 @@ int main(int argc, char** argv) {
 
     struct Variant {
       std::string name;
-      bool fold, fast;
+      bool fold, fast, onednn;
       s2d::net::SparseToDenseNet net{nullptr};
-      std::vector<double> ms;
+      std::vector<double> ms, cpu_ms;
     };
-    std::vector<Variant> variants = {{"unpool + conv", false, false},
-                                     {"unpool + conv, BN folded", true, false},
-                                     {"fast up-projection", false, true},
-                                     {"fast up-projection, BN folded", true, true}};
+    std::vector<Variant> all = {{"unpool + conv", false, false, false},
+                                {"unpool + conv, BN folded", true, false, false},
+                                {"fast up-projection", false, true, false},
+                                {"fast up-projection, BN folded", true, true, false},
+                                {"fast up-projection, BN folded, oneDNN encoder", true, true, true}};
+    std::vector<Variant> variants;
+    for (size_t i = 0; i < all.size(); ++i) {
+      // The baseline (0) always runs: ratios and the output check need it.
+      if (i == 0 || only.empty() || only.find("," + std::to_string(i) + ",") != std::string::npos) {
+        variants.push_back(all[i]);
+      }
+    }
     for (auto& v : variants) {
       v.net = s2d::net::LoadModelFile(tmp);
-      v.net->PrepareForInference(v.fold, v.fast);
+      v.net->PrepareForInference(v.fold, v.fast, v.onednn);
     }
     std::remove(tmp.c_str());
     torch::Tensor x = torch::randn({1, spec.InputChannels(), spec.input_height, spec.input_width});
@@ -104,20 +134,29 @@ int main(int argc, char** argv) {
         if (it >= warmup) probe_ms.push_back(ms);
       }
       for (auto& v : variants) {
+        const double cpu_start = CpuMs();
         const auto start = std::chrono::steady_clock::now();
         torch::Tensor y = v.net->forward(x);
         const double ms =
             std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
                 .count();
-        if (it >= warmup) v.ms.push_back(ms);
+        if (it >= warmup) {
+          v.ms.push_back(ms);
+          v.cpu_ms.push_back(CpuMs() - cpu_start);
+        }
         if (it == 0) max_diff = std::max(max_diff, (y - reference).abs().max().item<double>());
       }
+    }
+
+    if (!trace_path.empty()) {
+      torch::autograd::profiler::RecordProfile profile(trace_path);
+      for (int it = 0; it < 5; ++it) variants.back().net->forward(x);
     }
 
     // The whole cnn backend on a 640x480 frame (resize to 240x320, network on
     // the full resized frame, resize back), fast + folded as it ships.
     std::vector<double> backend_ms;
-    {
+    if (backend) {
       const std::string path = "/tmp/s2d_bench_backend_" + std::to_string(getpid()) + ".s2d";
       s2d::net::SaveModelFile(path, base, false);
       s2d::DepthPredictorOptions options;
@@ -143,15 +182,18 @@ int main(int argc, char** argv) {
     std::printf("ResNet-%d %s %s %dx%d, %d threads, %d iterations (median ms per frame)\n\n",
                 spec.encoder_layers, spec.decoder.c_str(), spec.modality.c_str(),
                 spec.input_height, spec.input_width, threads, iters);
-    std::printf("| variant | median ms | min ms | speed-up vs unpool |\n|---|---|---|---|\n");
-    const double base_ms = Median(variants[0].ms);
+    std::printf("| variant | median ms | min ms | speed-up vs unpool | median CPU ms | "
+                "CPU speed-up |\n|---|---|---|---|---|---|\n");
+    const double base_ms = Median(variants[0].ms), base_cpu = Median(variants[0].cpu_ms);
     for (const auto& v : variants) {
-      const double m = Median(v.ms);
-      std::printf("| %s | %.1f | %.1f | %.2fx |\n", v.name.c_str(), m,
-                  *std::min_element(v.ms.begin(), v.ms.end()), base_ms / m);
+      const double m = Median(v.ms), c = Median(v.cpu_ms);
+      std::printf("| %s | %.1f | %.1f | %.2fx | %.1f | %.2fx |\n", v.name.c_str(), m,
+                  *std::min_element(v.ms.begin(), v.ms.end()), base_ms / m, c, base_cpu / c);
     }
-    std::printf("| cnn backend, 640x480 frame (network at 240x320) | %.1f | %.1f | |\n",
-                Median(backend_ms), *std::min_element(backend_ms.begin(), backend_ms.end()));
+    if (backend) {
+      std::printf("| cnn backend, 640x480 frame (network at 240x320) | %.1f | %.1f | | | |\n",
+                  Median(backend_ms), *std::min_element(backend_ms.begin(), backend_ms.end()));
+    }
     std::printf("\nmax |output - unpool output| over variants: %.2g (max |output| %.3g; "
                 "untrained weights, so the scale is arbitrary)\n",
                 max_diff, reference.abs().max().item<double>());

@@ -49,8 +49,14 @@ class ConvBn {
     }
     if (conv_) {
       const auto& o = conv_->options;
-      return at::conv2d(x, weight_, bias_, *o.stride(), *c10::get<torch::ExpandingArray<2>>(o.padding()),
-                        *o.dilation(), o.groups());
+      const auto padding = *c10::get<torch::ExpandingArray<2>>(o.padding());
+      // oneDNN-layout activations (SparseToDenseNetImpl::Forward) meet the
+      // weights reordered once in Fold(), so no call reorders either.
+      if (x.is_mkldnn() && packed_.defined()) {
+        return at::mkldnn_convolution(x, packed_, bias_, padding, *o.stride(), *o.dilation(),
+                                      o.groups());
+      }
+      return at::conv2d(x, weight_, bias_, *o.stride(), padding, *o.dilation(), o.groups());
     }
     const auto& o = deconv_->options;
     return at::conv_transpose2d(x, weight_, bias_, *o.stride(),
@@ -58,11 +64,20 @@ class ConvBn {
                                 o.groups(), *o.dilation());
   }
 
-  void Fold() {
+  // channels_last: the folded weight in that layout, for convs that see
+  // channels-last input (the fast decoder) and so skip a per-call reorder.
+  void Fold(bool channels_last = false) {
     torch::NoGradGuard no_grad;
     auto [scale, shift] = BnAffine(bn_);
     if (conv_) {
-      weight_ = conv_->weight * scale.view({-1, 1, 1, 1});
+      weight_ = (conv_->weight * scale.view({-1, 1, 1, 1})).contiguous();
+      if (channels_last) weight_ = weight_.contiguous(at::MemoryFormat::ChannelsLast);
+      if (at::hasMKLDNN()) {
+        const auto& o = conv_->options;
+        packed_ = at::mkldnn_reorder_conv2d_weight(
+            weight_.to_mkldnn(), *c10::get<torch::ExpandingArray<2>>(o.padding()), *o.stride(),
+            *o.dilation(), o.groups());
+      }
     } else {
       // ConvTranspose weight is [in, out / groups, kh, kw].
       weight_ = deconv_->weight * scale.view({1, -1, 1, 1});
@@ -75,6 +90,7 @@ class ConvBn {
   nn::ConvTranspose2d deconv_{nullptr};
   nn::BatchNorm2d bn_{nullptr};
   torch::Tensor weight_, bias_;  // folded; undefined until Fold()
+  torch::Tensor packed_;         // weight_ in oneDNN's blocked layout (convs only)
 };
 
 // Zero-insertion unpooling x2: each value goes to the top-left of its 2x2 cell.
@@ -127,11 +143,13 @@ class FastUnpoolConv5 {
     bias_ = fold_batchnorm ? torch::cat(biases, 0) : torch::Tensor();
     folded_ = fold_batchnorm;
     kernels_ = SplitKernel(w);
+    for (auto& k : kernels_) k = k.contiguous(at::MemoryFormat::ChannelsLast);
   }
 
   // Returns one tensor per convolution (in construction order), each after
   // its BN (folded or applied).
   std::vector<torch::Tensor> Forward(const torch::Tensor& x) {
+    if (!live_) return ForwardPrepared(x);
     std::vector<torch::Tensor> live_kernels;
     if (live_) {
       std::vector<torch::Tensor> weights;
@@ -163,6 +181,51 @@ class FastUnpoolConv5 {
   }
 
  private:
+  // Inference form of Forward: channels-last throughout, so the four
+  // sub-convolutions need no layout reorders and their outputs interleave in
+  // runs of whole channel vectors straight into each part (no pads, no
+  // stacks). Symmetric padding 1 for all four: a 3-tap direction gives the
+  // h outputs wanted, a 2-tap one h + 1 of which 1..h are wanted.
+  std::vector<torch::Tensor> ForwardPrepared(const torch::Tensor& input) {
+    const torch::Tensor x = input.contiguous(at::MemoryFormat::ChannelsLast);
+    const int64_t n = x.size(0), h = x.size(2), w = x.size(3);
+    std::vector<torch::Tensor> parts, cells;  // cells: [n][h][a][w][b][c] views of parts
+    for (auto& conv : convs_) {
+      const int64_t c = conv->options.out_channels();
+      torch::Tensor nhwc = torch::empty({n, 2 * h, 2 * w, c}, x.options());
+      cells.push_back(nhwc.view({n, h, 2, w, 2, c}));
+      parts.push_back(nhwc.permute({0, 3, 1, 2}));
+    }
+    for (int a = 0; a < 2; ++a) {
+      for (int b = 0; b < 2; ++b) {
+        torch::Tensor y = Conv(x, kernels_[2 * a + b], bias_, 1)
+                              .permute({0, 2, 3, 1})
+                              .narrow(1, a, h)
+                              .narrow(2, b, w);
+        int64_t start = 0;
+        for (size_t i = 0; i < convs_.size(); ++i) {
+          const int64_t c = convs_[i]->options.out_channels();
+          cells[i].select(4, b).select(2, a).copy_(y.narrow(3, start, c));
+          start += c;
+        }
+      }
+    }
+    if (!folded_) {
+      for (size_t i = 0; i < convs_.size(); ++i) parts[i] = bns_[i]->forward(parts[i]);
+    }
+    return parts;
+  }
+
+  // Stride-1 convolution straight to oneDNN where LibTorch has it: at::conv2d
+  // sends small inputs (e.g. 256 x 8 x 10) to its slow reference convolution.
+  static torch::Tensor Conv(const torch::Tensor& x, const torch::Tensor& w,
+                            const torch::Tensor& bias, int64_t pad) {
+    if (at::hasMKLDNN() && x.device().is_cpu() && x.scalar_type() == torch::kFloat32) {
+      return at::mkldnn_convolution(x, w, bias, {pad, pad}, {1, 1}, {1, 1}, 1);
+    }
+    return at::conv2d(x, w, bias, 1, pad);
+  }
+
   // 5x5 weights -> the taps seen by output parity (a, b) = 00, 01, 10, 11:
   // 3x3, 3x2, 2x3, 2x2 kernels.
   static std::vector<torch::Tensor> SplitKernel(const torch::Tensor& w) {
@@ -295,14 +358,14 @@ class DecoderLayerImpl : public nn::Module {
   }
 
   void Prepare(bool fold_batchnorm, bool fast_upproj) {
+    use_fast_ = fast_upproj && (type_ == "upconv" || type_ == "upproj");
     if (fold_batchnorm) {
       main_.Fold();
       if (type_ == "upproj") {
-        upper2_.Fold();
+        upper2_.Fold(/*channels_last=*/use_fast_);  // fed by the channels-last fast form
         bottom_.Fold();
       }
     }
-    use_fast_ = fast_upproj && (type_ == "upconv" || type_ == "upproj");
     if (use_fast_) fast_.Prepare(fold_batchnorm);
   }
 
@@ -338,6 +401,7 @@ struct SparseToDenseNetImpl::Impl {
   ConvBn bottleneck;
   std::vector<DecoderLayer> decoder;
   nn::Conv2d conv3{nullptr};
+  bool onednn = false;  // encoder on oneDNN-layout tensors (PrepareForInference)
 };
 
 SparseToDenseNetImpl::SparseToDenseNetImpl(const ModelSpec& spec)
@@ -424,10 +488,12 @@ torch::Tensor SparseToDenseNetImpl::Forward(torch::Tensor x, int64_t output_heig
     x = x * keep;
   }
   if (impl_->depthwise) x = impl_->depthwise->forward(x);
+  if (impl_->onednn) x = x.contiguous().to_mkldnn();
   x = torch::relu(impl_->stem.Forward(x));
   x = torch::max_pool2d(x, {3, 3}, {2, 2}, {1, 1});
   for (auto& block : impl_->blocks) x = block->forward(x);
   x = impl_->bottleneck.Forward(x);
+  if (x.is_mkldnn()) x = x.to_dense();
   for (auto& layer : impl_->decoder) x = layer->forward(x);
   x = impl_->conv3->forward(x);
   namespace F = torch::nn::functional;
@@ -445,8 +511,13 @@ void SparseToDenseNetImpl::UseFastUpprojForTraining() {
   for (auto& layer : impl_->decoder) layer->UseFastUpprojForTraining();
 }
 
-void SparseToDenseNetImpl::PrepareForInference(bool fold_batchnorm, bool fast_upproj) {
+void SparseToDenseNetImpl::PrepareForInference(bool fold_batchnorm, bool fast_upproj,
+                                               bool onednn) {
   eval();
+  // The encoder stays in oneDNN's blocked layout from the stem to the
+  // bottleneck: convs (weights reordered once, ConvBn::Fold), ReLU, max pool
+  // and the residual adds all run there, and no layer reorders activations.
+  impl_->onednn = onednn && fold_batchnorm && at::hasMKLDNN();
   if (fold_batchnorm) {
     impl_->stem.Fold();
     for (auto& block : impl_->blocks) block->Fold();

@@ -25,9 +25,11 @@ class SparseToDenseNetImpl : public torch::nn::Module {
   torch::Tensor Forward(torch::Tensor x, int64_t output_height, int64_t output_width);
   const ModelSpec& spec() const { return spec_; }
   // Inference speed-ups: fold BN into convs, switch UpProj to the fast
-  // 4-conv form; output unchanged (<= 1e-4). Puts the net in eval mode.
-  // Irreversible for training (folded BN is gone); parameters keep names.
-  void PrepareForInference(bool fold_batchnorm, bool fast_upproj);
+  // 4-conv form, run the folded encoder on oneDNN tensors (onednn: false
+  // only to time the difference); output unchanged (<= 1e-4). Puts the net
+  // in eval mode. Irreversible for training (folded BN is gone); parameters
+  // keep names.
+  void PrepareForInference(bool fold_batchnorm, bool fast_upproj, bool onednn = true);
   // Training with the fast up-projection: same parameters and output as
   // unpool + 5x5, less work; gradients flow to the 5x5 weights.
   void UseFastUpprojForTraining();
