@@ -99,18 +99,37 @@ double ProcessCpuSeconds() {
   return u.ru_utime.tv_sec + u.ru_stime.tv_sec + 1e-6 * (u.ru_utime.tv_usec + u.ru_stime.tv_usec);
 }
 
+// Wall and calling-thread CPU time since construction / Restart().
+class Stopwatch {
+ public:
+  Stopwatch() { Restart(); }
+  void Restart() {
+    wall_ = Clock::now();
+    cpu_s_ = ThreadCpuSeconds();
+  }
+  double WallMs() const { return MsSince(wall_); }
+  double CpuMs() const { return 1000 * (ThreadCpuSeconds() - cpu_s_); }
+
+ private:
+  Clock::time_point wall_;
+  double cpu_s_ = 0;
+};
+
 // Per-stage wall time, shared between the tracking and the worker thread.
 class Stages {
  public:
-  void Add(const std::string& name, double ms) {
+  // A stage timed on one thread: its wall time and that thread's CPU time.
+  void Add(const std::string& name, const Stopwatch& watch, double extra_ms = 0) {
+    const double wall_ms = watch.WallMs() + extra_ms, cpu_ms = watch.CpuMs() + extra_ms;
     std::lock_guard<std::mutex> lock(mutex_);
     auto it = std::find_if(stages_.begin(), stages_.end(),
                            [&](const StageTime& s) { return s.name == name; });
     if (it == stages_.end()) {
-      stages_.push_back({name, 0, 0});
+      stages_.push_back({name, 0, 0, 0});
       it = stages_.end() - 1;
     }
-    it->total_ms += ms;
+    it->total_ms += wall_ms;
+    it->cpu_ms += cpu_ms;
     ++it->calls;
   }
   std::vector<StageTime> Get() const {
@@ -333,19 +352,19 @@ class KeyframeDensifier {
 
   void Process(const Job& job) {
     const Keyframe& kf = job.keyframe;
-    auto t = Clock::now();
+    Stopwatch t;
     std::vector<Eigen::Vector3d> points;
     points.reserve(kf.landmarks.size());
     for (const auto& obs : kf.landmarks) points.push_back(obs.point_in_world);
     const cv::Mat sparse = SparseDepthFromPoints(points, kf.world_from_cam, camera_);
-    stages_->Add("sparse depth", MsSince(t));
+    stages_->Add("sparse depth", t);
     if (CountSamples(sparse) < config_.min_sparse_samples) return;
     if (config_.pose_source == "gt" && !job.gt_pose)
       throw Error("frame " + std::to_string(kf.frame_index) + " has no ground-truth pose (pose_source gt)");
 
     // VO map units per metre, measured at the landmarks (evaluation only).
     if (!job.gt_depth.empty()) sparse_to_gt_ratios_.push_back(MedianRatio(sparse, job.gt_depth));
-    t = Clock::now();
+    t.Restart();
     cv::Mat dense, trusted;
     if (!predictor_) {
       // The ideal densifier outputs the true depth in the units of the sparse
@@ -359,7 +378,7 @@ class KeyframeDensifier {
       dense = prediction.depth;
       trusted = prediction.trusted;
     }
-    stages_->Add("densify", MsSince(t));
+    stages_->Add("densify", t);
     if (!job.gt_depth.empty()) {
       for (int r = 0; r < dense.rows; r += 2) {
         for (int c = 0; c < dense.cols; c += 2) {
@@ -372,7 +391,7 @@ class KeyframeDensifier {
       }
     }
 
-    t = Clock::now();
+    t.Restart();
     KeyframeDepth kd;
     kd.camera = camera_;
     kd.world_from_cam = config_.pose_source == "gt" ? *job.gt_pose : kf.world_from_cam;
@@ -380,12 +399,12 @@ class KeyframeDensifier {
     kd.depth = dense;
     kd.trusted = trusted;
     map_.AddKeyframe(kf.frame_index, kd);
-    stages_->Add("mapping", MsSince(t));
+    stages_->Add("mapping", t);
     densified_.push_back(kf.frame_index);
     if (job.gt_pose) gt_pose_of_keyframe_[kf.frame_index] = *job.gt_pose;
 
     if (config_.preview_every > 0 && previews_++ % config_.preview_every == 0) {
-      t = Clock::now();
+      t.Restart();
       char stem[64];
       std::snprintf(stem, sizeof(stem), "%06d", kf.frame_index);
       const std::string base = JoinPath(preview_dir_, stem);
@@ -397,7 +416,7 @@ class KeyframeDensifier {
       cv::Mat trusted_vis = dense_vis * 0.3;
       dense_vis.copyTo(trusted_vis, trusted);
       WriteImage(base + "_trusted.png", trusted_vis);
-      stages_->Add("previews", MsSince(t));
+      stages_->Add("previews", t);
     }
   }
 
@@ -486,20 +505,20 @@ void RunVoPass(const RgbdSequence& sequence, const std::string& sequence_path, s
   if (show_progress) bar.emplace("densemap", num_frames);
   FramePrefetcher prefetcher(sequence, num_frames, sequence_mutex);
   for (size_t i = 0; i < num_frames && !stop(); ++i) {
-    auto t = Clock::now();
+    Stopwatch t;
     current = prefetcher.Next();
     current_index = static_cast<int>(i);
-    stages->Add("load frame (wait for prefetch)", MsSince(t));
+    stages->Add("load frame (wait for prefetch)", t);
     // The paper's scale protocol: metric depth of the first frame(s) until VO
     // has initialised its map.
     cv::Mat metric_depth;
     if (config.vo.use_first_frame_depth && !initialized) metric_depth = current.depth;
-    t = Clock::now();
+    t.Restart();
     const double cpu = ThreadCpuSeconds();
     const TrackResult r = vo.Track(current.rgb, current.timestamp, metric_depth);
     pass->tracking_cpu_s += ThreadCpuSeconds() - cpu;
     ++pass->track_calls;
-    stages->Add("vo (incl. keyframe hand-off)", MsSince(t));
+    stages->Add("vo (incl. keyframe hand-off)", t);
     initialized = initialized || r.HasPose();
     ++pass->frames;
     pass->tracked += r.HasPose();
@@ -508,11 +527,11 @@ void RunVoPass(const RgbdSequence& sequence, const std::string& sequence_path, s
     if (current.world_from_cam) pass->gt_trajectory.push_back({current.timestamp, *current.world_from_cam});
     if (config.evaluate && !current.depth.empty() && current.world_from_cam &&
         i % config.gt_frame_step == 0) {
-      t = Clock::now();
+      t.Restart();
       const double cpu_gt = ThreadCpuSeconds();
       pass->gt_map.AddKeyframe(static_cast<int64_t>(i),
                                {camera, *current.world_from_cam, current.rgb, current.depth, {}});
-      pass->evaluation_ms += MsSince(t);
+      pass->evaluation_ms += t.WallMs();
       pass->evaluation_cpu_s += ThreadCpuSeconds() - cpu_gt;
     }
     if (bar) {
@@ -546,21 +565,21 @@ void FinishMap(KeyframeDensifier& densifier, const VoPass& pass, const DensemapC
   for (const Keyframe& kf : pass.keyframes) final_pose[kf.frame_index] = kf.world_from_cam;
   DenseMap& map = densifier.map();
   if (config.restitch_final_poses && config.pose_source == "vo" && config.mapping.keep_keyframe_clouds) {
-    const auto t = Clock::now();
+    const Stopwatch t;
     std::map<int64_t, Eigen::Isometry3d> poses;
     for (int idx : densifier.densified()) {
       auto it = final_pose.find(idx);
       if (it != final_pose.end()) poses[idx] = it->second;
     }
     map.UpdatePoses(poses);
-    stages->Add("re-stitch with final poses", MsSince(t));
+    stages->Add("re-stitch with final poses", t);
   }
-  auto t = Clock::now();
+  Stopwatch t;
   const PointCloud cloud = map.Cloud();
-  stages->Add("fuse / filter cloud", MsSince(t));
+  stages->Add("fuse / filter cloud", t);
   result->map_points = cloud.size();
 
-  t = Clock::now();
+  t.Restart();
   result->trajectory_path = JoinPath(out_dir, "trajectory.txt");
   WriteTumTrajectory(result->trajectory_path, pass.trajectory);
   result->map_path = JoinPath(out_dir, "map.ply");
@@ -580,7 +599,7 @@ void FinishMap(KeyframeDensifier& densifier, const VoPass& pass, const DensemapC
   view_options.up = up;
   result->views_path = JoinPath(out_dir, "map_views.png");
   WriteImage(result->views_path, RenderMapViews(cloud, view_options));
-  stages->Add("write outputs", MsSince(t));
+  stages->Add("write outputs", t);
   result->wall_s = std::chrono::duration<double>(Clock::now() - start).count() - excluded_ms / 1000.0;
   result->frames_per_second = result->wall_s > 0 ? result->frames / result->wall_s : 0;
   result->cpu_s = ProcessCpuSeconds() - cpu_start_s - excluded_cpu_s;
@@ -599,7 +618,7 @@ void FinishMap(KeyframeDensifier& densifier, const VoPass& pass, const DensemapC
       }
     }
     if (!cloud.empty() && pass.gt_map.NumVoxels() > 0) {
-      t = Clock::now();
+      t.Restart();
       Similarity3 map_to_gt;  // identity for GT poses
       if (config.pose_source == "vo") {
         std::vector<Eigen::Isometry3d> src, dst;
@@ -621,7 +640,7 @@ void FinishMap(KeyframeDensifier& densifier, const VoPass& pass, const DensemapC
       result->map_accuracy = EvaluateMap(aligned, pass.gt_map.Cloud(), config.completeness_threshold_m);
       result->has_map_accuracy = true;
       result->densify_mae_m = densifier.DensifyMae();
-      stages->Add("evaluation (not in frames/s)", MsSince(t) + excluded_ms);
+      stages->Add("evaluation (not in frames/s)", t, excluded_ms);
     }
   }
   result->stages = stages->Get();
@@ -688,9 +707,9 @@ DensemapResult RunDensemap(const std::string& sequence_path, const std::string& 
     RunVoPass(
         sequence, sequence_path, opened.num_frames, config, use_gt_depth,
         [&](Job job) {
-          const auto t = Clock::now();
+          const Stopwatch t;
           queue.Push(std::move(job));
-          stages.Add("queue wait (tracking blocked)", MsSince(t));
+          stages.Add("queue wait (tracking blocked)", t);
         },
         [&] { return worker_failed.load(); }, show_progress, &stages, &pass);
   } catch (...) {
@@ -700,9 +719,9 @@ DensemapResult RunDensemap(const std::string& sequence_path, const std::string& 
     throw;
   }
   queue.Close();
-  const auto t = Clock::now();
+  const Stopwatch t;
   worker.join();
-  stages.Add("drain densify queue", MsSince(t));
+  stages.Add("drain densify queue", t);
   if (worker_error) std::rethrow_exception(worker_error);
 
   FinishMap(densifier, pass, config, out_dir, run_start, cpu_start, pass.evaluation_ms,
@@ -777,9 +796,9 @@ EvalmapResult RunEvalmap(const std::string& sequence_path, const std::string& ou
 }
 
 namespace {
-double MsPerCall(const std::vector<StageTime>& stages, const std::string& name) {
+double MsPerCall(const std::vector<StageTime>& stages, const std::string& name, bool cpu = false) {
   for (const StageTime& s : stages)
-    if (s.name == name && s.calls) return s.total_ms / s.calls;
+    if (s.name == name && s.calls) return (cpu ? s.cpu_ms : s.total_ms) / s.calls;
   return 0;
 }
 }  // namespace
@@ -806,21 +825,23 @@ std::string FormatEvalmapReport(const EvalmapResult& r, const DensemapConfig& co
        "| backend | keyframes densified | map points | accuracy median (m) | mean (m) | p90 (m) "
        "| completeness (GT within "
     << config.completeness_threshold_m
-    << " m) | depth MAE in trusted region (m) | densify ms/keyframe | mapping ms/keyframe |\n"
+    << " m) | depth MAE in trusted region (m) | densify ms/keyframe (CPU) | mapping ms/keyframe (CPU) |\n"
        "|---|---|---|---|---|---|---|---|---|---|\n";
   for (const DensemapResult& b : r.backends) {
     std::snprintf(line, sizeof(line),
-                  "| %s | %d | %zu | %.4f | %.4f | %.4f | %.1f %% | %.4f | %.1f | %.1f |\n",
+                  "| %s | %d | %zu | %.4f | %.4f | %.4f | %.1f %% | %.4f | %.1f (%.1f) | %.1f (%.1f) |\n",
                   b.backend.c_str(), b.densified_keyframes, b.map_points, b.map_accuracy.median_m,
                   b.map_accuracy.mean_m, b.map_accuracy.p90_m, 100 * b.map_accuracy.completeness,
-                  b.densify_mae_m, MsPerCall(b.stages, "densify"), MsPerCall(b.stages, "mapping"));
+                  b.densify_mae_m, MsPerCall(b.stages, "densify"), MsPerCall(b.stages, "densify", true),
+                  MsPerCall(b.stages, "mapping"), MsPerCall(b.stages, "mapping", true));
     s << line;
   }
   for (const std::string& f : r.failures) s << "\nfailed: " << f << "\n";
-  s << "\n## VO stages (the single pass)\n\n| stage | total s | calls | ms per call |\n|---|---|---|---|\n";
+  s << "\n## VO stages (the single pass)\n\n| stage | total s | calls | ms per call | CPU ms per call |\n|---|---|---|---|---|\n";
   for (const StageTime& st : r.vo_stages) {
-    std::snprintf(line, sizeof(line), "| %s | %.2f | %d | %.1f |\n", st.name.c_str(),
-                  st.total_ms / 1000, st.calls, st.calls ? st.total_ms / st.calls : 0);
+    std::snprintf(line, sizeof(line), "| %s | %.2f | %d | %.1f | %.1f |\n", st.name.c_str(),
+                  st.total_ms / 1000, st.calls, st.calls ? st.total_ms / st.calls : 0,
+                  st.calls ? st.cpu_ms / st.calls : 0);
     s << line;
   }
   s << "\nAccuracy: distance of each map point to the ground-truth surface (GT depth + poses, "
@@ -828,7 +849,8 @@ std::string FormatEvalmapReport(const EvalmapResult& r, const DensemapConfig& co
     << config.gt_frame_step
     << "-th frame) after aligning the VO map to GT; completeness: fraction of GT points with a "
        "map point within the threshold. Times are per densified keyframe, densification run "
-       "after VO on one thread (no competition with tracking). Per-backend maps and reports: "
+       "after VO on one thread (no competition with tracking); CPU: that thread's CPU time "
+       "(LibTorch's extra intra-op threads not included). Per-backend maps and reports: "
        "<backend>/.\n";
   return s.str();
 }
@@ -889,10 +911,11 @@ std::string FormatReport(const DensemapResult& r, const DensemapConfig& config) 
                   r.map_scale);
     s << line;
   }
-  s << "\n## Time per stage\n\n| stage | total s | calls | ms per call |\n|---|---|---|---|\n";
+  s << "\n## Time per stage\n\n| stage | total s | calls | ms per call | CPU ms per call |\n|---|---|---|---|---|\n";
   for (const StageTime& st : r.stages) {
-    std::snprintf(line, sizeof(line), "| %s | %.2f | %d | %.1f |\n", st.name.c_str(),
-                  st.total_ms / 1000, st.calls, st.calls ? st.total_ms / st.calls : 0);
+    std::snprintf(line, sizeof(line), "| %s | %.2f | %d | %.1f | %.1f |\n", st.name.c_str(),
+                  st.total_ms / 1000, st.calls, st.calls ? st.total_ms / st.calls : 0,
+                  st.calls ? st.cpu_ms / st.calls : 0);
     s << line;
   }
   if (r.shared_vo_pass)
@@ -903,7 +926,7 @@ std::string FormatReport(const DensemapResult& r, const DensemapConfig& config) 
          "worker thread fed through a bounded queue (tracking blocks when it is full, no keyframe "
          "is dropped). The map";
   s << " is re-fused at the end with the keyframe poses after local bundle "
-       "adjustment.\n\nFiles: map.ply, trajectory.txt (TUM), map_views.png, keyframes/.\n";
+       "adjustment. CPU ms: CPU time of the thread that ran the stage (wall minus waiting for a core; LibTorch's extra intra-op threads not included).\n\nFiles: map.ply, trajectory.txt (TUM), map_views.png, keyframes/.\n";
   return s.str();
 }
 

@@ -68,8 +68,9 @@ struct DensemapConfig {
 
 struct StageTime {
   std::string name;
-  double total_ms = 0;
+  double total_ms = 0;  // wall
   int calls = 0;
+  double cpu_ms = 0;    // CPU of the thread that ran it (LibTorch's extra threads not included)
 };
 
 struct DensemapResult {

@@ -84,8 +84,13 @@ TEST_F(Densemap, ClassicalFillWritesEveryOutputAndIsBounded) {
   EXPECT_TRUE(FileExists(out + "/trajectory.txt"));
   EXPECT_TRUE(FileExists(out + "/map_views.png"));
   const std::string report = ReadTextFile(out + "/report.md");
+  // CPU accounting: the tracking thread is part of the process.
+  EXPECT_GT(r.tracking_cpu_s, 0);
+  EXPECT_LE(r.tracking_cpu_s, r.cpu_s);
+  EXPECT_GT(r.two_core_bound_fps, 0);
+  EXPECT_LE(r.two_core_bound_fps, 2 * r.frames / r.cpu_s + 1e-9);  // 2 cores at best
   for (const char* item : {"frames", "keyframes", "lost", "map points", "ATE", "map accuracy",
-                           "densify", "mapping"}) {
+                           "densify", "mapping", "CPU time", "CPU ms per call"}) {
     EXPECT_NE(report.find(item), std::string::npos) << item;
   }
   int previews = 0;

@@ -1,7 +1,9 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <random>
+#include <tuple>
 
 #include <gtest/gtest.h>
 #include <pcl/io/ply_io.h>
@@ -369,6 +371,54 @@ TEST(VoxelDownsample, OnePointPerOccupiedVoxel) {
   const PointCloud down = VoxelDownsample(grid, 0.1);
   EXPECT_EQ(down.size(), 100u);
   for (const auto& p : down.points) EXPECT_NEAR(p.z(), 0.001, 1e-6);
+}
+
+TEST(VoxelDownsample, MatchesABruteForceAverageOverManyVoxels) {
+  // Enough voxels to grow the grid's hash table many times, with negative and
+  // positive coordinates; compared with an independent per-voxel average.
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> coord(-3.f, 3.f);
+  std::uniform_int_distribution<int> channel(0, 255);
+  PointCloud cloud;
+  for (int i = 0; i < 200000; ++i) {
+    cloud.points.emplace_back(coord(rng), coord(rng), 0.5f * coord(rng));
+    cloud.colors.emplace_back(channel(rng), channel(rng), channel(rng));
+  }
+  const double voxel = 0.05;
+  struct Sum {
+    Eigen::Vector3d p = Eigen::Vector3d::Zero(), c = Eigen::Vector3d::Zero();
+    int n = 0;
+  };
+  std::map<std::tuple<int, int, int>, Sum> expected;
+  for (size_t i = 0; i < cloud.size(); ++i) {
+    const Eigen::Vector3f& p = cloud.points[i];
+    const auto key = std::make_tuple(static_cast<int>(std::floor(p.x() * (1 / voxel))),
+                                     static_cast<int>(std::floor(p.y() * (1 / voxel))),
+                                     static_cast<int>(std::floor(p.z() * (1 / voxel))));
+    Sum& s = expected[key];
+    s.p += p.cast<double>();
+    s.c += Eigen::Vector3d(cloud.colors[i][0], cloud.colors[i][1], cloud.colors[i][2]);
+    ++s.n;
+  }
+  const PointCloud down = VoxelDownsample(cloud, voxel);
+  ASSERT_EQ(down.size(), expected.size());
+  ASSERT_GT(down.size(), 100000u);
+  size_t matched = 0;
+  for (size_t i = 0; i < down.size(); ++i) {
+    const Eigen::Vector3f& p = down.points[i];
+    // A voxel's mean lies inside it, so its key is the voxel's.
+    auto it = expected.find(std::make_tuple(static_cast<int>(std::floor(p.x() * (1 / voxel))),
+                                            static_cast<int>(std::floor(p.y() * (1 / voxel))),
+                                            static_cast<int>(std::floor(p.z() * (1 / voxel)))));
+    ASSERT_NE(it, expected.end()) << i;
+    const Eigen::Vector3d mean = it->second.p / it->second.n;
+    const Eigen::Vector3d color = it->second.c / it->second.n;
+    EXPECT_LT((p.cast<double>() - mean).norm(), 1e-5);
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(down.colors[i][k], color[k], 0.5 + 1e-9);
+    matched += it->second.n > 0;
+    it->second.n = 0;  // each voxel exactly once
+  }
+  EXPECT_EQ(matched, expected.size());
 }
 
 TEST(RenderMapViews, ShowsTheMapFromAboveAndInPerspective) {
