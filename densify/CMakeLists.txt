@@ -5,6 +5,7 @@ s2d_add_module(densify
   SOURCES
     src/cnn_backend.cc
     src/network.cc
+    src/onednn_encoder.cc
     src/model_file.cc
     src/torchscript_backend.cc
     src/depth_predictor.cc
@@ -20,6 +21,13 @@ s2d_add_module(densify
     src/fills/bilateral.cc
   PUBLIC_DEPS s2d::core
   PRIVATE_DEPS torch opencv_imgproc opencv_imgcodecs opencv_features2d)
+# oneDNN (Debian libdnnl-dev, the library LibTorch itself uses) for the
+# inference encoder (src/onednn_encoder.cc); without it LibTorch's path runs.
+find_package(dnnl CONFIG QUIET)
+if(dnnl_FOUND)
+  target_link_libraries(s2d_densify PRIVATE DNNL::dnnl)
+  target_compile_definitions(s2d_densify PRIVATE S2D_HAVE_ONEDNN)
+endif()
 
 # Inference benchmark (not a test): unpool vs fast up-projection, BN folding.
 add_executable(s2d_bench_inference bench/bench_inference.cc)

@@ -7,7 +7,7 @@ PACKAGES=(
   build-essential cmake ninja-build ccache pkg-config
   libopencv-dev libeigen3-dev libceres-dev libopengv-dev libpcl-dev
   libgtest-dev libgmock-dev libtorch-dev python3-torch
-  libhdf5-dev libyaml-cpp-dev libcli11-dev
+  libhdf5-dev libyaml-cpp-dev libcli11-dev libdnnl-dev
 )
 
 missing=()

@@ -73,8 +73,9 @@ int main(int argc, char** argv) {
                    "[--decoder D] [--modality M] [--height H] [--width W] [--model M.s2d] "
                    "[--variants I,J,..] [--no-backend] [--trace T.json]\n"
                    "variants: 0 unpool + conv (the baseline of the ratios), 1 same + BN folded, "
-                   "2 fast up-projection, 3 fast + BN folded, 4 fast + BN folded + oneDNN "
-                   "encoder (what the cnn backend runs)\n";
+                   "2 fast up-projection, 3 fast + BN folded, 4 same + encoder on LibTorch's oneDNN "
+                   "tensors, 5 same + encoder as our own oneDNN primitives (what the cnn backend "
+                   "runs)\n";
       return a == "--help" ? 0 : 2;
     }
   }
@@ -87,17 +88,21 @@ int main(int argc, char** argv) {
     const std::string tmp = "/tmp/s2d_bench_inference_" + std::to_string(getpid()) + ".s2d";
     s2d::net::SaveModelFile(tmp, base, false);
 
+    using Encoder = s2d::net::SparseToDenseNetImpl::InferenceEncoder;
     struct Variant {
       std::string name;
-      bool fold, fast, onednn;
+      bool fold, fast;
+      Encoder encoder;
       s2d::net::SparseToDenseNet net{nullptr};
       std::vector<double> ms, cpu_ms;
     };
-    std::vector<Variant> all = {{"unpool + conv", false, false, false},
-                                {"unpool + conv, BN folded", true, false, false},
-                                {"fast up-projection", false, true, false},
-                                {"fast up-projection, BN folded", true, true, false},
-                                {"fast up-projection, BN folded, oneDNN encoder", true, true, true}};
+    std::vector<Variant> all = {
+        {"unpool + conv", false, false, Encoder::kAten},
+        {"unpool + conv, BN folded", true, false, Encoder::kAten},
+        {"fast up-projection", false, true, Encoder::kAten},
+        {"fast up-projection, BN folded", true, true, Encoder::kAten},
+        {"fast + folded, encoder on LibTorch oneDNN tensors", true, true, Encoder::kAtenOneDnn},
+        {"fast + folded, encoder as own oneDNN primitives (shipped)", true, true, Encoder::kOneDnn}};
     std::vector<Variant> variants;
     for (size_t i = 0; i < all.size(); ++i) {
       // The baseline (0) always runs: ratios and the output check need it.
@@ -107,7 +112,7 @@ int main(int argc, char** argv) {
     }
     for (auto& v : variants) {
       v.net = s2d::net::LoadModelFile(tmp);
-      v.net->PrepareForInference(v.fold, v.fast, v.onednn);
+      v.net->PrepareForInference(v.fold, v.fast, v.encoder);
     }
     std::remove(tmp.c_str());
     torch::Tensor x = torch::randn({1, spec.InputChannels(), spec.input_height, spec.input_width});
@@ -194,9 +199,9 @@ int main(int argc, char** argv) {
       std::printf("| cnn backend, 640x480 frame (network at 240x320) | %.1f | %.1f | | | |\n",
                   Median(backend_ms), *std::min_element(backend_ms.begin(), backend_ms.end()));
     }
-    std::printf("\nmax |output - unpool output| over variants: %.2g (max |output| %.3g; "
-                "untrained weights, so the scale is arbitrary)\n",
-                max_diff, reference.abs().max().item<double>());
+    std::printf("\nmax |output - unpool output| over variants: %.2g (max |output| %.3g%s)\n",
+                max_diff, reference.abs().max().item<double>(),
+                model_path.empty() ? "; untrained weights, so the scale is arbitrary" : "");
     std::printf("machine probe (3x3 conv, %.2f GFLOP): median %.1f ms = %.0f GFLOP/s "
                 "(this machine is shared; compare rows only within one run)\n",
                 probe_gflop, Median(probe_ms), probe_gflop / Median(probe_ms) * 1e3);

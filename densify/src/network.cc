@@ -9,6 +9,7 @@
 
 #include "s2d/core/error.h"
 #include "fills/fills.h"
+#include "onednn_encoder.h"
 #include "s2d/densify/model_file.h"
 
 namespace s2d::net {
@@ -85,6 +86,17 @@ class ConvBn {
     bias_ = shift.clone();
   }
 
+  // The folded convolution for the oneDNN encoder (after Fold(); convs only).
+  EncoderConv Folded() const {
+    const auto& o = conv_->options;
+    Require(weight_.defined() && o.groups() == 1 && (*o.stride())[0] == (*o.stride())[1] &&
+                (*o.dilation())[0] == 1 && (*o.dilation())[1] == 1,
+            "oneDNN encoder: unsupported convolution");
+    const auto padding = *c10::get<torch::ExpandingArray<2>>(o.padding());
+    Require(padding[0] == padding[1], "oneDNN encoder: asymmetric padding");
+    return {weight_.contiguous(), bias_.contiguous(), (*o.stride())[0], padding[0]};
+  }
+
  private:
   nn::Conv2d conv_{nullptr};
   nn::ConvTranspose2d deconv_{nullptr};
@@ -143,7 +155,14 @@ class FastUnpoolConv5 {
     bias_ = fold_batchnorm ? torch::cat(biases, 0) : torch::Tensor();
     folded_ = fold_batchnorm;
     kernels_ = SplitKernel(w);
-    for (auto& k : kernels_) k = k.contiguous(at::MemoryFormat::ChannelsLast);
+    packed_kernels_.clear();
+    for (auto& k : kernels_) {
+      if (at::hasMKLDNN()) {
+        packed_kernels_.push_back(
+            at::mkldnn_reorder_conv2d_weight(k.to_mkldnn(), {1, 1}, {1, 1}, {1, 1}, 1));
+      }
+      k = k.contiguous(at::MemoryFormat::ChannelsLast);
+    }
   }
 
   // Returns one tensor per convolution (in construction order), each after
@@ -186,8 +205,14 @@ class FastUnpoolConv5 {
   // runs of whole channel vectors straight into each part (no pads, no
   // stacks). Symmetric padding 1 for all four: a 3-tap direction gives the
   // h outputs wanted, a 2-tap one h + 1 of which 1..h are wanted.
+  // Exception: on a small input (the first decoder layer, 8 x 10 at the
+  // default size) oneDNN's blocked kernels on NCHW input beat channels-last
+  // by ~15% (measured); the outputs are small, so their strided copy is cheap.
   std::vector<torch::Tensor> ForwardPrepared(const torch::Tensor& input) {
-    const torch::Tensor x = input.contiguous(at::MemoryFormat::ChannelsLast);
+    constexpr int64_t kBlockedMaxPixels = 128;
+    const bool blocked = !packed_kernels_.empty() && input.size(2) * input.size(3) <= kBlockedMaxPixels;
+    const torch::Tensor x = input.contiguous(blocked ? at::MemoryFormat::Contiguous
+                                                     : at::MemoryFormat::ChannelsLast);
     const int64_t n = x.size(0), h = x.size(2), w = x.size(3);
     std::vector<torch::Tensor> parts, cells;  // cells: [n][h][a][w][b][c] views of parts
     for (auto& conv : convs_) {
@@ -198,7 +223,7 @@ class FastUnpoolConv5 {
     }
     for (int a = 0; a < 2; ++a) {
       for (int b = 0; b < 2; ++b) {
-        torch::Tensor y = Conv(x, kernels_[2 * a + b], bias_, 1)
+        torch::Tensor y = Conv(x, (blocked ? packed_kernels_ : kernels_)[2 * a + b], bias_, 1)
                               .permute({0, 2, 3, 1})
                               .narrow(1, a, h)
                               .narrow(2, b, w);
@@ -244,6 +269,7 @@ class FastUnpoolConv5 {
   std::vector<nn::Conv2d> convs_;
   std::vector<nn::BatchNorm2d> bns_;
   std::vector<torch::Tensor> kernels_;  // precomputed (inference); empty when live_
+  std::vector<torch::Tensor> packed_kernels_;  // the same in oneDNN's blocked layout
   torch::Tensor bias_;
   bool folded_ = false;
   bool live_ = false;
@@ -291,6 +317,14 @@ class BlockImpl : public nn::Module {
   void Fold() {
     for (auto& cb : cb_) cb.Fold();
     if (has_downsample_) downsample_.Fold();
+  }
+
+  EncoderBlock Folded() const {
+    EncoderBlock block;
+    for (const auto& cb : cb_) block.convs.push_back(cb.Folded());
+    block.has_downsample = has_downsample_;
+    if (has_downsample_) block.downsample = downsample_.Folded();
+    return block;
   }
 
  private:
@@ -384,6 +418,33 @@ class DecoderLayerImpl : public nn::Module {
 };
 TORCH_MODULE(DecoderLayer);
 
+// The 3x3 head (C -> 1 channel, padding 1) as a 1x1 conv to one plane per
+// kernel tap, then the taps' planes summed with their shifts. oneDNN runs a
+// 1-output-channel 3x3 conv far below its usual rate (16 x 128 x 160:
+// 0.5 ms channels-last, ~7 ms NCHW; this form 0.23 ms, 1 thread).
+// taps: [9, C, 1, 1], row 3 * ky + kx = the head's weight at (ky, kx).
+torch::Tensor HeadByTaps(const torch::Tensor& x, const torch::Tensor& taps) {
+  const torch::Tensor planes =
+      at::mkldnn_convolution(x.contiguous(at::MemoryFormat::ChannelsLast), taps, {}, {0, 0},
+                             {1, 1}, {1, 1}, 1)
+          .contiguous();
+  const int64_t h = x.size(2), w = x.size(3);
+  torch::Tensor out = torch::zeros({x.size(0), 1, h, w}, x.options());
+  for (int ky = 0; ky < 3; ++ky) {
+    for (int kx = 0; kx < 3; ++kx) {
+      // out[y][x] += plane(ky, kx)[y + ky - 1][x + kx - 1], inside the image.
+      const int64_t oy = ky - 1, ox = kx - 1, rows = h - std::abs(oy), cols = w - std::abs(ox);
+      if (rows <= 0 || cols <= 0) continue;
+      out.narrow(2, std::max<int64_t>(0, -oy), rows)
+          .narrow(3, std::max<int64_t>(0, -ox), cols)
+          .add_(planes.narrow(1, 3 * ky + kx, 1)
+                    .narrow(2, std::max<int64_t>(0, oy), rows)
+                    .narrow(3, std::max<int64_t>(0, ox), cols));
+    }
+  }
+  return out;
+}
+
 std::string ShapeText(c10::IntArrayRef shape) {
   std::ostringstream s;
   s << "[";
@@ -401,7 +462,9 @@ struct SparseToDenseNetImpl::Impl {
   ConvBn bottleneck;
   std::vector<DecoderLayer> decoder;
   nn::Conv2d conv3{nullptr};
-  bool onednn = false;  // encoder on oneDNN-layout tensors (PrepareForInference)
+  bool onednn = false;  // encoder on LibTorch's oneDNN-layout tensors (PrepareForInference)
+  std::shared_ptr<OneDnnEncoder> encoder;  // or on our own oneDNN primitives
+  torch::Tensor head_taps;  // conv3 for HeadByTaps; undefined: conv3 as a module
 };
 
 SparseToDenseNetImpl::SparseToDenseNetImpl(const ModelSpec& spec)
@@ -488,14 +551,18 @@ torch::Tensor SparseToDenseNetImpl::Forward(torch::Tensor x, int64_t output_heig
     x = x * keep;
   }
   if (impl_->depthwise) x = impl_->depthwise->forward(x);
-  if (impl_->onednn) x = x.contiguous().to_mkldnn();
-  x = torch::relu(impl_->stem.Forward(x));
-  x = torch::max_pool2d(x, {3, 3}, {2, 2}, {1, 1});
-  for (auto& block : impl_->blocks) x = block->forward(x);
-  x = impl_->bottleneck.Forward(x);
-  if (x.is_mkldnn()) x = x.to_dense();
+  if (impl_->encoder) {
+    x = impl_->encoder->Forward(x);
+  } else {
+    if (impl_->onednn) x = x.contiguous().to_mkldnn();
+    x = torch::relu(impl_->stem.Forward(x));
+    x = torch::max_pool2d(x, {3, 3}, {2, 2}, {1, 1});
+    for (auto& block : impl_->blocks) x = block->forward(x);
+    x = impl_->bottleneck.Forward(x);
+    if (x.is_mkldnn()) x = x.to_dense();
+  }
   for (auto& layer : impl_->decoder) x = layer->forward(x);
-  x = impl_->conv3->forward(x);
+  x = impl_->head_taps.defined() ? HeadByTaps(x, impl_->head_taps) : impl_->conv3->forward(x);
   namespace F = torch::nn::functional;
   const auto to_output = F::InterpolateFuncOptions()
                              .size(std::vector<int64_t>{output_height, output_width})
@@ -512,18 +579,35 @@ void SparseToDenseNetImpl::UseFastUpprojForTraining() {
 }
 
 void SparseToDenseNetImpl::PrepareForInference(bool fold_batchnorm, bool fast_upproj,
-                                               bool onednn) {
+                                               InferenceEncoder encoder) {
   eval();
-  // The encoder stays in oneDNN's blocked layout from the stem to the
-  // bottleneck: convs (weights reordered once, ConvBn::Fold), ReLU, max pool
-  // and the residual adds all run there, and no layer reorders activations.
-  impl_->onednn = onednn && fold_batchnorm && at::hasMKLDNN();
+  // kAtenOneDnn: the encoder stays in oneDNN's blocked layout from the stem
+  // to the bottleneck: convs (weights reordered once, ConvBn::Fold), ReLU,
+  // max pool and the residual adds all run there, no activation reorders.
+  // kOneDnn: the same on our own primitives (onednn_encoder.h), Winograd and
+  // fused ReLU / residual adds; LibTorch's form where oneDNN is missing.
+  impl_->onednn = encoder != InferenceEncoder::kAten && fold_batchnorm && at::hasMKLDNN();
+  impl_->encoder.reset();
+  impl_->head_taps = torch::Tensor();
+  if (impl_->onednn) {
+    torch::NoGradGuard no_grad;
+    const torch::Tensor w = impl_->conv3->weight[0];  // [C, 3, 3]
+    impl_->head_taps =
+        w.permute({1, 2, 0}).reshape({9, w.size(0), 1, 1}).contiguous(at::MemoryFormat::ChannelsLast);
+  }
   if (fold_batchnorm) {
     impl_->stem.Fold();
     for (auto& block : impl_->blocks) block->Fold();
     impl_->bottleneck.Fold();
   }
   for (auto& layer : impl_->decoder) layer->Prepare(fold_batchnorm, fast_upproj);
+  if (encoder == InferenceEncoder::kOneDnn && fold_batchnorm && OneDnnEncoderAvailable()) {
+    EncoderLayers layers;
+    layers.stem = impl_->stem.Folded();
+    for (auto& block : impl_->blocks) layers.blocks.push_back(block->Folded());
+    layers.bottleneck = impl_->bottleneck.Folded();
+    impl_->encoder = std::make_shared<OneDnnEncoder>(std::move(layers));
+  }
 }
 
 torch::Tensor MakeInputTensor(const ModelSpec& spec, const cv::Mat& rgb, const cv::Mat& sparse_m) {

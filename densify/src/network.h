@@ -24,12 +24,17 @@ class SparseToDenseNetImpl : public torch::nn::Module {
   // rounds up, the head upsamples to the requested size).
   torch::Tensor Forward(torch::Tensor x, int64_t output_height, int64_t output_width);
   const ModelSpec& spec() const { return spec_; }
+  // How a folded encoder runs: LibTorch's convs on NCHW tensors, on
+  // LibTorch's oneDNN tensors, or as our own oneDNN primitives (Winograd 3x3,
+  // fused ReLU and residual adds). Other than the default only to time the
+  // difference (s2d_bench_inference).
+  enum class InferenceEncoder { kAten, kAtenOneDnn, kOneDnn };
   // Inference speed-ups: fold BN into convs, switch UpProj to the fast
-  // 4-conv form, run the folded encoder on oneDNN tensors (onednn: false
-  // only to time the difference); output unchanged (<= 1e-4). Puts the net
-  // in eval mode. Irreversible for training (folded BN is gone); parameters
-  // keep names.
-  void PrepareForInference(bool fold_batchnorm, bool fast_upproj, bool onednn = true);
+  // 4-conv form, run the folded encoder as `encoder` says; output unchanged
+  // (<= 1e-4). Puts the net in eval mode. Irreversible for training (folded
+  // BN is gone); parameters keep names.
+  void PrepareForInference(bool fold_batchnorm, bool fast_upproj,
+                           InferenceEncoder encoder = InferenceEncoder::kOneDnn);
   // Training with the fast up-projection: same parameters and output as
   // unpool + 5x5, less work; gradients flow to the 5x5 weights.
   void UseFastUpprojForTraining();

@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "network.h"
+#include "onednn_encoder.h"
 #include "s2d/core/error.h"
 #include "s2d/densify/depth_predictor.h"
 #include "s2d/densify/model_file.h"
@@ -272,6 +273,69 @@ TEST(Network, FastUpProjectionEqualsUnpoolAtDefaultSize) {
   wrong->named_parameters()["decoder.layer2.bottom_branch.conv.weight"].mul_(1.01);
   wrong->PrepareForInference(false, true);
   EXPECT_GT(MaxAbsDiff(wrong->forward(x), y), 1e-3);
+}
+
+// Every encoder form of the fully prepared network (fold + fast) at the
+// authors' size, then at another size and back (the oneDNN primitives are
+// rebuilt for each new shape).
+TEST(Network, InferenceEncodersMatchThePlainNetworkAcrossSizes) {
+  using Encoder = SparseToDenseNetImpl::InferenceEncoder;
+  ModelSpec spec;
+  torch::manual_seed(31);
+  SparseToDenseNet plain(spec);
+  RandomiseBatchNorm(*plain, 32);
+  const torch::Tensor x = RandomInput(spec, 1, 228, 304);
+  const torch::Tensor x2 = RandomInput(spec, 1, 240, 320);
+  ScaleOutput(plain, x);
+  plain->eval();
+  torch::NoGradGuard no_grad;
+  const torch::Tensor y = plain->forward(x);
+  const torch::Tensor y2 = plain->Forward(x2, 240, 320);
+  for (Encoder encoder : {Encoder::kAten, Encoder::kAtenOneDnn, Encoder::kOneDnn}) {
+    SparseToDenseNet net = CloneNet(plain);
+    net->PrepareForInference(true, true, encoder);
+    torch::InferenceMode inference;
+    EXPECT_LE(MaxAbsDiff(net->forward(x), y), 1e-4) << int(encoder);
+    EXPECT_LE(MaxAbsDiff(net->Forward(x2, 240, 320), y2), 1e-4) << int(encoder);
+    EXPECT_LE(MaxAbsDiff(net->forward(x), y), 1e-4) << int(encoder) << " (back to 228x304)";
+  }
+}
+
+// The oneDNN encoder on its own against LibTorch ops: stem + ReLU + max pool,
+// a block with a strided downsample, an identity block (its residual is added
+// in place), a bottleneck; odd sizes; Winograd really used where offered.
+TEST(OneDnnEncoder, MatchesLibTorchOpsAndUsesWinograd) {
+  if (!OneDnnEncoderAvailable()) GTEST_SKIP() << "built without oneDNN";
+  torch::manual_seed(33);
+  auto conv = [](int64_t out, int64_t in, int64_t k, int64_t stride) {
+    return EncoderConv{torch::randn({out, in, k, k}) * std::sqrt(2.0 / (k * k * in)),
+                       0.1 * torch::randn({out}), stride, k / 2};
+  };
+  EncoderLayers layers;
+  layers.stem = conv(16, 4, 7, 2);
+  EncoderBlock down{{conv(32, 16, 3, 2), conv(32, 32, 3, 1)}, true, conv(32, 16, 1, 2)};
+  EncoderBlock same{{conv(32, 32, 3, 1), conv(32, 32, 3, 1)}, false, {}};
+  layers.blocks = {down, same};
+  layers.bottleneck = conv(16, 32, 1, 1);
+  auto apply = [](const torch::Tensor& x, const EncoderConv& c) {
+    return at::conv2d(x, c.weight, c.bias, c.stride, c.padding);
+  };
+  torch::Tensor x = torch::randn({2, 4, 45, 61});
+  torch::Tensor r = torch::max_pool2d(torch::relu(apply(x, layers.stem)), {3, 3}, {2, 2}, {1, 1});
+  for (const EncoderBlock& b : layers.blocks) {
+    torch::Tensor t = torch::relu(apply(r, b.convs[0]));
+    r = torch::relu(apply(t, b.convs[1]) + (b.has_downsample ? apply(r, b.downsample) : r));
+  }
+  const torch::Tensor expected = apply(r, layers.bottleneck);
+
+  OneDnnEncoder encoder(layers);
+  const torch::Tensor got = encoder.Forward(x);
+  ASSERT_EQ(got.sizes(), expected.sizes());
+  EXPECT_LE(MaxAbsDiff(got, expected), 1e-4 * expected.abs().max().item<double>());
+  // oneDNN offers f32 Winograd on AVX-512 CPUs (the three stride-1 3x3 convs).
+  if (__builtin_cpu_supports("avx512f")) EXPECT_EQ(encoder.WinogradConvs(), 3);
+  // A second call reuses the plan and gives the same numbers.
+  EXPECT_EQ(MaxAbsDiff(encoder.Forward(x), got), 0.0);
 }
 
 // Training with the fast up-projection: the same forward output and the same

@@ -1,0 +1,190 @@
+// ResNet encoder as oneDNN primitives (see onednn_encoder.h).
+//
+// Activations stay in oneDNN's nChw16c layout from the stem's output to the
+// bottleneck's (every channel count is a multiple of 16); only the input
+// (NCHW) and the output (NCHW) are reordered. Each convolution's weights are
+// reordered once per plan into the layout its primitive wants.
+#include "onednn_encoder.h"
+
+#include "s2d/core/error.h"
+
+#ifdef S2D_HAVE_ONEDNN
+#include <oneapi/dnnl/dnnl.hpp>
+
+#include <unordered_map>
+#include <utility>
+#endif
+
+namespace s2d::net {
+
+#ifdef S2D_HAVE_ONEDNN
+
+namespace {
+
+using dnnl::memory;
+using Tag = memory::format_tag;
+constexpr auto kF32 = memory::data_type::f32;
+
+dnnl::engine& Engine() {
+  static dnnl::engine engine(dnnl::engine::kind::cpu, 0);
+  return engine;
+}
+
+// PyTorch's output size (floor); oneDNN checks the same formula with
+// symmetric padding.
+int64_t OutputSize(int64_t in, int64_t kernel, int64_t stride, int64_t pad) {
+  return (in + 2 * pad - kernel) / stride + 1;
+}
+
+}  // namespace
+
+struct OneDnnEncoder::Plan {
+  std::vector<int64_t> input_shape, output_shape;
+  dnnl::stream stream{Engine()};
+  memory input, output;  // user NCHW buffers; handles set on every call
+  std::vector<std::pair<dnnl::primitive, std::unordered_map<int, memory>>> steps;
+  int winograd_convs = 0;
+
+  void Add(dnnl::primitive p, std::unordered_map<int, memory> args) {
+    steps.emplace_back(std::move(p), std::move(args));
+  }
+
+  // src -> conv (+ residual already in `dst_init`, + ReLU) -> new memory
+  // (or dst_init itself when it has the primitive's layout).
+  memory Conv(const memory& src, const EncoderConv& c, bool relu, const memory* residual) {
+    const memory::dims src_dims = src.get_desc().dims();
+    const int64_t out = c.weight.size(0), k = c.weight.size(2);
+    const memory::dims dst_dims = {src_dims[0], out,
+                                   OutputSize(src_dims[2], k, c.stride, c.padding),
+                                   OutputSize(src_dims[3], k, c.stride, c.padding)};
+    const memory::desc dst_md(dst_dims, kF32, Tag::nChw16c);
+    const memory::desc weight_any({out, c.weight.size(1), k, k}, kF32, Tag::any);
+    const memory::desc bias_md({out}, kF32, Tag::x);
+    dnnl::post_ops ops;
+    if (residual) ops.append_sum(1.f);
+    if (relu) ops.append_eltwise(1.f, dnnl::algorithm::eltwise_relu, 0.f, 0.f);
+    dnnl::primitive_attr attr;
+    attr.set_post_ops(ops);
+    auto make = [&](dnnl::algorithm algorithm) {
+      return dnnl::convolution_forward::primitive_desc(
+          dnnl::convolution_forward::desc(dnnl::prop_kind::forward_inference, algorithm,
+                                          src.get_desc(), weight_any, bias_md, dst_md,
+                                          {c.stride, c.stride}, {c.padding, c.padding},
+                                          {c.padding, c.padding}),
+          attr, Engine());
+    };
+    dnnl::convolution_forward::primitive_desc pd;
+    bool winograd = false;
+    if (k == 3 && c.stride == 1) {
+      try {
+        pd = make(dnnl::algorithm::convolution_winograd);
+        winograd = true;
+      } catch (const dnnl::error&) {
+        // Not offered for this shape or CPU: the direct algorithm below.
+      }
+    }
+    if (!winograd) pd = make(dnnl::algorithm::convolution_direct);
+    winograd_convs += winograd;
+
+    memory user_weight({{out, c.weight.size(1), k, k}, kF32, Tag::oihw}, Engine(),
+                       c.weight.data_ptr());
+    memory weight(pd.weights_desc(), Engine());
+    dnnl::reorder(user_weight, weight).execute(stream, user_weight, weight);
+    stream.wait();
+    memory bias(bias_md, Engine(), c.bias.data_ptr());
+
+    memory dst;
+    if (residual && residual->get_desc() == pd.dst_desc()) {
+      dst = *residual;  // accumulate in place: the shortcut is not needed afterwards
+    } else {
+      dst = memory(pd.dst_desc(), Engine());
+      if (residual) Add(dnnl::reorder(*residual, dst), {{DNNL_ARG_FROM, *residual}, {DNNL_ARG_TO, dst}});
+    }
+    Add(dnnl::convolution_forward(pd), {{DNNL_ARG_SRC, src},
+                                        {DNNL_ARG_WEIGHTS, weight},
+                                        {DNNL_ARG_BIAS, bias},
+                                        {DNNL_ARG_DST, dst}});
+    return dst;
+  }
+
+  memory MaxPool(const memory& src) {
+    const memory::dims d = src.get_desc().dims();
+    const memory::desc dst_md({d[0], d[1], OutputSize(d[2], 3, 2, 1), OutputSize(d[3], 3, 2, 1)},
+                              kF32, Tag::nChw16c);
+    const dnnl::pooling_forward::primitive_desc pd(
+        dnnl::pooling_forward::desc(dnnl::prop_kind::forward_inference,
+                                    dnnl::algorithm::pooling_max, src.get_desc(), dst_md, {2, 2},
+                                    {3, 3}, {1, 1}, {1, 1}),
+        Engine());
+    memory dst(pd.dst_desc(), Engine());
+    Add(dnnl::pooling_forward(pd), {{DNNL_ARG_SRC, src}, {DNNL_ARG_DST, dst}});
+    return dst;
+  }
+};
+
+bool OneDnnEncoderAvailable() { return true; }
+
+OneDnnEncoder::OneDnnEncoder(EncoderLayers layers) : layers_(std::move(layers)) {
+  auto check = [](const EncoderConv& c) {
+    Require(c.weight.defined() && c.bias.defined() && c.weight.dim() == 4 &&
+                c.weight.scalar_type() == torch::kFloat32 && c.weight.is_contiguous() &&
+                c.bias.is_contiguous() && c.weight.size(2) == c.weight.size(3),
+            "oneDNN encoder: a convolution is not folded float32 OIHW");
+  };
+  check(layers_.stem);
+  check(layers_.bottleneck);
+  for (const auto& b : layers_.blocks) {
+    for (const auto& c : b.convs) check(c);
+    if (b.has_downsample) check(b.downsample);
+  }
+}
+
+OneDnnEncoder::~OneDnnEncoder() = default;
+
+torch::Tensor OneDnnEncoder::Forward(const torch::Tensor& input) {
+  Require(input.dim() == 4 && input.device().is_cpu() && input.scalar_type() == torch::kFloat32,
+          "oneDNN encoder: input must be N x C x H x W float32 on the CPU");
+  const torch::Tensor x = input.contiguous();
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (!plan_ || plan_->input_shape != x.sizes().vec()) {
+    auto plan = std::make_unique<Plan>();
+    plan->input_shape = x.sizes().vec();
+    const memory::dims in_dims(plan->input_shape.begin(), plan->input_shape.end());
+    plan->input = memory({in_dims, kF32, Tag::nchw}, Engine(), DNNL_MEMORY_NONE);
+    memory cur = plan->Conv(plan->input, layers_.stem, /*relu=*/true, nullptr);
+    cur = plan->MaxPool(cur);
+    for (const EncoderBlock& block : layers_.blocks) {
+      memory shortcut = block.has_downsample ? plan->Conv(cur, block.downsample, false, nullptr) : cur;
+      memory y = cur;
+      for (size_t i = 0; i + 1 < block.convs.size(); ++i) y = plan->Conv(y, block.convs[i], true, nullptr);
+      cur = plan->Conv(y, block.convs.back(), /*relu=*/true, &shortcut);
+    }
+    cur = plan->Conv(cur, layers_.bottleneck, /*relu=*/false, nullptr);
+    const memory::dims out_dims = cur.get_desc().dims();
+    plan->output_shape.assign(out_dims.begin(), out_dims.end());
+    plan->output = memory({out_dims, kF32, Tag::nchw}, Engine(), DNNL_MEMORY_NONE);
+    plan->Add(dnnl::reorder(cur, plan->output), {{DNNL_ARG_FROM, cur}, {DNNL_ARG_TO, plan->output}});
+    winograd_convs_ = plan->winograd_convs;
+    plan_ = std::move(plan);
+  }
+  torch::Tensor y = torch::empty(plan_->output_shape, x.options());
+  plan_->input.set_data_handle(x.data_ptr());
+  plan_->output.set_data_handle(y.data_ptr());
+  for (auto& [primitive, args] : plan_->steps) primitive.execute(plan_->stream, args);
+  plan_->stream.wait();
+  return y;
+}
+
+#else  // no oneDNN in this build
+
+struct OneDnnEncoder::Plan {};
+bool OneDnnEncoderAvailable() { return false; }
+OneDnnEncoder::OneDnnEncoder(EncoderLayers layers) : layers_(std::move(layers)) {
+  throw Error("oneDNN encoder: this build has no oneDNN (install libdnnl-dev and reconfigure)");
+}
+OneDnnEncoder::~OneDnnEncoder() = default;
+torch::Tensor OneDnnEncoder::Forward(const torch::Tensor&) { return {}; }
+
+#endif
+
+}  // namespace s2d::net
