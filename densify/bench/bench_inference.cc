@@ -160,7 +160,10 @@ int main(int argc, char** argv) {
 
     // The whole cnn backend on a 640x480 frame (resize to 240x320, network on
     // the full resized frame, resize back), fast + folded as it ships.
-    std::vector<double> backend_ms;
+    // Interleaved with the shipped network alone on the resized frame's size,
+    // so the difference is the backend's pre- and post-processing (resize,
+    // sample moving, input tensor incl. any classical pre-fill, resize back).
+    std::vector<double> backend_ms, backend_cpu, net240_ms, net240_cpu;
     if (backend) {
       const std::string path = "/tmp/s2d_bench_backend_" + std::to_string(getpid()) + ".s2d";
       s2d::net::SaveModelFile(path, base, false);
@@ -169,18 +172,30 @@ int main(int argc, char** argv) {
       options.model_path = path;
       options.num_threads = threads;
       auto predictor = s2d::DepthPredictor::Create(options);
+      s2d::net::SparseToDenseNet net240 = s2d::net::LoadModelFile(path);
+      net240->PrepareForInference(true, true);
       std::remove(path.c_str());
+      const torch::Tensor x240 = torch::randn({1, spec.InputChannels(), 240, 320});
       cv::Mat rgb(480, 640, CV_8UC3), sparse(480, 640, CV_32F, cv::Scalar(0));
       cv::randu(rgb, 0, 255);
       cv::RNG rng(2);
       for (int i = 0; i < 200; ++i) sparse.at<float>(rng.uniform(0, 480), rng.uniform(0, 640)) = rng.uniform(0.5f, 5.f);
       for (int it = 0; it < warmup + iters / 2; ++it) {
-        const auto start = std::chrono::steady_clock::now();
-        predictor->PredictDepth(rgb, sparse);
-        const double ms =
-            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-                .count();
-        if (it >= warmup) backend_ms.push_back(ms);
+        for (int which = 0; which < 2; ++which) {
+          const double cpu_start = CpuMs();
+          const auto start = std::chrono::steady_clock::now();
+          if (which == 0) {
+            predictor->PredictDepth(rgb, sparse);
+          } else {
+            net240->Forward(x240, 240, 320);
+          }
+          const double ms =
+              std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+                  .count();
+          if (it < warmup) continue;
+          (which == 0 ? backend_ms : net240_ms).push_back(ms);
+          (which == 0 ? backend_cpu : net240_cpu).push_back(CpuMs() - cpu_start);
+        }
       }
     }
 
@@ -196,8 +211,12 @@ int main(int argc, char** argv) {
                   *std::min_element(v.ms.begin(), v.ms.end()), base_ms / m, c, base_cpu / c);
     }
     if (backend) {
-      std::printf("| cnn backend, 640x480 frame (network at 240x320) | %.1f | %.1f | | | |\n",
-                  Median(backend_ms), *std::min_element(backend_ms.begin(), backend_ms.end()));
+      std::printf("| cnn backend, 640x480 frame (network at 240x320) | %.1f | %.1f | | %.1f | |\n",
+                  Median(backend_ms), *std::min_element(backend_ms.begin(), backend_ms.end()),
+                  Median(backend_cpu));
+      std::printf("| shipped network alone at 240x320 | %.1f | %.1f | | %.1f | |\n",
+                  Median(net240_ms), *std::min_element(net240_ms.begin(), net240_ms.end()),
+                  Median(net240_cpu));
     }
     std::printf("\nmax |output - unpool output| over variants: %.2g (max |output| %.3g%s)\n",
                 max_diff, reference.abs().max().item<double>(),

@@ -6,6 +6,8 @@
 // reordered once per plan into the layout its primitive wants.
 #include "onednn_encoder.h"
 
+#include <ATen/Parallel.h>
+
 #include "s2d/core/error.h"
 
 #ifdef S2D_HAVE_ONEDNN
@@ -146,6 +148,9 @@ torch::Tensor OneDnnEncoder::Forward(const torch::Tensor& input) {
           "oneDNN encoder: input must be N x C x H x W float32 on the CPU");
   const torch::Tensor x = input.contiguous();
   std::lock_guard<std::mutex> lock(mutex_);
+  // oneDNN runs on LibTorch's OpenMP pool: give this thread LibTorch's
+  // thread count, as LibTorch's own ops do on first use in a thread.
+  at::internal::lazy_init_num_threads();
   if (!plan_ || plan_->input_shape != x.sizes().vec()) {
     auto plan = std::make_unique<Plan>();
     plan->input_shape = x.sizes().vec();
