@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <deque>
 #include <exception>
+#include <future>
 #include <functional>
 #include <map>
 #include <mutex>
@@ -683,22 +684,40 @@ DensemapResult RunDensemap(const std::string& sequence_path, const std::string& 
   result.sequence = sequence_path;
   result.backend = config.backend;
   Stages stages;
-  KeyframeDensifier densifier(config, sequence.Camera(), out_dir, &stages);
+  std::unique_ptr<KeyframeDensifier> densifier;
 
   // ---- worker: sparse depth -> densify -> trusted region -> mapping ----
   JobQueue queue(config.queue_capacity);
   std::exception_ptr worker_error;
   std::atomic<bool> worker_failed{false};
+  std::promise<void> worker_ready;
   std::thread worker([&] {
+    // The predictor is built on the thread that runs it: LibTorch's intra-op
+    // thread count (densify.num_threads) goes to OpenMP, whose setting is per
+    // calling thread, so built elsewhere the worker kept OpenMP's default
+    // (all cores) and its idle pool threads spun against the tracking thread.
+    try {
+      densifier = std::make_unique<KeyframeDensifier>(config, sequence.Camera(), out_dir, &stages);
+    } catch (...) {
+      worker_ready.set_exception(std::current_exception());
+      return;
+    }
+    worker_ready.set_value();
     Job job;
     try {
-      while (queue.Pop(&job)) densifier.Process(job);
+      while (queue.Pop(&job)) densifier->Process(job);
     } catch (...) {
       worker_error = std::current_exception();
       worker_failed = true;
       queue.Abort();
     }
   });
+  try {
+    worker_ready.get_future().get();  // a missing model fails here, before tracking starts
+  } catch (...) {
+    worker.join();
+    throw;
+  }
 
   // ---- tracking (this thread) ----
   VoPass pass;
@@ -724,7 +743,7 @@ DensemapResult RunDensemap(const std::string& sequence_path, const std::string& 
   stages.Add("drain densify queue", t);
   if (worker_error) std::rethrow_exception(worker_error);
 
-  FinishMap(densifier, pass, config, out_dir, run_start, cpu_start, pass.evaluation_ms,
+  FinishMap(*densifier, pass, config, out_dir, run_start, cpu_start, pass.evaluation_ms,
             pass.evaluation_cpu_s, &stages, &result);
   return result;
 }

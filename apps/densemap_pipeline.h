@@ -12,6 +12,15 @@
 
 namespace s2d::app {
 
+// One LibTorch intra-op thread for the densify worker: VO tracks on the other
+// core, and a second OpenMP thread only spins in barriers against it (measured
+// on 2 cores: 2 threads gave 5 input frames/s end to end, 1 thread 23).
+inline DepthPredictorOptions WorkerPredictorDefaults() {
+  DepthPredictorOptions options;
+  options.num_threads = 1;
+  return options;
+}
+
 struct DensemapConfig {
   // Densifier: any DepthPredictor backend, or "gt" (the frame's ground-truth
   // depth inside the same trusted region: the ideal densifier, for evaluation).
@@ -39,7 +48,8 @@ struct DensemapConfig {
   int synth_seed = 1;      // its scene seed
 
   VoConfig vo;
-  DepthPredictorOptions densify;  // backend/model_path above override densify.backend/model_path
+  // backend/model_path above override densify.backend/model_path.
+  DepthPredictorOptions densify = WorkerPredictorDefaults();
   MappingConfig mapping;
 
   template <class V>

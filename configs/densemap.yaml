@@ -19,7 +19,7 @@ synth_seed: 1              # its scene seed
 vo:
   use_first_frame_depth: true   # the paper's scale protocol: metric depth of the first frame
 densify:
-  num_threads: 2
+  num_threads: 1   # LibTorch threads of the densify worker: VO has the other core (2 spin in OpenMP barriers)
   max_distance_to_sample_px: 0  # trusted region = convex hull of the samples (no cap)
 mapping:
   voxel_size_m: 0.02
