@@ -357,7 +357,19 @@ class KeyframeDensifier {
     std::vector<Eigen::Vector3d> points;
     points.reserve(kf.landmarks.size());
     for (const auto& obs : kf.landmarks) points.push_back(obs.point_in_world);
-    const cv::Mat sparse = SparseDepthFromPoints(points, kf.world_from_cam, camera_);
+    cv::Mat sparse = SparseDepthFromPoints(points, kf.world_from_cam, camera_);
+    // A landmark beyond the map's depth range is a mis-triangulated one (or one
+    // that could never be mapped); a fill would spread it over its neighbourhood.
+    const float max_depth = static_cast<float>(config_.mapping.max_depth_m);
+    for (int r = 0; r < sparse.rows; ++r) {
+      float* z = sparse.ptr<float>(r);
+      for (int c = 0; c < sparse.cols; ++c) {
+        if (z[c] > max_depth) {
+          z[c] = 0;
+          ++far_samples_dropped_;
+        }
+      }
+    }
     stages_->Add("sparse depth", t);
     if (CountSamples(sparse) < config_.min_sparse_samples) return;
     if (config_.pose_source == "gt" && !job.gt_pose)
@@ -432,6 +444,7 @@ class KeyframeDensifier {
     return r[r.size() / 2];
   }
   double DensifyMae() const { return abs_error_count_ ? abs_error_sum_ / abs_error_count_ : 0; }
+  int FarSamplesDropped() const { return far_samples_dropped_; }
 
  private:
   const DensemapConfig& config_;
@@ -446,6 +459,7 @@ class KeyframeDensifier {
   std::vector<double> sparse_to_gt_ratios_;                // per keyframe
   double abs_error_sum_ = 0;
   size_t abs_error_count_ = 0;
+  int far_samples_dropped_ = 0;
 };
 
 // What one VO pass over a sequence leaves behind for stitching and evaluation.
@@ -561,6 +575,7 @@ void FinishMap(KeyframeDensifier& densifier, const VoPass& pass, const DensemapC
   result->initializing = pass.initializing;
   result->keyframes = static_cast<int>(pass.keyframes.size());
   result->densified_keyframes = static_cast<int>(densifier.densified().size());
+  result->far_samples_dropped = densifier.FarSamplesDropped();
   result->scale_source = pass.scale_source;
   std::map<int, Eigen::Isometry3d> final_pose;
   for (const Keyframe& kf : pass.keyframes) final_pose[kf.frame_index] = kf.world_from_cam;
@@ -889,6 +904,7 @@ std::string FormatReport(const DensemapResult& r, const DensemapConfig& config) 
   s << "| tracked / lost / initialising | " << r.tracked << " / " << r.lost << " / "
     << r.initializing << " |\n";
   s << "| keyframes (densified) | " << r.keyframes << " (" << r.densified_keyframes << ") |\n";
+  s << "| sparse samples beyond max_depth_m (dropped) | " << r.far_samples_dropped << " |\n";
   s << "| map points | " << r.map_points << " (voxel " << config.mapping.voxel_size_m << " m) |\n";
   if (r.shared_vo_pass) {
     std::snprintf(line, sizeof(line),

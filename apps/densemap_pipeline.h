@@ -92,6 +92,7 @@ struct DensemapResult {
   int initializing = 0;
   int keyframes = 0;
   int densified_keyframes = 0;
+  int far_samples_dropped = 0;  // landmark samples beyond mapping.max_depth_m, not densified
   size_t map_points = 0;
   double wall_s = 0;            // VO + densify + mapping (+ writing), without evaluation
   double frames_per_second = 0;

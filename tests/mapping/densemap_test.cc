@@ -173,6 +173,18 @@ TEST_F(Densemap, EvalmapWithVoPosesSharesOneTrajectory) {
   EXPECT_LE(r.backends[0].map_accuracy.median_m, 0.25);  // bounded by VO error, as above
 }
 
+TEST_F(Densemap, SamplesBeyondTheMapDepthRangeAreNotDensified) {
+  DensemapConfig c = Config("nearest", "gt");
+  c.preview_every = 0;
+  c.max_frames = 30;
+  c.mapping.max_depth_m = 2.0;  // the synthetic room is deeper than this
+  const DensemapResult r = RunDensemap(Seq(), Out("far_samples"), c, false);
+  EXPECT_GT(r.far_samples_dropped, 0);
+  EXPECT_NE(ReadTextFile(r.report_path).find("beyond max_depth_m (dropped) | " +
+                                             std::to_string(r.far_samples_dropped)),
+            std::string::npos);
+}
+
 TEST_F(Densemap, MissingModelIsAClearError) {
   DensemapConfig c = Config("cnn", "vo");
   c.model_path = Out("no_such_model.s2dm");
