@@ -306,22 +306,20 @@ TEST(Network, InferenceEncodersMatchThePlainNetworkAcrossSizes) {
 TEST(Network, PreparedNetworkMatchesForEveryModalityAndFirstLayer) {
   // Each modality once and each first layer once (all nine take long).
   for (const auto& [modality, first] : std::vector<std::pair<std::string, std::string>>{
-           {"rgb", "depthwise"}, {"rgbd", "chandrop"}, {"d", "conv"}}) {
-    {
-      const ModelSpec spec = SmallSpec(18, "upproj", modality, first);
-      torch::manual_seed(35);
-      SparseToDenseNet plain(spec);
-      RandomiseBatchNorm(*plain, 36);
-      const torch::Tensor x = RandomInput(spec, 1, 40, 52);
-      ScaleOutput(plain, x);
-      plain->eval();
-      torch::NoGradGuard no_grad;
-      const torch::Tensor y = plain->forward(x);
-      SparseToDenseNet net = CloneNet(plain);
-      net->PrepareForInference(true, true);
-      torch::InferenceMode inference;
-      EXPECT_LE(MaxAbsDiff(net->forward(x), y), 1e-4) << modality << " " << first;
-    }
+         {"rgb", "depthwise"}, {"rgbd", "chandrop"}, {"d", "conv"}}) {
+    const ModelSpec spec = SmallSpec(18, "upproj", modality, first);
+    torch::manual_seed(35);
+    SparseToDenseNet plain(spec);
+    RandomiseBatchNorm(*plain, 36);
+    const torch::Tensor x = RandomInput(spec, 1, 40, 52);
+    ScaleOutput(plain, x);
+    plain->eval();
+    torch::NoGradGuard no_grad;
+    const torch::Tensor y = plain->forward(x);
+    SparseToDenseNet net = CloneNet(plain);
+    net->PrepareForInference(true, true);
+    torch::InferenceMode inference;
+    EXPECT_LE(MaxAbsDiff(net->forward(x), y), 1e-4) << modality << " " << first;
   }
 }
 
