@@ -105,8 +105,10 @@ void WriteLandmarksPly(const std::string& path, const std::vector<Eigen::Vector3
 
 void PrintRun(const VoRun& run) {
   const VoStatistics& s = run.stats;
-  std::printf("frames %d: ok %d, lost %d, initializing %d, (re)initialisations %d, relocalisations %d\n",
-              s.frames, s.ok, s.lost, s.initializing, s.reinitializations, s.relocalizations);
+  std::printf("frames %d: ok %d, lost %d, initializing %d, (re)initialisations %d, relocalisations %d; "
+              "%d of the frames without a pose localised after (re)initialisation, %zu poses in the trajectory\n",
+              s.frames, s.ok, s.lost, s.initializing, s.reinitializations, s.relocalizations, s.backfilled,
+              run.estimate.size());
   std::printf("keyframes %d, landmarks %d, scale: %s, %.2f s (%.1f frames/s)\n", s.keyframes, s.landmarks,
               run.scale_source.c_str(), run.seconds, run.seconds > 0 ? s.frames / run.seconds : 0.0);
   std::printf("median ms per frame: features %.2f, matching %.2f, pose %.2f, mapping %.2f, total %.2f; "

@@ -2,8 +2,8 @@
 # units in the names or comments.
 
 # Features
-num_features: 1500  # ORB keypoints per frame (upper bound)
-orb_levels: 8  # ORB pyramid levels
+num_features: 1000  # ORB keypoints per frame (upper bound)
+orb_levels: 4  # ORB pyramid levels (more: slower, and coarse keypoints localise worse)
 orb_scale_factor: 1.2  # ORB pyramid scale between levels
 orb_fast_threshold: 12  # FAST threshold of ORB (intensity units)
 bucket_cols: 8  # spatial bucketing grid: columns
@@ -41,6 +41,7 @@ min_scale_samples: 10  # depth samples needed for a metric scale
 min_tracked_inliers: 30  # fewer -> LOST
 motion_refine_iterations: 10  # Ceres iterations of the motion-only refinement
 huber_px: 2.0  # Huber loss width, pixels
+guess_min_inlier_ratio: 1.0  # skip P3P RANSAC when the refined prediction keeps this fraction of matches (1 = always RANSAC; faster, less accurate)
 
 # Keyframes
 kf_min_tracked_ratio: 0.7  # new keyframe when inliers < ratio * last keyframe's
@@ -51,7 +52,9 @@ kf_min_translation_ratio: 0.06  # or when moved > ratio * median scene depth
 # Bundle adjustment
 local_ba: true  # run local BA on every new keyframe
 ba_window: 12  # keyframes optimised
-ba_fixed: 2  # oldest keyframes of the window held fixed (gauge + scale)
+ba_fixed: 1  # oldest keyframes of the window held fixed (gauge)
+ba_max_observers: 20  # older keyframes seeing the window's landmarks, held fixed (scale)
+depth_prior_sigma: 0.02  # BA weight of measured depth: relative error worth huber_px (0 = off)
 ba_iterations: 10  # Ceres iterations per local BA
 ba_thread: false  # run local BA on its own thread
 

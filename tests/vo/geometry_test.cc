@@ -217,5 +217,46 @@ TEST(BundleAdjustment, RobustToAnOutlierObservation) {
   EXPECT_LT((solved.cam_from_world[3].translation() - gt.cam_from_world[3].translation()).norm(), 5e-3);
 }
 
+// Only the first camera fixed: the reprojections leave the scale free, the
+// first camera's noisy measured depths pull a map built 15 % too large back to
+// metric. (Gross depth outliers, as at depth edges, are the caller's to drop.)
+TEST(BundleAdjustment, DepthPriorsFixTheScale) {
+  std::mt19937 rng(11);
+  std::normal_distribution<double> noise(0, 1);
+  BaProblem gt;
+  for (int c = 0; c < 4; ++c) {
+    Eigen::Isometry3d world_from_cam = Eigen::Isometry3d::Identity();
+    world_from_cam.translation() = Eigen::Vector3d(0.1 * c, 0.01 * c, 0.03 * c);
+    gt.cam_from_world.push_back(world_from_cam.inverse());
+    gt.camera_fixed.push_back(c == 0);
+  }
+  gt.points_in_world = RandomPoints(rng, 150);
+  for (size_t p = 0; p < gt.points_in_world.size(); ++p) {
+    for (int c = 0; c < 4; ++c) {
+      gt.observations.push_back({c, static_cast<int>(p), Observe(gt.cam_from_world[c], gt.points_in_world[p], rng, 0.3)});
+    }
+  }
+  BaProblem scaled = gt;
+  for (int c = 1; c < 4; ++c) scaled.cam_from_world[c].translation() *= 1.15;
+  for (auto& x : scaled.points_in_world) x *= 1.15;
+  BaProblem without = scaled;
+  ASSERT_TRUE(BundleAdjust(kFx, kFy, 2.0, 50, &without).usable);
+  const double gt_baseline = gt.cam_from_world[3].inverse().translation().norm();
+  // Without priors nothing measures the scale: it stays where it started.
+  EXPECT_GT(without.cam_from_world[3].inverse().translation().norm() / gt_baseline, 1.10);
+  for (size_t p = 0; p < gt.points_in_world.size(); ++p) {
+    // Camera 0 is the world frame; 2 % depth noise.
+    const double depth = gt.points_in_world[p].z() * (1 + 0.02 * noise(rng));
+    scaled.depth_priors.push_back({0, static_cast<int>(p), depth});
+  }
+  ASSERT_TRUE(BundleAdjust(kFx, kFy, 2.0, 50, &scaled).usable);
+  EXPECT_NEAR(scaled.cam_from_world[3].inverse().translation().norm() / gt_baseline, 1.0, 0.01);
+  double mean_point_error = 0;  // relative to depth
+  for (size_t p = 0; p < gt.points_in_world.size(); ++p) {
+    mean_point_error += (scaled.points_in_world[p] - gt.points_in_world[p]).norm() / gt.points_in_world[p].z();
+  }
+  EXPECT_LT(mean_point_error / gt.points_in_world.size(), 0.02);
+}
+
 }  // namespace
 }  // namespace s2d::vo

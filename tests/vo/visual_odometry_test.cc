@@ -10,6 +10,7 @@
 
 #include "s2d/core/error.h"
 #include "s2d/core/metrics.h"
+#include "s2d/core/pose.h"
 #include "s2d/core/synthetic.h"
 
 namespace s2d {
@@ -84,11 +85,15 @@ TEST(VisualOdometry, SyntheticSequenceWithFirstFrameDepth) {
   const VoStatistics stats = vo.Statistics();
   const Trajectory est = vo.TrajectoryEstimate();
   const TrajectoryErrors e = EvaluateTrajectory(seq.gt, est);
-  std::printf("frames %d ok %d lost %d init %d reinit %d kf %d landmarks %d | ATE sim3 %.4f m, path %.3f m "
-              "(%.2f %%), scale %.4f, RPE %.4f m %.3f deg\n",
-              stats.frames, stats.ok, stats.lost, stats.initializing, stats.reinitializations, stats.keyframes,
-              stats.landmarks, e.ate_sim3_rmse, e.gt_path_length, 100 * e.ate_sim3_rmse / e.gt_path_length,
+  std::printf("frames %d ok %d lost %d init %d reinit %d backfilled %d poses %zu kf %d landmarks %d | ATE sim3 "
+              "%.4f m, path %.3f m (%.2f %%), scale %.4f, RPE %.4f m %.3f deg\n",
+              stats.frames, stats.ok, stats.lost, stats.initializing, stats.reinitializations, stats.backfilled,
+              est.size(), stats.keyframes, stats.landmarks, e.ate_sim3_rmse, e.gt_path_length, 100 * e.ate_sim3_rmse / e.gt_path_length,
               e.sim3_scale, e.rpe_trans_rmse, e.rpe_rot_rmse_deg);
+  if (const char* dump = std::getenv("S2D_VO_DUMP")) {
+    WriteTumTrajectory(std::string(dump) + "_est.txt", est);
+    WriteTumTrajectory(std::string(dump) + "_gt.txt", seq.gt);
+  }
   if (std::getenv("S2D_VO_TRACE")) {
     for (size_t n : {20, 40, 80, 120, 160, 200, 250, 300}) {
       Trajectory part;
@@ -101,12 +106,15 @@ TEST(VisualOdometry, SyntheticSequenceWithFirstFrameDepth) {
   EXPECT_EQ(stats.reinitializations, 1);
   EXPECT_EQ(vo.ScaleSource(), "depth of the first keyframe");
   EXPECT_TRUE(AllFinite(est));
-  // Frames before the map exists have no pose; all later ones do.
-  EXPECT_GE(est.size(), seq.frames.size() - 20);
+  // Frames tracked while the map was initialising are localised against it
+  // afterwards: (almost) every frame has a pose, none invented.
+  EXPECT_GE(stats.initializing, 5);
+  EXPECT_EQ(static_cast<int>(est.size()), stats.ok + 2 * stats.reinitializations + stats.backfilled);
+  EXPECT_GE(est.size(), seq.frames.size() - 2);
   EXPECT_LE(e.ate_sim3_rmse, 0.01 * e.gt_path_length);
-  // Issue target: scale within 2 %. Measured: 1.7 % over the first 20 frames,
-  // 6.5 % drift over the 3.5 m path (monocular scale drift; see the issue note).
-  EXPECT_NEAR(e.sim3_scale, 1.0, 0.10);
+  // Issue target: scale within 2 %. Measured 3.6 % over the 3.5 m path (was
+  // 6.5 % before the depth priors, fixed observers and level-weighted errors).
+  EXPECT_NEAR(e.sim3_scale, 1.0, 0.05);
   const auto kfs = vo.Keyframes();
   EXPECT_EQ(callbacks, static_cast<int>(kfs.size()));
   ASSERT_GE(kfs.size(), 5u);
@@ -116,7 +124,9 @@ TEST(VisualOdometry, SyntheticSequenceWithFirstFrameDepth) {
     for (const LandmarkObservation& o : kf.landmarks) {
       Eigen::Vector2d px;
       ASSERT_TRUE(seq.camera.Project(kf.world_from_cam.inverse() * o.point_in_world, &px));
-      EXPECT_LT((px - o.pixel).norm(), TestConfig().max_reprojection_error_px + 1e-6);
+      // Errors are judged in units of the keypoint's pyramid-level sigma.
+      EXPECT_GE(o.pixel_sigma, 1.0);
+      EXPECT_LT((px - o.pixel).norm(), TestConfig().max_reprojection_error_px * o.pixel_sigma + 1e-6);
       ++checked;
     }
   }
@@ -176,7 +186,7 @@ TEST(VisualOdometry, BadInputRecovers) {
   // Lost frames are absent, not invented: poses = OK frames + each initialised
   // pair (its reference frame gets its pose once the pair is accepted).
   EXPECT_EQ(stats.ok + stats.lost + stats.initializing + stats.reinitializations, stats.frames);
-  EXPECT_EQ(static_cast<int>(est.size()), stats.ok + 2 * stats.reinitializations);
+  EXPECT_EQ(static_cast<int>(est.size()), stats.ok + 2 * stats.reinitializations + stats.backfilled);
 }
 
 // A pure-rotation stretch (the camera pans 15 degrees in place and back): no

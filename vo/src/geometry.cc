@@ -47,7 +47,8 @@ Eigen::Isometry3d FromParams(const double* params) {
 }
 
 struct ReprojectionCost {
-  ReprojectionCost(const Eigen::Vector2d& n, double fx, double fy) : n_(n), fx_(fx), fy_(fy) {}
+  ReprojectionCost(const Eigen::Vector2d& n, double fx, double fy, double weight = 1)
+      : n_(n), fx_(weight * fx), fy_(weight * fy) {}
   template <class T>
   bool operator()(const T* pose, const T* point, T* residual) const {
     T p[3];
@@ -66,9 +67,23 @@ struct ReprojectionCost {
   double fx_, fy_;
 };
 
+// (z - d) / (sigma d), scaled so that one sigma weighs like huber_px pixels.
+struct DepthPriorCost {
+  DepthPriorCost(double depth_m, double sigma, double weight)
+      : depth_(depth_m), inv_sigma_(weight / (sigma * depth_m)) {}
+  template <class T>
+  bool operator()(const T* pose, const T* point, T* residual) const {
+    T p[3];
+    ceres::AngleAxisRotatePoint(pose, point, p);
+    residual[0] = (p[2] + pose[5] - T(depth_)) * T(inv_sigma_);
+    return true;
+  }
+  double depth_, inv_sigma_;
+};
+
 struct FixedPointCost {
-  FixedPointCost(const Eigen::Vector3d& x, const Eigen::Vector2d& n, double fx, double fy)
-      : cost_(n, fx, fy), x_(x) {}
+  FixedPointCost(const Eigen::Vector3d& x, const Eigen::Vector2d& n, double fx, double fy, double weight)
+      : cost_(n, fx, fy, weight), x_(x) {}
   template <class T>
   bool operator()(const T* pose, T* residual) const {
     const T point[3] = {T(x_.x()), T(x_.y()), T(x_.z())};
@@ -194,14 +209,15 @@ double ReprojectionErrorSq(const Eigen::Isometry3d& cam_from_world, const Eigen:
 
 void RefinePose(const std::vector<Eigen::Vector3d>& points_in_world,
                 const std::vector<Eigen::Vector2d>& normalized, double fx, double fy,
-                double huber_px, int max_iterations, Eigen::Isometry3d* cam_from_world) {
+                double huber_px, int max_iterations, Eigen::Isometry3d* cam_from_world,
+                const std::vector<double>& weights) {
   if (points_in_world.size() < 4 || points_in_world.size() != normalized.size()) return;
   double params[6];
   ToParams(*cam_from_world, params);
   ceres::Problem problem;
   for (size_t i = 0; i < points_in_world.size(); ++i) {
     auto* cost = new ceres::AutoDiffCostFunction<FixedPointCost, 2, 6>(
-        new FixedPointCost(points_in_world[i], normalized[i], fx, fy));
+        new FixedPointCost(points_in_world[i], normalized[i], fx, fy, weights.empty() ? 1.0 : weights[i]));
     problem.AddResidualBlock(cost, new ceres::HuberLoss(huber_px), params);
   }
   ceres::Solver::Options options;
@@ -227,11 +243,17 @@ BaSummary BundleAdjust(double fx, double fy, double huber_px, int max_iterations
   ceres::Problem problem;
   for (const BaObservation& o : ba->observations) {
     auto* cost = new ceres::AutoDiffCostFunction<ReprojectionCost, 2, 6, 3>(
-        new ReprojectionCost(o.normalized, fx, fy));
+        new ReprojectionCost(o.normalized, fx, fy, o.weight));
     problem.AddResidualBlock(cost, new ceres::HuberLoss(huber_px), &cams[6 * o.camera],
                              &points[3 * o.point]);
   }
   if (problem.NumResidualBlocks() == 0) return out;
+  for (const BaDepthPrior& d : ba->depth_priors) {
+    if (!(d.depth_m > 0) || ba->depth_prior_sigma <= 0) continue;
+    auto* cost = new ceres::AutoDiffCostFunction<DepthPriorCost, 1, 6, 3>(
+        new DepthPriorCost(d.depth_m, ba->depth_prior_sigma, huber_px));
+    problem.AddResidualBlock(cost, new ceres::HuberLoss(huber_px), &cams[6 * d.camera], &points[3 * d.point]);
+  }
   for (size_t i = 0; i < num_cameras; ++i) {
     if (ba->camera_fixed[i] && problem.HasParameterBlock(&cams[6 * i])) {
       problem.SetParameterBlockConstant(&cams[6 * i]);

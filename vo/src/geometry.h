@@ -56,20 +56,33 @@ double ReprojectionErrorSq(const Eigen::Isometry3d& cam_from_world, const Eigen:
                            const Eigen::Vector2d& normalized, double fx, double fy);
 
 // Motion-only refinement of cam_from_world with a Huber loss; points fixed.
+// weights: per observation 1 / pixel sigma (empty = all 1).
 void RefinePose(const std::vector<Eigen::Vector3d>& points_in_world,
                 const std::vector<Eigen::Vector2d>& normalized, double fx, double fy,
-                double huber_px, int max_iterations, Eigen::Isometry3d* cam_from_world);
+                double huber_px, int max_iterations, Eigen::Isometry3d* cam_from_world,
+                const std::vector<double>& weights = {});
 
 struct BaObservation {
   int camera = 0;
   int point = 0;
   Eigen::Vector2d normalized = Eigen::Vector2d::Zero();
+  double weight = 1;  // 1 / pixel sigma of the keypoint (its pyramid level's scale)
+};
+// A measured metric depth of a point in a camera (z in that camera, metres):
+// anchors the scale of a monocular map to the given depth.
+struct BaDepthPrior {
+  int camera = 0;
+  int point = 0;
+  double depth_m = 0;
 };
 struct BaProblem {
   std::vector<Eigen::Isometry3d> cam_from_world;
   std::vector<char> camera_fixed;
   std::vector<Eigen::Vector3d> points_in_world;
   std::vector<BaObservation> observations;
+  std::vector<BaDepthPrior> depth_priors;
+  // Relative depth error that costs as much as a huber_px reprojection error.
+  double depth_prior_sigma = 0.02;
 };
 struct BaSummary {
   bool usable = false;
@@ -77,7 +90,8 @@ struct BaSummary {
   double final_cost = 0;
   int iterations = 0;
 };
-// Bundle adjustment of the free cameras and all points, Huber loss.
+// Bundle adjustment of the free cameras and all points, Huber loss on the
+// reprojection errors and on the depth priors.
 BaSummary BundleAdjust(double fx, double fy, double huber_px, int max_iterations, BaProblem* problem);
 
 }  // namespace s2d::vo

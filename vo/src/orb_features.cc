@@ -125,7 +125,9 @@ Features FeatureExtractor::Extract(const cv::Mat& gray) const {
   f.normalized.resize(n);
   f.undistorted_px.resize(n);
   f.bearings.resize(n);
+  f.weight.resize(n);
   for (size_t i = 0; i < n; ++i) {
+    f.weight[i] = std::pow(config_.orb_scale_factor, -std::max(0, f.keypoints[i].octave));
     const Eigen::Vector2d px(f.keypoints[i].pt.x, f.keypoints[i].pt.y);
     Eigen::Vector2d nrm((px.x() - camera_.cx()) / camera_.fx(), (px.y() - camera_.cy()) / camera_.fy());
     if (camera_.HasDistortion()) nrm = camera_.Undistort(nrm);

@@ -21,6 +21,7 @@ struct Features {
   std::vector<Eigen::Vector2d> normalized;     // undistorted (x/z, y/z)
   std::vector<Eigen::Vector2d> undistorted_px; // undistorted pixels
   std::vector<Eigen::Vector3d> bearings;       // unit rays
+  std::vector<double> weight;                  // 1 / pixel sigma: 1 / scale^octave
 
   size_t size() const { return keypoints.size(); }
   // Keypoints whose undistorted pixel lies within `radius` of `px`.

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <deque>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -55,6 +56,8 @@ void VoConfig::Check() const {
   CheckField(min_tracked_inliers >= 6, c, "min_tracked_inliers", min_tracked_inliers, "must be >= 6");
   CheckField(motion_refine_iterations >= 0, c, "motion_refine_iterations", motion_refine_iterations,
              "must be >= 0");
+  CheckField(guess_min_inlier_ratio > 0 && guess_min_inlier_ratio <= 1, c, "guess_min_inlier_ratio",
+             guess_min_inlier_ratio, "must be in (0, 1]");
   CheckField(huber_px > 0, c, "huber_px", huber_px, "must be > 0");
   CheckField(kf_min_tracked_ratio > 0 && kf_min_tracked_ratio <= 1, c, "kf_min_tracked_ratio",
              kf_min_tracked_ratio, "must be in (0, 1]");
@@ -65,6 +68,8 @@ void VoConfig::Check() const {
              "must be > 0");
   CheckField(ba_window >= 2, c, "ba_window", ba_window, "must be >= 2");
   CheckField(ba_fixed >= 1 && ba_fixed < ba_window, c, "ba_fixed", ba_fixed, "must be in [1, ba_window)");
+  CheckField(ba_max_observers >= 0, c, "ba_max_observers", ba_max_observers, "must be >= 0");
+  CheckField(depth_prior_sigma >= 0, c, "depth_prior_sigma", depth_prior_sigma, "must be >= 0");
   CheckField(ba_iterations >= 1, c, "ba_iterations", ba_iterations, "must be >= 1");
   CheckField(reloc_keyframes >= 1, c, "reloc_keyframes", reloc_keyframes, "must be >= 1");
   CheckField(max_lost_before_reinit >= 1, c, "max_lost_before_reinit", max_lost_before_reinit,
@@ -185,6 +190,13 @@ struct VisualOdometry::Impl {
   int frame_counter = 0;
   int query_stamp = 0;
   std::vector<PoseRecord> poses;
+  // Frames without a pose while (re)initialising, localised once the map exists.
+  struct PendingFrame {
+    int index = 0;
+    double timestamp = 0;
+    vo::Features features;
+  };
+  std::deque<PendingFrame> pending;
 
   // Asynchronous BA.
   std::future<BaJob> ba_future;
@@ -236,6 +248,7 @@ struct VisualOdometry::Impl {
       LandmarkObservation o;
       o.landmark_id = id;
       o.pixel = Eigen::Vector2d(kd.frame.features.keypoints[i].pt.x, kd.frame.features.keypoints[i].pt.y);
+      o.pixel_sigma = 1.0 / kd.frame.features.weight[i];
       o.point_in_world = it->second.point_in_world;
       k.landmarks.push_back(o);
     }
@@ -261,6 +274,13 @@ struct VisualOdometry::Impl {
     poses.push_back(r);
   }
 
+  // Squared reprojection error of keypoint kp of f in units of its pixel sigma
+  // (coarse pyramid levels localise keypoints less precisely).
+  double ErrorSq(const Frame& f, int kp, const Eigen::Isometry3d& cam_from_world, const Eigen::Vector3d& x) const {
+    const double w = f.features.weight[kp];
+    return w * w * vo::ReprojectionErrorSq(cam_from_world, x, f.features.normalized[kp], fx, fy);
+  }
+
   double MedianSceneDepth(const Frame& f) const {
     std::vector<double> z;
     for (int64_t id : f.landmark_of) {
@@ -276,9 +296,65 @@ struct VisualOdometry::Impl {
   // ---------------------------------------------------------------- init
   TrackStatus NoPoseStatus() const { return has_map ? TrackStatus::kLost : TrackStatus::kInitializing; }
 
+  int CountDepthSamples(const Frame& f) const {
+    if (f.depth.empty()) return 0;
+    int n = 0;
+    for (const cv::KeyPoint& kp : f.features.keypoints) n += DepthAt(f.depth, kp) > 0;
+    return n;
+  }
+
+  vo::RelativePoseResult RelativePoseFromDepth(const std::vector<std::pair<int, int>>& matches,
+                                               const std::vector<Eigen::Vector3d>& b1,
+                                               const std::vector<Eigen::Vector3d>& b2, const Frame& cur) const {
+    vo::RelativePoseResult out;
+    out.inliers.assign(matches.size(), 0);
+    std::vector<Eigen::Vector3d> bearings, points;
+    std::vector<size_t> which;
+    for (size_t m = 0; m < matches.size(); ++m) {
+      const int i = matches[m].first;
+      const double d = DepthAt(init_ref.depth, init_ref.features.keypoints[i]);
+      if (d <= 0) continue;
+      const Eigen::Vector2d& n = init_ref.features.normalized[i];
+      points.push_back(d * Eigen::Vector3d(n.x(), n.y(), 1.0));  // in the reference camera
+      bearings.push_back(b2[m]);
+      which.push_back(m);
+    }
+    const vo::AbsolutePoseResult abs = vo::EstimateAbsolutePose(bearings, points, ransac);
+    if (!abs.success) return out;
+    Eigen::Isometry3d pose = abs.cam_from_world;
+    std::vector<Eigen::Vector3d> p_in;
+    std::vector<Eigen::Vector2d> n_in;
+    for (size_t k = 0; k < which.size(); ++k) {
+      if (!abs.inliers[k]) continue;
+      p_in.push_back(points[k]);
+      n_in.push_back(cur.features.normalized[matches[which[k]].second]);
+    }
+    vo::RefinePose(p_in, n_in, fx, fy, config.huber_px, config.motion_refine_iterations, &pose);
+    // Inliers among all matches (with or without depth): epipolar distance.
+    const Eigen::Vector3d t = pose.translation();
+    if (!(t.norm() > 1e-9)) return out;
+    Eigen::Matrix3d tx;
+    tx << 0, -t.z(), t.y(), t.z(), 0, -t.x(), -t.y(), t.x(), 0;
+    const Eigen::Matrix3d e = tx * pose.rotation();
+    const double max_dist = config.ransac_threshold_px / (0.5 * (fx + fy));
+    for (size_t m = 0; m < matches.size(); ++m) {
+      const Eigen::Vector3d x1 = b1[m] / b1[m].z(), x2 = b2[m] / b2[m].z();
+      const Eigen::Vector3d l = e * x1;
+      const double norm = std::hypot(l.x(), l.y());
+      if (norm > 1e-12 && std::abs(x2.dot(l)) <= max_dist * norm) {
+        out.inliers[m] = 1;
+        ++out.num_inliers;
+      }
+    }
+    out.cam2_from_cam1 = pose;
+    out.success = out.num_inliers >= 8;
+    return out;
+  }
+
   void SetInitRef(Frame&& f) {
     init_ref = std::move(f);
     init_ref.rgb = init_ref.rgb.clone();
+    init_ref.depth = init_ref.depth.clone();  // the caller may reuse its buffers
     has_init_ref = true;
   }
 
@@ -292,8 +368,11 @@ struct VisualOdometry::Impl {
       return NoPoseStatus();
     }
     const int waited = cur.index - init_ref.index;
+    // A reference with metric depth is the scale of the whole map: keep it
+    // while it still matches, however long the parallax takes to come.
+    const bool ref_has_depth = CountDepthSamples(init_ref) >= config.min_scale_samples;
     auto replace_ref = [&]() {
-      if (waited >= config.init_max_frames) SetInitRef(std::move(cur));
+      if (waited >= config.init_max_frames && !ref_has_depth) SetInitRef(std::move(cur));
       return NoPoseStatus();
     };
     const auto matches = vo::MatchDescriptors(init_ref.features.descriptors, {}, cur.features.descriptors,
@@ -313,7 +392,11 @@ struct VisualOdometry::Impl {
       b2.push_back(cur.features.bearings[j]);
     }
     if (Median(disp) < 3 * config.ransac_threshold_px) return replace_ref();
-    const vo::RelativePoseResult rel = vo::EstimateRelativePose(b1, b2, ransac);
+    // With metric depth on the reference the pair's pose is an absolute-pose
+    // problem (P3P on the back-projected points): no planar ambiguity, no
+    // rotation / translation trade-off on a short baseline. Else five-point.
+    const vo::RelativePoseResult rel = ref_has_depth ? RelativePoseFromDepth(matches, b1, b2, cur)
+                                                     : vo::EstimateRelativePose(b1, b2, ransac);
     if (!rel.success || rel.num_inliers < config.init_min_landmarks) return replace_ref();
     const Eigen::Isometry3d cam1 = Eigen::Isometry3d::Identity();
     const Eigen::Isometry3d cam2 = rel.cam2_from_cam1;
@@ -333,12 +416,11 @@ struct VisualOdometry::Impl {
       const double angle = vo::ParallaxAngle(cam1, cam2, x);
       parallax.push_back(angle);
       if (angle < config.min_triangulation_angle_deg * kDegToRad) continue;
-      if (vo::ReprojectionErrorSq(cam1, x, init_ref.features.normalized[i], fx, fy) > max_err2 ||
-          vo::ReprojectionErrorSq(cam2, x, cur.features.normalized[j], fx, fy) > max_err2) continue;
+      if (ErrorSq(init_ref, i, cam1, x) > max_err2 || ErrorSq(cur, j, cam2, x) > max_err2) continue;
       const int p = static_cast<int>(ba.points_in_world.size());
       ba.points_in_world.push_back(x);
-      ba.observations.push_back({0, p, init_ref.features.normalized[i]});
-      ba.observations.push_back({1, p, cur.features.normalized[j]});
+      ba.observations.push_back({0, p, init_ref.features.normalized[i], init_ref.features.weight[i]});
+      ba.observations.push_back({1, p, cur.features.normalized[j], cur.features.weight[j]});
       kept.push_back({i, j});
     }
     // Degenerate pairs (little parallax, planar ambiguity) triangulate few points.
@@ -397,10 +479,25 @@ struct VisualOdometry::Impl {
       scale_source = "unit scale (none given)";
     }
     if (!std::isfinite(scale) || scale <= 0) return replace_ref();
+    ba.cam_from_world[1].translation() *= scale;
+    for (Eigen::Vector3d& x : ba.points_in_world) x *= scale;
+    // A short baseline trades rotation against translation; the measured depth
+    // does not: polish the pair again with it as a prior.
+    if (config.depth_prior_sigma > 0 && !ratios.empty()) {
+      ba.depth_prior_sigma = config.depth_prior_sigma;
+      for (size_t p = 0; p < kept.size(); ++p) {
+        const double d1 = DepthAt(init_ref.depth, init_ref.features.keypoints[kept[p].first]);
+        const double d2 = DepthAt(cur.depth, cur.features.keypoints[kept[p].second]);
+        const Eigen::Vector3d& x = ba.points_in_world[p];
+        if (DepthAgrees(d1, x.z())) ba.depth_priors.push_back({0, static_cast<int>(p), d1});
+        if (DepthAgrees(d2, (ba.cam_from_world[1] * x).z())) ba.depth_priors.push_back({1, static_cast<int>(p), d2});
+      }
+      vo::BundleAdjust(fx, fy, config.huber_px, 20, &ba);
+    }
+    cam2_from_cam1 = ba.cam_from_world[1];
     // The new segment's world frame: the first segment's first camera, or the
     // last tracked pose of the previous segment.
     const Eigen::Isometry3d world_from_cam1 = has_carry ? carry_world_from_cam : Eigen::Isometry3d::Identity();
-    cam2_from_cam1.translation() *= scale;
     ++segment;
     init_ref.cam_from_world = world_from_cam1.inverse();
     cur.cam_from_world = cam2_from_cam1 * init_ref.cam_from_world;
@@ -410,7 +507,7 @@ struct VisualOdometry::Impl {
     const int kf2 = kf1 + 1;
     for (size_t p = 0; p < kept.size(); ++p) {
       Landmark l;
-      l.point_in_world = world_from_cam1 * (scale * ba.points_in_world[p]);
+      l.point_in_world = world_from_cam1 * ba.points_in_world[p];
       l.descriptor = cur.features.descriptors.row(kept[p].second).clone();
       l.observations = {{kf1, kept[p].first}, {kf2, kept[p].second}};
       l.created_kf = kf1;
@@ -429,6 +526,7 @@ struct VisualOdometry::Impl {
     velocity.translation() = cam2_from_cam1.translation() / n_frames;
     has_velocity = true;
     cur.rgb = cur.rgb.clone();
+    cur.depth = cur.depth.clone();
     const int ref_frame_index = init_ref.index;
     AddKeyframe(std::move(init_ref), static_cast<int>(kept.size()));
     has_init_ref = false;
@@ -450,7 +548,34 @@ struct VisualOdometry::Impl {
     }
     last = cur;
     RecordPose(cur, kf2);
+    BackfillPending(kf1, kf2);
     return TrackStatus::kReinitialized;
+  }
+
+  // Frames that went by without a pose while the map was being (re)initialised:
+  // localise them against the new map (projection from a constant-velocity
+  // guess, P3P RANSAC, refinement). Those that fail stay without a pose.
+  void BackfillPending(int kf1, int kf2) {
+    const Frame& ref = keyframes[kf1].frame;
+    const Frame& second = keyframes[kf2].frame;
+    const std::vector<int64_t> ids = LocalLandmarks(nullptr, 2);
+    for (PendingFrame& p : pending) {
+      if (p.index == ref.index || p.index >= second.index) continue;
+      Frame f;
+      f.index = p.index;
+      f.timestamp = p.timestamp;
+      f.features = std::move(p.features);
+      f.landmark_of.assign(f.features.size(), -1);
+      Eigen::Isometry3d guess = ref.cam_from_world;
+      for (int k = ref.index; k < f.index; ++k) guess = velocity * guess;
+      std::vector<int64_t> match = SearchByProjection(f, guess, ids, config.search_radius_lost_px, false);
+      Eigen::Isometry3d pose = guess;
+      if (PoseFromMatches(f, &match, true, &pose) < config.min_tracked_inliers) continue;
+      f.cam_from_world = pose;
+      RecordPose(f, f.index < ref.index ? kf1 : kf2);
+      ++stats.backfilled;
+    }
+    pending.clear();
   }
 
   // ---------------------------------------------------------------- tracking
@@ -512,8 +637,10 @@ struct VisualOdometry::Impl {
 
   // RANSAC P3P + motion-only refinement on the matches; keeps the inliers in
   // `match`. Returns the inlier count.
+  // use_ransac false: *cam_from_world is the starting point; with
+  // from_prediction its matches may hold gross outliers (a wide search window).
   int PoseFromMatches(const Frame& cur, std::vector<int64_t>* match, bool use_ransac,
-                      Eigen::Isometry3d* cam_from_world) {
+                      Eigen::Isometry3d* cam_from_world, bool from_prediction = false) {
     std::vector<int> kp;
     std::vector<Eigen::Vector3d> bearings, points;
     for (size_t i = 0; i < match->size(); ++i) {
@@ -531,21 +658,26 @@ struct VisualOdometry::Impl {
       inl = abs.inliers;
     }
     const double max_err2 = config.max_reprojection_error_px * config.max_reprojection_error_px;
+    const double ransac_err2 = config.ransac_threshold_px * config.ransac_threshold_px;
     int count = 0;
-    for (int round = 0; round < 2; ++round) {
+    // Without RANSAC the first round sees the outliers too: one more round,
+    // the first one keeping only RANSAC-tight inliers.
+    const int first_round = from_prediction ? 0 : 1;
+    for (int round = first_round; round < 3; ++round) {
       std::vector<Eigen::Vector3d> p_in;
       std::vector<Eigen::Vector2d> n_in;
+      std::vector<double> w_in;
       for (size_t k = 0; k < kp.size(); ++k) {
         if (!inl[k]) continue;
         p_in.push_back(points[k]);
         n_in.push_back(cur.features.normalized[kp[k]]);
+        w_in.push_back(cur.features.weight[kp[k]]);
       }
       if (static_cast<int>(p_in.size()) < config.min_tracked_inliers) return 0;
-      vo::RefinePose(p_in, n_in, fx, fy, config.huber_px, config.motion_refine_iterations, cam_from_world);
+      vo::RefinePose(p_in, n_in, fx, fy, config.huber_px, config.motion_refine_iterations, cam_from_world, w_in);
       count = 0;
       for (size_t k = 0; k < kp.size(); ++k) {
-        inl[k] = vo::ReprojectionErrorSq(*cam_from_world, points[k], cur.features.normalized[kp[k]], fx, fy) <=
-                 max_err2;
+        inl[k] = ErrorSq(cur, kp[k], *cam_from_world, points[k]) <= (round == 0 ? ransac_err2 : max_err2);
         count += inl[k];
       }
     }
@@ -556,14 +688,29 @@ struct VisualOdometry::Impl {
   }
 
   // Full tracking of `cur` from an initial pose guess; true on success.
-  bool TrackWithGuess(Frame& cur, const Eigen::Isometry3d& guess, double radius, TrackResult* result) {
+  bool TrackWithGuess(Frame& cur, const Eigen::Isometry3d& guess, double radius, bool trust_guess,
+                      TrackResult* result) {
     auto t0 = Clock::now();
     const std::vector<int64_t> ids = LocalLandmarks(last_tracked ? &last : nullptr, config.ba_window);
     std::vector<int64_t> match = SearchByProjection(cur, guess, ids, radius, false);
     result->stages.matching_ms += MsSince(t0);
     auto t1 = Clock::now();
     Eigen::Isometry3d pose = guess;
-    int n = PoseFromMatches(cur, &match, true, &pose);
+    int n = 0;
+    if (trust_guess) {
+      // A good prediction needs no hypotheses: refine it directly and accept it
+      // when it explains most matches; otherwise fall back to P3P RANSAC.
+      std::vector<int64_t> refined_match = match;
+      n = PoseFromMatches(cur, &refined_match, false, &pose, /*from_prediction=*/true);
+      const int matched = static_cast<int>(std::count_if(match.begin(), match.end(), [](int64_t id) { return id >= 0; }));
+      if (n >= 2 * config.min_tracked_inliers && n >= config.guess_min_inlier_ratio * matched) {
+        match.swap(refined_match);
+      } else {
+        n = 0;
+        pose = guess;
+      }
+    }
+    if (n == 0) n = PoseFromMatches(cur, &match, true, &pose);
     result->stages.pose_ms += MsSince(t1);
     if (n < config.min_tracked_inliers) return false;
     // Second pass: re-project the local map with the refined pose, tight window.
@@ -611,7 +758,7 @@ struct VisualOdometry::Impl {
       result->stages.pose_ms += MsSince(t1);
       if (n < config.min_tracked_inliers) continue;
       last_tracked = false;
-      if (TrackWithGuess(cur, pose, config.search_radius_px, result)) return true;
+      if (TrackWithGuess(cur, pose, config.search_radius_px, true, result)) return true;
     }
     return false;
   }
@@ -682,6 +829,7 @@ struct VisualOdometry::Impl {
   void InsertKeyframe(Frame& cur, int inliers, TrackResult* result) {
     const auto t0 = Clock::now();
     cur.rgb = cur.rgb.clone();
+    cur.depth = cur.depth.clone();
     const std::vector<int> neighbours = SegmentKeyframes(3);
     const int id = AddKeyframe(cur, inliers);
     Frame& f = keyframes[id].frame;
@@ -707,8 +855,7 @@ struct VisualOdometry::Impl {
         if ((f.cam_from_world * x).z() <= 0 || (g.cam_from_world * x).z() <= 0) continue;
         if (vo::ParallaxAngle(f.cam_from_world, g.cam_from_world, x) <
             config.min_triangulation_angle_deg * kDegToRad) continue;
-        if (vo::ReprojectionErrorSq(f.cam_from_world, x, f.features.normalized[i], fx, fy) > max_err2 ||
-            vo::ReprojectionErrorSq(g.cam_from_world, x, g.features.normalized[j], fx, fy) > max_err2) continue;
+        if (ErrorSq(f, i, f.cam_from_world, x) > max_err2 || ErrorSq(g, j, g.cam_from_world, x) > max_err2) continue;
         Landmark l;
         l.point_in_world = x;
         l.descriptor = f.features.descriptors.row(i).clone();
@@ -747,6 +894,28 @@ struct VisualOdometry::Impl {
     if (callback) callback(PublicKeyframe(keyframes[id]));
   }
 
+  // Measured depth priors of the observations of camera `c` (a keyframe with metric depth).
+  // A keypoint on a depth edge reads the depth of the other surface: such
+  // measurements disagree with the map by far more than its scale error.
+  static bool DepthAgrees(double measured, double estimated) {
+    return measured > 0 && std::abs(estimated - measured) < 0.15 * measured;
+  }
+
+  void AddDepthPriors(const Frame& f, int c, const std::vector<std::pair<int, int>>& kp_point,
+                      vo::BaProblem* problem) const {
+    if (f.depth.empty() || config.depth_prior_sigma <= 0) return;
+    for (const auto& [kp, point] : kp_point) {
+      const double d = DepthAt(f.depth, f.features.keypoints[kp]);
+      const double z = (problem->cam_from_world[c] * problem->points_in_world[point]).z();
+      if (DepthAgrees(d, z)) problem->depth_priors.push_back({c, point, d});
+    }
+  }
+
+  // The window: the newest ba_window keyframes of the segment, the oldest
+  // ba_fixed of them held fixed (gauge). Older keyframes that observe the
+  // window's landmarks join as fixed cameras: their observations keep the
+  // window's scale tied to the map instead of letting it float. Keyframes with
+  // measured depth add depth priors.
   void StartLocalBa() {
     WaitBa();  // one BA at a time; never drop a finished one
     BaJob job;
@@ -761,8 +930,9 @@ struct VisualOdometry::Impl {
       job.problem.camera_fixed.push_back(static_cast<int>(w) >= static_cast<int>(window.size()) - num_fixed);
     }
     std::unordered_map<int64_t, int> point_index;
-    for (int kf : window) {
-      const Frame& f = keyframes[kf].frame;
+    std::vector<std::vector<std::pair<int, int>>> cam_obs(window.size());  // (keypoint, point)
+    for (size_t w = 0; w < window.size(); ++w) {
+      const Frame& f = keyframes[window[w]].frame;
       for (size_t i = 0; i < f.landmark_of.size(); ++i) {
         const int64_t lid = f.landmark_of[i];
         if (lid < 0 || !landmarks.count(lid)) continue;
@@ -771,8 +941,39 @@ struct VisualOdometry::Impl {
           job.landmark_ids.push_back(lid);
           job.problem.points_in_world.push_back(landmarks.at(lid).point_in_world);
         }
-        job.problem.observations.push_back({cam_index[kf], it->second, f.features.normalized[i]});
+        job.problem.observations.push_back(
+            {static_cast<int>(w), it->second, f.features.normalized[i], f.features.weight[i]});
+        cam_obs[w].push_back({static_cast<int>(i), it->second});
       }
+    }
+    // Fixed observers: the newest older keyframes seeing the window's landmarks.
+    std::vector<std::pair<int, std::pair<int, int>>> outside;  // (kf, (keypoint, point))
+    for (size_t p = 0; p < job.landmark_ids.size(); ++p) {
+      for (const auto& [kf, kp] : landmarks.at(job.landmark_ids[p]).observations) {
+        if (cam_index.count(kf) || keyframes[kf].segment != segment) continue;
+        if (keyframes[kf].frame.landmark_of[kp] != job.landmark_ids[p]) continue;
+        outside.push_back({kf, {kp, static_cast<int>(p)}});
+      }
+    }
+    std::sort(outside.begin(), outside.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+    for (const auto& [kf, obs] : outside) {
+      auto it = cam_index.find(kf);
+      if (it == cam_index.end()) {
+        if (static_cast<int>(cam_index.size() - window.size()) >= config.ba_max_observers) continue;
+        it = cam_index.emplace(kf, static_cast<int>(job.kf_ids.size())).first;
+        job.kf_ids.push_back(kf);
+        job.problem.cam_from_world.push_back(keyframes[kf].frame.cam_from_world);
+        job.problem.camera_fixed.push_back(1);
+        cam_obs.emplace_back();
+      }
+      const vo::Features& kf_features = keyframes[kf].frame.features;
+      job.problem.observations.push_back(
+          {it->second, obs.second, kf_features.normalized[obs.first], kf_features.weight[obs.first]});
+      cam_obs[it->second].push_back(obs);
+    }
+    job.problem.depth_prior_sigma = config.depth_prior_sigma;
+    for (size_t c = 0; c < job.kf_ids.size(); ++c) {
+      AddDepthPriors(keyframes[job.kf_ids[c]].frame, static_cast<int>(c), cam_obs[c], &job.problem);
     }
     const double fxx = fx, fyy = fy, huber = config.huber_px;
     const int iters = config.ba_iterations;
@@ -800,8 +1001,7 @@ struct VisualOdometry::Impl {
       std::vector<std::pair<int, int>> keep;
       for (const auto& [kf, kp] : l.observations) {
         const Frame& f = keyframes[kf].frame;
-        if (vo::ReprojectionErrorSq(f.cam_from_world, l.point_in_world, f.features.normalized[kp], fx, fy) <=
-            max_err2) {
+        if (ErrorSq(f, kp, f.cam_from_world, l.point_in_world) <= max_err2) {
           keep.push_back({kf, kp});
         } else if (keyframes[kf].frame.landmark_of[kp] == job.landmark_ids[p]) {
           keyframes[kf].frame.landmark_of[kp] = -1;
@@ -855,6 +1055,7 @@ struct VisualOdometry::Impl {
 
     TrackStatus status;
     if (!has_map || has_carry) {
+      PendingFrame pending_frame{cur.index, cur.timestamp, cur.features};  // TryInitialize may take cur
       status = NoPoseStatus();
       // A lost segment still tries its old map first.
       if (has_map && Relocalize(cur, &result)) {
@@ -865,6 +1066,12 @@ struct VisualOdometry::Impl {
       } else {
         status = TryInitialize(cur, &result);
       }
+      if (status == TrackStatus::kInitializing || status == TrackStatus::kLost) {
+        pending.push_back(std::move(pending_frame));
+        if (static_cast<int>(pending.size()) > 3 * config.init_max_frames) pending.pop_front();
+      } else if (status == TrackStatus::kOk) {
+        pending.clear();  // relocalised in the old segment
+      }
       if (status == TrackStatus::kReinitialized) {
         ++stats.reinitializations;
         last_tracked = true;
@@ -874,8 +1081,8 @@ struct VisualOdometry::Impl {
       bool ok = false;
       if (last_tracked) {
         const Eigen::Isometry3d guess = has_velocity ? velocity * last.cam_from_world : last.cam_from_world;
-        ok = TrackWithGuess(cur, guess, config.search_radius_px, &result);
-        if (!ok) ok = TrackWithGuess(cur, last.cam_from_world, config.search_radius_lost_px, &result);
+        ok = TrackWithGuess(cur, guess, config.search_radius_px, config.guess_min_inlier_ratio < 1, &result);
+        if (!ok) ok = TrackWithGuess(cur, last.cam_from_world, config.search_radius_lost_px, false, &result);
       }
       if (!ok) {
         ok = Relocalize(cur, &result);

@@ -24,8 +24,8 @@ namespace s2d {
 
 struct VoConfig {
   // --- Features ---
-  int num_features = 1500;          // ORB keypoints per frame (upper bound)
-  int orb_levels = 8;               // ORB pyramid levels
+  int num_features = 1000;          // ORB keypoints per frame (upper bound)
+  int orb_levels = 4;               // ORB pyramid levels (more: slower, and coarse keypoints localise worse)
   double orb_scale_factor = 1.2;    // ORB pyramid scale between levels
   int orb_fast_threshold = 12;      // FAST threshold of ORB (intensity units)
   int bucket_cols = 8;              // spatial bucketing grid: columns
@@ -58,6 +58,10 @@ struct VoConfig {
   int min_tracked_inliers = 30;     // fewer -> LOST
   int motion_refine_iterations = 10;  // Ceres iterations of the motion-only refinement
   double huber_px = 2.0;            // Huber loss width, pixels
+  // Skip P3P RANSAC when refining the constant-velocity prediction keeps this
+  // fraction of the matches as inliers (1 = always RANSAC). Faster, but on the
+  // synthetic sequences less accurate and more often lost: off by default.
+  double guess_min_inlier_ratio = 1.0;
   // --- Keyframes ---
   double kf_min_tracked_ratio = 0.7;  // new keyframe when inliers < ratio * last keyframe's
   int kf_max_interval = 10;          // new keyframe at least every N frames
@@ -66,7 +70,9 @@ struct VoConfig {
   // --- Bundle adjustment ---
   bool local_ba = true;             // run local BA on every new keyframe
   int ba_window = 12;               // keyframes optimised
-  int ba_fixed = 2;                 // oldest keyframes of the window held fixed (gauge + scale)
+  int ba_fixed = 1;                 // oldest keyframes of the window held fixed (gauge)
+  int ba_max_observers = 20;        // older keyframes seeing the window's landmarks, held fixed (scale)
+  double depth_prior_sigma = 0.02;  // BA weight of measured depth: relative error worth huber_px (0 = off)
   int ba_iterations = 10;           // Ceres iterations per local BA
   bool ba_thread = false;           // run local BA on its own thread
   // --- Recovery ---
@@ -105,6 +111,7 @@ struct VoConfig {
     v("min_tracked_inliers", min_tracked_inliers);
     v("motion_refine_iterations", motion_refine_iterations);
     v("huber_px", huber_px);
+    v("guess_min_inlier_ratio", guess_min_inlier_ratio);
     v("kf_min_tracked_ratio", kf_min_tracked_ratio);
     v("kf_max_interval", kf_max_interval);
     v("kf_min_interval", kf_min_interval);
@@ -112,6 +119,8 @@ struct VoConfig {
     v("local_ba", local_ba);
     v("ba_window", ba_window);
     v("ba_fixed", ba_fixed);
+    v("ba_max_observers", ba_max_observers);
+    v("depth_prior_sigma", depth_prior_sigma);
     v("ba_iterations", ba_iterations);
     v("ba_thread", ba_thread);
     v("reloc_keyframes", reloc_keyframes);
@@ -154,6 +163,7 @@ struct TrackResult {
 struct LandmarkObservation {
   int64_t landmark_id = -1;
   Eigen::Vector2d pixel = Eigen::Vector2d::Zero();  // raw (distorted) image pixel
+  double pixel_sigma = 1;  // localisation sigma of the keypoint, pixels (its ORB pyramid level's scale)
   Eigen::Vector3d point_in_world = Eigen::Vector3d::Zero();
 };
 
@@ -172,6 +182,9 @@ struct VoStatistics {
   int initializing = 0;     // kInitializing frames
   int reinitializations = 0;  // kReinitialized frames (the first initialisation included)
   int relocalizations = 0;  // LOST -> OK without a new segment
+  // Frames without a pose when tracked (initialising / lost before a new
+  // segment) localised afterwards against the new map: in the trajectory.
+  int backfilled = 0;
   int keyframes = 0;
   int landmarks = 0;        // landmarks alive now
   StageTimes median;        // per-stage medians over frames, ms
