@@ -165,8 +165,13 @@ TEST_F(Densemap, EvalmapWithVoPosesSharesOneTrajectory) {
   DensemapConfig c = Config("gt", "vo");
   c.preview_every = 0;
   c.max_frames = 30;
-  const EvalmapResult r = RunEvalmap(Seq(), Out("evalmap_vo"), c, {"gt", "nearest"}, false);
+  c.model_path = Out("no_such_model.s2dm");  // the cnn backend fails; the others still run
+  const EvalmapResult r = RunEvalmap(Seq(), Out("evalmap_vo"), c, {"gt", "cnn", "nearest"}, false);
   ASSERT_EQ(r.backends.size(), 2u);
+  ASSERT_EQ(r.failures.size(), 1u);
+  EXPECT_NE(r.failures[0].find("no_such_model.s2dm"), std::string::npos) << r.failures[0];
+  EXPECT_NE(ReadTextFile(r.report_path).find("failed: cnn"), std::string::npos);
+  EXPECT_EQ(r.backends[1].backend, "nearest");
   EXPECT_EQ(r.vo_track_calls, 30);
   EXPECT_EQ(r.backends[0].ate.ate_sim3_rmse, r.backends[1].ate.ate_sim3_rmse);
   EXPECT_EQ(r.backends[0].map_scale, r.backends[1].map_scale);  // same keyframes, same alignment
