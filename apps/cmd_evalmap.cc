@@ -26,7 +26,9 @@ void AddEvalmapCommand(CLI::App& app) {
   cmd->add_option("--backends", backends, "backends to compare")->delimiter(',')->capture_default_str();
   cmd->add_option("--model", model, "model file for the cnn backend");
   cmd->add_option("--max-frames", max_frames, "use only the first N frames");
-  cmd->add_option("--poses", poses, "stitch with 'vo' (default) or 'gt' poses");
+  cmd->add_option("--poses", poses,
+                  "stitch with 'vo' (default) or 'gt' poses (VO still picks the keyframes and "
+                  "gives the landmarks)");
   cmd->callback([] {
     DensemapConfig config;
     if (!config_path.empty()) LoadYamlConfig(config_path, config);
