@@ -2,8 +2,8 @@
 # default RGBd network (ResNet-18, UpProj, L1, 200 uniform samples, 228x304),
 # random init (no ImageNet weights here), trained on synthetic rooms rendered
 # on the fly. One change to the paper's input: the depth channel holds the
-# Delaunay fill of the samples and the network predicts a correction to it
-# (depth_prefill / predict_residual, model_spec.h); see models/README.md.
+# joint bilateral fill of the samples and the network predicts a correction
+# to it (depth_prefill / predict_residual, model_spec.h); see models/README.md.
 #   s2d train --config configs/train_synth.yaml -o out-train/rgbd
 model:
   modality: rgbd
@@ -15,7 +15,7 @@ model:
   output_height: 228
   output_width: 304
   resize_height: 240
-  depth_prefill: delaunay
+  depth_prefill: bilateral
   predict_residual: true
 sampler:
   method: uniform
@@ -31,11 +31,11 @@ val_data: "synthetic:900000:24"   # hold-out rooms, never used for training
 max_val_frames: 24
 loss: l1
 batch_size: 8
-epochs: 15
-iterations_per_epoch: 160  # 15 epochs of 1280 images: the paper's schedule on ~1 h of 2 CPU cores
+epochs: 6
+iterations_per_epoch: 70   # 6 epochs of 560 images, lr / 5 every 2: fits ~1 h of a shared 2-core CPU
 learning_rate: 0.01
 lr_decay: 0.2
-lr_step_epochs: 5
+lr_step_epochs: 2
 momentum: 0.9
 weight_decay: 0.0001
 num_threads: 2

@@ -644,9 +644,10 @@ torch::Tensor MakeInputTensor(const ModelSpec& spec, const cv::Mat& rgb, const c
   if (spec.UsesDepth()) {
     float* d = data + (spec.InputChannels() - 1) * plane;
     const float depth_scale = float(spec.depth_scale);
-    const cv::Mat depth_m = spec.depth_prefill == "nearest"    ? internal::FillNearest(sparse_m)
-                            : spec.depth_prefill == "delaunay" ? internal::FillDelaunay(sparse_m)
-                                                               : sparse_m;
+    const cv::Mat depth_m = spec.depth_prefill == "nearest"     ? internal::FillNearest(sparse_m)
+                            : spec.depth_prefill == "delaunay"  ? internal::FillDelaunay(sparse_m)
+                            : spec.depth_prefill == "bilateral" ? internal::FillBilateral(rgb, sparse_m)
+                                                                : sparse_m;
     for (int y = 0; y < h; ++y) {
       const float* p = depth_m.ptr<float>(y);
       for (int x = 0; x < w; ++x) d[y * w + x] = p[x] > 0 ? p[x] * depth_scale : 0.f;

@@ -11,6 +11,7 @@
 #include <set>
 #include <sstream>
 
+#include "fills/fills.h"
 #include "network.h"
 #include "onednn_encoder.h"
 #include "s2d/core/error.h"
@@ -438,6 +439,17 @@ TEST(Preprocessing, PrefilledDepthChannelIsTheClassicalFill) {
   // Inverse depth is linear between rows 2 and 17: halfway 1 / 0.75.
   EXPECT_NEAR(a[0][0][9][15], 1.f / (1.f - 0.5f * 7.f / 15.f), 1e-4);
   EXPECT_GT(a[0][0][0][0], 0.f);           // nearest outside the hull: dense
+  // Image-guided: the depth channel is exactly the joint bilateral fill.
+  ModelSpec rgbd = SmallSpec(18, "upproj", "rgbd", "conv", 20, 30);
+  rgbd.depth_prefill = "bilateral";
+  cv::Mat rgb(20, 30, CV_8UC3, cv::Scalar(40, 40, 40));
+  rgb(cv::Rect(15, 0, 15, 20)).setTo(cv::Scalar(200, 180, 20));
+  const cv::Mat bilateral = internal::FillBilateral(rgb, sparse);
+  const torch::Tensor g = MakeInputTensor(rgbd, rgb, sparse);
+  auto c = g.accessor<float, 4>();
+  for (int y = 0; y < 20; y += 3) {
+    for (int x = 0; x < 30; x += 4) EXPECT_FLOAT_EQ(c[0][3][y][x], bilateral.at<float>(y, x));
+  }
   spec.depth_prefill = "nearest";
   const torch::Tensor n = MakeInputTensor(spec, cv::Mat(), sparse);
   auto b = n.accessor<float, 4>();
@@ -471,7 +483,11 @@ TEST(ModelSpecText, PrefillFieldsAreCheckedAndOptionalInOlderFiles) {
   bad.depth_prefill = "nearest";
   EXPECT_NE(ErrorOf([&] { bad.Check(); }).find("depth_prefill"), std::string::npos);
   bad.depth_prefill = "cubic";
-  EXPECT_NE(ErrorOf([&] { bad.Check(); }).find("none, nearest or delaunay"), std::string::npos);
+  EXPECT_NE(ErrorOf([&] { bad.Check(); }).find("none, nearest, delaunay or bilateral"),
+            std::string::npos);
+  bad.modality = "d";
+  bad.depth_prefill = "bilateral";  // guided by the image it does not have
+  EXPECT_NE(ErrorOf([&] { bad.Check(); }).find("needs modality rgbd"), std::string::npos);
   EXPECT_NE(ErrorOf([&] { ModelSpecFromText(ModelSpecToText(spec) + "x: 1\n", "m"); })
                 .find("unknown spec field"),
             std::string::npos);

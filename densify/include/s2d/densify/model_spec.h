@@ -22,8 +22,9 @@ struct ModelSpec {
   std::vector<double> rgb_std = {0.229, 0.224, 0.225};
   double depth_scale = 1.0;  // network depth units per metre (input and output)
   // What the depth channel holds. "none" is the paper: the samples, 0
-  // elsewhere. "nearest" / "delaunay" pre-fill it with that classical fill
-  // of the samples (densify/src/fills), so that a network trained from
+  // elsewhere. "nearest" / "delaunay" / "bilateral" (rgbd only) pre-fill it
+  // with that classical fill of the samples (densify/src/fills), so that a
+  // network trained from
   // scratch on a small budget starts from a dense guess instead of having to
   // learn to spread 0.3 % of pixels over the image.
   std::string depth_prefill = "none";
