@@ -67,13 +67,14 @@ class ConvBn {
 
   // channels_last: the folded weight in that layout, for convs that see
   // channels-last input (the fast decoder) and so skip a per-call reorder.
-  void Fold(bool channels_last = false) {
+  // onednn_pack: also in oneDNN's blocked layout, for oneDNN-tensor input.
+  void Fold(bool channels_last = false, bool onednn_pack = false) {
     torch::NoGradGuard no_grad;
     auto [scale, shift] = BnAffine(bn_);
     if (conv_) {
       weight_ = (conv_->weight * scale.view({-1, 1, 1, 1})).contiguous();
       if (channels_last) weight_ = weight_.contiguous(at::MemoryFormat::ChannelsLast);
-      if (at::hasMKLDNN()) {
+      if (onednn_pack && at::hasMKLDNN()) {
         const auto& o = conv_->options;
         packed_ = at::mkldnn_reorder_conv2d_weight(
             weight_.to_mkldnn(), *c10::get<torch::ExpandingArray<2>>(o.padding()), *o.stride(),
@@ -314,9 +315,9 @@ class BlockImpl : public nn::Module {
     return torch::relu(out);
   }
 
-  void Fold() {
-    for (auto& cb : cb_) cb.Fold();
-    if (has_downsample_) downsample_.Fold();
+  void Fold(bool onednn_pack) {
+    for (auto& cb : cb_) cb.Fold(false, onednn_pack);
+    if (has_downsample_) downsample_.Fold(false, onednn_pack);
   }
 
   EncoderBlock Folded() const {
@@ -595,13 +596,16 @@ void SparseToDenseNetImpl::PrepareForInference(bool fold_batchnorm, bool fast_up
     impl_->head_taps =
         w.permute({1, 2, 0}).reshape({9, w.size(0), 1, 1}).contiguous(at::MemoryFormat::ChannelsLast);
   }
+  const bool own_encoder =
+      encoder == InferenceEncoder::kOneDnn && fold_batchnorm && OneDnnEncoderAvailable();
   if (fold_batchnorm) {
-    impl_->stem.Fold();
-    for (auto& block : impl_->blocks) block->Fold();
-    impl_->bottleneck.Fold();
+    const bool pack = impl_->onednn && !own_encoder;  // LibTorch's oneDNN tensors only
+    impl_->stem.Fold(false, pack);
+    for (auto& block : impl_->blocks) block->Fold(pack);
+    impl_->bottleneck.Fold(false, pack);
   }
   for (auto& layer : impl_->decoder) layer->Prepare(fold_batchnorm, fast_upproj);
-  if (encoder == InferenceEncoder::kOneDnn && fold_batchnorm && OneDnnEncoderAvailable()) {
+  if (own_encoder) {
     EncoderLayers layers;
     layers.stem = impl_->stem.Folded();
     for (auto& block : impl_->blocks) layers.blocks.push_back(block->Folded());
