@@ -1,14 +1,16 @@
 // s2d_bench_inference: median CNN inference time per frame (issue 4 benchmark).
 // Compares unpool + 5x5 conv against the fast up-projection, with and without
-// BN folding and the oneDNN-layout encoder, all in one process and
-// interleaved (round-robin per iteration) so that machine speed drift hits
-// every variant alike. Besides wall time it reports process CPU time per
-// frame: with --threads 1 on a loaded machine that is the stable number
-// (wall time there mostly measures the scheduler).
+// BN folding, and the three encoder forms (LibTorch NCHW, LibTorch oneDNN
+// tensors, our own oneDNN primitives), all in one process and interleaved
+// (round-robin per iteration) so that machine speed drift hits every variant
+// alike. Besides wall time it reports process CPU time per frame: with
+// --threads 1 on a loaded machine that is the stable number (wall time there
+// mostly measures the scheduler). --variants picks rows (see --help), --trace
+// writes a chrome://tracing file of the last variant's LibTorch ops.
 //
 //   s2d_bench_inference [--threads 2] [--iters 30] [--layers 18] [--decoder upproj]
 //                       [--modality rgbd] [--height 228] [--width 304] [--model M.s2d]
-//                       [--variants 0,4] [--no-backend] [--trace T.json]
+//                       [--variants 3,5] [--no-backend] [--trace T.json]
 #include <torch/csrc/autograd/profiler_legacy.h>
 #include <torch/torch.h>
 
