@@ -112,9 +112,10 @@ TEST(VisualOdometry, SyntheticSequenceWithFirstFrameDepth) {
   EXPECT_EQ(static_cast<int>(est.size()), stats.ok + 2 * stats.reinitializations + stats.backfilled);
   EXPECT_GE(est.size(), seq.frames.size() - 2);
   EXPECT_LE(e.ate_sim3_rmse, 0.01 * e.gt_path_length);
-  // Issue target: scale within 2 %. Measured 3.6 % over the 3.5 m path (was
-  // 6.5 % before the depth priors, fixed observers and level-weighted errors).
-  EXPECT_NEAR(e.sim3_scale, 1.0, 0.05);
+  // Issue target: scale within 2 %. Measured 1.8 % over the 3.5 m path (6.5 %
+  // before the depth priors, fixed BA observers, level-weighted errors and
+  // FAST-ranked keypoints).
+  EXPECT_NEAR(e.sim3_scale, 1.0, 0.02);
   const auto kfs = vo.Keyframes();
   EXPECT_EQ(callbacks, static_cast<int>(kfs.size()));
   ASSERT_GE(kfs.size(), 5u);

@@ -26,7 +26,7 @@ FeatureExtractor::FeatureExtractor(const PinholeCamera& camera, const VoConfig& 
     : camera_(camera), config_(config) {
   // Over-detect, then bucket: ORB alone clusters keypoints on the strongest texture.
   orb_ = cv::ORB::create(2 * config.num_features, static_cast<float>(config.orb_scale_factor),
-                         config.orb_levels, 31, 0, 2, cv::ORB::HARRIS_SCORE, 31,
+                         config.orb_levels, 31, 0, 2, config.orb_harris_score ? cv::ORB::HARRIS_SCORE : cv::ORB::FAST_SCORE, 31,
                          config.orb_fast_threshold);
   Eigen::Vector4d b(1e18, 1e18, -1e18, -1e18);
   const int w = camera.width(), h = camera.height();

@@ -640,7 +640,7 @@ struct VisualOdometry::Impl {
   // use_ransac false: *cam_from_world is the starting point; with
   // from_prediction its matches may hold gross outliers (a wide search window).
   int PoseFromMatches(const Frame& cur, std::vector<int64_t>* match, bool use_ransac,
-                      Eigen::Isometry3d* cam_from_world, bool from_prediction = false) {
+                      Eigen::Isometry3d* cam_from_world, bool from_prediction = false, int rounds = 2) {
     std::vector<int> kp;
     std::vector<Eigen::Vector3d> bearings, points;
     for (size_t i = 0; i < match->size(); ++i) {
@@ -663,7 +663,7 @@ struct VisualOdometry::Impl {
     // Without RANSAC the first round sees the outliers too: one more round,
     // the first one keeping only RANSAC-tight inliers.
     const int first_round = from_prediction ? 0 : 1;
-    for (int round = first_round; round < 3; ++round) {
+    for (int round = first_round; round < 1 + rounds; ++round) {
       std::vector<Eigen::Vector3d> p_in;
       std::vector<Eigen::Vector2d> n_in;
       std::vector<double> w_in;
@@ -710,7 +710,8 @@ struct VisualOdometry::Impl {
         pose = guess;
       }
     }
-    if (n == 0) n = PoseFromMatches(cur, &match, true, &pose);
+    // One refinement is enough here: the second pass below polishes the pose.
+    if (n == 0) n = PoseFromMatches(cur, &match, true, &pose, false, /*rounds=*/1);
     result->stages.pose_ms += MsSince(t1);
     if (n < config.min_tracked_inliers) return false;
     // Second pass: re-project the local map with the refined pose, tight window.

@@ -28,6 +28,7 @@ struct VoConfig {
   int orb_levels = 4;               // ORB pyramid levels (more: slower, and coarse keypoints localise worse)
   double orb_scale_factor = 1.2;    // ORB pyramid scale between levels
   int orb_fast_threshold = 12;      // FAST threshold of ORB (intensity units)
+  bool orb_harris_score = false;    // rank keypoints by Harris (slower; on the test sequences less accurate) or FAST score
   int bucket_cols = 8;              // spatial bucketing grid: columns
   int bucket_rows = 6;              // spatial bucketing grid: rows
   // --- Matching ---
@@ -86,6 +87,7 @@ struct VoConfig {
     v("orb_levels", orb_levels);
     v("orb_scale_factor", orb_scale_factor);
     v("orb_fast_threshold", orb_fast_threshold);
+    v("orb_harris_score", orb_harris_score);
     v("bucket_cols", bucket_cols);
     v("bucket_rows", bucket_rows);
     v("max_hamming", max_hamming);
