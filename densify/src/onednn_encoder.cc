@@ -13,6 +13,7 @@
 #ifdef S2D_HAVE_ONEDNN
 #include <oneapi/dnnl/dnnl.hpp>
 
+#include <algorithm>
 #include <unordered_map>
 #include <utility>
 #endif
@@ -46,6 +47,27 @@ struct OneDnnEncoder::Plan {
   memory input, output;  // user NCHW buffers; handles set on every call
   std::vector<std::pair<dnnl::primitive, std::unordered_map<int, memory>>> steps;
   int winograd_convs = 0;
+  // One scratchpad for all steps (they run one after another), owned by the
+  // plan: no allocation per call, and two encoders may run concurrently
+  // whatever oneDNN's global-scratchpad build setting.
+  size_t scratchpad_bytes = 0;
+  std::vector<size_t> steps_with_scratchpad;
+
+  static dnnl::primitive_attr UserScratchpad() {
+    dnnl::primitive_attr attr;
+    attr.set_scratchpad_mode(dnnl::scratchpad_mode::user);
+    return attr;
+  }
+  void NeedsScratchpad(const memory::desc& md) {
+    scratchpad_bytes = std::max(scratchpad_bytes, md.get_size());
+    steps_with_scratchpad.push_back(steps.size() - 1);
+  }
+  void AllocateScratchpad() {
+    const memory scratchpad({{int64_t(std::max<size_t>(scratchpad_bytes, 1))},
+                             memory::data_type::u8, Tag::x},
+                            Engine());
+    for (size_t i : steps_with_scratchpad) steps[i].second[DNNL_ARG_SCRATCHPAD] = scratchpad;
+  }
 
   void Add(dnnl::primitive p, std::unordered_map<int, memory> args) {
     steps.emplace_back(std::move(p), std::move(args));
@@ -65,7 +87,7 @@ struct OneDnnEncoder::Plan {
     dnnl::post_ops ops;
     if (residual) ops.append_sum(1.f);
     if (relu) ops.append_eltwise(1.f, dnnl::algorithm::eltwise_relu, 0.f, 0.f);
-    dnnl::primitive_attr attr;
+    dnnl::primitive_attr attr = UserScratchpad();
     attr.set_post_ops(ops);
     auto make = [&](dnnl::algorithm algorithm) {
       return dnnl::convolution_forward::primitive_desc(
@@ -106,6 +128,7 @@ struct OneDnnEncoder::Plan {
                                         {DNNL_ARG_WEIGHTS, weight},
                                         {DNNL_ARG_BIAS, bias},
                                         {DNNL_ARG_DST, dst}});
+    NeedsScratchpad(pd.scratchpad_desc());
     return dst;
   }
 
@@ -117,9 +140,10 @@ struct OneDnnEncoder::Plan {
         dnnl::pooling_forward::desc(dnnl::prop_kind::forward_inference,
                                     dnnl::algorithm::pooling_max, src.get_desc(), dst_md, {2, 2},
                                     {3, 3}, {1, 1}, {1, 1}),
-        Engine());
+        UserScratchpad(), Engine());
     memory dst(pd.dst_desc(), Engine());
     Add(dnnl::pooling_forward(pd), {{DNNL_ARG_SRC, src}, {DNNL_ARG_DST, dst}});
+    NeedsScratchpad(pd.scratchpad_desc());
     return dst;
   }
 };
@@ -168,7 +192,10 @@ torch::Tensor OneDnnEncoder::Forward(const torch::Tensor& input) {
     const memory::dims out_dims = cur.get_desc().dims();
     plan->output_shape.assign(out_dims.begin(), out_dims.end());
     plan->output = memory({out_dims, kF32, Tag::nchw}, Engine(), DNNL_MEMORY_NONE);
-    plan->Add(dnnl::reorder(cur, plan->output), {{DNNL_ARG_FROM, cur}, {DNNL_ARG_TO, plan->output}});
+    const dnnl::reorder::primitive_desc to_nchw(cur, plan->output, Plan::UserScratchpad());
+    plan->Add(dnnl::reorder(to_nchw), {{DNNL_ARG_FROM, cur}, {DNNL_ARG_TO, plan->output}});
+    plan->NeedsScratchpad(to_nchw.scratchpad_desc());
+    plan->AllocateScratchpad();
     winograd_convs_ = plan->winograd_convs;
     plan_ = std::move(plan);
   }
