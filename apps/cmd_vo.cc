@@ -8,6 +8,7 @@
 //                   (raw image pixel, landmark in world coordinates, metres)
 //   landmarks.ply   ASCII PLY, one vertex (x y z, metres, world) per live landmark
 #include <algorithm>
+#include <cmath>
 #include <chrono>
 #include <cstdio>
 #include <fstream>
@@ -111,10 +112,10 @@ void PrintRun(const VoRun& run) {
               run.estimate.size());
   std::printf("keyframes %d, landmarks %d, scale: %s, %.2f s (%.1f frames/s)\n", s.keyframes, s.landmarks,
               run.scale_source.c_str(), run.seconds, run.seconds > 0 ? s.frames / run.seconds : 0.0);
-  std::printf("median ms per frame: features %.2f, matching %.2f, pose %.2f, mapping %.2f, total %.2f; "
-              "BA %.2f per keyframe\n",
+  std::printf("median ms per frame: features %.2f, matching %.2f, pose %.2f, mapping %.2f, total %.2f "
+              "(tracking: features + matching + pose %.2f); BA %.2f per keyframe\n",
               s.median.features_ms, s.median.matching_ms, s.median.pose_ms, s.median.mapping_ms,
-              s.median_total_ms, s.median.ba_ms);
+              s.median_total_ms, s.median_tracking_ms, s.median.ba_ms);
 }
 
 bool Evaluate(const VoRun& run, TrajectoryErrors* e) {
@@ -181,20 +182,27 @@ void AddVoCommand(CLI::App& app) {
       const VoRun* runs[2] = {config.ba_thread ? &run2 : &run, config.ba_thread ? &run : &run2};
       const TrajectoryErrors* errs[2] = {config.ba_thread ? &e2 : &e, config.ba_thread ? &e : &e2};
       const bool has[2] = {config.ba_thread ? has_errors2 : has_errors, config.ba_thread ? has_errors : has_errors2};
-      std::printf("\n| %s %dx%d | ORB ms | matching ms | pose ms | mapping ms | BA ms/KF | track ms/frame "
-                  "| ATE Sim3 m | ATE %% path | lost |\n|---|---|---|---|---|---|---|---|---|---|\n",
+      std::printf("\n| %s %dx%d | ORB ms | matching ms | pose ms | tracking ms | mapping ms | BA ms/KF "
+                  "| Track() ms | ATE Sim3 m | ATE %% path | scale error %% | lost |\n"
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|\n",
                   sequence->Name().c_str(), sequence->Camera().width(), sequence->Camera().height());
       for (int k = 0; k < 2; ++k) {
         const VoStatistics& s = runs[k]->stats;
-        std::printf("| BA %s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %s | %s | %d |\n",
+        char ate[64] = "-", ate_pct[64] = "-", scale[64] = "-";
+        if (has[k]) {
+          std::snprintf(ate, sizeof(ate), "%.4f", errs[k]->ate_sim3_rmse);
+          if (errs[k]->gt_path_length > 0) {
+            std::snprintf(ate_pct, sizeof(ate_pct), "%.2f", 100 * errs[k]->ate_sim3_rmse / errs[k]->gt_path_length);
+          }
+          std::snprintf(scale, sizeof(scale), "%.2f", 100 * std::abs(errs[k]->sim3_scale - 1));
+        }
+        std::printf("| BA %s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %s | %s | %s | %d |\n",
                     k == 0 ? "on tracking thread" : "on own thread", s.median.features_ms, s.median.matching_ms,
-                    s.median.pose_ms, s.median.mapping_ms, s.median.ba_ms, s.median_total_ms,
-                    has[k] ? std::to_string(errs[k]->ate_sim3_rmse).c_str() : "-",
-                    has[k] && errs[k]->gt_path_length > 0
-                        ? std::to_string(100 * errs[k]->ate_sim3_rmse / errs[k]->gt_path_length).c_str()
-                        : "-",
-                    s.lost);
+                    s.median.pose_ms, s.median_tracking_ms, s.median.mapping_ms, s.median.ba_ms, s.median_total_ms,
+                    ate, ate_pct, scale, s.lost);
       }
+      std::printf("(medians over frames; tracking = ORB + matching + pose per frame; scale error = "
+                  "|Sim(3) scale - 1| against ground truth)\n");
     }
   });
 }

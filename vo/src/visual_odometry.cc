@@ -203,7 +203,7 @@ struct VisualOdometry::Impl {
 
   // Statistics.
   VoStatistics stats;
-  std::vector<double> t_features, t_matching, t_pose, t_mapping, t_ba, t_total;
+  std::vector<double> t_features, t_matching, t_pose, t_mapping, t_ba, t_total, t_tracking;
 
   // ---------------------------------------------------------------- helpers
   std::vector<int> SegmentKeyframes(int count) const {
@@ -1139,6 +1139,7 @@ struct VisualOdometry::Impl {
     t_pose.push_back(result.stages.pose_ms);
     t_mapping.push_back(result.stages.mapping_ms);
     t_total.push_back(result.elapsed_ms);
+    t_tracking.push_back(result.stages.features_ms + result.stages.matching_ms + result.stages.pose_ms);
     return result;
   }
 };
@@ -1211,6 +1212,7 @@ VoStatistics VisualOdometry::Statistics() const {
   s.median.mapping_ms = Median(impl_->t_mapping);
   s.median.ba_ms = Median(impl_->t_ba);
   s.median_total_ms = Median(impl_->t_total);
+  s.median_tracking_ms = Median(impl_->t_tracking);
   return s;
 }
 

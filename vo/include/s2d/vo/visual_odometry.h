@@ -191,6 +191,7 @@ struct VoStatistics {
   int landmarks = 0;        // landmarks alive now
   StageTimes median;        // per-stage medians over frames, ms
   double median_total_ms = 0;
+  double median_tracking_ms = 0;  // per frame features + matching + pose (no mapping, no BA), median
 };
 
 class VisualOdometry {
