@@ -145,6 +145,29 @@ TEST(VisualOdometry, UnitScaleWithoutDepth) {
   EXPECT_LE(e.ate_sim3_rmse, 0.02 * e.gt_path_length);
 }
 
+// Local BA on its own thread: results are applied when ready, tracking goes on.
+TEST(VisualOdometry, BundleAdjustmentOnItsOwnThread) {
+  const SynthSequence& seq = Sequence();
+  VoConfig config = TestConfig();
+  config.ba_thread = true;
+  VisualOdometry vo(seq.camera, config);
+  int lost = 0;
+  for (size_t i = 0; i < 150; ++i) {
+    lost += vo.Track(seq.frames[i].rgb, seq.frames[i].timestamp, i == 0 ? seq.frames[0].depth : cv::Mat()).status ==
+            TrackStatus::kLost;
+  }
+  EXPECT_EQ(lost, 0);
+  const VoStatistics stats = vo.Statistics();
+  EXPECT_GT(stats.median.ba_ms, 0);  // BA ran (on the other thread)
+  const Trajectory est = vo.TrajectoryEstimate();
+  ASSERT_TRUE(AllFinite(est));
+  const TrajectoryErrors e = EvaluateTrajectory(Trajectory(seq.gt.begin(), seq.gt.begin() + 150), est);
+  // BA results arrive a few frames late (and timing-dependent): looser than
+  // on the tracking thread (measured ATE 1.0 %, scale 5 % over these 150 frames).
+  EXPECT_LE(e.ate_sim3_rmse, 0.02 * e.gt_path_length);
+  EXPECT_NEAR(e.sim3_scale, 1.0, 0.10);
+}
+
 // Black frames, one frame repeated 30 times and a textureless stretch: LOST or
 // still OK, never NaN, and tracking continues afterwards.
 TEST(VisualOdometry, BadInputRecovers) {
