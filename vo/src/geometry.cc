@@ -214,11 +214,15 @@ void RefinePose(const std::vector<Eigen::Vector3d>& points_in_world,
   if (points_in_world.size() < 4 || points_in_world.size() != normalized.size()) return;
   double params[6];
   ToParams(*cam_from_world, params);
-  ceres::Problem problem;
+  // One loss for all residuals: a small problem solved every frame, allocations matter.
+  ceres::HuberLoss loss(huber_px);
+  ceres::Problem::Options problem_options;
+  problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem problem(problem_options);
   for (size_t i = 0; i < points_in_world.size(); ++i) {
     auto* cost = new ceres::AutoDiffCostFunction<FixedPointCost, 2, 6>(
         new FixedPointCost(points_in_world[i], normalized[i], fx, fy, weights.empty() ? 1.0 : weights[i]));
-    problem.AddResidualBlock(cost, new ceres::HuberLoss(huber_px), params);
+    problem.AddResidualBlock(cost, &loss, params);
   }
   ceres::Solver::Options options;
   options.linear_solver_type = ceres::DENSE_QR;

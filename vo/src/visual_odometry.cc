@@ -716,9 +716,8 @@ struct VisualOdometry::Impl {
     if (n < config.min_tracked_inliers) return false;
     // Second pass: re-project the local map with the refined pose, tight window.
     t0 = Clock::now();
-    const std::vector<int64_t> ids2 = LocalLandmarks(last_tracked ? &last : nullptr, config.ba_window);
     std::vector<int64_t> match2 =
-        SearchByProjection(cur, pose, ids2, std::max(2.0 * config.max_reprojection_error_px, 4.0), true);
+        SearchByProjection(cur, pose, ids, std::max(2.0 * config.max_reprojection_error_px, 4.0), true);
     result->stages.matching_ms += MsSince(t0);
     t1 = Clock::now();
     Eigen::Isometry3d pose2 = pose;
