@@ -8,8 +8,8 @@
 //                   (raw image pixel, landmark in world coordinates, metres)
 //   landmarks.ply   ASCII PLY, one vertex (x y z, metres, world) per live landmark
 #include <algorithm>
-#include <cmath>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <iomanip>
@@ -39,7 +39,8 @@ struct VoRun {
   double seconds = 0;
 };
 
-VoRun RunVo(const RgbdSequence& sequence, const VoConfig& config, size_t max_frames, const std::string& label) {
+VoRun RunVo(const RgbdSequence& sequence, const VoConfig& config, size_t max_frames,
+            const std::string& label) {
   VoRun run;
   const size_t n = max_frames > 0 ? std::min(max_frames, sequence.size()) : sequence.size();
   VisualOdometry vo(sequence.Camera(), config);
@@ -75,8 +76,8 @@ std::string PoseLine(const Eigen::Isometry3d& world_from_cam) {
   const Eigen::Quaterniond q(world_from_cam.rotation());
   const Eigen::Vector3d t = world_from_cam.translation();
   std::ostringstream s;
-  s << std::setprecision(9) << t.x() << " " << t.y() << " " << t.z() << " " << q.x() << " " << q.y() << " "
-    << q.z() << " " << q.w();
+  s << std::setprecision(9) << t.x() << " " << t.y() << " " << t.z() << " " << q.x() << " " << q.y()
+    << " " << q.z() << " " << q.w();
   return s.str();
 }
 
@@ -90,7 +91,8 @@ void WriteKeyframes(const std::string& path, const std::vector<Keyframe>& keyfra
       << PoseLine(k.world_from_cam) << " " << k.landmarks.size() << "\n";
     for (const LandmarkObservation& o : k.landmarks) {
       s << o.landmark_id << " " << std::setprecision(7) << o.pixel.x() << " " << o.pixel.y() << " "
-        << o.point_in_world.x() << " " << o.point_in_world.y() << " " << o.point_in_world.z() << "\n";
+        << o.point_in_world.x() << " " << o.point_in_world.y() << " " << o.point_in_world.z()
+        << "\n";
     }
   }
   AtomicWriteText(path, s.str());
@@ -106,16 +108,20 @@ void WriteLandmarksPly(const std::string& path, const std::vector<Eigen::Vector3
 
 void PrintRun(const VoRun& run) {
   const VoStatistics& s = run.stats;
-  std::printf("frames %d: ok %d, lost %d, initializing %d, (re)initialisations %d, relocalisations %d; "
-              "%d of the frames without a pose localised after (re)initialisation, %zu poses in the trajectory\n",
-              s.frames, s.ok, s.lost, s.initializing, s.reinitializations, s.relocalizations, s.backfilled,
-              run.estimate.size());
-  std::printf("keyframes %d, landmarks %d, scale: %s, %.2f s (%.1f frames/s)\n", s.keyframes, s.landmarks,
-              run.scale_source.c_str(), run.seconds, run.seconds > 0 ? s.frames / run.seconds : 0.0);
-  std::printf("median ms per frame: features %.2f, matching %.2f, pose %.2f, mapping %.2f, total %.2f "
-              "(tracking: features + matching + pose %.2f); BA %.2f per keyframe\n",
-              s.median.features_ms, s.median.matching_ms, s.median.pose_ms, s.median.mapping_ms,
-              s.median_total_ms, s.median_tracking_ms, s.median.ba_ms);
+  std::printf(
+      "frames %d: ok %d, lost %d, initializing %d, (re)initialisations %d, relocalisations %d; "
+      "%d of the frames without a pose localised after (re)initialisation, %zu poses in the "
+      "trajectory\n",
+      s.frames, s.ok, s.lost, s.initializing, s.reinitializations, s.relocalizations, s.backfilled,
+      run.estimate.size());
+  std::printf("keyframes %d, landmarks %d, scale: %s, %.2f s (%.1f frames/s)\n", s.keyframes,
+              s.landmarks, run.scale_source.c_str(), run.seconds,
+              run.seconds > 0 ? s.frames / run.seconds : 0.0);
+  std::printf(
+      "median ms per frame: features %.2f, matching %.2f, pose %.2f, mapping %.2f, total %.2f "
+      "(tracking: features + matching + pose %.2f); BA %.2f per keyframe\n",
+      s.median.features_ms, s.median.matching_ms, s.median.pose_ms, s.median.mapping_ms,
+      s.median_total_ms, s.median_tracking_ms, s.median.ba_ms);
 }
 
 bool Evaluate(const VoRun& run, TrajectoryErrors* e) {
@@ -132,18 +138,22 @@ bool Evaluate(const VoRun& run, TrajectoryErrors* e) {
 }  // namespace
 
 void AddVoCommand(CLI::App& app) {
-  auto* cmd = app.add_subcommand("vo", "Monocular visual odometry: trajectory, keyframes, landmarks");
+  auto* cmd =
+      app.add_subcommand("vo", "Monocular visual odometry: trajectory, keyframes, landmarks");
   static std::string sequence_path, out_dir, config_path, format;
   static int max_frames = 0;
   static bool bench = false;
-  cmd->add_option("sequence", sequence_path, "sequence folder (any reader: tum, frame, nyu, synthetic ...)")
+  cmd->add_option("sequence", sequence_path,
+                  "sequence folder (any reader: tum, frame, nyu, synthetic ...)")
       ->required();
-  cmd->add_option("-o,--output", out_dir, "output folder (trajectory.txt, keyframes.txt, landmarks.ply)");
+  cmd->add_option("-o,--output", out_dir,
+                  "output folder (trajectory.txt, keyframes.txt, landmarks.ply)");
   cmd->add_option("--config", config_path, "YAML config (see configs/vo.yaml)");
   cmd->add_option("--format", format, "force a sequence format instead of detecting it");
   cmd->add_option("--max-frames", max_frames, "process at most N frames (0 = all)");
-  cmd->add_flag("--bench", bench,
-                "benchmark: run with BA on the tracking thread and on its own thread, print a table");
+  cmd->add_flag(
+      "--bench", bench,
+      "benchmark: run with BA on the tracking thread and on its own thread, print a table");
   cmd->callback([] {
     VoConfig config;
     if (!config_path.empty()) LoadYamlConfig(config_path, config);
@@ -152,19 +162,21 @@ void AddVoCommand(CLI::App& app) {
     SequenceOptions options;
     options.format = format;
     const auto sequence = OpenSequence(sequence_path, options);
-    std::printf("sequence %s (%s): %zu frames, camera %s\n", sequence->Name().c_str(), sequence->Format().c_str(),
-                sequence->size(), sequence->Camera().ToString().c_str());
+    std::printf("sequence %s (%s): %zu frames, camera %s\n", sequence->Name().c_str(),
+                sequence->Format().c_str(), sequence->size(),
+                sequence->Camera().ToString().c_str());
     std::fflush(stdout);
     const VoRun run = RunVo(*sequence, config, max_frames, "vo");
     PrintRun(run);
     TrajectoryErrors e;
     const bool has_errors = Evaluate(run, &e);
     if (has_errors) {
-      std::printf("ATE (Sim3) %.4f m = %.2f %% of the %.3f m path, ATE (SE3) %.4f m, Sim3 scale %.4f, "
-                  "RPE(%d) %.4f m %.3f deg, %zu poses matched\n",
-                  e.ate_sim3_rmse, e.gt_path_length > 0 ? 100 * e.ate_sim3_rmse / e.gt_path_length : 0.0,
-                  e.gt_path_length, e.ate_se3_rmse, e.sim3_scale, e.rpe_delta, e.rpe_trans_rmse,
-                  e.rpe_rot_rmse_deg, e.matched_poses);
+      std::printf(
+          "ATE (Sim3) %.4f m = %.2f %% of the %.3f m path, ATE (SE3) %.4f m, Sim3 scale %.4f, "
+          "RPE(%d) %.4f m %.3f deg, %zu poses matched\n",
+          e.ate_sim3_rmse, e.gt_path_length > 0 ? 100 * e.ate_sim3_rmse / e.gt_path_length : 0.0,
+          e.gt_path_length, e.ate_se3_rmse, e.sim3_scale, e.rpe_delta, e.rpe_trans_rmse,
+          e.rpe_rot_rmse_deg, e.matched_poses);
     }
     if (!out_dir.empty()) {
       MakeDirectories(out_dir);
@@ -181,28 +193,33 @@ void AddVoCommand(CLI::App& app) {
       const bool has_errors2 = Evaluate(run2, &e2);
       const VoRun* runs[2] = {config.ba_thread ? &run2 : &run, config.ba_thread ? &run : &run2};
       const TrajectoryErrors* errs[2] = {config.ba_thread ? &e2 : &e, config.ba_thread ? &e : &e2};
-      const bool has[2] = {config.ba_thread ? has_errors2 : has_errors, config.ba_thread ? has_errors : has_errors2};
-      std::printf("\n| %s %dx%d | ORB ms | matching ms | pose ms | tracking ms | mapping ms | BA ms/KF "
-                  "| Track() ms | ATE Sim3 m | ATE %% path | scale error %% | lost |\n"
-                  "|---|---|---|---|---|---|---|---|---|---|---|---|\n",
-                  sequence->Name().c_str(), sequence->Camera().width(), sequence->Camera().height());
+      const bool has[2] = {config.ba_thread ? has_errors2 : has_errors,
+                           config.ba_thread ? has_errors : has_errors2};
+      std::printf(
+          "\n| %s %dx%d | ORB ms | matching ms | pose ms | tracking ms | mapping ms | BA ms/KF "
+          "| Track() ms | ATE Sim3 m | ATE %% path | scale error %% | lost |\n"
+          "|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+          sequence->Name().c_str(), sequence->Camera().width(), sequence->Camera().height());
       for (int k = 0; k < 2; ++k) {
         const VoStatistics& s = runs[k]->stats;
         char ate[64] = "-", ate_pct[64] = "-", scale[64] = "-";
         if (has[k]) {
           std::snprintf(ate, sizeof(ate), "%.4f", errs[k]->ate_sim3_rmse);
           if (errs[k]->gt_path_length > 0) {
-            std::snprintf(ate_pct, sizeof(ate_pct), "%.2f", 100 * errs[k]->ate_sim3_rmse / errs[k]->gt_path_length);
+            std::snprintf(ate_pct, sizeof(ate_pct), "%.2f",
+                          100 * errs[k]->ate_sim3_rmse / errs[k]->gt_path_length);
           }
           std::snprintf(scale, sizeof(scale), "%.2f", 100 * std::abs(errs[k]->sim3_scale - 1));
         }
-        std::printf("| BA %s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %s | %s | %s | %d |\n",
-                    k == 0 ? "on tracking thread" : "on own thread", s.median.features_ms, s.median.matching_ms,
-                    s.median.pose_ms, s.median_tracking_ms, s.median.mapping_ms, s.median.ba_ms, s.median_total_ms,
-                    ate, ate_pct, scale, s.lost);
+        std::printf(
+            "| BA %s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %s | %s | %s | %d |\n",
+            k == 0 ? "on tracking thread" : "on own thread", s.median.features_ms,
+            s.median.matching_ms, s.median.pose_ms, s.median_tracking_ms, s.median.mapping_ms,
+            s.median.ba_ms, s.median_total_ms, ate, ate_pct, scale, s.lost);
       }
-      std::printf("(medians over frames; tracking = ORB + matching + pose per frame; scale error = "
-                  "|Sim(3) scale - 1| against ground truth)\n");
+      std::printf(
+          "(medians over frames; tracking = ORB + matching + pose per frame; scale error = "
+          "|Sim(3) scale - 1| against ground truth)\n");
     }
   });
 }

@@ -2,10 +2,10 @@
 // with known ground truth.
 #include "geometry.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <random>
-
-#include <gtest/gtest.h>
 
 namespace s2d::vo {
 namespace {
@@ -41,7 +41,9 @@ Eigen::Vector2d Observe(const Eigen::Isometry3d& cam_from_world, const Eigen::Ve
   return Eigen::Vector2d(p.x() / p.z() + n(rng) / kFx, p.y() / p.z() + n(rng) / kFy);
 }
 
-Eigen::Vector3d Bearing(const Eigen::Vector2d& n) { return Eigen::Vector3d(n.x(), n.y(), 1).normalized(); }
+Eigen::Vector3d Bearing(const Eigen::Vector2d& n) {
+  return Eigen::Vector3d(n.x(), n.y(), 1).normalized();
+}
 
 // A random far-off observation: an outlier.
 Eigen::Vector2d RandomObservation(std::mt19937& rng) {
@@ -61,7 +63,8 @@ TEST(RelativePose, RecoversMotionWithNoiseAndOutliers) {
     for (const auto& x : points) {
       const bool outlier = u(rng) < 0.3;
       b1.push_back(Bearing(Observe(Eigen::Isometry3d::Identity(), x, rng, 0.5)));
-      b2.push_back(Bearing(outlier ? RandomObservation(rng) : Observe(cam2_from_cam1, x, rng, 0.5)));
+      b2.push_back(
+          Bearing(outlier ? RandomObservation(rng) : Observe(cam2_from_cam1, x, rng, 0.5)));
       truth.push_back(!outlier);
     }
     RansacOptions options;
@@ -72,7 +75,8 @@ TEST(RelativePose, RecoversMotionWithNoiseAndOutliers) {
     // 0.5 px noise, baseline / depth ~ 1/8: errors of 0.05 deg typical, 0.3 deg worst seen.
     EXPECT_LT(RotationErrorDeg(r.cam2_from_cam1, cam2_from_cam1), 0.5) << trial;
     const Eigen::Vector3d t_true = cam2_from_cam1.translation().normalized();
-    EXPECT_NEAR(std::abs(r.cam2_from_cam1.translation().normalized().dot(t_true)), 1.0, 1e-3) << trial;
+    EXPECT_NEAR(std::abs(r.cam2_from_cam1.translation().normalized().dot(t_true)), 1.0, 1e-3)
+        << trial;
     // Direction, not just the line: the cheirality check must pick the right sign.
     EXPECT_GT(r.cam2_from_cam1.translation().dot(t_true), 0) << trial;
     int agree = 0, true_inliers = 0, false_inliers = 0;
@@ -106,7 +110,8 @@ TEST(AbsolutePose, RecoversPoseWithNoiseAndOutliers) {
     std::uniform_real_distribution<double> u(0, 1);
     for (const auto& x : points) {
       const bool outlier = u(rng) < 0.3;
-      bearings.push_back(Bearing(outlier ? RandomObservation(rng) : Observe(cam_from_world, x, rng, 0.5)));
+      bearings.push_back(
+          Bearing(outlier ? RandomObservation(rng) : Observe(cam_from_world, x, rng, 0.5)));
       truth.push_back(!outlier);
     }
     RansacOptions options;
@@ -115,7 +120,9 @@ TEST(AbsolutePose, RecoversPoseWithNoiseAndOutliers) {
     const AbsolutePoseResult r = EstimateAbsolutePose(bearings, points, options);
     ASSERT_TRUE(r.success);
     EXPECT_LT(RotationErrorDeg(r.cam_from_world, cam_from_world), 0.3) << trial;
-    EXPECT_LT((r.cam_from_world.inverse().translation() - cam_from_world.inverse().translation()).norm(), 0.03)
+    EXPECT_LT(
+        (r.cam_from_world.inverse().translation() - cam_from_world.inverse().translation()).norm(),
+        0.03)
         << trial;
     int mismatched = 0;
     for (size_t i = 0; i < truth.size(); ++i) mismatched += (r.inliers[i] != 0) != (truth[i] != 0);
@@ -131,7 +138,9 @@ TEST(AbsolutePose, RecoversPoseWithNoiseAndOutliers) {
     }
     Eigen::Isometry3d refined = r.cam_from_world;
     RefinePose(p_in, n_in, kFx, kFy, 2.0, 20, &refined);
-    EXPECT_LT((refined.inverse().translation() - cam_from_world.inverse().translation()).norm(), 0.02) << trial;
+    EXPECT_LT((refined.inverse().translation() - cam_from_world.inverse().translation()).norm(),
+              0.02)
+        << trial;
   }
 }
 
@@ -155,14 +164,16 @@ TEST(BundleAdjustment, PerturbedProblemConvergesBack) {
   for (int c = 0; c < 6; ++c) {
     Eigen::Isometry3d world_from_cam = Eigen::Isometry3d::Identity();
     world_from_cam.translation() = Eigen::Vector3d(0.15 * c, 0.02 * n(rng), 0.05 * c);
-    world_from_cam.linear() = Eigen::AngleAxisd(0.03 * c, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    world_from_cam.linear() =
+        Eigen::AngleAxisd(0.03 * c, Eigen::Vector3d::UnitY()).toRotationMatrix();
     gt.cam_from_world.push_back(world_from_cam.inverse());
     gt.camera_fixed.push_back(c < 2);  // two fixed cameras fix gauge and scale
   }
   gt.points_in_world = RandomPoints(rng, 200);
   for (size_t p = 0; p < gt.points_in_world.size(); ++p) {
     for (int c = 0; c < 6; ++c) {
-      gt.observations.push_back({c, static_cast<int>(p), Observe(gt.cam_from_world[c], gt.points_in_world[p], rng, 0)});
+      gt.observations.push_back(
+          {c, static_cast<int>(p), Observe(gt.cam_from_world[c], gt.points_in_world[p], rng, 0)});
     }
   }
   // Cost at ground truth is ~0.
@@ -175,7 +186,8 @@ TEST(BundleAdjustment, PerturbedProblemConvergesBack) {
   for (int c = 2; c < 6; ++c) {
     perturbed.cam_from_world[c].translation() += 0.02 * Eigen::Vector3d(n(rng), n(rng), n(rng));
     perturbed.cam_from_world[c].linear() =
-        Eigen::AngleAxisd(0.01, Eigen::Vector3d(n(rng), n(rng), n(rng)).normalized()).toRotationMatrix() *
+        Eigen::AngleAxisd(0.01, Eigen::Vector3d(n(rng), n(rng), n(rng)).normalized())
+            .toRotationMatrix() *
         perturbed.cam_from_world[c].linear();
   }
   for (auto& x : perturbed.points_in_world) x += 0.05 * Eigen::Vector3d(n(rng), n(rng), n(rng));
@@ -184,13 +196,17 @@ TEST(BundleAdjustment, PerturbedProblemConvergesBack) {
   EXPECT_GT(s.initial_cost, 1.0);
   EXPECT_LT(s.final_cost, 1e-8);
   for (int c = 0; c < 6; ++c) {
-    EXPECT_LT((perturbed.cam_from_world[c].inverse().translation() - gt.cam_from_world[c].inverse().translation()).norm(),
-              1e-5) << c;
+    EXPECT_LT((perturbed.cam_from_world[c].inverse().translation() -
+               gt.cam_from_world[c].inverse().translation())
+                  .norm(),
+              1e-5)
+        << c;
     EXPECT_LT(RotationErrorDeg(perturbed.cam_from_world[c], gt.cam_from_world[c]), 1e-4) << c;
   }
   double max_point_error = 0;
   for (size_t p = 0; p < gt.points_in_world.size(); ++p) {
-    max_point_error = std::max(max_point_error, (perturbed.points_in_world[p] - gt.points_in_world[p]).norm());
+    max_point_error =
+        std::max(max_point_error, (perturbed.points_in_world[p] - gt.points_in_world[p]).norm());
   }
   EXPECT_LT(max_point_error, 1e-4);
 }
@@ -207,14 +223,17 @@ TEST(BundleAdjustment, RobustToAnOutlierObservation) {
   gt.points_in_world = RandomPoints(rng, 100);
   for (size_t p = 0; p < gt.points_in_world.size(); ++p) {
     for (int c = 0; c < 4; ++c) {
-      gt.observations.push_back({c, static_cast<int>(p), Observe(gt.cam_from_world[c], gt.points_in_world[p], rng, 0.3)});
+      gt.observations.push_back(
+          {c, static_cast<int>(p), Observe(gt.cam_from_world[c], gt.points_in_world[p], rng, 0.3)});
     }
   }
-  for (int k = 0; k < 10; ++k) gt.observations[4 * k * 7 + 3].normalized += Eigen::Vector2d(0.05, -0.04);
+  for (int k = 0; k < 10; ++k)
+    gt.observations[4 * k * 7 + 3].normalized += Eigen::Vector2d(0.05, -0.04);
   BaProblem solved = gt;
   solved.cam_from_world[3].translation() += Eigen::Vector3d(0.01, 0.02, -0.01);
   ASSERT_TRUE(BundleAdjust(kFx, kFy, 2.0, 50, &solved).usable);
-  EXPECT_LT((solved.cam_from_world[3].translation() - gt.cam_from_world[3].translation()).norm(), 5e-3);
+  EXPECT_LT((solved.cam_from_world[3].translation() - gt.cam_from_world[3].translation()).norm(),
+            5e-3);
 }
 
 // Only the first camera fixed: the reprojections leave the scale free, the
@@ -233,7 +252,8 @@ TEST(BundleAdjustment, DepthPriorsFixTheScale) {
   gt.points_in_world = RandomPoints(rng, 150);
   for (size_t p = 0; p < gt.points_in_world.size(); ++p) {
     for (int c = 0; c < 4; ++c) {
-      gt.observations.push_back({c, static_cast<int>(p), Observe(gt.cam_from_world[c], gt.points_in_world[p], rng, 0.3)});
+      gt.observations.push_back(
+          {c, static_cast<int>(p), Observe(gt.cam_from_world[c], gt.points_in_world[p], rng, 0.3)});
     }
   }
   BaProblem scaled = gt;
@@ -253,7 +273,8 @@ TEST(BundleAdjustment, DepthPriorsFixTheScale) {
   EXPECT_NEAR(scaled.cam_from_world[3].inverse().translation().norm() / gt_baseline, 1.0, 0.01);
   double mean_point_error = 0;  // relative to depth
   for (size_t p = 0; p < gt.points_in_world.size(); ++p) {
-    mean_point_error += (scaled.points_in_world[p] - gt.points_in_world[p]).norm() / gt.points_in_world[p].z();
+    mean_point_error +=
+        (scaled.points_in_world[p] - gt.points_in_world[p]).norm() / gt.points_in_world[p].z();
   }
   EXPECT_LT(mean_point_error / gt.points_in_world.size(), 0.02);
 }

@@ -1,12 +1,12 @@
 // The full VO on a rendered synthetic sequence (core/synthetic.h) and on bad input.
 #include "s2d/vo/visual_odometry.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <optional>
-
-#include <gtest/gtest.h>
 
 #include "s2d/core/error.h"
 #include "s2d/core/metrics.h"
@@ -77,19 +77,22 @@ TEST(VisualOdometry, SyntheticSequenceWithFirstFrameDepth) {
                                    i == 0 ? seq.frames[0].depth : cv::Mat());
     lost += r.status == TrackStatus::kLost;
     if (std::getenv("S2D_VO_TRACE")) {
-      std::printf("frame %zu %s inl %d feat %d kf %d ms %.1f\n", i, TrackStatusName(r.status), r.num_inliers,
-                  r.num_features, r.is_keyframe, r.elapsed_ms);
+      std::printf("frame %zu %s inl %d feat %d kf %d ms %.1f\n", i, TrackStatusName(r.status),
+                  r.num_inliers, r.num_features, r.is_keyframe, r.elapsed_ms);
     }
     ASSERT_TRUE(r.world_from_cam.matrix().allFinite());
   }
   const VoStatistics stats = vo.Statistics();
   const Trajectory est = vo.TrajectoryEstimate();
   const TrajectoryErrors e = EvaluateTrajectory(seq.gt, est);
-  std::printf("frames %d ok %d lost %d init %d reinit %d backfilled %d poses %zu kf %d landmarks %d | ATE sim3 "
-              "%.4f m, path %.3f m (%.2f %%), scale %.4f, RPE %.4f m %.3f deg\n",
-              stats.frames, stats.ok, stats.lost, stats.initializing, stats.reinitializations, stats.backfilled,
-              est.size(), stats.keyframes, stats.landmarks, e.ate_sim3_rmse, e.gt_path_length, 100 * e.ate_sim3_rmse / e.gt_path_length,
-              e.sim3_scale, e.rpe_trans_rmse, e.rpe_rot_rmse_deg);
+  std::printf(
+      "frames %d ok %d lost %d init %d reinit %d backfilled %d poses %zu kf %d landmarks %d | ATE "
+      "sim3 "
+      "%.4f m, path %.3f m (%.2f %%), scale %.4f, RPE %.4f m %.3f deg\n",
+      stats.frames, stats.ok, stats.lost, stats.initializing, stats.reinitializations,
+      stats.backfilled, est.size(), stats.keyframes, stats.landmarks, e.ate_sim3_rmse,
+      e.gt_path_length, 100 * e.ate_sim3_rmse / e.gt_path_length, e.sim3_scale, e.rpe_trans_rmse,
+      e.rpe_rot_rmse_deg);
   if (const char* dump = std::getenv("S2D_VO_DUMP")) {
     WriteTumTrajectory(std::string(dump) + "_est.txt", est);
     WriteTumTrajectory(std::string(dump) + "_gt.txt", seq.gt);
@@ -97,9 +100,12 @@ TEST(VisualOdometry, SyntheticSequenceWithFirstFrameDepth) {
   if (std::getenv("S2D_VO_TRACE")) {
     for (size_t n : {20, 40, 80, 120, 160, 200, 250, 300}) {
       Trajectory part;
-      for (const auto& p : est) if (p.timestamp < seq.gt[n - 1].timestamp + 1e-6) part.push_back(p);
-      const TrajectoryErrors pe = EvaluateTrajectory(Trajectory(seq.gt.begin(), seq.gt.begin() + n), part);
-      std::printf("prefix %zu: ATE %.4f scale %.4f path %.3f\n", n, pe.ate_sim3_rmse, pe.sim3_scale, pe.gt_path_length);
+      for (const auto& p : est)
+        if (p.timestamp < seq.gt[n - 1].timestamp + 1e-6) part.push_back(p);
+      const TrajectoryErrors pe =
+          EvaluateTrajectory(Trajectory(seq.gt.begin(), seq.gt.begin() + n), part);
+      std::printf("prefix %zu: ATE %.4f scale %.4f path %.3f\n", n, pe.ate_sim3_rmse, pe.sim3_scale,
+                  pe.gt_path_length);
     }
   }
   EXPECT_EQ(lost, 0);
@@ -109,7 +115,8 @@ TEST(VisualOdometry, SyntheticSequenceWithFirstFrameDepth) {
   // Frames tracked while the map was initialising are localised against it
   // afterwards: (almost) every frame has a pose, none invented.
   EXPECT_GE(stats.initializing, 5);
-  EXPECT_EQ(static_cast<int>(est.size()), stats.ok + 2 * stats.reinitializations + stats.backfilled);
+  EXPECT_EQ(static_cast<int>(est.size()),
+            stats.ok + 2 * stats.reinitializations + stats.backfilled);
   EXPECT_GE(est.size(), seq.frames.size() - 2);
   EXPECT_LE(e.ate_sim3_rmse, 0.01 * e.gt_path_length);
   // Issue target: scale within 2 %. Measured 1.8 % over the 3.5 m path (6.5 %
@@ -127,7 +134,8 @@ TEST(VisualOdometry, SyntheticSequenceWithFirstFrameDepth) {
       ASSERT_TRUE(seq.camera.Project(kf.world_from_cam.inverse() * o.point_in_world, &px));
       // Errors are judged in units of the keypoint's pyramid-level sigma.
       EXPECT_GE(o.pixel_sigma, 1.0);
-      EXPECT_LT((px - o.pixel).norm(), TestConfig().max_reprojection_error_px * o.pixel_sigma + 1e-6);
+      EXPECT_LT((px - o.pixel).norm(),
+                TestConfig().max_reprojection_error_px * o.pixel_sigma + 1e-6);
       ++checked;
     }
   }
@@ -141,7 +149,8 @@ TEST(VisualOdometry, UnitScaleWithoutDepth) {
   EXPECT_EQ(vo.ScaleSource(), "unit scale (none given)");
   const Trajectory est = vo.TrajectoryEstimate();
   ASSERT_GE(est.size(), 100u);
-  const TrajectoryErrors e = EvaluateTrajectory(Trajectory(seq.gt.begin(), seq.gt.begin() + 120), est);
+  const TrajectoryErrors e =
+      EvaluateTrajectory(Trajectory(seq.gt.begin(), seq.gt.begin() + 120), est);
   EXPECT_LE(e.ate_sim3_rmse, 0.02 * e.gt_path_length);
 }
 
@@ -153,15 +162,17 @@ TEST(VisualOdometry, BundleAdjustmentOnItsOwnThread) {
   VisualOdometry vo(seq.camera, config);
   int lost = 0;
   for (size_t i = 0; i < 150; ++i) {
-    lost += vo.Track(seq.frames[i].rgb, seq.frames[i].timestamp, i == 0 ? seq.frames[0].depth : cv::Mat()).status ==
-            TrackStatus::kLost;
+    lost += vo.Track(seq.frames[i].rgb, seq.frames[i].timestamp,
+                     i == 0 ? seq.frames[0].depth : cv::Mat())
+                .status == TrackStatus::kLost;
   }
   EXPECT_EQ(lost, 0);
   const VoStatistics stats = vo.Statistics();
   EXPECT_GT(stats.median.ba_ms, 0);  // BA ran (on the other thread)
   const Trajectory est = vo.TrajectoryEstimate();
   ASSERT_TRUE(AllFinite(est));
-  const TrajectoryErrors e = EvaluateTrajectory(Trajectory(seq.gt.begin(), seq.gt.begin() + 150), est);
+  const TrajectoryErrors e =
+      EvaluateTrajectory(Trajectory(seq.gt.begin(), seq.gt.begin() + 150), est);
   // BA results arrive a few frames late (and timing-dependent): looser than
   // on the tracking thread (measured ATE 1.0 %, scale 5 % over these 150 frames).
   EXPECT_LE(e.ate_sim3_rmse, 0.02 * e.gt_path_length);
@@ -196,7 +207,8 @@ TEST(VisualOdometry, BadInputRecovers) {
 
   for (int i = 0; i < 3; ++i) EXPECT_EQ(status[i], TrackStatus::kInitializing);
   // The repeated frame does not break tracking (zero motion is a valid motion).
-  for (size_t i = after_repeat - 30; i < after_repeat; ++i) EXPECT_EQ(status[i], TrackStatus::kOk) << i;
+  for (size_t i = after_repeat - 30; i < after_repeat; ++i)
+    EXPECT_EQ(status[i], TrackStatus::kOk) << i;
   const VoStatistics stats = vo.Statistics();
   EXPECT_GE(stats.lost, 20);  // black + textureless frames
   int tail_ok = 0;
@@ -210,7 +222,8 @@ TEST(VisualOdometry, BadInputRecovers) {
   // Lost frames are absent, not invented: poses = OK frames + each initialised
   // pair (its reference frame gets its pose once the pair is accepted).
   EXPECT_EQ(stats.ok + stats.lost + stats.initializing + stats.reinitializations, stats.frames);
-  EXPECT_EQ(static_cast<int>(est.size()), stats.ok + 2 * stats.reinitializations + stats.backfilled);
+  EXPECT_EQ(static_cast<int>(est.size()),
+            stats.ok + 2 * stats.reinitializations + stats.backfilled);
 }
 
 // A pure-rotation stretch (the camera pans 15 degrees in place and back): no
@@ -226,18 +239,21 @@ TEST(VisualOdometry, PureRotationStretch) {
     EXPECT_TRUE(r.world_from_cam.matrix().allFinite());
     if (count) ok_after += r.HasPose();
   };
-  for (int i = 0; i < 80; ++i) track(seq.frames[i].rgb, i == 0 ? seq.frames[0].depth : cv::Mat(), false);
+  for (int i = 0; i < 80; ++i)
+    track(seq.frames[i].rgb, i == 0 ? seq.frames[0].depth : cv::Mat(), false);
   const Eigen::Isometry3d pivot = seq.gt[79].world_from_cam;
   for (int k = 1; k <= 30; ++k) {
     const double yaw = (k <= 15 ? k : 30 - k) * M_PI / 180;  // out 15 degrees and back
     Eigen::Isometry3d pose = pivot;
-    pose.linear() = pivot.linear() * Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    pose.linear() =
+        pivot.linear() * Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitY()).toRotationMatrix();
     track(seq.scene->Render(seq.camera, pose, 2).rgb, cv::Mat(), false);
   }
   for (int i = 80; i < 120; ++i) track(seq.frames[i].rgb, cv::Mat(), true);
   const VoStatistics stats = vo.Statistics();
-  std::printf("pure rotation: frames %d ok %d lost %d reinit %d reloc %d, ok after %d/40\n", stats.frames, stats.ok,
-              stats.lost, stats.reinitializations, stats.relocalizations, ok_after);
+  std::printf("pure rotation: frames %d ok %d lost %d reinit %d reloc %d, ok after %d/40\n",
+              stats.frames, stats.ok, stats.lost, stats.reinitializations, stats.relocalizations,
+              ok_after);
   EXPECT_GE(ok_after, 35);
   EXPECT_TRUE(AllFinite(vo.TrajectoryEstimate()));
 }
@@ -247,7 +263,8 @@ TEST(VisualOdometry, RejectsWrongImageAndConfig) {
   VisualOdometry vo(camera, VoConfig{});
   EXPECT_THROW(vo.Track(cv::Mat::zeros(100, 100, CV_8UC3), 0), Error);
   EXPECT_THROW(vo.Track(cv::Mat::zeros(240, 320, CV_32F), 0), Error);
-  EXPECT_THROW(vo.Track(cv::Mat::zeros(240, 320, CV_8UC3), 0, cv::Mat::zeros(240, 320, CV_16U)), Error);
+  EXPECT_THROW(vo.Track(cv::Mat::zeros(240, 320, CV_8UC3), 0, cv::Mat::zeros(240, 320, CV_16U)),
+               Error);
   VoConfig bad;
   bad.ba_fixed = bad.ba_window;
   EXPECT_THROW(bad.Check(), Error);

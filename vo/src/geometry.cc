@@ -1,11 +1,11 @@
 #include "geometry.h"
 
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+
 #include <cmath>
 #include <limits>
 #include <memory>
-
-#include <ceres/ceres.h>
-#include <ceres/rotation.h>
 #include <opengv/absolute_pose/CentralAbsoluteAdapter.hpp>
 #include <opengv/absolute_pose/methods.hpp>
 #include <opengv/relative_pose/CentralRelativeAdapter.hpp>
@@ -82,7 +82,8 @@ struct DepthPriorCost {
 };
 
 struct FixedPointCost {
-  FixedPointCost(const Eigen::Vector3d& x, const Eigen::Vector2d& n, double fx, double fy, double weight)
+  FixedPointCost(const Eigen::Vector3d& x, const Eigen::Vector2d& n, double fx, double fy,
+                 double weight)
       : cost_(n, fx, fy, weight), x_(x) {}
   template <class T>
   bool operator()(const T* pose, T* residual) const {
@@ -190,7 +191,8 @@ bool Triangulate(const Eigen::Isometry3d& cam1_from_world, const Eigen::Isometry
 }
 
 double ParallaxAngle(const Eigen::Isometry3d& cam1_from_world,
-                     const Eigen::Isometry3d& cam2_from_world, const Eigen::Vector3d& point_in_world) {
+                     const Eigen::Isometry3d& cam2_from_world,
+                     const Eigen::Vector3d& point_in_world) {
   const Eigen::Vector3d c1 = cam1_from_world.inverse().translation();
   const Eigen::Vector3d c2 = cam2_from_world.inverse().translation();
   const Eigen::Vector3d r1 = (point_in_world - c1).normalized();
@@ -198,8 +200,9 @@ double ParallaxAngle(const Eigen::Isometry3d& cam1_from_world,
   return std::acos(std::clamp(r1.dot(r2), -1.0, 1.0));
 }
 
-double ReprojectionErrorSq(const Eigen::Isometry3d& cam_from_world, const Eigen::Vector3d& point_in_world,
-                           const Eigen::Vector2d& normalized, double fx, double fy) {
+double ReprojectionErrorSq(const Eigen::Isometry3d& cam_from_world,
+                           const Eigen::Vector3d& point_in_world, const Eigen::Vector2d& normalized,
+                           double fx, double fy) {
   const Eigen::Vector3d p = cam_from_world * point_in_world;
   if (!(p.z() > 1e-6)) return std::numeric_limits<double>::infinity();
   const double dx = fx * (p.x() / p.z() - normalized.x());
@@ -220,8 +223,8 @@ void RefinePose(const std::vector<Eigen::Vector3d>& points_in_world,
   problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   ceres::Problem problem(problem_options);
   for (size_t i = 0; i < points_in_world.size(); ++i) {
-    auto* cost = new ceres::AutoDiffCostFunction<FixedPointCost, 2, 6>(
-        new FixedPointCost(points_in_world[i], normalized[i], fx, fy, weights.empty() ? 1.0 : weights[i]));
+    auto* cost = new ceres::AutoDiffCostFunction<FixedPointCost, 2, 6>(new FixedPointCost(
+        points_in_world[i], normalized[i], fx, fy, weights.empty() ? 1.0 : weights[i]));
     problem.AddResidualBlock(cost, &loss, params);
   }
   ceres::Solver::Options options;
@@ -256,7 +259,8 @@ BaSummary BundleAdjust(double fx, double fy, double huber_px, int max_iterations
     if (!(d.depth_m > 0) || ba->depth_prior_sigma <= 0) continue;
     auto* cost = new ceres::AutoDiffCostFunction<DepthPriorCost, 1, 6, 3>(
         new DepthPriorCost(d.depth_m, ba->depth_prior_sigma, huber_px));
-    problem.AddResidualBlock(cost, new ceres::HuberLoss(huber_px), &cams[6 * d.camera], &points[3 * d.point]);
+    problem.AddResidualBlock(cost, new ceres::HuberLoss(huber_px), &cams[6 * d.camera],
+                             &points[3 * d.point]);
   }
   for (size_t i = 0; i < num_cameras; ++i) {
     if (ba->camera_fixed[i] && problem.HasParameterBlock(&cams[6 * i])) {

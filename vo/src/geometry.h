@@ -4,16 +4,15 @@
 // cross this header, so tests can drive it without OpenGV or Ceres headers.
 // Observations are normalised image coordinates (x/z, y/z) of undistorted
 // points; residuals are scaled by the focal lengths to be in pixels.
+#include <Eigen/Geometry>
 #include <cstdint>
 #include <vector>
-
-#include <Eigen/Geometry>
 
 namespace s2d::vo {
 
 struct RansacOptions {
-  double threshold_px = 1.5;   // reprojection threshold, pixels
-  double focal_px = 500;       // focal length used to turn pixels into an angle
+  double threshold_px = 1.5;  // reprojection threshold, pixels
+  double focal_px = 500;      // focal length used to turn pixels into an angle
   int max_iterations = 500;
   double probability = 0.999;
   // OpenGV's threshold: 1 - cos(angle) of the bearing error.
@@ -50,10 +49,12 @@ bool Triangulate(const Eigen::Isometry3d& cam1_from_world, const Eigen::Isometry
                  Eigen::Vector3d* point_in_world);
 // Angle between the two viewing rays of a point, radians.
 double ParallaxAngle(const Eigen::Isometry3d& cam1_from_world,
-                     const Eigen::Isometry3d& cam2_from_world, const Eigen::Vector3d& point_in_world);
+                     const Eigen::Isometry3d& cam2_from_world,
+                     const Eigen::Vector3d& point_in_world);
 // Squared reprojection error in pixels (infinity for points behind the camera).
-double ReprojectionErrorSq(const Eigen::Isometry3d& cam_from_world, const Eigen::Vector3d& point_in_world,
-                           const Eigen::Vector2d& normalized, double fx, double fy);
+double ReprojectionErrorSq(const Eigen::Isometry3d& cam_from_world,
+                           const Eigen::Vector3d& point_in_world, const Eigen::Vector2d& normalized,
+                           double fx, double fy);
 
 // Motion-only refinement of cam_from_world with a Huber loss; points fixed.
 // weights: per observation 1 / pixel sigma (empty = all 1).
@@ -92,6 +93,7 @@ struct BaSummary {
 };
 // Bundle adjustment of the free cameras and all points, Huber loss on the
 // reprojection errors and on the depth priors.
-BaSummary BundleAdjust(double fx, double fy, double huber_px, int max_iterations, BaProblem* problem);
+BaSummary BundleAdjust(double fx, double fy, double huber_px, int max_iterations,
+                       BaProblem* problem);
 
 }  // namespace s2d::vo

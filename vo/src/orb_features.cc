@@ -9,9 +9,11 @@ void Features::InRadius(const Eigen::Vector2d& px, double radius, std::vector<in
   out->clear();
   if (grid_cols == 0) return;
   const int c0 = std::max(0, static_cast<int>(std::floor((px.x() - radius - grid_x0) / cell)));
-  const int c1 = std::min(grid_cols - 1, static_cast<int>(std::floor((px.x() + radius - grid_x0) / cell)));
+  const int c1 =
+      std::min(grid_cols - 1, static_cast<int>(std::floor((px.x() + radius - grid_x0) / cell)));
   const int r0 = std::max(0, static_cast<int>(std::floor((px.y() - radius - grid_y0) / cell)));
-  const int r1 = std::min(grid_rows - 1, static_cast<int>(std::floor((px.y() + radius - grid_y0) / cell)));
+  const int r1 =
+      std::min(grid_rows - 1, static_cast<int>(std::floor((px.y() + radius - grid_y0) / cell)));
   const double r2 = radius * radius;
   for (int r = r0; r <= r1; ++r) {
     for (int c = c0; c <= c1; ++c) {
@@ -26,7 +28,8 @@ FeatureExtractor::FeatureExtractor(const PinholeCamera& camera, const VoConfig& 
     : camera_(camera), config_(config) {
   // Over-detect, then bucket: ORB alone clusters keypoints on the strongest texture.
   orb_ = cv::ORB::create(2 * config.num_features, static_cast<float>(config.orb_scale_factor),
-                         config.orb_levels, 31, 0, 2, config.orb_harris_score ? cv::ORB::HARRIS_SCORE : cv::ORB::FAST_SCORE, 31,
+                         config.orb_levels, 31, 0, 2,
+                         config.orb_harris_score ? cv::ORB::HARRIS_SCORE : cv::ORB::FAST_SCORE, 31,
                          config.orb_fast_threshold);
   Eigen::Vector4d b(1e18, 1e18, -1e18, -1e18);
   const int w = camera.width(), h = camera.height();
@@ -129,7 +132,8 @@ Features FeatureExtractor::Extract(const cv::Mat& gray) const {
   for (size_t i = 0; i < n; ++i) {
     f.weight[i] = std::pow(config_.orb_scale_factor, -std::max(0, f.keypoints[i].octave));
     const Eigen::Vector2d px(f.keypoints[i].pt.x, f.keypoints[i].pt.y);
-    Eigen::Vector2d nrm((px.x() - camera_.cx()) / camera_.fx(), (px.y() - camera_.cy()) / camera_.fy());
+    Eigen::Vector2d nrm((px.x() - camera_.cx()) / camera_.fx(),
+                        (px.y() - camera_.cy()) / camera_.fy());
     if (camera_.HasDistortion()) nrm = camera_.Undistort(nrm);
     f.normalized[i] = nrm;
     f.undistorted_px[i] = Eigen::Vector2d(camera_.fx() * nrm.x() + camera_.cx(),

@@ -2,13 +2,12 @@
 // Internal: ORB features with spatial bucketing, undistorted before any geometry,
 // and Hamming matching (brute force with ratio test / cross-check, or by
 // projection into a window through a grid over undistorted pixels).
-#include <utility>
-#include <vector>
-
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 #include <opencv2/core/hal/hal.hpp>
 #include <opencv2/features2d.hpp>
+#include <utility>
+#include <vector>
 
 #include "s2d/core/camera.h"
 #include "s2d/vo/visual_odometry.h"
@@ -16,12 +15,12 @@
 namespace s2d::vo {
 
 struct Features {
-  std::vector<cv::KeyPoint> keypoints;         // raw (distorted) pixels
-  cv::Mat descriptors;                         // CV_8U, one 32-byte row per keypoint
-  std::vector<Eigen::Vector2d> normalized;     // undistorted (x/z, y/z)
-  std::vector<Eigen::Vector2d> undistorted_px; // undistorted pixels
-  std::vector<Eigen::Vector3d> bearings;       // unit rays
-  std::vector<double> weight;                  // 1 / pixel sigma: 1 / scale^octave
+  std::vector<cv::KeyPoint> keypoints;          // raw (distorted) pixels
+  cv::Mat descriptors;                          // CV_8U, one 32-byte row per keypoint
+  std::vector<Eigen::Vector2d> normalized;      // undistorted (x/z, y/z)
+  std::vector<Eigen::Vector2d> undistorted_px;  // undistorted pixels
+  std::vector<Eigen::Vector3d> bearings;        // unit rays
+  std::vector<double> weight;                   // 1 / pixel sigma: 1 / scale^octave
 
   size_t size() const { return keypoints.size(); }
   // Keypoints whose undistorted pixel lies within `radius` of `px`.

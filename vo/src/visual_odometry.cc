@@ -2,19 +2,18 @@
 
 #include <algorithm>
 #include <chrono>
-#include <deque>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <deque>
 #include <future>
 #include <mutex>
+#include <opencv2/imgproc.hpp>
 #include <unordered_map>
 #include <unordered_set>
 
-#include <opencv2/imgproc.hpp>
-
-#include "orb_features.h"
 #include "geometry.h"
+#include "orb_features.h"
 #include "s2d/core/config.h"
 #include "s2d/core/error.h"
 
@@ -23,24 +22,28 @@ namespace s2d {
 void VoConfig::Check() const {
   const char* c = "vo";
   CheckField(num_features >= 50, c, "num_features", num_features, "must be >= 50");
-  CheckField(orb_levels >= 1 && orb_levels <= 16, c, "orb_levels", orb_levels, "must be in [1, 16]");
+  CheckField(orb_levels >= 1 && orb_levels <= 16, c, "orb_levels", orb_levels,
+             "must be in [1, 16]");
   CheckField(orb_scale_factor > 1.0 && orb_scale_factor <= 2.0, c, "orb_scale_factor",
              orb_scale_factor, "must be in (1, 2]");
   CheckField(orb_fast_threshold >= 1 && orb_fast_threshold <= 255, c, "orb_fast_threshold",
              orb_fast_threshold, "must be in [1, 255]");
   CheckField(bucket_cols >= 1, c, "bucket_cols", bucket_cols, "must be >= 1");
   CheckField(bucket_rows >= 1, c, "bucket_rows", bucket_rows, "must be >= 1");
-  CheckField(max_hamming >= 1 && max_hamming <= 256, c, "max_hamming", max_hamming, "must be in [1, 256]");
+  CheckField(max_hamming >= 1 && max_hamming <= 256, c, "max_hamming", max_hamming,
+             "must be in [1, 256]");
   CheckField(ratio_test > 0 && ratio_test <= 1, c, "ratio_test", ratio_test, "must be in (0, 1]");
   CheckField(search_radius_px > 0, c, "search_radius_px", search_radius_px, "must be > 0");
   CheckField(search_radius_lost_px >= search_radius_px, c, "search_radius_lost_px",
              search_radius_lost_px, "must be >= search_radius_px");
   CheckField(init_min_matches >= 8, c, "init_min_matches", init_min_matches, "must be >= 8");
-  CheckField(init_min_parallax_deg > 0, c, "init_min_parallax_deg", init_min_parallax_deg, "must be > 0");
+  CheckField(init_min_parallax_deg > 0, c, "init_min_parallax_deg", init_min_parallax_deg,
+             "must be > 0");
   CheckField(init_min_landmarks >= 8, c, "init_min_landmarks", init_min_landmarks, "must be >= 8");
   CheckField(init_max_frames >= 1, c, "init_max_frames", init_max_frames, "must be >= 1");
   CheckField(ransac_threshold_px > 0, c, "ransac_threshold_px", ransac_threshold_px, "must be > 0");
-  CheckField(ransac_max_iterations >= 1, c, "ransac_max_iterations", ransac_max_iterations, "must be >= 1");
+  CheckField(ransac_max_iterations >= 1, c, "ransac_max_iterations", ransac_max_iterations,
+             "must be >= 1");
   CheckField(ransac_probability > 0 && ransac_probability < 1, c, "ransac_probability",
              ransac_probability, "must be in (0, 1)");
   CheckField(min_triangulation_angle_deg >= 0, c, "min_triangulation_angle_deg",
@@ -49,11 +52,13 @@ void VoConfig::Check() const {
              max_reprojection_error_px, "must be > 0");
   CheckField(min_landmark_observations >= 2, c, "min_landmark_observations",
              min_landmark_observations, "must be >= 2");
-  CheckField(cull_after_keyframes >= 1, c, "cull_after_keyframes", cull_after_keyframes, "must be >= 1");
+  CheckField(cull_after_keyframes >= 1, c, "cull_after_keyframes", cull_after_keyframes,
+             "must be >= 1");
   CheckField(min_depth_m > 0, c, "min_depth_m", min_depth_m, "must be > 0");
   CheckField(max_depth_m > min_depth_m, c, "max_depth_m", max_depth_m, "must be > min_depth_m");
   CheckField(min_scale_samples >= 1, c, "min_scale_samples", min_scale_samples, "must be >= 1");
-  CheckField(min_tracked_inliers >= 6, c, "min_tracked_inliers", min_tracked_inliers, "must be >= 6");
+  CheckField(min_tracked_inliers >= 6, c, "min_tracked_inliers", min_tracked_inliers,
+             "must be >= 6");
   CheckField(motion_refine_iterations >= 0, c, "motion_refine_iterations", motion_refine_iterations,
              "must be >= 0");
   CheckField(guess_min_inlier_ratio > 0 && guess_min_inlier_ratio <= 1, c, "guess_min_inlier_ratio",
@@ -67,7 +72,8 @@ void VoConfig::Check() const {
   CheckField(kf_min_translation_ratio > 0, c, "kf_min_translation_ratio", kf_min_translation_ratio,
              "must be > 0");
   CheckField(ba_window >= 2, c, "ba_window", ba_window, "must be >= 2");
-  CheckField(ba_fixed >= 1 && ba_fixed < ba_window, c, "ba_fixed", ba_fixed, "must be in [1, ba_window)");
+  CheckField(ba_fixed >= 1 && ba_fixed < ba_window, c, "ba_fixed", ba_fixed,
+             "must be in [1, ba_window)");
   CheckField(ba_max_observers >= 0, c, "ba_max_observers", ba_max_observers, "must be >= 0");
   CheckField(depth_prior_sigma >= 0, c, "depth_prior_sigma", depth_prior_sigma, "must be >= 0");
   CheckField(ba_iterations >= 1, c, "ba_iterations", ba_iterations, "must be >= 1");
@@ -78,10 +84,14 @@ void VoConfig::Check() const {
 
 const char* TrackStatusName(TrackStatus status) {
   switch (status) {
-    case TrackStatus::kInitializing: return "initializing";
-    case TrackStatus::kOk: return "ok";
-    case TrackStatus::kLost: return "lost";
-    case TrackStatus::kReinitialized: return "reinitialized";
+    case TrackStatus::kInitializing:
+      return "initializing";
+    case TrackStatus::kOk:
+      return "ok";
+    case TrackStatus::kLost:
+      return "lost";
+    case TrackStatus::kReinitialized:
+      return "reinitialized";
   }
   return "?";
 }
@@ -121,7 +131,7 @@ struct KeyframeData {
 
 struct Landmark {
   Eigen::Vector3d point_in_world = Eigen::Vector3d::Zero();
-  cv::Mat descriptor;                              // 1 x 32
+  cv::Mat descriptor;                             // 1 x 32
   std::vector<std::pair<int, int>> observations;  // (keyframe id, keypoint)
   int created_kf = 0;
   int segment = 0;
@@ -148,7 +158,8 @@ struct BaJob {
 }  // namespace
 
 struct VisualOdometry::Impl {
-  Impl(const PinholeCamera& cam, const VoConfig& cfg) : camera(cam), config(cfg), extractor(cam, cfg) {
+  Impl(const PinholeCamera& cam, const VoConfig& cfg)
+      : camera(cam), config(cfg), extractor(cam, cfg) {
     fx = camera.fx();
     fy = camera.fy();
     ransac.threshold_px = config.ransac_threshold_px;
@@ -208,7 +219,8 @@ struct VisualOdometry::Impl {
   // ---------------------------------------------------------------- helpers
   std::vector<int> SegmentKeyframes(int count) const {
     std::vector<int> ids;
-    for (int i = static_cast<int>(keyframes.size()) - 1; i >= 0 && static_cast<int>(ids.size()) < count; --i) {
+    for (int i = static_cast<int>(keyframes.size()) - 1;
+         i >= 0 && static_cast<int>(ids.size()) < count; --i) {
       if (keyframes[i].segment == segment) ids.push_back(i);
     }
     return ids;  // newest first
@@ -216,7 +228,8 @@ struct VisualOdometry::Impl {
 
   double DepthAt(const cv::Mat& depth, const cv::KeyPoint& kp) const {
     if (depth.empty()) return 0;
-    const int x = static_cast<int>(std::lround(kp.pt.x)), y = static_cast<int>(std::lround(kp.pt.y));
+    const int x = static_cast<int>(std::lround(kp.pt.x)),
+              y = static_cast<int>(std::lround(kp.pt.y));
     if (x < 0 || y < 0 || x >= depth.cols || y >= depth.rows) return 0;
     const float d = depth.at<float>(y, x);
     if (!std::isfinite(d) || d < config.min_depth_m || d > config.max_depth_m) return 0;
@@ -247,7 +260,8 @@ struct VisualOdometry::Impl {
       if (it == landmarks.end()) continue;
       LandmarkObservation o;
       o.landmark_id = id;
-      o.pixel = Eigen::Vector2d(kd.frame.features.keypoints[i].pt.x, kd.frame.features.keypoints[i].pt.y);
+      o.pixel =
+          Eigen::Vector2d(kd.frame.features.keypoints[i].pt.x, kd.frame.features.keypoints[i].pt.y);
       o.pixel_sigma = 1.0 / kd.frame.features.weight[i];
       o.point_in_world = it->second.point_in_world;
       k.landmarks.push_back(o);
@@ -276,7 +290,8 @@ struct VisualOdometry::Impl {
 
   // Squared reprojection error of keypoint kp of f in units of its pixel sigma
   // (coarse pyramid levels localise keypoints less precisely).
-  double ErrorSq(const Frame& f, int kp, const Eigen::Isometry3d& cam_from_world, const Eigen::Vector3d& x) const {
+  double ErrorSq(const Frame& f, int kp, const Eigen::Isometry3d& cam_from_world,
+                 const Eigen::Vector3d& x) const {
     const double w = f.features.weight[kp];
     return w * w * vo::ReprojectionErrorSq(cam_from_world, x, f.features.normalized[kp], fx, fy);
   }
@@ -294,7 +309,9 @@ struct VisualOdometry::Impl {
   }
 
   // ---------------------------------------------------------------- init
-  TrackStatus NoPoseStatus() const { return has_map ? TrackStatus::kLost : TrackStatus::kInitializing; }
+  TrackStatus NoPoseStatus() const {
+    return has_map ? TrackStatus::kLost : TrackStatus::kInitializing;
+  }
 
   int CountDepthSamples(const Frame& f) const {
     if (f.depth.empty()) return 0;
@@ -305,7 +322,8 @@ struct VisualOdometry::Impl {
 
   vo::RelativePoseResult RelativePoseFromDepth(const std::vector<std::pair<int, int>>& matches,
                                                const std::vector<Eigen::Vector3d>& b1,
-                                               const std::vector<Eigen::Vector3d>& b2, const Frame& cur) const {
+                                               const std::vector<Eigen::Vector3d>& b2,
+                                               const Frame& cur) const {
     vo::RelativePoseResult out;
     out.inliers.assign(matches.size(), 0);
     std::vector<Eigen::Vector3d> bearings, points;
@@ -375,8 +393,9 @@ struct VisualOdometry::Impl {
       if (waited >= config.init_max_frames && !ref_has_depth) SetInitRef(std::move(cur));
       return NoPoseStatus();
     };
-    const auto matches = vo::MatchDescriptors(init_ref.features.descriptors, {}, cur.features.descriptors,
-                                              {}, config.max_hamming, config.ratio_test, config.cross_check);
+    const auto matches =
+        vo::MatchDescriptors(init_ref.features.descriptors, {}, cur.features.descriptors, {},
+                             config.max_hamming, config.ratio_test, config.cross_check);
     result->stages.matching_ms += MsSince(t0);
     const auto t1 = Clock::now();
     if (static_cast<int>(matches.size()) < config.init_min_matches) {
@@ -411,7 +430,9 @@ struct VisualOdometry::Impl {
       if (!rel.inliers[m]) continue;
       const auto [i, j] = matches[m];
       Eigen::Vector3d x;
-      if (!vo::Triangulate(cam1, cam2, init_ref.features.normalized[i], cur.features.normalized[j], &x)) continue;
+      if (!vo::Triangulate(cam1, cam2, init_ref.features.normalized[i], cur.features.normalized[j],
+                           &x))
+        continue;
       if (x.z() <= 0 || (cam2 * x).z() <= 0) continue;
       const double angle = vo::ParallaxAngle(cam1, cam2, x);
       parallax.push_back(angle);
@@ -419,7 +440,8 @@ struct VisualOdometry::Impl {
       if (ErrorSq(init_ref, i, cam1, x) > max_err2 || ErrorSq(cur, j, cam2, x) > max_err2) continue;
       const int p = static_cast<int>(ba.points_in_world.size());
       ba.points_in_world.push_back(x);
-      ba.observations.push_back({0, p, init_ref.features.normalized[i], init_ref.features.weight[i]});
+      ba.observations.push_back(
+          {0, p, init_ref.features.normalized[i], init_ref.features.weight[i]});
       ba.observations.push_back({1, p, cur.features.normalized[j], cur.features.weight[j]});
       kept.push_back({i, j});
     }
@@ -442,7 +464,8 @@ struct VisualOdometry::Impl {
       const Eigen::Matrix3d r21 = svd.matrixU() * d * svd.matrixV().transpose();
       std::vector<double> residual;
       for (size_t m = 0; m < matches.size(); ++m) {
-        if (rel.inliers[m]) residual.push_back(std::acos(std::clamp((r21 * b1[m]).dot(b2[m]), -1.0, 1.0)));
+        if (rel.inliers[m])
+          residual.push_back(std::acos(std::clamp((r21 * b1[m]).dot(b2[m]), -1.0, 1.0)));
       }
       if (Median(residual) < config.init_min_parallax_deg * kDegToRad) return replace_ref();
     }
@@ -472,7 +495,8 @@ struct VisualOdometry::Impl {
     for (const auto& x : ba.points_in_world) z1.push_back(x.z());
     if (static_cast<int>(ratios.size()) >= config.min_scale_samples) {
       scale = Median(ratios);
-      if (!has_map) scale_source = ref_depth ? "depth of the first keyframe" : "sparse metric depth";
+      if (!has_map)
+        scale_source = ref_depth ? "depth of the first keyframe" : "sparse metric depth";
     } else if (has_carry && carry_median_depth > 0) {
       scale = carry_median_depth / std::max(1e-9, Median(z1));  // carry the old segment's scale
     } else if (!has_map) {
@@ -490,14 +514,16 @@ struct VisualOdometry::Impl {
         const double d2 = DepthAt(cur.depth, cur.features.keypoints[kept[p].second]);
         const Eigen::Vector3d& x = ba.points_in_world[p];
         if (DepthAgrees(d1, x.z())) ba.depth_priors.push_back({0, static_cast<int>(p), d1});
-        if (DepthAgrees(d2, (ba.cam_from_world[1] * x).z())) ba.depth_priors.push_back({1, static_cast<int>(p), d2});
+        if (DepthAgrees(d2, (ba.cam_from_world[1] * x).z()))
+          ba.depth_priors.push_back({1, static_cast<int>(p), d2});
       }
       vo::BundleAdjust(fx, fy, config.huber_px, 20, &ba);
     }
     cam2_from_cam1 = ba.cam_from_world[1];
     // The new segment's world frame: the first segment's first camera, or the
     // last tracked pose of the previous segment.
-    const Eigen::Isometry3d world_from_cam1 = has_carry ? carry_world_from_cam : Eigen::Isometry3d::Identity();
+    const Eigen::Isometry3d world_from_cam1 =
+        has_carry ? carry_world_from_cam : Eigen::Isometry3d::Identity();
     ++segment;
     init_ref.cam_from_world = world_from_cam1.inverse();
     cur.cam_from_world = cam2_from_cam1 * init_ref.cam_from_world;
@@ -568,7 +594,8 @@ struct VisualOdometry::Impl {
       f.landmark_of.assign(f.features.size(), -1);
       Eigen::Isometry3d guess = ref.cam_from_world;
       for (int k = ref.index; k < f.index; ++k) guess = velocity * guess;
-      std::vector<int64_t> match = SearchByProjection(f, guess, ids, config.search_radius_lost_px, false);
+      std::vector<int64_t> match =
+          SearchByProjection(f, guess, ids, config.search_radius_lost_px, false);
       Eigen::Isometry3d pose = guess;
       if (PoseFromMatches(f, &match, true, &pose) < config.min_tracked_inliers) continue;
       f.cam_from_world = pose;
@@ -590,7 +617,8 @@ struct VisualOdometry::Impl {
       it->second.stamp = frame_index;
       ids.push_back(id);
     };
-    if (extra) for (int64_t id : extra->landmark_of) add(id);
+    if (extra)
+      for (int64_t id : extra->landmark_of) add(id);
     for (int kf : SegmentKeyframes(num_kfs)) {
       for (int64_t id : keyframes[kf].frame.landmark_of) add(id);
     }
@@ -600,7 +628,8 @@ struct VisualOdometry::Impl {
   // Projection-guided matching: per landmark, the best keypoint within `radius`.
   // Returns per keypoint the matched landmark (-1 none).
   std::vector<int64_t> SearchByProjection(const Frame& cur, const Eigen::Isometry3d& cam_from_world,
-                                          const std::vector<int64_t>& ids, double radius, bool count_visible) {
+                                          const std::vector<int64_t>& ids, double radius,
+                                          bool count_visible) {
     const size_t n = cur.features.size();
     std::vector<int64_t> match(n, -1);
     std::vector<int> match_dist(n, 1 << 20);
@@ -640,7 +669,8 @@ struct VisualOdometry::Impl {
   // use_ransac false: *cam_from_world is the starting point; with
   // from_prediction its matches may hold gross outliers (a wide search window).
   int PoseFromMatches(const Frame& cur, std::vector<int64_t>* match, bool use_ransac,
-                      Eigen::Isometry3d* cam_from_world, bool from_prediction = false, int rounds = 2) {
+                      Eigen::Isometry3d* cam_from_world, bool from_prediction = false,
+                      int rounds = 2) {
     std::vector<int> kp;
     std::vector<Eigen::Vector3d> bearings, points;
     for (size_t i = 0; i < match->size(); ++i) {
@@ -674,10 +704,12 @@ struct VisualOdometry::Impl {
         w_in.push_back(cur.features.weight[kp[k]]);
       }
       if (static_cast<int>(p_in.size()) < config.min_tracked_inliers) return 0;
-      vo::RefinePose(p_in, n_in, fx, fy, config.huber_px, config.motion_refine_iterations, cam_from_world, w_in);
+      vo::RefinePose(p_in, n_in, fx, fy, config.huber_px, config.motion_refine_iterations,
+                     cam_from_world, w_in);
       count = 0;
       for (size_t k = 0; k < kp.size(); ++k) {
-        inl[k] = ErrorSq(cur, kp[k], *cam_from_world, points[k]) <= (round == 0 ? ransac_err2 : max_err2);
+        inl[k] = ErrorSq(cur, kp[k], *cam_from_world, points[k]) <=
+                 (round == 0 ? ransac_err2 : max_err2);
         count += inl[k];
       }
     }
@@ -691,7 +723,8 @@ struct VisualOdometry::Impl {
   bool TrackWithGuess(Frame& cur, const Eigen::Isometry3d& guess, double radius, bool trust_guess,
                       TrackResult* result) {
     auto t0 = Clock::now();
-    const std::vector<int64_t> ids = LocalLandmarks(last_tracked ? &last : nullptr, config.ba_window);
+    const std::vector<int64_t> ids =
+        LocalLandmarks(last_tracked ? &last : nullptr, config.ba_window);
     std::vector<int64_t> match = SearchByProjection(cur, guess, ids, radius, false);
     result->stages.matching_ms += MsSince(t0);
     auto t1 = Clock::now();
@@ -702,7 +735,8 @@ struct VisualOdometry::Impl {
       // when it explains most matches; otherwise fall back to P3P RANSAC.
       std::vector<int64_t> refined_match = match;
       n = PoseFromMatches(cur, &refined_match, false, &pose, /*from_prediction=*/true);
-      const int matched = static_cast<int>(std::count_if(match.begin(), match.end(), [](int64_t id) { return id >= 0; }));
+      const int matched = static_cast<int>(
+          std::count_if(match.begin(), match.end(), [](int64_t id) { return id >= 0; }));
       if (n >= 2 * config.min_tracked_inliers && n >= config.guess_min_inlier_ratio * matched) {
         match.swap(refined_match);
       } else {
@@ -716,8 +750,8 @@ struct VisualOdometry::Impl {
     if (n < config.min_tracked_inliers) return false;
     // Second pass: re-project the local map with the refined pose, tight window.
     t0 = Clock::now();
-    std::vector<int64_t> match2 =
-        SearchByProjection(cur, pose, ids, std::max(2.0 * config.max_reprojection_error_px, 4.0), true);
+    std::vector<int64_t> match2 = SearchByProjection(
+        cur, pose, ids, std::max(2.0 * config.max_reprojection_error_px, 4.0), true);
     result->stages.matching_ms += MsSince(t0);
     t1 = Clock::now();
     Eigen::Isometry3d pose2 = pose;
@@ -744,7 +778,8 @@ struct VisualOdometry::Impl {
       const Frame& k = keyframes[kf].frame;
       std::vector<int> idx;
       for (size_t i = 0; i < k.landmark_of.size(); ++i) {
-        if (k.landmark_of[i] >= 0 && landmarks.count(k.landmark_of[i])) idx.push_back(static_cast<int>(i));
+        if (k.landmark_of[i] >= 0 && landmarks.count(k.landmark_of[i]))
+          idx.push_back(static_cast<int>(i));
       }
       if (static_cast<int>(idx.size()) < config.min_tracked_inliers) continue;
       const auto m = vo::MatchDescriptors(k.features.descriptors, idx, cur.features.descriptors, {},
@@ -773,21 +808,24 @@ struct VisualOdometry::Impl {
     if (since < config.kf_min_interval) return false;
     if (inliers < config.kf_min_tracked_ratio * lk.tracked) return true;
     const double moved = (cur.cam_from_world.inverse().translation() -
-                          lk.frame.cam_from_world.inverse().translation()).norm();
+                          lk.frame.cam_from_world.inverse().translation())
+                             .norm();
     const double depth = MedianSceneDepth(cur);
     return depth > 0 && moved > config.kf_min_translation_ratio * depth;
   }
 
   // Matches unassociated keypoints a of f to b of g near their epipolar lines
   // (repetitive textures defeat a global ratio test); one-to-one, best distance wins.
-  std::vector<std::pair<int, int>> EpipolarMatches(const Frame& f, const Frame& g, const std::vector<int>& a,
+  std::vector<std::pair<int, int>> EpipolarMatches(const Frame& f, const Frame& g,
+                                                   const std::vector<int>& a,
                                                    const std::vector<int>& b) const {
     const Eigen::Isometry3d g_from_f = g.cam_from_world * f.cam_from_world.inverse();
     const Eigen::Vector3d t = g_from_f.translation();
     Eigen::Matrix3d tx;
     tx << 0, -t.z(), t.y(), t.z(), 0, -t.x(), -t.y(), t.x(), 0;
     const Eigen::Matrix3d e = tx * g_from_f.rotation();
-    const double max_dist = 2.0 * config.ransac_threshold_px / (0.5 * (fx + fy));  // normalised units
+    const double max_dist =
+        2.0 * config.ransac_threshold_px / (0.5 * (fx + fy));  // normalised units
     std::vector<int> best_for_b(g.features.size(), 1 << 20);
     std::vector<std::pair<int, int>> candidates;  // (i, j)
     std::vector<int> cand_dist;
@@ -837,25 +875,32 @@ struct VisualOdometry::Impl {
       if (f.landmark_of[i] < 0) continue;
       Landmark& l = landmarks.at(f.landmark_of[i]);
       l.observations.push_back({id, static_cast<int>(i)});
-      l.descriptor = f.features.descriptors.row(static_cast<int>(i)).clone();  // follow appearance drift
+      l.descriptor =
+          f.features.descriptors.row(static_cast<int>(i)).clone();  // follow appearance drift
     }
     // New landmarks from unmatched keypoints against neighbouring keyframes.
     const double max_err2 = config.max_reprojection_error_px * config.max_reprojection_error_px;
     for (int nb : neighbours) {
       Frame& g = keyframes[nb].frame;
       std::vector<int> a, b;
-      for (size_t i = 0; i < f.landmark_of.size(); ++i) if (f.landmark_of[i] < 0) a.push_back(static_cast<int>(i));
-      for (size_t i = 0; i < g.landmark_of.size(); ++i) if (g.landmark_of[i] < 0) b.push_back(static_cast<int>(i));
+      for (size_t i = 0; i < f.landmark_of.size(); ++i)
+        if (f.landmark_of[i] < 0) a.push_back(static_cast<int>(i));
+      for (size_t i = 0; i < g.landmark_of.size(); ++i)
+        if (g.landmark_of[i] < 0) b.push_back(static_cast<int>(i));
       if (a.empty() || b.empty()) continue;
       const auto m = EpipolarMatches(f, g, a, b);
       for (const auto& [i, j] : m) {
         Eigen::Vector3d x;
         if (!vo::Triangulate(f.cam_from_world, g.cam_from_world, f.features.normalized[i],
-                             g.features.normalized[j], &x)) continue;
+                             g.features.normalized[j], &x))
+          continue;
         if ((f.cam_from_world * x).z() <= 0 || (g.cam_from_world * x).z() <= 0) continue;
         if (vo::ParallaxAngle(f.cam_from_world, g.cam_from_world, x) <
-            config.min_triangulation_angle_deg * kDegToRad) continue;
-        if (ErrorSq(f, i, f.cam_from_world, x) > max_err2 || ErrorSq(g, j, g.cam_from_world, x) > max_err2) continue;
+            config.min_triangulation_angle_deg * kDegToRad)
+          continue;
+        if (ErrorSq(f, i, f.cam_from_world, x) > max_err2 ||
+            ErrorSq(g, j, g.cam_from_world, x) > max_err2)
+          continue;
         Landmark l;
         l.point_in_world = x;
         l.descriptor = f.features.descriptors.row(i).clone();
@@ -927,7 +972,8 @@ struct VisualOdometry::Impl {
       cam_index[window[w]] = static_cast<int>(w);
       job.kf_ids.push_back(window[w]);
       job.problem.cam_from_world.push_back(keyframes[window[w]].frame.cam_from_world);
-      job.problem.camera_fixed.push_back(static_cast<int>(w) >= static_cast<int>(window.size()) - num_fixed);
+      job.problem.camera_fixed.push_back(static_cast<int>(w) >=
+                                         static_cast<int>(window.size()) - num_fixed);
     }
     std::unordered_map<int64_t, int> point_index;
     std::vector<std::vector<std::pair<int, int>>> cam_obs(window.size());  // (keypoint, point)
@@ -955,7 +1001,8 @@ struct VisualOdometry::Impl {
         outside.push_back({kf, {kp, static_cast<int>(p)}});
       }
     }
-    std::sort(outside.begin(), outside.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+    std::sort(outside.begin(), outside.end(),
+              [](const auto& a, const auto& b) { return a.first > b.first; });
     for (const auto& [kf, obs] : outside) {
       auto it = cam_index.find(kf);
       if (it == cam_index.end()) {
@@ -967,8 +1014,8 @@ struct VisualOdometry::Impl {
         cam_obs.emplace_back();
       }
       const vo::Features& kf_features = keyframes[kf].frame.features;
-      job.problem.observations.push_back(
-          {it->second, obs.second, kf_features.normalized[obs.first], kf_features.weight[obs.first]});
+      job.problem.observations.push_back({it->second, obs.second, kf_features.normalized[obs.first],
+                                          kf_features.weight[obs.first]});
       cam_obs[it->second].push_back(obs);
     }
     job.problem.depth_prior_sigma = config.depth_prior_sigma;
@@ -989,7 +1036,8 @@ struct VisualOdometry::Impl {
 
   void ApplyBa(BaJob job) {
     for (size_t c = 0; c < job.kf_ids.size(); ++c) {
-      if (!job.problem.camera_fixed[c]) keyframes[job.kf_ids[c]].frame.cam_from_world = job.problem.cam_from_world[c];
+      if (!job.problem.camera_fixed[c])
+        keyframes[job.kf_ids[c]].frame.cam_from_world = job.problem.cam_from_world[c];
     }
     const double max_err2 = config.max_reprojection_error_px * config.max_reprojection_error_px;
     for (size_t p = 0; p < job.landmark_ids.size(); ++p) {
@@ -1029,13 +1077,14 @@ struct VisualOdometry::Impl {
     const auto t_start = Clock::now();
     if (image.empty() || image.cols != camera.width() || image.rows != camera.height()) {
       throw Error("VisualOdometry::Track: image of " + std::to_string(image.cols) + "x" +
-                  std::to_string(image.rows) + " but the camera is " + std::to_string(camera.width()) + "x" +
-                  std::to_string(camera.height()));
+                  std::to_string(image.rows) + " but the camera is " +
+                  std::to_string(camera.width()) + "x" + std::to_string(camera.height()));
     }
     if (image.type() != CV_8UC3 && image.type() != CV_8UC1) {
       throw Error("VisualOdometry::Track: image must be CV_8UC3 (RGB) or CV_8UC1");
     }
-    if (!metric_depth.empty() && (metric_depth.type() != CV_32F || metric_depth.size() != image.size())) {
+    if (!metric_depth.empty() &&
+        (metric_depth.type() != CV_32F || metric_depth.size() != image.size())) {
       throw Error("VisualOdometry::Track: metric_depth must be CV_32F of the image size");
     }
     if (config.ba_thread) PollBa();
@@ -1047,7 +1096,10 @@ struct VisualOdometry::Impl {
     cur.depth = metric_depth;
     auto t0 = Clock::now();
     cv::Mat gray;
-    if (image.channels() == 3) cv::cvtColor(image, gray, cv::COLOR_RGB2GRAY); else gray = image;
+    if (image.channels() == 3)
+      cv::cvtColor(image, gray, cv::COLOR_RGB2GRAY);
+    else
+      gray = image;
     cur.features = extractor.Extract(gray);
     cur.landmark_of.assign(cur.features.size(), -1);
     result.num_features = static_cast<int>(cur.features.size());
@@ -1055,7 +1107,8 @@ struct VisualOdometry::Impl {
 
     TrackStatus status;
     if (!has_map || has_carry) {
-      PendingFrame pending_frame{cur.index, cur.timestamp, cur.features};  // TryInitialize may take cur
+      PendingFrame pending_frame{cur.index, cur.timestamp,
+                                 cur.features};  // TryInitialize may take cur
       status = NoPoseStatus();
       // A lost segment still tries its old map first.
       if (has_map && Relocalize(cur, &result)) {
@@ -1080,9 +1133,13 @@ struct VisualOdometry::Impl {
     } else {
       bool ok = false;
       if (last_tracked) {
-        const Eigen::Isometry3d guess = has_velocity ? velocity * last.cam_from_world : last.cam_from_world;
-        ok = TrackWithGuess(cur, guess, config.search_radius_px, config.guess_min_inlier_ratio < 1, &result);
-        if (!ok) ok = TrackWithGuess(cur, last.cam_from_world, config.search_radius_lost_px, false, &result);
+        const Eigen::Isometry3d guess =
+            has_velocity ? velocity * last.cam_from_world : last.cam_from_world;
+        ok = TrackWithGuess(cur, guess, config.search_radius_px, config.guess_min_inlier_ratio < 1,
+                            &result);
+        if (!ok)
+          ok = TrackWithGuess(cur, last.cam_from_world, config.search_radius_lost_px, false,
+                              &result);
       }
       if (!ok) {
         ok = Relocalize(cur, &result);
@@ -1120,7 +1177,8 @@ struct VisualOdometry::Impl {
 
     result.status = status;
     if (result.HasPose()) {
-      result.world_from_cam = (status == TrackStatus::kOk ? last : keyframes.back().frame).cam_from_world.inverse();
+      result.world_from_cam =
+          (status == TrackStatus::kOk ? last : keyframes.back().frame).cam_from_world.inverse();
       if (!result.world_from_cam.matrix().allFinite()) {
         result.world_from_cam = Eigen::Isometry3d::Identity();
       }
@@ -1128,17 +1186,25 @@ struct VisualOdometry::Impl {
     result.elapsed_ms = MsSince(t_start);
     ++stats.frames;
     switch (status) {
-      case TrackStatus::kOk: ++stats.ok; break;
-      case TrackStatus::kLost: ++stats.lost; break;
-      case TrackStatus::kInitializing: ++stats.initializing; break;
-      case TrackStatus::kReinitialized: break;
+      case TrackStatus::kOk:
+        ++stats.ok;
+        break;
+      case TrackStatus::kLost:
+        ++stats.lost;
+        break;
+      case TrackStatus::kInitializing:
+        ++stats.initializing;
+        break;
+      case TrackStatus::kReinitialized:
+        break;
     }
     t_features.push_back(result.stages.features_ms);
     t_matching.push_back(result.stages.matching_ms);
     t_pose.push_back(result.stages.pose_ms);
     t_mapping.push_back(result.stages.mapping_ms);
     t_total.push_back(result.elapsed_ms);
-    t_tracking.push_back(result.stages.features_ms + result.stages.matching_ms + result.stages.pose_ms);
+    t_tracking.push_back(result.stages.features_ms + result.stages.matching_ms +
+                         result.stages.pose_ms);
     return result;
   }
 };
@@ -1153,7 +1219,8 @@ VisualOdometry::~VisualOdometry() {
   if (impl_ && impl_->ba_future.valid()) impl_->ba_future.wait();
 }
 
-TrackResult VisualOdometry::Track(const cv::Mat& rgb, double timestamp, const cv::Mat& metric_depth) {
+TrackResult VisualOdometry::Track(const cv::Mat& rgb, double timestamp,
+                                  const cv::Mat& metric_depth) {
   std::lock_guard<std::recursive_mutex> lock(impl_->mutex);
   return impl_->Track(rgb, timestamp, metric_depth);
 }
@@ -1172,13 +1239,15 @@ Trajectory VisualOdometry::TrajectoryEstimate() const {
   for (const PoseRecord& r : impl_->poses) {
     StampedPose s;
     s.timestamp = r.timestamp;
-    const Eigen::Isometry3d cam_from_world = r.cam_from_ref * impl_->keyframes[r.ref_kf].frame.cam_from_world;
+    const Eigen::Isometry3d cam_from_world =
+        r.cam_from_ref * impl_->keyframes[r.ref_kf].frame.cam_from_world;
     s.world_from_cam = cam_from_world.inverse();
     if (!s.world_from_cam.matrix().allFinite()) continue;
     t.push_back(s);
   }
-  std::stable_sort(t.begin(), t.end(),
-                   [](const StampedPose& a, const StampedPose& b) { return a.timestamp < b.timestamp; });
+  std::stable_sort(t.begin(), t.end(), [](const StampedPose& a, const StampedPose& b) {
+    return a.timestamp < b.timestamp;
+  });
   return t;
 }
 

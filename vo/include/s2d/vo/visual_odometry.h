@@ -8,14 +8,13 @@
 //   vo.SetKeyframeCallback([](const s2d::Keyframe& kf) { /* densify kf */ });
 //   for (...) { s2d::TrackResult r = vo.Track(rgb, t, first ? depth : cv::Mat()); }
 //   s2d::Trajectory traj = vo.TrajectoryEstimate();
+#include <Eigen/Geometry>
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <opencv2/core.hpp>
 #include <string>
 #include <vector>
-
-#include <Eigen/Geometry>
-#include <opencv2/core.hpp>
 
 #include "s2d/core/camera.h"
 #include "s2d/core/pose.h"
@@ -24,62 +23,64 @@ namespace s2d {
 
 struct VoConfig {
   // --- Features ---
-  int num_features = 1000;          // ORB keypoints per frame (upper bound)
-  int orb_levels = 4;               // ORB pyramid levels (more: slower, and coarse keypoints localise worse)
-  double orb_scale_factor = 1.2;    // ORB pyramid scale between levels
-  int orb_fast_threshold = 12;      // FAST threshold of ORB (intensity units)
-  bool orb_harris_score = false;    // rank keypoints by Harris (slower; on the test sequences less accurate) or FAST score
-  int bucket_cols = 8;              // spatial bucketing grid: columns
-  int bucket_rows = 6;              // spatial bucketing grid: rows
+  int num_features = 1000;  // ORB keypoints per frame (upper bound)
+  int orb_levels = 4;  // ORB pyramid levels (more: slower, and coarse keypoints localise worse)
+  double orb_scale_factor = 1.2;  // ORB pyramid scale between levels
+  int orb_fast_threshold = 12;    // FAST threshold of ORB (intensity units)
+  bool orb_harris_score = false;  // rank keypoints by Harris (slower; on the test sequences less
+                                  // accurate) or FAST score
+  int bucket_cols = 8;            // spatial bucketing grid: columns
+  int bucket_rows = 6;            // spatial bucketing grid: rows
   // --- Matching ---
-  int max_hamming = 80;             // max descriptor distance for a match (bits of 256)
-  double ratio_test = 0.8;          // best / second-best distance ratio (1 = off)
-  bool cross_check = true;          // initialisation matches must be mutual best
-  double search_radius_px = 15;     // projection-guided search window radius, pixels
+  int max_hamming = 80;               // max descriptor distance for a match (bits of 256)
+  double ratio_test = 0.8;            // best / second-best distance ratio (1 = off)
+  bool cross_check = true;            // initialisation matches must be mutual best
+  double search_radius_px = 15;       // projection-guided search window radius, pixels
   double search_radius_lost_px = 40;  // window after a weak frame (relocalisation), pixels
   // --- Initialisation ---
-  int init_min_matches = 100;       // matches needed to try a pair
+  int init_min_matches = 100;          // matches needed to try a pair
   double init_min_parallax_deg = 0.6;  // median parallax needed to accept a pair, degrees
-  int init_min_landmarks = 80;      // triangulated points needed to accept a pair
-  int init_max_frames = 30;         // frames to wait for parallax before replacing the first frame
+  int init_min_landmarks = 80;         // triangulated points needed to accept a pair
+  int init_max_frames = 30;          // frames to wait for parallax before replacing the first frame
   double ransac_threshold_px = 1.5;  // RANSAC inlier threshold (reprojection), pixels
-  int ransac_max_iterations = 500;  // RANSAC iteration cap
+  int ransac_max_iterations = 500;   // RANSAC iteration cap
   double ransac_probability = 0.999;  // RANSAC confidence
   // --- Triangulation / landmarks ---
   double min_triangulation_angle_deg = 1.0;  // parallax for a new landmark, degrees
   double max_reprojection_error_px = 3.0;    // landmark / observation rejection, pixels
-  int min_landmark_observations = 2;   // culled if fewer after cull_after_keyframes
-  int cull_after_keyframes = 3;        // keyframes after creation before culling
+  int min_landmark_observations = 2;         // culled if fewer after cull_after_keyframes
+  int cull_after_keyframes = 3;              // keyframes after creation before culling
   // --- Scale ---
-  bool use_first_frame_depth = true;   // apps: pass the first frame's depth as metric_depth
-  double min_depth_m = 0.1;            // valid measured depth range, metres
-  double max_depth_m = 20.0;           // valid measured depth range, metres
-  int min_scale_samples = 10;          // depth samples needed for a metric scale
+  bool use_first_frame_depth = true;  // apps: pass the first frame's depth as metric_depth
+  double min_depth_m = 0.1;           // valid measured depth range, metres
+  double max_depth_m = 20.0;          // valid measured depth range, metres
+  int min_scale_samples = 10;         // depth samples needed for a metric scale
   // --- Tracking ---
-  int min_tracked_inliers = 30;     // fewer -> LOST
+  int min_tracked_inliers = 30;       // fewer -> LOST
   int motion_refine_iterations = 10;  // Ceres iterations of the motion-only refinement
-  double huber_px = 2.0;            // Huber loss width, pixels
+  double huber_px = 2.0;              // Huber loss width, pixels
   // Skip P3P RANSAC when refining the constant-velocity prediction keeps this
   // fraction of the matches as inliers (1 = always RANSAC). Faster, but on the
   // synthetic sequences less accurate and more often lost: off by default.
   double guess_min_inlier_ratio = 1.0;
   // --- Keyframes ---
-  double kf_min_tracked_ratio = 0.7;  // new keyframe when inliers < ratio * last keyframe's
-  int kf_max_interval = 10;          // new keyframe at least every N frames
-  int kf_min_interval = 2;           // and at most every N frames (unless tracking weakens)
+  double kf_min_tracked_ratio = 0.7;       // new keyframe when inliers < ratio * last keyframe's
+  int kf_max_interval = 10;                // new keyframe at least every N frames
+  int kf_min_interval = 2;                 // and at most every N frames (unless tracking weakens)
   double kf_min_translation_ratio = 0.06;  // or when moved > ratio * median scene depth
   // --- Bundle adjustment ---
-  bool local_ba = true;             // run local BA on every new keyframe
-  int ba_window = 12;               // keyframes optimised
-  int ba_fixed = 1;                 // oldest keyframes of the window held fixed (gauge)
-  int ba_max_observers = 20;        // older keyframes seeing the window's landmarks, held fixed (scale)
-  double depth_prior_sigma = 0.02;  // BA weight of measured depth: relative error worth huber_px (0 = off)
-  int ba_iterations = 10;           // Ceres iterations per local BA
-  bool ba_thread = false;           // run local BA on its own thread
+  bool local_ba = true;       // run local BA on every new keyframe
+  int ba_window = 12;         // keyframes optimised
+  int ba_fixed = 1;           // oldest keyframes of the window held fixed (gauge)
+  int ba_max_observers = 20;  // older keyframes seeing the window's landmarks, held fixed (scale)
+  double depth_prior_sigma =
+      0.02;                // BA weight of measured depth: relative error worth huber_px (0 = off)
+  int ba_iterations = 10;  // Ceres iterations per local BA
+  bool ba_thread = false;  // run local BA on its own thread
   // --- Recovery ---
-  int reloc_keyframes = 5;          // recent keyframes tried for relocalisation
-  int max_lost_before_reinit = 5;   // consecutive LOST frames before a new segment starts
-  int random_seed = 0;              // seed of RANSAC and sampling
+  int reloc_keyframes = 5;         // recent keyframes tried for relocalisation
+  int max_lost_before_reinit = 5;  // consecutive LOST frames before a new segment starts
+  int random_seed = 0;             // seed of RANSAC and sampling
 
   template <class V>
   void VisitFields(V& v) {
@@ -133,10 +134,10 @@ struct VoConfig {
 };
 
 enum class TrackStatus {
-  kInitializing,    // no map yet (waiting for a pair with parallax); no pose
-  kOk,              // pose tracked
-  kLost,            // tracking failed this frame; no pose
-  kReinitialized,   // a (new) map segment started at this frame; pose valid
+  kInitializing,   // no map yet (waiting for a pair with parallax); no pose
+  kOk,             // pose tracked
+  kLost,           // tracking failed this frame; no pose
+  kReinitialized,  // a (new) map segment started at this frame; pose valid
 };
 const char* TrackStatusName(TrackStatus status);
 
@@ -152,10 +153,10 @@ struct TrackResult {
   TrackStatus status = TrackStatus::kInitializing;
   // Valid only when HasPose(); identity otherwise.
   Eigen::Isometry3d world_from_cam = Eigen::Isometry3d::Identity();
-  int num_inliers = 0;       // pose inliers (or initialisation landmarks)
-  int num_features = 0;      // keypoints detected
+  int num_inliers = 0;   // pose inliers (or initialisation landmarks)
+  int num_features = 0;  // keypoints detected
   bool is_keyframe = false;
-  double elapsed_ms = 0;     // whole Track() call
+  double elapsed_ms = 0;  // whole Track() call
   StageTimes stages;
   bool HasPose() const {
     return status == TrackStatus::kOk || status == TrackStatus::kReinitialized;
@@ -165,7 +166,8 @@ struct TrackResult {
 struct LandmarkObservation {
   int64_t landmark_id = -1;
   Eigen::Vector2d pixel = Eigen::Vector2d::Zero();  // raw (distorted) image pixel
-  double pixel_sigma = 1;  // localisation sigma of the keypoint, pixels (its ORB pyramid level's scale)
+  double pixel_sigma =
+      1;  // localisation sigma of the keypoint, pixels (its ORB pyramid level's scale)
   Eigen::Vector3d point_in_world = Eigen::Vector3d::Zero();
 };
 
@@ -173,25 +175,26 @@ struct Keyframe {
   int frame_index = -1;  // index of the Track() call (0-based)
   double timestamp = 0;  // seconds
   Eigen::Isometry3d world_from_cam = Eigen::Isometry3d::Identity();
-  cv::Mat rgb;           // CV_8UC3 RGB (shared, not copied)
+  cv::Mat rgb;  // CV_8UC3 RGB (shared, not copied)
   std::vector<LandmarkObservation> landmarks;
 };
 
 struct VoStatistics {
   int frames = 0;
-  int ok = 0;               // kOk frames
-  int lost = 0;             // kLost frames
-  int initializing = 0;     // kInitializing frames
+  int ok = 0;                 // kOk frames
+  int lost = 0;               // kLost frames
+  int initializing = 0;       // kInitializing frames
   int reinitializations = 0;  // kReinitialized frames (the first initialisation included)
-  int relocalizations = 0;  // LOST -> OK without a new segment
+  int relocalizations = 0;    // LOST -> OK without a new segment
   // Frames without a pose when tracked (initialising / lost before a new
   // segment) localised afterwards against the new map: in the trajectory.
   int backfilled = 0;
   int keyframes = 0;
-  int landmarks = 0;        // landmarks alive now
-  StageTimes median;        // per-stage medians over frames, ms
+  int landmarks = 0;  // landmarks alive now
+  StageTimes median;  // per-stage medians over frames, ms
   double median_total_ms = 0;
-  double median_tracking_ms = 0;  // per frame features + matching + pose (no mapping, no BA), median
+  double median_tracking_ms =
+      0;  // per frame features + matching + pose (no mapping, no BA), median
 };
 
 class VisualOdometry {
@@ -206,8 +209,7 @@ class VisualOdometry {
   // paper's scale protocol or a low-resolution sensor; empty = none.
   // Never throws on bad image content (black, repeated, textureless): those give
   // kLost / kInitializing. Throws s2d::Error on a wrong image size or type.
-  TrackResult Track(const cv::Mat& rgb, double timestamp,
-                    const cv::Mat& metric_depth = cv::Mat());
+  TrackResult Track(const cv::Mat& rgb, double timestamp, const cv::Mat& metric_depth = cv::Mat());
 
   std::vector<Keyframe> Keyframes() const;  // current state (after BA)
   // Poses of tracked frames only (lost frames are absent, not invented).
