@@ -52,6 +52,10 @@ struct OneDnnEncoder::Plan {
   // whatever oneDNN's global-scratchpad build setting.
   size_t scratchpad_bytes = 0;
   std::vector<size_t> steps_with_scratchpad;
+  // Reordered weights by convolution (build order) and layout, shared by the
+  // plans of one encoder (OneDnnEncoder::Cache).
+  std::vector<std::vector<std::pair<memory::desc, memory>>>* weight_cache = nullptr;
+  size_t conv_index = 0;
 
   static dnnl::primitive_attr UserScratchpad() {
     dnnl::primitive_attr attr;
@@ -110,11 +114,20 @@ struct OneDnnEncoder::Plan {
     if (!winograd) pd = make(dnnl::algorithm::convolution_direct);
     winograd_convs += winograd;
 
-    memory user_weight({{out, c.weight.size(1), k, k}, kF32, Tag::oihw}, Engine(),
-                       c.weight.data_ptr());
-    memory weight(pd.weights_desc(), Engine());
-    dnnl::reorder(user_weight, weight).execute(stream, user_weight, weight);
-    stream.wait();
+    if (weight_cache->size() <= conv_index) weight_cache->resize(conv_index + 1);
+    auto& cached = (*weight_cache)[conv_index++];
+    memory weight;
+    for (const auto& [md, m] : cached) {
+      if (md == pd.weights_desc()) weight = m;
+    }
+    if (!weight) {
+      memory user_weight({{out, c.weight.size(1), k, k}, kF32, Tag::oihw}, Engine(),
+                         c.weight.data_ptr());
+      weight = memory(pd.weights_desc(), Engine());
+      dnnl::reorder(user_weight, weight).execute(stream, user_weight, weight);
+      stream.wait();
+      cached.emplace_back(pd.weights_desc(), weight);
+    }
     memory bias(bias_md, Engine(), c.bias.data_ptr());
 
     memory dst;
@@ -148,9 +161,16 @@ struct OneDnnEncoder::Plan {
   }
 };
 
+struct OneDnnEncoder::Cache {
+  static constexpr size_t kMaxPlans = 2;
+  std::vector<std::unique_ptr<Plan>> plans;  // most recently used first
+  std::vector<std::vector<std::pair<memory::desc, memory>>> weights;
+};
+
 bool OneDnnEncoderAvailable() { return true; }
 
-OneDnnEncoder::OneDnnEncoder(EncoderLayers layers) : layers_(std::move(layers)) {
+OneDnnEncoder::OneDnnEncoder(EncoderLayers layers)
+    : layers_(std::move(layers)), cache_(std::make_unique<Cache>()) {
   auto check = [](const EncoderConv& c) {
     Require(c.weight.defined() && c.bias.defined() && c.weight.dim() == 4 &&
                 c.weight.scalar_type() == torch::kFloat32 && c.weight.is_contiguous() &&
@@ -175,8 +195,14 @@ torch::Tensor OneDnnEncoder::Forward(const torch::Tensor& input) {
   // oneDNN runs on LibTorch's OpenMP pool: give this thread LibTorch's
   // thread count, as LibTorch's own ops do on first use in a thread.
   at::internal::lazy_init_num_threads();
-  if (!plan_ || plan_->input_shape != x.sizes().vec()) {
+  auto& plans = cache_->plans;
+  const auto found = std::find_if(plans.begin(), plans.end(),
+                                  [&](const auto& p) { return p->input_shape == x.sizes().vec(); });
+  if (found != plans.end()) {
+    std::rotate(plans.begin(), found, found + 1);
+  } else {
     auto plan = std::make_unique<Plan>();
+    plan->weight_cache = &cache_->weights;
     plan->input_shape = x.sizes().vec();
     const memory::dims in_dims(plan->input_shape.begin(), plan->input_shape.end());
     plan->input = memory({in_dims, kF32, Tag::nchw}, Engine(), DNNL_MEMORY_NONE);
@@ -197,19 +223,22 @@ torch::Tensor OneDnnEncoder::Forward(const torch::Tensor& input) {
     plan->NeedsScratchpad(to_nchw.scratchpad_desc());
     plan->AllocateScratchpad();
     winograd_convs_ = plan->winograd_convs;
-    plan_ = std::move(plan);
+    plans.insert(plans.begin(), std::move(plan));
+    if (plans.size() > Cache::kMaxPlans) plans.pop_back();
   }
-  torch::Tensor y = torch::empty(plan_->output_shape, x.options());
-  plan_->input.set_data_handle(x.data_ptr());
-  plan_->output.set_data_handle(y.data_ptr());
-  for (auto& [primitive, args] : plan_->steps) primitive.execute(plan_->stream, args);
-  plan_->stream.wait();
+  Plan& plan = *plans.front();
+  torch::Tensor y = torch::empty(plan.output_shape, x.options());
+  plan.input.set_data_handle(x.data_ptr());
+  plan.output.set_data_handle(y.data_ptr());
+  for (auto& [primitive, args] : plan.steps) primitive.execute(plan.stream, args);
+  plan.stream.wait();
   return y;
 }
 
 #else  // no oneDNN in this build
 
 struct OneDnnEncoder::Plan {};
+struct OneDnnEncoder::Cache {};
 bool OneDnnEncoderAvailable() { return false; }
 OneDnnEncoder::OneDnnEncoder(EncoderLayers layers) : layers_(std::move(layers)) {
   throw Error("oneDNN encoder: this build has no oneDNN (install libdnnl-dev and reconfigure)");

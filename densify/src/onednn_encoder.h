@@ -43,16 +43,19 @@ class OneDnnEncoder {
   explicit OneDnnEncoder(EncoderLayers layers);
   ~OneDnnEncoder();
   // x: N x C x H x W float32 on the CPU -> the bottleneck output, NCHW.
-  // The primitives are built for the first input shape and rebuilt when the
-  // shape changes (a few ms). Calls are serialised.
+  // The primitives are built on the first call with an input shape (about
+  // 1.5 s for ResNet-18, mostly the Winograd weight transform; kept for the
+  // two most recent shapes, and weight layouts are shared between shapes).
+  // Calls are serialised.
   torch::Tensor Forward(const torch::Tensor& x);
   // How many of the convolutions run as Winograd (for tests and the bench).
   int WinogradConvs() const { return winograd_convs_; }
 
  private:
   struct Plan;
+  struct Cache;
   EncoderLayers layers_;
-  std::unique_ptr<Plan> plan_;
+  std::unique_ptr<Cache> cache_;
   std::mutex mutex_;
   int winograd_convs_ = 0;
 };

@@ -343,13 +343,16 @@ TEST(OneDnnEncoder, MatchesLibTorchOpsAndUsesWinograd) {
   auto apply = [](const torch::Tensor& x, const EncoderConv& c) {
     return at::conv2d(x, c.weight, c.bias, c.stride, c.padding);
   };
-  torch::Tensor x = torch::randn({2, 4, 45, 61});
-  torch::Tensor r = torch::max_pool2d(torch::relu(apply(x, layers.stem)), {3, 3}, {2, 2}, {1, 1});
-  for (const EncoderBlock& b : layers.blocks) {
-    torch::Tensor t = torch::relu(apply(r, b.convs[0]));
-    r = torch::relu(apply(t, b.convs[1]) + (b.has_downsample ? apply(r, b.downsample) : r));
-  }
-  const torch::Tensor expected = apply(r, layers.bottleneck);
+  auto reference = [&](const torch::Tensor& x) {
+    torch::Tensor r = torch::max_pool2d(torch::relu(apply(x, layers.stem)), {3, 3}, {2, 2}, {1, 1});
+    for (const EncoderBlock& b : layers.blocks) {
+      torch::Tensor t = torch::relu(apply(r, b.convs[0]));
+      r = torch::relu(apply(t, b.convs[1]) + (b.has_downsample ? apply(r, b.downsample) : r));
+    }
+    return apply(r, layers.bottleneck);
+  };
+  const torch::Tensor x = torch::randn({2, 4, 45, 61});
+  const torch::Tensor expected = reference(x);
 
   OneDnnEncoder encoder(layers);
   const torch::Tensor got = encoder.Forward(x);
@@ -357,7 +360,10 @@ TEST(OneDnnEncoder, MatchesLibTorchOpsAndUsesWinograd) {
   EXPECT_LE(MaxAbsDiff(got, expected), 1e-4 * expected.abs().max().item<double>());
   // oneDNN offers f32 Winograd on AVX-512 CPUs (the three stride-1 3x3 convs).
   if (__builtin_cpu_supports("avx512f")) EXPECT_EQ(encoder.WinogradConvs(), 3);
-  // A second call reuses the plan and gives the same numbers.
+  // Another shape and back: plans are kept per shape and give the same numbers.
+  const torch::Tensor x2 = torch::randn({1, 4, 32, 40});
+  const torch::Tensor expected2 = reference(x2);
+  EXPECT_LE(MaxAbsDiff(encoder.Forward(x2), expected2), 1e-4 * expected2.abs().max().item<double>());
   EXPECT_EQ(MaxAbsDiff(encoder.Forward(x), got), 0.0);
 }
 
