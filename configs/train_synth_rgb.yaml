@@ -25,11 +25,11 @@ val_data: "synthetic:900000:24"   # hold-out rooms, never used for training
 max_val_frames: 24
 loss: l1
 batch_size: 8
-epochs: 15
-iterations_per_epoch: 160  # 15 epochs of 1280 images: the paper's schedule on ~1 h of 2 CPU cores
+epochs: 6
+iterations_per_epoch: 70   # 6 epochs of 560 images, lr / 5 every 2: fits ~1 h of a shared 2-core CPU
 learning_rate: 0.01
 lr_decay: 0.2
-lr_step_epochs: 5
+lr_step_epochs: 2
 momentum: 0.9
 weight_decay: 0.0001
 num_threads: 1
