@@ -211,9 +211,10 @@ class FastUnpoolConv5 {
   // by ~15% (measured); the outputs are small, so their strided copy is cheap.
   std::vector<torch::Tensor> ForwardPrepared(const torch::Tensor& input) {
     constexpr int64_t kBlockedMaxPixels = 128;
-    const bool blocked = !packed_kernels_.empty() && input.size(2) * input.size(3) <= kBlockedMaxPixels;
-    const torch::Tensor x = input.contiguous(blocked ? at::MemoryFormat::Contiguous
-                                                     : at::MemoryFormat::ChannelsLast);
+    const bool blocked =
+        !packed_kernels_.empty() && input.size(2) * input.size(3) <= kBlockedMaxPixels;
+    const torch::Tensor x =
+        input.contiguous(blocked ? at::MemoryFormat::Contiguous : at::MemoryFormat::ChannelsLast);
     const int64_t n = x.size(0), h = x.size(2), w = x.size(3);
     std::vector<torch::Tensor> parts, cells;  // cells: [n][h][a][w][b][c] views of parts
     for (auto& conv : convs_) {
@@ -593,8 +594,9 @@ void SparseToDenseNetImpl::PrepareForInference(bool fold_batchnorm, bool fast_up
   if (impl_->onednn) {
     torch::NoGradGuard no_grad;
     const torch::Tensor w = impl_->conv3->weight[0];  // [C, 3, 3]
-    impl_->head_taps =
-        w.permute({1, 2, 0}).reshape({9, w.size(0), 1, 1}).contiguous(at::MemoryFormat::ChannelsLast);
+    impl_->head_taps = w.permute({1, 2, 0})
+                           .reshape({9, w.size(0), 1, 1})
+                           .contiguous(at::MemoryFormat::ChannelsLast);
   }
   const bool own_encoder =
       encoder == InferenceEncoder::kOneDnn && fold_batchnorm && OneDnnEncoderAvailable();

@@ -3,7 +3,8 @@
 // Activations stay in oneDNN's nChw16c layout from the stem's output to the
 // bottleneck's (every channel count is a multiple of 16); only the input
 // (NCHW) and the output (NCHW) are reordered. Each convolution's weights are
-// reordered once per plan into the layout its primitive wants.
+// reordered once into the layout its primitive wants and shared by the plans
+// of all input shapes that want the same layout.
 #include "onednn_encoder.h"
 
 #include <ATen/Parallel.h>
@@ -11,9 +12,8 @@
 #include "s2d/core/error.h"
 
 #ifdef S2D_HAVE_ONEDNN
-#include <oneapi/dnnl/dnnl.hpp>
-
 #include <algorithm>
+#include <oneapi/dnnl/dnnl.hpp>
 #include <unordered_map>
 #include <utility>
 #endif
@@ -67,9 +67,9 @@ struct OneDnnEncoder::Plan {
     steps_with_scratchpad.push_back(steps.size() - 1);
   }
   void AllocateScratchpad() {
-    const memory scratchpad({{int64_t(std::max<size_t>(scratchpad_bytes, 1))},
-                             memory::data_type::u8, Tag::x},
-                            Engine());
+    const memory scratchpad(
+        {{int64_t(std::max<size_t>(scratchpad_bytes, 1))}, memory::data_type::u8, Tag::x},
+        Engine());
     for (size_t i : steps_with_scratchpad) steps[i].second[DNNL_ARG_SCRATCHPAD] = scratchpad;
   }
 
@@ -95,10 +95,9 @@ struct OneDnnEncoder::Plan {
     attr.set_post_ops(ops);
     auto make = [&](dnnl::algorithm algorithm) {
       return dnnl::convolution_forward::primitive_desc(
-          dnnl::convolution_forward::desc(dnnl::prop_kind::forward_inference, algorithm,
-                                          src.get_desc(), weight_any, bias_md, dst_md,
-                                          {c.stride, c.stride}, {c.padding, c.padding},
-                                          {c.padding, c.padding}),
+          dnnl::convolution_forward::desc(
+              dnnl::prop_kind::forward_inference, algorithm, src.get_desc(), weight_any, bias_md,
+              dst_md, {c.stride, c.stride}, {c.padding, c.padding}, {c.padding, c.padding}),
           attr, Engine());
     };
     dnnl::convolution_forward::primitive_desc pd;
@@ -135,7 +134,9 @@ struct OneDnnEncoder::Plan {
       dst = *residual;  // accumulate in place: the shortcut is not needed afterwards
     } else {
       dst = memory(pd.dst_desc(), Engine());
-      if (residual) Add(dnnl::reorder(*residual, dst), {{DNNL_ARG_FROM, *residual}, {DNNL_ARG_TO, dst}});
+      if (residual) {
+        Add(dnnl::reorder(*residual, dst), {{DNNL_ARG_FROM, *residual}, {DNNL_ARG_TO, dst}});
+      }
     }
     Add(dnnl::convolution_forward(pd), {{DNNL_ARG_SRC, src},
                                         {DNNL_ARG_WEIGHTS, weight},
@@ -209,9 +210,12 @@ torch::Tensor OneDnnEncoder::Forward(const torch::Tensor& input) {
     memory cur = plan->Conv(plan->input, layers_.stem, /*relu=*/true, nullptr);
     cur = plan->MaxPool(cur);
     for (const EncoderBlock& block : layers_.blocks) {
-      memory shortcut = block.has_downsample ? plan->Conv(cur, block.downsample, false, nullptr) : cur;
+      memory shortcut =
+          block.has_downsample ? plan->Conv(cur, block.downsample, false, nullptr) : cur;
       memory y = cur;
-      for (size_t i = 0; i + 1 < block.convs.size(); ++i) y = plan->Conv(y, block.convs[i], true, nullptr);
+      for (size_t i = 0; i + 1 < block.convs.size(); ++i) {
+        y = plan->Conv(y, block.convs[i], /*relu=*/true, nullptr);
+      }
       cur = plan->Conv(y, block.convs.back(), /*relu=*/true, &shortcut);
     }
     cur = plan->Conv(cur, layers_.bottleneck, /*relu=*/false, nullptr);

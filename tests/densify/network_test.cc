@@ -363,7 +363,8 @@ TEST(OneDnnEncoder, MatchesLibTorchOpsAndUsesWinograd) {
   // Another shape and back: plans are kept per shape and give the same numbers.
   const torch::Tensor x2 = torch::randn({1, 4, 32, 40});
   const torch::Tensor expected2 = reference(x2);
-  EXPECT_LE(MaxAbsDiff(encoder.Forward(x2), expected2), 1e-4 * expected2.abs().max().item<double>());
+  EXPECT_LE(MaxAbsDiff(encoder.Forward(x2), expected2),
+            1e-4 * expected2.abs().max().item<double>());
   EXPECT_EQ(MaxAbsDiff(encoder.Forward(x), got), 0.0);
 }
 
