@@ -24,10 +24,9 @@ inline DepthPredictorOptions WorkerPredictorDefaults() {
 struct DensemapConfig {
   // Densifier: any DepthPredictor backend, or "gt" (the frame's ground-truth
   // depth inside the same trusted region: the ideal densifier, for evaluation).
-  // Default "bilateral", not "cnn": the shipped model is undertrained (CPU-only,
-  // ~1 h; models/README.md) and measured far worse than the classical fills, so
-  // the default map comes from the fill that measured best. --backend cnn uses it.
-  std::string backend = "bilateral";
+  // Default: the shipped model (models/README.md). It measured as good as the
+  // best classical fill (bilateral) on maps and depth, not better.
+  std::string backend = "cnn";
   std::string model_path = "models/s2d_rgbd_r18_upproj_synth.s2dm";  // relative: cwd, then repo
   int max_frames = 0;          // frames of the sequence to use (0 = all)
   // "vo": stitch with the VO keyframe poses; "gt": with ground-truth poses

@@ -1,7 +1,7 @@
 # DensemapConfig (apps/densemap_pipeline.h): `s2d densemap` / `s2d evalmap`.
 # Nested sections (vo, densify, mapping) override only the keys they list.
-backend: bilateral         # gt (ideal) | cnn | torchscript | nearest | delaunay | ipbasic | bilateral
-                           # (cnn is not the default yet: the shipped model is undertrained, see models/README.md)
+backend: cnn               # gt (ideal) | cnn | torchscript | nearest | delaunay | ipbasic | bilateral
+                           # cnn = the shipped model (models/README.md: as good as the bilateral fill, not better)
 model_path: models/s2d_rgbd_r18_upproj_synth.s2dm   # relative: current folder, then the repository
 max_frames: 0              # 0 = all frames
 pose_source: vo            # vo | gt (ground-truth poses for stitching)
