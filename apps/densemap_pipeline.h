@@ -21,6 +21,15 @@ inline DepthPredictorOptions WorkerPredictorDefaults() {
   return options;
 }
 
+// Densified depth blends foreground and background across depth edges; the
+// map drops those pixels (default synthetic sequence, cnn: mean map error
+// 0.146 -> 0.118 m, completeness 72.2 -> 70.0 %).
+inline MappingConfig DensemapMappingDefaults() {
+  MappingConfig mapping;
+  mapping.max_depth_step = 0.03;
+  return mapping;
+}
+
 struct DensemapConfig {
   // Densifier: any DepthPredictor backend, or "gt" (the frame's ground-truth
   // depth inside the same trusted region: the ideal densifier, for evaluation).
@@ -49,7 +58,7 @@ struct DensemapConfig {
   VoConfig vo;
   // backend/model_path above override densify.backend/model_path.
   DepthPredictorOptions densify = WorkerPredictorDefaults();
-  MappingConfig mapping;
+  MappingConfig mapping = DensemapMappingDefaults();
 
   template <class V>
   void VisitFields(V& v) {

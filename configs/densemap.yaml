@@ -24,4 +24,5 @@ densify:
 mapping:
   voxel_size_m: 0.02
   pixel_stride: 2
+  max_depth_step: 0.03   # flying pixels on depth edges: mean map error -20 %, completeness -2 points (densemap_pipeline.h)
   remove_outliers: false

@@ -4,6 +4,7 @@ voxel_size_m: 0.02         # fusion voxel edge, metres (<= 0: keep every point)
 min_depth_m: 0.1           # depths outside [min, max] are not mapped, metres
 max_depth_m: 10.0          # metres
 pixel_stride: 2            # back-project every n-th pixel in x and y
+max_depth_step: 0.03       # drop depth-edge ("flying") pixels: 4-neighbour jump > 3 % of the depth (0 = keep)
 min_voxel_points: 1        # voxels with fewer fused points are dropped
 keep_keyframe_clouds: true # keep per-keyframe clouds so the map can be re-stitched with refined poses
 remove_outliers: false     # statistical outlier removal (PCL) on the final cloud

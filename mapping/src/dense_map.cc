@@ -19,6 +19,8 @@ void MappingConfig::Check() const {
              "must be > min_depth_m");
   CheckField(pixel_stride >= 1 && pixel_stride <= 64, "mapping", "pixel_stride", pixel_stride,
              "must be in [1, 64]");
+  CheckField(max_depth_step >= 0 && std::isfinite(max_depth_step), "mapping", "max_depth_step",
+             max_depth_step, "must be >= 0 (0 = keep depth-edge pixels)");
   CheckField(min_voxel_points >= 1, "mapping", "min_voxel_points", min_voxel_points,
              "must be >= 1");
   CheckField(outlier_neighbors >= 2, "mapping", "outlier_neighbors", outlier_neighbors,
@@ -85,6 +87,20 @@ Eigen::Vector2f RayTable::Ray(int u, int v) const {
                          static_cast<float>((v - camera_.cy()) / camera_.fy()));
 }
 
+// True when a 4-neighbour's depth differs from depth(u, v) by more than
+// max_step * depth(u, v); a neighbour without depth (0) counts as an edge.
+bool OnDepthEdge(const cv::Mat& depth, int u, int v, float max_step) {
+  const float z = depth.at<float>(v, u);
+  const int du[4] = {1, -1, 0, 0}, dv[4] = {0, 0, 1, -1};
+  for (int k = 0; k < 4; ++k) {
+    const int x = u + du[k], y = v + dv[k];
+    if (x < 0 || y < 0 || x >= depth.cols || y >= depth.rows) continue;
+    const float n = depth.at<float>(y, x);
+    if (!(std::abs(n - z) <= max_step * z)) return true;
+  }
+  return false;
+}
+
 PointCloud BackProject(const KeyframeDepth& kf, const MappingConfig& config,
                        const RayTable& rays, const Eigen::Isometry3d& world_from_cam) {
   CheckKeyframe(kf);
@@ -93,6 +109,7 @@ PointCloud BackProject(const KeyframeDepth& kf, const MappingConfig& config,
   const float min_depth = static_cast<float>(config.min_depth_m);
   const float max_depth = static_cast<float>(config.max_depth_m);
   const int stride = config.pixel_stride;
+  const float max_step = static_cast<float>(config.max_depth_step);
   PointCloud cloud;
   cloud.points.reserve(static_cast<size_t>(kf.depth.total() / (stride * stride)));
   cloud.colors.reserve(cloud.points.capacity());
@@ -105,6 +122,7 @@ PointCloud BackProject(const KeyframeDepth& kf, const MappingConfig& config,
       // NaN fails both comparisons and is dropped too.
       if (!(z >= min_depth && z <= max_depth)) continue;
       if (trusted && trusted[u] == 0) continue;
+      if (max_step > 0 && OnDepthEdge(kf.depth, u, v, max_step)) continue;
       const Eigen::Vector2f ray = rays.Ray(u, v);
       const Eigen::Vector3f point_in_cam(ray.x() * z, ray.y() * z, z);
       cloud.points.push_back(rotation * point_in_cam + translation);

@@ -104,6 +104,38 @@ TEST(BackProject, UntrustedAndOutOfRangePixelsNeverReachTheMap) {
   }
 }
 
+// A densifier's blend across a depth edge (a ramp from 1 m to 3 m over a few
+// pixels) puts points in mid-air; max_depth_step drops exactly those pixels
+// and keeps the room's surfaces, even at the box corners.
+TEST(BackProject, DepthEdgeFilterDropsFlyingPixelsOnly) {
+  const BoxRoom room;
+  KeyframeDepth kf = room.Render(SmallCamera(), PoseAt({0, 0, 0}, 0.2));
+  MappingConfig config;
+  config.pixel_stride = 1;
+  const size_t clean = BackProjectTrusted(kf, config).size();
+  config.max_depth_step = 0.05;
+  const PointCloud filtered_clean = BackProjectTrusted(kf, config);
+  EXPECT_GE(filtered_clean.size(), clean * 97 / 100);  // smooth surfaces stay (grazing walls lose ~2 %)
+  // Columns 60..67 become a ramp between a near and a far plane.
+  for (int v = 0; v < kf.depth.rows; ++v) {
+    for (int u = 60; u < 68; ++u) kf.depth.at<float>(v, u) = 1.f + 2.f * (u - 60) / 7.f;
+  }
+  config.max_depth_step = 0;
+  EXPECT_GT(MaxSurfaceDistance(room, BackProjectTrusted(kf, config)), 0.2);
+  config.max_depth_step = 0.05;
+  const PointCloud filtered = BackProjectTrusted(kf, config);
+  EXPECT_LT(filtered.size(), clean - 7u * 120u);
+  // What is left of the ramp is only its two ends' columns, which touch the
+  // untouched room on one side: everything else lies on the surface.
+  const Eigen::Isometry3d cam_from_world = kf.world_from_cam.inverse();
+  for (const auto& p : filtered.points) {
+    const double u = SmallCamera().Project(cam_from_world * p.cast<double>()).x();
+    EXPECT_FALSE(u > 60.5 && u < 66.5) << "ramp pixel at u = " << u;
+  }
+  config.max_depth_step = -1;
+  EXPECT_THROW(config.Check(), Error);
+}
+
 TEST(BackProject, RejectsMismatchedInputs) {
   const BoxRoom room;
   KeyframeDepth kf = room.Render(SmallCamera(), PoseAt({0, 0, 0}, 0));

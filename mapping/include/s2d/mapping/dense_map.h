@@ -31,6 +31,10 @@ struct MappingConfig {
   double min_depth_m = 0.1;       // depths outside [min, max] are not mapped, metres
   double max_depth_m = 10.0;      // metres
   int pixel_stride = 2;           // back-project every n-th pixel in x and y (1 = all)
+  // Flying pixels: a pixel whose depth differs from one of its 4 neighbours by
+  // more than this fraction of its own depth lies on a depth edge, where the
+  // densifiers blend foreground and background; it is not mapped (0 = off).
+  double max_depth_step = 0.0;
   int min_voxel_points = 1;       // voxels with fewer fused points are left out of Cloud()
   bool keep_keyframe_clouds = true;  // keep per-keyframe clouds (camera frame, voxelised) so
                                      // UpdatePoses() can re-stitch with refined poses
@@ -44,6 +48,7 @@ struct MappingConfig {
     v("min_depth_m", min_depth_m);
     v("max_depth_m", max_depth_m);
     v("pixel_stride", pixel_stride);
+    v("max_depth_step", max_depth_step);
     v("min_voxel_points", min_voxel_points);
     v("keep_keyframe_clouds", keep_keyframe_clouds);
     v("remove_outliers", remove_outliers);
