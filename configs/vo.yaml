@@ -5,7 +5,8 @@
 num_features: 1000  # ORB keypoints per frame (upper bound)
 orb_levels: 4  # ORB pyramid levels (more: slower, and coarse keypoints localise worse)
 orb_scale_factor: 1.2  # ORB pyramid scale between levels
-orb_fast_threshold: 12  # FAST threshold of ORB (intensity units)
+orb_fast_threshold: 20  # FAST threshold of ORB (intensity units)
+orb_min_fast_threshold: 12  # retry threshold when fewer than num_features corners are found (0 = none)
 orb_harris_score: false  # rank keypoints by Harris (slower; on the test sequences less accurate) or FAST score
 bucket_cols: 8  # spatial bucketing grid: columns
 bucket_rows: 6  # spatial bucketing grid: rows

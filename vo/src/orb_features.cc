@@ -27,10 +27,16 @@ void Features::InRadius(const Eigen::Vector2d& px, double radius, std::vector<in
 FeatureExtractor::FeatureExtractor(const PinholeCamera& camera, const VoConfig& config)
     : camera_(camera), config_(config) {
   // Over-detect, then bucket: ORB alone clusters keypoints on the strongest texture.
-  orb_ = cv::ORB::create(2 * config.num_features, static_cast<float>(config.orb_scale_factor),
-                         config.orb_levels, 31, 0, 2,
-                         config.orb_harris_score ? cv::ORB::HARRIS_SCORE : cv::ORB::FAST_SCORE, 31,
-                         config.orb_fast_threshold);
+  const auto make_orb = [&](int fast_threshold) {
+    return cv::ORB::create(2 * config.num_features, static_cast<float>(config.orb_scale_factor),
+                           config.orb_levels, 31, 0, 2,
+                           config.orb_harris_score ? cv::ORB::HARRIS_SCORE : cv::ORB::FAST_SCORE,
+                           31, fast_threshold);
+  };
+  orb_ = make_orb(config.orb_fast_threshold);
+  if (config.orb_min_fast_threshold > 0 && config.orb_min_fast_threshold < config.orb_fast_threshold) {
+    orb_retry_ = make_orb(config.orb_min_fast_threshold);
+  }
   Eigen::Vector4d b(1e18, 1e18, -1e18, -1e18);
   const int w = camera.width(), h = camera.height();
   for (int i = 0; i <= 8; ++i) {
@@ -58,6 +64,10 @@ Features FeatureExtractor::Extract(const cv::Mat& gray) const {
   Features f;
   std::vector<cv::KeyPoint> all;
   orb_->detect(gray, all);
+  if (orb_retry_ && static_cast<int>(all.size()) < config_.num_features) {
+    all.clear();
+    orb_retry_->detect(gray, all);
+  }
   // ORB finds the same corner on several pyramid levels: near-identical
   // descriptors a pixel apart defeat every ratio test, so keep the strongest.
   std::sort(all.begin(), all.end(),

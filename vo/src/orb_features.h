@@ -43,6 +43,7 @@ class FeatureExtractor {
   PinholeCamera camera_;
   VoConfig config_;
   cv::Ptr<cv::ORB> orb_;
+  cv::Ptr<cv::ORB> orb_retry_;  // lower FAST threshold, when orb_ finds too few corners
   Eigen::Vector4d bounds_;
 };
 

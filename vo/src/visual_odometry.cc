@@ -28,6 +28,9 @@ void VoConfig::Check() const {
              orb_scale_factor, "must be in (1, 2]");
   CheckField(orb_fast_threshold >= 1 && orb_fast_threshold <= 255, c, "orb_fast_threshold",
              orb_fast_threshold, "must be in [1, 255]");
+  CheckField(orb_min_fast_threshold >= 0 && orb_min_fast_threshold <= orb_fast_threshold, c,
+             "orb_min_fast_threshold", orb_min_fast_threshold,
+             "must be in [0, orb_fast_threshold] (0 = no retry)");
   CheckField(bucket_cols >= 1, c, "bucket_cols", bucket_cols, "must be >= 1");
   CheckField(bucket_rows >= 1, c, "bucket_rows", bucket_rows, "must be >= 1");
   CheckField(max_hamming >= 1 && max_hamming <= 256, c, "max_hamming", max_hamming,

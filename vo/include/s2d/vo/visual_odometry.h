@@ -26,7 +26,11 @@ struct VoConfig {
   int num_features = 1000;  // ORB keypoints per frame (upper bound)
   int orb_levels = 4;  // ORB pyramid levels (more: slower, and coarse keypoints localise worse)
   double orb_scale_factor = 1.2;  // ORB pyramid scale between levels
-  int orb_fast_threshold = 12;    // FAST threshold of ORB (intensity units)
+  int orb_fast_threshold = 20;    // FAST threshold of ORB (intensity units)
+  // Retry threshold when the first pass finds fewer than num_features corners
+  // (small or weakly textured images); 0 = no retry. Strong corners first keeps
+  // 640x480 tracking fast, the retry keeps 320x240 and bland views tracked.
+  int orb_min_fast_threshold = 12;
   bool orb_harris_score = false;  // rank keypoints by Harris (slower; on the test sequences less
                                   // accurate) or FAST score
   int bucket_cols = 8;            // spatial bucketing grid: columns
@@ -88,6 +92,7 @@ struct VoConfig {
     v("orb_levels", orb_levels);
     v("orb_scale_factor", orb_scale_factor);
     v("orb_fast_threshold", orb_fast_threshold);
+    v("orb_min_fast_threshold", orb_min_fast_threshold);
     v("orb_harris_score", orb_harris_score);
     v("bucket_cols", bucket_cols);
     v("bucket_rows", bucket_rows);
