@@ -158,6 +158,25 @@ struct BaJob {
   double ms = 0;
 };
 
+// Best and second-best descriptor distance over a candidate set: a match must
+// pass the absolute distance cap and the ratio test against the runner-up.
+struct BestTwoMatches {
+  static constexpr int kNone = 1 << 20;
+  int best = kNone, second = kNone, index = -1;
+  void Offer(int distance, int candidate) {
+    if (distance < best) {
+      second = best;
+      best = distance;
+      index = candidate;
+    } else if (distance < second) {
+      second = distance;
+    }
+  }
+  bool Accepted(int max_hamming, double ratio_test) const {
+    return index >= 0 && best <= max_hamming && !(second < kNone && best >= ratio_test * second);
+  }
+};
+
 }  // namespace
 
 struct VisualOdometry::Impl {
@@ -646,22 +665,12 @@ struct VisualOdometry::Impl {
       if (px.x() < b[0] || px.y() < b[1] || px.x() > b[2] || px.y() > b[3]) continue;
       if (count_visible) ++l.visible;
       cur.features.InRadius(px, radius, &cand);
-      int best = 1 << 20, second = 1 << 20, arg = -1;
-      for (int k : cand) {
-        const int d = vo::Hamming(l.descriptor, 0, cur.features.descriptors, k);
-        if (d < best) {
-          second = best;
-          best = d;
-          arg = k;
-        } else if (d < second) {
-          second = d;
-        }
-      }
-      if (arg < 0 || best > config.max_hamming) continue;
-      if (second < (1 << 20) && best >= config.ratio_test * second) continue;
-      if (best < match_dist[arg]) {
-        match_dist[arg] = best;
-        match[arg] = id;
+      BestTwoMatches m;
+      for (int k : cand) m.Offer(vo::Hamming(l.descriptor, 0, cur.features.descriptors, k), k);
+      if (!m.Accepted(config.max_hamming, config.ratio_test)) continue;
+      if (m.best < match_dist[m.index]) {
+        match_dist[m.index] = m.best;
+        match[m.index] = id;
       }
     }
     return match;
@@ -837,24 +846,16 @@ struct VisualOdometry::Impl {
       const Eigen::Vector3d l = e * Eigen::Vector3d(nf.x(), nf.y(), 1.0);
       const double norm = std::hypot(l.x(), l.y());
       if (!(norm > 1e-12)) continue;
-      int best = 1 << 20, second = 1 << 20, arg = -1;
+      BestTwoMatches m;
       for (int j : b) {
         const Eigen::Vector2d& ng = g.features.normalized[j];
         if (std::abs(l.x() * ng.x() + l.y() * ng.y() + l.z()) > max_dist * norm) continue;
-        const int d = vo::Hamming(f.features.descriptors, i, g.features.descriptors, j);
-        if (d < best) {
-          second = best;
-          best = d;
-          arg = j;
-        } else if (d < second) {
-          second = d;
-        }
+        m.Offer(vo::Hamming(f.features.descriptors, i, g.features.descriptors, j), j);
       }
-      if (arg < 0 || best > config.max_hamming) continue;
-      if (second < (1 << 20) && best >= config.ratio_test * second) continue;
-      candidates.push_back({i, arg});
-      cand_dist.push_back(best);
-      best_for_b[arg] = std::min(best_for_b[arg], best);
+      if (!m.Accepted(config.max_hamming, config.ratio_test)) continue;
+      candidates.push_back({i, m.index});
+      cand_dist.push_back(m.best);
+      best_for_b[m.index] = std::min(best_for_b[m.index], m.best);
     }
     std::vector<std::pair<int, int>> out;
     std::vector<char> used(g.features.size(), 0);
