@@ -1,8 +1,10 @@
-# vo tests: geometry on synthetic correspondences, the full pipeline on a
-# rendered synthetic sequence. The internal geometry header lives in vo/src.
+# vo tests: ORB against cv::ORB on real frames, geometry on synthetic
+# correspondences, the full pipeline on a rendered synthetic sequence. The
+# internal headers live in vo/src.
 s2d_add_gtest(vo_tests
   SOURCES
     geometry_test.cc
+    orb_features_test.cc
     visual_odometry_test.cc
-  LIBS s2d::vo s2d::core)
+  LIBS s2d::vo s2d::core opencv_features2d opencv_imgproc)
 target_include_directories(vo_tests PRIVATE ${PROJECT_SOURCE_DIR}/vo/src)

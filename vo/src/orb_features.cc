@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <opencv2/imgproc.hpp>
 
 namespace s2d::vo {
 
@@ -24,19 +25,57 @@ void Features::InRadius(const Eigen::Vector2d& px, double radius, std::vector<in
   }
 }
 
+namespace {
+
+constexpr int kPatchSize = 31;      // ORB's descriptor patch, pixels
+constexpr int kEdgeThreshold = 31;  // corners this close to a level's edge are dropped
+
+}  // namespace
+
 FeatureExtractor::FeatureExtractor(const PinholeCamera& camera, const VoConfig& config)
     : camera_(camera), config_(config) {
-  // Over-detect, then bucket: ORB alone clusters keypoints on the strongest texture.
-  const auto make_orb = [&](int fast_threshold) {
-    return cv::ORB::create(2 * config.num_features, static_cast<float>(config.orb_scale_factor),
-                           config.orb_levels, 31, 0, 2,
-                           config.orb_harris_score ? cv::ORB::HARRIS_SCORE : cv::ORB::FAST_SCORE,
-                           31, fast_threshold);
-  };
-  orb_ = make_orb(config.orb_fast_threshold);
-  if (config.orb_min_fast_threshold > 0 && config.orb_min_fast_threshold < config.orb_fast_threshold) {
-    orb_retry_ = make_orb(config.orb_min_fast_threshold);
+  // Over-detect (2 * num_features), then bucket: ORB alone clusters keypoints
+  // on the strongest texture.
+  const int detect_count = 2 * config.num_features;
+  const int levels = config.orb_levels;
+  const auto factor = static_cast<float>(config.orb_scale_factor);
+  orb_level_ = cv::ORB::create(detect_count, factor, 1, kEdgeThreshold, 0, 2, cv::ORB::FAST_SCORE,
+                               kPatchSize, config.orb_fast_threshold);
+  if (config.orb_harris_score) {
+    orb_harris_ = cv::ORB::create(detect_count, factor, levels, kEdgeThreshold, 0, 2,
+                                  cv::ORB::HARRIS_SCORE, kPatchSize, config.orb_fast_threshold);
   }
+  // cv::ORB's pyramid scales and per-level quotas (a geometric series), from
+  // its float scale factor as it computes them: the same corners, to the bit.
+  level_scale_.resize(levels);
+  for (int l = 0; l < levels; ++l) {
+    level_scale_[l] = static_cast<float>(std::pow(static_cast<double>(factor), l));
+  }
+  level_quota_.assign(levels, 0);
+  const auto shrink = static_cast<float>(1.0 / factor);
+  float quota = detect_count * (1 - shrink) /
+                (1 - static_cast<float>(std::pow(static_cast<double>(shrink), levels)));
+  int assigned = 0;
+  for (int l = 0; l + 1 < levels; ++l) {
+    level_quota_[l] = cvRound(quota);
+    assigned += level_quota_[l];
+    quota *= shrink;
+  }
+  level_quota_[levels - 1] = std::max(detect_count - assigned, 0);
+  // Round patch of the centroid angle: half widths per row from the circle
+  // below 45 degrees, mirrored (x <-> y) above it so the patch is symmetric.
+  const int r = kPatchSize / 2;
+  circle_half_width_.assign(r + 1, 0);
+  const int diag_hi = cvFloor(r * std::sqrt(2.0) / 2 + 1);
+  const int diag_lo = cvCeil(r * std::sqrt(2.0) / 2);
+  for (int v = 0; v <= diag_hi; ++v) {
+    circle_half_width_[v] = cvRound(std::sqrt(static_cast<double>(r * r - v * v)));
+  }
+  for (int v = r, col = 0; v >= diag_lo; --v) {
+    while (circle_half_width_[col] == circle_half_width_[col + 1]) ++col;
+    circle_half_width_[v] = col++;
+  }
+  pyramid_.resize(levels);
   Eigen::Vector4d b(1e18, 1e18, -1e18, -1e18);
   const int w = camera.width(), h = camera.height();
   for (int i = 0; i <= 8; ++i) {
@@ -60,13 +99,72 @@ FeatureExtractor::FeatureExtractor(const PinholeCamera& camera, const VoConfig& 
   bounds_ = b;
 }
 
-Features FeatureExtractor::Extract(const cv::Mat& gray) const {
+void FeatureExtractor::DetectCorners(int fast_threshold, std::vector<cv::KeyPoint>* out) const {
+  out->clear();
+  std::vector<cv::KeyPoint> corners;
+  // FAST only where corners survive the edge threshold: a corner there needs
+  // its neighbours' scores (non-maximum suppression), each its radius-3 circle.
+  constexpr int kMargin = kEdgeThreshold - 4;
+  for (size_t l = 0; l < pyramid_.size(); ++l) {
+    const cv::Mat& level = pyramid_[l];
+    corners.clear();
+    if (level.cols > 2 * kEdgeThreshold && level.rows > 2 * kEdgeThreshold) {
+      const cv::Rect inner(kMargin, kMargin, level.cols - 2 * kMargin, level.rows - 2 * kMargin);
+      cv::FAST(level(inner), corners, fast_threshold, /*nonmaxSuppression=*/true);
+    }
+    for (cv::KeyPoint& k : corners) k.pt += cv::Point2f(kMargin, kMargin);
+    cv::KeyPointsFilter::runByImageBorder(corners, level.size(), kEdgeThreshold);
+    cv::KeyPointsFilter::retainBest(corners, level_quota_[l]);
+    const float s = level_scale_[l];
+    for (cv::KeyPoint& k : corners) {
+      k.octave = static_cast<int>(l);
+      k.size = kPatchSize * s;
+      k.pt *= s;
+      out->push_back(k);
+    }
+  }
+}
+
+float FeatureExtractor::CentroidAngle(const cv::Mat& level, int x, int y) const {
+  const int r = kPatchSize / 2;
+  const int step = static_cast<int>(level.step1());
+  const uchar* center = level.ptr<uchar>(y) + x;
+  int m10 = 0, m01 = 0;
+  for (int u = -r; u <= r; ++u) m10 += u * center[u];
+  for (int v = 1; v <= r; ++v) {
+    // Rows +v and -v together: their sum weighs u, their difference v.
+    int v_sum = 0;
+    const int w = circle_half_width_[v];
+    for (int u = -w; u <= w; ++u) {
+      const int below = center[u + v * step], above = center[u - v * step];
+      v_sum += below - above;
+      m10 += u * (below + above);
+    }
+    m01 += v * v_sum;
+  }
+  return cv::fastAtan2(static_cast<float>(m01), static_cast<float>(m10));
+}
+
+Features FeatureExtractor::Extract(const cv::Mat& gray) {
   Features f;
   std::vector<cv::KeyPoint> all;
-  orb_->detect(gray, all);
-  if (orb_retry_ && static_cast<int>(all.size()) < config_.num_features) {
-    all.clear();
-    orb_retry_->detect(gray, all);
+  // cv::ORB's pyramid: each level resized from the one above it.
+  pyramid_[0] = gray;
+  for (size_t l = 1; l < pyramid_.size(); ++l) {
+    const float s = level_scale_[l];
+    cv::resize(pyramid_[l - 1], pyramid_[l],
+               cv::Size(cvRound(gray.cols / s), cvRound(gray.rows / s)), 0, 0,
+               cv::INTER_LINEAR_EXACT);
+  }
+  if (orb_harris_) {
+    orb_harris_->detect(gray, all);  // sets the angles
+  } else {
+    DetectCorners(config_.orb_fast_threshold, &all);
+    if (config_.orb_min_fast_threshold > 0 &&
+        config_.orb_min_fast_threshold < config_.orb_fast_threshold &&
+        static_cast<int>(all.size()) < config_.num_features) {
+      DetectCorners(config_.orb_min_fast_threshold, &all);
+    }
   }
   // ORB finds the same corner on several pyramid levels: near-identical
   // descriptors a pixel apart defeat every ratio test, so keep the strongest.
@@ -76,7 +174,9 @@ Features FeatureExtractor::Extract(const cv::Mat& gray) const {
     constexpr double kMinSeparationPx = 2.5;
     constexpr int kCell = 4;
     const int gc = gray.cols / kCell + 1, gr = gray.rows / kCell + 1;
-    std::vector<std::vector<cv::Point2f>> occupied(gc * gr);
+    // Kept keypoints per cell as linked lists in flat arrays (no allocation per cell).
+    cell_first_.assign(gc * gr, -1);
+    std::vector<int> next;
     std::vector<cv::KeyPoint> unique;
     for (const cv::KeyPoint& k : all) {
       const int cx = std::clamp(static_cast<int>(k.pt.x) / kCell, 0, gc - 1);
@@ -84,8 +184,8 @@ Features FeatureExtractor::Extract(const cv::Mat& gray) const {
       bool near = false;
       for (int y = std::max(0, cy - 1); y <= std::min(gr - 1, cy + 1) && !near; ++y) {
         for (int x = std::max(0, cx - 1); x <= std::min(gc - 1, cx + 1) && !near; ++x) {
-          for (const cv::Point2f& p : occupied[y * gc + x]) {
-            const double dx = p.x - k.pt.x, dy = p.y - k.pt.y;
+          for (int i = cell_first_[y * gc + x]; i >= 0; i = next[i]) {
+            const double dx = unique[i].pt.x - k.pt.x, dy = unique[i].pt.y - k.pt.y;
             if (dx * dx + dy * dy < kMinSeparationPx * kMinSeparationPx) {
               near = true;
               break;
@@ -94,7 +194,8 @@ Features FeatureExtractor::Extract(const cv::Mat& gray) const {
         }
       }
       if (near) continue;
-      occupied[cy * gc + cx].push_back(k.pt);
+      next.push_back(cell_first_[cy * gc + cx]);
+      cell_first_[cy * gc + cx] = static_cast<int>(unique.size());
       unique.push_back(k);
     }
     all.swap(unique);
@@ -132,7 +233,37 @@ Features FeatureExtractor::Extract(const cv::Mat& gray) const {
     }
   }
   if (kept.empty()) return f;
-  orb_->compute(gray, kept, f.descriptors);
+  // Level by level (cv::ORB's order of its output), in level pixels: the
+  // descriptors see the same blurred level images as cv::ORB::compute.
+  std::stable_sort(kept.begin(), kept.end(), [](const cv::KeyPoint& a, const cv::KeyPoint& b) {
+    return a.octave < b.octave;
+  });
+  f.descriptors.create(static_cast<int>(kept.size()), 32, CV_8U);
+  std::vector<cv::KeyPoint> at_level;
+  cv::Mat level_descriptors;
+  for (size_t begin = 0; begin < kept.size();) {
+    const int l = kept[begin].octave;
+    size_t end = begin;
+    while (end < kept.size() && kept[end].octave == l) ++end;
+    const float s = level_scale_[l];
+    at_level.clear();
+    for (size_t i = begin; i < end; ++i) {
+      cv::KeyPoint k = kept[i];
+      k.pt = cv::Point2f(static_cast<float>(cvRound(k.pt.x / s)),
+                         static_cast<float>(cvRound(k.pt.y / s)));
+      if (!orb_harris_)
+        kept[i].angle = CentroidAngle(pyramid_[l], cvRound(k.pt.x), cvRound(k.pt.y));
+      k.angle = kept[i].angle;
+      k.octave = 0;
+      at_level.push_back(k);
+    }
+    orb_level_->compute(pyramid_[l], at_level, level_descriptors);
+    // Corners lie inside the edge threshold, so compute drops none of them.
+    CV_Assert(level_descriptors.rows == static_cast<int>(end - begin));
+    level_descriptors.copyTo(
+        f.descriptors.rowRange(static_cast<int>(begin), static_cast<int>(end)));
+    begin = end;
+  }
   f.keypoints = std::move(kept);
   const size_t n = f.keypoints.size();
   f.normalized.resize(n);

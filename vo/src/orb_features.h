@@ -32,18 +32,33 @@ struct Features {
   std::vector<std::vector<int>> grid;
 };
 
+// ORB as cv::ORB computes it (same pyramid, FAST corners per level, intensity-
+// centroid angles, rotated BRIEF), with the pyramid built once per frame and
+// angles and descriptors computed only for the keypoints bucketing keeps.
+// Not thread-safe: Extract reuses the pyramid buffers.
 class FeatureExtractor {
  public:
   FeatureExtractor(const PinholeCamera& camera, const VoConfig& config);
-  Features Extract(const cv::Mat& gray) const;
+  Features Extract(const cv::Mat& gray);
   // Undistorted image bounds (min x, min y, max x, max y) in pixels.
   const Eigen::Vector4d& bounds() const { return bounds_; }
 
  private:
+  // FAST corners of every level (cv::ORB's per-level quota and border), in
+  // level-0 pixels, octave = level; angles not yet set.
+  void DetectCorners(int fast_threshold, std::vector<cv::KeyPoint>* out) const;
+  // Intensity-centroid orientation (degrees) of a corner at level pixel (x, y).
+  float CentroidAngle(const cv::Mat& level, int x, int y) const;
+
   PinholeCamera camera_;
   VoConfig config_;
-  cv::Ptr<cv::ORB> orb_;
-  cv::Ptr<cv::ORB> orb_retry_;  // lower FAST threshold, when orb_ finds too few corners
+  cv::Ptr<cv::ORB> orb_level_;   // descriptors of one pyramid level (nlevels = 1)
+  cv::Ptr<cv::ORB> orb_harris_;  // orb_harris_score: cv::ORB's own detector (Harris ranking)
+  std::vector<float> level_scale_;
+  std::vector<int> level_quota_;        // FAST corners kept per level
+  std::vector<int> circle_half_width_;  // per patch row |v|: half width of the round patch
+  std::vector<cv::Mat> pyramid_;        // level 0 = the frame; reused between frames
+  std::vector<int> cell_first_;         // duplicate removal grid, reused between frames
   Eigen::Vector4d bounds_;
 };
 
