@@ -144,6 +144,44 @@ TEST(AbsolutePose, RecoversPoseWithNoiseAndOutliers) {
   }
 }
 
+// Motion-only refinement alone: from a pose several degrees and centimetres
+// off, exact without noise, and with noise the Huber loss keeps 10 % gross
+// outliers from pulling it away.
+TEST(RefinePose, ConvergesFromAPerturbedPose) {
+  std::mt19937 rng(5);
+  for (int trial = 0; trial < 5; ++trial) {
+    const Eigen::Isometry3d cam_from_world = RandomPose(rng, 10, 0.3);
+    const auto points = RandomPoints(rng, 150);
+    const Eigen::Isometry3d start = RandomPose(rng, 3, 0.05) * cam_from_world;
+    std::vector<Eigen::Vector2d> exact, noisy;
+    std::vector<double> weights;
+    std::uniform_real_distribution<double> u(0, 1);
+    for (const auto& x : points) {
+      exact.push_back(Observe(cam_from_world, x, rng, 0));
+      noisy.push_back(u(rng) < 0.1 ? RandomObservation(rng) : Observe(cam_from_world, x, rng, 0.5));
+      weights.push_back(u(rng) < 0.5 ? 1.0 : 1 / 1.44);  // two pyramid levels
+    }
+    Eigen::Isometry3d refined = start;
+    RefinePose(points, exact, kFx, kFy, 2.0, 20, &refined, weights);
+    EXPECT_LT(RotationErrorDeg(refined, cam_from_world), 1e-4) << trial;
+    EXPECT_LT((refined.translation() - cam_from_world.translation()).norm(), 1e-5) << trial;
+
+    refined = start;
+    RefinePose(points, noisy, kFx, kFy, 2.0, 20, &refined, weights);
+    EXPECT_LT(RotationErrorDeg(refined, cam_from_world), 0.2) << trial;
+    EXPECT_LT((refined.inverse().translation() - cam_from_world.inverse().translation()).norm(),
+              0.02)
+        << trial;
+    EXPECT_LT(refined.linear().determinant() - 1, 1e-9);
+
+    // Too few points or mismatched inputs leave the pose untouched.
+    Eigen::Isometry3d untouched = start;
+    RefinePose({points.begin(), points.begin() + 3}, {noisy.begin(), noisy.begin() + 3}, kFx, kFy,
+               2.0, 20, &untouched);
+    EXPECT_TRUE(untouched.isApprox(start));
+  }
+}
+
 TEST(Triangulate, ExactWithoutNoise) {
   std::mt19937 rng(3);
   const Eigen::Isometry3d c1 = Eigen::Isometry3d::Identity();

@@ -82,8 +82,8 @@ TEST(FeatureExtractor, MatchesOpenCvOrbForOtherPyramidsAndTheRetry) {
   retry.orb_min_fast_threshold = 15;
   const cv::Mat gray = Gray("box_sequence/frame-000015.color.png");
   std::vector<cv::KeyPoint> k;
-  cv::ORB::create(2 * retry.num_features, 1.2f, retry.orb_levels, 31, 0, 2, cv::ORB::FAST_SCORE,
-                  31, retry.orb_fast_threshold)
+  cv::ORB::create(2 * retry.num_features, 1.2f, retry.orb_levels, 31, 0, 2, cv::ORB::FAST_SCORE, 31,
+                  retry.orb_fast_threshold)
       ->detect(gray, k);
   ASSERT_LT(static_cast<int>(k.size()), retry.num_features);
   ExpectSameAsOpenCvOrb(gray, retry);

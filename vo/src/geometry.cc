@@ -81,19 +81,6 @@ struct DepthPriorCost {
   double depth_, inv_sigma_;
 };
 
-struct FixedPointCost {
-  FixedPointCost(const Eigen::Vector3d& x, const Eigen::Vector2d& n, double fx, double fy,
-                 double weight)
-      : cost_(n, fx, fy, weight), x_(x) {}
-  template <class T>
-  bool operator()(const T* pose, T* residual) const {
-    const T point[3] = {T(x_.x()), T(x_.y()), T(x_.z())};
-    return cost_(pose, point, residual);
-  }
-  ReprojectionCost cost_;
-  Eigen::Vector3d x_;
-};
-
 }  // namespace
 
 double RansacOptions::OpenGvThreshold() const {
@@ -210,32 +197,117 @@ double ReprojectionErrorSq(const Eigen::Isometry3d& cam_from_world,
   return dx * dx + dy * dy;
 }
 
+namespace {
+
+// Motion-only refinement as a small dense problem: the cost of RefinePose (a
+// Huber loss on weighted pixel residuals, Ceres' convention: 0.5 sum rho(|r|^2))
+// and its Jacobian for a left increment exp([w v]) * cam_from_world.
+struct PoseProblem {
+  const std::vector<Eigen::Vector3d>& points;
+  const std::vector<Eigen::Vector2d>& normalized;
+  const std::vector<double>& weights;
+  double fx, fy, huber;
+
+  double Rho(double s) const {
+    return s <= huber * huber ? s : 2 * huber * std::sqrt(s) - huber * huber;
+  }
+
+  double Cost(const Eigen::Isometry3d& pose) const {
+    double cost = 0;
+    for (size_t i = 0; i < points.size(); ++i) {
+      const Eigen::Vector3d p = pose * points[i];
+      const double z = std::max(p.z(), 1e-6);  // behind the camera: large, finite
+      const double w = weights.empty() ? 1.0 : weights[i];
+      const double rx = w * fx * (p.x() / z - normalized[i].x());
+      const double ry = w * fy * (p.y() / z - normalized[i].y());
+      cost += Rho(rx * rx + ry * ry);
+    }
+    return 0.5 * cost;
+  }
+
+  // Gauss-Newton normal equations with the robust (IRLS) weights at `pose`.
+  void Normal(const Eigen::Isometry3d& pose, Eigen::Matrix<double, 6, 6>* h,
+              Eigen::Matrix<double, 6, 1>* g) const {
+    h->setZero();
+    g->setZero();
+    for (size_t i = 0; i < points.size(); ++i) {
+      const Eigen::Vector3d p = pose * points[i];
+      const bool clamped = p.z() < 1e-6;
+      const double z = clamped ? 1e-6 : p.z();
+      const double w = weights.empty() ? 1.0 : weights[i];
+      const double ax = w * fx, ay = w * fy;
+      const Eigen::Vector2d r(ax * (p.x() / z - normalized[i].x()),
+                              ay * (p.y() / z - normalized[i].y()));
+      const double s = r.squaredNorm();
+      const double robust = s <= huber * huber ? 1.0 : huber / std::sqrt(s);
+      // d(residual)/d(point in camera), then d(point)/d(w, v) = [-[p]x  I].
+      Eigen::Matrix<double, 2, 3> dr_dp;
+      dr_dp << ax / z, 0, clamped ? 0 : -ax * p.x() / (z * z), 0, ay / z,
+          clamped ? 0 : -ay * p.y() / (z * z);
+      Eigen::Matrix<double, 3, 6> dp;
+      dp << 0, p.z(), -p.y(), 1, 0, 0, -p.z(), 0, p.x(), 0, 1, 0, p.y(), -p.x(), 0, 0, 0, 1;
+      const Eigen::Matrix<double, 2, 6> j = dr_dp * dp;
+      h->noalias() += robust * j.transpose() * j;
+      g->noalias() += robust * j.transpose() * r;
+    }
+  }
+};
+
+Eigen::Isometry3d ExpLeft(const Eigen::Matrix<double, 6, 1>& d, const Eigen::Isometry3d& pose) {
+  Eigen::Isometry3d inc = Eigen::Isometry3d::Identity();
+  const double angle = d.head<3>().norm();
+  if (angle > 0) inc.linear() = Eigen::AngleAxisd(angle, d.head<3>() / angle).toRotationMatrix();
+  inc.translation() = d.tail<3>();
+  Eigen::Isometry3d out = inc * pose;
+  // Keep the rotation orthonormal over many small increments.
+  out.linear() = Eigen::Quaterniond(out.rotation()).normalized().toRotationMatrix();
+  return out;
+}
+
+}  // namespace
+
 void RefinePose(const std::vector<Eigen::Vector3d>& points_in_world,
                 const std::vector<Eigen::Vector2d>& normalized, double fx, double fy,
                 double huber_px, int max_iterations, Eigen::Isometry3d* cam_from_world,
                 const std::vector<double>& weights) {
   if (points_in_world.size() < 4 || points_in_world.size() != normalized.size()) return;
-  double params[6];
-  ToParams(*cam_from_world, params);
-  // One loss for all residuals: a small problem solved every frame, allocations matter.
-  ceres::HuberLoss loss(huber_px);
-  ceres::Problem::Options problem_options;
-  problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  ceres::Problem problem(problem_options);
-  for (size_t i = 0; i < points_in_world.size(); ++i) {
-    auto* cost = new ceres::AutoDiffCostFunction<FixedPointCost, 2, 6>(new FixedPointCost(
-        points_in_world[i], normalized[i], fx, fy, weights.empty() ? 1.0 : weights[i]));
-    problem.AddResidualBlock(cost, &loss, params);
+  if (!weights.empty() && weights.size() != points_in_world.size()) return;
+  // Levenberg-Marquardt on 6 parameters, solved every frame: a hand-written
+  // loop is an order of magnitude cheaper than building a Ceres problem.
+  const PoseProblem problem{points_in_world, normalized, weights, fx, fy, huber_px};
+  Eigen::Isometry3d pose = *cam_from_world;
+  double cost = problem.Cost(pose);
+  if (!std::isfinite(cost)) return;
+  double lambda = 1e-4;  // relative damping of the diagonal
+  Eigen::Matrix<double, 6, 6> h;
+  Eigen::Matrix<double, 6, 1> g;
+  bool fresh = false;  // h, g evaluated at `pose`
+  for (int it = 0; it < max_iterations; ++it) {
+    if (!fresh) {
+      problem.Normal(pose, &h, &g);
+      fresh = true;
+      if (g.lpNorm<Eigen::Infinity>() < 1e-10) break;  // at a minimum
+    }
+    Eigen::Matrix<double, 6, 6> damped = h;
+    damped.diagonal() += lambda * h.diagonal().cwiseMax(1e-6);
+    const Eigen::Matrix<double, 6, 1> step = damped.ldlt().solve(-g);
+    if (!step.allFinite()) break;
+    const Eigen::Isometry3d candidate = ExpLeft(step, pose);
+    const double new_cost = problem.Cost(candidate);
+    if (std::isfinite(new_cost) && new_cost < cost) {
+      const double decrease = (cost - new_cost) / cost;
+      pose = candidate;
+      cost = new_cost;
+      fresh = false;
+      lambda = std::max(lambda / 3, 1e-12);
+      // Converged: the cost or the pose no longer changes (Ceres' tolerances).
+      if (decrease < 1e-6 || step.norm() < 1e-8) break;
+    } else {
+      lambda *= 10;
+      if (lambda > 1e8) break;
+    }
   }
-  ceres::Solver::Options options;
-  options.linear_solver_type = ceres::DENSE_QR;
-  options.max_num_iterations = max_iterations;
-  options.num_threads = 1;
-  options.logging_type = ceres::SILENT;
-  ceres::Solver::Summary summary;
-  ceres::Solve(options, &problem, &summary);
-  const Eigen::Isometry3d refined = FromParams(params);
-  if (summary.IsSolutionUsable() && IsFinite(refined)) *cam_from_world = refined;
+  if (IsFinite(pose)) *cam_from_world = pose;
 }
 
 BaSummary BundleAdjust(double fx, double fy, double huber_px, int max_iterations, BaProblem* ba) {
