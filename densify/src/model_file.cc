@@ -240,7 +240,7 @@ ModelSpec ModelSpecFromText(const std::string& text, const std::string& origin) 
   }
   // Fields added after the first model files: older files keep the defaults,
   // which is what those files were trained with.
-  for (const char* added : {"depth_prefill", "predict_residual"}) {
+  for (const char* added : {"depth_prefill", "predict_residual", "decoder_skips"}) {
     r.missing.erase(std::remove(r.missing.begin(), r.missing.end(), added), r.missing.end());
   }
   if (!r.missing.empty()) throw Error(origin + ": spec lacks field '" + r.missing.front() + "'");
@@ -257,7 +257,7 @@ std::string ArchitectureSummary(const ModelSpec& spec) {
          ", first_layer=" + spec.first_layer + ", decoder=" + spec.decoder +
          ", modality=" + spec.modality +
          (spec.depth_prefill != "none" ? ", depth_prefill=" + spec.depth_prefill : "") +
-         (spec.predict_residual ? ", residual" : "");
+         (spec.predict_residual ? ", residual" : "") + (spec.decoder_skips ? ", skips" : "");
 }
 
 void WriteModelFile(const std::string& path, const ModelFile& file, bool fp16_storage) {

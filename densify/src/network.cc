@@ -461,8 +461,10 @@ struct SparseToDenseNetImpl::Impl {
   nn::Conv2d depthwise{nullptr};  // "depthwise" first layer only
   ConvBn stem;
   std::vector<Block> blocks;
+  std::vector<size_t> layer_last_block;  // index in blocks of each ResNet layer's last block
   ConvBn bottleneck;
   std::vector<DecoderLayer> decoder;
+  std::vector<nn::Conv2d> skips;  // decoder_skips: 1x1 projections, decoder layer order
   nn::Conv2d conv3{nullptr};
   bool onednn = false;  // encoder on LibTorch's oneDNN-layout tensors (PrepareForInference)
   std::shared_ptr<OneDnnEncoder> encoder;  // or on our own oneDNN primitives
@@ -501,6 +503,7 @@ SparseToDenseNetImpl::SparseToDenseNetImpl(const ModelSpec& spec)
       channels = planes * expansion;
     }
     register_module("layer" + std::to_string(layer + 1), seq);
+    impl_->layer_last_block.push_back(impl_->blocks.size() - 1);
   }
   // 512 (ResNet-18/34) or 2048 (ResNet-50) -> half.
   impl_->bottleneck = ConvBn(register_module("conv2", MakeConv(channels, channels / 2, 1, 1, 0)),
@@ -512,6 +515,13 @@ SparseToDenseNetImpl::SparseToDenseNetImpl(const ModelSpec& spec)
     decoder->register_module("layer" + std::to_string(layer + 1), d);
     impl_->decoder.push_back(d);
     decoder_channels /= 2;
+    if (spec_.decoder_skips) {
+      // Decoder layer 1 (1/16) meets ResNet layer3, ..., layer 4 (1/2) the stem.
+      const int64_t skip_channels = layer == 3 ? 64 : (256 >> layer) * expansion;
+      impl_->skips.push_back(decoder->register_module(
+          "skip" + std::to_string(layer + 1),
+          nn::Conv2d(nn::Conv2dOptions(skip_channels, decoder_channels, 1).bias(true))));
+    }
   }
   impl_->conv3 = register_module("conv3", MakeConv(decoder_channels, 1, 3, 1, 1));
 
@@ -531,6 +541,12 @@ SparseToDenseNetImpl::SparseToDenseNetImpl(const ModelSpec& spec)
   }
   // A residual net starts as the identity on its pre-filled depth input.
   if (spec_.predict_residual) impl_->conv3->weight.zero_();
+  // Skips start closed (the paper's decoder) and open as training finds them
+  // useful: random ones make the first SGD steps at lr 0.01 diverge.
+  for (auto& skip : impl_->skips) {
+    skip->weight.zero_();
+    skip->bias.zero_();
+  }
 }
 
 torch::Tensor SparseToDenseNetImpl::forward(torch::Tensor x) {
@@ -553,17 +569,35 @@ torch::Tensor SparseToDenseNetImpl::Forward(torch::Tensor x, int64_t output_heig
     x = x * keep;
   }
   if (impl_->depthwise) x = impl_->depthwise->forward(x);
+  // decoder_skips: encoder features at 1/2 (stem), 1/4, 1/8, 1/16 (layers 1-3).
+  std::vector<torch::Tensor> features;
+  const auto keep = [&](const torch::Tensor& f) {
+    if (!impl_->skips.empty()) features.push_back(f.is_mkldnn() ? f.to_dense() : f);
+  };
   if (impl_->encoder) {
-    x = impl_->encoder->Forward(x);
+    x = impl_->encoder->Forward(x, &features);
   } else {
     if (impl_->onednn) x = x.contiguous().to_mkldnn();
     x = torch::relu(impl_->stem.Forward(x));
+    keep(x);
     x = torch::max_pool2d(x, {3, 3}, {2, 2}, {1, 1});
-    for (auto& block : impl_->blocks) x = block->forward(x);
+    for (size_t b = 0; b < impl_->blocks.size(); ++b) {
+      x = impl_->blocks[b]->forward(x);
+      const size_t kept = features.size();  // 0 without skips; 1..3: ResNet layer `kept` is next
+      if (kept >= 1 && kept < 4 && b == impl_->layer_last_block[kept - 1]) keep(x);
+    }
     x = impl_->bottleneck.Forward(x);
     if (x.is_mkldnn()) x = x.to_dense();
   }
-  for (auto& layer : impl_->decoder) x = layer->forward(x);
+  for (size_t i = 0; i < impl_->decoder.size(); ++i) {
+    x = impl_->decoder[i]->forward(x);
+    if (impl_->skips.empty()) continue;
+    // Each encoder level is ceil(previous / 2), so the doubled decoder map
+    // covers it: crop to the feature's size (top-left, where unpooling puts
+    // its values) and add its projection.
+    const torch::Tensor& f = features[features.size() - 1 - i];
+    x = x.narrow(2, 0, f.size(2)).narrow(3, 0, f.size(3)) + impl_->skips[i]->forward(f);
+  }
   x = impl_->head_taps.defined() ? HeadByTaps(x, impl_->head_taps) : impl_->conv3->forward(x);
   namespace F = torch::nn::functional;
   const auto to_output = F::InterpolateFuncOptions()
@@ -612,11 +646,23 @@ void SparseToDenseNetImpl::PrepareForInference(bool fold_batchnorm, bool fast_up
     layers.stem = impl_->stem.Folded();
     for (auto& block : impl_->blocks) layers.blocks.push_back(block->Folded());
     layers.bottleneck = impl_->bottleneck.Folded();
+    if (!impl_->skips.empty()) {  // the features Forward's skips add, coarsest last
+      layers.taps = {-1};
+      for (int layer = 0; layer < 3; ++layer) layers.taps.push_back(int(impl_->layer_last_block[layer]));
+    }
     impl_->encoder = std::make_shared<OneDnnEncoder>(std::move(layers));
   }
 }
 
-torch::Tensor MakeInputTensor(const ModelSpec& spec, const cv::Mat& rgb, const cv::Mat& sparse_m) {
+cv::Mat PrefillDepth(const ModelSpec& spec, const cv::Mat& rgb, const cv::Mat& sparse_m) {
+  if (spec.depth_prefill == "nearest") return internal::FillNearest(sparse_m);
+  if (spec.depth_prefill == "delaunay") return internal::FillDelaunay(sparse_m);
+  if (spec.depth_prefill == "bilateral") return internal::FillBilateral(rgb, sparse_m);
+  return sparse_m;
+}
+
+torch::Tensor MakeInputTensor(const ModelSpec& spec, const cv::Mat& rgb, const cv::Mat& sparse_m,
+                              const cv::Mat& prefilled_m) {
   const cv::Size size = spec.UsesRgb() ? rgb.size() : sparse_m.size();
   if (spec.UsesRgb()) {
     Require(!rgb.empty() && rgb.type() == CV_8UC3,
@@ -650,10 +696,9 @@ torch::Tensor MakeInputTensor(const ModelSpec& spec, const cv::Mat& rgb, const c
   if (spec.UsesDepth()) {
     float* d = data + (spec.InputChannels() - 1) * plane;
     const float depth_scale = float(spec.depth_scale);
-    const cv::Mat depth_m = spec.depth_prefill == "nearest"     ? internal::FillNearest(sparse_m)
-                            : spec.depth_prefill == "delaunay"  ? internal::FillDelaunay(sparse_m)
-                            : spec.depth_prefill == "bilateral" ? internal::FillBilateral(rgb, sparse_m)
-                                                                : sparse_m;
+    const cv::Mat depth_m = prefilled_m.empty() ? PrefillDepth(spec, rgb, sparse_m) : prefilled_m;
+    Require(depth_m.size() == size && depth_m.type() == CV_32F,
+            "network input: the pre-filled depth must be CV_32F of the image's size");
     for (int y = 0; y < h; ++y) {
       const float* p = depth_m.ptr<float>(y);
       for (int x = 0; x < w; ++x) d[y * w + x] = p[x] > 0 ? p[x] * depth_scale : 0.f;

@@ -48,9 +48,14 @@ TORCH_MODULE(SparseToDenseNet);
 
 // Shared by training and inference: rgb CV_8UC3 in RGB order and sparse
 // CV_32F metres, both already at input size -> 1 x C x H x W tensor.
-// Either Mat may be empty when the modality does not use it.
+// Either Mat may be empty when the modality does not use it. prefilled_m:
+// PrefillDepth's result when the caller already has it (training computes it
+// on its loader threads); empty: computed here.
 torch::Tensor MakeInputTensor(const ModelSpec& spec, const cv::Mat& rgb,
-                              const cv::Mat& sparse_m);
+                              const cv::Mat& sparse_m, const cv::Mat& prefilled_m = cv::Mat());
+// What the depth channel holds before scaling: spec.depth_prefill's fill of
+// sparse_m (CV_32F metres), or sparse_m itself for "none".
+cv::Mat PrefillDepth(const ModelSpec& spec, const cv::Mat& rgb, const cv::Mat& sparse_m);
 
 // Resize (height -> spec.resize_height, aspect kept, nearest for depth) +
 // centre crop to input size. crop is the rectangle in resized coordinates;

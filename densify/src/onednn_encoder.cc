@@ -45,6 +45,8 @@ struct OneDnnEncoder::Plan {
   std::vector<int64_t> input_shape, output_shape;
   dnnl::stream stream{Engine()};
   memory input, output;  // user NCHW buffers; handles set on every call
+  std::vector<memory> tap_outputs;  // the same for EncoderLayers::taps
+  std::vector<std::vector<int64_t>> tap_shapes;
   std::vector<std::pair<dnnl::primitive, std::unordered_map<int, memory>>> steps;
   int winograd_convs = 0;
   // One scratchpad for all steps (they run one after another), owned by the
@@ -146,6 +148,23 @@ struct OneDnnEncoder::Plan {
     return dst;
   }
 
+  // A reorder of `src` into a new user NCHW buffer (handle set per call).
+  void AddOutput(const memory& src, memory* user, std::vector<int64_t>* shape) {
+    const memory::dims dims = src.get_desc().dims();
+    shape->assign(dims.begin(), dims.end());
+    *user = memory({dims, kF32, Tag::nchw}, Engine(), DNNL_MEMORY_NONE);
+    const dnnl::reorder::primitive_desc to_nchw(src, *user, UserScratchpad());
+    Add(dnnl::reorder(to_nchw), {{DNNL_ARG_FROM, src}, {DNNL_ARG_TO, *user}});
+    NeedsScratchpad(to_nchw.scratchpad_desc());
+  }
+  // Taps read as soon as they are written: a later block may accumulate in
+  // place into the same memory.
+  void AddTap(const memory& src) {
+    tap_outputs.emplace_back();
+    tap_shapes.emplace_back();
+    AddOutput(src, &tap_outputs.back(), &tap_shapes.back());
+  }
+
   memory MaxPool(const memory& src) {
     const memory::dims d = src.get_desc().dims();
     const memory::desc dst_md({d[0], d[1], OutputSize(d[2], 3, 2, 1), OutputSize(d[3], 3, 2, 1)},
@@ -184,11 +203,17 @@ OneDnnEncoder::OneDnnEncoder(EncoderLayers layers)
     for (const auto& c : b.convs) check(c);
     if (b.has_downsample) check(b.downsample);
   }
+  for (size_t i = 0; i < layers_.taps.size(); ++i) {
+    Require(layers_.taps[i] >= -1 && layers_.taps[i] < int(layers_.blocks.size()) &&
+                (i == 0 || layers_.taps[i] > layers_.taps[i - 1]),
+            "oneDNN encoder: taps must be increasing block indices (-1 = stem)");
+  }
 }
 
 OneDnnEncoder::~OneDnnEncoder() = default;
 
-torch::Tensor OneDnnEncoder::Forward(const torch::Tensor& input) {
+torch::Tensor OneDnnEncoder::Forward(const torch::Tensor& input,
+                                     std::vector<torch::Tensor>* features) {
   Require(input.dim() == 4 && input.device().is_cpu() && input.scalar_type() == torch::kFloat32,
           "oneDNN encoder: input must be N x C x H x W float32 on the CPU");
   const torch::Tensor x = input.contiguous();
@@ -207,9 +232,14 @@ torch::Tensor OneDnnEncoder::Forward(const torch::Tensor& input) {
     plan->input_shape = x.sizes().vec();
     const memory::dims in_dims(plan->input_shape.begin(), plan->input_shape.end());
     plan->input = memory({in_dims, kF32, Tag::nchw}, Engine(), DNNL_MEMORY_NONE);
+    const auto tapped = [&](int index) {
+      return std::find(layers_.taps.begin(), layers_.taps.end(), index) != layers_.taps.end();
+    };
     memory cur = plan->Conv(plan->input, layers_.stem, /*relu=*/true, nullptr);
+    if (tapped(-1)) plan->AddTap(cur);
     cur = plan->MaxPool(cur);
-    for (const EncoderBlock& block : layers_.blocks) {
+    for (size_t b = 0; b < layers_.blocks.size(); ++b) {
+      const EncoderBlock& block = layers_.blocks[b];
       memory shortcut =
           block.has_downsample ? plan->Conv(cur, block.downsample, false, nullptr) : cur;
       memory y = cur;
@@ -217,14 +247,10 @@ torch::Tensor OneDnnEncoder::Forward(const torch::Tensor& input) {
         y = plan->Conv(y, block.convs[i], /*relu=*/true, nullptr);
       }
       cur = plan->Conv(y, block.convs.back(), /*relu=*/true, &shortcut);
+      if (tapped(int(b))) plan->AddTap(cur);
     }
     cur = plan->Conv(cur, layers_.bottleneck, /*relu=*/false, nullptr);
-    const memory::dims out_dims = cur.get_desc().dims();
-    plan->output_shape.assign(out_dims.begin(), out_dims.end());
-    plan->output = memory({out_dims, kF32, Tag::nchw}, Engine(), DNNL_MEMORY_NONE);
-    const dnnl::reorder::primitive_desc to_nchw(cur, plan->output, Plan::UserScratchpad());
-    plan->Add(dnnl::reorder(to_nchw), {{DNNL_ARG_FROM, cur}, {DNNL_ARG_TO, plan->output}});
-    plan->NeedsScratchpad(to_nchw.scratchpad_desc());
+    plan->AddOutput(cur, &plan->output, &plan->output_shape);
     plan->AllocateScratchpad();
     winograd_convs_ = plan->winograd_convs;
     plans.insert(plans.begin(), std::move(plan));
@@ -234,8 +260,14 @@ torch::Tensor OneDnnEncoder::Forward(const torch::Tensor& input) {
   torch::Tensor y = torch::empty(plan.output_shape, x.options());
   plan.input.set_data_handle(x.data_ptr());
   plan.output.set_data_handle(y.data_ptr());
+  std::vector<torch::Tensor> taps;
+  for (size_t i = 0; i < plan.tap_outputs.size(); ++i) {
+    taps.push_back(torch::empty(plan.tap_shapes[i], x.options()));
+    plan.tap_outputs[i].set_data_handle(taps.back().data_ptr());
+  }
   for (auto& [primitive, args] : plan.steps) primitive.execute(plan.stream, args);
   plan.stream.wait();
+  if (features) *features = std::move(taps);
   return y;
 }
 
@@ -248,7 +280,9 @@ OneDnnEncoder::OneDnnEncoder(EncoderLayers layers) : layers_(std::move(layers)) 
   throw Error("oneDNN encoder: this build has no oneDNN (install libdnnl-dev and reconfigure)");
 }
 OneDnnEncoder::~OneDnnEncoder() = default;
-torch::Tensor OneDnnEncoder::Forward(const torch::Tensor&) { return {}; }
+torch::Tensor OneDnnEncoder::Forward(const torch::Tensor&, std::vector<torch::Tensor>*) {
+  return {};
+}
 
 #endif
 

@@ -33,6 +33,9 @@ struct EncoderLayers {
   EncoderConv stem;  // followed by ReLU and max pool 3x3, stride 2, padding 1
   std::vector<EncoderBlock> blocks;
   EncoderConv bottleneck;  // no ReLU
+  // Intermediate outputs Forward also returns (decoder skips), in this
+  // order: -1 = the stem's (after ReLU, before max pool), b = block b's.
+  std::vector<int> taps;
 };
 
 // False when this build has no oneDNN (then the network keeps LibTorch's path).
@@ -46,8 +49,9 @@ class OneDnnEncoder {
   // The primitives are built on the first call with an input shape (about
   // 1.5 s for ResNet-18, mostly the Winograd weight transform; kept for the
   // two most recent shapes, and weight layouts are shared between shapes).
-  // Calls are serialised.
-  torch::Tensor Forward(const torch::Tensor& x);
+  // Calls are serialised. features (when given) receives the taps' outputs,
+  // NCHW, in the order of EncoderLayers::taps.
+  torch::Tensor Forward(const torch::Tensor& x, std::vector<torch::Tensor>* features = nullptr);
   // How many of the convolutions run as Winograd (for tests and the bench).
   int WinogradConvs() const { return winograd_convs_; }
 

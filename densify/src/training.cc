@@ -110,7 +110,8 @@ class NetCropPredictor : public CropPredictor {
 
 torch::Tensor StackInputs(const ModelSpec& spec, const std::vector<Sample>& samples) {
   std::vector<torch::Tensor> xs;
-  for (const Sample& s : samples) xs.push_back(net::MakeInputTensor(spec, s.rgb, s.sparse));
+  for (const Sample& s : samples)
+    xs.push_back(net::MakeInputTensor(spec, s.rgb, s.sparse, s.prefilled));
   return torch::cat(xs, 0);
 }
 
@@ -143,6 +144,10 @@ std::string Fingerprint(const TrainConfig& c) {
   s << m.modality << "/" << m.encoder_layers << "/" << m.first_layer << "/" << m.decoder << "/"
     << m.input_height << "x" << m.input_width << "/batch" << c.batch_size << "/seed" << c.seed
     << "/ipe" << c.iterations_per_epoch << "/" << c.loss << "/" << c.train_data;
+  // Later spec fields, only when set (older checkpoints keep their fingerprint).
+  if (m.depth_prefill != "none") s << "/prefill-" << m.depth_prefill;
+  if (m.predict_residual) s << "/residual";
+  if (m.decoder_skips) s << "/skips";
   return s.str();
 }
 

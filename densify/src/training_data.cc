@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "augmentation.h"
+#include "network.h"
 #include "s2d/core/error.h"
 #include "s2d/core/file_util.h"
 #include "s2d/core/synthetic.h"
@@ -244,9 +245,12 @@ void BatchLoader::Work() {
     Batch batch;
     batch.index = index;
     try {
-      for (int b = 0; b < config_.batch_size; ++b)
-        batch.samples.push_back(
-            MakeTrainSample(source_, config_, index * config_.batch_size + b));
+      for (int b = 0; b < config_.batch_size; ++b) {
+        Sample s = MakeTrainSample(source_, config_, index * config_.batch_size + b);
+        if (config_.model.UsesDepth() && config_.model.depth_prefill != "none")
+          s.prefilled = net::PrefillDepth(config_.model, s.rgb, s.sparse);
+        batch.samples.push_back(std::move(s));
+      }
     } catch (const std::exception& e) {
       std::lock_guard<std::mutex> lock(mutex_);
       error_ = e.what();

@@ -40,9 +40,11 @@ void RenderSyntheticViews(int scene_seed, int num_views, int width, int height,
 // The train_data list of TrainConfig ("synthetic" and sequence folders).
 std::unique_ptr<FrameSource> MakeTrainSource(const TrainConfig& config, bool verbose);
 
-// One network-ready sample: crop-size rgb (CV_8UC3), sparse and dense depth (CV_32F m).
+// One network-ready sample: crop-size rgb (CV_8UC3), sparse and dense depth
+// (CV_32F m). prefilled: the depth channel (net::PrefillDepth) when the
+// loader computed it, so the training thread does not; else empty.
 struct Sample {
-  cv::Mat rgb, sparse, depth;
+  cv::Mat rgb, sparse, depth, prefilled;
 };
 struct Batch {
   int64_t index = 0;  // global batch (iteration) index

@@ -304,6 +304,63 @@ TEST(Network, InferenceEncodersMatchThePlainNetworkAcrossSizes) {
 
 // The shipped inference path for every modality and first layer (the stem
 // conv sees 1, 3 or 4 channels, or the depthwise layer's output).
+// decoder_skips: every decoder layer gets its encoder level's projection;
+// odd sizes (the decoder maps are cropped to the encoder's); learning reaches
+// the projections; the inference forms give the same output; and the skips
+// really take part (zeroing them changes the output).
+TEST(Network, DecoderSkipsReachEveryScaleAndSurviveInferencePreparation) {
+  using Encoder = SparseToDenseNetImpl::InferenceEncoder;
+  for (const auto& [layers, decoder] :
+       std::vector<std::pair<int, std::string>>{{18, "upproj"}, {50, "deconv3"}}) {
+    ModelSpec spec = SmallSpec(layers, decoder, "rgbd", "conv", 37, 45);
+    spec.decoder_skips = true;
+    torch::manual_seed(41);
+    SparseToDenseNet net(spec);
+    std::set<std::string> names;
+    for (const auto& p : net->named_parameters()) names.insert(p.key());
+    for (int i = 1; i <= 4; ++i) {
+      EXPECT_TRUE(names.count("decoder.skip" + std::to_string(i) + ".weight")) << i;
+    }
+    net->train();
+    for (const auto& p : net->named_parameters()) {
+      if (p.key().rfind("decoder.skip", 0) == 0) {
+        EXPECT_EQ(p.value().abs().max().item<double>(), 0) << p.key() << " starts closed";
+      }
+    }
+    const torch::Tensor x = RandomInput(spec, 2, 37, 45);
+    net->forward(x).mean().backward();
+    for (const auto& p : net->named_parameters()) {
+      if (p.key().rfind("decoder.skip", 0) == 0 && p.key().find("weight") != std::string::npos) {
+        EXPECT_GT(p.value().grad().abs().sum().item<double>(), 0) << p.key();
+      }
+    }
+    RandomiseBatchNorm(*net, 42);
+    {  // They start at zero; give them weights, as training would.
+      torch::NoGradGuard no_grad;
+      for (auto& p : net->named_parameters()) {
+        if (p.key().rfind("decoder.skip", 0) == 0) p.value().normal_(0, 0.3);
+      }
+    }
+    const torch::Tensor x1 = x.narrow(0, 0, 1);
+    ScaleOutput(net, x1);
+    net->eval();
+    torch::NoGradGuard no_grad;
+    const torch::Tensor y = net->forward(x1);
+    EXPECT_EQ(y.sizes(), torch::IntArrayRef({1, 1, spec.output_height, spec.output_width}));
+    for (Encoder encoder : {Encoder::kAten, Encoder::kAtenOneDnn, Encoder::kOneDnn}) {
+      SparseToDenseNet prepared = CloneNet(net);
+      prepared->PrepareForInference(true, true, encoder);
+      torch::InferenceMode inference;
+      EXPECT_LE(MaxAbsDiff(prepared->forward(x1), y), 1e-4) << layers << " " << int(encoder);
+    }
+    SparseToDenseNet no_skips = CloneNet(net);
+    for (auto& p : no_skips->named_parameters()) {
+      if (p.key().rfind("decoder.skip", 0) == 0) p.value().zero_();
+    }
+    EXPECT_GT(MaxAbsDiff(no_skips->forward(x1), y), 1e-3) << layers;
+  }
+}
+
 TEST(Network, PreparedNetworkMatchesForEveryModalityAndFirstLayer) {
   // Each modality once and each first layer once (all nine take long).
   for (const auto& [modality, first] : std::vector<std::pair<std::string, std::string>>{
@@ -475,13 +532,15 @@ TEST(ModelSpecText, PrefillFieldsAreCheckedAndOptionalInOlderFiles) {
   std::string old_text;
   std::istringstream lines(ModelSpecToText(ModelSpec()));
   for (std::string line; std::getline(lines, line);) {
-    if (line.rfind("depth_prefill", 0) != 0 && line.rfind("predict_residual", 0) != 0) {
+    if (line.rfind("depth_prefill", 0) != 0 && line.rfind("predict_residual", 0) != 0 &&
+        line.rfind("decoder_skips", 0) != 0) {
       old_text += line + "\n";
     }
   }
   const ModelSpec old = ModelSpecFromText(old_text, "old.s2dm");
   EXPECT_EQ(old.depth_prefill, "none");
   EXPECT_FALSE(old.predict_residual);
+  EXPECT_FALSE(old.decoder_skips);
   ModelSpec bad;
   bad.predict_residual = true;
   EXPECT_NE(ErrorOf([&] { bad.Check(); }).find("predict_residual"), std::string::npos);

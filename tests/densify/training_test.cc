@@ -224,6 +224,23 @@ TEST(Training, BatchLoaderIsDeterministicAcrossThreadCounts) {
   }
 }
 
+// The loader threads compute the pre-filled depth channel, so the training
+// thread does not; it is exactly the fill MakeInputTensor would compute.
+TEST(Training, BatchLoaderPrefillsTheDepthChannel) {
+  TrainConfig c = TinyConfig();
+  c.model.depth_prefill = "bilateral";
+  c.model.predict_residual = true;
+  const auto source = train::MakeTrainSource(c, false);
+  train::BatchLoader loader(*source, c, 0, 2, 2);
+  const train::Batch batch = loader.Next();
+  for (const train::Sample& s : batch.samples) {
+    ASSERT_FALSE(s.prefilled.empty());
+    const cv::Mat expected = net::PrefillDepth(c.model, s.rgb, s.sparse);
+    EXPECT_EQ(cv::norm(s.prefilled, expected, cv::NORM_INF), 0);
+    EXPECT_GT(cv::countNonZero(s.prefilled > 0), 10 * CountSamples(s.sparse));  // dense
+  }
+}
+
 TEST(Training, ResumeGivesTheSameRunAsNoInterruption) {
   const TrainConfig c = TinyConfig();  // 2 epochs x 3 iterations
   TrainOptions whole;
@@ -267,6 +284,16 @@ TEST(Training, ResumeGivesTheSameRunAsNoInterruption) {
     FAIL() << "expected an error";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("checkpoint.pt"), std::string::npos) << e.what();
+  }
+  // So is another architecture with the same parameter shapes up to the skips.
+  TrainConfig with_skips = c;
+  with_skips.model.decoder_skips = true;
+  try {
+    RunTraining(with_skips, part);
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("another training config"), std::string::npos)
+        << e.what();
   }
 
   // The exported model evaluates like the network it came from.

@@ -32,6 +32,12 @@ struct ModelSpec {
   // correction to the classical fill (its last conv starts at zero, so an
   // untrained net equals the fill). Needs depth_prefill != "none".
   bool predict_residual = false;
+  // Not in the paper: each decoder layer's output gets the encoder feature of
+  // the same resolution added (1x1 conv projection "decoder.skipN"), as in
+  // Ma et al.'s later self-supervised sparse-to-dense network. The paper's
+  // decoder sees only the 1/32 bottleneck, so it cannot place a sharp
+  // correction on an image edge; with skips it can.
+  bool decoder_skips = false;
 
   template <class V>
   void VisitFields(V& v) {
@@ -49,6 +55,7 @@ struct ModelSpec {
     v("depth_scale", depth_scale);
     v("depth_prefill", depth_prefill);
     v("predict_residual", predict_residual);
+    v("decoder_skips", decoder_skips);
   }
   void Check() const;  // throws s2d::Error naming the bad field and value
   int InputChannels() const { return modality == "rgbd" ? 4 : modality == "rgb" ? 3 : 1; }
