@@ -3,6 +3,7 @@
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <memory>
@@ -11,8 +12,8 @@
 #include <opengv/relative_pose/CentralRelativeAdapter.hpp>
 #include <opengv/relative_pose/methods.hpp>
 #include <opengv/sac/Ransac.hpp>
-#include <opengv/sac_problems/absolute_pose/AbsolutePoseSacProblem.hpp>
 #include <opengv/sac_problems/relative_pose/CentralRelativePoseSacProblem.hpp>
+#include <random>
 
 namespace s2d::vo {
 namespace {
@@ -142,20 +143,67 @@ AbsolutePoseResult EstimateAbsolutePose(const std::vector<Eigen::Vector3d>& bear
   if (n < 4 || points_in_world.size() != n) return result;
   opengv::bearingVectors_t b(bearings.begin(), bearings.end());
   opengv::points_t p(points_in_world.begin(), points_in_world.end());
-  opengv::absolute_pose::CentralAbsoluteAdapter adapter(b, p);
-  using Problem = opengv::sac_problems::absolute_pose::AbsolutePoseSacProblem;
-  opengv::sac::Ransac<Problem> ransac;
-  ransac.sac_model_ = std::make_shared<Problem>(adapter, Problem::KNEIP, /*randomSeed=*/false);
-  ransac.threshold_ = options.OpenGvThreshold();
-  ransac.max_iterations_ = options.max_iterations;
-  ransac.probability_ = options.probability;
-  if (!ransac.computeModel() || ransac.inliers_.size() < 4) return result;
-  // OpenGV's absolute methods return world_from_cam.
-  const Eigen::Isometry3d world_from_cam = FromOpenGv(ransac.model_coefficients_);
-  if (!IsFinite(world_from_cam)) return result;
-  result.cam_from_world = world_from_cam.inverse();
-  for (int i : ransac.inliers_) result.inliers[i] = 1;
-  result.num_inliers = static_cast<int>(ransac.inliers_.size());
+  const opengv::absolute_pose::CentralAbsoluteAdapter adapter(b, p);
+  const double threshold = options.OpenGvThreshold();
+  // 1 - cos(angle) between the bearing and the ray to the point.
+  const auto error = [&](const Eigen::Isometry3d& cam_from_world, size_t i) {
+    const Eigen::Vector3d ray = cam_from_world * points_in_world[i];
+    const double norm = ray.norm();
+    return norm > 0 ? 1.0 - bearings[i].dot(ray) / norm : 2.0;
+  };
+  const auto count = [&](const Eigen::Isometry3d& cam_from_world) {
+    int c = 0;
+    for (size_t i = 0; i < n; ++i) c += error(cam_from_world, i) < threshold;
+    return c;
+  };
+  Eigen::Isometry3d best = Eigen::Isometry3d::Identity();
+  int best_count = 0;
+  const double log_failure = std::log(1.0 - options.probability);
+  double needed = options.max_iterations;  // samples for the confidence, from the best ratio
+  const auto update_needed = [&] {
+    const double w4 = std::pow(static_cast<double>(best_count) / n, 4);
+    const double all_good = std::clamp(w4, 1e-12, 1.0 - 1e-12);
+    needed = log_failure / std::log(1.0 - all_good);
+  };
+  std::mt19937 rng(12345);  // deterministic, as OpenGV's RANSAC without randomSeed
+  std::uniform_int_distribution<size_t> pick(0, n - 1);
+  for (int it = 0; it < options.max_iterations && it < needed; ++it) {
+    size_t s[4];
+    for (int k = 0; k < 4; ++k) {
+      bool repeated;
+      do {
+        s[k] = pick(rng);
+        repeated = false;
+        for (int j = 0; j < k; ++j) repeated |= s[j] == s[k];
+      } while (repeated);
+    }
+    // OpenGV's absolute methods return world_from_cam.
+    const opengv::transformations_t solutions =
+        opengv::absolute_pose::p3p_kneip(adapter, s[0], s[1], s[2]);
+    double best_fourth = std::numeric_limits<double>::infinity();
+    Eigen::Isometry3d hypothesis = Eigen::Isometry3d::Identity();
+    for (const opengv::transformation_t& t : solutions) {
+      const Eigen::Isometry3d world_from_cam = FromOpenGv(t);
+      if (!IsFinite(world_from_cam)) continue;
+      const Eigen::Isometry3d cam_from_world = world_from_cam.inverse();
+      const double e = error(cam_from_world, s[3]);
+      if (e < best_fourth) {
+        best_fourth = e;
+        hypothesis = cam_from_world;
+      }
+    }
+    if (!std::isfinite(best_fourth)) continue;  // degenerate sample
+    const int c = count(hypothesis);
+    if (c > best_count) {
+      best_count = c;
+      best = hypothesis;
+      update_needed();
+    }
+  }
+  if (best_count < 4) return result;
+  for (size_t i = 0; i < n; ++i) result.inliers[i] = error(best, i) < threshold;
+  result.cam_from_world = best;
+  result.num_inliers = best_count;
   result.success = true;
   return result;
 }

@@ -37,7 +37,10 @@ struct AbsolutePoseResult {
   std::vector<char> inliers;
   int num_inliers = 0;
 };
-// P3P (Kneip) in RANSAC.
+// P3P (Kneip) in RANSAC: minimal samples of 4 (3 for P3P, the 4th picks among
+// its solutions), inliers by OpenGV's bearing threshold, the adaptive stop on
+// the best inlier ratio, a fixed seed. OpenGV's P3P, our loop: its Ransac
+// spends most of the time in per-point virtual calls and allocations.
 AbsolutePoseResult EstimateAbsolutePose(const std::vector<Eigen::Vector3d>& bearings,
                                         const std::vector<Eigen::Vector3d>& points_in_world,
                                         const RansacOptions& options);
