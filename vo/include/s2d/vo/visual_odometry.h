@@ -1,7 +1,8 @@
 #pragma once
 // Monocular feature-based visual odometry (issue 3): ORB with spatial bucketing,
-// OpenGV five-point initialisation and P3P tracking in RANSAC, Ceres motion-only
-// refinement and local bundle adjustment. OpenGV and Ceres stay in vo/src (pimpl).
+// OpenGV five-point initialisation and P3P tracking in RANSAC, Levenberg-Marquardt
+// motion-only refinement, Ceres local bundle adjustment. OpenGV and Ceres stay in
+// vo/src (pimpl).
 //
 // Embedding it takes a few lines:
 //   s2d::VisualOdometry vo(camera, s2d::VoConfig{});
@@ -61,7 +62,7 @@ struct VoConfig {
   int min_scale_samples = 10;         // depth samples needed for a metric scale
   // --- Tracking ---
   int min_tracked_inliers = 30;       // fewer -> LOST
-  int motion_refine_iterations = 10;  // Ceres iterations of the motion-only refinement
+  int motion_refine_iterations = 10;  // LM iterations of the motion-only refinement
   double huber_px = 2.0;              // Huber loss width, pixels
   // Skip P3P RANSAC when refining the constant-velocity prediction keeps this
   // fraction of the matches as inliers (1 = always RANSAC). Faster, but on the
