@@ -144,6 +144,29 @@ TEST(AbsolutePose, RecoversPoseWithNoiseAndOutliers) {
   }
 }
 
+// Half the correspondences gross outliers: the adaptive stop still samples
+// enough (about 110 of the 500 allowed) to find an all-inlier sample.
+TEST(AbsolutePose, HalfOutliers) {
+  std::mt19937 rng(23);
+  for (int trial = 0; trial < 5; ++trial) {
+    const Eigen::Isometry3d cam_from_world = RandomPose(rng, 10, 0.3);
+    const auto points = RandomPoints(rng, 300);
+    std::vector<Eigen::Vector3d> bearings;
+    for (size_t i = 0; i < points.size(); ++i) {
+      bearings.push_back(
+          Bearing(i % 2 ? RandomObservation(rng) : Observe(cam_from_world, points[i], rng, 0.5)));
+    }
+    RansacOptions options;
+    options.threshold_px = 2.0;
+    options.focal_px = kFx;
+    const AbsolutePoseResult r = EstimateAbsolutePose(bearings, points, options);
+    ASSERT_TRUE(r.success) << trial;
+    EXPECT_LT(RotationErrorDeg(r.cam_from_world, cam_from_world), 0.5) << trial;
+    EXPECT_GT(r.num_inliers, 130) << trial;
+    EXPECT_LT(r.num_inliers, 160) << trial;
+  }
+}
+
 // Motion-only refinement alone: from a pose several degrees and centimetres
 // off, exact without noise, and with noise the Huber loss keeps 10 % gross
 // outliers from pulling it away.
