@@ -205,6 +205,34 @@ TEST(RefinePose, ConvergesFromAPerturbedPose) {
   }
 }
 
+// Every 5th observation 50 px off in a random direction: the Huber loss keeps
+// the pose within 0.15 deg / 8 mm (measured at most 0.07 deg / 4 mm); a plain
+// least-squares fit lands 0.4-1.0 deg / 11-55 mm off on these trials.
+TEST(RefinePose, HuberLossResistsGrossOutliers) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> angle(0, 2 * M_PI);
+  for (int trial = 0; trial < 8; ++trial) {
+    const Eigen::Isometry3d cam_from_world = RandomPose(rng, 10, 0.3);
+    const auto points = RandomPoints(rng, 150);
+    const Eigen::Isometry3d start = RandomPose(rng, 2, 0.03) * cam_from_world;
+    std::vector<Eigen::Vector2d> observed;
+    for (size_t i = 0; i < points.size(); ++i) {
+      Eigen::Vector2d n = Observe(cam_from_world, points[i], rng, 0.5);
+      if (i % 5 == 0) {
+        const double a = angle(rng);
+        n += 50 * Eigen::Vector2d(std::cos(a) / kFx, std::sin(a) / kFy);
+      }
+      observed.push_back(n);
+    }
+    Eigen::Isometry3d refined = start;
+    RefinePose(points, observed, kFx, kFy, 2.0, 20, &refined);
+    EXPECT_LT(RotationErrorDeg(refined, cam_from_world), 0.15) << trial;
+    EXPECT_LT((refined.inverse().translation() - cam_from_world.inverse().translation()).norm(),
+              0.008)
+        << trial;
+  }
+}
+
 TEST(Triangulate, ExactWithoutNoise) {
   std::mt19937 rng(3);
   const Eigen::Isometry3d c1 = Eigen::Isometry3d::Identity();

@@ -2,6 +2,7 @@
 
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
+#include <ceres/tiny_solver.h>
 
 #include <algorithm>
 #include <cmath>
@@ -247,70 +248,81 @@ double ReprojectionErrorSq(const Eigen::Isometry3d& cam_from_world,
 
 namespace {
 
-// Motion-only refinement as a small dense problem: the cost of RefinePose (a
-// Huber loss on weighted pixel residuals, Ceres' convention: 0.5 sum rho(|r|^2))
-// and its Jacobian for a left increment exp([w v]) * cam_from_world.
-struct PoseProblem {
+// exp(w) applied on the left of pose, then translated by v (d = [w v]).
+Eigen::Isometry3d ExpLeft(const double* d, const Eigen::Isometry3d& pose) {
+  Eigen::Matrix3d r;
+  ceres::AngleAxisToRotationMatrix(d, ceres::ColumnMajorAdapter3x3(r.data()));
+  Eigen::Isometry3d inc = Eigen::Isometry3d::Identity();
+  inc.linear() = r;
+  inc.translation() = Eigen::Vector3d(d[3], d[4], d[5]);
+  return inc * pose;
+}
+
+// The motion-only refinement for ceres::TinySolver: parameters d = [w v], the
+// increment ExpLeft(d, start); residuals the weighted pixel errors, each
+// point's 2-vector r scaled by sqrt(rho(s) / s), s = |r|^2, so that
+// 0.5 |residuals|^2 is the Huber cost 0.5 sum rho(s) (Ceres' convention).
+// The Jacobian is analytic and exact, the scale factor included.
+struct PoseCost {
+  using Scalar = double;
+  enum { NUM_RESIDUALS = Eigen::Dynamic, NUM_PARAMETERS = 6 };
+
   const std::vector<Eigen::Vector3d>& points;
   const std::vector<Eigen::Vector2d>& normalized;
   const std::vector<double>& weights;
   double fx, fy, huber;
+  Eigen::Isometry3d start;
 
-  double Rho(double s) const {
-    return s <= huber * huber ? s : 2 * huber * std::sqrt(s) - huber * huber;
-  }
+  int NumResiduals() const { return 2 * static_cast<int>(points.size()); }
 
-  double Cost(const Eigen::Isometry3d& pose) const {
-    double cost = 0;
+  bool operator()(const double* d, double* residuals, double* jacobian) const {
+    const Eigen::Isometry3d pose = ExpLeft(d, start);
+    const Eigen::Vector3d v(d[3], d[4], d[5]);
+    // Left Jacobian of SO(3): exp(w + dw) = exp(J dw) exp(w) to first order.
+    const Eigen::Vector3d w(d[0], d[1], d[2]);
+    const double angle = w.norm();
+    Eigen::Matrix3d wx;
+    wx << 0, -w.z(), w.y(), w.z(), 0, -w.x(), -w.y(), w.x(), 0;
+    const double a = angle < 1e-4 ? 0.5 : (1 - std::cos(angle)) / (angle * angle);
+    const double b = angle < 1e-4 ? 1.0 / 6 : (angle - std::sin(angle)) / (angle * angle * angle);
+    const Eigen::Matrix3d left_jacobian = Eigen::Matrix3d::Identity() + a * wx + b * wx * wx;
+    const double h2 = huber * huber;
     for (size_t i = 0; i < points.size(); ++i) {
       const Eigen::Vector3d p = pose * points[i];
-      const double z = std::max(p.z(), 1e-6);  // behind the camera: large, finite
-      const double w = weights.empty() ? 1.0 : weights[i];
-      const double rx = w * fx * (p.x() / z - normalized[i].x());
-      const double ry = w * fy * (p.y() / z - normalized[i].y());
-      cost += Rho(rx * rx + ry * ry);
-    }
-    return 0.5 * cost;
-  }
-
-  // Gauss-Newton normal equations with the robust (IRLS) weights at `pose`.
-  void Normal(const Eigen::Isometry3d& pose, Eigen::Matrix<double, 6, 6>* h,
-              Eigen::Matrix<double, 6, 1>* g) const {
-    h->setZero();
-    g->setZero();
-    for (size_t i = 0; i < points.size(); ++i) {
-      const Eigen::Vector3d p = pose * points[i];
-      const bool clamped = p.z() < 1e-6;
+      const bool clamped = p.z() < 1e-6;  // behind the camera: large, finite
       const double z = clamped ? 1e-6 : p.z();
-      const double w = weights.empty() ? 1.0 : weights[i];
-      const double ax = w * fx, ay = w * fy;
+      const double wi = weights.empty() ? 1.0 : weights[i];
+      const double ax = wi * fx, ay = wi * fy;
       const Eigen::Vector2d r(ax * (p.x() / z - normalized[i].x()),
                               ay * (p.y() / z - normalized[i].y()));
       const double s = r.squaredNorm();
-      const double robust = s <= huber * huber ? 1.0 : huber / std::sqrt(s);
-      // d(residual)/d(point in camera), then d(point)/d(w, v) = [-[p]x  I].
+      // Huber: rho = s inside, 2 h |r| - h^2 outside.
+      const double scale = s <= h2 ? 1.0 : std::sqrt((2 * huber * std::sqrt(s) - h2) / s);
+      residuals[2 * i] = scale * r.x();
+      residuals[2 * i + 1] = scale * r.y();
+      if (jacobian == nullptr) continue;
+      // d(residual)/d(r): scale I + 2 scale'(s) r r^T.
+      Eigen::Matrix2d df_dr = scale * Eigen::Matrix2d::Identity();
+      if (s > h2) df_dr -= huber * (std::sqrt(s) - huber) / (s * s * scale) * r * r.transpose();
       Eigen::Matrix<double, 2, 3> dr_dp;
       dr_dp << ax / z, 0, clamped ? 0 : -ax * p.x() / (z * z), 0, ay / z,
           clamped ? 0 : -ay * p.y() / (z * z);
-      Eigen::Matrix<double, 3, 6> dp;
-      dp << 0, p.z(), -p.y(), 1, 0, 0, -p.z(), 0, p.x(), 0, 1, 0, p.y(), -p.x(), 0, 0, 0, 1;
-      const Eigen::Matrix<double, 2, 6> j = dr_dp * dp;
-      h->noalias() += robust * j.transpose() * j;
-      g->noalias() += robust * j.transpose() * r;
+      // d(point in camera)/d[w v] = [-[p - v]x J, I].
+      const Eigen::Vector3d q = p - v;
+      Eigen::Matrix<double, 3, 6> dp_dd;
+      dp_dd.leftCols<3>() << 0, q.z(), -q.y(), -q.z(), 0, q.x(), q.y(), -q.x(), 0;
+      dp_dd.leftCols<3>() = dp_dd.leftCols<3>() * left_jacobian;
+      dp_dd.rightCols<3>().setIdentity();
+      const Eigen::Matrix<double, 2, 6> j = df_dr * dr_dp * dp_dd;
+      // TinySolver's Jacobian is column-major, NumResiduals() x 6.
+      for (int c = 0; c < 6; ++c) {
+        jacobian[c * NumResiduals() + 2 * i] = j(0, c);
+        jacobian[c * NumResiduals() + 2 * i + 1] = j(1, c);
+      }
     }
+    return true;
   }
 };
-
-Eigen::Isometry3d ExpLeft(const Eigen::Matrix<double, 6, 1>& d, const Eigen::Isometry3d& pose) {
-  Eigen::Isometry3d inc = Eigen::Isometry3d::Identity();
-  const double angle = d.head<3>().norm();
-  if (angle > 0) inc.linear() = Eigen::AngleAxisd(angle, d.head<3>() / angle).toRotationMatrix();
-  inc.translation() = d.tail<3>();
-  Eigen::Isometry3d out = inc * pose;
-  // Keep the rotation orthonormal over many small increments.
-  out.linear() = Eigen::Quaterniond(out.rotation()).normalized().toRotationMatrix();
-  return out;
-}
 
 }  // namespace
 
@@ -320,41 +332,22 @@ void RefinePose(const std::vector<Eigen::Vector3d>& points_in_world,
                 const std::vector<double>& weights) {
   if (points_in_world.size() < 4 || points_in_world.size() != normalized.size()) return;
   if (!weights.empty() && weights.size() != points_in_world.size()) return;
-  // Levenberg-Marquardt on 6 parameters, solved every frame: a hand-written
-  // loop is an order of magnitude cheaper than building a Ceres problem.
-  const PoseProblem problem{points_in_world, normalized, weights, fx, fy, huber_px};
-  Eigen::Isometry3d pose = *cam_from_world;
-  double cost = problem.Cost(pose);
-  if (!std::isfinite(cost)) return;
-  double lambda = 1e-4;  // relative damping of the diagonal
-  Eigen::Matrix<double, 6, 6> h;
-  Eigen::Matrix<double, 6, 1> g;
-  bool fresh = false;  // h, g evaluated at `pose`
-  for (int it = 0; it < max_iterations; ++it) {
-    if (!fresh) {
-      problem.Normal(pose, &h, &g);
-      fresh = true;
-      if (g.lpNorm<Eigen::Infinity>() < 1e-10) break;  // at a minimum
-    }
-    Eigen::Matrix<double, 6, 6> damped = h;
-    damped.diagonal() += lambda * h.diagonal().cwiseMax(1e-6);
-    const Eigen::Matrix<double, 6, 1> step = damped.ldlt().solve(-g);
-    if (!step.allFinite()) break;
-    const Eigen::Isometry3d candidate = ExpLeft(step, pose);
-    const double new_cost = problem.Cost(candidate);
-    if (std::isfinite(new_cost) && new_cost < cost) {
-      const double decrease = (cost - new_cost) / cost;
-      pose = candidate;
-      cost = new_cost;
-      fresh = false;
-      lambda = std::max(lambda / 3, 1e-12);
-      // Converged: the cost or the pose no longer changes (Ceres' tolerances).
-      if (decrease < 1e-6 || step.norm() < 1e-8) break;
-    } else {
-      lambda *= 10;
-      if (lambda > 1e8) break;
-    }
-  }
+  // Ceres' small dense solver: no ceres::Problem to build on every frame.
+  const PoseCost cost{points_in_world, normalized, weights, fx, fy, huber_px, *cam_from_world};
+  Eigen::Matrix<double, 6, 1> d = Eigen::Matrix<double, 6, 1>::Zero();
+  Eigen::VectorXd residuals(cost.NumResiduals());
+  cost(d.data(), residuals.data(), nullptr);
+  const double initial_cost = 0.5 * residuals.squaredNorm();
+  if (!std::isfinite(initial_cost)) return;
+  ceres::TinySolver<PoseCost> solver;
+  // TinySolver counts the first evaluation as an iteration.
+  solver.options.max_num_iterations = max_iterations + 1;
+  // Ceres' relative function tolerance; TinySolver's is absolute, on 2 * cost.
+  solver.options.function_tolerance = 2e-6 * initial_cost;
+  solver.Solve(cost, &d);
+  Eigen::Isometry3d pose = ExpLeft(d.data(), *cam_from_world);
+  // Keep the rotation orthonormal over many frames of refinement.
+  pose.linear() = Eigen::Quaterniond(pose.rotation()).normalized().toRotationMatrix();
   if (IsFinite(pose)) *cam_from_world = pose;
 }
 
