@@ -41,7 +41,7 @@ min_scale_samples: 10  # depth samples needed for a metric scale
 
 # Tracking
 min_tracked_inliers: 30  # fewer -> LOST
-motion_refine_iterations: 10  # Levenberg-Marquardt iterations of the motion-only refinement (it stops earlier when converged)
+motion_refine_iterations: 10  # Ceres TinySolver (Levenberg-Marquardt) iterations of the motion-only refinement (it stops earlier when converged)
 huber_px: 2.0  # Huber loss width, pixels
 guess_min_inlier_ratio: 1.0  # skip P3P RANSAC when the refined prediction keeps this fraction of matches (1 = always RANSAC; faster, less accurate)
 

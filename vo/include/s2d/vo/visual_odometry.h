@@ -1,6 +1,6 @@
 #pragma once
 // Monocular feature-based visual odometry (issue 3): ORB with spatial bucketing,
-// OpenGV five-point initialisation and P3P tracking in RANSAC, Levenberg-Marquardt
+// OpenGV five-point initialisation and P3P tracking in RANSAC, Ceres (TinySolver)
 // motion-only refinement, Ceres local bundle adjustment. OpenGV and Ceres stay in
 // vo/src (pimpl).
 //
@@ -62,7 +62,7 @@ struct VoConfig {
   int min_scale_samples = 10;         // depth samples needed for a metric scale
   // --- Tracking ---
   int min_tracked_inliers = 30;       // fewer -> LOST
-  int motion_refine_iterations = 10;  // LM iterations of the motion-only refinement
+  int motion_refine_iterations = 10;  // Ceres TinySolver iterations, motion-only refinement
   double huber_px = 2.0;              // Huber loss width, pixels
   // Skip P3P RANSAC when refining the constant-velocity prediction keeps this
   // fraction of the matches as inliers (1 = always RANSAC). Faster, but on the
