@@ -1,6 +1,7 @@
 // `s2d train --config configs/train_<name>.yaml [--resume] [-o dir]`
 #include <atomic>
 #include <csignal>
+#include <cstdlib>
 #include <cstdio>
 
 #include "commands.h"
@@ -47,6 +48,12 @@ void AddTrainCommand(CLI::App& app) {
     if (threads > 0) config.num_threads = threads;
     PrintEffectiveConfig("train", config);
     std::fflush(stdout);
+    // OpenMP reads this before main: all we can do is say so.
+    if (std::getenv("OMP_WAIT_POLICY") == nullptr) {
+      std::fprintf(stderr,
+                   "hint: when other programs share the CPU, run with OMP_WAIT_POLICY=PASSIVE "
+                   "(one measurement here: 5 vs 35 iterations/min beside a compiler)\n");
+    }
     std::signal(SIGINT, HandleStop);
     std::signal(SIGTERM, HandleStop);
     TrainOptions options;
