@@ -515,7 +515,6 @@ void RunVoPass(const RgbdSequence& sequence, const std::string& sequence_path, s
     on_keyframe(std::move(job));
   });
 
-  bool initialized = false;
   std::optional<ProgressBar> bar;
   if (show_progress) bar.emplace("densemap", num_frames);
   FramePrefetcher prefetcher(sequence, num_frames, sequence_mutex);
@@ -524,17 +523,17 @@ void RunVoPass(const RgbdSequence& sequence, const std::string& sequence_path, s
     current = prefetcher.Next();
     current_index = static_cast<int>(i);
     stages->Add("load frame (wait for prefetch)", t);
-    // The paper's scale protocol: metric depth of the first frame(s) until VO
-    // has initialised its map.
+    // The paper's scale protocol, as `s2d vo`: metric depth of the first frame
+    // only. (Depth on every frame until initialisation took the VO down another
+    // path on the default sequence: 30 frames lost at its end.)
     cv::Mat metric_depth;
-    if (config.vo.use_first_frame_depth && !initialized) metric_depth = current.depth;
+    if (config.vo.use_first_frame_depth && i == 0) metric_depth = current.depth;
     t.Restart();
     const double cpu = ThreadCpuSeconds();
     const TrackResult r = vo.Track(current.rgb, current.timestamp, metric_depth);
     pass->tracking_cpu_s += ThreadCpuSeconds() - cpu;
     ++pass->track_calls;
     stages->Add("vo (incl. keyframe hand-off)", t);
-    initialized = initialized || r.HasPose();
     ++pass->frames;
     pass->tracked += r.HasPose();
     pass->lost += r.status == TrackStatus::kLost;
