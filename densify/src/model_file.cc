@@ -196,17 +196,18 @@ void ModelSpec::Check() const {
   if (!(depth_scale > 0) || !std::isfinite(depth_scale)) {
     bad("depth_scale", std::to_string(depth_scale), "must be > 0");
   }
-  if (!OneOf(depth_prefill, {"none", "nearest", "delaunay", "bilateral"})) {
-    bad("depth_prefill", depth_prefill, "must be none, nearest, delaunay or bilateral");
+  if (!OneOf(depth_prefill, {"none", "nearest", "delaunay", "bilateral", "bilateral+delaunay"})) {
+    bad("depth_prefill", depth_prefill,
+        "must be none, nearest, delaunay, bilateral or bilateral+delaunay");
   }
   if (depth_prefill != "none" && !UsesDepth()) {
     bad("depth_prefill", depth_prefill, "needs a modality with depth (rgbd or d), not " + modality);
   }
-  if (depth_prefill == "bilateral" && modality != "rgbd") {
+  if (depth_prefill.rfind("bilateral", 0) == 0 && modality != "rgbd") {
     bad("depth_prefill", depth_prefill, "is guided by the image: needs modality rgbd, not " + modality);
   }
   if (predict_residual && depth_prefill == "none") {
-    bad("predict_residual", "true", "needs depth_prefill nearest, delaunay or bilateral");
+    bad("predict_residual", "true", "needs a depth_prefill other than none");
   }
 }
 

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <map>
 #include <sstream>
+#include <vector>
 
 #include "s2d/core/error.h"
 #include "fills/fills.h"
@@ -523,7 +524,9 @@ SparseToDenseNetImpl::SparseToDenseNetImpl(const ModelSpec& spec)
           nn::Conv2d(nn::Conv2dOptions(skip_channels, decoder_channels, 1).bias(true))));
     }
   }
-  impl_->conv3 = register_module("conv3", MakeConv(decoder_channels, 1, 3, 1, 1));
+  // Two fills in, residual out: the head also predicts the gate between them.
+  const int64_t head_channels = spec_.predict_residual && spec_.DepthChannels() == 2 ? 2 : 1;
+  impl_->conv3 = register_module("conv3", MakeConv(decoder_channels, head_channels, 3, 1, 1));
 
   // The authors' init: N(0, sqrt(2 / n)), n = k*k*out (conv) or k*k*in
   // (transposed conv); BN weight 1, bias 0 (LibTorch's default).
@@ -560,9 +563,11 @@ torch::Tensor SparseToDenseNetImpl::Forward(torch::Tensor x, int64_t output_heig
                 spec_.modality + "' needs N x " + std::to_string(spec_.InputChannels()) +
                 " x H x W");
   }
-  // The pre-filled depth channel, before any channel dropout touches it.
-  const torch::Tensor prefilled =
-      spec_.predict_residual ? x.narrow(1, x.size(1) - 1, 1) : torch::Tensor();
+  // The pre-filled depth channel(s), before any channel dropout touches them.
+  const int64_t depth_channels = spec_.DepthChannels();
+  const torch::Tensor prefilled = spec_.predict_residual
+                                      ? x.narrow(1, x.size(1) - depth_channels, depth_channels)
+                                      : torch::Tensor();
   if (spec_.first_layer == "chandrop" && is_training()) {
     torch::Tensor keep = torch::bernoulli(
         torch::full({x.size(0), x.size(1), 1, 1}, 1.0 - kChannelDropoutP, x.options()));
@@ -607,7 +612,11 @@ torch::Tensor SparseToDenseNetImpl::Forward(torch::Tensor x, int64_t output_heig
   x = F::interpolate(x, to_output);
   if (!prefilled.defined()) return x;
   const bool same_size = prefilled.size(2) == output_height && prefilled.size(3) == output_width;
-  return x + (same_size ? prefilled : F::interpolate(prefilled, to_output));
+  const torch::Tensor fill = same_size ? prefilled : F::interpolate(prefilled, to_output);
+  if (depth_channels == 1) return x + fill;
+  // Gated pair (model_spec.h): delaunay + sigmoid(gate) * (bilateral - delaunay) + correction.
+  const torch::Tensor bilateral = fill.narrow(1, 0, 1), delaunay = fill.narrow(1, 1, 1);
+  return delaunay + torch::sigmoid(x.narrow(1, 0, 1)) * (bilateral - delaunay) + x.narrow(1, 1, 1);
 }
 
 void SparseToDenseNetImpl::UseFastUpprojForTraining() {
@@ -625,7 +634,7 @@ void SparseToDenseNetImpl::PrepareForInference(bool fold_batchnorm, bool fast_up
   impl_->onednn = encoder != InferenceEncoder::kAten && fold_batchnorm && at::hasMKLDNN();
   impl_->encoder.reset();
   impl_->head_taps = torch::Tensor();
-  if (impl_->onednn) {
+  if (impl_->onednn && impl_->conv3->options.out_channels() == 1) {  // HeadByTaps: one output
     torch::NoGradGuard no_grad;
     const torch::Tensor w = impl_->conv3->weight[0];  // [C, 3, 3]
     impl_->head_taps = w.permute({1, 2, 0})
@@ -658,6 +667,13 @@ cv::Mat PrefillDepth(const ModelSpec& spec, const cv::Mat& rgb, const cv::Mat& s
   if (spec.depth_prefill == "nearest") return internal::FillNearest(sparse_m);
   if (spec.depth_prefill == "delaunay") return internal::FillDelaunay(sparse_m);
   if (spec.depth_prefill == "bilateral") return internal::FillBilateral(rgb, sparse_m);
+  if (spec.depth_prefill == "bilateral+delaunay") {
+    cv::Mat both;
+    cv::merge(std::vector<cv::Mat>{internal::FillBilateral(rgb, sparse_m),
+                                   internal::FillDelaunay(sparse_m)},
+              both);
+    return both;
+  }
   return sparse_m;
 }
 
@@ -694,14 +710,21 @@ torch::Tensor MakeInputTensor(const ModelSpec& spec, const cv::Mat& rgb, const c
     }
   }
   if (spec.UsesDepth()) {
-    float* d = data + (spec.InputChannels() - 1) * plane;
+    const int k = spec.DepthChannels();  // interleaved in the Mat, planes in the tensor
+    float* d = data + (spec.InputChannels() - k) * plane;
     const float depth_scale = float(spec.depth_scale);
     const cv::Mat depth_m = prefilled_m.empty() ? PrefillDepth(spec, rgb, sparse_m) : prefilled_m;
-    Require(depth_m.size() == size && depth_m.type() == CV_32F,
-            "network input: the pre-filled depth must be CV_32F of the image's size");
+    Require(depth_m.size() == size && depth_m.type() == CV_32FC(k),
+            "network input: the pre-filled depth must be CV_32FC" + std::to_string(k) +
+                " of the image's size");
     for (int y = 0; y < h; ++y) {
       const float* p = depth_m.ptr<float>(y);
-      for (int x = 0; x < w; ++x) d[y * w + x] = p[x] > 0 ? p[x] * depth_scale : 0.f;
+      for (int x = 0; x < w; ++x) {
+        for (int j = 0; j < k; ++j) {
+          const float v = p[k * x + j];
+          d[j * plane + y * w + x] = v > 0 ? v * depth_scale : 0.f;
+        }
+      }
     }
   }
   return t;

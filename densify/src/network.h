@@ -17,7 +17,7 @@ class SparseToDenseNetImpl : public torch::nn::Module {
   explicit SparseToDenseNetImpl(const ModelSpec& spec);
   // x: N x C x H x W float32, C = spec.InputChannels(): normalised RGB
   // channels first, then depth in network units: the samples (0 = none), or
-  // their classical fill when spec.depth_prefill says so (MakeInputTensor).
+  // their classical fill(s) when spec.depth_prefill says so (MakeInputTensor).
   // Returns N x 1 x output_height x output_width.
   torch::Tensor forward(torch::Tensor x);
   // Same with another upsampling target (any input size works: the encoder
@@ -54,7 +54,8 @@ TORCH_MODULE(SparseToDenseNet);
 torch::Tensor MakeInputTensor(const ModelSpec& spec, const cv::Mat& rgb,
                               const cv::Mat& sparse_m, const cv::Mat& prefilled_m = cv::Mat());
 // What the depth channel holds before scaling: spec.depth_prefill's fill of
-// sparse_m (CV_32F metres), or sparse_m itself for "none".
+// sparse_m (CV_32F metres), or sparse_m itself for "none"; for
+// "bilateral+delaunay" CV_32FC2 (bilateral, Delaunay).
 cv::Mat PrefillDepth(const ModelSpec& spec, const cv::Mat& rgb, const cv::Mat& sparse_m);
 
 // Resize (height -> spec.resize_height, aspect kept, nearest for depth) +

@@ -247,8 +247,7 @@ void BatchLoader::Work() {
     try {
       for (int b = 0; b < config_.batch_size; ++b) {
         Sample s = MakeTrainSample(source_, config_, index * config_.batch_size + b);
-        if (config_.model.UsesDepth() && config_.model.depth_prefill != "none")
-          s.prefilled = net::PrefillDepth(config_.model, s.rgb, s.sparse);
+        if (config_.model.UsesDepth()) s.prefilled = net::PrefillDepth(config_.model, s.rgb, s.sparse);
         batch.samples.push_back(std::move(s));
       }
     } catch (const std::exception& e) {

@@ -488,6 +488,62 @@ TEST(Network, ResidualNetStartsAsItsPrefilledInputAndLearnsAwayFromIt) {
   EXPECT_GT(MaxAbsDiff(net->forward(x), y), 1e-3);
 }
 
+TEST(Network, GatedFillPairStartsAtTheirMeanAndLearnsWhichFillToTrust) {
+  using Encoder = SparseToDenseNetImpl::InferenceEncoder;
+  ModelSpec spec = SmallSpec(18, "upproj", "rgbd", "conv", 40, 52);
+  spec.depth_prefill = "bilateral+delaunay";
+  spec.predict_residual = true;
+  EXPECT_EQ(spec.InputChannels(), 5);
+  cv::Mat rgb(40, 52, CV_8UC3, cv::Scalar(90, 120, 30));
+  rgb(cv::Rect(26, 0, 26, 40)).setTo(cv::Scalar(200, 40, 160));
+  cv::Mat sparse(40, 52, CV_32F, cv::Scalar(0));
+  for (int k = 0; k < 12; ++k) sparse.at<float>(3 + 3 * k, 2 + 4 * k) = 1.5f + (k % 4) * 0.5f;
+  // Channels 3 and 4 are exactly the two fills.
+  const torch::Tensor x = MakeInputTensor(spec, rgb, sparse);
+  const cv::Mat bilateral = internal::FillBilateral(rgb, sparse);
+  const cv::Mat delaunay = internal::FillDelaunay(sparse);
+  auto a = x.accessor<float, 4>();
+  for (int y = 0; y < 40; y += 3) {
+    for (int c = 0; c < 52; c += 5) {
+      EXPECT_FLOAT_EQ(a[0][3][y][c], bilateral.at<float>(y, c));
+      EXPECT_FLOAT_EQ(a[0][4][y][c], delaunay.at<float>(y, c));
+    }
+  }
+  ASSERT_GT(cv::norm(bilateral, delaunay, cv::NORM_INF), 0.1);  // the test needs them to differ
+  torch::manual_seed(17);
+  SparseToDenseNet net(spec);
+  net->eval();
+  const torch::Tensor mean = 0.5 * (x.narrow(1, 3, 1) + x.narrow(1, 4, 1));
+  EXPECT_LE(MaxAbsDiff(net->forward(x), mean), 1e-6);  // untrained = the mean of the fills
+  // Trained towards the Delaunay fill, the gate closes: the output moves to
+  // it. Only the head learns (one image is no batch for BN statistics), with
+  // Adam: L1 with plain SGD oscillates on this single image.
+  const torch::Tensor target = x.narrow(1, 4, 1);
+  const double before = (net->forward(x) - target).abs().mean().item<double>();
+  std::vector<torch::Tensor> head;
+  for (const auto& p : net->named_parameters())
+    if (p.key().rfind("conv3", 0) == 0) head.push_back(p.value());
+  torch::optim::Adam opt(head, torch::optim::AdamOptions(1e-3));
+  for (int it = 0; it < 40; ++it) {
+    opt.zero_grad();
+    (net->forward(x) - target).abs().mean().backward();
+    opt.step();
+  }
+  torch::NoGradGuard no_grad;
+  const torch::Tensor y = net->forward(x);
+  EXPECT_LT((y - target).abs().mean().item<double>(), 0.5 * before);
+  // Every inference encoder gives the same output (the two-channel head has no tap form).
+  for (Encoder encoder : {Encoder::kAten, Encoder::kAtenOneDnn, Encoder::kOneDnn}) {
+    SparseToDenseNet prepared = CloneNet(net);
+    prepared->PrepareForInference(true, true, encoder);
+    torch::InferenceMode inference;
+    EXPECT_LE(MaxAbsDiff(prepared->forward(x), y), 1e-4) << int(encoder);
+  }
+  ModelSpec bad = spec;
+  bad.modality = "d";
+  EXPECT_NE(ErrorOf([&] { bad.Check(); }).find("needs modality rgbd"), std::string::npos);
+}
+
 TEST(Preprocessing, PrefilledDepthChannelIsTheClassicalFill) {
   ModelSpec spec = SmallSpec(18, "upproj", "d", "conv", 20, 30);
   cv::Mat sparse(20, 30, CV_32F, cv::Scalar(0));
@@ -549,7 +605,7 @@ TEST(ModelSpecText, PrefillFieldsAreCheckedAndOptionalInOlderFiles) {
   bad.depth_prefill = "nearest";
   EXPECT_NE(ErrorOf([&] { bad.Check(); }).find("depth_prefill"), std::string::npos);
   bad.depth_prefill = "cubic";
-  EXPECT_NE(ErrorOf([&] { bad.Check(); }).find("none, nearest, delaunay or bilateral"),
+  EXPECT_NE(ErrorOf([&] { bad.Check(); }).find("none, nearest, delaunay, bilateral or bilateral+delaunay"),
             std::string::npos);
   bad.modality = "d";
   bad.depth_prefill = "bilateral";  // guided by the image it does not have

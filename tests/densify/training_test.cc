@@ -227,17 +227,22 @@ TEST(Training, BatchLoaderIsDeterministicAcrossThreadCounts) {
 // The loader threads compute the pre-filled depth channel, so the training
 // thread does not; it is exactly the fill MakeInputTensor would compute.
 TEST(Training, BatchLoaderPrefillsTheDepthChannel) {
-  TrainConfig c = TinyConfig();
-  c.model.depth_prefill = "bilateral";
-  c.model.predict_residual = true;
-  const auto source = train::MakeTrainSource(c, false);
-  train::BatchLoader loader(*source, c, 0, 2, 2);
-  const train::Batch batch = loader.Next();
-  for (const train::Sample& s : batch.samples) {
-    ASSERT_FALSE(s.prefilled.empty());
-    const cv::Mat expected = net::PrefillDepth(c.model, s.rgb, s.sparse);
-    EXPECT_EQ(cv::norm(s.prefilled, expected, cv::NORM_INF), 0);
-    EXPECT_GT(cv::countNonZero(s.prefilled > 0), 10 * CountSamples(s.sparse));  // dense
+  for (const std::string prefill : {"bilateral", "bilateral+delaunay"}) {
+    TrainConfig c = TinyConfig();
+    c.model.depth_prefill = prefill;
+    c.model.predict_residual = true;
+    const auto source = train::MakeTrainSource(c, false);
+    train::BatchLoader loader(*source, c, 0, 2, 2);
+    const train::Batch batch = loader.Next();
+    const int channels = c.model.DepthChannels();
+    for (const train::Sample& s : batch.samples) {
+      ASSERT_EQ(s.prefilled.type(), CV_32FC(channels)) << prefill;
+      const cv::Mat expected = net::PrefillDepth(c.model, s.rgb, s.sparse);
+      EXPECT_EQ(cv::norm(s.prefilled, expected, cv::NORM_INF), 0) << prefill;
+      EXPECT_GT(cv::countNonZero(s.prefilled.reshape(1) > 0),
+                10 * channels * CountSamples(s.sparse))  // dense
+          << prefill;
+    }
   }
 }
 

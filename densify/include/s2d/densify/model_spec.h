@@ -27,10 +27,18 @@ struct ModelSpec {
   // network trained from
   // scratch on a small budget starts from a dense guess instead of having to
   // learn to spread 0.3 % of pixels over the image.
+  // "bilateral+delaunay" (rgbd only, not in the paper) gives the network two
+  // depth channels, the bilateral fill then the Delaunay fill: they fail in
+  // different places (bilateral copies texture into depth and is biased on
+  // slanted planes, Delaunay blurs depth edges), see predict_residual.
   std::string depth_prefill = "none";
   // Output = network + the pre-filled depth channel: the network predicts a
   // correction to the classical fill (its last conv starts at zero, so an
-  // untrained net equals the fill). Needs depth_prefill != "none".
+  // untrained net equals the fill). Needs depth_prefill != "none". With
+  // "bilateral+delaunay" the head has two channels, a gate g and a correction
+  // c: output = delaunay + sigmoid(g) * (bilateral - delaunay) + c, so the
+  // untrained net is the mean of the two fills and training learns, per
+  // pixel, which fill to trust.
   bool predict_residual = false;
   // Not in the paper: each decoder layer's output gets the encoder feature of
   // the same resolution added (1x1 conv projection "decoder.skipN"), as in
@@ -58,7 +66,11 @@ struct ModelSpec {
     v("decoder_skips", decoder_skips);
   }
   void Check() const;  // throws s2d::Error naming the bad field and value
-  int InputChannels() const { return modality == "rgbd" ? 4 : modality == "rgb" ? 3 : 1; }
+  // Depth channels of the input: 2 for "bilateral+delaunay", else 1 (0 for rgb).
+  int DepthChannels() const {
+    return !UsesDepth() ? 0 : depth_prefill == "bilateral+delaunay" ? 2 : 1;
+  }
+  int InputChannels() const { return (UsesRgb() ? 3 : 0) + DepthChannels(); }
   bool UsesRgb() const { return modality != "d"; }
   bool UsesDepth() const { return modality != "rgb"; }
 };

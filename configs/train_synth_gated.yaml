@@ -1,0 +1,44 @@
+# The shipped model's candidate: both fills in (bilateral and Delaunay as two
+# depth channels) and a two-channel head, a per-pixel gate between the fills
+# plus a correction (model_spec.h, "bilateral+delaunay"), with decoder skips.
+# Untrained it is the mean of the two fills; training learns which to trust.
+#   OMP_WAIT_POLICY=PASSIVE s2d train --config configs/train_synth_gated.yaml -o out-train/gated
+model:
+  modality: rgbd
+  encoder_layers: 18
+  first_layer: conv
+  decoder: upproj
+  input_height: 228
+  input_width: 304
+  output_height: 228
+  output_width: 304
+  resize_height: 240
+  depth_prefill: bilateral+delaunay
+  predict_residual: true
+  decoder_skips: true
+sampler:
+  method: uniform
+  num_samples: 200
+train_data: synthetic
+synthetic:
+  seed: 1000          # rooms 1000 .. 1000 + num_scenes - 1
+  num_scenes: 300
+  views_per_scene: 24
+  render_width: 320
+  render_height: 240
+val_data: "synthetic:900000:24"   # hold-out rooms, never used for training
+max_val_frames: 24
+loss: l1
+batch_size: 8
+epochs: 4
+iterations_per_epoch: 1000
+learning_rate: 0.01
+lr_decay: 0.2
+lr_step_epochs: 3
+momentum: 0.9
+weight_decay: 0.0001
+num_threads: 2
+num_loader_threads: 2
+checkpoint_every_iterations: 10
+seed: 1
+fp16_export: true
