@@ -33,3 +33,8 @@ endif()
 add_executable(s2d_bench_inference bench/bench_inference.cc)
 target_include_directories(s2d_bench_inference PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(s2d_bench_inference PRIVATE s2d::densify torch)
+# Headroom of learning a choice between the bilateral and Delaunay fills (not a test).
+find_package(CLI11 REQUIRED)
+add_executable(s2d_bench_fill_pair bench/bench_fill_pair.cc)
+target_include_directories(s2d_bench_fill_pair PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(s2d_bench_fill_pair PRIVATE s2d::densify CLI11::CLI11)
