@@ -1,6 +1,6 @@
 // `s2d info <path>`: detect a dataset's layout and summarise it (format, frames,
 // resolution, depth range over sampled frames, intrinsics and their source,
-// ground-truth poses).
+// ground-truth poses); for a model file (*.s2dm) print what it carries.
 #include <algorithm>
 #include <cstdio>
 #include <set>
@@ -11,6 +11,7 @@
 #include "commands.h"
 #include "s2d/core/dataset.h"
 #include "s2d/core/error.h"
+#include "s2d/densify/model_file.h"
 
 namespace s2d::app {
 namespace {
@@ -113,16 +114,42 @@ void PrintInfo(const std::string& path, const SequenceOptions& options, int max_
   std::printf("sampled:       %zu of %zu frames\n", samples.size(), n);
 }
 
+bool IsModelFile(const std::string& path) {
+  return path.size() > 5 && path.compare(path.size() - 5, 5, ".s2dm") == 0;
+}
+
+// Architecture, preprocessing, size and provenance notes of a model file.
+void PrintModelInfo(const std::string& path) {
+  const ModelFile file = ReadModelFile(path);  // names the file and the problem
+  size_t values = 0;
+  for (const ModelTensor& t : file.tensors) values += t.values.size();
+  std::printf("path:          %s\n", path.c_str());
+  std::printf("format:        s2d model file, version %u\n", file.format_version);
+  std::printf("architecture:  %s\n", ArchitectureSummary(file.spec).c_str());
+  std::printf("input:         %d channels, %dx%d (frames resized to height %d, centre crop)\n",
+              file.spec.InputChannels(), file.spec.input_width, file.spec.input_height,
+              file.spec.resize_height);
+  std::printf("weights:       %zu tensors, %.2f M values\n", file.tensors.size(), values / 1e6);
+  std::printf("spec:\n");
+  std::istringstream spec(ModelSpecToText(file.spec));
+  for (std::string line; std::getline(spec, line);) std::printf("  %s\n", line.c_str());
+  std::printf("notes:\n");
+  std::istringstream notes(file.notes.empty() ? "(none)" : file.notes);
+  for (std::string line; std::getline(notes, line);) std::printf("  %s\n", line.c_str());
+}
+
 }  // namespace
 
 void AddInfoCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "info",
       "Detect a dataset folder's layout and print format, frames, resolution, depth "
-      "range, intrinsics and ground truth (see docs/datasets.md)");
+      "range, intrinsics and ground truth (see docs/datasets.md); or print a model "
+      "file's (*.s2dm) architecture, preprocessing and notes");
   static std::string path, format, camera;
   static int samples = 10;
-  cmd->add_option("path", path, "dataset folder (TUM, frame-%06d, NYU raw / HDF5, KITTI, ...)")
+  cmd->add_option("path", path,
+                  "dataset folder (TUM, frame-%06d, NYU raw / HDF5, KITTI, ...) or model file")
       ->required();
   cmd->add_option("--format", format,
                   "force a format: tum, frame, nyu_raw, nyu_h5, kitti, color_depth, images");
@@ -130,6 +157,7 @@ void AddInfoCommand(CLI::App& app) {
   cmd->add_option("--samples", samples, "frames sampled for the depth range (evenly spaced)")
       ->check(CLI::PositiveNumber);
   cmd->callback([] {
+    if (IsModelFile(path)) return PrintModelInfo(path);
     SequenceOptions options;
     options.format = format;
     if (!camera.empty()) options.camera = ParseCamera(camera);

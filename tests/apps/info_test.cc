@@ -2,9 +2,11 @@
 
 #include "commands.h"
 #include <cmath>
+#include <fstream>
 
 #include "s2d/core/error.h"
 #include "s2d/core/pose.h"
+#include "s2d/densify/model_file.h"
 #include "testing/testing.h"
 
 namespace s2d::app {
@@ -55,6 +57,33 @@ TEST(InfoCommand, UnknownFolderIsAClearError) {
     FAIL() << "no exception for an empty folder";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find(dir), std::string::npos) << e.what();
+  }
+}
+
+// A model file: its architecture, input, size and notes; a corrupt one names the file.
+TEST(InfoCommand, DescribesAModelFile) {
+  const std::string dir = testing::MakeTempDir();
+  ModelFile file;
+  file.spec.depth_prefill = "bilateral+delaunay";
+  file.spec.predict_residual = true;
+  file.notes = "trained by a test\nsecond line";
+  file.tensors.push_back({"conv1.weight", {64, 5, 7, 7}, std::vector<float>(64 * 5 * 7 * 7, 0.5f)});
+  WriteModelFile(dir + "/m.s2dm", file, true);
+  const std::string out = RunInfo(dir + "/m.s2dm");
+  EXPECT_NE(out.find("s2d model file, version 1"), std::string::npos) << out;
+  EXPECT_NE(out.find("depth_prefill=bilateral+delaunay, residual"), std::string::npos) << out;
+  EXPECT_NE(out.find("5 channels, 304x228"), std::string::npos) << out;
+  EXPECT_NE(out.find("1 tensors, 0.02 M values"), std::string::npos) << out;
+  EXPECT_NE(out.find("  second line"), std::string::npos) << out;
+  {
+    std::ofstream bad(dir + "/bad.s2dm", std::ios::binary);
+    bad << "S2DMODEL";
+  }
+  try {
+    RunInfo(dir + "/bad.s2dm");
+    FAIL() << "no exception for a truncated model file";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.s2dm"), std::string::npos) << e.what();
   }
 }
 
