@@ -1,10 +1,13 @@
 # The shipped model (models/s2d_rgbd_r18_upproj_synth.s2dm): the paper's
 # default RGBd network (ResNet-18, UpProj, L1, 200 uniform samples, 228x304),
 # random init (no ImageNet weights here), trained on synthetic rooms rendered
-# on the fly. One change to the paper's input: the depth channel holds the
-# joint bilateral fill of the samples and the network predicts a correction
-# to it (depth_prefill / predict_residual, model_spec.h); see models/README.md.
-#   s2d train --config configs/train_synth.yaml -o out-train/rgbd
+# on the fly, with two changes (model_spec.h, models/README.md): the depth
+# input is two classical fills of the samples (bilateral and Delaunay, two
+# channels) and the head predicts a per-pixel gate between them plus a
+# correction (depth_prefill: bilateral+delaunay, predict_residual), and the
+# decoder has skip connections (decoder_skips). Untrained it is the mean of
+# the two fills; training learns which to trust where.
+#   OMP_WAIT_POLICY=PASSIVE s2d train --config configs/train_synth.yaml -o out-train/gated
 model:
   modality: rgbd
   encoder_layers: 18
@@ -15,31 +18,32 @@ model:
   output_height: 228
   output_width: 304
   resize_height: 240
-  depth_prefill: bilateral
+  depth_prefill: bilateral+delaunay
   predict_residual: true
+  decoder_skips: true
 sampler:
   method: uniform
   num_samples: 200
 train_data: synthetic
 synthetic:
   seed: 1000          # rooms 1000 .. 1000 + num_scenes - 1
-  num_scenes: 150
-  views_per_scene: 32
+  num_scenes: 300
+  views_per_scene: 24
   render_width: 320
   render_height: 240
 val_data: "synthetic:900000:24"   # hold-out rooms, never used for training
 max_val_frames: 24
 loss: l1
 batch_size: 8
-epochs: 6
-iterations_per_epoch: 70   # 6 epochs of 560 images, lr / 5 every 2: fits ~1 h of a shared 2-core CPU
+epochs: 3
+iterations_per_epoch: 1000
 learning_rate: 0.01
 lr_decay: 0.2
 lr_step_epochs: 2
 momentum: 0.9
 weight_decay: 0.0001
 num_threads: 2
-num_loader_threads: 1
+num_loader_threads: 2
 checkpoint_every_iterations: 10
 seed: 1
 fp16_export: true

@@ -1,7 +1,7 @@
 # The paper's input exactly: raw samples in the depth channel, 0 elsewhere.
-# Same data and schedule as train_synth.yaml (the shipped model), for the
-# ablation in models/README.md: trained from scratch on a CPU budget, this
-# network learns mostly from RGB and makes little use of the samples.
+# Same data and schedule as train_synth_bilateral.yaml (the previously shipped
+# model), for the ablation in models/README.md: trained from scratch on a CPU
+# budget, this network learns mostly from RGB and makes little use of the samples.
 #   s2d train --config configs/train_synth_paper.yaml -o out-train/paper
 model:
   modality: rgbd

@@ -1,5 +1,6 @@
 # RGB-only twin of train_synth.yaml (the paper's RGB vs RGBd comparison).
-# Same data, schedule and seeds; only the input differs (no sparse depth).
+# Same network (with decoder skips), data, schedule and seeds; only the input
+# differs: no sparse depth, so no fills and no gate.
 #   s2d train --config configs/train_synth_rgb.yaml -o out-train/rgb
 model:
   modality: rgb
@@ -11,29 +12,30 @@ model:
   output_height: 228
   output_width: 304
   resize_height: 240
+  decoder_skips: true
 sampler:
   method: uniform
   num_samples: 200
 train_data: synthetic
 synthetic:
   seed: 1000          # rooms 1000 .. 1000 + num_scenes - 1
-  num_scenes: 150
-  views_per_scene: 32
+  num_scenes: 300
+  views_per_scene: 24
   render_width: 320
   render_height: 240
 val_data: "synthetic:900000:24"   # hold-out rooms, never used for training
 max_val_frames: 24
 loss: l1
 batch_size: 8
-epochs: 6
-iterations_per_epoch: 70   # 6 epochs of 560 images, lr / 5 every 2: fits ~1 h of a shared 2-core CPU
+epochs: 3
+iterations_per_epoch: 1000
 learning_rate: 0.01
 lr_decay: 0.2
 lr_step_epochs: 2
 momentum: 0.9
 weight_decay: 0.0001
-num_threads: 1
-num_loader_threads: 1
+num_threads: 2
+num_loader_threads: 2
 checkpoint_every_iterations: 10
 seed: 1
 fp16_export: true

@@ -1,7 +1,8 @@
-# Ablation (not the shipped model): the shipped model's recipe plus decoder skip
+# Ablation (not the shipped model): the previously shipped recipe
+# (train_synth_bilateral.yaml) plus decoder skip
 # connections (model.decoder_skips, model_spec.h), a larger pool (250 rooms x 24
 # views) and 3 epochs of 450 iterations. Result in models/README.md: synthetic
-# hold-out RMSE at 200 samples 0.217 m vs 0.218 (shipped) and 0.219 (bilateral).
+# hold-out RMSE at 200 samples 0.217 m vs 0.218 (that recipe) and 0.219 (bilateral).
 #   OMP_WAIT_POLICY=PASSIVE s2d train --config configs/train_synth_skips.yaml -o out-train/skips
 model:
   modality: rgbd
