@@ -33,8 +33,8 @@ inline MappingConfig DensemapMappingDefaults() {
 struct DensemapConfig {
   // Densifier: any DepthPredictor backend, or "gt" (the frame's ground-truth
   // depth inside the same trusted region: the ideal densifier, for evaluation).
-  // Default: the shipped model (models/README.md). It measured as good as the
-  // best classical fill (bilateral) on maps and depth, not better.
+  // Default: the shipped model (models/README.md: on depth, better than every
+  // classical fill; README, "Measured numbers": on maps).
   std::string backend = "cnn";
   std::string model_path = "models/s2d_rgbd_r18_upproj_synth.s2dm";  // relative: cwd, then repo
   int max_frames = 0;          // frames of the sequence to use (0 = all)
