@@ -203,7 +203,8 @@ void ModelSpec::Check() const {
   if (depth_prefill != "none" && !UsesDepth()) {
     bad("depth_prefill", depth_prefill, "needs a modality with depth (rgbd or d), not " + modality);
   }
-  if (depth_prefill.rfind("bilateral", 0) == 0 && modality != "rgbd") {
+  if ((depth_prefill == "bilateral" || depth_prefill == "bilateral+delaunay") &&
+      modality != "rgbd") {
     bad("depth_prefill", depth_prefill, "is guided by the image: needs modality rgbd, not " + modality);
   }
   if (predict_residual && depth_prefill == "none") {

@@ -51,6 +51,14 @@ Eigen::Vector2d RandomObservation(std::mt19937& rng) {
   return Eigen::Vector2d(u(rng), u(rng));
 }
 
+// RANSAC settings of the tests: 2 px threshold at the test camera's focal length.
+RansacOptions TestRansacOptions() {
+  RansacOptions options;
+  options.threshold_px = 2.0;
+  options.focal_px = kFx;
+  return options;
+}
+
 TEST(RelativePose, RecoversMotionWithNoiseAndOutliers) {
   std::mt19937 rng(7);
   int trials = 0;
@@ -67,9 +75,7 @@ TEST(RelativePose, RecoversMotionWithNoiseAndOutliers) {
           Bearing(outlier ? RandomObservation(rng) : Observe(cam2_from_cam1, x, rng, 0.5)));
       truth.push_back(!outlier);
     }
-    RansacOptions options;
-    options.threshold_px = 2.0;
-    options.focal_px = kFx;
+    const RansacOptions options = TestRansacOptions();
     const RelativePoseResult r = EstimateRelativePose(b1, b2, options);
     ASSERT_TRUE(r.success);
     // 0.5 px noise, baseline / depth ~ 1/8: errors of 0.05 deg typical, 0.3 deg worst seen.
@@ -114,9 +120,7 @@ TEST(AbsolutePose, RecoversPoseWithNoiseAndOutliers) {
           Bearing(outlier ? RandomObservation(rng) : Observe(cam_from_world, x, rng, 0.5)));
       truth.push_back(!outlier);
     }
-    RansacOptions options;
-    options.threshold_px = 2.0;
-    options.focal_px = kFx;
+    const RansacOptions options = TestRansacOptions();
     const AbsolutePoseResult r = EstimateAbsolutePose(bearings, points, options);
     ASSERT_TRUE(r.success);
     EXPECT_LT(RotationErrorDeg(r.cam_from_world, cam_from_world), 0.3) << trial;
@@ -156,9 +160,7 @@ TEST(AbsolutePose, HalfOutliers) {
       bearings.push_back(
           Bearing(i % 2 ? RandomObservation(rng) : Observe(cam_from_world, points[i], rng, 0.5)));
     }
-    RansacOptions options;
-    options.threshold_px = 2.0;
-    options.focal_px = kFx;
+    const RansacOptions options = TestRansacOptions();
     const AbsolutePoseResult r = EstimateAbsolutePose(bearings, points, options);
     ASSERT_TRUE(r.success) << trial;
     EXPECT_LT(RotationErrorDeg(r.cam_from_world, cam_from_world), 0.5) << trial;
