@@ -820,10 +820,11 @@ void SaveModelFile(const std::string& path, SparseToDenseNet& net, bool fp16_sto
   WriteModelFile(path, file, fp16_storage);
 }
 
-SparseToDenseNet LoadModelFile(const std::string& path) {
-  ModelFile file = ReadModelFile(path);
-  SparseToDenseNet net(file.spec);
-  const std::string arch = ArchitectureSummary(file.spec);
+namespace {
+// Copies every tensor of `file` (read from `path`) into `net`, which must have
+// exactly those names and shapes; the error names the first one that differs.
+void CopyFileTensors(const std::string& path, const ModelFile& file, SparseToDenseNet& net) {
+  const std::string arch = ArchitectureSummary(net->spec());
   std::map<std::string, const ModelTensor*> in_file;
   for (const ModelTensor& t : file.tensors) {
     if (!in_file.emplace(t.name, &t).second) ThrowFileError(path, "tensor " + t.name + " appears twice");
@@ -853,8 +854,32 @@ SparseToDenseNet LoadModelFile(const std::string& path) {
                                   ? " (and " + std::to_string(in_file.size() - 1) + " more)"
                                   : ""));
   }
+}
+}  // namespace
+
+SparseToDenseNet LoadModelFile(const std::string& path) {
+  ModelFile file = ReadModelFile(path);
+  SparseToDenseNet net(file.spec);
+  CopyFileTensors(path, file, net);
   net->eval();
   return net;
+}
+
+void LoadWeightsFromModelFile(const std::string& path, SparseToDenseNet& net) {
+  ModelFile file = ReadModelFile(path);
+  const ModelSpec& want = net->spec();
+  const std::string file_arch = ArchitectureSummary(file.spec);
+  const std::string want_arch = ArchitectureSummary(want);
+  if (file_arch != want_arch) {
+    ThrowFileError(path, "holds a network (" + file_arch + ") that is not the one configured (" +
+                             want_arch + ")");
+  }
+  if (file.spec.depth_scale != want.depth_scale) {
+    ThrowFileError(path, "predicts depth in units of 1/" + std::to_string(file.spec.depth_scale) +
+                             " m but the configured network uses 1/" +
+                             std::to_string(want.depth_scale) + " m (model.depth_scale)");
+  }
+  CopyFileTensors(path, file, net);
 }
 
 }  // namespace s2d::net

@@ -84,5 +84,9 @@ void SaveModelFile(const std::string& path, SparseToDenseNet& net,
                    bool fp16_storage, const std::string& notes = "");
 // Spec read from the file; throws s2d::Error naming path + what differs.
 SparseToDenseNet LoadModelFile(const std::string& path);
+// Fine-tuning: overwrites net's weights with a model file's. The file's
+// architecture (ArchitectureSummary) and depth_scale must be net's; input size
+// and normalisation may differ (the weights do not depend on them).
+void LoadWeightsFromModelFile(const std::string& path, SparseToDenseNet& net);
 
 }  // namespace s2d::net

@@ -409,6 +409,9 @@ TrainReport RunTraining(const TrainConfig& config, const TrainOptions& options) 
     if (verbose)
       std::fprintf(stderr, "resumed %s at iteration %lld\n", checkpoint_path.c_str(),
                    static_cast<long long>(state.iteration));
+  } else if (!config.init_weights.empty()) {
+    net::LoadWeightsFromModelFile(config.init_weights, net);
+    if (verbose) std::fprintf(stderr, "initial weights from %s\n", config.init_weights.c_str());
   }
 
   std::unique_ptr<FrameSource> source = MakeTrainSource(config, verbose);
@@ -447,10 +450,10 @@ TrainReport RunTraining(const TrainConfig& config, const TrainOptions& options) 
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   };
   auto export_model = [&] {
-    char notes[256];
-    std::snprintf(notes, sizeof(notes), "s2d train: %lld iterations, batch %d, seed %d, data %s",
-                  static_cast<long long>(state.iteration), config.batch_size, config.seed,
-                  config.train_data.c_str());
+    std::string notes = "s2d train: " + std::to_string(state.iteration) + " iterations, batch " +
+                        std::to_string(config.batch_size) + ", seed " +
+                        std::to_string(config.seed) + ", data " + config.train_data;
+    if (!config.init_weights.empty()) notes += ", initial weights " + config.init_weights;
     net::SaveModelFile(model_path, net, config.fp16_export, notes);
   };
 

@@ -17,6 +17,7 @@
 #include "s2d/core/plot.h"
 #include "s2d/densify/depth_predictor.h"
 #include "s2d/densify/evaluation.h"
+#include "s2d/densify/model_file.h"
 #include "s2d/densify/training.h"
 #include "testing/testing.h"
 #include "training_data.h"
@@ -311,6 +312,64 @@ TEST(Training, ResumeGivesTheSameRunAsNoInterruption) {
   ASSERT_EQ(r.rows.size(), 4u);
   EXPECT_EQ(r.rows[1].note, "needs samples");  // nearest at 0 samples
   EXPECT_GT(r.rows[2].metrics.rmse, 0);
+}
+
+TEST(Training, InitWeightsStartsFromAModelFileAndRefusesAnotherArchitecture) {
+  TrainConfig c = TinyConfig();
+  c.epochs = 1;
+  c.val_data = "";
+  TrainOptions first;
+  first.output_dir = testing::MakeTempDir() + "/first";
+  first.quiet = true;
+  const std::string init = RunTraining(c, first).model_path;
+
+  // A step of lr 1e-12 leaves the weights where they started: the exported
+  // parameters are the initial file's (BN running statistics do move).
+  TrainConfig tune = c;
+  tune.init_weights = init;
+  tune.seed = 99;  // a random init would differ completely
+  tune.learning_rate = 1e-12;
+  tune.momentum = 0;
+  tune.weight_decay = 0;
+  tune.iterations_per_epoch = 1;
+  TrainOptions second;
+  second.output_dir = testing::MakeTempDir() + "/second";
+  second.quiet = true;
+  const ModelFile before = ReadModelFile(init);
+  const ModelFile after = ReadModelFile(RunTraining(tune, second).model_path);
+  ASSERT_EQ(before.tensors.size(), after.tensors.size());
+  int compared = 0;
+  for (size_t i = 0; i < before.tensors.size(); ++i) {
+    const ModelTensor& a = before.tensors[i];
+    const ModelTensor& b = after.tensors[i];
+    ASSERT_EQ(a.name, b.name);
+    if (a.name.find("running_") != std::string::npos) continue;
+    ++compared;
+    for (size_t k = 0; k < a.values.size(); ++k)
+      ASSERT_NEAR(a.values[k], b.values[k], 1e-3 * (1 + std::abs(a.values[k]))) << a.name;
+  }
+  EXPECT_GT(compared, 50);
+  EXPECT_NE(after.notes.find("initial weights " + init), std::string::npos) << after.notes;
+
+  // Another architecture, or a missing file, is refused naming the file.
+  TrainConfig other = tune;
+  other.model.decoder = "deconv2";
+  try {
+    RunTraining(other, second);
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find(init), std::string::npos) << what;
+    EXPECT_NE(what.find("decoder=deconv2"), std::string::npos) << what;
+  }
+  other = tune;
+  other.init_weights = second.output_dir + "/no_such.s2dm";
+  try {
+    RunTraining(other, second);
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("no_such.s2dm"), std::string::npos) << e.what();
+  }
 }
 
 TEST(Evaluation, TableMatchesComputeDepthMetricsOnTheSamePredictions) {

@@ -69,6 +69,11 @@ struct TrainConfig {
   // frame layout, NYU HDF5, ...) or a folder of such folders (nyudepthv2/train).
   std::string train_data = "synthetic";
   SyntheticDataConfig synthetic;
+  // Fine-tuning: start from this model file's weights instead of a random
+  // init (e.g. the shipped synthetic model, then train on NYU). Its
+  // architecture and depth_scale must match `model`. Ignored on --resume (the
+  // checkpoint has the weights); "" = random init.
+  std::string init_weights;
   // Validation data: "synthetic:<seed>:<frames>" (a hold-out of random views of
   // rooms not used for training) or a sequence folder; "" = no validation.
   std::string val_data = "synthetic:900000:48";
@@ -100,6 +105,7 @@ struct TrainConfig {
     v("sampler", sampler);
     v("train_data", train_data);
     v("synthetic", synthetic);
+    v("init_weights", init_weights);
     v("val_data", val_data);
     v("max_val_frames", max_val_frames);
     v("augment", augment);
