@@ -71,8 +71,9 @@ struct TrainConfig {
   SyntheticDataConfig synthetic;
   // Fine-tuning: start from this model file's weights instead of a random
   // init (e.g. the shipped synthetic model, then train on NYU). Its
-  // architecture and depth_scale must match `model`; a relative path is taken
-  // from the working directory, like train_data. Ignored on --resume (the
+  // architecture and depth_scale must match `model`. A relative path is taken
+  // from the working directory (`s2d train` also looks in the repository,
+  // like densemap's model_path). Ignored on --resume (the
   // checkpoint has the weights); "" = random init.
   std::string init_weights;
   // Validation data: "synthetic:<seed>:<frames>" (a hold-out of random views of
