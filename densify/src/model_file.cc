@@ -210,6 +210,9 @@ void ModelSpec::Check() const {
   if (predict_residual && depth_prefill == "none") {
     bad("predict_residual", "true", "needs a depth_prefill other than none");
   }
+  if (sample_distance && !UsesDepth()) {
+    bad("sample_distance", "true", "needs a modality with depth (rgbd or d), not " + modality);
+  }
 }
 
 std::string ModelSpecToText(const ModelSpec& spec) {
@@ -242,7 +245,7 @@ ModelSpec ModelSpecFromText(const std::string& text, const std::string& origin) 
   }
   // Fields added after the first model files: older files keep the defaults,
   // which is what those files were trained with.
-  for (const char* added : {"depth_prefill", "predict_residual", "decoder_skips"}) {
+  for (const char* added : {"depth_prefill", "predict_residual", "decoder_skips", "sample_distance"}) {
     r.missing.erase(std::remove(r.missing.begin(), r.missing.end(), added), r.missing.end());
   }
   if (!r.missing.empty()) throw Error(origin + ": spec lacks field '" + r.missing.front() + "'");
@@ -259,7 +262,8 @@ std::string ArchitectureSummary(const ModelSpec& spec) {
          ", first_layer=" + spec.first_layer + ", decoder=" + spec.decoder +
          ", modality=" + spec.modality +
          (spec.depth_prefill != "none" ? ", depth_prefill=" + spec.depth_prefill : "") +
-         (spec.predict_residual ? ", residual" : "") + (spec.decoder_skips ? ", skips" : "");
+         (spec.predict_residual ? ", residual" : "") + (spec.decoder_skips ? ", skips" : "") +
+         (spec.sample_distance ? ", sample_distance" : "");
 }
 
 void WriteModelFile(const std::string& path, const ModelFile& file, bool fp16_storage) {

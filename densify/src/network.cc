@@ -3,6 +3,7 @@
 #include "network.h"
 
 #include <opencv2/imgproc.hpp>
+#include <algorithm>
 #include <cmath>
 #include <map>
 #include <sstream>
@@ -566,7 +567,7 @@ torch::Tensor SparseToDenseNetImpl::Forward(torch::Tensor x, int64_t output_heig
   // The pre-filled depth channel(s), before any channel dropout touches them.
   const int64_t depth_channels = spec_.DepthChannels();
   const torch::Tensor prefilled = spec_.predict_residual
-                                      ? x.narrow(1, x.size(1) - depth_channels, depth_channels)
+                                      ? x.narrow(1, spec_.RgbChannels(), depth_channels)
                                       : torch::Tensor();
   if (spec_.first_layer == "chandrop" && is_training()) {
     torch::Tensor keep = torch::bernoulli(
@@ -711,7 +712,7 @@ torch::Tensor MakeInputTensor(const ModelSpec& spec, const cv::Mat& rgb, const c
   }
   if (spec.UsesDepth()) {
     const int k = spec.DepthChannels();  // interleaved in the Mat, planes in the tensor
-    float* d = data + (spec.InputChannels() - k) * plane;
+    float* d = data + spec.RgbChannels() * plane;
     const float depth_scale = float(spec.depth_scale);
     const cv::Mat depth_m = prefilled_m.empty() ? PrefillDepth(spec, rgb, sparse_m) : prefilled_m;
     Require(depth_m.size() == size && depth_m.type() == CV_32FC(k),
@@ -727,7 +728,23 @@ torch::Tensor MakeInputTensor(const ModelSpec& spec, const cv::Mat& rgb, const c
       }
     }
   }
+  if (spec.sample_distance) {
+    const cv::Mat distance = SampleDistance(sparse_m);
+    float* d = data + (spec.InputChannels() - 1) * plane;
+    for (int y = 0; y < h; ++y) std::copy_n(distance.ptr<float>(y), w, d + y * w);
+  }
   return t;
+}
+
+cv::Mat SampleDistance(const cv::Mat& sparse_m) {
+  const cv::Mat free = ~(sparse_m > 0);  // 255 away from the samples (NaN included)
+  const int samples = int(free.total()) - cv::countNonZero(free);
+  if (samples == 0) return cv::Mat(sparse_m.size(), CV_32F, cv::Scalar(ModelSpec::kSampleDistanceCap));
+  cv::Mat distance;
+  cv::distanceTransform(free, distance, cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
+  const double spacing = std::sqrt(double(free.total()) / samples);
+  cv::min(distance / spacing, ModelSpec::kSampleDistanceCap, distance);
+  return distance;
 }
 
 cv::Mat ResizeSparseDepth(const cv::Mat& sparse_m, cv::Size size) {
@@ -865,9 +882,36 @@ SparseToDenseNet LoadModelFile(const std::string& path) {
   return net;
 }
 
+namespace {
+// conv1.weight [64, C, 7, 7] -> [64, C + 1, 7, 7], the new last input channel
+// zero: the net then computes what the file's net computes, whatever that
+// channel holds.
+void AppendZeroInputChannel(const std::string& path, ModelFile& file) {
+  auto conv1 = std::find_if(file.tensors.begin(), file.tensors.end(),
+                            [](const ModelTensor& t) { return t.name == "conv1.weight"; });
+  if (conv1 == file.tensors.end() || conv1->shape.size() != 4) {
+    ThrowFileError(path, "has no 4-D tensor conv1.weight to add the sample_distance channel to");
+  }
+  const int64_t out = conv1->shape[0], in = conv1->shape[1], k = conv1->shape[2] * conv1->shape[3];
+  std::vector<float> values(size_t(out * (in + 1) * k), 0.f);
+  for (int64_t o = 0; o < out; ++o) {
+    std::copy_n(conv1->values.data() + o * in * k, in * k, values.data() + o * (in + 1) * k);
+  }
+  conv1->values = std::move(values);
+  conv1->shape[1] = in + 1;
+}
+}  // namespace
+
 void LoadWeightsFromModelFile(const std::string& path, SparseToDenseNet& net) {
   ModelFile file = ReadModelFile(path);
   const ModelSpec& want = net->spec();
+  // Net surgery: a model without the sample-distance channel starts one with
+  // it (first_layer conv only; depthwise filters are per channel).
+  if (want.sample_distance && !file.spec.sample_distance && want.first_layer == "conv" &&
+      file.spec.first_layer == "conv") {
+    AppendZeroInputChannel(path, file);
+    file.spec.sample_distance = true;
+  }
   const std::string file_arch = ArchitectureSummary(file.spec);
   const std::string want_arch = ArchitectureSummary(want);
   if (file_arch != want_arch) {

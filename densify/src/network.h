@@ -57,6 +57,10 @@ torch::Tensor MakeInputTensor(const ModelSpec& spec, const cv::Mat& rgb,
 // sparse_m (CV_32F metres), or sparse_m itself for "none"; for
 // "bilateral+delaunay" CV_32FC2 (bilateral, Delaunay).
 cv::Mat PrefillDepth(const ModelSpec& spec, const cv::Mat& rgb, const cv::Mat& sparse_m);
+// spec.sample_distance's channel: each pixel's Euclidean distance to the
+// nearest sample (> 0 in sparse_m) over the mean spacing sqrt(pixels /
+// samples), capped at ModelSpec::kSampleDistanceCap (everywhere without samples).
+cv::Mat SampleDistance(const cv::Mat& sparse_m);
 
 // Resize (height -> spec.resize_height, aspect kept, nearest for depth) +
 // centre crop to input size. crop is the rectangle in resized coordinates;
@@ -86,7 +90,9 @@ void SaveModelFile(const std::string& path, SparseToDenseNet& net,
 SparseToDenseNet LoadModelFile(const std::string& path);
 // Fine-tuning: overwrites net's weights with a model file's. The file's
 // architecture (ArchitectureSummary) and depth_scale must be net's; input size
-// and normalisation may differ (the weights do not depend on them).
+// and normalisation may differ (the weights do not depend on them), and a file
+// without model.sample_distance may start a net with it (first_layer conv):
+// that channel's weights start at zero, so the net starts as the file's net.
 void LoadWeightsFromModelFile(const std::string& path, SparseToDenseNet& net);
 
 }  // namespace s2d::net

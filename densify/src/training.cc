@@ -148,6 +148,7 @@ std::string Fingerprint(const TrainConfig& c) {
   if (m.depth_prefill != "none") s << "/prefill-" << m.depth_prefill;
   if (m.predict_residual) s << "/residual";
   if (m.decoder_skips) s << "/skips";
+  if (m.sample_distance) s << "/distance";
   return s.str();
 }
 

@@ -4,9 +4,11 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <random>
 #include <set>
 #include <sstream>
@@ -544,6 +546,95 @@ TEST(Network, GatedFillPairStartsAtTheirMeanAndLearnsWhichFillToTrust) {
   EXPECT_NE(ErrorOf([&] { bad.Check(); }).find("needs modality rgbd"), std::string::npos);
 }
 
+TEST(Preprocessing, SampleDistanceIsTheNormalisedDistanceToTheNearestSample) {
+  cv::Mat sparse(30, 40, CV_32F, cv::Scalar(0));
+  sparse.at<float>(5, 4) = 2.f;
+  sparse.at<float>(20, 30) = 3.f;
+  sparse.at<float>(0, 39) = std::numeric_limits<float>::quiet_NaN();  // not a sample
+  sparse.at<float>(29, 0) = -1.f;                                     // nor this
+  const cv::Mat d = SampleDistance(sparse);
+  ASSERT_EQ(d.type(), CV_32F);
+  const double spacing = std::sqrt(30.0 * 40.0 / 2);  // two samples
+  EXPECT_FLOAT_EQ(d.at<float>(5, 4), 0.f);
+  EXPECT_FLOAT_EQ(d.at<float>(20, 30), 0.f);
+  EXPECT_NEAR(d.at<float>(9, 7), 5.0 / spacing, 1e-4);   // 3-4-5 from (4, 5)
+  EXPECT_NEAR(d.at<float>(20, 22), 8.0 / spacing, 1e-4);  // 8 px left of (30, 20)
+  EXPECT_NEAR(d.at<float>(0, 39), std::hypot(9.0, 20.0) / spacing, 1e-4);
+  // Capped, and the cap everywhere without samples.
+  cv::Mat corner(200, 200, CV_32F, cv::Scalar(0));
+  corner(cv::Rect(0, 0, 10, 10)).setTo(1.f);  // 100 samples: spacing 20 px
+  const cv::Mat capped = SampleDistance(corner);
+  EXPECT_NEAR(capped.at<float>(9, 49), 40.0 / 20, 1e-4);
+  EXPECT_FLOAT_EQ(capped.at<float>(199, 199), ModelSpec::kSampleDistanceCap);
+  const cv::Mat none = SampleDistance(cv::Mat(30, 40, CV_32F, cv::Scalar(0)));
+  EXPECT_EQ(cv::countNonZero(none != ModelSpec::kSampleDistanceCap), 0);
+
+  // In the input tensor it is the last channel; the fills stay where they were.
+  ModelSpec spec = SmallSpec(18, "upproj", "rgbd", "conv", 30, 40);
+  spec.depth_prefill = "bilateral+delaunay";
+  spec.predict_residual = true;
+  spec.sample_distance = true;
+  EXPECT_EQ(spec.InputChannels(), 6);
+  const cv::Mat rgb(30, 40, CV_8UC3, cv::Scalar(90, 120, 30));
+  const torch::Tensor x = MakeInputTensor(spec, rgb, sparse);
+  ASSERT_EQ(x.size(1), 6);
+  EXPECT_FLOAT_EQ(x[0][3][9][7].item<float>(), internal::FillBilateral(rgb, sparse).at<float>(9, 7));
+  EXPECT_FLOAT_EQ(x[0][4][9][7].item<float>(), internal::FillDelaunay(sparse).at<float>(9, 7));
+  EXPECT_FLOAT_EQ(x[0][5][9][7].item<float>(), d.at<float>(9, 7));
+  ModelSpec rgb_only = spec;
+  rgb_only.modality = "rgb";
+  rgb_only.depth_prefill = "none";
+  rgb_only.predict_residual = false;
+  EXPECT_NE(ErrorOf([&] { rgb_only.Check(); }).find("sample_distance"), std::string::npos);
+}
+
+// Fine-tuning a model into one with the distance channel (init_weights): that
+// channel's first weights start at zero, so the new net predicts exactly what
+// the file's net predicts, and training can then learn to use it.
+TEST(Network, ModelWithoutSampleDistanceStartsANetWithIt) {
+  ModelSpec spec = SmallSpec(18, "upproj", "rgbd", "conv", 40, 52);
+  spec.depth_prefill = "bilateral+delaunay";
+  spec.predict_residual = true;
+  spec.decoder_skips = true;
+  torch::manual_seed(5);
+  SparseToDenseNet base(spec);
+  RandomiseBatchNorm(*base, 6);
+  {
+    torch::NoGradGuard no_grad;  // a trained head: gate and correction not zero
+    for (auto& p : base->named_parameters())
+      if (p.key().rfind("conv3", 0) == 0 || p.key().find("skip") != std::string::npos)
+        p.value().normal_(0, 0.05);
+  }
+  base->eval();
+  const std::string dir = testing::MakeTempDir();
+  SaveModelFile(dir + "/base.s2dm", base, /*fp16_storage=*/false);
+
+  ModelSpec with = spec;
+  with.sample_distance = true;
+  SparseToDenseNet tuned(with);
+  LoadWeightsFromModelFile(dir + "/base.s2dm", tuned);
+  tuned->eval();
+  cv::Mat rgb(40, 52, CV_8UC3, cv::Scalar(90, 120, 30));
+  rgb(cv::Rect(26, 0, 26, 40)).setTo(cv::Scalar(200, 40, 160));
+  cv::Mat sparse(40, 52, CV_32F, cv::Scalar(0));
+  for (int k = 0; k < 12; ++k) sparse.at<float>(3 + 3 * k, 2 + 4 * k) = 1.5f + (k % 4) * 0.5f;
+  torch::NoGradGuard no_grad;
+  const torch::Tensor y_base = base->forward(MakeInputTensor(spec, rgb, sparse));
+  const torch::Tensor y_tuned = tuned->forward(MakeInputTensor(with, rgb, sparse));
+  EXPECT_LE(MaxAbsDiff(y_base, y_tuned), 1e-5);
+  const torch::Tensor w = tuned->named_parameters()["conv1.weight"];
+  ASSERT_EQ(w.size(1), 6);
+  EXPECT_EQ(w.narrow(1, 5, 1).abs().max().item<float>(), 0.f);
+  EXPECT_TRUE(torch::equal(w.narrow(1, 0, 5), base->named_parameters()["conv1.weight"]));
+
+  // The other way round (dropping the channel) is another architecture.
+  SaveModelFile(dir + "/with.s2dm", tuned, false);
+  SparseToDenseNet without(spec);
+  const std::string what = ErrorOf([&] { LoadWeightsFromModelFile(dir + "/with.s2dm", without); });
+  EXPECT_NE(what.find("with.s2dm"), std::string::npos) << what;
+  EXPECT_NE(what.find("sample_distance"), std::string::npos) << what;
+}
+
 TEST(Preprocessing, PrefilledDepthChannelIsTheClassicalFill) {
   ModelSpec spec = SmallSpec(18, "upproj", "d", "conv", 20, 30);
   cv::Mat sparse(20, 30, CV_32F, cv::Scalar(0));
@@ -589,7 +680,7 @@ TEST(ModelSpecText, PrefillFieldsAreCheckedAndOptionalInOlderFiles) {
   std::istringstream lines(ModelSpecToText(ModelSpec()));
   for (std::string line; std::getline(lines, line);) {
     if (line.rfind("depth_prefill", 0) != 0 && line.rfind("predict_residual", 0) != 0 &&
-        line.rfind("decoder_skips", 0) != 0) {
+        line.rfind("decoder_skips", 0) != 0 && line.rfind("sample_distance", 0) != 0) {
       old_text += line + "\n";
     }
   }
@@ -597,6 +688,7 @@ TEST(ModelSpecText, PrefillFieldsAreCheckedAndOptionalInOlderFiles) {
   EXPECT_EQ(old.depth_prefill, "none");
   EXPECT_FALSE(old.predict_residual);
   EXPECT_FALSE(old.decoder_skips);
+  EXPECT_FALSE(old.sample_distance);
   ModelSpec bad;
   bad.predict_residual = true;
   EXPECT_NE(ErrorOf([&] { bad.Check(); }).find("predict_residual"), std::string::npos);

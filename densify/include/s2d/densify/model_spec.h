@@ -46,6 +46,13 @@ struct ModelSpec {
   // decoder sees only the 1/32 bottleneck, so it cannot place a sharp
   // correction on an image edge; with skips it can.
   bool decoder_skips = false;
+  // Not in the paper: one more input channel, after the depth channel(s):
+  // each pixel's distance to the nearest sample, in units of the mean sample
+  // spacing sqrt(pixels / samples), capped at kSampleDistanceCap. Pre-filled
+  // channels hide where the samples are, yet both fills are exact there and
+  // drift away from them, so the gate needs this to know whom to trust.
+  bool sample_distance = false;
+  static constexpr float kSampleDistanceCap = 3.f;
 
   template <class V>
   void VisitFields(V& v) {
@@ -64,13 +71,15 @@ struct ModelSpec {
     v("depth_prefill", depth_prefill);
     v("predict_residual", predict_residual);
     v("decoder_skips", decoder_skips);
+    v("sample_distance", sample_distance);
   }
   void Check() const;  // throws s2d::Error naming the bad field and value
   // Depth channels of the input: 2 for "bilateral+delaunay", else 1 (0 for rgb).
   int DepthChannels() const {
     return !UsesDepth() ? 0 : depth_prefill == "bilateral+delaunay" ? 2 : 1;
   }
-  int InputChannels() const { return (UsesRgb() ? 3 : 0) + DepthChannels(); }
+  int InputChannels() const { return RgbChannels() + DepthChannels() + (sample_distance ? 1 : 0); }
+  int RgbChannels() const { return UsesRgb() ? 3 : 0; }  // first in the input, then depth
   bool UsesRgb() const { return modality != "d"; }
   bool UsesDepth() const { return modality != "rgb"; }
 };

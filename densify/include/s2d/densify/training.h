@@ -71,7 +71,9 @@ struct TrainConfig {
   SyntheticDataConfig synthetic;
   // Fine-tuning: start from this model file's weights instead of a random
   // init (e.g. the shipped synthetic model, then train on NYU). Its
-  // architecture and depth_scale must match `model`. A relative path is taken
+  // architecture and depth_scale must match `model`, except that a model
+  // without sample_distance may start one with it (the new channel's first
+  // weights are zero). A relative path is taken
   // from the working directory (`s2d train` also looks in the repository,
   // like densemap's model_path). Ignored on --resume (the
   // checkpoint has the weights); "" = random init.
