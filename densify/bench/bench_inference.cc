@@ -119,7 +119,7 @@ int main(int argc, char** argv) {
     std::remove(tmp.c_str());
     torch::Tensor x = torch::randn({1, spec.InputChannels(), spec.input_height, spec.input_width});
     if (spec.UsesDepth()) {
-      auto d = x.narrow(1, spec.InputChannels() - 1, 1);
+      auto d = x.narrow(1, spec.RgbChannels(), 1);  // the (first) depth channel
       d.copy_((torch::rand_like(d) < 0.003).to(torch::kFloat32) * 3.0);  // ~200 samples
     }
     torch::InferenceMode inference;

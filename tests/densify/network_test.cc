@@ -59,7 +59,7 @@ torch::Tensor RandomInput(const ModelSpec& spec, int64_t n, int64_t h, int64_t w
   torch::Tensor x = torch::randn({n, spec.InputChannels(), h, w});
   if (spec.UsesDepth()) {
     torch::Tensor d = 0.5 + 4 * torch::rand({n, 1, h, w});
-    x.narrow(1, spec.InputChannels() - 1, 1).copy_(d * (torch::rand({n, 1, h, w}) < 0.05));
+    x.narrow(1, spec.RgbChannels(), 1).copy_(d * (torch::rand({n, 1, h, w}) < 0.05));
   }
   return x;
 }
