@@ -3,6 +3,8 @@
 # distance to the nearest sample (model.sample_distance, model_spec.h). The
 # two pre-filled channels do not tell the gate where the samples are, though
 # both fills are exact there and drift away from them.
+# Result (models/README.md, "What was tried"): hold-out RMSE 0.186 m, the same
+# as the shipped model, so it is not shipped.
 #   OMP_WAIT_POLICY=PASSIVE s2d train --config configs/train_synth_distance.yaml -o out-train/distance
 model:
   modality: rgbd

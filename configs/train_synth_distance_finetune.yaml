@@ -5,6 +5,8 @@
 # The shipped weights start the run (init_weights); the new channel's
 # first-layer weights start at zero, so iteration 0 is the shipped model.
 # 300 new synthetic rooms; everything else is the base recipe.
+# Result (models/README.md): stopped after epoch 1, hold-out RMSE 0.186 m, the
+# same as the shipped model.
 #   OMP_WAIT_POLICY=PASSIVE s2d train --config configs/train_synth_distance_finetune.yaml -o out-train/distance_finetune
 model:
   modality: rgbd
