@@ -40,7 +40,7 @@ TEST(Configs, InitWeightsOfTrainingConfigsAreInTheRepository) {
         << name << ": init_weights " << config.init_weights;
     ++checked;
   }
-  EXPECT_GE(checked, 2);  // train_nyu_finetune, train_synth_finetune_l2
+  EXPECT_GE(checked, 2);  // train_nyu_finetune, train_synth_finetune_l2, ...
 }
 
 }  // namespace

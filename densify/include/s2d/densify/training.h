@@ -73,10 +73,9 @@ struct TrainConfig {
   // init (e.g. the shipped synthetic model, then train on NYU). Its
   // architecture and depth_scale must match `model`, except that a model
   // without sample_distance may start one with it (the new channel's first
-  // weights are zero). A relative path is taken
-  // from the working directory (`s2d train` also looks in the repository,
-  // like densemap's model_path). Ignored on --resume (the
-  // checkpoint has the weights); "" = random init.
+  // weights are zero). A relative path is taken from the working directory
+  // (`s2d train` also looks in the repository, like densemap's model_path).
+  // Ignored on --resume (the checkpoint has the weights); "" = random init.
   std::string init_weights;
   // Validation data: "synthetic:<seed>:<frames>" (a hold-out of random views of
   // rooms not used for training) or a sequence folder; "" = no validation.
