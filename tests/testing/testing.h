@@ -8,7 +8,9 @@ std::string SharedDataDir();
 std::string SharedData(const std::string& relative);
 // The repository root (configs/, models/).
 std::string SourceDir();
-// A fresh empty directory under the system temp dir, unique to this test.
+// A fresh empty directory under the system temp dir, unique to this test. It is
+// removed when the test (or, made in SetUpTestSuite, the suite) passes, and
+// kept, with its path printed, when it fails.
 std::string MakeTempDir();
 
 }  // namespace s2d::testing
