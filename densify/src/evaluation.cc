@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <map>
 #include <memory>
+#include <random>
 #include <sstream>
 
 #include <opencv2/imgproc.hpp>
@@ -55,7 +56,68 @@ std::string Fmt(double v, int digits = 3) {
   return buf;
 }
 
+constexpr int kBootstrapResamples = 2000;
+
+// Per-frame RMSE over the frames the mean counts (with valid ground truth: the
+// same frames for every method, since all see the same crops).
+std::vector<double> FrameRmse(const EvalRow& row) {
+  std::vector<double> v;
+  for (const DepthMetrics& m : row.per_frame)
+    if (m.valid_pixels > 0) v.push_back(m.rmse);
+  return v;
+}
+
+// Intervals of each row, and its ratio to the best classical fill of its count.
+void AddIntervals(const std::vector<bool>& is_fill, size_t first_row, EvalReport* report) {
+  std::vector<EvalRow>& rows = report->rows;
+  const EvalRow* best_fill = nullptr;
+  for (size_t k = first_row; k < rows.size(); ++k)
+    if (is_fill[k - first_row] && rows[k].note.empty() &&
+        (!best_fill || rows[k].metrics.rmse < best_fill->metrics.rmse))
+      best_fill = &rows[k];
+  for (size_t k = first_row; k < rows.size(); ++k) {
+    EvalRow& r = rows[k];
+    if (!r.note.empty() || r.per_frame.empty()) continue;
+    const std::vector<double> rmse = FrameRmse(r);
+    const Interval ci = BootstrapMeanRatio(rmse);
+    r.rmse_ci_low = ci.low;
+    r.rmse_ci_high = ci.high;
+    if (!best_fill || best_fill->metrics.rmse <= 0) continue;
+    r.baseline = best_fill->method;
+    r.ratio_to_baseline = r.metrics.rmse / best_fill->metrics.rmse;
+    const Interval ratio = BootstrapMeanRatio(rmse, FrameRmse(*best_fill));
+    r.ratio_ci_low = ratio.low;
+    r.ratio_ci_high = ratio.high;
+  }
+}
+
 }  // namespace
+
+Interval BootstrapMeanRatio(const std::vector<double>& a, const std::vector<double>& b) {
+  if (!b.empty() && b.size() != a.size())
+    throw Error("BootstrapMeanRatio: " + std::to_string(a.size()) + " values against " +
+                std::to_string(b.size()));
+  if (a.empty()) return {};
+  std::mt19937_64 rng(20180521);  // fixed: the same report every run
+  std::uniform_int_distribution<size_t> pick(0, a.size() - 1);
+  std::vector<double> stats;
+  stats.reserve(kBootstrapResamples);
+  for (int k = 0; k < kBootstrapResamples; ++k) {
+    double sum_a = 0, sum_b = 0;
+    for (size_t j = 0; j < a.size(); ++j) {
+      const size_t i = pick(rng);
+      sum_a += a[i];
+      sum_b += b.empty() ? 1.0 : b[i];
+    }
+    if (sum_b > 0) stats.push_back(sum_a / sum_b);
+  }
+  if (stats.empty()) return {};
+  std::sort(stats.begin(), stats.end());
+  const auto at = [&](double q) {
+    return stats[std::min(stats.size() - 1, static_cast<size_t>(q * (stats.size() - 1) + 0.5))];
+  };
+  return {at(0.025), at(0.975)};
+}
 
 std::vector<EvalFrame> LoadEvalFrames(const std::string& dataset, int max_frames,
                                       int num_threads) {
@@ -173,6 +235,9 @@ EvalReport RunEvaluation(const EvalOptions& options) {
 
   EvalReport report;
   report.dataset = options.dataset;
+  for (const EvalFrame& f : frames) report.frame_names.push_back(f.name);
+  std::vector<bool> is_fill;
+  for (const Method& m : methods) is_fill.push_back(m.NeedsSamples());
   // Panels at the requested count, or the largest count given.
   int panel_m = options.samples.back();
   for (int m : options.samples)
@@ -182,6 +247,7 @@ EvalReport RunEvaluation(const EvalOptions& options) {
   size_t done = 0;
   for (int m : options.samples) {
     std::vector<DepthMetricsAverage> averages(methods.size());
+    std::vector<std::vector<DepthMetrics>> per_frame(methods.size());
     std::vector<double> ms(methods.size(), 0);
     SamplerOptions sampler = options.sampler;
     sampler.num_samples = m;
@@ -197,7 +263,8 @@ EvalReport RunEvaluation(const EvalOptions& options) {
         const cv::Mat pred = methods[k].Predict(s.rgb, s.sparse);
         ms[k] += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
                      .count();
-        averages[k].Add(ComputeDepthMetrics(pred, s.depth));
+        per_frame[k].push_back(ComputeDepthMetrics(pred, s.depth));
+        averages[k].Add(per_frame[k].back());
         if (!options.output_dir.empty() && m == panel_m &&
             static_cast<int>(i) < options.num_panels) {
           cv::Mat row = MakePanel(s.rgb, s.sparse, pred, s.depth);
@@ -215,6 +282,7 @@ EvalReport RunEvaluation(const EvalOptions& options) {
       }
       if (!options.quiet) progress.Update(++done);
     }
+    const size_t first_row = report.rows.size();
     for (size_t k = 0; k < methods.size(); ++k) {
       EvalRow row;
       row.method = methods[k].name;
@@ -225,14 +293,17 @@ EvalReport RunEvaluation(const EvalOptions& options) {
         row.frames = averages[k].count();
         row.metrics = averages[k].Mean();
         row.ms_per_frame = ms[k] / frames.size();
+        row.per_frame = std::move(per_frame[k]);
       }
       report.rows.push_back(row);
     }
+    AddIntervals(is_fill, first_row, &report);
   }
   if (!options.quiet) progress.Finish();
   if (!options.output_dir.empty()) {
     AtomicWriteText(JoinPath(options.output_dir, "eval.csv"), EvalTableCsv(report));
     AtomicWriteText(JoinPath(options.output_dir, "eval.md"), EvalTableMarkdown(report));
+    AtomicWriteText(JoinPath(options.output_dir, "per_frame.csv"), EvalPerFrameCsv(report));
     WriteEvalPlot(JoinPath(options.output_dir, "accuracy_vs_samples.png"), report);
   }
   return report;
@@ -254,13 +325,33 @@ std::string EvalTableMarkdown(const EvalReport& report) {
       << Fmt(m.irmse) << " | " << Fmt(m.delta1) << " | " << Fmt(m.delta2) << " | "
       << Fmt(m.delta3) << " | " << Fmt(r.ms_per_frame, 1) << " |\n";
   }
+  bool any_ratio = false;
+  for (const EvalRow& r : report.rows) any_ratio |= !r.baseline.empty() && r.baseline != r.method;
+  if (!any_ratio) return s.str();
+  s << "\nRMSE against the best classical fill at the same count, on the same frames "
+       "(95 % bootstrap intervals over the "
+    << report.frame_names.size() << " frames):\n\n";
+  s << "| method | samples | RMSE (m) [95 % interval] | best fill | its RMSE (m) | ratio [95 % "
+       "interval] |\n";
+  s << "|---|---:|---:|---|---:|---:|\n";
+  for (const EvalRow& r : report.rows) {
+    if (r.baseline.empty() || r.baseline == r.method) continue;
+    double fill_rmse = 0;
+    for (const EvalRow& f : report.rows)
+      if (f.method == r.baseline && f.samples == r.samples) fill_rmse = f.metrics.rmse;
+    s << "| " << r.method << " | " << r.samples << " | " << Fmt(r.metrics.rmse) << " ["
+      << Fmt(r.rmse_ci_low) << ", " << Fmt(r.rmse_ci_high) << "] | " << r.baseline << " | "
+      << Fmt(fill_rmse) << " | " << Fmt(r.ratio_to_baseline, 2) << " ["
+      << Fmt(r.ratio_ci_low, 2) << ", " << Fmt(r.ratio_ci_high, 2) << "] |\n";
+  }
   return s.str();
 }
 
 std::string EvalTableCsv(const EvalReport& report) {
   std::ostringstream s;
   s << "dataset,method,samples,frames,rmse,mae,rel,irmse,imae,lg10,delta1,delta2,delta3,"
-       "ms_per_frame,note\n";
+       "ms_per_frame,note,rmse_ci_low,rmse_ci_high,baseline,ratio_to_baseline,ratio_ci_low,"
+       "ratio_ci_high\n";
   for (const EvalRow& r : report.rows) {
     const DepthMetrics& m = r.metrics;
     s << report.dataset << "," << r.method << "," << r.samples << "," << r.frames << ",";
@@ -268,11 +359,33 @@ std::string EvalTableCsv(const EvalReport& report) {
       s << Fmt(m.rmse, 6) << "," << Fmt(m.mae, 6) << "," << Fmt(m.rel, 6) << ","
         << Fmt(m.irmse, 6) << "," << Fmt(m.imae, 6) << "," << Fmt(m.lg10, 6) << ","
         << Fmt(m.delta1, 6) << "," << Fmt(m.delta2, 6) << "," << Fmt(m.delta3, 6) << ","
-        << Fmt(r.ms_per_frame, 3) << ",\n";
+        << Fmt(r.ms_per_frame, 3) << ",," << Fmt(r.rmse_ci_low, 6) << ","
+        << Fmt(r.rmse_ci_high, 6) << "," << r.baseline << ",";
+      if (!r.baseline.empty())
+        s << Fmt(r.ratio_to_baseline, 6) << "," << Fmt(r.ratio_ci_low, 6) << ","
+          << Fmt(r.ratio_ci_high, 6);
+      else
+        s << ",,";
+      s << "\n";
     } else {
-      s << ",,,,,,,,,," << r.note << "\n";
+      s << ",,,,,,,,,," << r.note << ",,,,,,\n";
     }
   }
+  return s.str();
+}
+
+std::string EvalPerFrameCsv(const EvalReport& report) {
+  std::ostringstream s;
+  s << "dataset,method,samples,frame,valid_pixels,rmse,mae,rel,irmse,delta1,delta2,delta3\n";
+  for (const EvalRow& r : report.rows)
+    for (size_t i = 0; i < r.per_frame.size(); ++i) {
+      const DepthMetrics& m = r.per_frame[i];
+      s << report.dataset << "," << r.method << "," << r.samples << ","
+        << (i < report.frame_names.size() ? report.frame_names[i] : std::to_string(i)) << ","
+        << m.valid_pixels << "," << Fmt(m.rmse, 6) << "," << Fmt(m.mae, 6) << "," << Fmt(m.rel, 6) << ","
+        << Fmt(m.irmse, 6) << "," << Fmt(m.delta1, 6) << "," << Fmt(m.delta2, 6) << ","
+        << Fmt(m.delta3, 6) << "\n";
+    }
   return s.str();
 }
 

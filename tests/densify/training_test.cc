@@ -3,6 +3,7 @@
 #define S2D_TRAINING_WITH_TORCH
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <set>
@@ -422,6 +423,52 @@ TEST(Evaluation, TableMatchesComputeDepthMetricsOnTheSamePredictions) {
   EXPECT_TRUE(FileExists(o.output_dir + "/accuracy_vs_samples_delta1.png"));
   EXPECT_TRUE(FileExists(o.output_dir + "/panel_0_m100.png"));
   EXPECT_THROW(LoadEvalFrames("synthetic:oops", 0), Error);
+
+  // Per frame: one CSV line per frame and row; the intervals hold the mean;
+  // each row is compared with the better fill of its count.
+  const std::string per_frame = ReadTextFile(o.output_dir + "/per_frame.csv");
+  EXPECT_EQ(std::count(per_frame.begin(), per_frame.end(), '\n'), 1 + 3 * 4) << per_frame;
+  EXPECT_NE(per_frame.find("synthetic:777:3,nearest,20," + frames[0].name + ","),
+            std::string::npos) << per_frame;
+  for (size_t first = 0; first < report.rows.size(); first += 2) {
+    const EvalRow& a = report.rows[first];
+    const EvalRow& b = report.rows[first + 1];
+    const EvalRow& best = a.metrics.rmse <= b.metrics.rmse ? a : b;
+    for (const EvalRow* r : {&a, &b}) {
+      ASSERT_EQ(r->per_frame.size(), 3u);
+      EXPECT_LE(r->rmse_ci_low, r->metrics.rmse);
+      EXPECT_GE(r->rmse_ci_high, r->metrics.rmse);
+      EXPECT_LT(r->rmse_ci_low, r->rmse_ci_high);  // three different frames
+      EXPECT_EQ(r->baseline, best.method);
+      EXPECT_NEAR(r->ratio_to_baseline, r->metrics.rmse / best.metrics.rmse, 1e-12);
+      EXPECT_LE(r->ratio_ci_low, r->ratio_to_baseline + 1e-12);
+      EXPECT_GE(r->ratio_ci_high, r->ratio_to_baseline - 1e-12);
+    }
+    EXPECT_EQ(best.ratio_ci_low, 1.0);
+    EXPECT_EQ(best.ratio_ci_high, 1.0);
+  }
+  EXPECT_NE(md.find("RMSE against the best classical fill"), std::string::npos) << md;
+}
+
+TEST(Evaluation, BootstrapIntervalsResampleFramesPairwise) {
+  const std::vector<double> b = {0.1, 0.4, 0.2, 0.9, 0.3};
+  std::vector<double> a;
+  for (double v : b) a.push_back(2 * v);
+  // Paired: every resample has exactly the ratio 2, however spread the frames.
+  const Interval ratio = BootstrapMeanRatio(a, b);
+  EXPECT_NEAR(ratio.low, 2.0, 1e-12);
+  EXPECT_NEAR(ratio.high, 2.0, 1e-12);
+  // The mean of b: inside its interval, the interval inside [min, max].
+  const Interval mean = BootstrapMeanRatio(b);
+  EXPECT_LT(mean.low, 0.38);
+  EXPECT_GT(mean.high, 0.38);
+  EXPECT_GE(mean.low, 0.1);
+  EXPECT_LE(mean.high, 0.9);
+  // Reproducible, and one value has no spread.
+  EXPECT_EQ(BootstrapMeanRatio(b).low, mean.low);
+  EXPECT_EQ(BootstrapMeanRatio({0.5}).low, 0.5);
+  EXPECT_EQ(BootstrapMeanRatio({0.5}).high, 0.5);
+  EXPECT_THROW(BootstrapMeanRatio(a, {1.0}), Error);
 }
 
 TEST(Plot, DrawsSeriesInsideTheImage) {

@@ -41,7 +41,7 @@ struct EvalOptions {
   int num_threads = 2;
   int num_panels = 3;       // frames with a panel image (at the panel sample count)
   int panel_samples = 200;  // sample count of the panels
-  std::string output_dir;   // "" = write nothing (table, CSV, plot, panels)
+  std::string output_dir;   // "" = write nothing (tables, CSVs, plot, panels)
   bool quiet = false;
   uint64_t seed = 7;        // sampling seed (per frame and count: mixed)
 };
@@ -51,21 +51,41 @@ struct EvalRow {
   int samples = 0;
   size_t frames = 0;        // frames with valid ground truth
   DepthMetrics metrics;     // mean over frames
+  std::vector<DepthMetrics> per_frame;  // in the order of EvalReport::frame_names
   double ms_per_frame = 0;  // prediction time
   std::string note;         // e.g. "needs samples" (row skipped)
+  // How much the mean RMSE depends on which frames were drawn: its 95 %
+  // bootstrap interval over frames.
+  double rmse_ci_low = 0, rmse_ci_high = 0;
+  // Against the best classical fill at the same count (lowest mean RMSE; ""
+  // when no fill ran): mean RMSE / the fill's mean RMSE on the same frames, and
+  // its paired 95 % bootstrap interval.
+  std::string baseline;
+  double ratio_to_baseline = 0, ratio_ci_low = 0, ratio_ci_high = 0;
 };
 
 struct EvalReport {
   std::string dataset;
+  std::vector<std::string> frame_names;
   std::vector<EvalRow> rows;
-  // Per frame predictions are not kept; tests use EvaluateFrames directly.
 };
+
+// 95 % percentile bootstrap interval of mean(a) / mean(b), resampling indices
+// (frames) with replacement, the same indices for a and b (paired); b empty:
+// of mean(a). Fixed seed, so a report is reproducible. a, b: the same size.
+struct Interval {
+  double low = 0, high = 0;
+};
+Interval BootstrapMeanRatio(const std::vector<double>& a, const std::vector<double>& b = {});
 
 EvalReport RunEvaluation(const EvalOptions& options);
 
-// The paper's table as markdown / CSV.
+// The paper's table as markdown (followed by each method's RMSE against the
+// best fill, with intervals) / CSV (the intervals as extra columns); one line
+// per frame and row as CSV.
 std::string EvalTableMarkdown(const EvalReport& report);
 std::string EvalTableCsv(const EvalReport& report);
+std::string EvalPerFrameCsv(const EvalReport& report);
 // RMSE and delta1 against the number of samples (the paper's fig. 7), one
 // line per method.
 void WriteEvalPlot(const std::string& path, const EvalReport& report);
