@@ -58,12 +58,19 @@ std::string Fmt(double v, int digits = 3) {
 
 constexpr int kBootstrapResamples = 2000;
 
-// Per-frame RMSE over the frames the mean counts (with valid ground truth: the
-// same frames for every method, since all see the same crops).
-std::vector<double> FrameRmse(const EvalRow& row) {
-  std::vector<double> v;
-  for (const DepthMetrics& m : row.per_frame)
-    if (m.valid_pixels > 0) v.push_back(m.rmse);
+// Per-frame RMSE and group over the frames the mean counts (with valid ground
+// truth: the same frames for every method, since all see the same crops).
+struct FrameValues {
+  std::vector<double> rmse;
+  std::vector<int> groups;
+};
+FrameValues FrameRmse(const EvalReport& report, const EvalRow& row) {
+  FrameValues v;
+  for (size_t i = 0; i < row.per_frame.size(); ++i)
+    if (row.per_frame[i].valid_pixels > 0) {
+      v.rmse.push_back(row.per_frame[i].rmse);
+      v.groups.push_back(report.frame_groups.at(i));
+    }
   return v;
 }
 
@@ -78,14 +85,14 @@ void AddIntervals(const std::vector<bool>& is_fill, size_t first_row, EvalReport
   for (size_t k = first_row; k < rows.size(); ++k) {
     EvalRow& r = rows[k];
     if (!r.note.empty() || r.per_frame.empty()) continue;
-    const std::vector<double> rmse = FrameRmse(r);
-    const Interval ci = BootstrapMeanRatio(rmse);
+    const FrameValues v = FrameRmse(*report, r);
+    const Interval ci = BootstrapMeanRatio(v.rmse, {}, v.groups);
     r.rmse_ci_low = ci.low;
     r.rmse_ci_high = ci.high;
     if (!best_fill || best_fill->metrics.rmse <= 0) continue;
     r.baseline = best_fill->method;
     r.ratio_to_baseline = r.metrics.rmse / best_fill->metrics.rmse;
-    const Interval ratio = BootstrapMeanRatio(rmse, FrameRmse(*best_fill));
+    const Interval ratio = BootstrapMeanRatio(v.rmse, FrameRmse(*report, *best_fill).rmse, v.groups);
     r.ratio_ci_low = ratio.low;
     r.ratio_ci_high = ratio.high;
   }
@@ -93,22 +100,28 @@ void AddIntervals(const std::vector<bool>& is_fill, size_t first_row, EvalReport
 
 }  // namespace
 
-Interval BootstrapMeanRatio(const std::vector<double>& a, const std::vector<double>& b) {
-  if (!b.empty() && b.size() != a.size())
+Interval BootstrapMeanRatio(const std::vector<double>& a, const std::vector<double>& b,
+                            const std::vector<int>& groups) {
+  if ((!b.empty() && b.size() != a.size()) || (!groups.empty() && groups.size() != a.size()))
     throw Error("BootstrapMeanRatio: " + std::to_string(a.size()) + " values against " +
-                std::to_string(b.size()));
+                std::to_string(b.size()) + " and " + std::to_string(groups.size()) + " groups");
   if (a.empty()) return {};
+  // The members of each group.
+  std::map<int, std::vector<size_t>> by_group;
+  for (size_t i = 0; i < a.size(); ++i) by_group[groups.empty() ? int(i) : groups[i]].push_back(i);
+  std::vector<std::vector<size_t>> members;
+  for (auto& g : by_group) members.push_back(std::move(g.second));
   std::mt19937_64 rng(20180521);  // fixed: the same report every run
-  std::uniform_int_distribution<size_t> pick(0, a.size() - 1);
+  std::uniform_int_distribution<size_t> pick(0, members.size() - 1);
   std::vector<double> stats;
   stats.reserve(kBootstrapResamples);
   for (int k = 0; k < kBootstrapResamples; ++k) {
     double sum_a = 0, sum_b = 0;
-    for (size_t j = 0; j < a.size(); ++j) {
-      const size_t i = pick(rng);
-      sum_a += a[i];
-      sum_b += b.empty() ? 1.0 : b[i];
-    }
+    for (size_t j = 0; j < members.size(); ++j)
+      for (size_t i : members[pick(rng)]) {
+        sum_a += a[i];
+        sum_b += b.empty() ? 1.0 : b[i];
+      }
     if (sum_b > 0) stats.push_back(sum_a / sum_b);
   }
   if (stats.empty()) return {};
@@ -136,8 +149,8 @@ std::vector<EvalFrame> LoadEvalFrames(const std::string& dataset, int max_frames
       train::RenderSyntheticViews(seed + k, views, kSyntheticWidth,
                                   kSyntheticHeight, num_threads, &rgbs, &depths);
       for (size_t v = 0; v < rgbs.size() && static_cast<int>(frames.size()) < count; ++v) {
-        frames.push_back({"synthetic_" + std::to_string(seed + k) + "_" + std::to_string(v),
-                          rgbs[v], depths[v]});
+        const std::string room = "synthetic_" + std::to_string(seed + k);
+        frames.push_back({room + "_" + std::to_string(v), rgbs[v], depths[v], room});
       }
     }
     return frames;
@@ -151,7 +164,7 @@ std::vector<EvalFrame> LoadEvalFrames(const std::string& dataset, int max_frames
     const size_t i = take == n ? k : k * n / take;
     RgbdFrame f = sequence->Frame(i);
     if (f.depth.empty()) throw Error(dataset + ": frame " + std::to_string(i) + " has no depth");
-    frames.push_back({f.name.empty() ? std::to_string(i) : f.name, f.rgb, f.depth});
+    frames.push_back({f.name.empty() ? std::to_string(i) : f.name, f.rgb, f.depth, ""});
   }
   return frames;
 }
@@ -235,7 +248,14 @@ EvalReport RunEvaluation(const EvalOptions& options) {
 
   EvalReport report;
   report.dataset = options.dataset;
-  for (const EvalFrame& f : frames) report.frame_names.push_back(f.name);
+  std::map<std::string, int> group_index;
+  for (const EvalFrame& f : frames) {
+    report.frame_names.push_back(f.name);
+    const std::string group = f.group.empty() ? "frame " + f.name : f.group;
+    const auto it = group_index.emplace(group, static_cast<int>(group_index.size())).first;
+    report.frame_groups.push_back(it->second);
+  }
+  report.num_groups = static_cast<int>(group_index.size());
   std::vector<bool> is_fill;
   for (const Method& m : methods) is_fill.push_back(m.NeedsSamples());
   // Panels at the requested count, or the largest count given.
@@ -328,9 +348,14 @@ std::string EvalTableMarkdown(const EvalReport& report) {
   bool any_ratio = false;
   for (const EvalRow& r : report.rows) any_ratio |= !r.baseline.empty() && r.baseline != r.method;
   if (!any_ratio) return s.str();
+  const size_t n = report.frame_names.size();
   s << "\nRMSE against the best classical fill at the same count, on the same frames "
-       "(95 % bootstrap intervals over the "
-    << report.frame_names.size() << " frames):\n\n";
+       "(95 % bootstrap intervals, resampling "
+    << (report.num_groups == static_cast<int>(n)
+            ? "the " + std::to_string(n) + " frames"
+            : "the " + std::to_string(report.num_groups) + " groups (rooms) of the " +
+                  std::to_string(n) + " frames")
+    << "):\n\n";
   s << "| method | samples | RMSE (m) [95 % interval] | best fill | its RMSE (m) | ratio [95 % "
        "interval] |\n";
   s << "|---|---:|---:|---|---:|---:|\n";

@@ -424,8 +424,9 @@ TEST(Evaluation, TableMatchesComputeDepthMetricsOnTheSamePredictions) {
   EXPECT_TRUE(FileExists(o.output_dir + "/panel_0_m100.png"));
   EXPECT_THROW(LoadEvalFrames("synthetic:oops", 0), Error);
 
-  // Per frame: one CSV line per frame and row; the intervals hold the mean;
-  // each row is compared with the better fill of its count.
+  // Per frame: one CSV line per frame and row; each row is compared with the
+  // better fill of its count. The three frames are views of one room, which
+  // the bootstrap resamples as one: no spread at all.
   const std::string per_frame = ReadTextFile(o.output_dir + "/per_frame.csv");
   EXPECT_EQ(std::count(per_frame.begin(), per_frame.end(), '\n'), 1 + 3 * 4) << per_frame;
   EXPECT_NE(per_frame.find("synthetic:777:3,nearest,20," + frames[0].name + ","),
@@ -436,21 +437,22 @@ TEST(Evaluation, TableMatchesComputeDepthMetricsOnTheSamePredictions) {
     const EvalRow& best = a.metrics.rmse <= b.metrics.rmse ? a : b;
     for (const EvalRow* r : {&a, &b}) {
       ASSERT_EQ(r->per_frame.size(), 3u);
-      EXPECT_LE(r->rmse_ci_low, r->metrics.rmse);
-      EXPECT_GE(r->rmse_ci_high, r->metrics.rmse);
-      EXPECT_LT(r->rmse_ci_low, r->rmse_ci_high);  // three different frames
+      EXPECT_NEAR(r->rmse_ci_low, r->metrics.rmse, 1e-12);
+      EXPECT_NEAR(r->rmse_ci_high, r->metrics.rmse, 1e-12);
       EXPECT_EQ(r->baseline, best.method);
       EXPECT_NEAR(r->ratio_to_baseline, r->metrics.rmse / best.metrics.rmse, 1e-12);
-      EXPECT_LE(r->ratio_ci_low, r->ratio_to_baseline + 1e-12);
-      EXPECT_GE(r->ratio_ci_high, r->ratio_to_baseline - 1e-12);
+      EXPECT_NEAR(r->ratio_ci_low, r->ratio_to_baseline, 1e-12);
+      EXPECT_NEAR(r->ratio_ci_high, r->ratio_to_baseline, 1e-12);
     }
     EXPECT_EQ(best.ratio_ci_low, 1.0);
     EXPECT_EQ(best.ratio_ci_high, 1.0);
   }
+  EXPECT_EQ(report.num_groups, 1);
+  EXPECT_EQ(report.frame_groups, std::vector<int>(3, 0));
   EXPECT_NE(md.find("RMSE against the best classical fill"), std::string::npos) << md;
 }
 
-TEST(Evaluation, BootstrapIntervalsResampleFramesPairwise) {
+TEST(Evaluation, BootstrapIntervalsResamplePairedGroupsOfFrames) {
   const std::vector<double> b = {0.1, 0.4, 0.2, 0.9, 0.3};
   std::vector<double> a;
   for (double v : b) a.push_back(2 * v);
@@ -469,6 +471,18 @@ TEST(Evaluation, BootstrapIntervalsResampleFramesPairwise) {
   EXPECT_EQ(BootstrapMeanRatio({0.5}).low, 0.5);
   EXPECT_EQ(BootstrapMeanRatio({0.5}).high, 0.5);
   EXPECT_THROW(BootstrapMeanRatio(a, {1.0}), Error);
+  EXPECT_THROW(BootstrapMeanRatio(a, b, {0, 1}), Error);
+
+  // Groups are resampled whole: alike frames in a group widen the interval,
+  // and a single group has no spread.
+  const std::vector<double> v = {0.1, 0.12, 0.9, 0.88, 0.5, 0.52};
+  const Interval frames = BootstrapMeanRatio(v);
+  const Interval rooms = BootstrapMeanRatio(v, {}, {0, 0, 1, 1, 2, 2});
+  EXPECT_LT(rooms.low, frames.low);
+  EXPECT_GT(rooms.high, frames.high);
+  const Interval one = BootstrapMeanRatio(v, {}, std::vector<int>(6, 7));
+  EXPECT_NEAR(one.low, 3.02 / 6, 1e-12);
+  EXPECT_NEAR(one.high, 3.02 / 6, 1e-12);
 }
 
 TEST(Plot, DrawsSeriesInsideTheImage) {

@@ -17,6 +17,9 @@ struct EvalFrame {
   std::string name;
   cv::Mat rgb;    // CV_8UC3 RGB
   cv::Mat depth;  // CV_32F metres, 0 = invalid
+  // Frames of one group (the views of one synthetic room) are alike, so the
+  // bootstrap resamples them together; "" = a group of its own.
+  std::string group;
 };
 
 // "synthetic:<seed>:<frames>": random views (8 per room) of procedural rooms
@@ -55,7 +58,7 @@ struct EvalRow {
   double ms_per_frame = 0;  // prediction time
   std::string note;         // e.g. "needs samples" (row skipped)
   // How much the mean RMSE depends on which frames were drawn: its 95 %
-  // bootstrap interval over frames.
+  // bootstrap interval, resampling groups of frames (EvalFrame::group).
   double rmse_ci_low = 0, rmse_ci_high = 0;
   // Against the best classical fill at the same count (lowest mean RMSE; ""
   // when no fill ran): mean RMSE / the fill's mean RMSE on the same frames, and
@@ -67,16 +70,20 @@ struct EvalRow {
 struct EvalReport {
   std::string dataset;
   std::vector<std::string> frame_names;
+  std::vector<int> frame_groups;  // group index per frame, 0 .. num_groups - 1
+  int num_groups = 0;
   std::vector<EvalRow> rows;
 };
 
-// 95 % percentile bootstrap interval of mean(a) / mean(b), resampling indices
-// (frames) with replacement, the same indices for a and b (paired); b empty:
-// of mean(a). Fixed seed, so a report is reproducible. a, b: the same size.
+// 95 % percentile bootstrap interval of sum(a) / sum(b) (b empty: of mean(a)),
+// resampling groups with replacement: groups[i] is value i's group (empty =
+// each value its own). a and b are paired: a resample takes the same values of
+// both. Fixed seed, so a report is reproducible. a, b, groups: the same size.
 struct Interval {
   double low = 0, high = 0;
 };
-Interval BootstrapMeanRatio(const std::vector<double>& a, const std::vector<double>& b = {});
+Interval BootstrapMeanRatio(const std::vector<double>& a, const std::vector<double>& b = {},
+                            const std::vector<int>& groups = {});
 
 EvalReport RunEvaluation(const EvalOptions& options);
 
