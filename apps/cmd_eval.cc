@@ -32,7 +32,8 @@ void AddEvalCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--seed", options.seed, "sampling seed")->capture_default_str();
   cmd->add_option("-o,--output", options.output_dir,
-                  "folder for eval.csv, eval.md, per_frame.csv, accuracy_vs_samples.png, panel_*.png");
+                  "folder for eval.csv, eval.md, per_frame.csv, accuracy_vs_samples.png, "
+                  "panel_*.png");
   cmd->callback([] {
     options.methods.clear();
     for (const auto& m : models) options.methods.push_back("model:" + m);
@@ -52,8 +53,9 @@ void AddEvalCommand(CLI::App& app) {
     std::printf("# %s, sampler %s\n\n%s", report.dataset.c_str(),
                 options.sampler.method.c_str(), EvalTableMarkdown(report).c_str());
     if (!options.output_dir.empty())
-      std::printf("\nwrote %s/{eval.csv,eval.md,per_frame.csv,accuracy_vs_samples.png,panel_*.png}\n",
-                  options.output_dir.c_str());
+      std::printf(
+          "\nwrote %s/{eval.csv,eval.md,per_frame.csv,accuracy_vs_samples.png,panel_*.png}\n",
+          options.output_dir.c_str());
   });
 }
 

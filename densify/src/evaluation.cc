@@ -92,7 +92,8 @@ void AddIntervals(const std::vector<bool>& is_fill, size_t first_row, EvalReport
     if (!best_fill || best_fill->metrics.rmse <= 0) continue;
     r.baseline = best_fill->method;
     r.ratio_to_baseline = r.metrics.rmse / best_fill->metrics.rmse;
-    const Interval ratio = BootstrapMeanRatio(v.rmse, FrameRmse(*report, *best_fill).rmse, v.groups);
+    const Interval ratio =
+        BootstrapMeanRatio(v.rmse, FrameRmse(*report, *best_fill).rmse, v.groups);
     r.ratio_ci_low = ratio.low;
     r.ratio_ci_high = ratio.high;
   }
@@ -407,8 +408,8 @@ std::string EvalPerFrameCsv(const EvalReport& report) {
       const DepthMetrics& m = r.per_frame[i];
       s << report.dataset << "," << r.method << "," << r.samples << ","
         << (i < report.frame_names.size() ? report.frame_names[i] : std::to_string(i)) << ","
-        << m.valid_pixels << "," << Fmt(m.rmse, 6) << "," << Fmt(m.mae, 6) << "," << Fmt(m.rel, 6) << ","
-        << Fmt(m.irmse, 6) << "," << Fmt(m.delta1, 6) << "," << Fmt(m.delta2, 6) << ","
+        << m.valid_pixels << "," << Fmt(m.rmse, 6) << "," << Fmt(m.mae, 6) << ","
+        << Fmt(m.rel, 6) << "," << Fmt(m.irmse, 6) << "," << Fmt(m.delta1, 6) << "," << Fmt(m.delta2, 6) << ","
         << Fmt(m.delta3, 6) << "\n";
     }
   return s.str();
