@@ -213,6 +213,21 @@ TEST(Fills, BilateralRespectsColourEdgesAtDepthEdges) {
   EXPECT_LT(bilateral, 0.7 * nearest) << bilateral << " vs " << nearest;
 }
 
+TEST(Fills, BilateralGivesTheSameDepthOnOneThreadAndOnSeveral) {
+  const cv::Mat rgb = ReadRgb(testing::SharedData("nyu_five/color/1.png"));
+  const cv::Mat depth = ReadDepth16(testing::SharedData("nyu_five/depth/1.pgm"), 1000);
+  SamplerOptions so;
+  so.num_samples = 500;
+  const cv::Mat sparse = SampleSparseDepth(depth, rgb, so, 3);
+  const int threads = cv::getNumThreads();
+  cv::setNumThreads(1);
+  const cv::Mat serial = MakeFill("bilateral")->PredictDepth(rgb, sparse);
+  cv::setNumThreads(4);
+  const cv::Mat parallel = MakeFill("bilateral")->PredictDepth(rgb, sparse);
+  cv::setNumThreads(threads);
+  EXPECT_EQ(cv::norm(serial, parallel, cv::NORM_INF), 0.0);
+}
+
 TEST(Fills, RealNyuFrameWith200UniformSamples) {
   // NYU frame 1 (a deep dining room, up to ~9 m), 200 uniform samples.
   const cv::Mat depth = ReadDepth16(testing::SharedData("nyu_five/depth/1.pgm"), 1000);

@@ -8,6 +8,8 @@
 #include <cmath>
 #include <vector>
 
+#include <opencv2/core/utility.hpp>
+
 #include "fills.h"
 
 namespace s2d::internal {
@@ -41,7 +43,8 @@ cv::Mat FillBilateral(const cv::Mat& rgb, const cv::Mat& sparse) {
   const double sigma_s = std::max(1.0, MeanSampleSpacing(sparse));
   const double radius = kRadiusSigmas * sigma_s;
   const int cell = std::max(1, static_cast<int>(std::ceil(radius)));
-  const int grid_cols = (sparse.cols + cell - 1) / cell, grid_rows = (sparse.rows + cell - 1) / cell;
+  const int grid_cols = (sparse.cols + cell - 1) / cell,
+            grid_rows = (sparse.rows + cell - 1) / cell;
   std::vector<std::vector<int>> grid(static_cast<size_t>(grid_cols) * grid_rows);
   for (size_t i = 0; i < samples.size(); ++i)
     grid[static_cast<int>(samples[i].y) / cell * grid_cols + static_cast<int>(samples[i].x) / cell]
@@ -50,31 +53,34 @@ cv::Mat FillBilateral(const cv::Mat& rgb, const cv::Mat& sparse) {
   const float inv_2ss = static_cast<float>(1.0 / (2 * sigma_s * sigma_s));
   const float inv_2sc = static_cast<float>(1.0 / (2 * kSigmaColour * kSigmaColour));
   const float radius2 = static_cast<float>(radius * radius);
-  for (int r = 0; r < sparse.rows; ++r) {
-    const cv::Vec3b* im = rgb.ptr<cv::Vec3b>(r);
-    float* out = dense.ptr<float>(r);
-    const int gr = r / cell;
-    for (int c = 0; c < sparse.cols; ++c) {
-      const int gc = c / cell;
-      const float pr = im[c][0], pg = im[c][1], pb = im[c][2];
-      double sum_w = 0, sum_wd = 0;
-      for (int yy = std::max(0, gr - 1); yy <= std::min(grid_rows - 1, gr + 1); ++yy) {
-        for (int xx = std::max(0, gc - 1); xx <= std::min(grid_cols - 1, gc + 1); ++xx) {
-          for (int i : grid[yy * grid_cols + xx]) {
-            const Sample& q = samples[i];
-            const float dx = q.x - c, dy = q.y - r;
-            const float d2 = dx * dx + dy * dy;
-            if (d2 > radius2) continue;
-            const float cr = q.r - pr, cg = q.g - pg, cb = q.b - pb;
-            const float w = std::exp(-d2 * inv_2ss - (cr * cr + cg * cg + cb * cb) * inv_2sc);
-            sum_w += w;
-            sum_wd += w * q.depth;
+  // Rows are independent: OpenCV's worker threads share them (cv::setNumThreads).
+  cv::parallel_for_(cv::Range(0, sparse.rows), [&](const cv::Range& rows) {
+    for (int r = rows.start; r < rows.end; ++r) {
+      const cv::Vec3b* im = rgb.ptr<cv::Vec3b>(r);
+      float* out = dense.ptr<float>(r);
+      const int gr = r / cell;
+      for (int c = 0; c < sparse.cols; ++c) {
+        const int gc = c / cell;
+        const float pr = im[c][0], pg = im[c][1], pb = im[c][2];
+        double sum_w = 0, sum_wd = 0;
+        for (int yy = std::max(0, gr - 1); yy <= std::min(grid_rows - 1, gr + 1); ++yy) {
+          for (int xx = std::max(0, gc - 1); xx <= std::min(grid_cols - 1, gc + 1); ++xx) {
+            for (int i : grid[yy * grid_cols + xx]) {
+              const Sample& q = samples[i];
+              const float dx = q.x - c, dy = q.y - r;
+              const float d2 = dx * dx + dy * dy;
+              if (d2 > radius2) continue;
+              const float cr = q.r - pr, cg = q.g - pg, cb = q.b - pb;
+              const float w = std::exp(-d2 * inv_2ss - (cr * cr + cg * cg + cb * cb) * inv_2sc);
+              sum_w += w;
+              sum_wd += w * q.depth;
+            }
           }
         }
+        if (sum_w > kMinWeight) out[c] = static_cast<float>(sum_wd / sum_w);
       }
-      if (sum_w > kMinWeight) out[c] = static_cast<float>(sum_wd / sum_w);
     }
-  }
+  });
   // Samples keep their measured depth.
   sparse.copyTo(dense, sparse > 0);
   return dense;
