@@ -10,7 +10,7 @@
 //
 //   s2d_bench_inference [--threads 2] [--iters 30] [--layers 18] [--decoder upproj]
 //                       [--modality rgbd] [--height 228] [--width 304] [--model M.s2d]
-//                       [--variants 3,5] [--no-backend] [--trace T.json]
+//                       [--variants 3,5] [--no-backend] [--trace T.json] [--cv-threads N]
 #include <torch/csrc/autograd/profiler_legacy.h>
 #include <torch/torch.h>
 
@@ -23,6 +23,8 @@
 #include <unistd.h>
 #include <string>
 #include <vector>
+
+#include <opencv2/core/utility.hpp>
 
 #include "network.h"
 #include "s2d/densify/depth_predictor.h"
@@ -50,6 +52,7 @@ int main(int argc, char** argv) {
   std::string only;  // comma-separated variant indices; empty = all
   bool backend = true;
   std::string trace_path;  // chrome://tracing file of the last variant's frames
+  int cv_threads = -1;      // OpenCV's worker threads (the fills); -1 = OpenCV's default
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string {
@@ -70,10 +73,11 @@ int main(int argc, char** argv) {
     else if (a == "--variants") only = "," + next() + ",";
     else if (a == "--no-backend") backend = false;
     else if (a == "--trace") trace_path = next();
+    else if (a == "--cv-threads") cv_threads = std::stoi(next());
     else {
       std::cerr << "usage: s2d_bench_inference [--threads N] [--iters N] [--layers 18|34|50] "
                    "[--decoder D] [--modality M] [--height H] [--width W] [--model M.s2d] "
-                   "[--variants I,J,..] [--no-backend] [--trace T.json]\n"
+                   "[--variants I,J,..] [--no-backend] [--trace T.json] [--cv-threads N]\n"
                    "variants: 0 unpool + conv (the baseline of the ratios), 1 same + BN folded, "
                    "2 fast up-projection, 3 fast + BN folded, 4 same + encoder on LibTorch's oneDNN "
                    "tensors, 5 same + encoder as our own oneDNN primitives (what the cnn backend "
@@ -83,6 +87,7 @@ int main(int argc, char** argv) {
   }
   try {
     torch::set_num_threads(threads);
+    if (cv_threads >= 0) cv::setNumThreads(cv_threads);
     torch::manual_seed(1);
     s2d::net::SparseToDenseNet base =
         model_path.empty() ? s2d::net::SparseToDenseNet(spec) : s2d::net::LoadModelFile(model_path);
