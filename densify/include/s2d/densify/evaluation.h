@@ -75,13 +75,14 @@ struct EvalReport {
   std::vector<EvalRow> rows;
 };
 
+struct Interval {
+  double low = 0, high = 0;
+};
+
 // 95 % percentile bootstrap interval of sum(a) / sum(b) (b empty: of mean(a)),
 // resampling groups with replacement: groups[i] is value i's group (empty =
 // each value its own). a and b are paired: a resample takes the same values of
 // both. Fixed seed, so a report is reproducible. a, b, groups: the same size.
-struct Interval {
-  double low = 0, high = 0;
-};
 Interval BootstrapMeanRatio(const std::vector<double>& a, const std::vector<double>& b = {},
                             const std::vector<int>& groups = {});
 
