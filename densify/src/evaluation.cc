@@ -82,6 +82,8 @@ void AddIntervals(const std::vector<bool>& is_fill, size_t first_row, EvalReport
     if (is_fill[k - first_row] && rows[k].note.empty() &&
         (!best_fill || rows[k].metrics.rmse < best_fill->metrics.rmse))
       best_fill = &rows[k];
+  const std::vector<double> fill_rmse =
+      best_fill ? FrameRmse(*report, *best_fill).rmse : std::vector<double>();
   for (size_t k = first_row; k < rows.size(); ++k) {
     EvalRow& r = rows[k];
     if (!r.note.empty() || r.per_frame.empty()) continue;
@@ -92,8 +94,7 @@ void AddIntervals(const std::vector<bool>& is_fill, size_t first_row, EvalReport
     if (!best_fill || best_fill->metrics.rmse <= 0) continue;
     r.baseline = best_fill->method;
     r.ratio_to_baseline = r.metrics.rmse / best_fill->metrics.rmse;
-    const Interval ratio =
-        BootstrapMeanRatio(v.rmse, FrameRmse(*report, *best_fill).rmse, v.groups);
+    const Interval ratio = BootstrapMeanRatio(v.rmse, fill_rmse, v.groups);
     r.ratio_ci_low = ratio.low;
     r.ratio_ci_high = ratio.high;
   }
@@ -267,7 +268,6 @@ EvalReport RunEvaluation(const EvalOptions& options) {
   ProgressBar progress("eval", options.samples.size() * frames.size());
   size_t done = 0;
   for (int m : options.samples) {
-    std::vector<DepthMetricsAverage> averages(methods.size());
     std::vector<std::vector<DepthMetrics>> per_frame(methods.size());
     std::vector<double> ms(methods.size(), 0);
     SamplerOptions sampler = options.sampler;
@@ -285,7 +285,6 @@ EvalReport RunEvaluation(const EvalOptions& options) {
         ms[k] += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
                      .count();
         per_frame[k].push_back(ComputeDepthMetrics(pred, s.depth));
-        averages[k].Add(per_frame[k].back());
         if (!options.output_dir.empty() && m == panel_m &&
             static_cast<int>(i) < options.num_panels) {
           cv::Mat row = MakePanel(s.rgb, s.sparse, pred, s.depth);
@@ -311,8 +310,10 @@ EvalReport RunEvaluation(const EvalOptions& options) {
       if (m == 0 && methods[k].NeedsSamples()) {
         row.note = "needs samples";
       } else {
-        row.frames = averages[k].count();
-        row.metrics = averages[k].Mean();
+        DepthMetricsAverage average;
+        for (const DepthMetrics& f : per_frame[k]) average.Add(f);
+        row.frames = average.count();
+        row.metrics = average.Mean();
         row.ms_per_frame = ms[k] / frames.size();
         row.per_frame = std::move(per_frame[k]);
       }

@@ -738,12 +738,12 @@ torch::Tensor MakeInputTensor(const ModelSpec& spec, const cv::Mat& rgb, const c
 
 cv::Mat SampleDistance(const cv::Mat& sparse_m) {
   const cv::Mat off_samples = ~(sparse_m > 0);  // 255 away from the samples (NaN included)
-  const int samples = int(off_samples.total()) - cv::countNonZero(off_samples);
-  if (samples == 0) return cv::Mat(sparse_m.size(), CV_32F, cv::Scalar(ModelSpec::kSampleDistanceCap));
+  if (cv::countNonZero(off_samples) == int(off_samples.total()))
+    return cv::Mat(sparse_m.size(), CV_32F, cv::Scalar(ModelSpec::kSampleDistanceCap));
   cv::Mat distance;
   cv::distanceTransform(off_samples, distance, cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
-  const double spacing = std::sqrt(double(off_samples.total()) / samples);
-  cv::min(distance / spacing, ModelSpec::kSampleDistanceCap, distance);
+  cv::min(distance / internal::MeanSampleSpacing(sparse_m), ModelSpec::kSampleDistanceCap,
+          distance);
   return distance;
 }
 
