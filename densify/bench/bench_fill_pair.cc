@@ -10,6 +10,9 @@
 // Rows: each fill; their mean (an untrained gated network outputs exactly this);
 // the oracle that picks per pixel the better of the two; the oracle that picks
 // one blend weight in [0, 1] per BxB block (a gate that is smooth at scale B).
+// Then the same for the four fills of depth_prefill "bilateral+delaunay+minmax"
+// (the two plus the nearest and farthest sample within one spacing): the
+// oracle that picks one of the two, or one of the four, per 8x8 block.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -21,6 +24,7 @@
 #include "s2d/core/error.h"
 #include "s2d/densify/depth_predictor.h"
 #include "s2d/densify/evaluation.h"
+#include "fills/fills.h"
 #include "training_data.h"
 
 namespace {
@@ -53,6 +57,29 @@ double BlockOracleSquaredError(const cv::Mat& bilateral, const cv::Mat& delaunay
   return total;
 }
 
+// Squared error, summed over valid pixels, of the oracle that picks for each
+// b x b block the candidate with the least squared error there.
+double BlockChoiceSquaredError(const std::vector<cv::Mat>& candidates, const cv::Mat& gt, int b) {
+  double total = 0;
+  for (int by = 0; by < gt.rows; by += b) {
+    for (int bx = 0; bx < gt.cols; bx += b) {
+      std::vector<double> sq(candidates.size(), 0);
+      for (int y = by; y < std::min(gt.rows, by + b); ++y) {
+        for (int x = bx; x < std::min(gt.cols, bx + b); ++x) {
+          const float g = gt.at<float>(y, x);
+          if (!(g > 0)) continue;
+          for (size_t j = 0; j < candidates.size(); ++j) {
+            const double e = candidates[j].at<float>(y, x) - g;
+            sq[j] += e * e;
+          }
+        }
+      }
+      total += *std::min_element(sq.begin(), sq.end());
+    }
+  }
+  return total;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -74,7 +101,7 @@ int main(int argc, char** argv) {
     const auto delaunay_fill = s2d::DepthPredictor::Create(o);
 
     const auto frames = s2d::LoadEvalFrames(dataset, 0, 2);
-    enum { kBil, kDel, kMean, kPixelOracle, kRows };
+    enum { kBil, kDel, kMean, kPixelOracle, kMin, kMax, kChoice2, kChoice4, kRows };
     std::vector<double> rmse(kRows + std::size(kBlocks), 0);
     for (size_t i = 0; i < frames.size(); ++i) {
       const s2d::train::Sample s = s2d::train::MakeEvalSample(
@@ -82,6 +109,8 @@ int main(int argc, char** argv) {
           s2d::train::MixSeed(eval_seed, i * 100003 + samples));  // as RunEvaluation
       const cv::Mat bil = bilateral_fill->PredictDepth(s.rgb, s.sparse);
       const cv::Mat del = delaunay_fill->PredictDepth(s.rgb, s.sparse);
+      cv::Mat window_min, window_max;
+      s2d::internal::FillWindowMinMax(s.sparse, del, window_min, window_max);
       std::vector<double> sq(rmse.size(), 0);
       int valid = 0;
       for (int y = 0; y < s.depth.rows; ++y) {
@@ -93,12 +122,17 @@ int main(int argc, char** argv) {
           sq[kDel] += ed * ed;
           sq[kMean] += 0.25 * (eb + ed) * (eb + ed);
           sq[kPixelOracle] += std::min(eb * eb, ed * ed);
+          const double emin = window_min.at<float>(y, x) - g, emax = window_max.at<float>(y, x) - g;
+          sq[kMin] += emin * emin;
+          sq[kMax] += emax * emax;
           ++valid;
         }
       }
       if (valid == 0) continue;
       for (size_t k = 0; k < std::size(kBlocks); ++k)
         sq[kRows + k] = BlockOracleSquaredError(bil, del, s.depth, kBlocks[k]);
+      sq[kChoice2] = BlockChoiceSquaredError({bil, del}, s.depth, 8);
+      sq[kChoice4] = BlockChoiceSquaredError({bil, del, window_min, window_max}, s.depth, 8);
       for (size_t k = 0; k < rmse.size(); ++k) rmse[k] += std::sqrt(sq[k] / valid) / frames.size();
     }
     std::printf("%s, %d uniform samples, %zu frames (s2d eval's crop and samples)\n\n",
@@ -115,6 +149,10 @@ int main(int argc, char** argv) {
               std::to_string(kBlocks[k]) + " block",
           rmse[kRows + k]);
     row("oracle choice per pixel", rmse[kPixelOracle]);
+    row("nearest sample within one spacing (window min)", rmse[kMin]);
+    row("farthest sample within one spacing (window max)", rmse[kMax]);
+    row("oracle choice of one of the two fills per 8x8 block", rmse[kChoice2]);
+    row("oracle choice of one of the four fills per 8x8 block", rmse[kChoice4]);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "s2d_bench_fill_pair: %s\n", e.what());
     return 1;

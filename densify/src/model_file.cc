@@ -196,15 +196,16 @@ void ModelSpec::Check() const {
   if (!(depth_scale > 0) || !std::isfinite(depth_scale)) {
     bad("depth_scale", std::to_string(depth_scale), "must be > 0");
   }
-  if (!OneOf(depth_prefill, {"none", "nearest", "delaunay", "bilateral", "bilateral+delaunay"})) {
+  if (!OneOf(depth_prefill, {"none", "nearest", "delaunay", "bilateral", "bilateral+delaunay",
+                             "bilateral+delaunay+minmax"})) {
     bad("depth_prefill", depth_prefill,
-        "must be none, nearest, delaunay, bilateral or bilateral+delaunay");
+        "must be none, nearest, delaunay, bilateral, bilateral+delaunay or "
+        "bilateral+delaunay+minmax");
   }
   if (depth_prefill != "none" && !UsesDepth()) {
     bad("depth_prefill", depth_prefill, "needs a modality with depth (rgbd or d), not " + modality);
   }
-  if ((depth_prefill == "bilateral" || depth_prefill == "bilateral+delaunay") &&
-      modality != "rgbd") {
+  if (depth_prefill.rfind("bilateral", 0) == 0 && modality != "rgbd") {
     bad("depth_prefill", depth_prefill, "is guided by the image: needs modality rgbd, not " + modality);
   }
   if (predict_residual && depth_prefill == "none") {

@@ -525,8 +525,9 @@ SparseToDenseNetImpl::SparseToDenseNetImpl(const ModelSpec& spec)
           nn::Conv2d(nn::Conv2dOptions(skip_channels, decoder_channels, 1).bias(true))));
     }
   }
-  // Two fills in, residual out: the head also predicts the gate between them.
-  const int64_t head_channels = spec_.predict_residual && spec_.DepthChannels() == 2 ? 2 : 1;
+  // Several fills in, residual out: the head also predicts the gate(s) between
+  // them (model_spec.h, predict_residual): 2 channels for two fills, 4 for four.
+  const int64_t head_channels = spec_.predict_residual ? spec_.DepthChannels() : 1;
   impl_->conv3 = register_module("conv3", MakeConv(decoder_channels, head_channels, 3, 1, 1));
 
   // The authors' init: N(0, sqrt(2 / n)), n = k*k*out (conv) or k*k*in
@@ -615,9 +616,17 @@ torch::Tensor SparseToDenseNetImpl::Forward(torch::Tensor x, int64_t output_heig
   const bool same_size = prefilled.size(2) == output_height && prefilled.size(3) == output_width;
   const torch::Tensor fill = same_size ? prefilled : F::interpolate(prefilled, to_output);
   if (depth_channels == 1) return x + fill;
-  // Gated pair (model_spec.h): delaunay + sigmoid(gate) * (bilateral - delaunay) + correction.
   const torch::Tensor bilateral = fill.narrow(1, 0, 1), delaunay = fill.narrow(1, 1, 1);
-  return delaunay + torch::sigmoid(x.narrow(1, 0, 1)) * (bilateral - delaunay) + x.narrow(1, 1, 1);
+  const torch::Tensor correction = x.narrow(1, 1, 1);
+  if (depth_channels == 2) {  // delaunay + sigmoid(gate) * (bilateral - delaunay) + correction
+    return delaunay + torch::sigmoid(x.narrow(1, 0, 1)) * (bilateral - delaunay) + correction;
+  }
+  // Four fills: softmax(gate, 0, a - k, b - k) . (bilateral, delaunay, min, max) + correction.
+  const torch::Tensor logits = torch::cat(
+      {x.narrow(1, 0, 1), torch::zeros_like(correction),
+       x.narrow(1, 2, 2) - ModelSpec::kMinMaxLogitOffset},
+      1);
+  return (torch::softmax(logits, 1) * fill).sum(1, /*keepdim=*/true) + correction;
 }
 
 void SparseToDenseNetImpl::UseFastUpprojForTraining() {
@@ -674,6 +683,15 @@ cv::Mat PrefillDepth(const ModelSpec& spec, const cv::Mat& rgb, const cv::Mat& s
                                    internal::FillDelaunay(sparse_m)},
               both);
     return both;
+  }
+  if (spec.depth_prefill == "bilateral+delaunay+minmax") {
+    const cv::Mat delaunay = internal::FillDelaunay(sparse_m);
+    cv::Mat window_min, window_max, all;
+    internal::FillWindowMinMax(sparse_m, delaunay, window_min, window_max);
+    cv::merge(std::vector<cv::Mat>{internal::FillBilateral(rgb, sparse_m), delaunay, window_min,
+                                   window_max},
+              all);
+    return all;
   }
   return sparse_m;
 }
@@ -883,22 +901,41 @@ SparseToDenseNet LoadModelFile(const std::string& path) {
 }
 
 namespace {
-// conv1.weight [64, C, 7, 7] -> [64, C + 1, 7, 7], the new last input channel
-// zero: the net then computes what the file's net computes, whatever that
-// channel holds.
-void AppendZeroInputChannel(const std::string& path, ModelFile& file) {
-  auto conv1 = std::find_if(file.tensors.begin(), file.tensors.end(),
-                            [](const ModelTensor& t) { return t.name == "conv1.weight"; });
-  if (conv1 == file.tensors.end() || conv1->shape.size() != 4) {
-    ThrowFileError(path, "has no 4-D tensor conv1.weight to add the sample_distance channel to");
+ModelTensor& FileTensor(const std::string& path, ModelFile& file, const std::string& name,
+                        const std::string& purpose) {
+  auto t = std::find_if(file.tensors.begin(), file.tensors.end(),
+                        [&](const ModelTensor& t) { return t.name == name; });
+  if (t == file.tensors.end() || t->shape.size() != 4) {
+    ThrowFileError(path, "has no 4-D tensor " + name + " " + purpose);
   }
-  const int64_t out = conv1->shape[0], in = conv1->shape[1], k = conv1->shape[2] * conv1->shape[3];
-  std::vector<float> values(size_t(out * (in + 1) * k), 0.f);
+  return *t;
+}
+
+// conv1.weight [64, C, 7, 7] -> [64, C + count, 7, 7], zeros inserted as input
+// channels at..at + count - 1: the net then computes what the file's net
+// computes, whatever those channels hold.
+void InsertZeroInputChannels(const std::string& path, ModelFile& file, int64_t at, int64_t count,
+                             const std::string& purpose) {
+  ModelTensor& conv1 = FileTensor(path, file, "conv1.weight", purpose);
+  const int64_t out = conv1.shape[0], in = conv1.shape[1], k = conv1.shape[2] * conv1.shape[3];
+  std::vector<float> values(size_t(out * (in + count) * k), 0.f);
   for (int64_t o = 0; o < out; ++o) {
-    std::copy_n(conv1->values.data() + o * in * k, in * k, values.data() + o * (in + 1) * k);
+    const float* from = conv1.values.data() + o * in * k;
+    float* to = values.data() + o * (in + count) * k;
+    std::copy_n(from, at * k, to);
+    std::copy_n(from + at * k, (in - at) * k, to + (at + count) * k);
   }
-  conv1->values = std::move(values);
-  conv1->shape[1] = in + 1;
+  conv1.values = std::move(values);
+  conv1.shape[1] = in + count;
+}
+
+// A gated pair's head [2, C, 3, 3] -> the four-fill head [4, C, 3, 3]: the
+// window min / max logits start at zero, i.e. at -kMinMaxLogitOffset.
+void AppendZeroHeadChannels(const std::string& path, ModelFile& file, int64_t count,
+                            const std::string& purpose) {
+  ModelTensor& conv3 = FileTensor(path, file, "conv3.weight", purpose);
+  conv3.values.resize(conv3.values.size() / conv3.shape[0] * (conv3.shape[0] + count), 0.f);
+  conv3.shape[0] += count;
 }
 }  // namespace
 
@@ -907,10 +944,20 @@ void LoadWeightsFromModelFile(const std::string& path, SparseToDenseNet& net) {
   const ModelSpec& want = net->spec();
   // Net surgery: a model without the sample-distance channel starts one with
   // it (first_layer conv only; depthwise filters are per channel).
-  if (want.sample_distance && !file.spec.sample_distance && want.first_layer == "conv" &&
-      file.spec.first_layer == "conv") {
-    AppendZeroInputChannel(path, file);
+  const bool conv_stems = want.first_layer == "conv" && file.spec.first_layer == "conv";
+  if (want.sample_distance && !file.spec.sample_distance && conv_stems) {
+    InsertZeroInputChannels(path, file, file.spec.InputChannels(), 1,
+                            "to add the sample_distance channel to");
     file.spec.sample_distance = true;
+  }
+  // ... and a gated pair starts a four-fill net (window min and max added).
+  if (want.depth_prefill == "bilateral+delaunay+minmax" &&
+      file.spec.depth_prefill == "bilateral+delaunay" && want.predict_residual &&
+      file.spec.predict_residual && conv_stems) {
+    const std::string purpose = "to add the window min / max fills to";
+    InsertZeroInputChannels(path, file, file.spec.RgbChannels() + 2, 2, purpose);
+    AppendZeroHeadChannels(path, file, 2, purpose);
+    file.spec.depth_prefill = want.depth_prefill;
   }
   const std::string file_arch = ArchitectureSummary(file.spec);
   const std::string want_arch = ArchitectureSummary(want);

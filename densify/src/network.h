@@ -55,7 +55,8 @@ torch::Tensor MakeInputTensor(const ModelSpec& spec, const cv::Mat& rgb,
                               const cv::Mat& sparse_m, const cv::Mat& prefilled_m = cv::Mat());
 // What the depth channel holds before scaling: spec.depth_prefill's fill of
 // sparse_m (CV_32F metres), or sparse_m itself for "none"; for
-// "bilateral+delaunay" CV_32FC2 (bilateral, Delaunay).
+// "bilateral+delaunay" CV_32FC2 (bilateral, Delaunay); for
+// "bilateral+delaunay+minmax" CV_32FC4 (bilateral, Delaunay, window min, max).
 cv::Mat PrefillDepth(const ModelSpec& spec, const cv::Mat& rgb, const cv::Mat& sparse_m);
 // spec.sample_distance's channel: each pixel's Euclidean distance to the
 // nearest sample (> 0 in sparse_m) over the mean spacing sqrt(pixels /

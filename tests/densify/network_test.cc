@@ -635,6 +635,122 @@ TEST(Network, ModelWithoutSampleDistanceStartsANetWithIt) {
   EXPECT_NE(what.find("sample_distance"), std::string::npos) << what;
 }
 
+TEST(Preprocessing, WindowMinMaxAreTheNearestAndFarthestSampleWithinOneSpacing) {
+  cv::Mat sparse(40, 40, CV_32F, cv::Scalar(0));  // 4 samples: spacing 20 px, window 41x41
+  sparse.at<float>(10, 10) = 1.f;
+  sparse.at<float>(10, 30) = 5.f;
+  sparse.at<float>(30, 10) = 3.f;
+  sparse.at<float>(0, 0) = std::numeric_limits<float>::quiet_NaN();  // not a sample
+  sparse.at<float>(39, 0) = -2.f;                                    // nor this
+  sparse.at<float>(39, 39) = 2.f;
+  const cv::Mat fallback(40, 40, CV_32F, cv::Scalar(7.f));
+  cv::Mat lo, hi;
+  internal::FillWindowMinMax(sparse, fallback, lo, hi);
+  ASSERT_EQ(lo.type(), CV_32F);
+  ASSERT_EQ(hi.size(), sparse.size());
+  EXPECT_FLOAT_EQ(lo.at<float>(20, 20), 1.f);  // all four within 20 px (Chebyshev)
+  EXPECT_FLOAT_EQ(hi.at<float>(20, 20), 5.f);
+  EXPECT_FLOAT_EQ(lo.at<float>(0, 0), 1.f);    // (10, 10) only
+  EXPECT_FLOAT_EQ(hi.at<float>(0, 0), 1.f);
+  EXPECT_FLOAT_EQ(lo.at<float>(39, 0), 3.f);   // (30, 10) only: -2 is no sample
+  EXPECT_FLOAT_EQ(hi.at<float>(39, 0), 3.f);
+  EXPECT_FLOAT_EQ(lo.at<float>(0, 39), 5.f);   // (10, 30) only
+  EXPECT_FLOAT_EQ(lo.at<float>(39, 31), 2.f);  // (39, 39) only: (30, 10) is 21 columns away
+  EXPECT_FLOAT_EQ(hi.at<float>(39, 31), 2.f);
+  // A pixel with no sample in its window takes the fallback.
+  cv::Mat one(100, 100, CV_32F, cv::Scalar(0));
+  one.at<float>(5, 5) = 4.f;  // spacing 100 px: everything is covered
+  cv::Mat corner(100, 100, CV_32F, cv::Scalar(0));
+  corner(cv::Rect(0, 0, 10, 10)).setTo(2.f);  // 100 samples: spacing 10 px
+  const cv::Mat fallback100(100, 100, CV_32F, cv::Scalar(7.f));
+  internal::FillWindowMinMax(one, fallback100, lo, hi);
+  EXPECT_FLOAT_EQ(lo.at<float>(99, 99), 4.f);
+  internal::FillWindowMinMax(corner, fallback100, lo, hi);
+  EXPECT_FLOAT_EQ(lo.at<float>(19, 19), 2.f);  // 10 px from (9, 9)
+  EXPECT_FLOAT_EQ(hi.at<float>(20, 20), 7.f);  // 11 px: outside every window
+  EXPECT_FLOAT_EQ(lo.at<float>(99, 99), 7.f);
+}
+
+// The four-fill net (depth_prefill bilateral+delaunay+minmax): its input holds
+// the four fills, an untrained net is their softmax blend with the min / max
+// logits at -kMinMaxLogitOffset, a gated pair's model file starts it close to
+// that model, and it learns to snap to the background.
+TEST(Network, FourFillNetStartsNearTheGatedPairAndLearnsToSnapToAFill) {
+  ModelSpec pair = SmallSpec(18, "upproj", "rgbd", "conv", 40, 52);
+  pair.depth_prefill = "bilateral+delaunay";
+  pair.predict_residual = true;
+  pair.decoder_skips = true;
+  ModelSpec spec = pair;
+  spec.depth_prefill = "bilateral+delaunay+minmax";
+  EXPECT_EQ(spec.InputChannels(), 7);
+  cv::Mat rgb(40, 52, CV_8UC3, cv::Scalar(90, 120, 30));
+  rgb(cv::Rect(26, 0, 26, 40)).setTo(cv::Scalar(200, 40, 160));
+  cv::Mat sparse(40, 52, CV_32F, cv::Scalar(0));
+  for (int k = 0; k < 12; ++k) sparse.at<float>(3 + 3 * k, 2 + 4 * k) = 1.5f + (k % 4) * 0.5f;
+  const torch::Tensor x = MakeInputTensor(spec, rgb, sparse);
+  cv::Mat lo, hi;
+  internal::FillWindowMinMax(sparse, internal::FillDelaunay(sparse), lo, hi);
+  EXPECT_FLOAT_EQ(x[0][3][9][7].item<float>(), internal::FillBilateral(rgb, sparse).at<float>(9, 7));
+  EXPECT_FLOAT_EQ(x[0][4][9][7].item<float>(), internal::FillDelaunay(sparse).at<float>(9, 7));
+  EXPECT_FLOAT_EQ(x[0][5][9][7].item<float>(), lo.at<float>(9, 7));
+  EXPECT_FLOAT_EQ(x[0][6][9][7].item<float>(), hi.at<float>(9, 7));
+  ASSERT_GT(cv::norm(lo, hi, cv::NORM_INF), 0.4);  // the test needs them to differ
+
+  torch::manual_seed(3);
+  SparseToDenseNet fresh(spec);
+  fresh->eval();
+  torch::NoGradGuard no_grad;
+  const double w = std::exp(-double(ModelSpec::kMinMaxLogitOffset));  // each min / max weight, unnormalised
+  const torch::Tensor blend =
+      (x.narrow(1, 3, 1) + x.narrow(1, 4, 1) + w * (x.narrow(1, 5, 1) + x.narrow(1, 6, 1))) /
+      (2 + 2 * w);
+  EXPECT_LE(MaxAbsDiff(fresh->forward(x), blend), 1e-5);
+
+  // From a trained gated pair: the same up to the small min / max weights.
+  torch::manual_seed(5);
+  SparseToDenseNet base(pair);
+  RandomiseBatchNorm(*base, 6);
+  for (auto& p : base->named_parameters())
+    if (p.key().rfind("conv3", 0) == 0 || p.key().find("skip") != std::string::npos)
+      p.value().normal_(0, 0.05);
+  base->eval();
+  const std::string dir = testing::MakeTempDir();
+  SaveModelFile(dir + "/pair.s2dm", base, /*fp16_storage=*/false);
+  SparseToDenseNet tuned(spec);
+  LoadWeightsFromModelFile(dir + "/pair.s2dm", tuned);
+  tuned->eval();
+  const torch::Tensor y_base = base->forward(MakeInputTensor(pair, rgb, sparse));
+  const torch::Tensor y_tuned = tuned->forward(x);
+  // |tuned - base| <= both small weights times the largest distance to min or max.
+  const double spread = std::max(cv::norm(lo, cv::NORM_INF), cv::norm(hi, cv::NORM_INF)) + 1;
+  EXPECT_LE(MaxAbsDiff(y_base, y_tuned), 2 * w / (1 + 2 * w) * spread);
+  EXPECT_GT(MaxAbsDiff(y_base, y_tuned), 1e-4);  // the new fills do take part
+  const torch::Tensor w1 = tuned->named_parameters()["conv1.weight"];
+  ASSERT_EQ(w1.size(1), 7);
+  EXPECT_TRUE(torch::equal(w1.narrow(1, 0, 5), base->named_parameters()["conv1.weight"]));
+  EXPECT_EQ(w1.narrow(1, 5, 2).abs().max().item<float>(), 0.f);
+  const torch::Tensor head = tuned->named_parameters()["conv3.weight"];
+  ASSERT_EQ(head.size(0), 4);
+  EXPECT_EQ(head.narrow(0, 2, 2).abs().max().item<float>(), 0.f);
+
+  // Trained towards the window max, the output moves to it (head only, Adam,
+  // as in the gated pair's test).
+  torch::GradMode::set_enabled(true);
+  const torch::Tensor target = x.narrow(1, 6, 1);
+  const double before = (tuned->forward(x) - target).abs().mean().item<double>();
+  std::vector<torch::Tensor> trainable;
+  for (const auto& p : tuned->named_parameters())
+    if (p.key().rfind("conv3", 0) == 0) trainable.push_back(p.value());
+  torch::optim::Adam opt(trainable, torch::optim::AdamOptions(1e-2));
+  for (int it = 0; it < 60; ++it) {
+    opt.zero_grad();
+    (tuned->forward(x) - target).abs().mean().backward();
+    opt.step();
+  }
+  torch::GradMode::set_enabled(false);
+  EXPECT_LT((tuned->forward(x) - target).abs().mean().item<double>(), 0.5 * before);
+}
+
 TEST(Preprocessing, PrefilledDepthChannelIsTheClassicalFill) {
   ModelSpec spec = SmallSpec(18, "upproj", "d", "conv", 20, 30);
   cv::Mat sparse(20, 30, CV_32F, cv::Scalar(0));
@@ -697,7 +813,9 @@ TEST(ModelSpecText, PrefillFieldsAreCheckedAndOptionalInOlderFiles) {
   bad.depth_prefill = "nearest";
   EXPECT_NE(ErrorOf([&] { bad.Check(); }).find("depth_prefill"), std::string::npos);
   bad.depth_prefill = "cubic";
-  EXPECT_NE(ErrorOf([&] { bad.Check(); }).find("none, nearest, delaunay, bilateral or bilateral+delaunay"),
+  EXPECT_NE(ErrorOf([&] { bad.Check(); })
+                .find("none, nearest, delaunay, bilateral, bilateral+delaunay or "
+                      "bilateral+delaunay+minmax"),
             std::string::npos);
   bad.modality = "d";
   bad.depth_prefill = "bilateral";  // guided by the image it does not have

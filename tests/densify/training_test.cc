@@ -229,7 +229,8 @@ TEST(Training, BatchLoaderIsDeterministicAcrossThreadCounts) {
 // The loader threads compute the pre-filled depth channel, so the training
 // thread does not; it is exactly the fill MakeInputTensor would compute.
 TEST(Training, BatchLoaderPrefillsTheDepthChannel) {
-  for (const std::string prefill : {"bilateral", "bilateral+delaunay"}) {
+  for (const std::string prefill :
+       {"bilateral", "bilateral+delaunay", "bilateral+delaunay+minmax"}) {
     TrainConfig c = TinyConfig();
     c.model.depth_prefill = prefill;
     c.model.predict_residual = true;

@@ -21,6 +21,14 @@ cv::Mat FillNearest(const cv::Mat& sparse);
 // pixel coordinates of a plane); nearest neighbour outside the hull.
 cv::Mat FillDelaunay(const cv::Mat& sparse);
 
+// The nearest (smallest) and farthest (largest) sample depth in a square
+// window of half-size round(MeanSampleSpacing) around each pixel: at a depth
+// edge one of them is the foreground's depth and the other the background's,
+// where the two fills above blur or carry one across the edge. Pixels with no
+// sample in their window take `fallback` (same size, CV_32F).
+void FillWindowMinMax(const cv::Mat& sparse, const cv::Mat& fallback, cv::Mat& window_min,
+                      cv::Mat& window_max);
+
 // IP-Basic (Ku et al. 2018) morphological fill with kernel sizes scaled to the
 // mean sample spacing (see ipbasic.cc).
 cv::Mat FillIpBasic(const cv::Mat& sparse);

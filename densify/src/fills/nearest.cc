@@ -40,4 +40,26 @@ cv::Mat FillNearest(const cv::Mat& sparse) {
   return dense;
 }
 
+void FillWindowMinMax(const cv::Mat& sparse, const cv::Mat& fallback, cv::Mat& window_min,
+                      cv::Mat& window_max) {
+  const int half = int(std::lround(MeanSampleSpacing(sparse)));
+  const cv::Mat kernel = cv::getStructuringElement(cv::MORPH_RECT, {2 * half + 1, 2 * half + 1});
+  const cv::Mat has_sample = sparse > 0;  // NaN and <= 0 are not samples
+  // Max by dilation of the samples over 0; min as a max of (ceiling - depth).
+  cv::Mat depth = cv::Mat::zeros(sparse.size(), CV_32F);
+  sparse.copyTo(depth, has_sample);
+  double ceiling = 0;
+  cv::minMaxLoc(depth, nullptr, &ceiling);
+  ceiling += 1;
+  cv::Mat flipped = cv::Mat::zeros(sparse.size(), CV_32F);
+  cv::subtract(cv::Scalar(ceiling), depth, flipped, has_sample);
+  cv::Mat covered;
+  cv::dilate(depth, window_max, kernel);
+  cv::dilate(flipped, window_min, kernel);
+  cv::dilate(has_sample, covered, kernel);
+  cv::subtract(cv::Scalar(ceiling), window_min, window_min);
+  fallback.copyTo(window_max, covered == 0);
+  fallback.copyTo(window_min, covered == 0);
+}
+
 }  // namespace s2d::internal

@@ -31,6 +31,10 @@ struct ModelSpec {
   // depth channels, the bilateral fill then the Delaunay fill: they fail in
   // different places (bilateral copies texture into depth and is biased on
   // slanted planes, Delaunay blurs depth edges), see predict_residual.
+  // "bilateral+delaunay+minmax" (rgbd only, not in the paper) adds two more:
+  // the nearest and the farthest sample depth within one sample spacing
+  // (FillWindowMinMax in densify/src/fills), the foreground's and the
+  // background's depth at a depth edge, where both fills are wrong.
   std::string depth_prefill = "none";
   // Output = network + the pre-filled depth channel: the network predicts a
   // correction to the classical fill (its last conv starts at zero, so an
@@ -38,8 +42,13 @@ struct ModelSpec {
   // "bilateral+delaunay" the head has two channels, a gate g and a correction
   // c: output = delaunay + sigmoid(g) * (bilateral - delaunay) + c, so the
   // untrained net is the mean of the two fills and training learns, per
-  // pixel, which fill to trust.
+  // pixel, which fill to trust. With "bilateral+delaunay+minmax" the head has
+  // four: g, c and logits a, b for the window min and max: output = softmax(g,
+  // 0, a - k, b - k) . (bilateral, delaunay, min, max) + c, k =
+  // kMinMaxLogitOffset, so an untrained net is close to the pair's mean and
+  // training learns where to snap to the foreground or the background.
   bool predict_residual = false;
+  static constexpr float kMinMaxLogitOffset = 3.f;
   // Not in the paper: each decoder layer's output gets the encoder feature of
   // the same resolution added (1x1 conv projection "decoder.skipN"), as in
   // Ma et al.'s later self-supervised sparse-to-dense network. The paper's
@@ -74,9 +83,12 @@ struct ModelSpec {
     v("sample_distance", sample_distance);
   }
   void Check() const;  // throws s2d::Error naming the bad field and value
-  // Depth channels of the input: 2 for "bilateral+delaunay", else 1 (0 for rgb).
+  // Depth channels of the input: 2 for "bilateral+delaunay", 4 for
+  // "bilateral+delaunay+minmax", else 1 (0 for rgb).
   int DepthChannels() const {
-    return !UsesDepth() ? 0 : depth_prefill == "bilateral+delaunay" ? 2 : 1;
+    if (!UsesDepth()) return 0;
+    if (depth_prefill == "bilateral+delaunay") return 2;
+    return depth_prefill == "bilateral+delaunay+minmax" ? 4 : 1;
   }
   int InputChannels() const { return RgbChannels() + DepthChannels() + (sample_distance ? 1 : 0); }
   int RgbChannels() const { return UsesRgb() ? 3 : 0; }  // first in the input, then depth
