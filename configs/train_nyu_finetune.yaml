@@ -1,6 +1,6 @@
 # Fine-tunes the shipped synthetic model (models/s2d_rgbd_r18_upproj_synth.s2dm)
 # on NYU Depth v2: the fastest way to a NYU model on a CPU, since the network
-# already knows how to choose between the two fills and only has to adapt to
+# already knows how to choose between its four fills and only has to adapt to
 # real images. The architecture must be the shipped model's (s2d info prints
 # it). Point train_data at the official HDF5 tree (nyudepthv2/train/<scene>/*.h5)
 # and val_data at nyudepthv2/val/official.
@@ -15,7 +15,7 @@ model:
   output_height: 228
   output_width: 304
   resize_height: 240
-  depth_prefill: bilateral+delaunay
+  depth_prefill: bilateral+delaunay+minmax
   predict_residual: true
   decoder_skips: true
 init_weights: models/s2d_rgbd_r18_upproj_synth.s2dm

@@ -1,4 +1,6 @@
-# The shipped model (models/s2d_rgbd_r18_upproj_synth.s2dm): the paper's
+# The gated pair (models/s2d_rgbd_r18_upproj_synth_pair.s2dm, shipped until
+# 2026-12-13 and the base of the shipped model, which
+# train_synth_minmax_finetune.yaml fine-tunes from it): the paper's
 # default RGBd network (ResNet-18, UpProj, L1, 200 uniform samples, 228x304),
 # random init (no ImageNet weights here), trained on synthetic rooms rendered
 # on the fly, with two changes (model_spec.h, models/README.md): the depth

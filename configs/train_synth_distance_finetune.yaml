@@ -2,11 +2,11 @@
 # channel: each pixel's distance to the nearest sample (model.sample_distance,
 # model_spec.h). The pre-filled channels do not tell the gate where the
 # samples are, though both fills are exact there and drift away from them.
-# The shipped weights start the run (init_weights); the new channel's
-# first-layer weights start at zero, so iteration 0 is the shipped model.
+# The gated pair's weights start the run (init_weights); the new channel's
+# first-layer weights start at zero, so iteration 0 is that model.
 # 300 new synthetic rooms; everything else is the base recipe.
 # Result (models/README.md): stopped after epoch 1, hold-out RMSE 0.186 m, the
-# same as the shipped model.
+# same as the gated pair.
 #   OMP_WAIT_POLICY=PASSIVE s2d train --config configs/train_synth_distance_finetune.yaml -o out-train/distance_finetune
 model:
   modality: rgbd
@@ -22,7 +22,7 @@ model:
   predict_residual: true
   decoder_skips: true
   sample_distance: true
-init_weights: models/s2d_rgbd_r18_upproj_synth.s2dm
+init_weights: models/s2d_rgbd_r18_upproj_synth_pair.s2dm
 sampler:
   method: uniform
   num_samples: 200

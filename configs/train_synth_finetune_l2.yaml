@@ -6,9 +6,9 @@
 # (mostly at depth edges). Everything but the loss, data seed, schedule and
 # init is the base recipe. Result (models/README.md): RMSE 0.186 -> 0.183 m on
 # the synthetic hold-out, but MAE up everywhere and box_sequence 10 % worse, so
-# the shipped model is the base run's.
+# it was not shipped.
 #   OMP_WAIT_POLICY=PASSIVE s2d train --config configs/train_synth_finetune_l2.yaml -o out-train/gated_l2
-# init_weights: the shipped model, i.e. the base run (train_synth.yaml, 3000 iterations).
+# init_weights: the gated pair, i.e. the base run (train_synth.yaml, 3000 iterations).
 model:
   modality: rgbd
   encoder_layers: 18
@@ -22,7 +22,7 @@ model:
   depth_prefill: bilateral+delaunay
   predict_residual: true
   decoder_skips: true
-init_weights: models/s2d_rgbd_r18_upproj_synth.s2dm
+init_weights: models/s2d_rgbd_r18_upproj_synth_pair.s2dm
 sampler:
   method: uniform
   num_samples: 200

@@ -1,4 +1,5 @@
-# Fine-tunes the shipped gated model (configs/train_synth.yaml) into a
+# The shipped model (models/s2d_rgbd_r18_upproj_synth.s2dm). Fine-tunes the
+# gated pair (configs/train_synth.yaml, models/s2d_rgbd_r18_upproj_synth_pair.s2dm) into a
 # four-fill net: depth_prefill bilateral+delaunay+minmax adds, beside the
 # bilateral and Delaunay fills, the nearest and the farthest sample within one
 # sample spacing. At a depth edge both fills blur or carry one side's depth
@@ -7,7 +8,11 @@
 # pixel, when to snap to one of them (model_spec.h, predict_residual). The
 # model file's weights load by net surgery: the two new input channels and
 # the two new head channels start at zero, so training starts next to the
-# shipped model. Everything else is the base recipe: L1, same network.
+# gated pair. Everything else is the base recipe: L1, same network.
+# Run on 2026-12-13 with epochs: 3 (lr 0.001 in the third); validation RMSE
+# after each epoch 0.1348 / 0.1300 / 0.1328 m, so the shipped model is the
+# epoch-2 export. The first two epochs do not depend on `epochs`, so this
+# config (epochs: 2) gives that model.
 #   OMP_WAIT_POLICY=PASSIVE s2d train --config configs/train_synth_minmax_finetune.yaml -o out-train/minmax
 model:
   modality: rgbd
@@ -22,7 +27,7 @@ model:
   depth_prefill: bilateral+delaunay+minmax
   predict_residual: true
   decoder_skips: true
-init_weights: models/s2d_rgbd_r18_upproj_synth.s2dm
+init_weights: models/s2d_rgbd_r18_upproj_synth_pair.s2dm
 sampler:
   method: uniform
   num_samples: 200
@@ -37,7 +42,7 @@ val_data: "synthetic:900000:24"   # the base run's validation rooms
 max_val_frames: 24
 loss: l1
 batch_size: 8
-epochs: 3
+epochs: 2
 iterations_per_epoch: 1000
 learning_rate: 0.005
 lr_decay: 0.2
