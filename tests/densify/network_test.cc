@@ -490,6 +490,26 @@ TEST(Network, ResidualNetStartsAsItsPrefilledInputAndLearnsAwayFromIt) {
   EXPECT_GT(MaxAbsDiff(net->forward(x), y), 1e-3);
 }
 
+// Trains only the head (conv3) of net towards target, L1 with Adam, and
+// returns the mean L1 before and after. Only the head: one image is no batch
+// for BN statistics; Adam: L1 with plain SGD oscillates on a single image.
+std::pair<double, double> FitHeadTo(SparseToDenseNet& net, const torch::Tensor& x,
+                                    const torch::Tensor& target, double lr, int iterations) {
+  torch::AutoGradMode grad(true);
+  const auto l1 = [&] { return (net->forward(x) - target).abs().mean(); };
+  const double before = l1().item<double>();
+  std::vector<torch::Tensor> head;
+  for (const auto& p : net->named_parameters())
+    if (p.key().rfind("conv3", 0) == 0) head.push_back(p.value());
+  torch::optim::Adam opt(head, torch::optim::AdamOptions(lr));
+  for (int it = 0; it < iterations; ++it) {
+    opt.zero_grad();
+    l1().backward();
+    opt.step();
+  }
+  return {before, l1().item<double>()};
+}
+
 TEST(Network, GatedFillPairStartsAtTheirMeanAndLearnsWhichFillToTrust) {
   using Encoder = SparseToDenseNetImpl::InferenceEncoder;
   ModelSpec spec = SmallSpec(18, "upproj", "rgbd", "conv", 40, 52);
@@ -517,23 +537,11 @@ TEST(Network, GatedFillPairStartsAtTheirMeanAndLearnsWhichFillToTrust) {
   net->eval();
   const torch::Tensor mean = 0.5 * (x.narrow(1, 3, 1) + x.narrow(1, 4, 1));
   EXPECT_LE(MaxAbsDiff(net->forward(x), mean), 1e-6);  // untrained = the mean of the fills
-  // Trained towards the Delaunay fill, the gate closes: the output moves to
-  // it. Only the head learns (one image is no batch for BN statistics), with
-  // Adam: L1 with plain SGD oscillates on this single image.
-  const torch::Tensor target = x.narrow(1, 4, 1);
-  const double before = (net->forward(x) - target).abs().mean().item<double>();
-  std::vector<torch::Tensor> head;
-  for (const auto& p : net->named_parameters())
-    if (p.key().rfind("conv3", 0) == 0) head.push_back(p.value());
-  torch::optim::Adam opt(head, torch::optim::AdamOptions(1e-3));
-  for (int it = 0; it < 40; ++it) {
-    opt.zero_grad();
-    (net->forward(x) - target).abs().mean().backward();
-    opt.step();
-  }
+  // Trained towards the Delaunay fill, the gate closes: the output moves to it.
+  const auto [before, after] = FitHeadTo(net, x, x.narrow(1, 4, 1), 1e-3, 40);
+  EXPECT_LT(after, 0.5 * before);
   torch::NoGradGuard no_grad;
   const torch::Tensor y = net->forward(x);
-  EXPECT_LT((y - target).abs().mean().item<double>(), 0.5 * before);
   // Every inference encoder gives the same output (the two-channel head has no tap form).
   for (Encoder encoder : {Encoder::kAten, Encoder::kAtenOneDnn, Encoder::kOneDnn}) {
     SparseToDenseNet prepared = CloneNet(net);
@@ -733,22 +741,9 @@ TEST(Network, FourFillNetStartsNearTheGatedPairAndLearnsToSnapToAFill) {
   ASSERT_EQ(head.size(0), 4);
   EXPECT_EQ(head.narrow(0, 2, 2).abs().max().item<float>(), 0.f);
 
-  // Trained towards the window max, the output moves to it (head only, Adam,
-  // as in the gated pair's test).
-  torch::GradMode::set_enabled(true);
-  const torch::Tensor target = x.narrow(1, 6, 1);
-  const double before = (tuned->forward(x) - target).abs().mean().item<double>();
-  std::vector<torch::Tensor> trainable;
-  for (const auto& p : tuned->named_parameters())
-    if (p.key().rfind("conv3", 0) == 0) trainable.push_back(p.value());
-  torch::optim::Adam opt(trainable, torch::optim::AdamOptions(1e-2));
-  for (int it = 0; it < 60; ++it) {
-    opt.zero_grad();
-    (tuned->forward(x) - target).abs().mean().backward();
-    opt.step();
-  }
-  torch::GradMode::set_enabled(false);
-  EXPECT_LT((tuned->forward(x) - target).abs().mean().item<double>(), 0.5 * before);
+  // Trained towards the window max, the output moves to it.
+  const auto [before, after] = FitHeadTo(tuned, x, x.narrow(1, 6, 1), 1e-2, 60);
+  EXPECT_LT(after, 0.5 * before);
 }
 
 TEST(Preprocessing, PrefilledDepthChannelIsTheClassicalFill) {
