@@ -490,6 +490,19 @@ TEST(Network, ResidualNetStartsAsItsPrefilledInputAndLearnsAwayFromIt) {
   EXPECT_GT(MaxAbsDiff(net->forward(x), y), 1e-3);
 }
 
+// The gated-net tests' input, 52x40: an image of two colours (left and right
+// half) and 12 samples on a diagonal at 1.5 to 3 m.
+cv::Mat TwoColourRgb() {
+  cv::Mat rgb(40, 52, CV_8UC3, cv::Scalar(90, 120, 30));
+  rgb(cv::Rect(26, 0, 26, 40)).setTo(cv::Scalar(200, 40, 160));
+  return rgb;
+}
+cv::Mat DiagonalSamples() {
+  cv::Mat sparse(40, 52, CV_32F, cv::Scalar(0));
+  for (int k = 0; k < 12; ++k) sparse.at<float>(3 + 3 * k, 2 + 4 * k) = 1.5f + (k % 4) * 0.5f;
+  return sparse;
+}
+
 // Trains only the head (conv3) of net towards target, L1 with Adam, and
 // returns the mean L1 before and after. Only the head: one image is no batch
 // for BN statistics; Adam: L1 with plain SGD oscillates on a single image.
@@ -516,10 +529,7 @@ TEST(Network, GatedFillPairStartsAtTheirMeanAndLearnsWhichFillToTrust) {
   spec.depth_prefill = "bilateral+delaunay";
   spec.predict_residual = true;
   EXPECT_EQ(spec.InputChannels(), 5);
-  cv::Mat rgb(40, 52, CV_8UC3, cv::Scalar(90, 120, 30));
-  rgb(cv::Rect(26, 0, 26, 40)).setTo(cv::Scalar(200, 40, 160));
-  cv::Mat sparse(40, 52, CV_32F, cv::Scalar(0));
-  for (int k = 0; k < 12; ++k) sparse.at<float>(3 + 3 * k, 2 + 4 * k) = 1.5f + (k % 4) * 0.5f;
+  const cv::Mat rgb = TwoColourRgb(), sparse = DiagonalSamples();
   // Channels 3 and 4 are exactly the two fills.
   const torch::Tensor x = MakeInputTensor(spec, rgb, sparse);
   const cv::Mat bilateral = internal::FillBilateral(rgb, sparse);
@@ -622,10 +632,7 @@ TEST(Network, ModelWithoutSampleDistanceStartsANetWithIt) {
   SparseToDenseNet tuned(with);
   LoadWeightsFromModelFile(dir + "/base.s2dm", tuned);
   tuned->eval();
-  cv::Mat rgb(40, 52, CV_8UC3, cv::Scalar(90, 120, 30));
-  rgb(cv::Rect(26, 0, 26, 40)).setTo(cv::Scalar(200, 40, 160));
-  cv::Mat sparse(40, 52, CV_32F, cv::Scalar(0));
-  for (int k = 0; k < 12; ++k) sparse.at<float>(3 + 3 * k, 2 + 4 * k) = 1.5f + (k % 4) * 0.5f;
+  const cv::Mat rgb = TwoColourRgb(), sparse = DiagonalSamples();
   torch::NoGradGuard no_grad;
   const torch::Tensor y_base = base->forward(MakeInputTensor(spec, rgb, sparse));
   const torch::Tensor y_tuned = tuned->forward(MakeInputTensor(with, rgb, sparse));
@@ -691,10 +698,7 @@ TEST(Network, FourFillNetStartsNearTheGatedPairAndLearnsToSnapToAFill) {
   ModelSpec spec = pair;
   spec.depth_prefill = "bilateral+delaunay+minmax";
   EXPECT_EQ(spec.InputChannels(), 7);
-  cv::Mat rgb(40, 52, CV_8UC3, cv::Scalar(90, 120, 30));
-  rgb(cv::Rect(26, 0, 26, 40)).setTo(cv::Scalar(200, 40, 160));
-  cv::Mat sparse(40, 52, CV_32F, cv::Scalar(0));
-  for (int k = 0; k < 12; ++k) sparse.at<float>(3 + 3 * k, 2 + 4 * k) = 1.5f + (k % 4) * 0.5f;
+  const cv::Mat rgb = TwoColourRgb(), sparse = DiagonalSamples();
   const torch::Tensor x = MakeInputTensor(spec, rgb, sparse);
   cv::Mat lo, hi;
   internal::FillWindowMinMax(sparse, internal::FillDelaunay(sparse), lo, hi);
