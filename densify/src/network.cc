@@ -677,20 +677,15 @@ cv::Mat PrefillDepth(const ModelSpec& spec, const cv::Mat& rgb, const cv::Mat& s
   if (spec.depth_prefill == "nearest") return internal::FillNearest(sparse_m);
   if (spec.depth_prefill == "delaunay") return internal::FillDelaunay(sparse_m);
   if (spec.depth_prefill == "bilateral") return internal::FillBilateral(rgb, sparse_m);
-  if (spec.depth_prefill == "bilateral+delaunay") {
-    cv::Mat both;
-    cv::merge(std::vector<cv::Mat>{internal::FillBilateral(rgb, sparse_m),
-                                   internal::FillDelaunay(sparse_m)},
-              both);
-    return both;
-  }
-  if (spec.depth_prefill == "bilateral+delaunay+minmax") {
-    const cv::Mat delaunay = internal::FillDelaunay(sparse_m);
-    cv::Mat window_min, window_max, all;
-    internal::FillWindowMinMax(sparse_m, delaunay, window_min, window_max);
-    cv::merge(std::vector<cv::Mat>{internal::FillBilateral(rgb, sparse_m), delaunay, window_min,
-                                   window_max},
-              all);
+  if (spec.depth_prefill.rfind("bilateral+delaunay", 0) == 0) {  // the gated fills
+    std::vector<cv::Mat> fills{internal::FillBilateral(rgb, sparse_m),
+                               internal::FillDelaunay(sparse_m)};
+    if (spec.DepthChannels() == 4) {  // + "+minmax"
+      fills.resize(4);
+      internal::FillWindowMinMax(sparse_m, fills[1], fills[2], fills[3]);
+    }
+    cv::Mat all;
+    cv::merge(fills, all);
     return all;
   }
   return sparse_m;

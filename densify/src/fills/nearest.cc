@@ -1,4 +1,5 @@
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include <opencv2/imgproc.hpp>
@@ -44,22 +45,16 @@ void FillWindowMinMax(const cv::Mat& sparse, const cv::Mat& fallback, cv::Mat& w
                       cv::Mat& window_max) {
   const int half = int(std::lround(MeanSampleSpacing(sparse)));
   const cv::Mat kernel = cv::getStructuringElement(cv::MORPH_RECT, {2 * half + 1, 2 * half + 1});
-  const cv::Mat has_sample = sparse > 0;  // NaN and <= 0 are not samples
-  // Max by dilation of the samples over 0; min as a max of (ceiling - depth).
-  cv::Mat depth = cv::Mat::zeros(sparse.size(), CV_32F);
-  sparse.copyTo(depth, has_sample);
-  double ceiling = 0;
-  cv::minMaxLoc(depth, nullptr, &ceiling);
-  ceiling += 1;
-  cv::Mat flipped = cv::Mat::zeros(sparse.size(), CV_32F);
-  cv::subtract(cv::Scalar(ceiling), depth, flipped, has_sample);
-  cv::Mat covered;
+  const cv::Mat no_sample = ~(sparse > 0);  // NaN and <= 0 are not samples
+  // Non-samples are 0 for the max and +FLT_MAX for the min, so neither picks them.
+  cv::Mat depth = sparse.clone();
+  depth.setTo(0.f, no_sample);
   cv::dilate(depth, window_max, kernel);
-  cv::dilate(flipped, window_min, kernel);
-  cv::dilate(has_sample, covered, kernel);
-  cv::subtract(cv::Scalar(ceiling), window_min, window_min);
-  fallback.copyTo(window_max, covered == 0);
-  fallback.copyTo(window_min, covered == 0);
+  depth.setTo(std::numeric_limits<float>::max(), no_sample);
+  cv::erode(depth, window_min, kernel);
+  const cv::Mat uncovered = window_min == std::numeric_limits<float>::max();
+  fallback.copyTo(window_max, uncovered);
+  fallback.copyTo(window_min, uncovered);
 }
 
 }  // namespace s2d::internal
