@@ -28,7 +28,9 @@ if(S2D_SANITIZE)
 endif()
 
 include(GNUInstallDirs)
-set(CMAKE_INSTALL_RPATH "${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_LIBDIR}")
+# Relative to the binary, so that an installed tree still runs after a move
+# (and `cmake --install --prefix P` works for any P).
+set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR};$ORIGIN")
 include(cmake/s2d_helpers.cmake)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
@@ -48,10 +50,17 @@ endif()
 
 # Installable CMake package: find_package(s2d) gives s2d::core, s2d::vo, s2d::densify, s2d::mapping.
 include(CMakePackageConfigHelpers)
+# The shipped model and the configs: `s2d` finds share/s2d/<path> beside its
+# binary (apps/model_path.h); find_package(s2d) gives S2D_MODEL_DIR.
+set(S2D_INSTALL_DATADIR ${CMAKE_INSTALL_DATADIR}/s2d)
+set(S2D_INSTALL_MODELDIR ${S2D_INSTALL_DATADIR}/models)
+install(FILES models/s2d_rgbd_r18_upproj_synth.s2dm models/README.md DESTINATION ${S2D_INSTALL_MODELDIR})
+install(DIRECTORY configs DESTINATION ${S2D_INSTALL_DATADIR} FILES_MATCHING PATTERN "*.yaml")
 install(EXPORT s2dTargets NAMESPACE s2d:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/s2d)
 configure_package_config_file(cmake/s2dConfig.cmake.in
   ${CMAKE_CURRENT_BINARY_DIR}/s2dConfig.cmake
-  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/s2d)
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/s2d
+  PATH_VARS S2D_INSTALL_MODELDIR)
 write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/s2dConfigVersion.cmake
   COMPATIBILITY SameMajorVersion)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/s2dConfig.cmake

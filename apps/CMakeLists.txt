@@ -13,6 +13,7 @@ add_library(s2d_apps STATIC
   cmd_densify.cc
   cmd_densemap.cc
   densemap_pipeline.cc
+  model_path.cc
   cmd_evalmap.cc
   cmd_lidar.cc)
 target_include_directories(s2d_apps PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

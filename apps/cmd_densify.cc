@@ -7,11 +7,13 @@
 #include <cstdio>
 #include <filesystem>
 #include <limits>
+#include <memory>
 #include <string>
 
 #include <opencv2/imgproc.hpp>
 
 #include "commands.h"
+#include "model_path.h"
 #include "s2d/core/error.h"
 #include "s2d/core/image_io.h"
 #include "s2d/core/metrics.h"
@@ -94,12 +96,15 @@ void RunDensify(const DensifyArgs& args) {
   if (!args.config_path.empty()) LoadYamlConfig(args.config_path, options);
   if (!args.backend.empty()) options.backend = args.backend;
   if (!args.model_path.empty()) options.model_path = args.model_path;
+  // The cnn backend with no model named runs the shipped one.
+  if (options.backend == "cnn" && options.model_path.empty()) options.model_path = kShippedModel;
+  options.model_path = ResolveModelPath(options.model_path);
   if (args.max_distance_px >= 0) options.max_distance_to_sample_px = args.max_distance_px;
   if (args.threads > 0) options.num_threads = args.threads;
   options.Check();
   PrintEffectiveConfig("densify", options);
-  if ((options.backend == "cnn" || options.backend == "torchscript") && options.model_path.empty())
-    throw Error("--backend " + options.backend + " needs --model <file>");
+  if (options.backend == "torchscript" && options.model_path.empty())
+    throw Error("--backend torchscript needs --model <traced module .pt>");
   if (args.sparse_path.empty() && args.depth_path.empty())
     throw Error("give --sparse <16-bit png> or --depth <dense depth png> (to sample from)");
 
@@ -157,7 +162,9 @@ std::string JoinNames(const std::vector<std::string>& names, const char* sep) {
 }  // namespace
 
 void AddDensifyCommand(CLI::App& app) {
-  static DensifyArgs args;
+  // One set of arguments per registration (tests build several apps).
+  auto args_ptr = std::make_shared<DensifyArgs>();
+  DensifyArgs& args = *args_ptr;
   auto* cmd = app.add_subcommand(
       "densify", "dense depth from one image and sparse depth (16-bit PNG + preview)");
   cmd->add_option("--config,-c", args.config_path, "predictor config (configs/densify.yaml)")
@@ -184,12 +191,14 @@ void AddDensifyCommand(CLI::App& app) {
   cmd->add_option("--backend", args.backend,
                   JoinNames(DepthPredictor::AvailableBackends(), "|") +
                       " (default: the config's, cnn)");
-  cmd->add_option("--model", args.model_path, "model file for cnn / torchscript");
+  cmd->add_option("--model", args.model_path,
+                  "model file for cnn / torchscript (cnn default: the shipped model, " +
+                      std::string(kShippedModel) + ")");
   cmd->add_option("--max-distance-px", args.max_distance_px,
                   "trusted region: also within this distance of a sample (px, 0 = no cap)");
   cmd->add_option("--threads", args.threads, "intra-op threads for the network backends");
   cmd->add_option("-o,--output", args.output_path, "output depth PNG (16-bit, mm)")->required();
-  cmd->callback([] { RunDensify(args); });
+  cmd->callback([args_ptr] { RunDensify(*args_ptr); });
 }
 
 }  // namespace s2d::app

@@ -3,6 +3,7 @@
 #include <sstream>
 
 #include "commands.h"
+#include "model_path.h"
 #include "s2d/core/error.h"
 #include "s2d/densify/evaluation.h"
 
@@ -36,7 +37,7 @@ void AddEvalCommand(CLI::App& app) {
                   "panel_*.png");
   cmd->callback([] {
     options.methods.clear();
-    for (const auto& m : models) options.methods.push_back("model:" + m);
+    for (const auto& m : models) options.methods.push_back("model:" + ResolveModelPath(m));
     for (const auto& m : methods) options.methods.push_back(m);
     options.dataset = dataset;
     options.samples.clear();

@@ -14,6 +14,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "commands.h"
+#include "model_path.h"
 #include "s2d/core/error.h"
 #include "s2d/core/file_util.h"
 #include "s2d/core/frame_readers.h"
@@ -89,7 +90,7 @@ void RunLidar(const LidarOptions& o) {
   for (const std::string& backend : o.backends) {
     DepthPredictorOptions options;
     options.backend = backend;
-    options.model_path = o.model_path;
+    options.model_path = ResolveModelPath(o.model_path);
     predictors.push_back(DepthPredictor::Create(options));
   }
   MakeDirectories(o.out_dir);

@@ -5,7 +5,7 @@
 #include <cstdio>
 
 #include "commands.h"
-#include "densemap_pipeline.h"
+#include "model_path.h"
 #include "s2d/core/error.h"
 #include "s2d/densify/training.h"
 #include "yaml_config.h"
@@ -47,7 +47,7 @@ void AddTrainCommand(CLI::App& app) {
     TrainConfig config;
     LoadYamlConfig(config_path, config);
     if (threads > 0) config.num_threads = threads;
-    // Like densemap's --model: the working directory first, then the repository.
+    // Like every --model: the working directory, then an installed tree, then the repository.
     config.init_weights = ResolveModelPath(config.init_weights);
     PrintEffectiveConfig("train", config);
     std::fflush(stdout);

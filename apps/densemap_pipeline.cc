@@ -57,12 +57,6 @@ void DensemapConfig::Check() const {
   d.Check();
 }
 
-std::string ResolveModelPath(const std::string& path) {
-  if (path.empty() || FileExists(path) || path.front() == '/') return path;
-  const std::string in_repo = JoinPath(S2D_SOURCE_DIR, path);
-  return FileExists(in_repo) ? in_repo : path;
-}
-
 std::string EnsureDefaultSequence(const std::string& dir, const DensemapConfig& config) {
   const std::string rgb_txt = JoinPath(dir, "rgb.txt");
   if (FileExists(rgb_txt) && FileExists(JoinPath(dir, "groundtruth.txt"))) {

@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "model_path.h"
 #include "s2d/core/config.h"
 #include "s2d/core/metrics.h"
 #include "s2d/densify/depth_predictor.h"
@@ -36,7 +37,7 @@ struct DensemapConfig {
   // Default: the shipped model (models/README.md: on depth, better than every
   // classical fill; README, "Measured numbers": on maps).
   std::string backend = "cnn";
-  std::string model_path = "models/s2d_rgbd_r18_upproj_synth.s2dm";  // relative: cwd, then repo
+  std::string model_path = kShippedModel;  // relative: cwd, installed data, repo (model_path.h)
   int max_frames = 0;          // frames of the sequence to use (0 = all)
   // "vo": stitch with the VO keyframe poses; "gt": with ground-truth poses
   // (isolates densification from VO error; needs a sequence with poses).
@@ -158,9 +159,6 @@ std::string FormatEvalmapReport(const EvalmapResult& result, const DensemapConfi
 // Writes the default synthetic sequence (config.synth_*) into `dir` unless it is
 // already there; returns dir.
 std::string EnsureDefaultSequence(const std::string& dir, const DensemapConfig& config);
-
-// Resolves a model path: as given if it exists, else relative to the repository.
-std::string ResolveModelPath(const std::string& path);
 
 // report.md text of a result.
 std::string FormatReport(const DensemapResult& result, const DensemapConfig& config);

@@ -2,7 +2,7 @@
 # Nested sections (vo, densify, mapping) override only the keys they list.
 backend: cnn               # gt (ideal) | cnn | torchscript | nearest | delaunay | ipbasic | bilateral
                            # cnn = the shipped model (models/README.md: as good as the bilateral fill, not better)
-model_path: models/s2d_rgbd_r18_upproj_synth.s2dm   # relative: current folder, then the repository
+model_path: models/s2d_rgbd_r18_upproj_synth.s2dm   # relative: current folder, then an installed share/s2d, then the repository
 max_frames: 0              # 0 = all frames
 pose_source: vo            # vo | gt (ground-truth poses for stitching)
 restitch_final_poses: true # re-fuse at the end with the BA-refined keyframe poses

@@ -1,6 +1,6 @@
 # `s2d densify --config configs/densify.yaml` (DepthPredictorOptions,
 # densify/include/s2d/densify/depth_predictor.h). Command-line flags override.
-# Backends: cnn (needs model_path), torchscript (needs model_path), nearest,
+# Backends: cnn (model_path empty: the shipped model), torchscript (needs model_path), nearest,
 # delaunay, ipbasic, bilateral.
 backend: delaunay
 model_path: ""

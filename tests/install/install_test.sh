@@ -13,6 +13,16 @@ test -f "$WORK/prefix/lib/cmake/s2d/s2dConfig.cmake" || test -f "$WORK/prefix/li
 if grep -rlE '#include <(pcl|torch|ceres|opengv)/' "$WORK/prefix/include/s2d"; then
   echo "a public header includes PCL / LibTorch / Ceres / OpenGV"; exit 1
 fi
+# The installed command finds its shipped model and configs beside itself,
+# from any working directory, without the source tree's help.
+MODEL="$WORK/prefix/share/s2d/models/s2d_rgbd_r18_upproj_synth.s2dm"
+test -f "$MODEL"
+test -f "$WORK/prefix/share/s2d/configs/densemap.yaml"
+(cd "$WORK" && "$WORK/prefix/bin/s2d" synth -o seq --frames 1 >synth.log 2>&1) || { cat "$WORK/synth.log"; exit 1; }
+(cd "$WORK" && "$WORK/prefix/bin/s2d" densify --rgb seq/rgb/0.000000.png --depth seq/depth/0.000000.png \
+  --depth-scale 5000 --samples 200 -o dense.png >densify.log 2>&1) || { cat "$WORK/densify.log"; exit 1; }
+grep -qF "$MODEL" "$WORK/densify.log" || { echo "s2d densify did not use the installed model:"; cat "$WORK/densify.log"; exit 1; }
+test -s "$WORK/dense.png"
 GEN=()
 command -v ninja >/dev/null && GEN=(-G Ninja)
 cmake -S "$CONSUMER" -B "$WORK/build" "${GEN[@]}" -DCMAKE_PREFIX_PATH="$WORK/prefix" \

@@ -1,0 +1,114 @@
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include "commands.h"
+#include "model_path.h"
+#include "s2d/core/error.h"
+#include "s2d/core/file_util.h"
+#include "s2d/core/image_io.h"
+#include "s2d/core/metrics.h"
+#include "testing/testing.h"
+
+namespace s2d::app {
+namespace {
+
+void RunCli(std::vector<std::string> args) {
+  CLI::App app;
+  AddDensifyCommand(app);
+  args.insert(args.begin(), {"s2d", "densify"});
+  std::vector<const char*> argv;
+  for (const std::string& a : args) argv.push_back(a.c_str());
+  app.parse(static_cast<int>(argv.size()), argv.data());
+}
+
+struct DensifyRun {
+  std::string stdout_text;
+  cv::Mat depth;    // metres, from the written 16-bit PNG
+  cv::Mat trusted;  // from out_trusted.png
+};
+
+// Densifies NYU frame 1 from 200 samples of its own depth (same seed for every
+// backend, so that they see the same samples).
+DensifyRun DensifyNyuFrame(const std::string& out_dir, std::vector<std::string> extra_args) {
+  const std::string out = out_dir + "/dense.png";
+  std::vector<std::string> args = {"--rgb", testing::SharedData("nyu_five/color/1.png"),
+                                   "--depth", testing::SharedData("nyu_five/depth/1.pgm"),
+                                   "--samples", "200", "--seed", "3", "-o", out};
+  args.insert(args.end(), extra_args.begin(), extra_args.end());
+  ::testing::internal::CaptureStdout();
+  try {
+    RunCli(args);
+  } catch (...) {
+    ::testing::internal::GetCapturedStdout();
+    throw;
+  }
+  std::fflush(stdout);
+  DensifyRun run;
+  run.stdout_text = ::testing::internal::GetCapturedStdout();
+  run.depth = ReadDepth16(out, 1000);
+  run.trusted = cv::imread(out_dir + "/dense_trusted.png", cv::IMREAD_GRAYSCALE);
+  EXPECT_TRUE(FileExists(out_dir + "/dense_preview.png"));
+  EXPECT_TRUE(FileExists(out_dir + "/dense_sparse.png"));
+  return run;
+}
+
+// With no --backend and no --model, `s2d densify` runs the shipped CNN (the
+// options' default backend), and on a real NYU frame it beats the Delaunay
+// fill inside the samples' hull (nyu_five: 0.91x the best fill on average).
+TEST(DensifyCommand, DefaultsToTheShippedModel) {
+  const cv::Mat gt = ReadDepth16(testing::SharedData("nyu_five/depth/1.pgm"), 1000);
+  const DensifyRun cnn = DensifyNyuFrame(testing::MakeTempDir(), {});
+  const DensifyRun delaunay = DensifyNyuFrame(testing::MakeTempDir(), {"--backend", "delaunay"});
+  // The effective config names the file it loaded (relative when run in the
+  // source tree, absolute from anywhere else).
+  const std::string key = "model_path: ";
+  const size_t at = cnn.stdout_text.find(key);
+  ASSERT_NE(at, std::string::npos) << cnn.stdout_text;
+  const size_t end = cnn.stdout_text.find('\n', at);
+  const std::string used = cnn.stdout_text.substr(at + key.size(), end - at - key.size());
+  EXPECT_TRUE(std::filesystem::equivalent(used, JoinPath(testing::SourceDir(), kShippedModel)))
+      << used;
+  ASSERT_EQ(cnn.depth.size(), gt.size());
+  ASSERT_EQ(cnn.trusted.size(), gt.size());
+  // Same samples, so the same trusted region.
+  EXPECT_EQ(cv::countNonZero(cnn.trusted != delaunay.trusted), 0);
+  const DepthMetrics m_cnn = ComputeDepthMetrics(cnn.depth, gt, cnn.trusted);
+  const DepthMetrics m_delaunay = ComputeDepthMetrics(delaunay.depth, gt, delaunay.trusted);
+  EXPECT_GT(m_cnn.valid_pixels, gt.total() / 3);
+  EXPECT_LT(m_cnn.rmse, m_delaunay.rmse) << "cnn " << m_cnn.rmse << " delaunay " << m_delaunay.rmse;
+  EXPECT_GT(m_cnn.delta1, 0.8);
+}
+
+TEST(DensifyCommand, SparseImageOfAnotherSizeNamesTheFile) {
+  const std::string dir = testing::MakeTempDir();
+  const std::string sparse = dir + "/small_sparse.png";
+  WriteDepth16(sparse, cv::Mat(10, 10, CV_32F, cv::Scalar(1.0f)), 1000);
+  try {
+    RunCli({"--rgb", testing::SharedData("nyu_five/color/1.png"), "--sparse", sparse,
+            "--backend", "delaunay", "-o", dir + "/dense.png"});
+    FAIL() << "no exception";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find(sparse), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(FileExists(dir + "/dense.png"));
+}
+
+TEST(DensifyCommand, MissingModelFileNamesIt) {
+  const std::string dir = testing::MakeTempDir();
+  try {
+    DensifyNyuFrame(dir, {"--model", dir + "/no_such_model.s2dm"});
+    FAIL() << "no exception";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find(dir + "/no_such_model.s2dm"), std::string::npos)
+        << e.what();
+  }
+  EXPECT_FALSE(FileExists(dir + "/dense.png"));
+}
+
+}  // namespace
+}  // namespace s2d::app
