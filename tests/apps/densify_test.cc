@@ -7,6 +7,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "commands.h"
+#include "run_command.h"
 #include "model_path.h"
 #include "s2d/core/error.h"
 #include "s2d/core/file_util.h"
@@ -17,13 +18,10 @@
 namespace s2d::app {
 namespace {
 
-void RunCli(std::vector<std::string> args) {
-  CLI::App app;
-  AddDensifyCommand(app);
-  args.insert(args.begin(), {"s2d", "densify"});
-  std::vector<const char*> argv;
-  for (const std::string& a : args) argv.push_back(a.c_str());
-  app.parse(static_cast<int>(argv.size()), argv.data());
+// `s2d densify <args>`; returns its stdout.
+std::string RunCli(std::vector<std::string> args) {
+  args.insert(args.begin(), "densify");
+  return testing::RunCommand(AddDensifyCommand, args);
 }
 
 struct DensifyRun {
@@ -40,16 +38,8 @@ DensifyRun DensifyNyuFrame(const std::string& out_dir, std::vector<std::string> 
                                    "--depth", testing::SharedData("nyu_five/depth/1.pgm"),
                                    "--samples", "200", "--seed", "3", "-o", out};
   args.insert(args.end(), extra_args.begin(), extra_args.end());
-  ::testing::internal::CaptureStdout();
-  try {
-    RunCli(args);
-  } catch (...) {
-    ::testing::internal::GetCapturedStdout();
-    throw;
-  }
-  std::fflush(stdout);
   DensifyRun run;
-  run.stdout_text = ::testing::internal::GetCapturedStdout();
+  run.stdout_text = RunCli(args);
   run.depth = ReadDepth16(out, 1000);
   run.trusted = cv::imread(out_dir + "/dense_trusted.png", cv::IMREAD_GRAYSCALE);
   EXPECT_TRUE(FileExists(out_dir + "/dense_preview.png"));

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include "commands.h"
+#include "run_command.h"
 #include <cmath>
 #include <fstream>
 
@@ -13,17 +14,7 @@ namespace s2d::app {
 namespace {
 
 std::string RunInfo(const std::string& path) {
-  CLI::App app;
-  AddInfoCommand(app);
-  const char* argv[] = {"s2d", "info", path.c_str()};
-  ::testing::internal::CaptureStdout();
-  try {
-    app.parse(3, argv);
-  } catch (...) {
-    ::testing::internal::GetCapturedStdout();
-    throw;
-  }
-  return ::testing::internal::GetCapturedStdout();
+  return testing::RunCommand(AddInfoCommand, {"info", path});
 }
 
 struct InfoCase {
@@ -106,13 +97,8 @@ TEST(EvalTrajCommand, ScaledEstimateAlignsWithSim3Only) {
   }
   WriteTumTrajectory(dir + "/gt.txt", gt);
   WriteTumTrajectory(dir + "/est.txt", est);
-  CLI::App app;
-  AddEvalTrajCommand(app);
-  const std::string g = dir + "/gt.txt", e = dir + "/est.txt";
-  const char* argv[] = {"s2d", "evaltraj", g.c_str(), e.c_str()};
-  ::testing::internal::CaptureStdout();
-  app.parse(4, argv);
-  const std::string out = ::testing::internal::GetCapturedStdout();
+  const std::string out =
+      testing::RunCommand(AddEvalTrajCommand, {"evaltraj", dir + "/gt.txt", dir + "/est.txt"});
   EXPECT_NE(out.find("matched poses:   20"), std::string::npos) << out;
   EXPECT_NE(out.find("ATE Sim(3):      0.0000 m RMSE (scale est->gt 0.5000)"), std::string::npos)
       << out;

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include "commands.h"
+#include "run_command.h"
 #include "s2d/core/error.h"
 #include "s2d/core/file_util.h"
 #include "testing/testing.h"
@@ -11,14 +12,7 @@
 namespace s2d::app {
 namespace {
 
-void RunCli(std::vector<std::string> args) {
-  CLI::App app;
-  AddLidarCommand(app);
-  args.insert(args.begin(), "s2d");
-  std::vector<const char*> argv;
-  for (const std::string& a : args) argv.push_back(a.c_str());
-  app.parse(static_cast<int>(argv.size()), argv.data());
-}
+void RunCli(const std::vector<std::string>& args) { testing::RunCommand(AddLidarCommand, args); }
 
 // Real KITTI frames: a 16-beam input densified by Delaunay interpolation must
 // predict the 48 held-out beams well (a wrong projection, beam split or metric
