@@ -8,6 +8,7 @@ PACKAGES=(
   libopencv-dev libeigen3-dev libceres-dev libopengv-dev libpcl-dev
   libgtest-dev libgmock-dev libtorch-dev python3-torch
   libhdf5-dev libyaml-cpp-dev libcli11-dev libdnnl-dev
+  ocl-icd-opencl-dev   # dnnl-config.cmake does find_package(OpenCL REQUIRED); only a Recommends of libdnnl-dev
 )
 
 missing=()
