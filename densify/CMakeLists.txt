@@ -23,10 +23,18 @@ s2d_add_module(densify
   PRIVATE_DEPS torch opencv_imgproc opencv_imgcodecs opencv_features2d)
 # oneDNN (Debian libdnnl-dev, the library LibTorch itself uses) for the
 # inference encoder (src/onednn_encoder.cc); without it LibTorch's path runs.
-find_package(dnnl CONFIG QUIET)
+# Debian's dnnl-config.cmake does find_package(OpenCL REQUIRED), which would
+# stop the configure where ocl-icd-opencl-dev is missing, so look for OpenCL first.
+find_package(OpenCL QUIET)
+if(OpenCL_FOUND)
+  find_package(dnnl CONFIG QUIET)
+endif()
 if(dnnl_FOUND)
   target_link_libraries(s2d_densify PRIVATE DNNL::dnnl)
   target_compile_definitions(s2d_densify PRIVATE S2D_HAVE_ONEDNN)
+else()
+  message(STATUS "s2d: oneDNN not used (needs libdnnl-dev and ocl-icd-opencl-dev); "
+                 "the CNN runs LibTorch's slower encoder")
 endif()
 
 # Inference benchmark (not a test): unpool vs fast up-projection, BN folding.
