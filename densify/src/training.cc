@@ -44,8 +44,8 @@ void TrainConfig::Check() const {
   synthetic.Check();
   augment.Check();
   CheckField(!train_data.empty(), "train", "train_data", train_data, "must not be empty");
-  CheckField(loss == "l1" || loss == "l2" || loss == "berhu", "train", "loss", loss,
-             "must be l1, l2 or berhu");
+  CheckField(loss == "l1" || loss == "l2" || loss == "berhu" || loss == "rmse", "train", "loss",
+             loss, "must be l1, l2, berhu or rmse");
   CheckField(model.output_height == model.input_height &&
                  model.output_width == model.input_width,
              "train", "model.output_height", model.output_height,
@@ -73,6 +73,18 @@ namespace train {
 torch::Tensor MaskedLoss(const std::string& kind, const torch::Tensor& pred,
                          const torch::Tensor& target) {
   const torch::Tensor mask = target > 0;
+  if (kind == "rmse") {
+    // The metric of s2d eval and the paper's tables: each image's RMSE over
+    // its valid pixels, averaged over the images that have any. The 1e-8
+    // keeps sqrt's gradient finite at zero error.
+    const torch::Tensor valid = mask.to(pred.scalar_type()).flatten(1);
+    const torch::Tensor sq = (pred - target).pow(2).flatten(1) * valid;
+    const torch::Tensor count = valid.sum(1);
+    const torch::Tensor has_pixels = count > 0;
+    if (!has_pixels.any().item<bool>()) return (pred * 0).sum();
+    const torch::Tensor rmse = (sq.sum(1) / count.clamp_min(1) + 1e-8).sqrt();
+    return rmse.masked_select(has_pixels).mean();
+  }
   const torch::Tensor diff = (pred - target).masked_select(mask);
   if (diff.numel() == 0) return (pred * 0).sum();  // keeps the graph, gradient 0
   if (kind == "l1") return diff.abs().mean();
@@ -83,7 +95,7 @@ torch::Tensor MaskedLoss(const std::string& kind, const torch::Tensor& pred,
     if (c <= 0) return abs.mean();
     return torch::where(abs <= c, abs, (diff.pow(2) + c * c) / (2 * c)).mean();
   }
-  throw Error("unknown loss '" + kind + "' (l1, l2, berhu)");
+  throw Error("unknown loss '" + kind + "' (l1, l2, berhu, rmse)");
 }
 
 namespace {

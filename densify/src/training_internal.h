@@ -27,8 +27,9 @@ class CropPredictor {
 #include <torch/torch.h>
 namespace s2d::train {
 // Mean loss over pixels with target > 0: "l1", "l2" or "berhu" (c = 0.2 max
-// |error| over the batch's valid pixels, treated as a constant). pred and
-// target: same shape, target in network units.
+// |error| over the batch's valid pixels, treated as a constant); "rmse" is the
+// mean over images of each image's RMSE on its valid pixels. pred and target:
+// same shape (N, 1, H, W), target in network units.
 torch::Tensor MaskedLoss(const std::string& kind, const torch::Tensor& pred,
                          const torch::Tensor& target);
 }  // namespace s2d::train

@@ -56,6 +56,26 @@ TrainConfig TinyConfig() {
   return c;
 }
 
+TEST(TrainingLoss, RmseIsTheMeanOfPerImageRmse) {
+  // Image 0: errors 3 and 4 on two valid pixels (RMSE sqrt(12.5)); image 1:
+  // error 1 on one valid pixel (RMSE 1); image 2: no valid pixel, left out.
+  // Pooled over pixels the result would be sqrt(26 / 3) instead.
+  const torch::Tensor target =
+      torch::tensor({1.f, 1.f, 0.f, 2.f, 0.f, 0.f, 0.f, 0.f, 0.f}).view({3, 1, 1, 3});
+  const torch::Tensor pred =
+      torch::tensor({4.f, 5.f, 7.f, 3.f, 8.f, 8.f, 1.f, 1.f, 1.f}).view({3, 1, 1, 3});
+  torch::Tensor p = pred.clone().set_requires_grad(true);
+  torch::Tensor loss = train::MaskedLoss("rmse", p, target);
+  EXPECT_NEAR(loss.item<double>(), (std::sqrt(12.5) + 1.0) / 2.0, 1e-6);
+  loss.backward();
+  // d/dp of RMSE_i / 2 at a valid pixel: e / (2 * n_i * RMSE_i); 0 elsewhere.
+  const torch::Tensor g = p.grad().flatten();
+  EXPECT_NEAR(g[0].item<double>(), 3.0 / (2 * 2 * std::sqrt(12.5)), 1e-6);
+  EXPECT_NEAR(g[3].item<double>(), 1.0 / (2 * 1 * 1.0), 1e-6);
+  EXPECT_EQ(g[2].item<double>(), 0);
+  EXPECT_EQ(g.slice(0, 6, 9).abs().sum().item<double>(), 0);
+}
+
 TEST(TrainingLoss, MatchesHandComputedValues) {
   // Errors on valid pixels: 1, -2, 0.5, 4 (target 0 = invalid, ignored).
   const torch::Tensor target = torch::tensor({1.f, 2.f, 3.f, 0.f, 5.f, 0.f}).view({1, 1, 2, 3});
@@ -69,6 +89,7 @@ TEST(TrainingLoss, MatchesHandComputedValues) {
   EXPECT_NEAR(train::MaskedLoss("l1", pred, target).item<double>(), l1, 1e-6);
   EXPECT_NEAR(train::MaskedLoss("l2", pred, target).item<double>(), l2, 1e-6);
   EXPECT_NEAR(train::MaskedLoss("berhu", pred, target).item<double>(), bh, 1e-6);
+  EXPECT_NEAR(train::MaskedLoss("rmse", pred, target).item<double>(), std::sqrt(l2), 1e-6);
   EXPECT_THROW(train::MaskedLoss("l3", pred, target), Error);
   // No valid pixel: zero loss, still differentiable.
   torch::Tensor p = pred.clone().set_requires_grad(true);

@@ -83,7 +83,9 @@ struct TrainConfig {
   int max_val_frames = 48;    // cap on validation frames (evenly spaced), 0 = all
   AugmentConfig augment;
 
-  std::string loss = "l1";    // "l1", "l2" or "berhu" (c = 0.2 max |error| in the batch)
+  // "l1", "l2", "berhu" (c = 0.2 max |error| in the batch) or "rmse" (mean of
+  // per-image RMSE: the evaluation metric itself).
+  std::string loss = "l1";
   int batch_size = 8;         // images per SGD step
   int epochs = 20;
   // Iterations per epoch; 0 = one pass over the (finite) training frames.
