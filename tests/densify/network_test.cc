@@ -114,6 +114,11 @@ struct Combination {
   std::string decoder, modality, first_layer;
 };
 
+// What ctest's log shows for GetParam() (gtest's default is the raw bytes).
+void PrintTo(const Combination& c, std::ostream* os) {
+  *os << "resnet" << c.layers << " " << c.decoder << " " << c.modality << " " << c.first_layer;
+}
+
 class NetworkShapeTest : public ::testing::TestWithParam<Combination> {};
 
 TEST_P(NetworkShapeTest, OutputShapeAndTrainingStep) {
