@@ -1,6 +1,7 @@
 #pragma once
 // YAML <-> config structs through their VisitFields (s2d/core/config.h).
 // Unknown keys are an error naming the file and the key path.
+#include <charconv>
 #include <set>
 #include <sstream>
 #include <string>
@@ -77,15 +78,28 @@ class YamlWriter {
       YamlWriter sub(out_);
       field.VisitFields(sub);
       out_ << YAML::EndMap;
-    } else if constexpr (std::is_same_v<T, std::vector<int>> ||
-                         std::is_same_v<T, std::vector<double>>) {
+    } else if constexpr (std::is_same_v<T, std::vector<int>>) {
       out_ << YAML::Flow << field;
+    } else if constexpr (std::is_same_v<T, std::vector<double>>) {
+      out_ << YAML::Flow << YAML::BeginSeq;
+      for (double v : field) out_ << Shortest(v);
+      out_ << YAML::EndSeq;
+    } else if constexpr (std::is_same_v<T, double>) {
+      out_ << Shortest(field);
     } else {
       out_ << field;
     }
   }
 
  private:
+  // The shortest text that reads back as the same double: 0.05, not
+  // yaml-cpp's 17 digits (0.050000000000000003).
+  static std::string Shortest(double v) {
+    char buf[32];
+    const auto end = std::to_chars(buf, buf + sizeof buf, v).ptr;
+    return std::string(buf, end);
+  }
+
   YAML::Emitter& out_;
 };
 

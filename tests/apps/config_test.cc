@@ -43,5 +43,28 @@ TEST(Configs, InitWeightsOfTrainingConfigsAreInTheRepository) {
   EXPECT_GE(checked, 2);  // train_nyu_finetune, train_synth_finetune_l2, ...
 }
 
+// The effective config every command prints must be readable by a user and
+// loadable as a config file that reproduces the run exactly.
+TEST(Configs, EffectiveConfigPrintsShortNumbersAndLoadsBackUnchanged) {
+  TrainConfig config;  // doubles and lists of doubles (rgb_mean) among its fields
+  config.learning_rate = 0.004;
+  config.weight_decay = 1e-4;
+  const std::string yaml = ConfigToYaml(config);
+  EXPECT_NE(yaml.find("learning_rate: 0.004\n"), std::string::npos) << yaml;
+  EXPECT_NE(yaml.find("rgb_mean: [0.485, 0.456, 0.406]"), std::string::npos) << yaml;
+  EXPECT_EQ(yaml.find("0000000"), std::string::npos) << yaml;
+
+  const std::string path = testing::MakeTempDir() + "/effective.yaml";
+  std::ofstream(path) << yaml;
+  TrainConfig loaded;
+  loaded.learning_rate = 1;  // must be overwritten by the file
+  LoadYamlConfig(path, loaded);
+  EXPECT_EQ(loaded.learning_rate, 0.004);
+  EXPECT_EQ(loaded.weight_decay, 1e-4);
+  EXPECT_EQ(loaded.model.rgb_std, config.model.rgb_std);
+  EXPECT_EQ(ConfigToYaml(loaded), yaml);
+  std::filesystem::remove_all(std::filesystem::path(path).parent_path());
+}
+
 }  // namespace
 }  // namespace s2d::app
