@@ -18,7 +18,7 @@ sampler:
 train_data: data/nyudepthv2/train
 val_data: data/nyudepthv2/val/official
 max_val_frames: 654
-loss: l1
+loss: l1            # l1 (the paper), l2, berhu, or rmse (mean of per-image RMSE, the eval metric)
 batch_size: 16
 epochs: 20
 iterations_per_epoch: 0   # one pass over the ~48k training frames

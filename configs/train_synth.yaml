@@ -35,7 +35,7 @@ synthetic:
   render_height: 240
 val_data: "synthetic:900000:24"   # hold-out rooms, never used for training
 max_val_frames: 24
-loss: l1
+loss: l1            # l1 (the paper), l2, berhu, or rmse (mean of per-image RMSE, the eval metric)
 batch_size: 8
 epochs: 3
 iterations_per_epoch: 1000
