@@ -1,5 +1,5 @@
 # Tried on 2026-12-13, NOT shipped (models/README.md, "What was tried"):
-# trains the shipped four-fill net (configs/train_synth_minmax_finetune.yaml)
+# trains the then shipped four-fill L1 net (configs/train_synth_minmax_finetune.yaml)
 # on with the same recipe on 400 more new rooms, at a constant lr 0.005 (that
 # run's validation RMSE was still falling at that lr). Validation: 48 views
 # of 6 rooms, twice the earlier runs', because one room's error moves the
@@ -20,7 +20,7 @@ model:
   depth_prefill: bilateral+delaunay+minmax
   predict_residual: true
   decoder_skips: true
-init_weights: models/s2d_rgbd_r18_upproj_synth.s2dm   # the shipped four-fill net
+init_weights: models/s2d_rgbd_r18_upproj_synth_minmax_l1.s2dm   # the four-fill L1 net, shipped then
 sampler:
   method: uniform
   num_samples: 200

@@ -1,4 +1,5 @@
-# The shipped model (models/s2d_rgbd_r18_upproj_synth.s2dm). Fine-tunes the
+# The four-fill L1 net (models/s2d_rgbd_r18_upproj_synth_minmax_l1.s2dm; shipped until
+# 2026-12-13, now the start of the shipped model, train_synth_minmax_rmse.yaml). Fine-tunes the
 # gated pair (configs/train_synth.yaml, models/s2d_rgbd_r18_upproj_synth_pair.s2dm) into a
 # four-fill net: depth_prefill bilateral+delaunay+minmax adds, beside the
 # bilateral and Delaunay fills, the nearest and the farthest sample within one
@@ -10,7 +11,7 @@
 # the two new head channels start at zero, so training starts next to the
 # gated pair. Everything else is the base recipe: L1, same network.
 # Run on 2026-12-13 with epochs: 3 (lr 0.001 in the third); validation RMSE
-# after each epoch 0.1348 / 0.1300 / 0.1328 m, so the shipped model is the
+# after each epoch 0.1348 / 0.1300 / 0.1328 m, so the model is the
 # epoch-2 export. The first two epochs do not depend on `epochs`, so this
 # config (epochs: 2) gives that model.
 #   OMP_WAIT_POLICY=PASSIVE s2d train --config configs/train_synth_minmax_finetune.yaml -o out-train/minmax
