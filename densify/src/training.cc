@@ -27,6 +27,12 @@
 #include "training_internal.h"
 
 namespace s2d {
+namespace {
+// The losses train::MaskedLoss knows; the config check and its errors list them.
+const std::vector<std::string> kLosses = {"l1", "l2", "berhu", "rmse"};
+const char* const kLossList = "l1, l2, berhu or rmse";
+}  // namespace
+
 
 void SyntheticDataConfig::Check() const {
   CheckField(num_scenes >= 1, "train.synthetic", "num_scenes", num_scenes, "must be >= 1");
@@ -44,8 +50,8 @@ void TrainConfig::Check() const {
   synthetic.Check();
   augment.Check();
   CheckField(!train_data.empty(), "train", "train_data", train_data, "must not be empty");
-  CheckField(loss == "l1" || loss == "l2" || loss == "berhu" || loss == "rmse", "train", "loss",
-             loss, "must be l1, l2, berhu or rmse");
+  CheckField(std::find(kLosses.begin(), kLosses.end(), loss) != kLosses.end(), "train", "loss",
+             loss, (std::string("must be ") + kLossList).c_str());
   CheckField(model.output_height == model.input_height &&
                  model.output_width == model.input_width,
              "train", "model.output_height", model.output_height,
@@ -95,7 +101,7 @@ torch::Tensor MaskedLoss(const std::string& kind, const torch::Tensor& pred,
     if (c <= 0) return abs.mean();
     return torch::where(abs <= c, abs, (diff.pow(2) + c * c) / (2 * c)).mean();
   }
-  throw Error("unknown loss '" + kind + "' (l1, l2, berhu, rmse)");
+  throw Error("unknown loss '" + kind + "' (" + kLossList + ")");
 }
 
 namespace {
