@@ -106,14 +106,21 @@ void WriteLandmarksPly(const std::string& path, const std::vector<Eigen::Vector3
   AtomicWriteText(path, s.str());
 }
 
+double Percent(double part, double whole) { return whole > 0 ? 100 * part / whole : 0.0; }
+
+// Frames with a pose from tracking: neither lost nor initialising.
+double TrackedPercent(const VoStatistics& s) {
+  return Percent(s.frames - s.lost - s.initializing, s.frames);
+}
+
 void PrintRun(const VoRun& run) {
   const VoStatistics& s = run.stats;
   std::printf(
       "frames %d: ok %d, lost %d, initializing %d, (re)initialisations %d, relocalisations %d; "
       "%d of the frames without a pose localised after (re)initialisation, %zu poses in the "
-      "trajectory\n",
+      "trajectory; tracked %.1f %%\n",
       s.frames, s.ok, s.lost, s.initializing, s.reinitializations, s.relocalizations, s.backfilled,
-      run.estimate.size());
+      run.estimate.size(), TrackedPercent(s));
   std::printf("keyframes %d, landmarks %d, scale: %s, %.2f s (%.1f frames/s)\n", s.keyframes,
               s.landmarks, run.scale_source.c_str(), run.seconds,
               run.seconds > 0 ? s.frames / run.seconds : 0.0);
@@ -122,6 +129,18 @@ void PrintRun(const VoRun& run) {
       "(tracking: features + matching + pose %.2f); BA %.2f per keyframe\n",
       s.median.features_ms, s.median.matching_ms, s.median.pose_ms, s.median.mapping_ms,
       s.median_total_ms, s.median_tracking_ms, s.median.ba_ms);
+}
+
+void PrintErrors(const TrajectoryErrors& e) {
+  std::printf(
+      "ATE (Sim3) %.4f m = %.2f %% of the %.3f m path, ATE (SE3) %.4f m = %.2f %%, Sim3 scale "
+      "%.4f, RPE(%d) %.4f m %.3f deg, %zu poses matched\n",
+      e.ate_sim3_rmse, Percent(e.ate_sim3_rmse, e.gt_path_length), e.gt_path_length,
+      e.ate_se3_rmse, Percent(e.ate_se3_rmse, e.gt_path_length), e.sim3_scale, e.rpe_delta,
+      e.rpe_trans_rmse, e.rpe_rot_rmse_deg, e.matched_poses);
+  std::printf("Sim3 scale per %d frames:", e.scale_window);
+  for (double s : e.window_scales) std::printf(" %.3f", s);
+  std::printf(" -> scale drift %.2f %%\n", 100 * e.scale_drift);
 }
 
 bool Evaluate(const VoRun& run, TrajectoryErrors* e) {
@@ -170,14 +189,7 @@ void AddVoCommand(CLI::App& app) {
     PrintRun(run);
     TrajectoryErrors e;
     const bool has_errors = Evaluate(run, &e);
-    if (has_errors) {
-      std::printf(
-          "ATE (Sim3) %.4f m = %.2f %% of the %.3f m path, ATE (SE3) %.4f m, Sim3 scale %.4f, "
-          "RPE(%d) %.4f m %.3f deg, %zu poses matched\n",
-          e.ate_sim3_rmse, e.gt_path_length > 0 ? 100 * e.ate_sim3_rmse / e.gt_path_length : 0.0,
-          e.gt_path_length, e.ate_se3_rmse, e.sim3_scale, e.rpe_delta, e.rpe_trans_rmse,
-          e.rpe_rot_rmse_deg, e.matched_poses);
-    }
+    if (has_errors) PrintErrors(e);
     if (!out_dir.empty()) {
       MakeDirectories(out_dir);
       WriteTumTrajectory(JoinPath(out_dir, "trajectory.txt"), run.estimate);
@@ -197,29 +209,33 @@ void AddVoCommand(CLI::App& app) {
                            config.ba_thread ? has_errors : has_errors2};
       std::printf(
           "\n| %s %dx%d | ORB ms | matching ms | pose ms | tracking ms | mapping ms | BA ms/KF "
-          "| Track() ms | ATE Sim3 m | ATE %% path | scale error %% | lost |\n"
-          "|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+          "| Track() ms | tracked %% | lost | segments | ATE Sim3 %% path | ATE SE3 %% path | scale "
+          "error %% | scale drift %% |\n"
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
           sequence->Name().c_str(), sequence->Camera().width(), sequence->Camera().height());
       for (int k = 0; k < 2; ++k) {
         const VoStatistics& s = runs[k]->stats;
-        char ate[64] = "-", ate_pct[64] = "-", scale[64] = "-";
+        char ate[64] = "-", ate_se3[64] = "-", scale[64] = "-", drift[64] = "-";
         if (has[k]) {
-          std::snprintf(ate, sizeof(ate), "%.4f", errs[k]->ate_sim3_rmse);
-          if (errs[k]->gt_path_length > 0) {
-            std::snprintf(ate_pct, sizeof(ate_pct), "%.2f",
-                          100 * errs[k]->ate_sim3_rmse / errs[k]->gt_path_length);
-          }
-          std::snprintf(scale, sizeof(scale), "%.2f", 100 * std::abs(errs[k]->sim3_scale - 1));
+          const TrajectoryErrors& er = *errs[k];
+          std::snprintf(ate, sizeof(ate), "%.2f", Percent(er.ate_sim3_rmse, er.gt_path_length));
+          std::snprintf(ate_se3, sizeof(ate_se3), "%.2f",
+                        Percent(er.ate_se3_rmse, er.gt_path_length));
+          std::snprintf(scale, sizeof(scale), "%.2f", 100 * std::abs(er.sim3_scale - 1));
+          std::snprintf(drift, sizeof(drift), "%.2f", 100 * er.scale_drift);
         }
         std::printf(
-            "| BA %s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %s | %s | %s | %d |\n",
+            "| BA %s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.1f | %d | %d | %s | %s | "
+            "%s | %s |\n",
             k == 0 ? "on tracking thread" : "on own thread", s.median.features_ms,
             s.median.matching_ms, s.median.pose_ms, s.median_tracking_ms, s.median.mapping_ms,
-            s.median.ba_ms, s.median_total_ms, ate, ate_pct, scale, s.lost);
+            s.median.ba_ms, s.median_total_ms, TrackedPercent(s), s.lost, s.reinitializations,
+            ate, ate_se3, scale, drift);
       }
       std::printf(
           "(medians over frames; tracking = ORB + matching + pose per frame; scale error = "
-          "|Sim(3) scale - 1| against ground truth)\n");
+          "|Sim(3) scale - 1| against ground truth; scale drift = spread of the Sim(3) scales of "
+          "100-frame windows; segments = map (re)initialisations, the first included)\n");
     }
   });
 }

@@ -183,9 +183,11 @@ double AlignedRmse(const std::vector<Eigen::Vector3d>& src, const std::vector<Ei
 }  // namespace
 
 TrajectoryErrors EvaluateTrajectory(const Trajectory& gt, const Trajectory& est, int rpe_delta,
-                                    double max_dt) {
+                                    double max_dt, int scale_window) {
   Require(rpe_delta >= 1,
           "EvaluateTrajectory: rpe_delta = " + std::to_string(rpe_delta) + ": must be >= 1");
+  Require(scale_window >= 2,
+          "EvaluateTrajectory: scale_window = " + std::to_string(scale_window) + ": must be >= 2");
   const auto matches = AssociateByTimestamp(gt, est, max_dt);
   if (matches.size() < 3) {
     throw Error("EvaluateTrajectory: only " + std::to_string(matches.size()) +
@@ -208,6 +210,28 @@ TrajectoryErrors EvaluateTrajectory(const Trajectory& gt, const Trajectory& est,
   out.ate_se3_rmse = AlignedRmse(est_pos, gt_pos, se3);
   for (size_t k = 1; k < gt_pos.size(); ++k)
     out.gt_path_length += (gt_pos[k] - gt_pos[k - 1]).norm();
+
+  out.scale_window = scale_window;
+  for (size_t begin = 0; begin < matches.size();) {
+    const size_t window = matches[begin].first / static_cast<size_t>(scale_window);
+    size_t end = begin;
+    double path = 0;
+    while (end < matches.size() && matches[end].first / static_cast<size_t>(scale_window) == window) {
+      if (end > begin) path += (gt_pos[end] - gt_pos[end - 1]).norm();
+      ++end;
+    }
+    if (end - begin >= 10 && path >= 0.05) {
+      const std::vector<Eigen::Vector3d> e(est_pos.begin() + begin, est_pos.begin() + end),
+          g(gt_pos.begin() + begin, gt_pos.begin() + end);
+      out.window_scales.push_back(AlignUmeyama(e, g, true).scale);
+    }
+    begin = end;
+  }
+  if (out.window_scales.size() >= 2) {
+    std::vector<double> s = out.window_scales;
+    std::sort(s.begin(), s.end());
+    out.scale_drift = (s.back() - s.front()) / s[s.size() / 2];
+  }
 
   // RPE over pairs (k, k + delta) of matched poses. The estimate's relative
   // translation is scaled by the Sim(3) scale so that monocular estimates compare

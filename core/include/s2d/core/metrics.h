@@ -70,8 +70,15 @@ struct TrajectoryErrors {
   double rpe_rot_rmse_deg = 0;
   int rpe_delta = 1;
   double gt_path_length = 0; // m
+  // Scale drift: a Sim(3) fitted to each window of scale_window ground-truth
+  // frames (windows with fewer than 10 matched poses or under 5 cm of path are
+  // skipped); drift = (max - min) / median of those scales, 0 with one window.
+  int scale_window = 100;
+  std::vector<double> window_scales;
+  double scale_drift = 0;
 };
 TrajectoryErrors EvaluateTrajectory(const Trajectory& gt, const Trajectory& est,
-                                    int rpe_delta = 1, double max_dt = 0.02);
+                                    int rpe_delta = 1, double max_dt = 0.02,
+                                    int scale_window = 100);
 
 }  // namespace s2d

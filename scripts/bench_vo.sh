@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# VO benchmark table: `s2d vo --bench` (default config, first frame's depth only)
+# on the real sequences and on synthetic rooms (seeds 1..5, rendered once into
+# out/bench_vo/). Prints one markdown row per sequence, BA on the tracking thread.
+# Usage: bash scripts/bench_vo.sh [data_dir]   (data_dir: the sample data with
+# kitchen_sequence/ and box_sequence/; default ../shared/data)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+DATA=${1:-../shared/data}
+S2D=${S2D:-build/apps/s2d}
+OUT=out/bench_vo
+mkdir -p "$OUT"
+sequences=()
+for name in kitchen_sequence box_sequence; do
+  [ -d "$DATA/$name" ] && sequences+=("$DATA/$name") || echo "[bench_vo] $DATA/$name not found, skipped" >&2
+done
+for seed in 1 2 3 4 5; do
+  dir="$OUT/synth_seed$seed"
+  [ -f "$dir/groundtruth.txt" ] || "$S2D" synth -o "$dir" --seed "$seed" >"$OUT/synth_seed$seed.synth.log" 2>&1
+  sequences+=("$dir")
+done
+header_done=0
+for seq in "${sequences[@]}"; do
+  log="$OUT/$(basename "$seq").log"
+  "$S2D" vo "$seq" --bench >"$log" 2>&1
+  if [ $header_done -eq 0 ]; then
+    grep -m1 '^| .* | ORB ms' "$log" | sed 's/^| [^|]* |/| sequence |/'
+    grep -m1 '^|---' "$log"
+    header_done=1
+  fi
+  grep -m1 '^| BA on tracking thread' "$log" | sed "s#^| BA on tracking thread |#| $(basename "$seq") |#"
+done
+echo
+echo "(command: bash scripts/bench_vo.sh $DATA; one run per sequence; logs in $OUT/)"

@@ -1,0 +1,283 @@
+// Keyframe decision and insertion, triangulation of new landmarks, culling,
+// local bundle adjustment (on the tracking thread or its own).
+#include "visual_odometry_impl.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "s2d/core/error.h"
+
+namespace s2d {
+
+using vo::BestTwoMatches;
+using vo::Clock;
+using vo::kDegToRad;
+using vo::Median;
+using vo::MsSince;
+
+bool VisualOdometry::Impl::NeedKeyframe(const Frame& cur, int inliers) const {
+  const KeyframeData& lk = keyframes.back();
+  const int since = cur.index - lk.frame.index;
+  if (since >= config.kf_max_interval) return true;
+  // Weak tracking: a keyframe now, before the map runs out.
+  if (inliers < 2 * config.min_tracked_inliers) return since >= 1;
+  if (since < config.kf_min_interval) return false;
+  if (inliers < config.kf_min_tracked_ratio * lk.tracked) return true;
+  const double moved = (cur.cam_from_world.inverse().translation() -
+                        lk.frame.cam_from_world.inverse().translation())
+                           .norm();
+  const double depth = MedianSceneDepth(cur);
+  return depth > 0 && moved > config.kf_min_translation_ratio * depth;
+}
+
+// Matches unassociated keypoints a of f to b of g near their epipolar lines
+// (repetitive textures defeat a global ratio test); one-to-one, best distance wins.
+std::vector<std::pair<int, int>> VisualOdometry::Impl::EpipolarMatches(const Frame& f, const Frame& g,
+                                                 const std::vector<int>& a,
+                                                 const std::vector<int>& b) const {
+  const Eigen::Isometry3d g_from_f = g.cam_from_world * f.cam_from_world.inverse();
+  const Eigen::Vector3d t = g_from_f.translation();
+  Eigen::Matrix3d tx;
+  tx << 0, -t.z(), t.y(), t.z(), 0, -t.x(), -t.y(), t.x(), 0;
+  const Eigen::Matrix3d e = tx * g_from_f.rotation();
+  const double max_dist =
+      2.0 * config.ransac_threshold_px / (0.5 * (fx + fy));  // normalised units
+  std::vector<int> best_for_b(g.features.size(), 1 << 20);
+  std::vector<std::pair<int, int>> candidates;  // (i, j)
+  std::vector<int> cand_dist;
+  for (int i : a) {
+    const Eigen::Vector2d& nf = f.features.normalized[i];
+    const Eigen::Vector3d l = e * Eigen::Vector3d(nf.x(), nf.y(), 1.0);
+    const double norm = std::hypot(l.x(), l.y());
+    if (!(norm > 1e-12)) continue;
+    BestTwoMatches m;
+    for (int j : b) {
+      const Eigen::Vector2d& ng = g.features.normalized[j];
+      if (std::abs(l.x() * ng.x() + l.y() * ng.y() + l.z()) > max_dist * norm) continue;
+      m.Offer(vo::Hamming(f.features.descriptors, i, g.features.descriptors, j), j);
+    }
+    if (!m.Accepted(config.max_hamming, config.ratio_test)) continue;
+    candidates.push_back({i, m.index});
+    cand_dist.push_back(m.best);
+    best_for_b[m.index] = std::min(best_for_b[m.index], m.best);
+  }
+  std::vector<std::pair<int, int>> out;
+  std::vector<char> used(g.features.size(), 0);
+  for (size_t k = 0; k < candidates.size(); ++k) {
+    const int j = candidates[k].second;
+    if (cand_dist[k] != best_for_b[j] || used[j]) continue;
+    used[j] = 1;
+    out.push_back(candidates[k]);
+  }
+  return out;
+}
+
+void VisualOdometry::Impl::InsertKeyframe(Frame& cur, int inliers, TrackResult* result) {
+  const auto t0 = Clock::now();
+  cur.rgb = cur.rgb.clone();
+  cur.depth = cur.depth.clone();
+  const std::vector<int> neighbours = SegmentKeyframes(3);
+  const int id = AddKeyframe(cur, inliers);
+  Frame& f = keyframes[id].frame;
+  for (size_t i = 0; i < f.landmark_of.size(); ++i) {
+    if (f.landmark_of[i] < 0) continue;
+    Landmark& l = landmarks.at(f.landmark_of[i]);
+    l.observations.push_back({id, static_cast<int>(i)});
+    l.descriptor =
+        f.features.descriptors.row(static_cast<int>(i)).clone();  // follow appearance drift
+  }
+  // New landmarks from unmatched keypoints against neighbouring keyframes.
+  const double max_err2 = config.max_reprojection_error_px * config.max_reprojection_error_px;
+  for (int nb : neighbours) {
+    Frame& g = keyframes[nb].frame;
+    std::vector<int> a, b;
+    for (size_t i = 0; i < f.landmark_of.size(); ++i)
+      if (f.landmark_of[i] < 0) a.push_back(static_cast<int>(i));
+    for (size_t i = 0; i < g.landmark_of.size(); ++i)
+      if (g.landmark_of[i] < 0) b.push_back(static_cast<int>(i));
+    if (a.empty() || b.empty()) continue;
+    const auto m = EpipolarMatches(f, g, a, b);
+    for (const auto& [i, j] : m) {
+      Eigen::Vector3d x;
+      if (!vo::Triangulate(f.cam_from_world, g.cam_from_world, f.features.normalized[i],
+                           g.features.normalized[j], &x))
+        continue;
+      if ((f.cam_from_world * x).z() <= 0 || (g.cam_from_world * x).z() <= 0) continue;
+      if (vo::ParallaxAngle(f.cam_from_world, g.cam_from_world, x) <
+          config.min_triangulation_angle_deg * kDegToRad)
+        continue;
+      if (ErrorSq(f, i, f.cam_from_world, x) > max_err2 ||
+          ErrorSq(g, j, g.cam_from_world, x) > max_err2)
+        continue;
+      Landmark l;
+      l.point_in_world = x;
+      l.descriptor = f.features.descriptors.row(i).clone();
+      l.observations = {{nb, j}, {id, i}};
+      l.created_kf = id;
+      l.segment = segment;
+      l.visible = l.found = 1;
+      const int64_t lid = next_landmark_id++;
+      landmarks.emplace(lid, std::move(l));
+      f.landmark_of[i] = lid;
+      g.landmark_of[j] = lid;
+    }
+  }
+  // Culling: landmarks rarely found where they should be visible, or seen by too few keyframes.
+  std::vector<int64_t> dead;
+  for (auto& [lid, l] : landmarks) {
+    if (l.segment != segment) continue;
+    const int age = id - l.created_kf;
+    if (age < config.cull_after_keyframes) continue;
+    if (static_cast<int>(l.observations.size()) < config.min_landmark_observations ||
+        (l.visible >= 8 && l.found < 0.25 * l.visible)) {
+      dead.push_back(lid);
+    }
+  }
+  for (int64_t lid : dead) RemoveLandmark(lid);
+  result->stages.mapping_ms += MsSince(t0);
+  result->is_keyframe = true;
+  cur.landmark_of = f.landmark_of;
+  if (config.local_ba) {
+    const auto t1 = Clock::now();
+    StartLocalBa();
+    if (!config.ba_thread) ApplyBa(ba_future.get());
+    result->stages.ba_ms += MsSince(t1);
+    cur.cam_from_world = f.cam_from_world;
+  }
+  if (callback) callback(PublicKeyframe(keyframes[id]));
+}
+
+// Measured depth priors of the observations of camera `c` (a keyframe with metric depth).
+// A keypoint on a depth edge reads the depth of the other surface: such
+// measurements disagree with the map by far more than its scale error.
+bool VisualOdometry::Impl::DepthAgrees(double measured, double estimated) {
+  return measured > 0 && std::abs(estimated - measured) < 0.15 * measured;
+}
+
+void VisualOdometry::Impl::AddDepthPriors(const Frame& f, int c, const std::vector<std::pair<int, int>>& kp_point,
+                    vo::BaProblem* problem) const {
+  if (f.depth.empty() || config.depth_prior_sigma <= 0) return;
+  for (const auto& [kp, point] : kp_point) {
+    const double d = DepthAt(f.depth, f.features.keypoints[kp]);
+    const double z = (problem->cam_from_world[c] * problem->points_in_world[point]).z();
+    if (DepthAgrees(d, z)) problem->depth_priors.push_back({c, point, d});
+  }
+}
+
+// The window: the newest ba_window keyframes of the segment, the oldest
+// ba_fixed of them held fixed (gauge). Older keyframes that observe the
+// window's landmarks join as fixed cameras: their observations keep the
+// window's scale tied to the map instead of letting it float. Keyframes with
+// measured depth add depth priors.
+void VisualOdometry::Impl::StartLocalBa() {
+  WaitBa();  // one BA at a time; never drop a finished one
+  BaJob job;
+  const std::vector<int> window = SegmentKeyframes(config.ba_window);  // newest first
+  if (window.size() < 2) return;
+  std::unordered_map<int, int> cam_index;
+  const int num_fixed = std::min<int>(config.ba_fixed, static_cast<int>(window.size()) - 1);
+  for (size_t w = 0; w < window.size(); ++w) {
+    cam_index[window[w]] = static_cast<int>(w);
+    job.kf_ids.push_back(window[w]);
+    job.problem.cam_from_world.push_back(keyframes[window[w]].frame.cam_from_world);
+    job.problem.camera_fixed.push_back(static_cast<int>(w) >=
+                                       static_cast<int>(window.size()) - num_fixed);
+  }
+  std::unordered_map<int64_t, int> point_index;
+  std::vector<std::vector<std::pair<int, int>>> cam_obs(window.size());  // (keypoint, point)
+  for (size_t w = 0; w < window.size(); ++w) {
+    const Frame& f = keyframes[window[w]].frame;
+    for (size_t i = 0; i < f.landmark_of.size(); ++i) {
+      const int64_t lid = f.landmark_of[i];
+      if (lid < 0 || !landmarks.count(lid)) continue;
+      auto [it, inserted] = point_index.emplace(lid, static_cast<int>(job.landmark_ids.size()));
+      if (inserted) {
+        job.landmark_ids.push_back(lid);
+        job.problem.points_in_world.push_back(landmarks.at(lid).point_in_world);
+      }
+      job.problem.observations.push_back(
+          {static_cast<int>(w), it->second, f.features.normalized[i], f.features.weight[i]});
+      cam_obs[w].push_back({static_cast<int>(i), it->second});
+    }
+  }
+  // Fixed observers: the newest older keyframes seeing the window's landmarks.
+  std::vector<std::pair<int, std::pair<int, int>>> outside;  // (kf, (keypoint, point))
+  for (size_t p = 0; p < job.landmark_ids.size(); ++p) {
+    for (const auto& [kf, kp] : landmarks.at(job.landmark_ids[p]).observations) {
+      if (cam_index.count(kf) || keyframes[kf].segment != segment) continue;
+      if (keyframes[kf].frame.landmark_of[kp] != job.landmark_ids[p]) continue;
+      outside.push_back({kf, {kp, static_cast<int>(p)}});
+    }
+  }
+  std::sort(outside.begin(), outside.end(),
+            [](const auto& a, const auto& b) { return a.first > b.first; });
+  for (const auto& [kf, obs] : outside) {
+    auto it = cam_index.find(kf);
+    if (it == cam_index.end()) {
+      if (static_cast<int>(cam_index.size() - window.size()) >= config.ba_max_observers) continue;
+      it = cam_index.emplace(kf, static_cast<int>(job.kf_ids.size())).first;
+      job.kf_ids.push_back(kf);
+      job.problem.cam_from_world.push_back(keyframes[kf].frame.cam_from_world);
+      job.problem.camera_fixed.push_back(1);
+      cam_obs.emplace_back();
+    }
+    const vo::Features& kf_features = keyframes[kf].frame.features;
+    job.problem.observations.push_back({it->second, obs.second, kf_features.normalized[obs.first],
+                                        kf_features.weight[obs.first]});
+    cam_obs[it->second].push_back(obs);
+  }
+  job.problem.depth_prior_sigma = config.depth_prior_sigma;
+  for (size_t c = 0; c < job.kf_ids.size(); ++c) {
+    AddDepthPriors(keyframes[job.kf_ids[c]].frame, static_cast<int>(c), cam_obs[c], &job.problem);
+  }
+  const double fxx = fx, fyy = fy, huber = config.huber_px;
+  const int iters = config.ba_iterations;
+  const bool async = config.ba_thread;
+  ba_future = std::async(async ? std::launch::async : std::launch::deferred,
+                         [job = std::move(job), fxx, fyy, huber, iters]() mutable {
+                           const auto t0 = Clock::now();
+                           vo::BundleAdjust(fxx, fyy, huber, iters, &job.problem);
+                           job.ms = MsSince(t0);
+                           return job;
+                         });
+}
+
+void VisualOdometry::Impl::ApplyBa(BaJob job) {
+  for (size_t c = 0; c < job.kf_ids.size(); ++c) {
+    if (!job.problem.camera_fixed[c])
+      keyframes[job.kf_ids[c]].frame.cam_from_world = job.problem.cam_from_world[c];
+  }
+  const double max_err2 = config.max_reprojection_error_px * config.max_reprojection_error_px;
+  for (size_t p = 0; p < job.landmark_ids.size(); ++p) {
+    auto it = landmarks.find(job.landmark_ids[p]);
+    if (it == landmarks.end()) continue;
+    Landmark& l = it->second;
+    l.point_in_world = job.problem.points_in_world[p];
+    // Drop observations the adjusted point no longer explains.
+    std::vector<std::pair<int, int>> keep;
+    for (const auto& [kf, kp] : l.observations) {
+      const Frame& f = keyframes[kf].frame;
+      if (ErrorSq(f, kp, f.cam_from_world, l.point_in_world) <= max_err2) {
+        keep.push_back({kf, kp});
+      } else if (keyframes[kf].frame.landmark_of[kp] == job.landmark_ids[p]) {
+        keyframes[kf].frame.landmark_of[kp] = -1;
+      }
+    }
+    l.observations = keep;
+    if (l.observations.size() < 2) RemoveLandmark(job.landmark_ids[p]);
+  }
+  t_ba.push_back(job.ms);
+}
+
+void VisualOdometry::Impl::PollBa() {
+  if (ba_future.valid() &&
+      ba_future.wait_for(std::chrono::seconds(0)) == std::future_status::ready) {
+    ApplyBa(ba_future.get());
+  }
+}
+
+void VisualOdometry::Impl::WaitBa() {
+  if (ba_future.valid()) ApplyBa(ba_future.get());
+}
+
+}  // namespace s2d

@@ -1,0 +1,241 @@
+#pragma once
+// Internal state of VisualOdometry, shared by the files that implement it:
+//   map.cc            keyframes, landmarks, the local map and pose records
+//   initializer.cc    the first map: from measured depth, or a two-view pair
+//   tracker.cc        per-frame pose: projection search, P3P RANSAC, refinement
+//   relocalizer.cc    recovering a lost frame against the whole map
+//   local_mapping.cc  keyframe insertion, triangulation, culling, local BA
+//   visual_odometry.cc  the per-frame driver and the public facade
+#include <chrono>
+#include <deque>
+#include <functional>
+#include <future>
+#include <mutex>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include "geometry.h"
+#include "orb_features.h"
+#include "s2d/vo/visual_odometry.h"
+
+namespace s2d {
+namespace vo {
+
+using Clock = std::chrono::steady_clock;
+inline double MsSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+double Median(std::vector<double> v);
+
+constexpr double kDegToRad = M_PI / 180.0;
+
+struct Frame {
+  int index = -1;
+  double timestamp = 0;
+  vo::Features features;
+  std::vector<int64_t> landmark_of;  // per keypoint, -1 = none
+  Eigen::Isometry3d cam_from_world = Eigen::Isometry3d::Identity();
+  cv::Mat rgb;    // owned copy (kept for keyframes)
+  cv::Mat depth;  // metric depth given with this frame, may be empty
+};
+
+struct KeyframeData {
+  int id = 0;
+  int segment = 0;
+  Frame frame;
+  int tracked = 0;  // landmarks tracked when inserted
+};
+
+struct Landmark {
+  Eigen::Vector3d point_in_world = Eigen::Vector3d::Zero();
+  cv::Mat descriptor;                             // 1 x 32
+  std::vector<std::pair<int, int>> observations;  // (keyframe id, keypoint)
+  int created_kf = 0;
+  int segment = 0;
+  int visible = 0;  // times it projected into a tracked frame
+  int found = 0;    // times it was a pose inlier
+  int stamp = -1;   // frame index of the last local-map query (dedup)
+};
+
+// A tracked frame's pose relative to its reference keyframe, so that BA moves it too.
+struct PoseRecord {
+  double timestamp = 0;
+  int ref_kf = 0;
+  Eigen::Isometry3d cam_from_ref = Eigen::Isometry3d::Identity();
+};
+
+// Snapshot of a local BA, solved on the tracking thread or on its own thread.
+struct BaJob {
+  vo::BaProblem problem;
+  std::vector<int> kf_ids;
+  std::vector<int64_t> landmark_ids;
+  double ms = 0;
+};
+
+// Best and second-best descriptor distance over a candidate set: a match must
+// pass the absolute distance cap and the ratio test against the runner-up.
+struct BestTwoMatches {
+  static constexpr int kNone = 1 << 20;
+  int best = kNone, second = kNone, index = -1;
+  void Offer(int distance, int candidate) {
+    if (distance < best) {
+      second = best;
+      best = distance;
+      index = candidate;
+    } else if (distance < second) {
+      second = distance;
+    }
+  }
+  bool Accepted(int max_hamming, double ratio_test) const {
+    return index >= 0 && best <= max_hamming && !(second < kNone && best >= ratio_test * second);
+  }
+};
+
+}  // namespace vo
+
+struct VisualOdometry::Impl {
+  using Frame = vo::Frame;
+  using KeyframeData = vo::KeyframeData;
+  using Landmark = vo::Landmark;
+  using PoseRecord = vo::PoseRecord;
+  using BaJob = vo::BaJob;
+
+  Impl(const PinholeCamera& cam, const VoConfig& cfg)
+      : camera(cam), config(cfg), extractor(cam, cfg) {
+    fx = camera.fx();
+    fy = camera.fy();
+    ransac.threshold_px = config.ransac_threshold_px;
+    ransac.focal_px = 0.5 * (fx + fy);
+    ransac.max_iterations = config.ransac_max_iterations;
+    ransac.probability = config.ransac_probability;
+  }
+
+  PinholeCamera camera;
+  VoConfig config;
+  vo::FeatureExtractor extractor;
+  vo::RansacOptions ransac;
+  double fx = 1, fy = 1;
+
+  mutable std::recursive_mutex mutex;
+  std::function<void(const Keyframe&)> callback;
+
+  // Map.
+  std::vector<KeyframeData> keyframes;  // index = id
+  std::unordered_map<int64_t, Landmark> landmarks;
+  int64_t next_landmark_id = 0;
+  int segment = -1;  // current map segment (-1 = none yet)
+  bool has_map = false;
+
+  // Initialisation.
+  bool has_init_ref = false;
+  Frame init_ref;
+  bool has_carry = false;  // re-initialisation: anchor the new segment here
+  Eigen::Isometry3d carry_world_from_cam = Eigen::Isometry3d::Identity();
+  double carry_median_depth = 0;
+  std::string scale_source = "unit scale (none given)";
+
+  // Tracking.
+  bool last_tracked = false;
+  Frame last;
+  bool has_velocity = false;
+  Eigen::Isometry3d velocity = Eigen::Isometry3d::Identity();  // cur_from_prev
+  int consecutive_lost = 0;
+  int frame_counter = 0;
+  int query_stamp = 0;
+  std::vector<PoseRecord> poses;
+  // Frames without a pose while (re)initialising, localised once the map exists.
+  struct PendingFrame {
+    int index = 0;
+    double timestamp = 0;
+    vo::Features features;
+  };
+  std::deque<PendingFrame> pending;
+
+  // Asynchronous BA.
+  std::future<BaJob> ba_future;
+
+  // Statistics.
+  VoStatistics stats;
+  std::vector<double> t_features, t_matching, t_pose, t_mapping, t_ba, t_total, t_tracking;
+
+
+  // --- map (map.cc)
+  std::vector<int> SegmentKeyframes(int count) const;
+  double DepthAt(const cv::Mat& depth, const cv::KeyPoint& kp) const;
+  void RemoveLandmark(int64_t id);
+  Keyframe PublicKeyframe(const KeyframeData& kd) const;
+  int AddKeyframe(Frame frame, int tracked);
+  void RecordPose(const Frame& f, int ref_kf);
+  // Squared reprojection error of keypoint kp of f in units of its pixel sigma
+  // (coarse pyramid levels localise keypoints less precisely).
+  double ErrorSq(const Frame& f, int kp, const Eigen::Isometry3d& cam_from_world,
+                 const Eigen::Vector3d& x) const;
+  double MedianSceneDepth(const Frame& f) const;
+  // Landmarks of the recent keyframes of this segment plus those of the last frame.
+  std::vector<int64_t> LocalLandmarks(const Frame* extra, int num_kfs);
+
+  // --- initialisation (initializer.cc)
+  TrackStatus NoPoseStatus() const;
+  int CountDepthSamples(const Frame& f) const;
+  vo::RelativePoseResult RelativePoseFromDepth(const std::vector<std::pair<int, int>>& matches,
+                                               const std::vector<Eigen::Vector3d>& b1,
+                                               const std::vector<Eigen::Vector3d>& b2,
+                                               const Frame& cur) const;
+  void SetInitRef(Frame&& f);
+  TrackStatus TryInitialize(Frame& cur, TrackResult* result);
+  // Frames that went by without a pose while the map was being (re)initialised:
+  // localise them against the new map (projection from a constant-velocity
+  // guess, P3P RANSAC, refinement). Those that fail stay without a pose.
+  void BackfillPending(int kf1, int kf2);
+
+  // --- tracking (tracker.cc)
+  // Projection-guided matching: per landmark, the best keypoint within `radius`.
+  // Returns per keypoint the matched landmark (-1 none).
+  std::vector<int64_t> SearchByProjection(const Frame& cur, const Eigen::Isometry3d& cam_from_world,
+                                          const std::vector<int64_t>& ids, double radius,
+                                          bool count_visible);
+  // RANSAC P3P + motion-only refinement on the matches; keeps the inliers in
+  // `match`. Returns the inlier count.
+  // use_ransac false: *cam_from_world is the starting point; with
+  // from_prediction its matches may hold gross outliers (a wide search window).
+  int PoseFromMatches(const Frame& cur, std::vector<int64_t>* match, bool use_ransac,
+                      Eigen::Isometry3d* cam_from_world, bool from_prediction = false,
+                      int rounds = 2);
+  // Full tracking of `cur` from an initial pose guess; true on success.
+  bool TrackWithGuess(Frame& cur, const Eigen::Isometry3d& guess, double radius, bool trust_guess,
+                      TrackResult* result);
+
+  // --- relocalisation (relocalizer.cc)
+  // Brute-force matching against recent keyframes (no prediction).
+  bool Relocalize(Frame& cur, TrackResult* result);
+
+  // --- local mapping (local_mapping.cc)
+  bool NeedKeyframe(const Frame& cur, int inliers) const;
+  // Matches unassociated keypoints a of f to b of g near their epipolar lines
+  // (repetitive textures defeat a global ratio test); one-to-one, best distance wins.
+  std::vector<std::pair<int, int>> EpipolarMatches(const Frame& f, const Frame& g,
+                                                   const std::vector<int>& a,
+                                                   const std::vector<int>& b) const;
+  void InsertKeyframe(Frame& cur, int inliers, TrackResult* result);
+  // Measured depth priors of the observations of camera `c` (a keyframe with metric depth).
+  // A keypoint on a depth edge reads the depth of the other surface: such
+  // measurements disagree with the map by far more than its scale error.
+  static bool DepthAgrees(double measured, double estimated);
+  void AddDepthPriors(const Frame& f, int c, const std::vector<std::pair<int, int>>& kp_point,
+                      vo::BaProblem* problem) const;
+  // The window: the newest ba_window keyframes of the segment, the oldest
+  // ba_fixed of them held fixed (gauge). Older keyframes that observe the
+  // window's landmarks join as fixed cameras: their observations keep the
+  // window's scale tied to the map instead of letting it float. Keyframes with
+  // measured depth add depth priors.
+  void StartLocalBa();
+  void ApplyBa(BaJob job);
+  void PollBa();
+  void WaitBa();
+
+  // --- per frame (visual_odometry.cc)
+  TrackResult Track(const cv::Mat& image, double timestamp, const cv::Mat& metric_depth);
+};
+
+}  // namespace s2d
