@@ -14,9 +14,7 @@
 #include "s2d/densify/model_file.h"
 
 namespace s2d::app {
-namespace {
 
-// "fx,fy,cx,cy" -> camera with width/height 0 (taken from the images).
 PinholeCamera ParseCamera(const std::string& text) {
   std::vector<double> v;
   std::stringstream s(text);
@@ -35,6 +33,8 @@ PinholeCamera ParseCamera(const std::string& text) {
   }
   return PinholeCamera(v[0], v[1], v[2], v[3], 0, 0);
 }
+
+namespace {
 
 struct Range {
   size_t valid = 0, total = 0;

@@ -40,7 +40,7 @@ struct VoRun {
 };
 
 VoRun RunVo(const RgbdSequence& sequence, const VoConfig& config, size_t max_frames,
-            const std::string& label) {
+            const std::string& label, bool trace = false) {
   VoRun run;
   const size_t n = max_frames > 0 ? std::min(max_frames, sequence.size()) : sequence.size();
   VisualOdometry vo(sequence.Camera(), config);
@@ -56,6 +56,10 @@ VoRun RunVo(const RgbdSequence& sequence, const VoConfig& config, size_t max_fra
     }
     const TrackResult r = vo.Track(frame.rgb, frame.timestamp, metric);
     if (frame.world_from_cam) run.ground_truth.push_back({frame.timestamp, *frame.world_from_cam});
+    if (trace) {
+      std::printf("frame %zu %s inliers %d features %d%s %.1f ms\n", i, TrackStatusName(r.status),
+                  r.num_inliers, r.num_features, r.is_keyframe ? " keyframe" : "", r.elapsed_ms);
+    }
     if (i % 10 == 0 || i + 1 == n) {
       std::ostringstream extra;
       extra << TrackStatusName(r.status) << " inliers " << r.num_inliers;
@@ -124,6 +128,7 @@ void PrintRun(const VoRun& run) {
   std::printf("keyframes %d, landmarks %d, scale: %s, %.2f s (%.1f frames/s)\n", s.keyframes,
               s.landmarks, run.scale_source.c_str(), run.seconds,
               run.seconds > 0 ? s.frames / run.seconds : 0.0);
+
   std::printf(
       "median ms per frame: features %.2f, matching %.2f, pose %.2f, mapping %.2f, total %.2f "
       "(tracking: features + matching + pose %.2f); BA %.2f per keyframe\n",
@@ -159,9 +164,9 @@ bool Evaluate(const VoRun& run, TrajectoryErrors* e) {
 void AddVoCommand(CLI::App& app) {
   auto* cmd =
       app.add_subcommand("vo", "Monocular visual odometry: trajectory, keyframes, landmarks");
-  static std::string sequence_path, out_dir, config_path, format;
+  static std::string sequence_path, out_dir, config_path, format, camera;
   static int max_frames = 0;
-  static bool bench = false;
+  static bool bench = false, trace = false;
   cmd->add_option("sequence", sequence_path,
                   "sequence folder (any reader: tum, frame, nyu, synthetic ...)")
       ->required();
@@ -169,7 +174,11 @@ void AddVoCommand(CLI::App& app) {
                   "output folder (trajectory.txt, keyframes.txt, landmarks.ply)");
   cmd->add_option("--config", config_path, "YAML config (see configs/vo.yaml)");
   cmd->add_option("--format", format, "force a sequence format instead of detecting it");
+  cmd->add_option("--camera", camera,
+                  "override the sequence's intrinsics: fx,fy,cx,cy (pixels), e.g. when its "
+                  "file holds another camera's");
   cmd->add_option("--max-frames", max_frames, "process at most N frames (0 = all)");
+  cmd->add_flag("--trace", trace, "print one line per frame: status, inliers, features, time");
   cmd->add_flag(
       "--bench", bench,
       "benchmark: run with BA on the tracking thread and on its own thread, print a table");
@@ -180,12 +189,13 @@ void AddVoCommand(CLI::App& app) {
     PrintEffectiveConfig("vo", config);
     SequenceOptions options;
     options.format = format;
+    if (!camera.empty()) options.camera = ParseCamera(camera);
     const auto sequence = OpenSequence(sequence_path, options);
     std::printf("sequence %s (%s): %zu frames, camera %s\n", sequence->Name().c_str(),
                 sequence->Format().c_str(), sequence->size(),
                 sequence->Camera().ToString().c_str());
     std::fflush(stdout);
-    const VoRun run = RunVo(*sequence, config, max_frames, "vo");
+    const VoRun run = RunVo(*sequence, config, max_frames, "vo", trace);
     PrintRun(run);
     TrajectoryErrors e;
     const bool has_errors = Evaluate(run, &e);

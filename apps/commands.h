@@ -1,6 +1,9 @@
 #pragma once
 // Every `s2d <command>` registers itself here; main.cc lists them in order.
 #include <CLI/CLI.hpp>
+#include <string>
+
+#include "s2d/core/camera.h"
 
 namespace s2d::app {
 
@@ -14,5 +17,9 @@ void AddDensifyCommand(CLI::App& app);    // cmd_densify.cc
 void AddDensemapCommand(CLI::App& app);   // cmd_densemap.cc
 void AddEvalmapCommand(CLI::App& app);    // cmd_evalmap.cc
 void AddLidarCommand(CLI::App& app);      // cmd_lidar.cc
+
+// --camera "fx,fy,cx,cy" -> camera with width/height 0 (taken from the images);
+// throws s2d::Error naming the option. Defined in cmd_info.cc.
+PinholeCamera ParseCamera(const std::string& text);
 
 }  // namespace s2d::app

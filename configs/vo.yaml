@@ -23,6 +23,9 @@ init_min_matches: 100  # matches needed to try a pair
 init_min_parallax_deg: 0.6  # median parallax needed to accept a pair (after removing the best rotation), degrees
 init_min_landmarks: 80  # triangulated points needed to accept a pair
 init_max_frames: 30  # frames to wait for parallax before replacing the first frame
+init_from_depth: true  # a frame with depth starts the map by itself (false: depth only scales a two-view start)
+init_depth_window_px: 3  # a frame with depth starts the map: keypoints with depth stable within this radius, px
+init_depth_max_step: 0.05  # ... stable = max / min depth in the window <= 1 + this
 ransac_threshold_px: 1.5  # RANSAC inlier threshold (reprojection), pixels
 ransac_max_iterations: 500  # RANSAC iteration cap
 ransac_probability: 0.999  # RANSAC confidence
@@ -31,6 +34,8 @@ ransac_probability: 0.999  # RANSAC confidence
 min_triangulation_angle_deg: 1.0  # parallax for a new landmark, degrees
 max_reprojection_error_px: 3.0  # landmark / observation rejection, pixels
 min_landmark_observations: 2  # culled if fewer after cull_after_keyframes
+triangulation_neighbours: 5  # keyframes new landmarks are triangulated against (most shared landmarks, enough baseline)
+triangulation_window: 20  # ... chosen among the newest this many keyframes
 cull_after_keyframes: 3  # keyframes after creation before culling
 
 # Scale
@@ -44,6 +49,10 @@ min_tracked_inliers: 30  # fewer -> LOST
 motion_refine_iterations: 10  # Ceres TinySolver (Levenberg-Marquardt) iterations of the motion-only refinement (it stops earlier when converged)
 huber_px: 2.0  # Huber loss width, pixels
 guess_min_inlier_ratio: 1.0  # skip P3P RANSAC when the refined prediction keeps this fraction of matches (1 = always RANSAC; faster, less accurate)
+flow_fallback: true  # optical flow of the last frame's map points when ORB matching fails (motion blur)
+flow_window_px: 21  # Lucas-Kanade window side, px
+flow_levels: 3  # Lucas-Kanade pyramid levels above the image
+flow_max_roundtrip_px: 1.0  # forward-backward flow disagreement allowed, px
 
 # Keyframes
 kf_min_tracked_ratio: 0.7  # new keyframe when inliers < ratio * last keyframe's
@@ -61,6 +70,7 @@ ba_iterations: 10  # Ceres iterations per local BA
 ba_thread: false  # run local BA on its own thread
 
 # Recovery
-reloc_keyframes: 5  # recent keyframes tried for relocalisation
+reloc_keyframes: 5  # keyframes of the map with the most descriptor matches tried for relocalisation
+reloc_ransac_iterations: 3000  # P3P RANSAC iteration cap when relocalising
 max_lost_before_reinit: 5  # consecutive LOST frames before a new segment starts
 random_seed: 0  # seed of RANSAC and sampling

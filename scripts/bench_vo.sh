@@ -19,16 +19,31 @@ for seed in 1 2 3 4 5; do
   [ -f "$dir/groundtruth.txt" ] || "$S2D" synth -o "$dir" --seed "$seed" >"$OUT/synth_seed$seed.synth.log" 2>&1
   sequences+=("$dir")
 done
-header_done=0
+# kitchen_sequence's intrinsics file holds the depth camera's (585); its colour
+# camera is also run with 525, the focal length the 7-Scenes literature uses.
+runs=()
 for seq in "${sequences[@]}"; do
-  log="$OUT/$(basename "$seq").log"
-  "$S2D" vo "$seq" --bench >"$log" 2>&1
+  runs+=("$seq|")
+  [ "$(basename "$seq")" = kitchen_sequence ] && runs+=("$seq|525,525,320,240")
+done
+header_done=0
+for run in "${runs[@]}"; do
+  seq=${run%%|*}
+  camera=${run#*|}
+  name=$(basename "$seq")
+  args=()
+  if [ -n "$camera" ]; then
+    args=(--camera "$camera")
+    name="$name --camera $camera"
+  fi
+  log="$OUT/${name// /_}.log"
+  "$S2D" vo "$seq" --bench "${args[@]}" >"$log" 2>&1
   if [ $header_done -eq 0 ]; then
     grep -m1 '^| .* | ORB ms' "$log" | sed 's/^| [^|]* |/| sequence |/'
     grep -m1 '^|---' "$log"
     header_done=1
   fi
-  grep -m1 '^| BA on tracking thread' "$log" | sed "s#^| BA on tracking thread |#| $(basename "$seq") |#"
+  grep -m1 '^| BA on tracking thread' "$log" | sed "s#^| BA on tracking thread |#| $name |#"
 done
 echo
 echo "(command: bash scripts/bench_vo.sh $DATA; one run per sequence; logs in $OUT/)"

@@ -76,6 +76,9 @@ TEST(VisualOdometry, SyntheticSequenceWithFirstFrameDepth) {
     const TrackResult r = vo.Track(seq.frames[i].rgb, seq.frames[i].timestamp,
                                    i == 0 ? seq.frames[0].depth : cv::Mat());
     lost += r.status == TrackStatus::kLost;
+    // The first frame's depth is the map: tracking starts at frame 1.
+    if (i == 0) EXPECT_EQ(r.status, TrackStatus::kReinitialized);
+    if (i == 1) EXPECT_EQ(r.status, TrackStatus::kOk);
     if (std::getenv("S2D_VO_TRACE")) {
       std::printf("frame %zu %s inl %d feat %d kf %d ms %.1f\n", i, TrackStatusName(r.status),
                   r.num_inliers, r.num_features, r.is_keyframe, r.elapsed_ms);
@@ -112,16 +115,12 @@ TEST(VisualOdometry, SyntheticSequenceWithFirstFrameDepth) {
   EXPECT_EQ(stats.reinitializations, 1);
   EXPECT_EQ(vo.ScaleSource(), "depth of the first keyframe");
   EXPECT_TRUE(AllFinite(est));
-  // Frames tracked while the map was initialising are localised against it
-  // afterwards: (almost) every frame has a pose, none invented.
-  EXPECT_GE(stats.initializing, 5);
-  EXPECT_EQ(static_cast<int>(est.size()),
-            stats.ok + 2 * stats.reinitializations + stats.backfilled);
-  EXPECT_GE(est.size(), seq.frames.size() - 2);
+  // Every frame has a pose, none invented.
+  EXPECT_EQ(stats.initializing, 0);
+  EXPECT_EQ(static_cast<int>(est.size()), stats.ok + stats.reinitializations);
+  EXPECT_EQ(est.size(), seq.frames.size());
   EXPECT_LE(e.ate_sim3_rmse, 0.01 * e.gt_path_length);
-  // Issue target: scale within 2 %. Measured 1.8 % over the 3.5 m path (6.5 %
-  // before the depth priors, fixed BA observers, level-weighted errors and
-  // FAST-ranked keypoints).
+  // The metric scale of the first frame's depth holds over the 3.5 m path.
   EXPECT_NEAR(e.sim3_scale, 1.0, 0.02);
   const auto kfs = vo.Keyframes();
   EXPECT_EQ(callbacks, static_cast<int>(kfs.size()));
@@ -140,6 +139,71 @@ TEST(VisualOdometry, SyntheticSequenceWithFirstFrameDepth) {
     }
   }
   EXPECT_GT(checked, 1000);
+}
+
+// The five-point initialisation without depth still works: it waits for
+// parallax, then localises the frames it skipped.
+TEST(VisualOdometry, TwoViewInitialisationWithoutDepth) {
+  const SynthSequence& seq = Sequence();
+  VisualOdometry vo(seq.camera, TestConfig());
+  for (size_t i = 0; i < 120; ++i) vo.Track(seq.frames[i].rgb, seq.frames[i].timestamp);
+  const VoStatistics stats = vo.Statistics();
+  EXPECT_GE(stats.initializing, 5);
+  EXPECT_EQ(stats.reinitializations, 1);
+  EXPECT_EQ(static_cast<int>(vo.TrajectoryEstimate().size()),
+            stats.ok + 2 * stats.reinitializations + stats.backfilled);
+}
+
+// Kidnap: 20 frames are skipped, then the camera is carried back to where the
+// sequence started. The VO relocalises into the same map each time (no new
+// segment; the second time against old keyframes, not the recent ones) and
+// keeps the metric scale of the first frame's depth.
+TEST(VisualOdometry, KidnapRelocalisesIntoTheSameMap) {
+  const SynthSequence& seq = Sequence();
+  VisualOdometry vo(seq.camera, TestConfig());
+  constexpr double kRevisitDt = 1000;  // the revisit's timestamps, shifted to stay unique
+  std::vector<TrackStatus> revisit;
+  for (size_t i = 0; i < 220; ++i) {
+    if (i >= 120 && i < 140) continue;
+    vo.Track(seq.frames[i].rgb, seq.frames[i].timestamp, i == 0 ? seq.frames[0].depth : cv::Mat());
+  }
+  const int relocalisations_before = vo.Statistics().relocalizations;
+  for (size_t i = 20; i < 60; ++i) {
+    revisit.push_back(vo.Track(seq.frames[i].rgb, kRevisitDt + seq.frames[i].timestamp).status);
+  }
+  const VoStatistics stats = vo.Statistics();
+  std::printf("kidnap: ok %d lost %d segments %d relocalisations %d (%d at the revisit)\n",
+              stats.ok, stats.lost, stats.reinitializations, stats.relocalizations,
+              stats.relocalizations - relocalisations_before);
+  EXPECT_EQ(stats.reinitializations, 1);
+  EXPECT_LE(stats.lost, 3);
+  EXPECT_GE(stats.relocalizations - relocalisations_before, 1);
+  int revisit_ok = 0;
+  for (TrackStatus s : revisit) revisit_ok += s == TrackStatus::kOk;
+  EXPECT_GE(revisit_ok, 38);
+  const Trajectory est = vo.TrajectoryEstimate();
+  Trajectory gt = seq.gt;
+  for (size_t i = 20; i < 60; ++i) gt.push_back({kRevisitDt + seq.gt[i].timestamp, seq.gt[i].world_from_cam});
+  const auto part = [](const Trajectory& t, double from, double to) {
+    Trajectory out;
+    for (const StampedPose& p : t) {
+      if (p.timestamp >= from - 1e-6 && p.timestamp <= to + 1e-6) out.push_back(p);
+    }
+    return out;
+  };
+  const double t119 = seq.gt[119].timestamp, t140 = seq.gt[140].timestamp;
+  const TrajectoryErrors before = EvaluateTrajectory(part(gt, 0, t119), part(est, 0, t119));
+  const TrajectoryErrors after =
+      EvaluateTrajectory(part(gt, t140, seq.gt[219].timestamp), part(est, t140, seq.gt[219].timestamp));
+  // One alignment over everything, the revisit included: a pose placed in a
+  // new frame or scale after either kidnap would show as a large ATE.
+  const TrajectoryErrors all = EvaluateTrajectory(gt, est);
+  std::printf("kidnap: scale before %.4f after %.4f, ATE %.4f m of %.3f m, %zu poses\n",
+              before.sim3_scale, after.sim3_scale, all.ate_sim3_rmse, all.gt_path_length,
+              all.matched_poses);
+  EXPECT_GE(after.matched_poses, 75u);
+  EXPECT_NEAR(after.sim3_scale / before.sim3_scale, 1.0, 0.02);
+  EXPECT_LE(all.ate_sim3_rmse, 0.01 * all.gt_path_length);
 }
 
 TEST(VisualOdometry, UnitScaleWithoutDepth) {
@@ -219,11 +283,13 @@ TEST(VisualOdometry, BadInputRecovers) {
   const Trajectory est = vo.TrajectoryEstimate();
   EXPECT_TRUE(AllFinite(est));
   for (size_t i = 1; i < est.size(); ++i) EXPECT_GT(est[i].timestamp, est[i - 1].timestamp);
-  // Lost frames are absent, not invented: poses = OK frames + each initialised
-  // pair (its reference frame gets its pose once the pair is accepted).
+  // Lost frames are absent, not invented: poses = frames with a pose, plus at
+  // most one per two-view (re)initialisation (its reference frame) and the
+  // frames localised after it.
   EXPECT_EQ(stats.ok + stats.lost + stats.initializing + stats.reinitializations, stats.frames);
-  EXPECT_EQ(static_cast<int>(est.size()),
-            stats.ok + 2 * stats.reinitializations + stats.backfilled);
+  const int with_pose = stats.ok + stats.reinitializations;
+  EXPECT_GE(static_cast<int>(est.size()), with_pose);
+  EXPECT_LE(static_cast<int>(est.size()), with_pose + stats.reinitializations + stats.backfilled);
 }
 
 // A pure-rotation stretch (the camera pans 15 degrees in place and back): no

@@ -74,6 +74,81 @@ vo::RelativePoseResult VisualOdometry::Impl::RelativePoseFromDepth(const std::ve
   return out;
 }
 
+// Depth at a keypoint when its window agrees: a keypoint on a depth edge, or
+// one whose depth pixel sees the other surface through a colour/depth
+// misregistration, would start the map with a wrong point. Holes are allowed
+// (structured-light sensors leave a grid of them): a quarter of the window
+// must hold depth, and the keypoint takes the median of it.
+double VisualOdometry::Impl::StableDepthAt(const cv::Mat& depth, const cv::KeyPoint& kp) const {
+  const int r = config.init_depth_window_px;
+  const int x0 = static_cast<int>(std::lround(kp.pt.x)), y0 = static_cast<int>(std::lround(kp.pt.y));
+  if (x0 - r < 0 || y0 - r < 0 || x0 + r >= depth.cols || y0 + r >= depth.rows) return 0;
+  std::vector<float> valid;
+  valid.reserve((2 * r + 1) * (2 * r + 1));
+  for (int y = y0 - r; y <= y0 + r; ++y) {
+    const float* row = depth.ptr<float>(y);
+    for (int x = x0 - r; x <= x0 + r; ++x) {
+      const float v = row[x];
+      if (std::isfinite(v) && v >= config.min_depth_m && v <= config.max_depth_m) valid.push_back(v);
+    }
+  }
+  if (valid.empty() || 4 * valid.size() < static_cast<size_t>((2 * r + 1) * (2 * r + 1))) return 0;
+  const auto [lo, hi] = std::minmax_element(valid.begin(), valid.end());
+  if (*hi > (1 + config.init_depth_max_step) * *lo) return 0;
+  std::nth_element(valid.begin(), valid.begin() + valid.size() / 2, valid.end());
+  return valid[valid.size() / 2];
+}
+
+// With measured depth the map needs no second view: every keypoint with a
+// stable depth becomes a landmark, in the sensor's metric scale, and tracking
+// starts at the next frame.
+bool VisualOdometry::Impl::InitializeFromDepth(Frame& cur, TrackResult* result) {
+  if (!config.init_from_depth || cur.depth.empty()) return false;
+  const auto t0 = Clock::now();
+  std::vector<std::pair<int, double>> seeds;  // (keypoint, depth)
+  for (size_t i = 0; i < cur.features.size(); ++i) {
+    const double d = StableDepthAt(cur.depth, cur.features.keypoints[i]);
+    if (d > 0) seeds.push_back({static_cast<int>(i), d});
+  }
+  if (static_cast<int>(seeds.size()) < config.init_min_landmarks) return false;
+  const Eigen::Isometry3d world_from_cam =
+      has_carry ? carry_world_from_cam : Eigen::Isometry3d::Identity();
+  ++segment;
+  cur.cam_from_world = world_from_cam.inverse();
+  cur.rgb = cur.rgb.clone();
+  cur.depth = cur.depth.clone();
+  cur.landmark_of.assign(cur.features.size(), -1);
+  const int kf = static_cast<int>(keyframes.size());
+  for (const auto& [i, d] : seeds) {
+    const Eigen::Vector2d& n = cur.features.normalized[i];
+    Landmark l;
+    l.point_in_world = world_from_cam * (d * Eigen::Vector3d(n.x(), n.y(), 1.0));
+    l.descriptor = cur.features.descriptors.row(i).clone();
+    l.observations = {{kf, i}};
+    l.created_kf = kf;
+    l.segment = segment;
+    l.depth_anchored = true;
+    l.visible = l.found = 1;
+    const int64_t id = next_landmark_id++;
+    landmarks.emplace(id, std::move(l));
+    cur.landmark_of[i] = id;
+  }
+  AddKeyframe(cur, static_cast<int>(seeds.size()));
+  RecordPose(cur, kf);
+  if (!has_map) scale_source = "depth of the first keyframe";
+  has_map = true;
+  has_carry = false;
+  has_init_ref = false;
+  has_velocity = false;
+  pending.clear();
+  result->num_inliers = static_cast<int>(seeds.size());
+  result->is_keyframe = true;
+  result->stages.pose_ms += MsSince(t0);
+  if (callback) callback(PublicKeyframe(keyframes[kf]));
+  last = cur;
+  return true;
+}
+
 void VisualOdometry::Impl::SetInitRef(Frame&& f) {
   init_ref = std::move(f);
   init_ref.rgb = init_ref.rgb.clone();

@@ -72,11 +72,39 @@ std::vector<std::pair<int, int>> VisualOdometry::Impl::EpipolarMatches(const Fra
   return out;
 }
 
+std::vector<int> VisualOdometry::Impl::TriangulationNeighbours(const Frame& cur) const {
+  std::unordered_map<int, int> shared;  // keyframe -> landmarks shared with cur
+  for (int64_t id : cur.landmark_of) {
+    if (id < 0) continue;
+    auto it = landmarks.find(id);
+    if (it == landmarks.end()) continue;
+    for (const auto& obs : it->second.observations) ++shared[obs.first];
+  }
+  const Eigen::Vector3d centre = cur.cam_from_world.inverse().translation();
+  const double min_baseline = config.kf_min_translation_ratio * 0.5 * MedianSceneDepth(cur);
+  std::vector<std::pair<int, int>> ranked;  // (shared, keyframe)
+  for (int kf : SegmentKeyframes(config.triangulation_window)) {
+    auto it = shared.find(kf);
+    if (it == shared.end() || it->second < config.min_tracked_inliers / 2) continue;
+    const double baseline =
+        (keyframes[kf].frame.cam_from_world.inverse().translation() - centre).norm();
+    if (baseline < min_baseline) continue;  // too little parallax to triangulate
+    ranked.push_back({it->second, kf});
+  }
+  std::sort(ranked.begin(), ranked.end(), std::greater<>());
+  std::vector<int> out;
+  for (const auto& [n, kf] : ranked) {
+    if (static_cast<int>(out.size()) >= config.triangulation_neighbours) break;
+    out.push_back(kf);
+  }
+  return out;
+}
+
 void VisualOdometry::Impl::InsertKeyframe(Frame& cur, int inliers, TrackResult* result) {
   const auto t0 = Clock::now();
   cur.rgb = cur.rgb.clone();
   cur.depth = cur.depth.clone();
-  const std::vector<int> neighbours = SegmentKeyframes(3);
+  const std::vector<int> neighbours = TriangulationNeighbours(cur);
   const int id = AddKeyframe(cur, inliers);
   Frame& f = keyframes[id].frame;
   for (size_t i = 0; i < f.landmark_of.size(); ++i) {
@@ -128,7 +156,10 @@ void VisualOdometry::Impl::InsertKeyframe(Frame& cur, int inliers, TrackResult* 
     if (l.segment != segment) continue;
     const int age = id - l.created_kf;
     if (age < config.cull_after_keyframes) continue;
-    if (static_cast<int>(l.observations.size()) < config.min_landmark_observations ||
+    const bool few_observations =
+        !l.depth_anchored &&
+        static_cast<int>(l.observations.size()) < config.min_landmark_observations;
+    if (few_observations ||
         (l.visible >= 8 && l.found < 0.25 * l.visible)) {
       dead.push_back(lid);
     }
@@ -169,11 +200,8 @@ void VisualOdometry::Impl::AddDepthPriors(const Frame& f, int c, const std::vect
 // window's landmarks join as fixed cameras: their observations keep the
 // window's scale tied to the map instead of letting it float. Keyframes with
 // measured depth add depth priors.
-void VisualOdometry::Impl::StartLocalBa() {
-  WaitBa();  // one BA at a time; never drop a finished one
+vo::BaJob VisualOdometry::Impl::MakeBaJob(const std::vector<int>& window) const {
   BaJob job;
-  const std::vector<int> window = SegmentKeyframes(config.ba_window);  // newest first
-  if (window.size() < 2) return;
   std::unordered_map<int, int> cam_index;
   const int num_fixed = std::min<int>(config.ba_fixed, static_cast<int>(window.size()) - 1);
   for (size_t w = 0; w < window.size(); ++w) {
@@ -230,6 +258,14 @@ void VisualOdometry::Impl::StartLocalBa() {
   for (size_t c = 0; c < job.kf_ids.size(); ++c) {
     AddDepthPriors(keyframes[job.kf_ids[c]].frame, static_cast<int>(c), cam_obs[c], &job.problem);
   }
+  return job;
+}
+
+void VisualOdometry::Impl::StartLocalBa() {
+  WaitBa();  // one BA at a time; never drop a finished one
+  const std::vector<int> window = SegmentKeyframes(config.ba_window);  // newest first
+  if (window.size() < 2) return;
+  BaJob job = MakeBaJob(window);
   const double fxx = fx, fyy = fy, huber = config.huber_px;
   const int iters = config.ba_iterations;
   const bool async = config.ba_thread;
@@ -264,7 +300,7 @@ void VisualOdometry::Impl::ApplyBa(BaJob job) {
       }
     }
     l.observations = keep;
-    if (l.observations.size() < 2) RemoveLandmark(job.landmark_ids[p]);
+    if (l.observations.size() < (l.depth_anchored ? 1u : 2u)) RemoveLandmark(job.landmark_ids[p]);
   }
   t_ba.push_back(job.ms);
 }

@@ -1,40 +1,82 @@
-// Relocalisation of a frame whose tracking failed.
-#include "visual_odometry_impl.h"
-
+// Relocalisation of a frame whose tracking failed: against the recent
+// keyframes first (a short loss: blur, a fast turn), then against every
+// keyframe of the map, ranked by descriptor matches (the camera came back to a
+// place it saw long ago, or was carried elsewhere).
 #include <algorithm>
 
-#include "s2d/core/error.h"
+#include "visual_odometry_impl.h"
 
 namespace s2d {
 
 using vo::Clock;
-using vo::kDegToRad;
-using vo::Median;
 using vo::MsSince;
 
-// Brute-force matching against recent keyframes (no prediction).
+namespace {
+
+// Keypoints of a keyframe that hold a live landmark.
+std::vector<int> MappedKeypoints(const vo::Frame& k,
+                                 const std::unordered_map<int64_t, vo::Landmark>& landmarks) {
+  std::vector<int> idx;
+  for (size_t i = 0; i < k.landmark_of.size(); ++i) {
+    if (k.landmark_of[i] >= 0 && landmarks.count(k.landmark_of[i]))
+      idx.push_back(static_cast<int>(i));
+  }
+  return idx;
+}
+
+}  // namespace
+
+bool VisualOdometry::Impl::RelocalizeAgainst(int kf, const std::vector<std::pair<int, int>>& m,
+                                             Frame& cur, TrackResult* result) {
+  const Frame& k = keyframes[kf].frame;
+  std::vector<int64_t> match(cur.features.size(), -1);
+  for (const auto& [i, j] : m) match[j] = k.landmark_of[i];
+  const auto t1 = Clock::now();
+  Eigen::Isometry3d pose = k.cam_from_world;
+  const int n = PoseFromMatches(cur, &match, true, &pose, false, 2, &reloc_ransac);
+  result->stages.pose_ms += MsSince(t1);
+  if (n < config.min_tracked_inliers) return false;
+  last_tracked = false;
+  return TrackWithGuess(cur, pose, config.search_radius_px, true, result);
+}
+
 bool VisualOdometry::Impl::Relocalize(Frame& cur, TrackResult* result) {
-  for (int kf : SegmentKeyframes(config.reloc_keyframes)) {
+  const std::vector<int> recent = SegmentKeyframes(config.reloc_keyframes);
+  for (int kf : recent) {
     const auto t0 = Clock::now();
     const Frame& k = keyframes[kf].frame;
-    std::vector<int> idx;
-    for (size_t i = 0; i < k.landmark_of.size(); ++i) {
-      if (k.landmark_of[i] >= 0 && landmarks.count(k.landmark_of[i]))
-        idx.push_back(static_cast<int>(i));
-    }
+    const std::vector<int> idx = MappedKeypoints(k, landmarks);
     if (static_cast<int>(idx.size()) < config.min_tracked_inliers) continue;
     const auto m = vo::MatchDescriptors(k.features.descriptors, idx, cur.features.descriptors, {},
                                         config.max_hamming, config.ratio_test, false);
     result->stages.matching_ms += MsSince(t0);
-    std::vector<int64_t> match(cur.features.size(), -1);
-    for (const auto& [i, j] : m) match[j] = k.landmark_of[i];
-    const auto t1 = Clock::now();
-    Eigen::Isometry3d pose = k.cam_from_world;
-    const int n = PoseFromMatches(cur, &match, true, &pose);
-    result->stages.pose_ms += MsSince(t1);
-    if (n < config.min_tracked_inliers) continue;
-    last_tracked = false;
-    if (TrackWithGuess(cur, pose, config.search_radius_px, true, result)) return true;
+    if (static_cast<int>(m.size()) < config.min_tracked_inliers) continue;
+    if (RelocalizeAgainst(kf, m, cur, result)) return true;
+  }
+  // The whole map: rank the older keyframes by their matches, try the best.
+  const auto t0 = Clock::now();
+  struct Candidate {
+    int kf;
+    std::vector<std::pair<int, int>> matches;
+  };
+  std::vector<Candidate> candidates;
+  for (int kf : SegmentKeyframes(static_cast<int>(keyframes.size()))) {
+    if (std::find(recent.begin(), recent.end(), kf) != recent.end()) continue;
+    const Frame& k = keyframes[kf].frame;
+    const std::vector<int> idx = MappedKeypoints(k, landmarks);
+    if (static_cast<int>(idx.size()) < config.min_tracked_inliers) continue;
+    auto m = vo::MatchDescriptors(k.features.descriptors, idx, cur.features.descriptors, {},
+                                  config.max_hamming, config.ratio_test, false);
+    if (static_cast<int>(m.size()) >= config.min_tracked_inliers)
+      candidates.push_back({kf, std::move(m)});
+  }
+  std::sort(candidates.begin(), candidates.end(), [](const Candidate& a, const Candidate& b) {
+    return a.matches.size() > b.matches.size();
+  });
+  result->stages.matching_ms += MsSince(t0);
+  const size_t tries = std::min<size_t>(candidates.size(), config.reloc_keyframes);
+  for (size_t c = 0; c < tries; ++c) {
+    if (RelocalizeAgainst(candidates[c].kf, candidates[c].matches, cur, result)) return true;
   }
   return false;
 }

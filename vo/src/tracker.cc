@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include <opencv2/video/tracking.hpp>
+
 #include "s2d/core/error.h"
 
 namespace s2d {
@@ -48,9 +50,10 @@ std::vector<int64_t> VisualOdometry::Impl::SearchByProjection(const Frame& cur, 
 // `match`. Returns the inlier count.
 // use_ransac false: *cam_from_world is the starting point; with
 // from_prediction its matches may hold gross outliers (a wide search window).
-int VisualOdometry::Impl::PoseFromMatches(const Frame& cur, std::vector<int64_t>* match, bool use_ransac,
-                    Eigen::Isometry3d* cam_from_world, bool from_prediction,
-                    int rounds) {
+int VisualOdometry::Impl::PoseFromMatches(const Frame& cur, std::vector<int64_t>* match,
+                                          bool use_ransac, Eigen::Isometry3d* cam_from_world,
+                                          bool from_prediction, int rounds,
+                                          const vo::RansacOptions* options) {
   std::vector<int> kp;
   std::vector<Eigen::Vector3d> bearings, points;
   for (size_t i = 0; i < match->size(); ++i) {
@@ -62,7 +65,8 @@ int VisualOdometry::Impl::PoseFromMatches(const Frame& cur, std::vector<int64_t>
   if (static_cast<int>(kp.size()) < config.min_tracked_inliers) return 0;
   std::vector<char> inl(kp.size(), 1);
   if (use_ransac) {
-    const vo::AbsolutePoseResult abs = vo::EstimateAbsolutePose(bearings, points, ransac);
+    const vo::AbsolutePoseResult abs =
+        vo::EstimateAbsolutePose(bearings, points, options ? *options : ransac);
     if (!abs.success || abs.num_inliers < config.min_tracked_inliers) return 0;
     *cam_from_world = abs.cam_from_world;
     inl = abs.inliers;
@@ -149,6 +153,88 @@ bool VisualOdometry::Impl::TrackWithGuess(Frame& cur, const Eigen::Isometry3d& g
   }
   result->num_inliers = n;
   return true;
+}
+
+// Frame-to-frame optical flow of the last frame's map points: under motion blur
+// ORB's corners and descriptors change from frame to frame, the image patches
+// much less. The flow gives 2D-3D matches for P3P; projection matching around
+// the flow pose then restores ORB associations where it can.
+bool VisualOdometry::Impl::TrackWithFlow(Frame& cur, TrackResult* result, bool* flow_only) {
+  *flow_only = false;
+  if (!config.flow_fallback || !last_tracked || last.gray.empty()) return false;
+  if (static_cast<int>(last.flow_px.size()) < config.min_tracked_inliers) return false;
+  auto t0 = Clock::now();
+  const cv::Size window(config.flow_window_px, config.flow_window_px);
+  const cv::TermCriteria criteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 0.03);
+  std::vector<cv::Point2f> next, back;
+  std::vector<uchar> ok_fwd, ok_bwd;
+  std::vector<float> err;
+  cv::calcOpticalFlowPyrLK(last.gray, cur.gray, last.flow_px, next, ok_fwd, err, window,
+                           config.flow_levels, criteria);
+  cv::calcOpticalFlowPyrLK(cur.gray, last.gray, next, back, ok_bwd, err, window,
+                           config.flow_levels, criteria);
+  std::vector<cv::Point2f> px;
+  std::vector<int64_t> ids;
+  std::vector<Eigen::Vector3d> bearings, points;
+  std::vector<Eigen::Vector2d> normalized;
+  const Eigen::Vector4d& b = extractor.bounds();
+  for (size_t k = 0; k < next.size(); ++k) {
+    if (!ok_fwd[k] || !ok_bwd[k]) continue;
+    const cv::Point2f d = back[k] - last.flow_px[k];
+    if (d.dot(d) > config.flow_max_roundtrip_px * config.flow_max_roundtrip_px) continue;
+    auto it = landmarks.find(last.flow_landmark[k]);
+    if (it == landmarks.end()) continue;
+    Eigen::Vector2d n((next[k].x - camera.cx()) / fx, (next[k].y - camera.cy()) / fy);
+    if (camera.HasDistortion()) n = camera.Undistort(n);
+    const double u = fx * n.x() + camera.cx(), v = fy * n.y() + camera.cy();
+    if (u < b[0] || v < b[1] || u > b[2] || v > b[3]) continue;
+    px.push_back(next[k]);
+    ids.push_back(it->first);
+    normalized.push_back(n);
+    bearings.push_back(Eigen::Vector3d(n.x(), n.y(), 1.0).normalized());
+    points.push_back(it->second.point_in_world);
+  }
+  result->stages.matching_ms += MsSince(t0);
+  t0 = Clock::now();
+  if (static_cast<int>(px.size()) < config.min_tracked_inliers) return false;
+  const vo::AbsolutePoseResult abs = vo::EstimateAbsolutePose(bearings, points, ransac);
+  if (!abs.success || abs.num_inliers < config.min_tracked_inliers) return false;
+  Eigen::Isometry3d pose = abs.cam_from_world;
+  std::vector<Eigen::Vector3d> p_in;
+  std::vector<Eigen::Vector2d> n_in;
+  for (size_t k = 0; k < px.size(); ++k) {
+    if (!abs.inliers[k]) continue;
+    p_in.push_back(points[k]);
+    n_in.push_back(normalized[k]);
+  }
+  vo::RefinePose(p_in, n_in, fx, fy, config.huber_px, config.motion_refine_iterations, &pose);
+  const double max_err2 = config.max_reprojection_error_px * config.max_reprojection_error_px;
+  std::vector<cv::Point2f> kept_px;
+  std::vector<int64_t> kept_ids;
+  for (size_t k = 0; k < px.size(); ++k) {
+    if (vo::ReprojectionErrorSq(pose, points[k], normalized[k], fx, fy) > max_err2) continue;
+    kept_px.push_back(px[k]);
+    kept_ids.push_back(ids[k]);
+  }
+  result->stages.pose_ms += MsSince(t0);
+  if (static_cast<int>(kept_px.size()) < config.min_tracked_inliers) return false;
+  if (TrackWithGuess(cur, pose, config.search_radius_px, true, result)) return true;
+  // ORB found too little around the flow pose: the flow alone carries this frame.
+  cur.cam_from_world = pose;
+  cur.flow_px = std::move(kept_px);
+  cur.flow_landmark = std::move(kept_ids);
+  result->num_inliers = static_cast<int>(cur.flow_px.size());
+  *flow_only = true;
+  return true;
+}
+
+void VisualOdometry::Impl::SetFlowPoints(Frame& f) const {
+  if (!f.flow_px.empty()) return;  // tracked by flow: its flow points are set
+  for (size_t i = 0; i < f.landmark_of.size(); ++i) {
+    if (f.landmark_of[i] < 0) continue;
+    f.flow_px.push_back(f.features.keypoints[i].pt);
+    f.flow_landmark.push_back(f.landmark_of[i]);
+  }
 }
 
 }  // namespace s2d

@@ -43,6 +43,18 @@ void VoConfig::Check() const {
              "must be > 0");
   CheckField(init_min_landmarks >= 8, c, "init_min_landmarks", init_min_landmarks, "must be >= 8");
   CheckField(init_max_frames >= 1, c, "init_max_frames", init_max_frames, "must be >= 1");
+  CheckField(init_depth_window_px >= 0 && init_depth_window_px <= 50, c, "init_depth_window_px",
+             init_depth_window_px, "must be in [0, 50]");
+  CheckField(init_depth_max_step >= 0, c, "init_depth_max_step", init_depth_max_step,
+             "must be >= 0");
+  CheckField(flow_window_px >= 5 && flow_window_px <= 101, c, "flow_window_px", flow_window_px,
+             "must be in [5, 101]");
+  CheckField(flow_levels >= 0 && flow_levels <= 8, c, "flow_levels", flow_levels,
+             "must be in [0, 8]");
+  CheckField(flow_max_roundtrip_px > 0, c, "flow_max_roundtrip_px", flow_max_roundtrip_px,
+             "must be > 0");
+  CheckField(reloc_ransac_iterations >= 1, c, "reloc_ransac_iterations", reloc_ransac_iterations,
+             "must be >= 1");
   CheckField(ransac_threshold_px > 0, c, "ransac_threshold_px", ransac_threshold_px, "must be > 0");
   CheckField(ransac_max_iterations >= 1, c, "ransac_max_iterations", ransac_max_iterations,
              "must be >= 1");
@@ -56,6 +68,10 @@ void VoConfig::Check() const {
              min_landmark_observations, "must be >= 2");
   CheckField(cull_after_keyframes >= 1, c, "cull_after_keyframes", cull_after_keyframes,
              "must be >= 1");
+  CheckField(triangulation_neighbours >= 1, c, "triangulation_neighbours",
+             triangulation_neighbours, "must be >= 1");
+  CheckField(triangulation_window >= triangulation_neighbours, c, "triangulation_window",
+             triangulation_window, "must be >= triangulation_neighbours");
   CheckField(min_depth_m > 0, c, "min_depth_m", min_depth_m, "must be > 0");
   CheckField(max_depth_m > min_depth_m, c, "max_depth_m", max_depth_m, "must be > min_depth_m");
   CheckField(min_scale_samples >= 1, c, "min_scale_samples", min_scale_samples, "must be >= 1");
@@ -141,11 +157,13 @@ TrackResult VisualOdometry::Impl::Track(const cv::Mat& image, double timestamp, 
   else
     gray = image;
   cur.features = extractor.Extract(gray);
+  cur.gray = image.channels() == 3 ? gray : image.clone();  // the caller may reuse its buffer
   cur.landmark_of.assign(cur.features.size(), -1);
   result.num_features = static_cast<int>(cur.features.size());
   result.stages.features_ms = MsSince(t0);
 
   TrackStatus status;
+  bool flow_only = false;  // pose from optical flow alone: no keyframe from this frame
   if (!has_map || has_carry) {
     PendingFrame pending_frame{cur.index, cur.timestamp,
                                cur.features};  // TryInitialize may take cur
@@ -156,6 +174,8 @@ TrackResult VisualOdometry::Impl::Track(const cv::Mat& image, double timestamp, 
       has_carry = false;
       has_init_ref = false;
       ++stats.relocalizations;
+    } else if (InitializeFromDepth(cur, &result)) {
+      status = TrackStatus::kReinitialized;
     } else {
       status = TryInitialize(cur, &result);
     }
@@ -166,6 +186,7 @@ TrackResult VisualOdometry::Impl::Track(const cv::Mat& image, double timestamp, 
       pending.clear();  // relocalised in the old segment
     }
     if (status == TrackStatus::kReinitialized) {
+      SetFlowPoints(last);
       ++stats.reinitializations;
       last_tracked = true;
       consecutive_lost = 0;
@@ -180,6 +201,7 @@ TrackResult VisualOdometry::Impl::Track(const cv::Mat& image, double timestamp, 
       if (!ok)
         ok = TrackWithGuess(cur, last.cam_from_world, config.search_radius_lost_px, false,
                             &result);
+      if (!ok) ok = TrackWithFlow(cur, &result, &flow_only);
     }
     if (!ok) {
       ok = Relocalize(cur, &result);
@@ -195,8 +217,10 @@ TrackResult VisualOdometry::Impl::Track(const cv::Mat& image, double timestamp, 
     } else {
       has_velocity = false;
     }
-    if (NeedKeyframe(cur, result.num_inliers)) InsertKeyframe(cur, result.num_inliers, &result);
+    if (!flow_only && NeedKeyframe(cur, result.num_inliers))
+      InsertKeyframe(cur, result.num_inliers, &result);
     RecordPose(cur, static_cast<int>(keyframes.size()) - 1);
+    SetFlowPoints(cur);
     last = std::move(cur);
     last_tracked = true;
     consecutive_lost = 0;

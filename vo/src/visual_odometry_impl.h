@@ -13,6 +13,7 @@
 #include <mutex>
 #include <string>
 #include <unordered_map>
+#include <opencv2/core.hpp>
 #include <vector>
 
 #include "geometry.h"
@@ -38,6 +39,11 @@ struct Frame {
   Eigen::Isometry3d cam_from_world = Eigen::Isometry3d::Identity();
   cv::Mat rgb;    // owned copy (kept for keyframes)
   cv::Mat depth;  // metric depth given with this frame, may be empty
+  cv::Mat gray;   // for optical flow into the next frame
+  // Pixels (raw) of the map points this frame tracked, and their landmarks:
+  // where optical flow starts in the next frame.
+  std::vector<cv::Point2f> flow_px;
+  std::vector<int64_t> flow_landmark;
 };
 
 struct KeyframeData {
@@ -56,6 +62,9 @@ struct Landmark {
   int visible = 0;  // times it projected into a tracked frame
   int found = 0;    // times it was a pose inlier
   int stamp = -1;   // frame index of the last local-map query (dedup)
+  // Back-projected from measured depth: one observation and its depth prior
+  // fix it, so BA keeps it with a single observation.
+  bool depth_anchored = false;
 };
 
 // A tracked frame's pose relative to its reference keyframe, so that BA moves it too.
@@ -109,12 +118,15 @@ struct VisualOdometry::Impl {
     ransac.focal_px = 0.5 * (fx + fy);
     ransac.max_iterations = config.ransac_max_iterations;
     ransac.probability = config.ransac_probability;
+    reloc_ransac = ransac;
+    reloc_ransac.max_iterations = config.reloc_ransac_iterations;
   }
 
   PinholeCamera camera;
   VoConfig config;
   vo::FeatureExtractor extractor;
   vo::RansacOptions ransac;
+  vo::RansacOptions reloc_ransac;  // more hypotheses: relocalisation matches hold more outliers
   double fx = 1, fy = 1;
 
   mutable std::recursive_mutex mutex;
@@ -182,6 +194,10 @@ struct VisualOdometry::Impl {
                                                const std::vector<Eigen::Vector3d>& b1,
                                                const std::vector<Eigen::Vector3d>& b2,
                                                const Frame& cur) const;
+  // Depth at keypoint kp when every pixel within init_depth_window_px agrees
+  // within init_depth_max_step (0 = none).
+  double StableDepthAt(const cv::Mat& depth, const cv::KeyPoint& kp) const;
+  bool InitializeFromDepth(Frame& cur, TrackResult* result);
   void SetInitRef(Frame&& f);
   TrackStatus TryInitialize(Frame& cur, TrackResult* result);
   // Frames that went by without a pose while the map was being (re)initialised:
@@ -201,14 +217,24 @@ struct VisualOdometry::Impl {
   // from_prediction its matches may hold gross outliers (a wide search window).
   int PoseFromMatches(const Frame& cur, std::vector<int64_t>* match, bool use_ransac,
                       Eigen::Isometry3d* cam_from_world, bool from_prediction = false,
-                      int rounds = 2);
+                      int rounds = 2, const vo::RansacOptions* options = nullptr);
   // Full tracking of `cur` from an initial pose guess; true on success.
   bool TrackWithGuess(Frame& cur, const Eigen::Isometry3d& guess, double radius, bool trust_guess,
                       TrackResult* result);
+  // Optical flow of the last frame's tracked map points into cur, P3P, then
+  // projection matching from that pose. *flow_only: ORB matching failed and
+  // the pose rests on the flow alone (no keyframe from such a frame).
+  bool TrackWithFlow(Frame& cur, TrackResult* result, bool* flow_only);
+  // The tracked map points of a frame become its flow_px / flow_landmark.
+  void SetFlowPoints(Frame& f) const;
 
   // --- relocalisation (relocalizer.cc)
   // Brute-force matching against recent keyframes (no prediction).
   bool Relocalize(Frame& cur, TrackResult* result);
+  // P3P on the descriptor matches of cur to keyframe kf's landmarks, then full
+  // tracking from that pose.
+  bool RelocalizeAgainst(int kf, const std::vector<std::pair<int, int>>& matches, Frame& cur,
+                         TrackResult* result);
 
   // --- local mapping (local_mapping.cc)
   bool NeedKeyframe(const Frame& cur, int inliers) const;
@@ -217,6 +243,10 @@ struct VisualOdometry::Impl {
   std::vector<std::pair<int, int>> EpipolarMatches(const Frame& f, const Frame& g,
                                                    const std::vector<int>& a,
                                                    const std::vector<int>& b) const;
+  // Keyframes to triangulate new landmarks with: among the newest
+  // triangulation_window of the segment, those sharing the most landmarks with
+  // cur and far enough from it for parallax.
+  std::vector<int> TriangulationNeighbours(const Frame& cur) const;
   void InsertKeyframe(Frame& cur, int inliers, TrackResult* result);
   // Measured depth priors of the observations of camera `c` (a keyframe with metric depth).
   // A keypoint on a depth edge reads the depth of the other surface: such
@@ -230,6 +260,10 @@ struct VisualOdometry::Impl {
   // window's scale tied to the map instead of letting it float. Keyframes with
   // measured depth add depth priors.
   void StartLocalBa();
+  // The BA problem of these keyframes (newest first; the oldest ba_fixed held
+  // fixed, older observers of their landmarks added as fixed cameras).
+  vo::BaJob MakeBaJob(const std::vector<int>& window) const;
+
   void ApplyBa(BaJob job);
   void PollBa();
   void WaitBa();

@@ -1,8 +1,10 @@
 #pragma once
-// Monocular feature-based visual odometry (issue 3): ORB with spatial bucketing,
-// OpenGV five-point initialisation and P3P tracking in RANSAC, Ceres (TinySolver)
-// motion-only refinement, Ceres local bundle adjustment. OpenGV and Ceres stay in
-// vo/src (pimpl).
+// Monocular feature-based visual odometry: ORB with spatial bucketing; a first
+// map from the first frame's measured depth, or OpenGV five-point initialisation
+// without depth; P3P tracking in RANSAC against a local map, with optical flow
+// as a fallback under blur; Ceres (TinySolver) motion-only refinement, Ceres
+// local bundle adjustment; relocalisation against every keyframe of the map.
+// OpenGV and Ceres stay in vo/src (pimpl).
 //
 // Embedding it takes a few lines:
 //   s2d::VisualOdometry vo(camera, s2d::VoConfig{});
@@ -47,6 +49,12 @@ struct VoConfig {
   double init_min_parallax_deg = 0.6;  // median parallax needed to accept a pair, degrees
   int init_min_landmarks = 80;         // triangulated points needed to accept a pair
   int init_max_frames = 30;          // frames to wait for parallax before replacing the first frame
+  // A frame with measured depth starts the map by itself: keypoints whose depth
+  // is stable within this radius (pixels; max / min <= 1 + init_depth_max_step)
+  // become landmarks. A larger radius tolerates colour/depth misregistration.
+  bool init_from_depth = true;  // false: measured depth only scales a two-view initialisation
+  int init_depth_window_px = 3;
+  double init_depth_max_step = 0.05;
   double ransac_threshold_px = 1.5;  // RANSAC inlier threshold (reprojection), pixels
   int ransac_max_iterations = 500;   // RANSAC iteration cap
   double ransac_probability = 0.999;  // RANSAC confidence
@@ -55,6 +63,11 @@ struct VoConfig {
   double max_reprojection_error_px = 3.0;    // landmark / observation rejection, pixels
   int min_landmark_observations = 2;         // culled if fewer after cull_after_keyframes
   int cull_after_keyframes = 3;              // keyframes after creation before culling
+  // New landmarks are triangulated against up to triangulation_neighbours
+  // keyframes among the newest triangulation_window: those sharing the most
+  // landmarks and at least half kf_min_translation_ratio * scene depth away.
+  int triangulation_neighbours = 5;
+  int triangulation_window = 20;
   // --- Scale ---
   bool use_first_frame_depth = true;  // apps: pass the first frame's depth as metric_depth
   double min_depth_m = 0.1;           // valid measured depth range, metres
@@ -68,6 +81,12 @@ struct VoConfig {
   // fraction of the matches as inliers (1 = always RANSAC). Faster, but on the
   // synthetic sequences less accurate and more often lost: off by default.
   double guess_min_inlier_ratio = 1.0;
+  // Optical flow (pyramidal Lucas-Kanade) of the last frame's map points when
+  // ORB matching fails, e.g. under motion blur.
+  bool flow_fallback = true;
+  int flow_window_px = 21;              // LK window side, pixels
+  int flow_levels = 3;                  // LK pyramid levels above the image
+  double flow_max_roundtrip_px = 1.0;   // forward-backward flow disagreement allowed, pixels
   // --- Keyframes ---
   double kf_min_tracked_ratio = 0.7;       // new keyframe when inliers < ratio * last keyframe's
   int kf_max_interval = 10;                // new keyframe at least every N frames
@@ -83,7 +102,8 @@ struct VoConfig {
   int ba_iterations = 10;  // Ceres iterations per local BA
   bool ba_thread = false;  // run local BA on its own thread
   // --- Recovery ---
-  int reloc_keyframes = 5;         // recent keyframes tried for relocalisation
+  int reloc_keyframes = 5;  // keyframes of the map with the most descriptor matches tried
+  int reloc_ransac_iterations = 3000;  // P3P RANSAC iteration cap when relocalising
   int max_lost_before_reinit = 5;  // consecutive LOST frames before a new segment starts
   int random_seed = 0;             // seed of RANSAC and sampling
 
@@ -106,6 +126,9 @@ struct VoConfig {
     v("init_min_parallax_deg", init_min_parallax_deg);
     v("init_min_landmarks", init_min_landmarks);
     v("init_max_frames", init_max_frames);
+    v("init_from_depth", init_from_depth);
+    v("init_depth_window_px", init_depth_window_px);
+    v("init_depth_max_step", init_depth_max_step);
     v("ransac_threshold_px", ransac_threshold_px);
     v("ransac_max_iterations", ransac_max_iterations);
     v("ransac_probability", ransac_probability);
@@ -113,6 +136,8 @@ struct VoConfig {
     v("max_reprojection_error_px", max_reprojection_error_px);
     v("min_landmark_observations", min_landmark_observations);
     v("cull_after_keyframes", cull_after_keyframes);
+    v("triangulation_neighbours", triangulation_neighbours);
+    v("triangulation_window", triangulation_window);
     v("use_first_frame_depth", use_first_frame_depth);
     v("min_depth_m", min_depth_m);
     v("max_depth_m", max_depth_m);
@@ -121,6 +146,10 @@ struct VoConfig {
     v("motion_refine_iterations", motion_refine_iterations);
     v("huber_px", huber_px);
     v("guess_min_inlier_ratio", guess_min_inlier_ratio);
+    v("flow_fallback", flow_fallback);
+    v("flow_window_px", flow_window_px);
+    v("flow_levels", flow_levels);
+    v("flow_max_roundtrip_px", flow_max_roundtrip_px);
     v("kf_min_tracked_ratio", kf_min_tracked_ratio);
     v("kf_max_interval", kf_max_interval);
     v("kf_min_interval", kf_min_interval);
@@ -133,6 +162,7 @@ struct VoConfig {
     v("ba_iterations", ba_iterations);
     v("ba_thread", ba_thread);
     v("reloc_keyframes", reloc_keyframes);
+    v("reloc_ransac_iterations", reloc_ransac_iterations);
     v("max_lost_before_reinit", max_lost_before_reinit);
     v("random_seed", random_seed);
   }
@@ -228,6 +258,7 @@ class VisualOdometry {
   // run as a plug-in while tracking continues.
   void SetKeyframeCallback(std::function<void(const Keyframe&)> callback);
   VoStatistics Statistics() const;
+
   const VoConfig& config() const;
 
  private:
