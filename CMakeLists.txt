@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.20)
-# C is enabled because PCL's VTK dependency needs MPI::MPI_C (DESIGN.md, Debian trap).
+# C is enabled because PCL's VTK dependency needs MPI::MPI_C (docs/architecture.md, Debian 12).
 project(s2d VERSION 0.1.0 LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 17)

@@ -1,6 +1,6 @@
 #pragma once
 // Which config struct each file in configs/ holds, so that a test can load all
-// of them (DESIGN.md: configs/*.yaml must all load in a test).
+// of them (docs/architecture.md: every file in configs/ loads in a test).
 #include <string>
 
 namespace s2d::app {

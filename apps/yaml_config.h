@@ -142,7 +142,8 @@ std::string ConfigToYaml(const Config& config) {
   return out.c_str();
 }
 
-// Prints "# effective <what> config" and the YAML to stdout (DESIGN.md).
+// Prints "# effective <what> config" and the YAML to stdout, so that a run can
+// be reproduced from its log (docs/architecture.md).
 template <class Config>
 void PrintEffectiveConfig(const std::string& what, const Config& config) {
   std::printf("# effective %s config\n%s\n", what.c_str(), ConfigToYaml(config).c_str());

@@ -1,4 +1,4 @@
-# Densification (issue 4). LibTorch is PRIVATE and confined to a few .cc files
+# Densification. LibTorch is PRIVATE and confined to a few .cc files
 # (cnn_backend.cc, network.cc, model_file.cc, training.cc, torchscript_backend.cc).
 find_package(Torch REQUIRED)
 s2d_add_module(densify

@@ -1,4 +1,4 @@
-# Mapping (issue 5). PCL is PRIVATE and only in src/pcl_ops.cc; MPI first
+# Mapping. PCL is PRIVATE and only in src/pcl_ops.cc; MPI first
 # (Debian's VTK needs MPI::MPI_C).
 find_package(MPI)
 find_package(PCL 1.13 REQUIRED COMPONENTS common io filters kdtree)

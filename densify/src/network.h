@@ -2,7 +2,7 @@
 // Sparse-to-Dense network (Ma & Karaman 2018) in LibTorch. Internal header:
 // LibTorch must stay out of public headers. Parameter names follow the
 // authors' PyTorch code (torchvision ResNet names + decoder names in
-// shared/paper/NOTES.md) so their checkpoints convert 1:1.
+// github.com/fangchangma/sparse-to-dense.pytorch) so their checkpoints convert 1:1.
 #include <torch/torch.h>
 
 #include <opencv2/core.hpp>

@@ -13,7 +13,7 @@
 namespace s2d::app {
 namespace {
 
-// DESIGN.md: every file in configs/ must load with the struct it belongs to.
+// Every file in configs/ must load with the struct it belongs to (docs/architecture.md).
 TEST(Configs, EveryFileInConfigsLoads) {
   int loaded = 0;
   for (const auto& entry :

@@ -4,13 +4,13 @@ s2d_add_gtest(densify_fills_tests
     samplers_test.cc
     fills_test.cc
   LIBS s2d::densify opencv_imgproc)
-# Training / evaluation (issue 4 sections 4, 5): uses densify's internal headers and torch.
+# Training / evaluation: uses densify's internal headers and torch.
 find_package(Torch REQUIRED)
 s2d_add_gtest(densify_training_tests
   SOURCES training_test.cc
   LIBS s2d::densify torch opencv_imgproc)
 target_include_directories(densify_training_tests PRIVATE ${PROJECT_SOURCE_DIR}/densify/src)
-# Network, model file, cnn/torchscript backends (issue 4 section 2); calls
+# Network, model file, cnn/torchscript backends; calls
 # /usr/bin/python3 (Debian's torch) for the authors'-weights fixture.
 s2d_add_gtest(densify_network_tests
   SOURCES network_test.cc

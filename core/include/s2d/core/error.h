@@ -1,6 +1,6 @@
 #pragma once
 // Errors for bad files, configs and models. Expected per-frame failures are
-// reported as a status in a result struct instead (DESIGN.md).
+// reported as a status in a result struct instead (docs/architecture.md).
 #include <stdexcept>
 #include <string>
 

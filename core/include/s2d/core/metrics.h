@@ -1,5 +1,5 @@
 #pragma once
-// Depth metrics as the paper (../shared/paper/NOTES.md) and trajectory metrics
+// Depth metrics as the paper (Ma & Karaman 2018, Sec. IV-C) and trajectory metrics
 // (ATE with Umeyama alignment, RPE) as TUM's tools.
 #include <string>
 #include <vector>

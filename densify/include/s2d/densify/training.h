@@ -15,7 +15,7 @@
 
 namespace s2d {
 
-// The paper's augmentation (../shared/paper/NOTES.md). The same geometric
+// The paper's augmentation (Ma & Karaman 2018, Sec. III-C). The same geometric
 // transform goes to RGB and depth; depth uses nearest-neighbour interpolation
 // (no invented depth values), RGB bilinear.
 struct AugmentConfig {
