@@ -1,7 +1,11 @@
 #pragma once
 // YAML <-> config structs through their VisitFields (s2d/core/config.h).
-// Unknown keys are an error naming the file and the key path.
+// Unknown keys are an error naming the file and the key path; `extends:`
+// builds a file on a base file.
 #include <charconv>
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
 #include <set>
 #include <sstream>
 #include <string>
@@ -17,7 +21,8 @@ namespace s2d::app {
 template <class T>
 constexpr bool IsConfigStruct() {
   return std::is_class_v<T> && !std::is_same_v<T, std::string> &&
-         !std::is_same_v<T, std::vector<int>> && !std::is_same_v<T, std::vector<double>>;
+         !std::is_same_v<T, std::vector<int>> && !std::is_same_v<T, std::vector<double>> &&
+         !std::is_same_v<T, std::vector<std::string>>;
 }
 
 class YamlReader {
@@ -46,6 +51,9 @@ class YamlReader {
     }
   }
 
+  // A top-level key that is not a field (`extends`).
+  void Allow(const std::string& key) { known_.insert(key); }
+
   void RejectUnknownKeys() const {
     for (const auto& kv : node_) {
       const std::string key = kv.first.as<std::string>();
@@ -57,7 +65,7 @@ class YamlReader {
   template <class T>
   static const char* TypeName() {
     if constexpr (std::is_same_v<T, bool>) return "a boolean";
-    if constexpr (std::is_same_v<T, int>) return "an integer";
+    if constexpr (std::is_same_v<T, int> || std::is_same_v<T, uint64_t>) return "an integer";
     if constexpr (std::is_same_v<T, double>) return "a number";
     if constexpr (std::is_same_v<T, std::string>) return "a string";
     return "a list";
@@ -78,7 +86,8 @@ class YamlWriter {
       YamlWriter sub(out_);
       field.VisitFields(sub);
       out_ << YAML::EndMap;
-    } else if constexpr (std::is_same_v<T, std::vector<int>>) {
+    } else if constexpr (std::is_same_v<T, std::vector<int>> ||
+                         std::is_same_v<T, std::vector<std::string>>) {
       out_ << YAML::Flow << field;
     } else if constexpr (std::is_same_v<T, std::vector<double>>) {
       out_ << YAML::Flow << YAML::BeginSeq;
@@ -103,11 +112,14 @@ class YamlWriter {
   YAML::Emitter& out_;
 };
 
-// Overwrites the fields of `config` present in the YAML file at `path`; throws
-// s2d::Error "<path>: ..." on a missing file, bad YAML, unknown key or wrong type.
-// Calls config.Check() afterwards.
+namespace internal {
+
+// Applies the keys of the YAML file at `path` to `config`, after those of the
+// file named by its `extends:` key (relative to `path`'s folder), so that a
+// recipe can be written as its differences from a base. `depth` bounds a chain
+// of extends, which also stops a cycle.
 template <class Config>
-void LoadYamlConfig(const std::string& path, Config& config) {
+void ApplyYamlFile(const std::string& path, Config& config, int depth) {
   YAML::Node root;
   try {
     root = YAML::LoadFile(path);
@@ -116,14 +128,35 @@ void LoadYamlConfig(const std::string& path, Config& config) {
   } catch (const YAML::Exception& e) {
     throw Error(path + ": invalid YAML: " + e.what());
   }
-  if (root.IsNull()) {
-    config.Check();
-    return;
-  }
+  if (root.IsNull()) return;
   if (!root.IsMap()) throw Error(path + ": expected a map of config keys at the top level");
+  if (const YAML::Node base = root["extends"]) {
+    if (!base.IsScalar()) throw Error(path + ".extends: expected the path of a config file");
+    constexpr int kMaxDepth = 16;
+    if (depth >= kMaxDepth) {
+      throw Error(path + ".extends: more than " + std::to_string(kMaxDepth) +
+                  " files deep (does a file extend itself?)");
+    }
+    std::filesystem::path base_path = base.as<std::string>();
+    if (base_path.is_relative()) base_path = std::filesystem::path(path).parent_path() / base_path;
+    ApplyYamlFile(base_path.lexically_normal().string(), config, depth + 1);
+  }
   YamlReader reader(root, path);
   config.VisitFields(reader);
+  reader.Allow("extends");
   reader.RejectUnknownKeys();
+}
+
+}  // namespace internal
+
+// Overwrites the fields of `config` present in the YAML file at `path` (and in
+// the files it extends: `extends: base.yaml`, relative to `path`, is applied
+// first, then `path`'s own keys; nested maps merge key by key). Throws
+// s2d::Error "<path>: ..." on a missing file, bad YAML, unknown key or wrong
+// type, naming the file that has it. Calls config.Check() once, at the end.
+template <class Config>
+void LoadYamlConfig(const std::string& path, Config& config) {
+  internal::ApplyYamlFile(path, config, 0);
   try {
     config.Check();
   } catch (const Error& e) {
