@@ -6,8 +6,41 @@
 #include "model_path.h"
 #include "s2d/core/error.h"
 #include "s2d/densify/evaluation.h"
+#include "yaml_config.h"
 
 namespace s2d::app {
+namespace {
+
+// What one run evaluates, as the command prints it before it starts (the
+// models as resolved, so the log says which file was read).
+struct EvalRun {
+  std::vector<std::string> models;
+  std::vector<std::string> methods;
+  std::string dataset;
+  std::vector<int> samples;
+  SamplerOptions sampler;
+  int max_frames = 0;
+  int threads = 2;
+  int panels = 3;
+  uint64_t seed = 7;
+  std::string output;
+
+  template <class V>
+  void VisitFields(V& v) {
+    v("models", models);
+    v("methods", methods);
+    v("dataset", dataset);
+    v("samples", samples);
+    v("sampler", sampler);
+    v("max_frames", max_frames);
+    v("threads", threads);
+    v("panels", panels);
+    v("seed", seed);
+    v("output", output);
+  }
+};
+
+}  // namespace
 
 void AddEvalCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand(
@@ -50,6 +83,19 @@ void AddEvalCommand(CLI::App& app) {
         throw Error("--samples: '" + item + "' is not an integer");
       }
     }
+    EvalRun run;
+    for (const auto& m : models) run.models.push_back(ResolveModelPath(m));
+    run.methods = methods;
+    run.dataset = options.dataset;
+    run.samples = options.samples;
+    run.sampler = options.sampler;
+    run.max_frames = options.max_frames;
+    run.threads = options.num_threads;
+    run.panels = options.num_panels;
+    run.seed = options.seed;
+    run.output = options.output_dir;
+    PrintEffectiveConfig("eval", run);
+    std::fflush(stdout);
     const EvalReport report = RunEvaluation(options);
     std::printf("# %s, sampler %s\n\n%s", report.dataset.c_str(),
                 options.sampler.method.c_str(), EvalTableMarkdown(report).c_str());

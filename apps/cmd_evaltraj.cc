@@ -7,8 +7,26 @@
 #include "s2d/core/error.h"
 #include "s2d/core/metrics.h"
 #include "s2d/core/pose.h"
+#include "yaml_config.h"
 
 namespace s2d::app {
+namespace {
+
+struct EvalTrajRun {
+  std::string groundtruth, estimate;
+  int delta = 1;
+  double max_dt = 0.02;  // s
+
+  template <class V>
+  void VisitFields(V& v) {
+    v("groundtruth", groundtruth);
+    v("estimate", estimate);
+    v("delta", delta);
+    v("max_dt", max_dt);
+  }
+};
+
+}  // namespace
 
 void AddEvalTrajCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand(
@@ -28,6 +46,7 @@ void AddEvalTrajCommand(CLI::App& app) {
   cmd->add_option("--max-dt", max_dt, "timestamp association window, s")
       ->check(CLI::PositiveNumber);
   cmd->callback([] {
+    PrintEffectiveConfig("evaltraj", EvalTrajRun{gt_path, est_path, delta, max_dt});
     const Trajectory gt = ReadTumTrajectory(gt_path);
     const Trajectory est = ReadTumTrajectory(est_path);
     const TrajectoryErrors e = EvaluateTrajectory(gt, est, delta, max_dt);

@@ -12,6 +12,7 @@
 #include "s2d/core/dataset.h"
 #include "s2d/core/error.h"
 #include "s2d/densify/model_file.h"
+#include "yaml_config.h"
 
 namespace s2d::app {
 namespace {
@@ -138,6 +139,19 @@ void PrintModelInfo(const std::string& path) {
   for (std::string line; std::getline(notes, line);) std::printf("  %s\n", line.c_str());
 }
 
+struct InfoRun {
+  std::string path, format, camera;  // format, camera: "" = detected
+  int samples = 10;
+
+  template <class V>
+  void VisitFields(V& v) {
+    v("path", path);
+    v("format", format);
+    v("camera", camera);
+    v("samples", samples);
+  }
+};
+
 }  // namespace
 
 void AddInfoCommand(CLI::App& app) {
@@ -157,6 +171,7 @@ void AddInfoCommand(CLI::App& app) {
   cmd->add_option("--samples", samples, "frames sampled for the depth range (evenly spaced)")
       ->check(CLI::PositiveNumber);
   cmd->callback([] {
+    PrintEffectiveConfig("info", InfoRun{path, format, camera, samples});
     if (IsModelFile(path)) return PrintModelInfo(path);
     SequenceOptions options;
     options.format = format;

@@ -22,6 +22,7 @@
 #include "s2d/core/metrics.h"
 #include "s2d/core/progress.h"
 #include "s2d/densify/depth_predictor.h"
+#include "yaml_config.h"
 
 namespace fs = std::filesystem;
 
@@ -37,6 +38,16 @@ struct LidarOptions {
   std::vector<std::string> backends = {"nearest", "delaunay", "ipbasic", "bilateral"};
   std::string model_path;
   int max_frames = 0;
+
+  template <class V>
+  void VisitFields(V& v) {
+    v("kitti_dir", kitti_dir);
+    v("out_dir", out_dir);
+    v("keep_beams", keep_beams);
+    v("backends", backends);
+    v("model_path", model_path);
+    v("max_frames", max_frames);
+  }
 };
 
 // Beam index from elevation. The scan has no ring index, so the elevation range
@@ -70,6 +81,8 @@ cv::Mat SelectRows(const cv::Mat& points, const std::vector<int>& beam, int stri
 std::string Stem(const std::string& path) { return fs::path(path).stem().string(); }
 
 void RunLidar(const LidarOptions& o) {
+  PrintEffectiveConfig("lidar", o);
+  std::fflush(stdout);
   Require(kVelodyneBeams % o.keep_beams == 0 && o.keep_beams > 0 && o.keep_beams < kVelodyneBeams,
           "--beams must divide 64 and be below it (1, 2, 4, 8, 16 or 32), got " +
               std::to_string(o.keep_beams));

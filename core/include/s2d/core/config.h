@@ -9,8 +9,8 @@
 //     void Check() const;          // throws s2d::Error naming the field and value
 //   };
 //
-// Supported field types: bool, int, double, std::string, std::vector<int>,
-// std::vector<double>, and nested structs that have VisitFields.
+// Supported field types: bool, int, uint64_t, double, std::string, std::vector<int>,
+// std::vector<double>, std::vector<std::string>, and nested structs that have VisitFields.
 #include <sstream>
 #include <string>
 
