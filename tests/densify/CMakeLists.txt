@@ -16,3 +16,7 @@ s2d_add_gtest(densify_network_tests
   SOURCES network_test.cc
   LIBS s2d::densify torch opencv_imgproc)
 target_include_directories(densify_network_tests PRIVATE ${PROJECT_SOURCE_DIR}/densify/src)
+# The README's headline claim about the shipped model; public API only.
+s2d_add_gtest(densify_shipped_model_tests
+  SOURCES shipped_model_test.cc
+  LIBS s2d::densify)
