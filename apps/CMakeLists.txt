@@ -25,8 +25,3 @@ target_compile_definitions(s2d_apps PUBLIC
 add_executable(s2d main.cc)
 target_link_libraries(s2d PRIVATE s2d_apps)
 install(TARGETS s2d RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-
-# Classical fills benchmark (speed + accuracy table; not a test).
-add_executable(s2d_bench_fills bench_fills.cc)
-target_link_libraries(s2d_bench_fills PRIVATE s2d::core s2d::densify CLI11::CLI11 opencv_imgproc)
-target_compile_definitions(s2d_bench_fills PRIVATE S2D_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

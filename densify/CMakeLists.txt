@@ -37,12 +37,17 @@ else()
                  "the CNN runs LibTorch's slower encoder")
 endif()
 
+find_package(CLI11 REQUIRED)
 # Inference benchmark (not a test): unpool vs fast up-projection, BN folding.
 add_executable(s2d_bench_inference bench/bench_inference.cc)
 target_include_directories(s2d_bench_inference PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(s2d_bench_inference PRIVATE s2d::densify torch)
+target_link_libraries(s2d_bench_inference PRIVATE s2d::densify torch CLI11::CLI11)
 # Headroom of learning a choice between the bilateral and Delaunay fills (not a test).
-find_package(CLI11 REQUIRED)
 add_executable(s2d_bench_fill_pair bench/bench_fill_pair.cc)
 target_include_directories(s2d_bench_fill_pair PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(s2d_bench_fill_pair PRIVATE s2d::densify CLI11::CLI11)
+# Classical fills: speed and accuracy table (not a test), on eval's crop.
+add_executable(s2d_bench_fills bench/bench_fills.cc)
+target_include_directories(s2d_bench_fills PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(s2d_bench_fills PRIVATE s2d::densify CLI11::CLI11 opencv_imgproc)
+target_compile_definitions(s2d_bench_fills PRIVATE S2D_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -1,4 +1,4 @@
-// s2d_bench_inference: median CNN inference time per frame (issue 4 benchmark).
+// s2d_bench_inference: median CNN inference time per frame.
 // Compares unpool + 5x5 conv against the fast up-projection, with and without
 // BN folding, and the three encoder forms (LibTorch NCHW, LibTorch oneDNN
 // tensors, our own oneDNN primitives), all in one process and interleaved
@@ -9,41 +9,23 @@
 // writes a chrome://tracing file of the last variant's LibTorch ops.
 //
 //   s2d_bench_inference [--threads 2] [--iters 30] [--layers 18] [--decoder upproj]
-//                       [--modality rgbd] [--height 228] [--width 304] [--model M.s2d]
+//                       [--modality rgbd] [--height 228] [--width 304] [--model M.s2dm]
 //                       [--variants 3,5] [--no-backend] [--trace T.json] [--cv-threads N]
 #include <torch/csrc/autograd/profiler_legacy.h>
 #include <torch/torch.h>
-
-#include <algorithm>
-#include <chrono>
-#include <cstdio>
-#include <ctime>
-#include <cstdlib>
-#include <iostream>
 #include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <cstdio>
+#include <iostream>
+#include <opencv2/core/utility.hpp>
 #include <string>
 #include <vector>
 
-#include <opencv2/core/utility.hpp>
-
 #include "network.h"
+#include "s2d/core/timing.h"
 #include "s2d/densify/depth_predictor.h"
-
-namespace {
-
-double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
-double CpuMs() {
-  timespec t;
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
-  return t.tv_sec * 1e3 + t.tv_nsec * 1e-6;
-}
-
-}  // namespace
 
 int main(int argc, char** argv) {
   int threads = 2, iters = 30, warmup = 3;
@@ -52,39 +34,36 @@ int main(int argc, char** argv) {
   std::string only;  // comma-separated variant indices; empty = all
   bool backend = true;
   std::string trace_path;  // chrome://tracing file of the last variant's frames
-  int cv_threads = -1;      // OpenCV's worker threads (the fills); -1 = OpenCV's default
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto next = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::cerr << a << " needs a value\n";
-        std::exit(2);
-      }
-      return argv[++i];
-    };
-    if (a == "--threads") threads = std::stoi(next());
-    else if (a == "--iters") iters = std::stoi(next());
-    else if (a == "--layers") spec.encoder_layers = std::stoi(next());
-    else if (a == "--decoder") spec.decoder = next();
-    else if (a == "--modality") spec.modality = next();
-    else if (a == "--height") spec.input_height = spec.output_height = std::stoi(next());
-    else if (a == "--width") spec.input_width = spec.output_width = std::stoi(next());
-    else if (a == "--model") model_path = next();
-    else if (a == "--variants") only = "," + next() + ",";
-    else if (a == "--no-backend") backend = false;
-    else if (a == "--trace") trace_path = next();
-    else if (a == "--cv-threads") cv_threads = std::stoi(next());
-    else {
-      std::cerr << "usage: s2d_bench_inference [--threads N] [--iters N] [--layers 18|34|50] "
-                   "[--decoder D] [--modality M] [--height H] [--width W] [--model M.s2d] "
-                   "[--variants I,J,..] [--no-backend] [--trace T.json] [--cv-threads N]\n"
-                   "variants: 0 unpool + conv (the baseline of the ratios), 1 same + BN folded, "
-                   "2 fast up-projection, 3 fast + BN folded, 4 same + encoder on LibTorch's oneDNN "
-                   "tensors, 5 same + encoder as our own oneDNN primitives (what the cnn backend "
-                   "runs)\n";
-      return a == "--help" ? 0 : 2;
-    }
-  }
+  int cv_threads = -1;     // OpenCV's worker threads (the fills); -1 = OpenCV's default
+  CLI::App app{"CNN inference time per frame: each network variant, interleaved"};
+  app.add_option("--threads", threads, "LibTorch intra-op threads")->capture_default_str();
+  app.add_option("--iters", iters, "timed iterations per variant")->capture_default_str();
+  app.add_option("--layers", spec.encoder_layers, "ResNet depth: 18, 34 or 50 (no --model)")
+      ->capture_default_str();
+  app.add_option("--decoder", spec.decoder, "decoder (no --model)")->capture_default_str();
+  app.add_option("--modality", spec.modality, "rgb, rgbd or d (no --model)")->capture_default_str();
+  int height = spec.input_height, width = spec.input_width;
+  app.add_option("--height", height, "input height, px (no --model)")->capture_default_str();
+  app.add_option("--width", width, "input width, px (no --model)")->capture_default_str();
+  app.add_option("--model", model_path, "time this model file (*.s2dm) instead of a fresh net");
+  std::vector<int> variant_list;
+  app.add_option("--variants", variant_list,
+                 "rows to run (0 always runs): 0 unpool + conv (the baseline of the ratios), "
+                 "1 same + BN folded, 2 fast up-projection, 3 fast + BN folded, 4 same + encoder "
+                 "on LibTorch's oneDNN tensors, 5 same + encoder as our own oneDNN primitives "
+                 "(what the cnn backend runs)")
+      ->delimiter(',');
+  bool no_backend = false;
+  app.add_flag("--no-backend", no_backend, "skip the whole-backend rows");
+  app.add_option("--trace", trace_path, "chrome://tracing file of the last variant's frames");
+  app.add_option("--cv-threads", cv_threads, "OpenCV worker threads (-1: OpenCV's default)")
+      ->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+  spec.input_height = spec.output_height = height;
+  spec.input_width = spec.output_width = width;
+  backend = !no_backend;
+  for (int v : variant_list) only += std::to_string(v) + ",";
+  if (!only.empty()) only = "," + only;
   try {
     torch::set_num_threads(threads);
     if (cv_threads >= 0) cv::setNumThreads(cv_threads);
@@ -92,7 +71,7 @@ int main(int argc, char** argv) {
     s2d::net::SparseToDenseNet base =
         model_path.empty() ? s2d::net::SparseToDenseNet(spec) : s2d::net::LoadModelFile(model_path);
     spec = base->spec();
-    const std::string tmp = "/tmp/s2d_bench_inference_" + std::to_string(getpid()) + ".s2d";
+    const std::string tmp = "/tmp/s2d_bench_inference_" + std::to_string(getpid()) + ".s2dm";
     s2d::net::SaveModelFile(tmp, base, false);
 
     using Encoder = s2d::net::SparseToDenseNetImpl::InferenceEncoder;
@@ -109,7 +88,8 @@ int main(int argc, char** argv) {
         {"fast up-projection", false, true, Encoder::kAten},
         {"fast up-projection, BN folded", true, true, Encoder::kAten},
         {"fast + folded, encoder on LibTorch oneDNN tensors", true, true, Encoder::kAtenOneDnn},
-        {"fast + folded, encoder as own oneDNN primitives (shipped)", true, true, Encoder::kOneDnn}};
+        {"fast + folded, encoder as own oneDNN primitives (shipped)", true, true,
+         Encoder::kOneDnn}};
     std::vector<Variant> variants;
     for (size_t i = 0; i < all.size(); ++i) {
       // The baseline (0) always runs: ratios and the output check need it.
@@ -138,23 +118,19 @@ int main(int argc, char** argv) {
     double max_diff = 0;
     for (int it = 0; it < warmup + iters; ++it) {
       {
-        const auto start = std::chrono::steady_clock::now();
+        const auto start = s2d::SteadyClock::now();
         at::conv2d(probe_x, probe_w, {}, 1, 1);
-        const double ms =
-            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-                .count();
+        const double ms = s2d::MsSince(start);
         if (it >= warmup) probe_ms.push_back(ms);
       }
       for (auto& v : variants) {
-        const double cpu_start = CpuMs();
-        const auto start = std::chrono::steady_clock::now();
+        const double cpu_start = s2d::ProcessCpuMs();
+        const auto start = s2d::SteadyClock::now();
         torch::Tensor y = v.net->forward(x);
-        const double ms =
-            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-                .count();
+        const double ms = s2d::MsSince(start);
         if (it >= warmup) {
           v.ms.push_back(ms);
-          v.cpu_ms.push_back(CpuMs() - cpu_start);
+          v.cpu_ms.push_back(s2d::ProcessCpuMs() - cpu_start);
         }
         if (it == 0) max_diff = std::max(max_diff, (y - reference).abs().max().item<double>());
       }
@@ -172,7 +148,7 @@ int main(int argc, char** argv) {
     // sample moving, input tensor incl. any classical pre-fill, resize back).
     std::vector<double> backend_ms, backend_cpu, net240_ms, net240_cpu;
     if (backend) {
-      const std::string path = "/tmp/s2d_bench_backend_" + std::to_string(getpid()) + ".s2d";
+      const std::string path = "/tmp/s2d_bench_backend_" + std::to_string(getpid()) + ".s2dm";
       s2d::net::SaveModelFile(path, base, false);
       s2d::DepthPredictorOptions options;
       options.backend = "cnn";
@@ -186,51 +162,52 @@ int main(int argc, char** argv) {
       cv::Mat rgb(480, 640, CV_8UC3), sparse(480, 640, CV_32F, cv::Scalar(0));
       cv::randu(rgb, 0, 255);
       cv::RNG rng(2);
-      for (int i = 0; i < 200; ++i) sparse.at<float>(rng.uniform(0, 480), rng.uniform(0, 640)) = rng.uniform(0.5f, 5.f);
+      for (int i = 0; i < 200; ++i)
+        sparse.at<float>(rng.uniform(0, 480), rng.uniform(0, 640)) = rng.uniform(0.5f, 5.f);
       for (int it = 0; it < warmup + iters / 2; ++it) {
         for (int which = 0; which < 2; ++which) {
-          const double cpu_start = CpuMs();
-          const auto start = std::chrono::steady_clock::now();
+          const double cpu_start = s2d::ProcessCpuMs();
+          const auto start = s2d::SteadyClock::now();
           if (which == 0) {
             predictor->PredictDepth(rgb, sparse);
           } else {
             net240->Forward(x240, 240, 320);
           }
-          const double ms =
-              std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-                  .count();
+          const double ms = s2d::MsSince(start);
           if (it < warmup) continue;
           (which == 0 ? backend_ms : net240_ms).push_back(ms);
-          (which == 0 ? backend_cpu : net240_cpu).push_back(CpuMs() - cpu_start);
+          (which == 0 ? backend_cpu : net240_cpu).push_back(s2d::ProcessCpuMs() - cpu_start);
         }
       }
     }
 
     std::printf("ResNet-%d %s %s %dx%d, %d threads, %d iterations (median ms per frame)\n\n",
-                spec.encoder_layers, spec.decoder.c_str(), spec.modality.c_str(),
-                spec.input_height, spec.input_width, threads, iters);
-    std::printf("| variant | median ms | min ms | speed-up vs unpool | median CPU ms | "
-                "CPU speed-up |\n|---|---|---|---|---|---|\n");
-    const double base_ms = Median(variants[0].ms), base_cpu = Median(variants[0].cpu_ms);
+                spec.encoder_layers, spec.decoder.c_str(), spec.modality.c_str(), spec.input_height,
+                spec.input_width, threads, iters);
+    std::printf(
+        "| variant | median ms | min ms | speed-up vs unpool | median CPU ms | "
+        "CPU speed-up |\n|---|---|---|---|---|---|\n");
+    const double base_ms = s2d::Median(variants[0].ms), base_cpu = s2d::Median(variants[0].cpu_ms);
     for (const auto& v : variants) {
-      const double m = Median(v.ms), c = Median(v.cpu_ms);
+      const double m = s2d::Median(v.ms), c = s2d::Median(v.cpu_ms);
       std::printf("| %s | %.1f | %.1f | %.2fx | %.1f | %.2fx |\n", v.name.c_str(), m,
                   *std::min_element(v.ms.begin(), v.ms.end()), base_ms / m, c, base_cpu / c);
     }
     if (backend) {
       std::printf("| cnn backend, 640x480 frame (network at 240x320) | %.1f | %.1f | | %.1f | |\n",
-                  Median(backend_ms), *std::min_element(backend_ms.begin(), backend_ms.end()),
-                  Median(backend_cpu));
+                  s2d::Median(backend_ms), *std::min_element(backend_ms.begin(), backend_ms.end()),
+                  s2d::Median(backend_cpu));
       std::printf("| shipped network alone at 240x320 | %.1f | %.1f | | %.1f | |\n",
-                  Median(net240_ms), *std::min_element(net240_ms.begin(), net240_ms.end()),
-                  Median(net240_cpu));
+                  s2d::Median(net240_ms), *std::min_element(net240_ms.begin(), net240_ms.end()),
+                  s2d::Median(net240_cpu));
     }
     std::printf("\nmax |output - unpool output| over variants: %.2g (max |output| %.3g%s)\n",
                 max_diff, reference.abs().max().item<double>(),
                 model_path.empty() ? "; untrained weights, so the scale is arbitrary" : "");
-    std::printf("machine probe (3x3 conv, %.2f GFLOP): median %.1f ms = %.0f GFLOP/s "
-                "(this machine is shared; compare rows only within one run)\n",
-                probe_gflop, Median(probe_ms), probe_gflop / Median(probe_ms) * 1e3);
+    std::printf(
+        "machine probe (3x3 conv, %.2f GFLOP): median %.1f ms = %.0f GFLOP/s "
+        "(this machine is shared; compare rows only within one run)\n",
+        probe_gflop, s2d::Median(probe_ms), probe_gflop / s2d::Median(probe_ms) * 1e3);
   } catch (const std::exception& e) {
     std::cerr << "s2d_bench_inference: " << e.what() << "\n";
     return 1;

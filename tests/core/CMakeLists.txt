@@ -15,3 +15,7 @@ target_link_libraries(core_tests PRIVATE ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES}
 s2d_add_gtest(synthetic_tests
   SOURCES synthetic_test.cc
   LIBS s2d::core)
+
+s2d_add_gtest(timing_tests
+  SOURCES timing_test.cc
+  LIBS s2d::core)
