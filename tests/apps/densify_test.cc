@@ -48,8 +48,10 @@ DensifyRun DensifyNyuFrame(const std::string& out_dir, std::vector<std::string> 
 }
 
 // With no --backend and no --model, `s2d densify` runs the shipped CNN (the
-// options' default backend), and on a real NYU frame it beats the Delaunay
-// fill inside the samples' hull (nyu_five: 0.91x the best fill on average).
+// options' default backend): the effective config names the shipped model, and
+// on one real NYU frame it beats the Delaunay fill inside the samples' hull, a
+// check that the command wires the model up. The claim against the best fill
+// over all of nyu_five is tests/densify/shipped_model_test.cc's.
 TEST(DensifyCommand, DefaultsToTheShippedModel) {
   const cv::Mat gt = ReadDepth16(testing::SharedData("nyu_five/depth/1.pgm"), 1000);
   const DensifyRun cnn = DensifyNyuFrame(testing::MakeTempDir(), {});
