@@ -175,11 +175,12 @@ std::string ConfigToYaml(const Config& config) {
   return out.c_str();
 }
 
-// Prints "# effective <what> config" and the YAML to stdout, so that a run can
-// be reproduced from its log (docs/architecture.md).
+// Prints "# effective <what> config", the YAML and a blank line that ends the
+// block to stdout, so that a run can be reproduced from its log
+// (docs/architecture.md).
 template <class Config>
 void PrintEffectiveConfig(const std::string& what, const Config& config) {
-  std::printf("# effective %s config\n%s\n", what.c_str(), ConfigToYaml(config).c_str());
+  std::printf("# effective %s config\n%s\n\n", what.c_str(), ConfigToYaml(config).c_str());
 }
 
 }  // namespace s2d::app

@@ -14,13 +14,14 @@
 namespace s2d::app {
 namespace {
 
-// The YAML block after "# effective <what> config" (up to the blank line that
-// ends it); fails the test if the output does not start with it.
+// The YAML block after "# effective <what> config", up to the blank line that
+// ends it. Fails the test if the output does not start with the header.
 YAML::Node EffectiveConfig(const std::string& out, const std::string& what) {
   const std::string header = "# effective " + what + " config\n";
   EXPECT_EQ(out.rfind(header, 0), 0u) << out.substr(0, 200);
   if (out.rfind(header, 0) != 0) return YAML::Node();
   const size_t end = out.find("\n\n", header.size());
+  EXPECT_NE(end, std::string::npos) << "no blank line after the block:\n" << out;
   return YAML::Load(out.substr(header.size(), end - header.size()));
 }
 
