@@ -3,7 +3,7 @@ include(GoogleTest)
 
 # Shared helpers for every test: paths to ../shared/data and a scratch dir.
 # The sample data lies beside the repository (../shared/data). A clone made
-# elsewhere (git clone /work/main /tmp/x) finds it beside the repository it was
+# elsewhere (git clone <this repository> /tmp/x) finds it beside the repository it was
 # cloned from; S2D_SHARED_DATA_DIR overrides both.
 set(S2D_SHARED_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH "the sample data (../shared/data)")
 if(NOT IS_DIRECTORY "${S2D_SHARED_DATA_DIR}")
