@@ -34,7 +34,7 @@ ransac_probability: 0.999  # RANSAC confidence
 min_triangulation_angle_deg: 1.0  # parallax for a new landmark, degrees
 max_reprojection_error_px: 3.0  # landmark / observation rejection, pixels
 min_landmark_observations: 2  # culled if fewer after cull_after_keyframes
-triangulation_neighbours: 5  # keyframes new landmarks are triangulated against (most shared landmarks, enough baseline)
+triangulation_neighbours: 3  # keyframes new landmarks are triangulated against (most shared landmarks, enough baseline)
 triangulation_window: 20  # ... chosen among the newest this many keyframes
 cull_after_keyframes: 3  # keyframes after creation before culling
 
@@ -72,5 +72,5 @@ ba_thread: false  # run local BA on its own thread
 # Recovery
 reloc_keyframes: 5  # keyframes of the map with the most descriptor matches tried for relocalisation
 reloc_ransac_iterations: 3000  # P3P RANSAC iteration cap when relocalising
-max_lost_before_reinit: 5  # consecutive LOST frames before a new segment starts
+max_lost_before_reinit: 5  # consecutive LOST frames before a new segment starts (maps without metric scale; a depth-scaled map keeps relocalising)
 random_seed: 0  # seed of RANSAC and sampling

@@ -136,6 +136,7 @@ bool VisualOdometry::Impl::InitializeFromDepth(Frame& cur, TrackResult* result) 
   AddKeyframe(cur, static_cast<int>(seeds.size()));
   RecordPose(cur, kf);
   if (!has_map) scale_source = "depth of the first keyframe";
+  map_is_metric = true;
   has_map = true;
   has_carry = false;
   has_init_ref = false;
@@ -277,6 +278,7 @@ TrackStatus VisualOdometry::Impl::TryInitialize(Frame& cur, TrackResult* result)
     scale = Median(ratios);
     if (!has_map)
       scale_source = ref_depth ? "depth of the first keyframe" : "sparse metric depth";
+    map_is_metric = true;
   } else if (has_carry && carry_median_depth > 0) {
     scale = carry_median_depth / std::max(1e-9, Median(z1));  // carry the old segment's scale
   } else if (!has_map) {

@@ -114,16 +114,6 @@ const char* TrackStatusName(TrackStatus status) {
   return "?";
 }
 
-namespace vo {
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  const size_t mid = v.size() / 2;
-  std::nth_element(v.begin(), v.begin() + mid, v.end());
-  return v[mid];
-}
-
-}  // namespace vo
 
 using vo::Clock;
 using vo::MsSince;
@@ -233,7 +223,8 @@ TrackResult VisualOdometry::Impl::Track(const cv::Mat& image, double timestamp, 
     }
     last_tracked = false;
     has_velocity = false;
-    if (consecutive_lost >= config.max_lost_before_reinit && !has_carry) {
+    const bool keep_metric_map = map_is_metric && metric_depth.empty();
+    if (consecutive_lost >= config.max_lost_before_reinit && !has_carry && !keep_metric_map) {
       has_carry = true;  // start a new segment anchored at the last tracked pose
       has_init_ref = false;
     }

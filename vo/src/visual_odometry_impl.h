@@ -18,16 +18,15 @@
 
 #include "geometry.h"
 #include "orb_features.h"
+#include "s2d/core/timing.h"
 #include "s2d/vo/visual_odometry.h"
 
 namespace s2d {
 namespace vo {
 
-using Clock = std::chrono::steady_clock;
-inline double MsSince(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
-double Median(std::vector<double> v);
+using Clock = SteadyClock;
+using s2d::Median;
+using s2d::MsSince;
 
 constexpr double kDegToRad = M_PI / 180.0;
 
@@ -138,6 +137,7 @@ struct VisualOdometry::Impl {
   int64_t next_landmark_id = 0;
   int segment = -1;  // current map segment (-1 = none yet)
   bool has_map = false;
+  bool map_is_metric = false;  // scaled by measured depth
 
   // Initialisation.
   bool has_init_ref = false;

@@ -66,7 +66,7 @@ struct VoConfig {
   // New landmarks are triangulated against up to triangulation_neighbours
   // keyframes among the newest triangulation_window: those sharing the most
   // landmarks and at least half kf_min_translation_ratio * scene depth away.
-  int triangulation_neighbours = 5;
+  int triangulation_neighbours = 3;
   int triangulation_window = 20;
   // --- Scale ---
   bool use_first_frame_depth = true;  // apps: pass the first frame's depth as metric_depth
@@ -104,7 +104,11 @@ struct VoConfig {
   // --- Recovery ---
   int reloc_keyframes = 5;  // keyframes of the map with the most descriptor matches tried
   int reloc_ransac_iterations = 3000;  // P3P RANSAC iteration cap when relocalising
-  int max_lost_before_reinit = 5;  // consecutive LOST frames before a new segment starts
+  // Consecutive LOST frames before a new map segment starts, for maps without
+  // metric scale. A map scaled by measured depth is never replaced by a
+  // segment without it (its scale would be a guess): the VO keeps relocalising
+  // against it, unless a frame brings depth of its own.
+  int max_lost_before_reinit = 5;
   int random_seed = 0;             // seed of RANSAC and sampling
 
   template <class V>
