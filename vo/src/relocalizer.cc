@@ -54,6 +54,9 @@ bool VisualOdometry::Impl::Relocalize(Frame& cur, TrackResult* result) {
     if (RelocalizeAgainst(kf, m, cur, result)) return true;
   }
   // The whole map: rank the older keyframes by their matches, try the best.
+  // It costs a descriptor match per keyframe, so a long loss tries it only on
+  // every reloc_global_every-th frame.
+  if (consecutive_lost % config.reloc_global_every != 0) return false;
   const auto t0 = Clock::now();
   struct Candidate {
     int kf;

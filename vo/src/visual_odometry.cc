@@ -53,6 +53,7 @@ void VoConfig::Check() const {
              "must be in [0, 8]");
   CheckField(flow_max_roundtrip_px > 0, c, "flow_max_roundtrip_px", flow_max_roundtrip_px,
              "must be > 0");
+  CheckField(reloc_global_every >= 1, c, "reloc_global_every", reloc_global_every, "must be >= 1");
   CheckField(reloc_ransac_iterations >= 1, c, "reloc_ransac_iterations", reloc_ransac_iterations,
              "must be >= 1");
   CheckField(ransac_threshold_px > 0, c, "ransac_threshold_px", ransac_threshold_px, "must be > 0");

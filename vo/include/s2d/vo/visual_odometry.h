@@ -104,6 +104,7 @@ struct VoConfig {
   // --- Recovery ---
   int reloc_keyframes = 5;  // keyframes of the map with the most descriptor matches tried
   int reloc_ransac_iterations = 3000;  // P3P RANSAC iteration cap when relocalising
+  int reloc_global_every = 5;  // lost frames: every N-th also searches all keyframes (1 = each)
   // Consecutive LOST frames before a new map segment starts, for maps without
   // metric scale. A map scaled by measured depth is never replaced by a
   // segment without it (its scale would be a guess): the VO keeps relocalising
@@ -167,6 +168,7 @@ struct VoConfig {
     v("ba_thread", ba_thread);
     v("reloc_keyframes", reloc_keyframes);
     v("reloc_ransac_iterations", reloc_ransac_iterations);
+    v("reloc_global_every", reloc_global_every);
     v("max_lost_before_reinit", max_lost_before_reinit);
     v("random_seed", random_seed);
   }
