@@ -3,6 +3,7 @@ s2d_add_module(core
     src/camera.cc
     src/error.cc
     src/file_util.cc
+    src/limits.cc
     src/image_io.cc
     src/pose.cc
     src/progress.cc

@@ -1,7 +1,10 @@
 #include "s2d/core/image_io.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
+#include <cstring>
+#include <fstream>
 #include <vector>
 
 #include <opencv2/imgcodecs.hpp>
@@ -9,13 +12,203 @@
 
 #include "s2d/core/error.h"
 #include "s2d/core/file_util.h"
+#include "s2d/core/limits.h"
 
 namespace s2d {
+namespace {
+
+uint32_t BigEndian(const unsigned char* p, int n) {
+  uint32_t v = 0;
+  for (int i = 0; i < n; ++i) v = (v << 8) | p[i];
+  return v;
+}
+
+int32_t LittleEndian32(const unsigned char* p) {
+  return int32_t(uint32_t(p[0]) | uint32_t(p[1]) << 8 | uint32_t(p[2]) << 16 |
+                 uint32_t(p[3]) << 24);
+}
+
+// Netpbm header token (whitespace and # comments skipped); false at the end.
+bool PnmToken(std::istream& in, std::string* token) {
+  token->clear();
+  int c;
+  while ((c = in.get()) != EOF) {
+    if (c == '#') {
+      while ((c = in.get()) != EOF && c != '\n') {
+      }
+      continue;
+    }
+    if (std::isspace(c)) {
+      if (!token->empty()) return true;
+      continue;
+    }
+    token->push_back(char(c));
+    if (token->size() > 20) return true;  // no header field is this long
+  }
+  return !token->empty();
+}
+
+int PnmNumber(const std::string& token, const std::string& path) {
+  if (token.empty() || token.size() > 9 ||
+      !std::all_of(token.begin(), token.end(), [](char c) { return c >= '0' && c <= '9'; })) {
+    ThrowFileError(path, "bad PGM/PPM header field '" + token + "'");
+  }
+  return std::stoi(token);
+}
+
+void ParsePnm(std::ifstream& in, uint64_t file_size, const std::string& path, ImageHeader* h) {
+  in.seekg(0);
+  std::string magic, w, ht, maxval;
+  PnmToken(in, &magic);
+  const char kind = magic.size() == 2 ? magic[1] : '?';
+  if (!PnmToken(in, &w) || !PnmToken(in, &ht)) ThrowFileError(path, "truncated PGM/PPM header");
+  h->width = PnmNumber(w, path);
+  h->height = PnmNumber(ht, path);
+  h->channels = (kind == '3' || kind == '6') ? 3 : 1;
+  h->known = true;
+  CheckFrameSize(h->width, h->height, path);
+  if (kind == '1' || kind == '4') {
+    h->bit_depth = 1;
+  } else {
+    if (!PnmToken(in, &maxval)) ThrowFileError(path, "truncated PGM/PPM header");
+    const int max_value = PnmNumber(maxval, path);
+    if (max_value < 1 || max_value > 65535) {
+      ThrowFileError(path, "PGM/PPM maxval " + maxval + " is outside 1..65535");
+    }
+    h->bit_depth = max_value > 255 ? 16 : 8;
+  }
+  // Binary data must fit in the file; ASCII needs at least 2 bytes a sample.
+  const uint64_t samples = uint64_t(h->width) * h->height * h->channels;
+  const std::streamoff header = in.tellg();
+  const uint64_t data = header < 0 ? 0 : file_size - uint64_t(header);
+  uint64_t needed = 0;
+  if (kind == '5' || kind == '6') needed = samples * (h->bit_depth / 8);
+  if (kind == '4') needed = uint64_t((h->width + 7) / 8) * h->height;
+  if (kind == '1' || kind == '2' || kind == '3') needed = samples;  // one char + separator, roughly
+  if (needed > data) {
+    ThrowFileError(path, "truncated: the PGM/PPM header claims " + std::to_string(h->width) +
+                             "x" + std::to_string(h->height) + " (" + std::to_string(needed) +
+                             " bytes of samples) but the file holds " + std::to_string(data));
+  }
+}
+
+void ParseJpeg(std::ifstream& in, uint64_t file_size, const std::string& path, ImageHeader* h) {
+  // Markers up to the first SOFn; each segment carries its length.
+  uint64_t pos = 2;
+  while (pos + 4 <= file_size) {
+    unsigned char m[4];
+    in.seekg(std::streamoff(pos));
+    if (!in.read(reinterpret_cast<char*>(m), 4)) break;
+    if (m[0] != 0xFF) ThrowFileError(path, "corrupt JPEG: no marker at byte " + std::to_string(pos));
+    if (m[1] == 0xFF) {  // fill byte
+      ++pos;
+      continue;
+    }
+    const int marker = m[1];
+    const uint32_t length = BigEndian(m + 2, 2);
+    const bool sof = marker >= 0xC0 && marker <= 0xCF && marker != 0xC4 && marker != 0xC8 &&
+                     marker != 0xCC;
+    if (sof) {
+      unsigned char f[6];
+      if (!in.read(reinterpret_cast<char*>(f), 6)) break;
+      h->height = int(BigEndian(f + 1, 2));
+      h->width = int(BigEndian(f + 3, 2));
+      h->channels = f[5];
+      h->bit_depth = f[0];
+      h->known = true;
+      break;
+    }
+    if (marker == 0xD9 || marker == 0xDA || length < 2) break;  // EOI / scan before any SOF
+    pos += 2 + length;
+  }
+  if (!h->known) ThrowFileError(path, "corrupt JPEG: no frame header (SOF) before the image data");
+  CheckFrameSize(h->width, h->height, path);
+  // Entropy-coded data never holds FF D9 (an FF there is followed by 00 or a
+  // restart marker), so a file cut short has no end-of-image marker in its tail;
+  // some writers append bytes after it, hence a search over the tail.
+  const uint64_t tail = std::min<uint64_t>(file_size, 4096);
+  std::vector<char> end(tail);
+  in.clear();
+  in.seekg(std::streamoff(file_size - tail));
+  in.read(end.data(), std::streamsize(tail));
+  bool has_eoi = false;
+  for (size_t i = 0; i + 1 < end.size(); ++i) {
+    if (uint8_t(end[i]) == 0xFF && uint8_t(end[i + 1]) == 0xD9) has_eoi = true;
+  }
+  if (!has_eoi) ThrowFileError(path, "truncated JPEG: no end-of-image marker");
+}
+
+}  // namespace
+
+ImageHeader CheckImageFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) ThrowFileError(path, FileExists(path) ? "cannot open image" : "image does not exist");
+  in.seekg(0, std::ios::end);
+  const uint64_t file_size = uint64_t(std::max<std::streamoff>(0, in.tellg()));
+  in.seekg(0);
+  unsigned char b[32] = {};
+  in.read(reinterpret_cast<char*>(b), sizeof(b));
+  const size_t got = size_t(in.gcount());
+  in.clear();
+  ImageHeader h;
+  static const unsigned char kPng[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
+  if (got >= 8 && std::memcmp(b, kPng, 8) == 0) {
+    if (got < 26 || std::memcmp(b + 12, "IHDR", 4) != 0) {
+      ThrowFileError(path, "corrupt PNG: no IHDR header");
+    }
+    const uint32_t w = BigEndian(b + 16, 4), ht = BigEndian(b + 20, 4);
+    // Clamped so that a 2^31-or-more side reaches the check as too large, not negative.
+    h.known = true;
+    h.width = int(std::min<uint32_t>(w, 1u << 30));
+    h.height = int(std::min<uint32_t>(ht, 1u << 30));
+    h.bit_depth = b[24];
+    const int color_type = b[25];
+    h.channels = color_type == 0 || color_type == 3 ? 1 : color_type == 2 ? 3 : color_type == 4 ? 2 : 4;
+    CheckFrameSize(h.width, h.height, path);
+  } else if (got >= 3 && b[0] == 0xFF && b[1] == 0xD8 && b[2] == 0xFF) {
+    ParseJpeg(in, file_size, path, &h);
+  } else if (got >= 2 && b[0] == 'P' && b[1] >= '1' && b[1] <= '6') {
+    ParsePnm(in, file_size, path, &h);
+  } else if (got >= 30 && b[0] == 'B' && b[1] == 'M') {
+    const int32_t w = LittleEndian32(b + 18), ht = LittleEndian32(b + 22);
+    const int bits = b[28] | b[29] << 8;
+    // INT32_MIN has no absolute value: keep it out of range instead.
+    const int64_t aw = std::abs(int64_t(w)), ah = std::abs(int64_t(ht));
+    CheckFrameSize(int(std::min<int64_t>(aw, 1 << 30)), int(std::min<int64_t>(ah, 1 << 30)), path);
+    h.known = true;
+    h.width = int(aw);
+    h.height = int(ah);
+    h.channels = bits == 32 ? 4 : bits == 24 ? 3 : 1;
+    // Rows are padded to 4 bytes. RLE can make 4/8-bit files smaller than
+    // their size, so only the 24/32-bit formats (never RLE) are bounded.
+    if (bits == 24 || bits == 32) {
+      const uint64_t row = (uint64_t(h.width) * bits / 8 + 3) / 4 * 4;
+      if (row * h.height > file_size) {
+        ThrowFileError(path, "truncated: the BMP header claims " + std::to_string(h.width) + "x" +
+                                 std::to_string(h.height) + " but the file holds only " +
+                                 std::to_string(file_size) + " bytes");
+      }
+    }
+  }
+  return h;
+}
+
+cv::Mat ReadImageFile(const std::string& path, int imread_flags, const std::string& what) {
+  if (!FileExists(path)) ThrowFileError(path, what + " does not exist");
+  CheckImageFile(path);
+  cv::Mat image;
+  try {
+    image = cv::imread(path, imread_flags);
+  } catch (const cv::Exception& e) {
+    ThrowFileError(path, "cannot decode " + what + ": " + e.err);
+  }
+  if (image.empty()) ThrowFileError(path, "cannot decode " + what + " (truncated or not an image)");
+  CheckFrameSize(image.cols, image.rows, path);
+  return image;
+}
 
 cv::Mat ReadRgb(const std::string& path) {
-  if (!FileExists(path)) ThrowFileError(path, "colour image does not exist");
-  cv::Mat bgr = cv::imread(path, cv::IMREAD_COLOR);
-  if (bgr.empty()) ThrowFileError(path, "cannot decode colour image (truncated or not an image)");
+  cv::Mat bgr = ReadImageFile(path, cv::IMREAD_COLOR, "colour image");
   cv::Mat rgb;
   cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
   return rgb;
@@ -33,10 +226,15 @@ void WriteRgb(const std::string& path, const cv::Mat& rgb) { WriteImage(path, rg
 
 cv::Mat ReadDepth16(const std::string& path, double units_per_metre, int invalid_value,
                     cv::Size expected_size) {
-  if (!FileExists(path)) ThrowFileError(path, "depth image does not exist");
-  cv::Mat raw = cv::imread(path, cv::IMREAD_ANYDEPTH | cv::IMREAD_GRAYSCALE);
-  if (raw.empty()) ThrowFileError(path, "cannot decode depth image (truncated or not an image)");
-  if (raw.type() != CV_16UC1) ThrowFileError(path, "depth image is not 16-bit single channel");
+  CheckPositiveFinite(units_per_metre, path, "depth units per metre");
+  // Unchanged, not grey: a colour file converted to grey would pass as depth.
+  cv::Mat raw = ReadImageFile(path, cv::IMREAD_UNCHANGED, "depth image");
+  if (raw.type() != CV_16UC1) {
+    ThrowFileError(path, "depth image is not 16-bit single channel (it has " +
+                             std::to_string(raw.channels()) + " channel(s) of " +
+                             (raw.depth() == CV_16U ? "16" : raw.depth() == CV_8U ? "8" : "other") +
+                             "-bit samples)");
+  }
   if (expected_size.area() > 0 && raw.size() != expected_size) {
     ThrowFileError(path, "depth image is " + std::to_string(raw.cols) + "x" +
                              std::to_string(raw.rows) + ", expected " +

@@ -13,6 +13,8 @@
 #include "s2d/core/error.h"
 #include "s2d/core/file_util.h"
 #include "s2d/core/frame_readers.h"
+#include "s2d/core/image_io.h"
+#include "s2d/core/limits.h"
 
 namespace fs = std::filesystem;
 
@@ -26,6 +28,9 @@ EntrySequence::EntrySequence(SequenceDescription description, std::vector<FrameE
       decoder_(std::move(decoder)),
       override_(override_camera) {
   if (entries_.empty()) ThrowFileError(d_.name, "sequence has no frames");
+  // Every layout's camera passes here, whatever its source (file, flag, default).
+  CheckIntrinsics(d_.camera, d_.name + ": camera (" + d_.camera_source + ")");
+  if (HasOverride(override_)) CheckIntrinsics(override_, d_.name + ": camera given by the caller");
 }
 
 RgbdFrame EntrySequence::Frame(size_t i) const {
@@ -110,9 +115,9 @@ std::vector<double> ParseNumbers(const std::string& text, const std::string& pat
 
 cv::Size ReadImageSize(const std::string& path) {
   if (!FileExists(path)) ThrowFileError(path, "image does not exist");
-  const cv::Mat image = cv::imread(path, cv::IMREAD_UNCHANGED);
-  if (image.empty()) ThrowFileError(path, "cannot decode image (truncated or not an image)");
-  return image.size();
+  const ImageHeader header = CheckImageFile(path);
+  if (header.known) return {header.width, header.height};
+  return ReadImageFile(path, cv::IMREAD_UNCHANGED, "image").size();
 }
 
 bool HasOverride(const PinholeCamera& camera) { return camera.fx() != 0; }
@@ -183,13 +188,16 @@ PinholeCamera ReadIntrinsicsFile(const std::string& path) {
                    lines[0].first);
   }
   if (v[0] == 0 || v[1] == 0 || !(v[4] >= 1) || !(v[5] >= 1) || v[4] != std::floor(v[4]) ||
-      v[5] != std::floor(v[5])) {
+      v[5] != std::floor(v[5]) || v[4] > kMaxFrameSide || v[5] > kMaxFrameSide) {
     ThrowFileError(path, "fx, fy must be non-zero and width, height positive integers",
                    lines[0].first);
   }
   Distortion d;
   if (v.size() == 11) d = {v[6], v[7], v[8], v[9], v[10]};
-  return PinholeCamera(v[0], v[1], v[2], v[3], static_cast<int>(v[4]), static_cast<int>(v[5]), d);
+  const PinholeCamera camera(v[0], v[1], v[2], v[3], static_cast<int>(v[4]),
+                             static_cast<int>(v[5]), d);
+  CheckIntrinsics(camera, path + ":" + std::to_string(lines[0].first));
+  return camera;
 }
 
 void WriteIntrinsicsFile(const std::string& path, const PinholeCamera& c) {
@@ -219,6 +227,7 @@ Eigen::Matrix3d ReadMatrix3x3File(const std::string& path) {
   if (!m.allFinite() || m(0, 0) == 0 || m(1, 1) == 0 || std::abs(m(2, 2) - 1) > 1e-9) {
     ThrowFileError(path, "not an intrinsics matrix [fx 0 cx; 0 fy cy; 0 0 1]");
   }
+  CheckIntrinsics(PinholeCamera(m(0, 0), m(1, 1), m(0, 2), m(1, 2), 0, 0), path);
   return m;
 }
 
@@ -246,6 +255,7 @@ bool NextToken(std::istream& in, std::string* token) {
 }  // namespace
 
 cv::Mat ReadNetpbm(const std::string& path, bool little_endian) {
+  CheckImageFile(path);  // size limits and the data's length, before allocating
   std::ifstream in(path, std::ios::binary);
   if (!in) ThrowFileError(path, FileExists(path) ? "cannot open image" : "image does not exist");
   std::string magic, w, h, maxval;
@@ -264,8 +274,8 @@ cv::Mat ReadNetpbm(const std::string& path, bool little_endian) {
   } catch (const std::exception&) {
     ThrowFileError(path, "bad PGM/PPM header '" + magic + " " + w + " " + h + " " + maxval + "'");
   }
-  if (width <= 0 || height <= 0 || width > 100000 || height > 100000 || max_value <= 0 ||
-      max_value > 65535) {
+  if (width <= 0 || height <= 0 || width > kMaxFrameSide || height > kMaxFrameSide ||
+      max_value <= 0 || max_value > 65535) {
     ThrowFileError(path, "bad PGM/PPM header '" + magic + " " + w + " " + h + " " + maxval + "'");
   }
   const int channels = magic == "P6" ? 3 : 1;

@@ -14,10 +14,8 @@
 namespace s2d {
 
 cv::Mat ReadSunRgbdDepth(const std::string& path) {
-  if (!FileExists(path)) ThrowFileError(path, "depth image does not exist");
-  const cv::Mat raw = cv::imread(path, cv::IMREAD_ANYDEPTH | cv::IMREAD_GRAYSCALE);
-  if (raw.empty()) ThrowFileError(path, "cannot decode depth image (truncated or not an image)");
-  if (raw.type() != CV_16UC1) ThrowFileError(path, "SUN RGB-D depth must be 16-bit");
+  const cv::Mat raw = ReadImageFile(path, cv::IMREAD_UNCHANGED, "depth image");
+  if (raw.type() != CV_16UC1) ThrowFileError(path, "SUN RGB-D depth must be 16-bit single channel");
   cv::Mat depth(raw.size(), CV_32F);
   for (int r = 0; r < raw.rows; ++r) {
     const uint16_t* in = raw.ptr<uint16_t>(r);

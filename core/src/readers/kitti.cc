@@ -8,6 +8,7 @@
 
 #include "readers/readers.h"
 #include "s2d/core/error.h"
+#include "s2d/core/limits.h"
 #include "s2d/core/file_util.h"
 #include "s2d/core/frame_readers.h"
 #include "s2d/core/image_io.h"
@@ -54,7 +55,10 @@ KittiCalibration ReadKittiCalibration(const std::string& path) {
       for (int c = 0; c < 3; ++c) calib.r0_rect(r, c) = (*r0)[3 * r + c];
     }
   }
-  if (calib.p2(0, 0) <= 0 || calib.p2(1, 1) <= 0 || std::abs(calib.p2(2, 2) - 1) > 1e-6) {
+  if (!calib.p2.allFinite() || !calib.velo_to_cam.allFinite() || !calib.r0_rect.allFinite()) {
+    ThrowFileError(path, "P2, Tr_velo_to_cam and R0_rect must be finite numbers");
+  }
+  if (!(calib.p2(0, 0) > 0) || !(calib.p2(1, 1) > 0) || std::abs(calib.p2(2, 2) - 1) > 1e-6) {
     ThrowFileError(path, "P2 is not a rectified projection matrix");
   }
   return calib;
@@ -109,6 +113,7 @@ RgbdFrame ReadKittiFrame(const std::string& image_png, const std::string& velody
   frame.rgb = ReadRgb(image_png);
   const KittiCalibration calib = ReadKittiCalibration(calib_txt);
   frame.camera = KittiCamera2(calib, frame.rgb.size());
+  CheckIntrinsics(frame.camera, calib_txt + ": P2");
   frame.sparse_depth =
       ProjectLidarToCamera2(ReadVelodyneBin(velodyne_bin), calib, frame.rgb.size());
   frame.name = readers::Stem(image_png);

@@ -3,16 +3,20 @@
 // float32 (H, W) metres. HDF5 stays inside this file (PRIVATE dependency).
 #include <H5Cpp.h>
 
+#include <algorithm>
+#include <cmath>
 #include <mutex>
 
 #include "readers/readers.h"
 #include "s2d/core/error.h"
 #include "s2d/core/file_util.h"
+#include "s2d/core/limits.h"
 
 namespace s2d::readers {
 namespace {
 
 constexpr double kNominalRateHz = 30;  // the files store no time stamps
+constexpr float kMaxNyuDepthM = 100;    // Kinect v1 indoors: 10 m at most
 
 // Debian's HDF5 is built without thread safety: serialise every call.
 std::mutex& Hdf5Mutex() {
@@ -61,7 +65,15 @@ void ReadH5Frame(const std::string& path, RgbdFrame* frame) {
     if (rgb.getTypeClass() != H5T_INTEGER || rgb.getIntType().getSize() != 1) {
       ThrowFileError(path, "dataset 'rgb' is not uint8");
     }
-    if (depth.getTypeClass() != H5T_FLOAT) ThrowFileError(path, "dataset 'depth' is not float");
+    if (depth.getTypeClass() != H5T_FLOAT || depth.getFloatType().getSize() != 4) {
+      ThrowFileError(path, "dataset 'depth' is not float32 (metres)");
+    }
+    // Before any allocation: the shape comes from the file.
+    if (rd[1] > hsize_t(kMaxFrameSide) || rd[2] > hsize_t(kMaxFrameSide)) {
+      ThrowFileError(path, "dataset 'rgb' has shape " + DimsString(rd) + ": larger than " +
+                               std::to_string(kMaxFrameSide) + " px a side");
+    }
+    CheckFrameSize(static_cast<int>(rd[2]), static_cast<int>(rd[1]), path + ": dataset 'rgb'");
     const int h = static_cast<int>(rd[1]), w = static_cast<int>(rd[2]);
     std::vector<uint8_t> planes(static_cast<size_t>(3) * h * w);
     rgb.read(planes.data(), H5::PredType::NATIVE_UINT8);
@@ -76,12 +88,26 @@ void ReadH5Frame(const std::string& path, RgbdFrame* frame) {
     }
     frame->depth.create(h, w, CV_32F);
     depth.read(frame->depth.data, H5::PredType::NATIVE_FLOAT);
-    // NaN / negative values would poison every metric downstream: treat as "none".
+    // NaN / negative values would poison every metric downstream: treat as
+    // "none". Depth beyond kMaxNyuDepthM is no Kinect measurement but a
+    // corrupt or mis-scaled file (millimetres?): an error, not a quiet answer.
+    int too_far = 0;
+    float farthest = 0;
     for (int r = 0; r < h; ++r) {
       float* p = frame->depth.ptr<float>(r);
       for (int c = 0; c < w; ++c) {
         if (!(p[c] > 0) || !std::isfinite(p[c])) p[c] = 0;
+        if (p[c] > kMaxNyuDepthM) {
+          ++too_far;
+          farthest = std::max(farthest, p[c]);
+        }
       }
+    }
+    if (too_far > 0) {
+      ThrowFileError(path, "dataset 'depth' has " + std::to_string(too_far) +
+                               " pixels beyond " + std::to_string(int(kMaxNyuDepthM)) +
+                               " m (up to " + std::to_string(farthest) +
+                               "): not metres, or corrupt");
     }
   } catch (const H5::Exception& e) {
     ThrowFileError(path, "cannot read HDF5 file: " + e.getDetailMsg());

@@ -6,12 +6,29 @@
 
 namespace s2d {
 
+// What an image file's header says, read without decoding (PNG, JPEG, BMP,
+// PGM/PPM; other formats: known = false).
+struct ImageHeader {
+  bool known = false;
+  int width = 0, height = 0;
+  int channels = 0;  // PNG, PGM/PPM, BMP, JPEG (0 = not stated)
+  int bit_depth = 0;  // bits per sample: PNG, PGM/PPM (0 = not stated)
+};
+// Throws naming the file for a header that is malformed, claims a frame
+// outside CheckFrameSize (s2d/core/limits.h), or claims more raw samples than
+// the file holds (PGM/PPM, BMP); a JPEG without its end marker is truncated.
+ImageHeader CheckImageFile(const std::string& path);
+// cv::imread after CheckImageFile; OpenCV's own errors come back naming the
+// file, and the decoded size passes CheckFrameSize. Throws for an empty result.
+cv::Mat ReadImageFile(const std::string& path, int imread_flags, const std::string& what);
+
 // Reads a colour image as CV_8UC3 in RGB order.
 cv::Mat ReadRgb(const std::string& path);
 // Writes CV_8UC3 RGB atomically (format from the extension).
 void WriteRgb(const std::string& path, const cv::Mat& rgb);
-// Reads a 16-bit depth PNG/PGM and returns CV_32F metres: value / units_per_metre.
-// Values listed in `invalid` become 0. Checks the expected size when given.
+// Reads a 16-bit single-channel depth PNG/PGM and returns CV_32F metres: value /
+// units_per_metre (finite, > 0). Values listed in `invalid` become 0. Checks the
+// expected size when given. Colour or 8-bit files are an error (not converted).
 cv::Mat ReadDepth16(const std::string& path, double units_per_metre, int invalid_value = -1,
                     cv::Size expected_size = {});
 // Writes CV_32F metres as a 16-bit PNG (value * units_per_metre, rounded; out of range -> 0),

@@ -1,0 +1,207 @@
+// Bounds on input (s2d/core/limits.h) and the readers that apply them: frames
+// too large or too narrow, headers that claim more than the file holds,
+// truncated JPEGs, colour files given as depth, impossible intrinsics, and
+// temporary files left by a killed writer.
+#include <H5Cpp.h>
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <opencv2/imgcodecs.hpp>
+
+#include "s2d/core/dataset.h"
+#include "s2d/core/error.h"
+#include "s2d/core/file_util.h"
+#include "s2d/core/frame_readers.h"
+#include "s2d/core/image_io.h"
+#include "s2d/core/limits.h"
+#include "testing/testing.h"
+
+namespace fs = std::filesystem;
+
+namespace s2d {
+namespace {
+
+using testing::MakeTempDir;
+using testing::SharedData;
+
+template <class F>
+std::string ErrorOf(F f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "(no s2d::Error)";
+}
+
+#define EXPECT_HAS(text, part) EXPECT_NE((text).find(part), std::string::npos) << (text)
+
+void WriteBytes(const std::string& path, const std::string& bytes) {
+  std::ofstream(path, std::ios::binary) << bytes;
+}
+
+std::string ReadBytes(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+}
+
+TEST(FrameSize, LimitsOnSidesPixelsAndAspect) {
+  EXPECT_NO_THROW(CheckFrameSize(640, 480, "x"));
+  EXPECT_NO_THROW(CheckFrameSize(1242, 375, "x"));  // KITTI
+  EXPECT_HAS(ErrorOf([] { CheckFrameSize(1, 480, "a.png"); }), "a.png: 1x480 frame has aspect");
+  EXPECT_HAS(ErrorOf([] { CheckFrameSize(20000, 2000, "a.png"); }), "16384 px a side");
+  EXPECT_HAS(ErrorOf([] { CheckFrameSize(16000, 16000, "a.png"); }), "pixels");
+  EXPECT_HAS(ErrorOf([] { CheckFrameSize(0, 5, "a.png"); }), "empty");
+}
+
+TEST(ThreadCount, CappedWithWarningNotPassedOn) {
+  EXPECT_EQ(CapThreadCount(2, "t"), 2);
+  const int cap = CapThreadCount(100000, "t");
+  EXPECT_LT(cap, 100000);
+  EXPECT_GE(cap, 1);
+  EXPECT_HAS(ErrorOf([] { CapThreadCount(0, "densify.num_threads"); }), "densify.num_threads = 0");
+}
+
+// A PPM header claiming 100000x100000 (30 GB) in a 20-byte file fails at the
+// header, before any allocation, naming the file.
+TEST(ImageHeaders, HugeOrOverclaimingNetpbmFailsBeforeAllocating) {
+  const std::string dir = MakeTempDir();
+  const std::string huge = dir + "/huge.ppm", claim = dir + "/claim.pgm";
+  WriteBytes(huge, "P6\n100000 100000\n255\n0123456789");
+  WriteBytes(claim, "P5\n4000 3000\n65535\n0123456789");
+  const auto start = std::chrono::steady_clock::now();
+  EXPECT_HAS(ErrorOf([&] { ReadRgb(huge); }), huge + ": 100000x100000 frame is too large");
+  EXPECT_HAS(ErrorOf([&] { ReadNetpbm(huge); }), huge);
+  const std::string e = ErrorOf([&] { ReadNetpbm(claim); });
+  EXPECT_HAS(e, claim + ": truncated: the PGM/PPM header claims 4000x3000 (24000000 bytes");
+  EXPECT_HAS(ErrorOf([&] { ReadDepth16(claim, 1000); }), "truncated");
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 1.0);
+}
+
+TEST(ImageHeaders, PngTooNarrowOrWithHugeHeaderFailsNamingTheFile) {
+  const std::string dir = MakeTempDir();
+  const std::string narrow = dir + "/narrow.png";
+  ASSERT_TRUE(cv::imwrite(narrow, cv::Mat(480, 1, CV_8UC3, cv::Scalar::all(9))));
+  EXPECT_HAS(ErrorOf([&] { ReadRgb(narrow); }), narrow + ": 1x480 frame has aspect ratio 480");
+  // IHDR claiming 100000 x 100000: stopped at the header (OpenCV's own limit
+  // message names no file).
+  std::string bytes = ReadBytes(SharedData("single_frames/TUM_color.png"));
+  for (int i : {16, 20}) {
+    bytes[i] = 0, bytes[i + 1] = 1, bytes[i + 2] = char(0x86), bytes[i + 3] = char(0xA0);
+  }
+  const std::string huge = dir + "/huge.png";
+  WriteBytes(huge, bytes);
+  EXPECT_HAS(ErrorOf([&] { ReadRgb(huge); }), huge + ": 100000x100000 frame is too large");
+}
+
+TEST(ImageHeaders, TruncatedJpegIsAnError) {
+  const std::string jpg = SharedData("single_frames/SUN_color.jpg");
+  EXPECT_EQ(ReadRgb(jpg).channels(), 3);
+  const std::string bytes = ReadBytes(jpg);
+  const std::string cut = MakeTempDir() + "/cut.jpg";
+  WriteBytes(cut, bytes.substr(0, bytes.size() / 3));
+  EXPECT_HAS(ErrorOf([&] { ReadRgb(cut); }), cut + ": truncated JPEG");
+}
+
+TEST(DepthImages, ColourSixteenBitPngAndBadScaleAreErrors) {
+  const std::string dir = MakeTempDir();
+  const std::string rgb16 = dir + "/rgb16.png";
+  ASSERT_TRUE(cv::imwrite(rgb16, cv::Mat(48, 64, CV_16UC3, cv::Scalar::all(1000))));
+  EXPECT_HAS(ErrorOf([&] { ReadDepth16(rgb16, 1000); }),
+             rgb16 + ": depth image is not 16-bit single channel (it has 3 channel(s)");
+  const std::string depth = SharedData("single_frames/TUM_depth.png");
+  EXPECT_EQ(ReadDepth16(depth, 5000).type(), CV_32F);
+  for (double scale : {0.0, -1.0, std::nan(""), std::numeric_limits<double>::infinity()}) {
+    EXPECT_HAS(ErrorOf([&] { ReadDepth16(depth, scale); }), "must be finite and > 0");
+  }
+}
+
+TEST(Intrinsics, NonFiniteTinyNegativeOrFarOffCentreAreErrors) {
+  const std::string dir = MakeTempDir();
+  const std::string file = dir + "/intrinsics.txt";
+  for (const char* line : {"nan nan nan nan 640 480", "-500 500 320 240 640 480",
+                           "1e-30 1e-30 320 240 640 480", "500 500 1e30 240 640 480",
+                           "500 500 320 240 640 480 nan 0 0 0 0"}) {
+    WriteBytes(file, std::string(line) + "\n");
+    EXPECT_HAS(ErrorOf([&] { ReadIntrinsicsFile(file); }), file + ":1: intrinsics ") << line;
+  }
+  WriteBytes(file, "481.2 -480 319.5 239.5 640 480\n");  // ICL-NUIM's negative fy is fine
+  EXPECT_DOUBLE_EQ(ReadIntrinsicsFile(file).fy(), -480);
+  const std::string k = dir + "/K.txt";
+  WriteBytes(k, "nan 0 1\n0 1 1\n0 0 1\n");
+  EXPECT_HAS(ErrorOf([&] { ReadMatrix3x3File(k); }), k);
+  WriteBytes(k, "-5 0 1\n0 1 1\n0 0 1\n");
+  EXPECT_HAS(ErrorOf([&] { ReadMatrix3x3File(k); }), k + ": intrinsics fx = -5");
+}
+
+// A folder of images whose intrinsics.txt is fine but the caller's camera is not.
+TEST(Intrinsics, CallerCameraIsCheckedWhereTheSequenceOpens) {
+  SequenceOptions o;
+  o.camera = PinholeCamera(std::nan(""), 500, 320, 240, 0, 0);
+  EXPECT_HAS(ErrorOf([&] { OpenSequence(SharedData("nyu_five"), o); }), "intrinsics fx = nan");
+  o.camera = PinholeCamera(500, 500, 1e30, 240, 0, 0);
+  EXPECT_HAS(ErrorOf([&] { OpenSequence(SharedData("nyu_five"), o); }), "cx = 1e+30");
+}
+
+TEST(Intrinsics, KittiP2OfNanIsAnError) {
+  const std::string dir = MakeTempDir();
+  const std::string calib = dir + "/000000.txt";
+  std::string text = ReadBytes(SharedData("kitti_three/calib/000000.txt"));
+  const size_t p2 = text.find("P2: ");
+  ASSERT_NE(p2, std::string::npos);
+  text.replace(p2 + 4, text.find(' ', p2 + 4) - (p2 + 4), "nan");
+  WriteBytes(calib, text);
+  EXPECT_HAS(ErrorOf([&] { ReadKittiCalibration(calib); }), calib + ": P2");
+}
+
+void WriteH5(const std::string& path, const H5::PredType& depth_type, double depth_value) {
+  H5::H5File file(path, H5F_ACC_TRUNC);
+  const hsize_t rgb_dims[3] = {3, 48, 64}, depth_dims[2] = {48, 64};
+  std::vector<uint8_t> rgb(3 * 48 * 64, 7);
+  file.createDataSet("rgb", H5::PredType::NATIVE_UINT8, H5::DataSpace(3, rgb_dims))
+      .write(rgb.data(), H5::PredType::NATIVE_UINT8);
+  std::vector<double> depth(48 * 64, 2.5);
+  depth[100] = depth_value;
+  file.createDataSet("depth", depth_type, H5::DataSpace(2, depth_dims))
+      .write(depth.data(), H5::PredType::NATIVE_DOUBLE);
+}
+
+TEST(NyuH5Limits, Float64DepthAndDepthBeyond100mAreErrors) {
+  const std::string dir = MakeTempDir();
+  const std::string path = dir + "/00001.h5";
+  WriteH5(path, H5::PredType::NATIVE_FLOAT, 2.5);
+  EXPECT_FLOAT_EQ(OpenSequence(dir)->Frame(0).depth.at<float>(1, 36), 2.5f);
+  WriteH5(path, H5::PredType::NATIVE_DOUBLE, 2.5);
+  EXPECT_HAS(ErrorOf([&] { OpenSequence(dir); }), path + ": dataset 'depth' is not float32");
+  WriteH5(path, H5::PredType::NATIVE_FLOAT, 1e20);
+  EXPECT_HAS(ErrorOf([&] { OpenSequence(dir); }), path + ": dataset 'depth' has 1 pixels beyond 100 m");
+}
+
+// A writer killed between writing its temporary file and the rename leaves
+// "<stem>.tmp<pid>_<n><ext>"; the next writer into that folder removes it,
+// and leaves the temporary files of a writer that still runs alone.
+TEST(AtomicWriteLeftovers, RemovedByTheNextRun) {
+  const std::string dir = MakeTempDir();
+  const pid_t child = fork();
+  if (child == 0) _exit(0);
+  ASSERT_GT(child, 0);
+  waitpid(child, nullptr, 0);  // a pid that no longer runs
+  const std::string stale = dir + "/map.tmp" + std::to_string(child) + "_3.ply";
+  const std::string live = dir + "/map.tmp" + std::to_string(getppid()) + "_0.ply";
+  const std::string other = dir + "/notes.tmp.txt";
+  for (const std::string& p : {stale, live, other}) WriteBytes(p, "x");
+  AtomicWriteText(dir + "/map.ply", "ply\n");
+  EXPECT_FALSE(fs::exists(stale));
+  EXPECT_TRUE(fs::exists(live));
+  EXPECT_TRUE(fs::exists(other));
+  EXPECT_EQ(ReadBytes(dir + "/map.ply"), "ply\n");
+}
+
+}  // namespace
+}  // namespace s2d
