@@ -11,6 +11,7 @@
 #include "fills/fills.h"
 #include "s2d/core/config.h"
 #include "s2d/core/error.h"
+#include "s2d/core/limits.h"
 
 namespace s2d {
 namespace {
@@ -42,8 +43,10 @@ void DepthPredictorOptions::Check() const {
              max_distance_to_sample_px, "must be finite (<= 0 = no cap)");
 }
 
-std::unique_ptr<DepthPredictor> DepthPredictor::Create(const DepthPredictorOptions& options) {
-  options.Check();
+std::unique_ptr<DepthPredictor> DepthPredictor::Create(const DepthPredictorOptions& requested) {
+  requested.Check();
+  DepthPredictorOptions options = requested;
+  options.num_threads = CapThreadCount(options.num_threads, "densify.num_threads");
   if (options.backend == "cnn") return internal::CreateCnnPredictor(options);
   if (options.backend == "torchscript") return internal::CreateTorchScriptPredictor(options);
   if (auto fill = internal::CreateClassicalFill(options)) return fill;
@@ -56,6 +59,9 @@ void CheckPredictorInputs(const cv::Mat& rgb, const cv::Mat& sparse, bool needs_
   Require(!sparse.empty(), backend + ": the sparse depth image is empty");
   Require(sparse.type() == CV_32FC1, backend + ": sparse depth must be CV_32FC1 metres, got " +
                                          TypeString(sparse));
+  // A network scales the frame to its input height: an extreme aspect ratio
+  // would make the scaled frame (and its tensor) enormous.
+  CheckFrameSize(sparse.cols, sparse.rows, backend + ": input");
   if (rgb.empty()) {
     Require(!needs_rgb, backend + ": this backend needs the RGB image, got none");
     return;

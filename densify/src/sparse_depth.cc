@@ -108,6 +108,8 @@ std::vector<int> TopScoring(const std::vector<std::pair<double, int>>& scored, i
   return indices;
 }
 
+constexpr int kOrbMinSide = 32;
+
 cv::Mat SampleOrb(const cv::Mat& depth_m, const cv::Mat& rgb, int m, Rng& rng) {
   cv::Mat grey;
   cv::cvtColor(rgb, grey, cv::COLOR_RGB2GRAY);
@@ -210,6 +212,13 @@ cv::Mat SampleSparseDepth(const cv::Mat& depth_m, const cv::Mat& rgb,
     sparse = SampleExact(depth, m, rng);
   } else if (options.method == "orb") {
     CheckRgb(rgb, depth, options.method);
+    // ORB detects nothing within its 31-px patch of the border (and OpenCV
+    // asserts on a frame smaller than that).
+    if (m > 0 && (depth.cols < kOrbMinSide || depth.rows < kOrbMinSide)) {
+      throw Error("sampler orb: the " + std::to_string(depth.cols) + "x" +
+                  std::to_string(depth.rows) + " frame is smaller than ORB's " +
+                  std::to_string(kOrbMinSide) + "-px patch; use the uniform sampler");
+    }
     sparse = m > 0 ? SampleOrb(depth, rgb, m, rng) : cv::Mat::zeros(depth.size(), CV_32F);
   } else if (options.method == "edge") {
     CheckRgb(rgb, depth, options.method);

@@ -18,6 +18,7 @@
 #include "network.h"
 #include "s2d/core/config.h"
 #include "s2d/core/error.h"
+#include "s2d/core/limits.h"
 #include "s2d/core/file_util.h"
 #include "s2d/core/metrics.h"
 #include "s2d/core/plot.h"
@@ -386,7 +387,7 @@ std::string FormatLoss(double loss, double ips, double lr) {
 
 std::unique_ptr<CropPredictor> CropPredictor::Load(const std::string& model_path,
                                                    int num_threads) {
-  torch::set_num_threads(std::max(1, num_threads));
+  torch::set_num_threads(CapThreadCount(std::max(1, num_threads), "num_threads"));
   net::SparseToDenseNet net = net::LoadModelFile(model_path);
   net->PrepareForInference(true, true);
   return std::make_unique<NetCropPredictor>(std::move(net));
@@ -413,7 +414,7 @@ TrainReport RunTraining(const TrainConfig& config, const TrainOptions& options) 
   const std::string log_path = JoinPath(options.output_dir, "loss_log.csv");
   const std::string fingerprint = Fingerprint(config);
 
-  torch::set_num_threads(config.num_threads);
+  torch::set_num_threads(CapThreadCount(config.num_threads, "train.num_threads"));
   torch::manual_seed(static_cast<uint64_t>(config.seed));
   net::SparseToDenseNet net(config.model);
   net->UseFastUpprojForTraining();  // same output and gradients, ~1/3 less compute

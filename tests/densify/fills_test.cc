@@ -313,5 +313,21 @@ TEST(DepthPredictor, NoSamplesAndBadValuesAreHandled) {
   }
 }
 
+// A network scales the frame to its input height: a 1x480 frame would become
+// 304x145920 (a 1.2 GB tensor). Every backend refuses such a frame up front.
+TEST(DepthPredictor, ExtremeAspectRatioIsAnError) {
+  const auto nearest = MakeFill("nearest");
+  cv::Mat narrow = cv::Mat::zeros(480, 1, CV_32F);
+  narrow.at<float>(10, 0) = 1.f;
+  try {
+    nearest->Predict(cv::Mat(), narrow);
+    FAIL() << "no error for a 1x480 frame";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("nearest: input: 1x480 frame has aspect ratio 480"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace s2d

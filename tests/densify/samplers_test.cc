@@ -259,5 +259,21 @@ TEST(SparseDepthFromPoints, MatchesCameraProjectionAndNearestWins) {
                   1.5f);
 }
 
+// OpenCV's ORB asserts on a frame smaller than its patch; the sampler says so.
+TEST(Samplers, OrbOnATinyFrameIsAClearError) {
+  const cv::Mat depth(1, 1, CV_32F, cv::Scalar(1.f));
+  const cv::Mat rgb(1, 1, CV_8UC3, cv::Scalar::all(100));
+  SamplerOptions o;
+  o.method = "orb";
+  o.num_samples = 10;
+  try {
+    SampleSparseDepth(depth, rgb, o, 1);
+    FAIL() << "no error for a 1x1 frame";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("orb: the 1x1 frame is smaller"), std::string::npos)
+        << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace s2d
