@@ -1,14 +1,20 @@
 """Reader/writer of s2d model files (*.s2d); the format is documented in
 densify/include/s2d/densify/model_file.h. Used by convert_authors_model.py and
-the tests. Needs only numpy."""
+the tests. Needs only numpy.
+
+    python3 scripts/s2d_model_file.py upgrade IN OUT
+rewrites a format-1 file as format 2 (adds the CRC-32 trailer; every other
+byte unchanged, so the weights are bit for bit the same)."""
 import os
 import struct
+import sys
+import zlib
 
 import numpy as np
 
 MAGIC = b"S2DMODEL"
 END = b"S2DEND\0\0"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # written; 1 (no checksum) is still read
 DTYPE_F32, DTYPE_F16 = 1, 2
 
 # ModelSpec fields in the order of ModelSpec::VisitFields, with the C++ defaults.
@@ -58,10 +64,20 @@ def write(path, spec, tensors, fp16=False, notes="", version=FORMAT_VERSION):
         out += struct.pack("<%dq" % a.ndim, *a.shape)
         out += a.astype("<f2" if fp16 else "<f4").tobytes()
     out += END
+    if version >= 2:
+        out += struct.pack("<I", zlib.crc32(bytes(out)))
+    _write_atomic(path, bytes(out))
+
+
+def _write_atomic(path, data):
     tmp = path + ".tmp%d" % os.getpid()
-    with open(tmp, "wb") as f:
-        f.write(out)
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
 
 
 def read(path):
@@ -79,6 +95,15 @@ def read(path):
     if take(8) != MAGIC:
         raise ValueError("%s: not an s2d model file" % path)
     version, = struct.unpack("<I", take(4))
+    if version not in (1, 2):
+        raise ValueError("%s: format version %d, this reader reads 1 and 2" % (path, version))
+    if version >= 2:
+        if len(data) < 16:
+            raise ValueError("%s: truncated" % path)
+        stored, = struct.unpack("<I", data[-4:])
+        if stored != zlib.crc32(data[:-4]):
+            raise ValueError("%s: corrupted: checksum mismatch" % path)
+        data = data[:-4]
     spec_text = take(struct.unpack("<I", take(4))[0]).decode()
     notes = take(struct.unpack("<I", take(4))[0]).decode()
     tensors = []
@@ -90,6 +115,22 @@ def read(path):
         fmt = "<f2" if dtype == DTYPE_F16 else "<f4"
         a = np.frombuffer(take(n * (2 if dtype == DTYPE_F16 else 4)), dtype=fmt)
         tensors.append((name, a.astype(np.float32).reshape(shape)))
-    if take(8) != END:
+    if take(8) != END or pos != len(data):
         raise ValueError("%s: no end marker" % path)
     return version, spec_text, notes, tensors
+
+
+def upgrade(src, dst):
+    """Format 1 -> 2: the same bytes with version 2 and the checksum appended."""
+    version = read(src)[0]  # validates the structure
+    data = open(src, "rb").read()
+    if version != 1:
+        raise ValueError("%s: already format %d" % (src, version))
+    out = data[:8] + struct.pack("<I", 2) + data[12:]
+    _write_atomic(dst, out + struct.pack("<I", zlib.crc32(out)))
+
+
+if __name__ == "__main__":
+    if len(sys.argv) != 4 or sys.argv[1] != "upgrade":
+        sys.exit("usage: s2d_model_file.py upgrade IN OUT")
+    upgrade(sys.argv[2], sys.argv[3])

@@ -3,7 +3,9 @@
 
 #include <opencv2/core.hpp>
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <iomanip>
@@ -14,6 +16,7 @@
 
 #include "s2d/core/error.h"
 #include "s2d/core/file_util.h"
+#include "s2d/core/limits.h"
 
 namespace s2d {
 
@@ -116,7 +119,7 @@ class ByteReader {
   ByteReader(const std::string& path, const std::string& bytes) : path_(path), bytes_(bytes) {}
 
   void Read(void* dst, size_t n, const char* what) {
-    if (n > bytes_.size() - pos_) {
+    if (n > end_ - pos_) {
       ThrowFileError(path_, std::string("truncated: file ends inside ") + what + " (byte " +
                                 std::to_string(pos_) + " of " + std::to_string(bytes_.size()) +
                                 ")");
@@ -132,21 +135,24 @@ class ByteReader {
   }
   std::string String(const char* what) {
     const uint32_t n = Get<uint32_t>(what);
-    if (n > bytes_.size() - pos_) {
+    if (n > end_ - pos_) {
       ThrowFileError(path_, std::string("truncated or corrupt: ") + what + " claims " +
                                 std::to_string(n) + " bytes but only " +
-                                std::to_string(bytes_.size() - pos_) + " remain");
+                                std::to_string(end_ - pos_) + " remain");
     }
     std::string s(bytes_.data() + pos_, n);
     pos_ += n;
     return s;
   }
-  size_t Remaining() const { return bytes_.size() - pos_; }
+  size_t Remaining() const { return end_ - pos_; }
+  // Stops reading `n` bytes before the end (a trailer such as the checksum).
+  void Truncate(size_t n) { end_ = bytes_.size() - n; }
 
  private:
   const std::string& path_;
   const std::string& bytes_;
   size_t pos_ = 0;
+  size_t end_ = bytes_.size();
 };
 
 template <class T>
@@ -156,6 +162,22 @@ void Put(std::string& out, T v) {
 void PutString(std::string& out, const std::string& s) {
   Put<uint32_t>(out, uint32_t(s.size()));
   out += s;
+}
+
+// CRC-32 (IEEE 802.3, reflected, as zlib's crc32 and Python's zlib.crc32).
+uint32_t Crc32(const char* data, size_t n) {
+  static const auto table = [] {
+    std::array<uint32_t, 256> t{};
+    for (uint32_t i = 0; i < 256; ++i) {
+      uint32_t c = i;
+      for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
+      t[i] = c;
+    }
+    return t;
+  }();
+  uint32_t crc = 0xFFFFFFFFu;
+  for (size_t i = 0; i < n; ++i) crc = table[(crc ^ uint8_t(data[i])) & 0xFF] ^ (crc >> 8);
+  return crc ^ 0xFFFFFFFFu;
 }
 
 int64_t Product(const std::vector<int64_t>& shape) {
@@ -270,7 +292,7 @@ std::string ArchitectureSummary(const ModelSpec& spec) {
 void WriteModelFile(const std::string& path, const ModelFile& file, bool fp16_storage) {
   std::string out;
   out.append(kMagic, 8);
-  Put<uint32_t>(out, file.format_version);
+  Put<uint32_t>(out, kModelFileVersion);
   PutString(out, ModelSpecToText(file.spec));
   PutString(out, file.notes);
   Put<uint32_t>(out, uint32_t(file.tensors.size()));
@@ -291,6 +313,7 @@ void WriteModelFile(const std::string& path, const ModelFile& file, bool fp16_st
     }
   }
   out.append(kEndMarker, 8);
+  Put<uint32_t>(out, Crc32(out.data(), out.size()));
   AtomicWrite(path, [&](const std::string& tmp) {
     std::ofstream f(tmp, std::ios::binary);
     f.write(out.data(), std::streamsize(out.size()));
@@ -314,9 +337,28 @@ ModelFile ReadModelFile(const std::string& path) {
   }
   ModelFile file;
   file.format_version = in.Get<uint32_t>("the format version");
-  if (file.format_version != kModelFileVersion) {
+  if (file.format_version != kModelFileVersion && file.format_version != 1) {
     ThrowFileError(path, "format version " + std::to_string(file.format_version) +
-                             ", this build reads " + std::to_string(kModelFileVersion));
+                             ", this build reads 1 and " + std::to_string(kModelFileVersion));
+  }
+  // Checked before anything is parsed: a flipped bit anywhere (header, spec,
+  // shapes, weights) must not run as a plausible model.
+  if (file.format_version >= 2) {
+    if (bytes.size() < 8 + 4 + 4) ThrowFileError(path, "truncated: no checksum");
+    uint32_t stored;
+    std::memcpy(&stored, bytes.data() + bytes.size() - 4, 4);
+    const uint32_t actual = Crc32(bytes.data(), bytes.size() - 4);
+    if (stored != actual) {
+      char text[96];
+      std::snprintf(text, sizeof(text), "stored CRC-32 %08x, computed %08x", stored, actual);
+      ThrowFileError(path, std::string("corrupted: checksum mismatch (") + text +
+                               "); the file was damaged after it was written, get a fresh copy");
+    }
+    in.Truncate(4);
+  } else {
+    Warn(path + ": model file format 1 has no checksum, so corruption cannot be detected; "
+                "rewrite it as format " + std::to_string(kModelFileVersion) +
+         " with scripts/s2d_model_file.py upgrade");
   }
   file.spec = ModelSpecFromText(in.String("the spec"), path);
   file.notes = in.String("the notes");

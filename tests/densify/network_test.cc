@@ -986,11 +986,60 @@ TEST_F(ModelFileTest, TruncatedFile) {
 
 TEST_F(ModelFileTest, WrongVersion) {
   std::string bytes = ReadBytes();
-  bytes[8] = 2;  // u32 version right after the 8-byte magic
-  const std::string v2 = dir_ + "/v2.s2d";
-  WriteBytes(v2, bytes);
-  const std::string e = ErrorOf([&] { LoadModelFile(v2); });
-  EXPECT_NE(e.find(v2 + ": format version 2, this build reads 1"), std::string::npos) << e;
+  bytes[8] = 3;  // u32 version right after the 8-byte magic
+  const std::string v3 = dir_ + "/v3.s2d";
+  WriteBytes(v3, bytes);
+  const std::string e = ErrorOf([&] { LoadModelFile(v3); });
+  EXPECT_NE(e.find(v3 + ": format version 3, this build reads 1 and 2"), std::string::npos) << e;
+}
+
+// One flipped bit anywhere (magic excepted: that is "not a model file") is
+// caught by the checksum before the spec or a tensor is parsed. Without it, 8
+// of 8 files with 50 flips in the weights loaded and ran.
+TEST_F(ModelFileTest, FlippedBitAnywhereIsCorrupted) {
+  const std::string bytes = ReadBytes();
+  ASSERT_EQ(bytes[8], char(2));
+  const std::string flipped = dir_ + "/flipped.s2d";
+  for (size_t at : {size_t(14), size_t(40), size_t(200), bytes.size() / 2,
+                    bytes.size() - 20, bytes.size() - 9, bytes.size() - 1}) {
+    std::string b = bytes;
+    b[at] ^= 0x10;
+    WriteBytes(flipped, b);
+    const std::string e = ErrorOf([&] { LoadModelFile(flipped); });
+    EXPECT_NE(e.find(flipped + ": "), std::string::npos) << "byte " << at << ": " << e;
+    EXPECT_NE(e.find("corrupt"), std::string::npos) << "byte " << at << ": " << e;
+  }
+  std::string b = bytes;
+  b[bytes.size() / 2] ^= 0x10;
+  WriteBytes(flipped, b);
+  const std::string e = ErrorOf([&] { ReadModelFile(flipped); });
+  EXPECT_NE(e.find(flipped + ": corrupted: checksum mismatch"), std::string::npos) << e;
+}
+
+// Format 1 (no checksum) still loads: the same bytes without the trailer.
+TEST_F(ModelFileTest, FormatOneStillLoads) {
+  std::string bytes = ReadBytes();
+  bytes[8] = 1;
+  bytes.resize(bytes.size() - 4);
+  const std::string v1 = dir_ + "/v1.s2d";
+  WriteBytes(v1, bytes);
+  const ModelFile a = ReadModelFile(v1), b = ReadModelFile(path_);
+  EXPECT_EQ(a.format_version, 1u);
+  ASSERT_EQ(a.tensors.size(), b.tensors.size());
+  for (size_t i = 0; i < a.tensors.size(); ++i) EXPECT_EQ(a.tensors[i].values, b.tensors[i].values);
+  // ... and a format-1 file with a trailer is corrupt, not silently accepted.
+  WriteBytes(v1, bytes + "abcd");
+  EXPECT_NE(ErrorOf([&] { ReadModelFile(v1); }).find("corrupt"), std::string::npos);
+}
+
+TEST(ShippedModels, CarryTheChecksum) {
+  size_t checked = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(testing::SourceDir() + "/models")) {
+    if (entry.path().extension() != ".s2dm") continue;
+    EXPECT_EQ(ReadModelFile(entry.path().string()).format_version, 2u) << entry.path();
+    ++checked;
+  }
+  EXPECT_GE(checked, 1u);
 }
 
 TEST_F(ModelFileTest, OtherArchitectureSaysWhatDiffers) {

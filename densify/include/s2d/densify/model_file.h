@@ -13,6 +13,13 @@
 //     u8 dtype (1 = f32, 2 = f16)   u8 ndim   i64[ndim] shape
 //     raw values, little-endian, row-major (product(shape) * 4 or 2 bytes)
 //   char[8]  "S2DEND\0\0"
+//   u32      CRC-32 (zlib's) of every byte before it (format 2 on)
+//
+// Format 1 is format 2 without the checksum: it still loads, with a warning
+// that corruption cannot be detected (`python3 scripts/s2d_model_file.py
+// upgrade IN OUT` adds the checksum, bytes otherwise unchanged). A checksum
+// mismatch is an error saying the file is corrupted, raised before the spec or
+// any tensor is parsed.
 //
 // Weights are conv/BN parameters and BN running statistics (no
 // num_batches_tracked). f16 storage halves the file; readers return f32.
@@ -25,7 +32,7 @@
 
 namespace s2d {
 
-constexpr uint32_t kModelFileVersion = 1;
+constexpr uint32_t kModelFileVersion = 2;  // the version written
 
 struct ModelTensor {
   std::string name;
@@ -40,7 +47,8 @@ struct ModelFile {
   std::vector<ModelTensor> tensors;
 };
 
-// Atomic. fp16_storage rounds values to half precision on disk.
+// Atomic; writes kModelFileVersion whatever file.format_version says.
+// fp16_storage rounds values to half precision on disk.
 void WriteModelFile(const std::string& path, const ModelFile& file, bool fp16_storage);
 // Throws s2d::Error "<path>: <problem>" for a missing, truncated or corrupt
 // file, another format version, or a spec that fails ModelSpec::Check().
