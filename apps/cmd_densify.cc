@@ -4,11 +4,14 @@
 // which case the metrics against that depth are printed too. Beside -o out.png:
 // out_trusted.png (8-bit mask), out_preview.png, and out_sparse.png when sampled.
 #include <algorithm>
+#include <cctype>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <limits>
 #include <memory>
 #include <string>
+#include <unistd.h>
 
 #include <opencv2/imgproc.hpp>
 
@@ -16,6 +19,7 @@
 #include "model_path.h"
 #include "s2d/core/error.h"
 #include "s2d/core/image_io.h"
+#include "s2d/core/limits.h"
 #include "s2d/core/metrics.h"
 #include "s2d/densify/depth_predictor.h"
 #include "s2d/densify/sparse_depth.h"
@@ -30,8 +34,10 @@ struct DensifyArgs {
   double sparse_scale = 1000;  // 16-bit units per metre of --sparse
   double depth_scale = 1000;   // 16-bit units per metre of --depth
   std::string backend, model_path;
-  double max_distance_px = -1;  // < 0: keep the config's value
-  int threads = 0;              // 0: keep the config's value
+  double max_distance_px = 0;
+  bool max_distance_given = false;  // else the config's value
+  int threads = 0;
+  bool threads_given = false;  // else the config's value
   SamplerOptions sampler;
   uint64_t seed = 0;
 };
@@ -91,6 +97,25 @@ void PrintMetrics(const char* what, const DepthMetrics& m) {
               m.valid_pixels);
 }
 
+// Before any work: a folder, a missing folder or a format OpenCV cannot write
+// would otherwise fail only after the whole computation.
+void CheckOutputPath(const std::string& path) {
+  namespace fs = std::filesystem;
+  const fs::path p(path);
+  if (fs::is_directory(p)) {
+    ThrowFileError(path, "-o names a folder; give the output file, e.g. " +
+                             (p / "dense.png").string());
+  }
+  std::string ext = p.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  if (ext != ".png") ThrowFileError(path, "-o must be a .png file (16-bit depth, millimetres)");
+  const fs::path dir = p.parent_path().empty() ? fs::path(".") : p.parent_path();
+  if (!fs::is_directory(dir)) ThrowFileError(path, "-o: folder " + dir.string() + " does not exist");
+  if (access(dir.c_str(), W_OK) != 0) {
+    ThrowFileError(path, "-o: folder " + dir.string() + " is not writable");
+  }
+}
+
 void RunDensify(const DensifyArgs& args) {
   DepthPredictorOptions options;
   if (!args.config_path.empty()) LoadYamlConfig(args.config_path, options);
@@ -99,14 +124,34 @@ void RunDensify(const DensifyArgs& args) {
   // The cnn backend with no model named runs the shipped one.
   if (options.backend == "cnn" && options.model_path.empty()) options.model_path = kShippedModel;
   options.model_path = ResolveModelPath(options.model_path);
-  if (args.max_distance_px >= 0) options.max_distance_to_sample_px = args.max_distance_px;
-  if (args.threads > 0) options.num_threads = args.threads;
+  if (args.max_distance_given) {
+    if (!(args.max_distance_px >= 0) || !std::isfinite(args.max_distance_px)) {
+      throw Error("--max-distance-px " + std::to_string(args.max_distance_px) +
+                  ": must be finite and >= 0 (0 = no cap)");
+    }
+    options.max_distance_to_sample_px = args.max_distance_px;
+  }
+  if (args.threads_given) {
+    if (args.threads < 1) throw Error("--threads " + std::to_string(args.threads) + ": must be >= 1");
+    options.num_threads = args.threads;
+  }
   options.Check();
   PrintEffectiveConfig("densify", options);
   if (options.backend == "torchscript" && options.model_path.empty())
     throw Error("--backend torchscript needs --model <traced module .pt>");
   if (args.sparse_path.empty() && args.depth_path.empty())
     throw Error("give --sparse <16-bit png> or --depth <dense depth png> (to sample from)");
+  CheckPositiveFinite(args.depth_scale, "densify", "--depth-scale");
+  CheckPositiveFinite(args.sparse_scale, "densify", "--sparse-scale");
+  if (args.sparse_path.empty() && args.sampler.num_samples < 1) {
+    throw Error("--samples " + std::to_string(args.sampler.num_samples) +
+                ": must be >= 1 (the sparse input is sampled from --depth)");
+  }
+  CheckOutputPath(args.output_path);
+  // Loaded (and a model file verified) before anything is written.
+  const std::unique_ptr<DepthPredictor> predictor = DepthPredictor::Create(options);
+  if (predictor->NeedsRgb() && args.rgb_path.empty())
+    throw Error("backend " + predictor->Name() + " needs the colour image: pass --rgb");
 
   cv::Mat rgb;
   if (!args.rgb_path.empty()) rgb = ReadRgb(args.rgb_path);
@@ -128,9 +173,6 @@ void RunDensify(const DensifyArgs& args) {
                 static_cast<unsigned long long>(args.seed), sparse_out.c_str());
   }
 
-  const std::unique_ptr<DepthPredictor> predictor = DepthPredictor::Create(options);
-  if (predictor->NeedsRgb() && rgb.empty())
-    throw Error("backend " + predictor->Name() + " needs the colour image: pass --rgb");
   // The first call may include one-off costs (allocation, model warm-up).
   const DensePrediction pred = predictor->Predict(rgb, sparse);
   std::printf("%s: %dx%d, %d samples, %.1f%% trusted, %.2f ms\n", predictor->Name().c_str(),
@@ -195,8 +237,10 @@ void AddDensifyCommand(CLI::App& app) {
                   "model file for cnn / torchscript (cnn default: the shipped model, " +
                       std::string(kShippedModel) + ")");
   cmd->add_option("--max-distance-px", args.max_distance_px,
-                  "trusted region: also within this distance of a sample (px, 0 = no cap)");
-  cmd->add_option("--threads", args.threads, "intra-op threads for the network backends");
+                  "trusted region: also within this distance of a sample (px, 0 = no cap)")
+      ->each([&args](const std::string&) { args.max_distance_given = true; });
+  cmd->add_option("--threads", args.threads, "intra-op threads for the network backends")
+      ->each([&args](const std::string&) { args.threads_given = true; });
   cmd->add_option("-o,--output", args.output_path, "output depth PNG (16-bit, mm)")->required();
   cmd->callback([args_ptr] { RunDensify(*args_ptr); });
 }

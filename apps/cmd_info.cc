@@ -11,6 +11,7 @@
 #include "commands.h"
 #include "s2d/core/dataset.h"
 #include "s2d/core/error.h"
+#include "s2d/core/limits.h"
 #include "s2d/densify/model_file.h"
 
 namespace s2d::app {
@@ -33,7 +34,9 @@ PinholeCamera ParseCamera(const std::string& text) {
   if (v.size() != 4 || v[0] == 0 || v[1] == 0) {
     throw Error("--camera '" + text + "': expected fx,fy,cx,cy with fx, fy non-zero");
   }
-  return PinholeCamera(v[0], v[1], v[2], v[3], 0, 0);
+  const PinholeCamera camera(v[0], v[1], v[2], v[3], 0, 0);
+  CheckIntrinsics(camera, "--camera '" + text + "'");
+  return camera;
 }
 
 struct Range {
@@ -124,7 +127,8 @@ void PrintModelInfo(const std::string& path) {
   size_t values = 0;
   for (const ModelTensor& t : file.tensors) values += t.values.size();
   std::printf("path:          %s\n", path.c_str());
-  std::printf("format:        s2d model file, version %u\n", file.format_version);
+  std::printf("format:        s2d model file, version %u (%s)\n", file.format_version,
+              file.format_version >= 2 ? "CRC-32 checksum verified" : "no checksum");
   std::printf("architecture:  %s\n", ArchitectureSummary(file.spec).c_str());
   std::printf("input:         %d channels, %dx%d (frames resized to height %d, centre crop)\n",
               file.spec.InputChannels(), file.spec.input_width, file.spec.input_height,

@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -98,6 +99,47 @@ TEST(DensifyCommand, MissingModelFileNamesIt) {
         << e.what();
   }
   EXPECT_FALSE(FileExists(dir + "/dense.png"));
+}
+
+std::string DensifyError(std::vector<std::string> extra) {
+  std::vector<std::string> args = {"--rgb", testing::SharedData("nyu_five/color/1.png"), "--depth",
+                                   testing::SharedData("nyu_five/depth/1.pgm")};
+  if (std::find(extra.begin(), extra.end(), "--backend") == extra.end()) {
+    extra.insert(extra.end(), {"--backend", "nearest"});
+  }
+  args.insert(args.end(), extra.begin(), extra.end());
+  try {
+    RunCli(args);
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+// Bad flags and output paths fail before any work, naming the flag or path;
+// before, each of these ran and exited 0 (or failed only after the work).
+TEST(DensifyCommand, BadFlagsAndOutputPathsAreErrorsBeforeWork) {
+  const std::string dir = testing::MakeTempDir();
+  const std::string out = dir + "/dense.png";
+  auto expect = [](const std::string& e, const std::string& part) {
+    EXPECT_NE(e.find(part), std::string::npos) << e;
+  };
+  expect(DensifyError({"-o", dir}), dir + ": -o names a folder");
+  expect(DensifyError({"-o", dir + "/missing/dense.png"}), "does not exist");
+  expect(DensifyError({"-o", dir + "/dense.exr"}), "must be a .png");
+  for (const char* scale : {"0", "-1", "nan", "inf"}) {
+    expect(DensifyError({"--depth-scale", scale, "-o", out}), "--depth-scale");
+  }
+  expect(DensifyError({"--samples", "0", "-o", out}), "--samples 0");
+  for (const char* d : {"-1", "nan"}) {
+    expect(DensifyError({"--max-distance-px", d, "-o", out}), "--max-distance-px");
+  }
+  expect(DensifyError({"--threads", "0", "-o", out}), "--threads 0");
+  // A bad model fails before the sampled input is written beside -o.
+  const std::string not_a_model = testing::MakeTempDir() + "/m.s2dm";
+  AtomicWriteText(not_a_model, "not a model");
+  expect(DensifyError({"--backend", "cnn", "--model", not_a_model, "-o", out}), not_a_model);
+  EXPECT_TRUE(ListDirectory(dir).empty());  // nothing written by any of them
 }
 
 }  // namespace

@@ -51,6 +51,21 @@ TEST(InfoCommand, UnknownFolderIsAClearError) {
   }
 }
 
+// --camera values that would give an empty map or NaN everywhere are errors
+// naming the flag; before, `--camera nan,nan,1,1` was accepted with exit 0.
+TEST(InfoCommand, ImpossibleCameraIsAnError) {
+  for (const char* camera : {"nan,nan,1,1", "-500,500,320,240", "1e-30,1e-30,320,240",
+                             "500,500,1e30,240"}) {
+    try {
+      testing::RunCommand(AddInfoCommand,
+                          {"info", testing::SharedData("nyu_five"), "--camera", camera});
+      ADD_FAILURE() << "no error for --camera " << camera;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("intrinsics"), std::string::npos) << e.what();
+    }
+  }
+}
+
 // A model file: its architecture, input, size and notes; a corrupt one names the file.
 TEST(InfoCommand, DescribesAModelFile) {
   const std::string dir = testing::MakeTempDir();
@@ -61,7 +76,7 @@ TEST(InfoCommand, DescribesAModelFile) {
   file.tensors.push_back({"conv1.weight", {64, 5, 7, 7}, std::vector<float>(64 * 5 * 7 * 7, 0.5f)});
   WriteModelFile(dir + "/m.s2dm", file, true);
   const std::string out = RunInfo(dir + "/m.s2dm");
-  EXPECT_NE(out.find("s2d model file, version 1"), std::string::npos) << out;
+  EXPECT_NE(out.find("s2d model file, version 2 (CRC-32 checksum verified)"), std::string::npos) << out;
   EXPECT_NE(out.find("depth_prefill=bilateral+delaunay, residual"), std::string::npos) << out;
   EXPECT_NE(out.find("5 channels, 304x228"), std::string::npos) << out;
   EXPECT_NE(out.find("1 tensors, 0.02 M values"), std::string::npos) << out;
