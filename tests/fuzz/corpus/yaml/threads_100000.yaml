@@ -1,0 +1,3 @@
+num_threads: 100000
+width: 1
+height: 480
