@@ -44,11 +44,16 @@ void AddEvalCommand(CLI::App& app) {
     std::stringstream in(samples_text);
     std::string item;
     while (std::getline(in, item, ',')) {
+      int value = -1;
       try {
-        options.samples.push_back(std::stoi(item));
+        size_t used = 0;
+        value = std::stoi(item, &used);
+        if (used != item.size()) value = -1;
       } catch (const std::exception&) {
-        throw Error("--samples: '" + item + "' is not an integer");
       }
+      // 0 is valid (the RGB-only point of the paper's curves).
+      if (value < 0) throw Error("--samples: '" + item + "' is not an integer >= 0");
+      options.samples.push_back(value);
     }
     const EvalReport report = RunEvaluation(options);
     std::printf("# %s, sampler %s\n\n%s", report.dataset.c_str(),

@@ -126,7 +126,8 @@ void ParseJpeg(std::ifstream& in, uint64_t file_size, const std::string& path, I
   // Entropy-coded data never holds FF D9 (an FF there is followed by 00 or a
   // restart marker), so a file cut short has no end-of-image marker in its tail;
   // some writers append bytes after it, hence a search over the tail.
-  const uint64_t tail = std::min<uint64_t>(file_size, 4096);
+  // From the frame header on only: an EXIF thumbnail before it has its own EOI.
+  const uint64_t tail = std::min<uint64_t>(file_size - pos, 4096);
   std::vector<char> end(tail);
   in.clear();
   in.seekg(std::streamoff(file_size - tail));

@@ -66,6 +66,23 @@ TEST(InfoCommand, ImpossibleCameraIsAnError) {
   }
 }
 
+// `--samples 12abc` ran as 12 and `-5` went on to the sampler.
+TEST(EvalCommand, SampleCountsMustBeWholeNonNegativeNumbers) {
+  for (const char* item : {"12abc", "-5", "x"}) {
+    try {
+      testing::RunCommand(AddEvalCommand, {"eval", "--method", "delaunay", "--dataset",
+                                           testing::SharedData("nyu_five"), "--samples",
+                                           std::string("0,") + item, "-o",
+                                           testing::MakeTempDir()});
+      ADD_FAILURE() << "no error for --samples 0," << item;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(std::string("--samples: '") + item + "'"),
+                std::string::npos)
+          << e.what();
+    }
+  }
+}
+
 // A model file: its architecture, input, size and notes; a corrupt one names the file.
 TEST(InfoCommand, DescribesAModelFile) {
   const std::string dir = testing::MakeTempDir();
