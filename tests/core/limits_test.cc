@@ -160,6 +160,30 @@ TEST(Intrinsics, KittiP2OfNanIsAnError) {
   EXPECT_HAS(ErrorOf([&] { ReadKittiCalibration(calib); }), calib + ": P2");
 }
 
+// Found by fuzzing: a point whose projection overflowed (inf / inf = NaN,
+// lround(NaN) landed on pixel 0) came back as an inf depth.
+TEST(Velodyne, NonFinitePointsAreAnErrorAndHugeOnesAreDropped) {
+  const std::string dir = MakeTempDir();
+  const std::string scan = dir + "/000000.bin";
+  const float nan_point[8] = {std::nanf(""), 1, 1, 0, 10, 0, 0, 0};
+  WriteBytes(scan, std::string(reinterpret_cast<const char*>(nan_point), sizeof(nan_point)));
+  EXPECT_HAS(ErrorOf([&] { ReadVelodyneBin(scan); }), scan + ": 1 of 2 points have a non-finite");
+  KittiCalibration calib = ReadKittiCalibration(SharedData("kitti_three/calib/000000.txt"));
+  cv::Mat points = (cv::Mat_<float>(3, 4) << 1.7e38f, -2.f, 1988943.f, 0.f,  //
+                    3e38f, 3e38f, 3e38f, 0.f,                                 //
+                    10.f, 0.f, 0.f, 0.f);  // 10 m ahead: projects into the image
+  const cv::Mat depth = ProjectLidarToCamera2(points, calib, {1242, 375});
+  int valid = 0;
+  for (int r = 0; r < depth.rows; ++r) {
+    for (int c = 0; c < depth.cols; ++c) {
+      const float d = depth.at<float>(r, c);
+      ASSERT_TRUE(std::isfinite(d)) << r << "," << c;
+      valid += d > 0;
+    }
+  }
+  EXPECT_EQ(valid, 1);
+}
+
 void WriteH5(const std::string& path, const H5::PredType& depth_type, double depth_value) {
   H5::H5File file(path, H5F_ACC_TRUNC);
   const hsize_t rgb_dims[3] = {3, 48, 64}, depth_dims[2] = {48, 64};

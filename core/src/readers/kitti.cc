@@ -76,6 +76,16 @@ cv::Mat ReadVelodyneBin(const std::string& path) {
   in.seekg(0);
   in.read(reinterpret_cast<char*>(points.data), bytes);
   if (in.gcount() != bytes) ThrowFileError(path, "truncated read");
+  // A scanner never reports NaN or inf: such a file is corrupt.
+  int bad = 0;
+  for (int i = 0; i < points.rows; ++i) {
+    const float* p = points.ptr<float>(i);
+    if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2])) ++bad;
+  }
+  if (bad > 0) {
+    ThrowFileError(path, std::to_string(bad) + " of " + std::to_string(points.rows) +
+                             " points have a non-finite coordinate (corrupt scan)");
+  }
   return points;
 }
 
@@ -96,9 +106,13 @@ cv::Mat ProjectLidarToCamera2(const cv::Mat& points, const KittiCalibration& cal
   for (int i = 0; i < points.rows; ++i) {
     const float* p = points.ptr<float>(i);
     const Eigen::Vector3d x = proj * Eigen::Vector4d(p[0], p[1], p[2], 1.0);
-    if (!(x.z() > 0)) continue;
-    const int u = static_cast<int>(std::lround(x.x() / x.z()));
-    const int v = static_cast<int>(std::lround(x.y() / x.z()));
+    // Range-checked as doubles: lround of NaN or of a huge value is no pixel,
+    // and a depth beyond float's range would become inf.
+    if (!x.allFinite() || !(x.z() > 0) || x.z() > 1e30) continue;
+    const double uf = x.x() / x.z(), vf = x.y() / x.z();
+    if (!(uf > -0.5 && uf < size.width - 0.5 && vf > -0.5 && vf < size.height - 0.5)) continue;
+    const int u = static_cast<int>(std::lround(uf));
+    const int v = static_cast<int>(std::lround(vf));
     if (u < 0 || v < 0 || u >= size.width || v >= size.height) continue;
     float& d = depth.at<float>(v, u);
     const float z = static_cast<float>(x.z());
