@@ -148,11 +148,6 @@ void RunDensify(const DensifyArgs& args) {
                 ": must be >= 1 (the sparse input is sampled from --depth)");
   }
   CheckOutputPath(args.output_path);
-  // Loaded (and a model file verified) before anything is written.
-  const std::unique_ptr<DepthPredictor> predictor = DepthPredictor::Create(options);
-  if (predictor->NeedsRgb() && args.rgb_path.empty())
-    throw Error("backend " + predictor->Name() + " needs the colour image: pass --rgb");
-
   cv::Mat rgb;
   if (!args.rgb_path.empty()) rgb = ReadRgb(args.rgb_path);
   cv::Mat gt;
@@ -162,12 +157,16 @@ void RunDensify(const DensifyArgs& args) {
   if (!args.sparse_path.empty()) {
     const cv::Size expected = !rgb.empty() ? rgb.size() : gt.size();
     sparse = ReadDepth16(args.sparse_path, args.sparse_scale, -1, expected);
-  } else {
+  }
+  // Inputs read (cheap checks first), the model loaded and verified, and only
+  // then anything written.
+  const std::unique_ptr<DepthPredictor> predictor = DepthPredictor::Create(options);
+  if (predictor->NeedsRgb() && rgb.empty())
+    throw Error("backend " + predictor->Name() + " needs the colour image: pass --rgb");
+  const std::string sparse_out = SiblingPath(args.output_path, "_sparse.png");
+  if (sparse.empty()) {
     args.sampler.Check();
     sparse = SampleSparseDepth(gt, rgb, args.sampler, args.seed);
-    // Saved so that the run can be repeated with --sparse.
-    const std::string sparse_out = SiblingPath(args.output_path, "_sparse.png");
-    WriteDepth16(sparse_out, sparse, 1000);
     std::printf("sampled %d points from %s (%s, m = %d, seed %llu) -> %s\n", CountSamples(sparse),
                 args.depth_path.c_str(), args.sampler.method.c_str(), args.sampler.num_samples,
                 static_cast<unsigned long long>(args.seed), sparse_out.c_str());
@@ -179,10 +178,15 @@ void RunDensify(const DensifyArgs& args) {
               sparse.cols, sparse.rows, CountSamples(sparse),
               100.0 * cv::countNonZero(pred.trusted) / pred.trusted.total(), pred.elapsed_ms);
 
+  // Everything computed before the first write, so that the files of one run
+  // land together (each atomically).
+  const cv::Mat preview = Preview(rgb, sparse, pred);
+  // Saved so that the run can be repeated with --sparse.
+  if (args.sparse_path.empty()) WriteDepth16(sparse_out, sparse, 1000);
   WriteDepth16(args.output_path, pred.depth, 1000);
   const std::string preview_path = SiblingPath(args.output_path, "_preview.png");
   const std::string trusted_path = SiblingPath(args.output_path, "_trusted.png");
-  WriteImage(preview_path, Preview(rgb, sparse, pred), true);
+  WriteImage(preview_path, preview, true);
   WriteImage(trusted_path, pred.trusted, false);
   std::printf("wrote %s (16-bit, mm), %s (mask, 255 = trusted) and %s\n",
               args.output_path.c_str(), trusted_path.c_str(), preview_path.c_str());

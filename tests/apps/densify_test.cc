@@ -101,6 +101,15 @@ TEST(DensifyCommand, MissingModelFileNamesIt) {
   EXPECT_FALSE(FileExists(dir + "/dense.png"));
 }
 
+std::string RunError(const std::vector<std::string>& args) {
+  try {
+    RunCli(args);
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
 std::string DensifyError(std::vector<std::string> extra) {
   std::vector<std::string> args = {"--rgb", testing::SharedData("nyu_five/color/1.png"), "--depth",
                                    testing::SharedData("nyu_five/depth/1.pgm")};
@@ -135,6 +144,10 @@ TEST(DensifyCommand, BadFlagsAndOutputPathsAreErrorsBeforeWork) {
     expect(DensifyError({"--max-distance-px", d, "-o", out}), "--max-distance-px");
   }
   expect(DensifyError({"--threads", "0", "-o", out}), "--threads 0");
+  // A frame outside the limits (1x480) fails where it is read, before any output.
+  const std::string narrow = testing::MakeTempDir() + "/narrow.png";
+  cv::imwrite(narrow, cv::Mat(480, 1, CV_16U, cv::Scalar(1000)));
+  expect(RunError({"--depth", narrow, "--backend", "nearest", "-o", out}), "aspect ratio 480");
   // A bad model fails before the sampled input is written beside -o.
   const std::string not_a_model = testing::MakeTempDir() + "/m.s2dm";
   AtomicWriteText(not_a_model, "not a model");
