@@ -65,8 +65,11 @@ for h in $harnesses; do
   while read -r seed; do
     if [ -f "$seed" ]; then cp -n "$seed" "$work/"; fi
   done <"$BUILD_DIR/tests/fuzz/seeds_$h.txt"
+  # libFuzzer cuts seeds to max_len (default 1 MB): keep the largest whole.
+  max_len=$(find "$work" -type f -printf '%s\n' | sort -n | tail -1)
+  max_len=$(( ${max_len:-4096} > 4096 ? ${max_len:-4096} : 4096 ))
   echo "== fuzzing $h for ${FUZZ_SECONDS} s"
-  if ! "$bin" -max_total_time="$FUZZ_SECONDS" -rss_limit_mb=4096 -timeout=20 \
+  if ! "$bin" -max_total_time="$FUZZ_SECONDS" -max_len="$max_len" -rss_limit_mb=4096 -timeout=20 \
       -artifact_prefix="$findings/$h/" -print_final_stats=1 "$work" >"$findings/$h.log" 2>&1; then
     echo "sanitize.sh: harness $h found a crash; see $findings/$h.log and $findings/$h/"
     tail -30 "$findings/$h.log"
