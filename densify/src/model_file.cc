@@ -124,6 +124,7 @@ class ByteReader {
                                 std::to_string(pos_) + " of " + std::to_string(bytes_.size()) +
                                 ")");
     }
+    if (n == 0) return;  // dst may be null (an empty tensor)
     std::memcpy(dst, bytes_.data() + pos_, n);
     pos_ += n;
   }
@@ -379,6 +380,10 @@ ModelFile ReadModelFile(const std::string& path) {
         ThrowFileError(path, what + " has a corrupt shape");
       }
       t.shape.push_back(size);
+      // No product of sizes may overflow (the file's bytes bound it below anyway).
+      if (size > 0 && n > (int64_t(1) << 40) / size) {
+        ThrowFileError(path, what + " has a corrupt shape (more than 2^40 values)");
+      }
       n *= size;
     }
     const size_t element = dtype == kDtypeF16 ? 2 : 4;

@@ -1032,6 +1032,29 @@ TEST_F(ModelFileTest, FormatOneStillLoads) {
   EXPECT_NE(ErrorOf([&] { ReadModelFile(v1); }).find("corrupt"), std::string::npos);
 }
 
+// Found by fuzzing: shape sizes whose product overflows int64 (2^32 x 2^32)
+// wrapped to a small count and passed the size check.
+TEST(ModelFileShapes, OverflowingShapeIsCorrupt) {
+  std::string b("S2DMODEL", 8);
+  auto u32 = [&](uint32_t v) { b.append(reinterpret_cast<const char*>(&v), 4); };
+  auto str = [&](const std::string& t) { u32(uint32_t(t.size())), b += t; };
+  u32(1);  // format 1: no checksum to get past
+  str(ModelSpecToText(ModelSpec()));
+  str("");
+  u32(1);
+  str("conv1.weight");
+  b += char(1), b += char(2);  // f32, 2 dims
+  for (int i = 0; i < 2; ++i) {
+    const int64_t d = int64_t(1) << 32;
+    b.append(reinterpret_cast<const char*>(&d), 8);
+  }
+  b += std::string("S2DEND\0\0", 8);
+  const std::string path = testing::MakeTempDir() + "/overflow.s2dm";
+  std::ofstream(path, std::ios::binary) << b;
+  const std::string e = ErrorOf([&] { ReadModelFile(path); });
+  EXPECT_NE(e.find(path + ": tensor conv1.weight has a corrupt shape"), std::string::npos) << e;
+}
+
 TEST(ShippedModels, CarryTheChecksum) {
   size_t checked = 0;
   for (const auto& entry : std::filesystem::directory_iterator(testing::SourceDir() + "/models")) {
