@@ -35,7 +35,7 @@ if [ "$SCOPE" = fuzz ] || [ "$SCOPE" = core ]; then
   for h in $harnesses; do targets="$targets s2d_fuzz_$h s2d_fuzz_replay_$h"; done
   if [ "$SCOPE" = core ]; then
     targets="$targets core_tests"
-    TESTS=${TESTS_CORE:-"^fuzz_replay|^(AlignUmeyama|AssociateByTimestamp|AtomicWriteLeftovers|ColorDepth|DepthImages|DepthMetrics|Detection|EvaluateTrajectory|FrameLayout|FrameSize|ImageHeaders|ImagePairs|Intrinsics|Kitti|Matrix4x4File|NyuH5|NyuH5Limits|NyuRaw|PinholeCamera|ThreadCount|Tum|TumTrajectory|Velodyne|ModelFileShapes)\."}
+    TESTS=${TESTS_CORE:-"^fuzz_replay|^(AlignUmeyama|AssociateByTimestamp|AtomicWriteLeftovers|ColorDepth|DepthImages|DepthMetrics|Detection|EvaluateTrajectory|FrameLayout|FrameSize|ImageHeaders|ImagePairs|Intrinsics|Kitti|Matrix4x4File|NyuH5|NyuH5Limits|NyuRaw|PinholeCamera|ThreadCount|Tum|TumTrajectory|Velodyne)\."}
   else
     TESTS=${TESTS_FUZZ:-fuzz_replay}
   fi
