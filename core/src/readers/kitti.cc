@@ -8,6 +8,7 @@
 
 #include "readers/readers.h"
 #include "s2d/core/error.h"
+#include "s2d/core/limits.h"
 #include "s2d/core/file_util.h"
 #include "s2d/core/frame_readers.h"
 #include "s2d/core/image_io.h"
@@ -54,7 +55,10 @@ KittiCalibration ReadKittiCalibration(const std::string& path) {
       for (int c = 0; c < 3; ++c) calib.r0_rect(r, c) = (*r0)[3 * r + c];
     }
   }
-  if (calib.p2(0, 0) <= 0 || calib.p2(1, 1) <= 0 || std::abs(calib.p2(2, 2) - 1) > 1e-6) {
+  if (!calib.p2.allFinite() || !calib.velo_to_cam.allFinite() || !calib.r0_rect.allFinite()) {
+    ThrowFileError(path, "P2, Tr_velo_to_cam and R0_rect must be finite numbers");
+  }
+  if (!(calib.p2(0, 0) > 0) || !(calib.p2(1, 1) > 0) || std::abs(calib.p2(2, 2) - 1) > 1e-6) {
     ThrowFileError(path, "P2 is not a rectified projection matrix");
   }
   return calib;
@@ -72,6 +76,16 @@ cv::Mat ReadVelodyneBin(const std::string& path) {
   in.seekg(0);
   in.read(reinterpret_cast<char*>(points.data), bytes);
   if (in.gcount() != bytes) ThrowFileError(path, "truncated read");
+  // A scanner never reports NaN or inf: such a file is corrupt.
+  int bad = 0;
+  for (int i = 0; i < points.rows; ++i) {
+    const float* p = points.ptr<float>(i);
+    if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2])) ++bad;
+  }
+  if (bad > 0) {
+    ThrowFileError(path, std::to_string(bad) + " of " + std::to_string(points.rows) +
+                             " points have a non-finite coordinate (corrupt scan)");
+  }
   return points;
 }
 
@@ -92,9 +106,13 @@ cv::Mat ProjectLidarToCamera2(const cv::Mat& points, const KittiCalibration& cal
   for (int i = 0; i < points.rows; ++i) {
     const float* p = points.ptr<float>(i);
     const Eigen::Vector3d x = proj * Eigen::Vector4d(p[0], p[1], p[2], 1.0);
-    if (!(x.z() > 0)) continue;
-    const int u = static_cast<int>(std::lround(x.x() / x.z()));
-    const int v = static_cast<int>(std::lround(x.y() / x.z()));
+    // Range-checked as doubles: lround of NaN or of a huge value is no pixel,
+    // and a depth beyond float's range would become inf.
+    if (!x.allFinite() || !(x.z() > 0) || x.z() > 1e30) continue;
+    const double uf = x.x() / x.z(), vf = x.y() / x.z();
+    if (!(uf > -0.5 && uf < size.width - 0.5 && vf > -0.5 && vf < size.height - 0.5)) continue;
+    const int u = static_cast<int>(std::lround(uf));
+    const int v = static_cast<int>(std::lround(vf));
     if (u < 0 || v < 0 || u >= size.width || v >= size.height) continue;
     float& d = depth.at<float>(v, u);
     const float z = static_cast<float>(x.z());
@@ -109,6 +127,7 @@ RgbdFrame ReadKittiFrame(const std::string& image_png, const std::string& velody
   frame.rgb = ReadRgb(image_png);
   const KittiCalibration calib = ReadKittiCalibration(calib_txt);
   frame.camera = KittiCamera2(calib, frame.rgb.size());
+  CheckIntrinsics(frame.camera, calib_txt + ": P2");
   frame.sparse_depth =
       ProjectLidarToCamera2(ReadVelodyneBin(velodyne_bin), calib, frame.rgb.size());
   frame.name = readers::Stem(image_png);
