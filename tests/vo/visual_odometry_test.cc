@@ -343,6 +343,9 @@ TEST(VisualOdometry, RejectsWrongImageAndConfig) {
     EXPECT_NE(std::string(e.what()).find("ratio_test"), std::string::npos);
   }
   EXPECT_THROW(VisualOdometry(camera, bad), Error);
+  bad = VoConfig{};
+  bad.bucket_cols = 100000;  // was a std::bad_alloc in the first frame
+  EXPECT_THROW(bad.Check(), Error);
 }
 
 }  // namespace

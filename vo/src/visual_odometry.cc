@@ -30,8 +30,11 @@ void VoConfig::Check() const {
   CheckField(orb_min_fast_threshold >= 0 && orb_min_fast_threshold <= orb_fast_threshold, c,
              "orb_min_fast_threshold", orb_min_fast_threshold,
              "must be in [0, orb_fast_threshold] (0 = no retry)");
-  CheckField(bucket_cols >= 1, c, "bucket_cols", bucket_cols, "must be >= 1");
-  CheckField(bucket_rows >= 1, c, "bucket_rows", bucket_rows, "must be >= 1");
+  // An upper bound too: the bucket grid is allocated per frame.
+  CheckField(bucket_cols >= 1 && bucket_cols <= 256, c, "bucket_cols", bucket_cols,
+             "must be in [1, 256]");
+  CheckField(bucket_rows >= 1 && bucket_rows <= 256, c, "bucket_rows", bucket_rows,
+             "must be in [1, 256]");
   CheckField(max_hamming >= 1 && max_hamming <= 256, c, "max_hamming", max_hamming,
              "must be in [1, 256]");
   CheckField(ratio_test > 0 && ratio_test <= 1, c, "ratio_test", ratio_test, "must be in (0, 1]");
