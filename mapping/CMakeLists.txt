@@ -1,4 +1,5 @@
-# Mapping (issue 5). PCL is PRIVATE and only in src/pcl_ops.cc; MPI first
+# Mapping. PCL is PRIVATE: src/pcl_ops.cc (filters, kd-trees) and src/tsdf.cc
+# (only the marching-cubes tables of its header); MPI first
 # (Debian's VTK needs MPI::MPI_C).
 find_package(MPI)
 find_package(PCL 1.13 REQUIRED COMPONENTS common io filters kdtree)
@@ -8,6 +9,7 @@ s2d_add_module(mapping
     src/ply.cc
     src/pcl_ops.cc
     src/render.cc
+    src/tsdf.cc
   PUBLIC_DEPS s2d::core
   PRIVATE_DEPS ${PCL_LIBRARIES} opencv_imgproc)
 target_include_directories(s2d_mapping SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})

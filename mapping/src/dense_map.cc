@@ -7,11 +7,24 @@
 
 #include "s2d/core/config.h"
 #include "s2d/core/error.h"
+#include "tsdf.h"
 #include "voxel_grid.h"
 
 namespace s2d {
 
 void MappingConfig::Check() const {
+  CheckField(fusion == "points" || fusion == "tsdf", "mapping", "fusion", fusion,
+             "must be 'points' or 'tsdf'");
+  if (fusion == "tsdf") {
+    CheckField(voxel_size_m > 0, "mapping", "voxel_size_m", voxel_size_m,
+               "must be > 0 with fusion tsdf");
+    CheckField(truncation_m >= voxel_size_m && std::isfinite(truncation_m), "mapping",
+               "truncation_m", truncation_m, "must be >= voxel_size_m");
+    CheckField(min_keyframes >= 1 && min_keyframes <= 1000, "mapping", "min_keyframes",
+               min_keyframes, "must be in [1, 1000]");
+    CheckField(consistency_tolerance_m > 0 && consistency_tolerance_m <= truncation_m, "mapping",
+               "consistency_tolerance_m", consistency_tolerance_m, "must be in (0, truncation_m]");
+  }
   CheckField(std::isfinite(voxel_size_m), "mapping", "voxel_size_m", voxel_size_m,
              "must be finite (<= 0 disables fusion)");
   CheckField(min_depth_m >= 0, "mapping", "min_depth_m", min_depth_m, "must be >= 0");
@@ -60,6 +73,10 @@ void CheckKeyframe(const KeyframeDepth& kf) {
   if (!kf.rgb.empty()) {
     Require(kf.rgb.type() == CV_8UC3 && kf.rgb.size() == kf.depth.size(),
             "mapping: keyframe rgb must be CV_8UC3 of the depth's size");
+  }
+  if (!kf.confidence.empty()) {
+    Require(kf.confidence.type() == CV_32FC1 && kf.confidence.size() == kf.depth.size(),
+            "mapping: keyframe confidence must be CV_32F of the depth's size");
   }
 }
 
@@ -130,6 +147,31 @@ PointCloud BackProject(const KeyframeDepth& kf, const MappingConfig& config,
     }
   }
   return cloud;
+}
+
+// The depth of the pixels BackProject would map (trusted, in range, off depth
+// edges; every pixel, not only every stride-th), 0 elsewhere.
+cv::Mat MappableDepth(const KeyframeDepth& kf, const MappingConfig& config, size_t* strided_count) {
+  const float min_depth = static_cast<float>(config.min_depth_m);
+  const float max_depth = static_cast<float>(config.max_depth_m);
+  const float max_step = static_cast<float>(config.max_depth_step);
+  cv::Mat out(kf.depth.size(), CV_32F, cv::Scalar(0));
+  size_t count = 0;
+  for (int v = 0; v < kf.depth.rows; ++v) {
+    const float* depth = kf.depth.ptr<float>(v);
+    const uint8_t* trusted = kf.trusted.empty() ? nullptr : kf.trusted.ptr<uint8_t>(v);
+    float* o = out.ptr<float>(v);
+    for (int u = 0; u < kf.depth.cols; ++u) {
+      const float z = depth[u];
+      if (!(z >= min_depth && z <= max_depth)) continue;
+      if (trusted && trusted[u] == 0) continue;
+      if (max_step > 0 && OnDepthEdge(kf.depth, u, v, max_step)) continue;
+      o[u] = z;
+      count += v % config.pixel_stride == 0 && u % config.pixel_stride == 0;
+    }
+  }
+  if (strided_count) *strided_count = count;
+  return out;
 }
 
 // ---- VoxelGrid ----
@@ -256,8 +298,30 @@ struct DenseMap::Impl {
     std::vector<float> weights;
   };
 
+  // tsdf: what integration needs to run again with another pose.
+  struct KeyframeImage {
+    PinholeCamera camera;
+    Eigen::Isometry3d world_from_cam;
+    cv::Mat depth;  // MappableDepth
+    cv::Mat rgb, confidence;
+  };
+
   explicit Impl(const MappingConfig& c)
-      : config(c), grid(c.voxel_size_m > 0 ? c.voxel_size_m : 1.0) {}
+      : config(c), grid(c.voxel_size_m > 0 ? c.voxel_size_m : 1.0) {
+    if (c.fusion == "tsdf") {
+      internal::TsdfOptions o;
+      o.voxel_size = static_cast<float>(c.voxel_size_m);
+      o.truncation = static_cast<float>(c.truncation_m);
+      o.tolerance = static_cast<float>(c.consistency_tolerance_m);
+      o.min_keyframes = c.min_keyframes;
+      tsdf = std::make_unique<internal::TsdfVolume>(o);
+    }
+  }
+
+  void Integrate(const KeyframeImage& kf) {
+    tsdf->Integrate(kf.camera, kf.world_from_cam, kf.depth, kf.rgb, kf.confidence,
+                    config.pixel_stride);
+  }
 
   const internal::RayTable& Rays(const PinholeCamera& camera) {
     const std::string key = camera.ToString();
@@ -287,6 +351,11 @@ struct DenseMap::Impl {
   }
 
   void Refuse() {
+    if (tsdf) {
+      tsdf->Clear();
+      for (const auto& [id, kf] : images) Integrate(kf);
+      return;
+    }
     grid.Clear();
     raw = PointCloud();
     for (const auto& [id, kf] : keyframes) Fuse(kf);
@@ -296,6 +365,8 @@ struct DenseMap::Impl {
   internal::VoxelGrid grid;
   PointCloud raw;  // voxel_size_m <= 0: every point
   std::map<int64_t, KeyframeCloud> keyframes;
+  std::unique_ptr<internal::TsdfVolume> tsdf;  // fusion "tsdf"
+  std::map<int64_t, KeyframeImage> images;     // fusion "tsdf" with keep_keyframe_clouds
   std::map<int64_t, bool> seen;
   std::unordered_map<std::string, std::unique_ptr<internal::RayTable>> ray_tables;
   size_t input_points = 0;
@@ -313,6 +384,26 @@ size_t DenseMap::AddKeyframe(int64_t keyframe_id, const KeyframeDepth& keyframe)
   CheckKeyframe(keyframe);
   Impl& m = *impl_;
   const MappingConfig& config = m.config;
+  if (m.tsdf) {
+    size_t count = 0;
+    Impl::KeyframeImage image{keyframe.camera, keyframe.world_from_cam,
+                              internal::MappableDepth(keyframe, config, &count), keyframe.rgb,
+                              keyframe.confidence};
+    m.input_points += count;
+    m.seen[keyframe_id] = true;
+    if (!config.keep_keyframe_clouds) {
+      m.Integrate(image);
+      return count;
+    }
+    const bool replaced = m.images.count(keyframe_id) > 0;
+    m.images[keyframe_id] = std::move(image);
+    if (replaced) {
+      m.Refuse();
+    } else {
+      m.Integrate(m.images[keyframe_id]);
+    }
+    return count;
+  }
   if (!config.keep_keyframe_clouds) {
     const PointCloud cloud =
         internal::BackProject(keyframe, config, m.Rays(keyframe.camera), keyframe.world_from_cam);
@@ -357,6 +448,11 @@ void DenseMap::UpdatePoses(const std::map<int64_t, Eigen::Isometry3d>& world_fro
           "DenseMap::UpdatePoses needs mapping.keep_keyframe_clouds = true");
   bool changed = false;
   for (const auto& [id, pose] : world_from_cam) {
+    auto image = m.images.find(id);
+    if (image != m.images.end()) {
+      image->second.world_from_cam = pose;
+      changed = true;
+    }
     auto it = m.keyframes.find(id);
     if (it == m.keyframes.end()) continue;
     it->second.world_from_cam = pose;
@@ -367,14 +463,26 @@ void DenseMap::UpdatePoses(const std::map<int64_t, Eigen::Isometry3d>& world_fro
 
 PointCloud DenseMap::Cloud() const {
   const Impl& m = *impl_;
-  PointCloud cloud = m.config.voxel_size_m > 0 ? m.grid.Cloud(m.config.min_voxel_points) : m.raw;
+  PointCloud cloud;
+  if (m.tsdf) {
+    TriangleMesh mesh = m.tsdf->ExtractMesh();
+    cloud.points = std::move(mesh.vertices);
+    cloud.colors = std::move(mesh.colors);
+  } else {
+    cloud = m.config.voxel_size_m > 0 ? m.grid.Cloud(m.config.min_voxel_points) : m.raw;
+  }
   if (m.config.remove_outliers && cloud.size() > static_cast<size_t>(m.config.outlier_neighbors)) {
     cloud = RemoveStatisticalOutliers(cloud, m.config.outlier_neighbors, m.config.outlier_std_ratio);
   }
   return cloud;
 }
 
+TriangleMesh DenseMap::Mesh() const {
+  return impl_->tsdf ? impl_->tsdf->ExtractMesh() : TriangleMesh();
+}
+
 size_t DenseMap::NumVoxels() const {
+  if (impl_->tsdf) return impl_->tsdf->NumObservedVoxels();
   return impl_->config.voxel_size_m > 0 ? impl_->grid.size() : impl_->raw.size();
 }
 size_t DenseMap::NumKeyframes() const { return impl_->seen.size(); }

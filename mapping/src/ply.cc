@@ -85,6 +85,67 @@ void WritePly(const std::string& path, const PointCloud& cloud, const PlyWriteOp
   });
 }
 
+void WritePly(const std::string& path, const TriangleMesh& mesh, const PlyWriteOptions& options) {
+  Require(mesh.colors.empty() || mesh.colors.size() == mesh.vertices.size(),
+          path + ": TriangleMesh colors and vertices differ in size");
+  const int n = static_cast<int>(mesh.vertices.size());
+  for (const Eigen::Vector3i& t : mesh.triangles) {
+    Require(t.minCoeff() >= 0 && t.maxCoeff() < n,
+            path + ": TriangleMesh has a triangle with a vertex index outside [0, " +
+                std::to_string(n) + ")");
+  }
+  std::ostringstream header;
+  header << "ply\nformat " << (options.binary ? "binary_little_endian" : "ascii") << " 1.0\n"
+         << "comment written by s2d (sparse-to-dense)\n"
+         << "element vertex " << mesh.vertices.size() << "\n"
+         << "property float x\nproperty float y\nproperty float z\n"
+         << "property uchar red\nproperty uchar green\nproperty uchar blue\n"
+         << "element face " << mesh.triangles.size() << "\n"
+         << "property list uchar int vertex_indices\n"
+         << "end_header\n";
+  AtomicWrite(path, [&](const std::string& tmp) {
+    std::ofstream out(tmp, std::ios::binary);
+    if (!out) ThrowFileError(tmp, "cannot open for writing");
+    out << header.str();
+    std::string chunk;
+    char line[160];
+    const auto flush = [&] {
+      out.write(chunk.data(), static_cast<std::streamsize>(chunk.size()));
+      if (!out) ThrowFileError(tmp, "write failed (disk full?)");
+      chunk.clear();
+    };
+    for (size_t i = 0; i < mesh.vertices.size(); ++i) {
+      const Eigen::Vector3f& p = mesh.vertices[i];
+      const cv::Vec3b c = mesh.colors.empty() ? cv::Vec3b(200, 200, 200) : mesh.colors[i];
+      if (options.binary) {
+        for (int k = 0; k < 3; ++k) PutFloatLe(chunk, p[k]);
+        for (int k = 0; k < 3; ++k) chunk.push_back(static_cast<char>(c[k]));
+      } else {
+        const int len = std::snprintf(line, sizeof(line), "%.9g %.9g %.9g %d %d %d\n", p.x(),
+                                      p.y(), p.z(), c[0], c[1], c[2]);
+        chunk.append(line, len);
+      }
+      if (chunk.size() > (1 << 20)) flush();
+    }
+    for (const Eigen::Vector3i& t : mesh.triangles) {
+      if (options.binary) {
+        chunk.push_back(3);
+        for (int k = 0; k < 3; ++k) {
+          const uint32_t v = static_cast<uint32_t>(t[k]);
+          for (int b = 0; b < 4; ++b) chunk.push_back(static_cast<char>((v >> (8 * b)) & 0xff));
+        }
+      } else {
+        const int len = std::snprintf(line, sizeof(line), "3 %d %d %d\n", t[0], t[1], t[2]);
+        chunk.append(line, len);
+      }
+      if (chunk.size() > (1 << 20)) flush();
+    }
+    flush();
+    out.close();
+    if (!out) ThrowFileError(tmp, "write failed");
+  });
+}
+
 namespace {
 
 enum class PlyType { kInt8, kUint8, kInt16, kUint16, kInt32, kUint32, kFloat32, kFloat64 };
@@ -153,9 +214,10 @@ double ReadBinary(const char* data, PlyType type, bool swap) {
   return 0;
 }
 
-}  // namespace
-
-PointCloud ReadPly(const std::string& path) {
+// Reads the vertices into *cloud and, when faces is not null, the faces
+// (fanned into triangles) into *faces.
+void ReadPlyFile(const std::string& path, PointCloud* cloud_out, std::vector<Eigen::Vector3i>* faces) {
+  PointCloud& cloud = *cloud_out;
   std::ifstream in(path, std::ios::binary);
   if (!in) ThrowFileError(path, "cannot open PLY file");
   std::string line;
@@ -213,7 +275,6 @@ PointCloud ReadPly(const std::string& path) {
   if (!header_done) ThrowFileError(path, "PLY header has no end_header (truncated?)");
   if (format.empty()) ThrowFileError(path, "PLY header has no format line");
 
-  PointCloud cloud;
   const bool ascii = format == "ascii";
   const bool swap = (format == "binary_little_endian") != HostIsLittleEndian();
   for (const Element& e : elements) {
@@ -232,6 +293,19 @@ PointCloud ReadPly(const std::string& path) {
       if (n == "ny") iny = k;
       if (n == "nz") inz = k;
     }
+    const bool is_face = e.name == "face" && faces != nullptr;
+    int iface = -1;
+    for (int k = 0; k < static_cast<int>(e.properties.size()); ++k) {
+      const std::string& n = e.properties[k].name;
+      if (e.properties[k].is_list && (n == "vertex_indices" || n == "vertex_index")) iface = k;
+    }
+    std::vector<int> polygon;
+    const auto add_polygon = [&](size_t i) {
+      if (polygon.size() < 3)
+        ThrowFileError(path, "face " + std::to_string(i) + " has fewer than 3 vertices");
+      for (size_t j = 1; j + 1 < polygon.size(); ++j)
+        faces->emplace_back(polygon[0], polygon[j], polygon[j + 1]);
+    };
     if (is_vertex && (ix < 0 || iy < 0 || iz < 0))
       ThrowFileError(path, "vertex element has no x, y, z properties");
     const bool colors = is_vertex && ir >= 0 && ig >= 0 && ib >= 0;
@@ -254,7 +328,11 @@ PointCloud ReadPly(const std::string& path) {
           if (p.is_list) {
             double n = 0, dummy;
             s >> n;
-            for (int j = 0; j < static_cast<int>(n); ++j) s >> dummy;
+            if (is_face && static_cast<int>(k) == iface) polygon.clear();
+            for (int j = 0; j < static_cast<int>(n); ++j) {
+              s >> dummy;
+              if (is_face && static_cast<int>(k) == iface) polygon.push_back(static_cast<int>(dummy));
+            }
           } else {
             s >> values[k];
           }
@@ -269,7 +347,15 @@ PointCloud ReadPly(const std::string& path) {
             if (!in.read(buf, TypeSize(p.count_type))) break;
             const double n = ReadBinary(buf, p.count_type, swap);
             if (n < 0) ThrowFileError(path, "negative list length");
-            in.ignore(static_cast<std::streamsize>(n) * TypeSize(p.type));
+            if (is_face && static_cast<int>(k) == iface) {
+              polygon.clear();
+              for (int j = 0; j < static_cast<int>(n); ++j) {
+                if (!in.read(buf, TypeSize(p.type))) break;
+                polygon.push_back(static_cast<int>(ReadBinary(buf, p.type, swap)));
+              }
+            } else {
+              in.ignore(static_cast<std::streamsize>(n) * TypeSize(p.type));
+            }
           } else {
             if (!in.read(buf, TypeSize(p.type))) break;
             values[k] = ReadBinary(buf, p.type, swap);
@@ -279,6 +365,7 @@ PointCloud ReadPly(const std::string& path) {
           ThrowFileError(path, "truncated: " + e.name + " " + std::to_string(i) + " of " +
                                    std::to_string(e.count) + " is incomplete");
       }
+      if (is_face && iface >= 0) add_polygon(i);
       if (!is_vertex) continue;
       cloud.points.emplace_back(static_cast<float>(values[ix]), static_cast<float>(values[iy]),
                                 static_cast<float>(values[iz]));
@@ -298,7 +385,29 @@ PointCloud ReadPly(const std::string& path) {
       }
     }
   }
+}
+
+}  // namespace
+
+PointCloud ReadPly(const std::string& path) {
+  PointCloud cloud;
+  ReadPlyFile(path, &cloud, nullptr);
   return cloud;
+}
+
+TriangleMesh ReadMeshPly(const std::string& path) {
+  PointCloud cloud;
+  TriangleMesh mesh;
+  ReadPlyFile(path, &cloud, &mesh.triangles);
+  const int n = static_cast<int>(cloud.size());
+  for (size_t i = 0; i < mesh.triangles.size(); ++i) {
+    if (mesh.triangles[i].minCoeff() < 0 || mesh.triangles[i].maxCoeff() >= n)
+      ThrowFileError(path, "face " + std::to_string(i) + " has a vertex index outside [0, " +
+                               std::to_string(n) + ")");
+  }
+  mesh.vertices = std::move(cloud.points);
+  mesh.colors = std::move(cloud.colors);
+  return mesh;
 }
 
 }  // namespace s2d

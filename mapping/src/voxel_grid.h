@@ -26,6 +26,9 @@ class RayTable {
 
 PointCloud BackProject(const KeyframeDepth& kf, const MappingConfig& config, const RayTable& rays,
                        const Eigen::Isometry3d& world_from_cam);
+// The depth of every pixel BackProject would map (others 0); *strided_count:
+// how many of them lie on the pixel_stride grid (the points BackProject gives).
+cv::Mat MappableDepth(const KeyframeDepth& kf, const MappingConfig& config, size_t* strided_count);
 
 // Running average per voxel. An open-addressing table over a dense voxel array:
 // std::unordered_map's node per voxel (allocation, rehashing, pointer chasing)

@@ -2,7 +2,7 @@
 find_package(MPI)
 find_package(PCL 1.13 REQUIRED COMPONENTS common io)
 s2d_add_gtest(mapping_tests
-  SOURCES mapping_test.cc
+  SOURCES mapping_test.cc fusion_test.cc
   LIBS s2d::mapping ${PCL_LIBRARIES})
 target_include_directories(mapping_tests SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 

@@ -27,7 +27,14 @@
 namespace s2d {
 
 struct MappingConfig {
-  double voxel_size_m = 0.02;     // fusion voxel edge, metres (<= 0: no fusion, keep every point)
+  // "points": per-voxel running average of the back-projected points (each
+  // keyframe's errors enter the map as they are); "tsdf": truncated signed
+  // distance fusion (voxel-hashed, confidence-weighted; KinectFusion-style), which
+  // averages the keyframes' depth along the viewing rays, keeps a surface only
+  // where min_keyframes keyframes agree and also gives a mesh (marching cubes).
+  std::string fusion = "points";
+  double voxel_size_m = 0.02;     // fusion voxel edge, metres (<= 0: no fusion, keep every point;
+                                  // tsdf needs > 0)
   double min_depth_m = 0.1;       // depths outside [min, max] are not mapped, metres
   double max_depth_m = 10.0;      // metres
   int pixel_stride = 2;           // back-project every n-th pixel in x and y (1 = all)
@@ -41,9 +48,16 @@ struct MappingConfig {
   bool remove_outliers = false;   // statistical outlier removal in Cloud() (PCL)
   int outlier_neighbors = 16;     // k of the outlier filter (neighbours per point)
   double outlier_std_ratio = 2.0; // drop points whose mean k-NN distance > mean + ratio * std
+  // ---- tsdf fusion ----
+  double truncation_m = 0.08;     // signed distance band around each depth, metres (>= voxel)
+  // Multi-view consistency: a surface is kept only where at least this many
+  // keyframes measured it within consistency_tolerance_m (1 = off).
+  int min_keyframes = 2;
+  double consistency_tolerance_m = 0.04;  // metres (<= truncation_m)
 
   template <class V>
   void VisitFields(V& v) {
+    v("fusion", fusion);
     v("voxel_size_m", voxel_size_m);
     v("min_depth_m", min_depth_m);
     v("max_depth_m", max_depth_m);
@@ -54,6 +68,9 @@ struct MappingConfig {
     v("remove_outliers", remove_outliers);
     v("outlier_neighbors", outlier_neighbors);
     v("outlier_std_ratio", outlier_std_ratio);
+    v("truncation_m", truncation_m);
+    v("min_keyframes", min_keyframes);
+    v("consistency_tolerance_m", consistency_tolerance_m);
   }
   void Check() const;  // throws s2d::Error naming the bad field and value
 };
@@ -71,6 +88,15 @@ struct PointCloud {
   void Append(const PointCloud& other);  // keeps colours/normals only if both have them
 };
 
+// A triangle mesh; colors (RGB) is either empty or the size of vertices.
+struct TriangleMesh {
+  std::vector<Eigen::Vector3f> vertices;   // metres
+  std::vector<cv::Vec3b> colors;           // R, G, B
+  std::vector<Eigen::Vector3i> triangles;  // vertex indices, counter-clockwise seen from outside
+
+  bool empty() const { return triangles.empty(); }
+};
+
 // One densified keyframe, as mapping needs it.
 struct KeyframeDepth {
   PinholeCamera camera;             // intrinsics of rgb/depth (distortion honoured)
@@ -78,6 +104,9 @@ struct KeyframeDepth {
   cv::Mat rgb;      // CV_8UC3 RGB (optional: empty -> grey points)
   cv::Mat depth;    // CV_32F metres, 0 = none
   cv::Mat trusted;  // CV_8U, non-zero = trusted; empty = every pixel with depth is trusted
+  // CV_32F in [0, 1], the densifier's per-pixel confidence: the weight of the
+  // pixel in TSDF fusion (empty = 1 everywhere; points fusion ignores it).
+  cv::Mat confidence;
 };
 
 // Back-projects the trusted pixels of `keyframe` (every config.pixel_stride-th
@@ -100,9 +129,11 @@ class DenseMap {
   // theirs). Needs keep_keyframe_clouds; throws s2d::Error otherwise.
   void UpdatePoses(const std::map<int64_t, Eigen::Isometry3d>& world_from_cam);
 
-  // The fused cloud: one point per voxel (mean position and colour), after the
-  // optional outlier removal.
+  // The fused cloud, after the optional outlier removal. points: one point per
+  // voxel (mean position and colour); tsdf: the mesh's vertices.
   PointCloud Cloud() const;
+  // tsdf: the surface by marching cubes, coloured; points: empty.
+  TriangleMesh Mesh() const;
   size_t NumVoxels() const;
   size_t NumKeyframes() const;
   size_t NumInputPoints() const;  // points back-projected so far
@@ -131,6 +162,12 @@ struct PlyWriteOptions {
 // MeshLab, CloudCompare. Written atomically: temporary file + rename.
 void WritePly(const std::string& path, const PointCloud& cloud,
               const PlyWriteOptions& options = {});
+// Mesh PLY: vertex x y z red green blue, face vertex_indices (uchar count, int
+// indices); binary or ascii per options (normals and progress ignored). Atomic.
+void WritePly(const std::string& path, const TriangleMesh& mesh, const PlyWriteOptions& options = {});
+// Reads a mesh PLY (vertices as ReadPly, faces with 3 or more indices, fanned
+// into triangles). Throws s2d::Error naming the file on a bad index or truncation.
+TriangleMesh ReadMeshPly(const std::string& path);
 // Reads vertex x y z [red green blue] [nx ny nz] from ascii or binary_little_endian
 // PLY (any scalar types; other properties and elements are skipped). Throws
 // s2d::Error naming the file on bad headers or truncated data.
