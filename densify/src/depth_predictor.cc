@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include <opencv2/imgproc.hpp>
@@ -40,6 +41,14 @@ void DepthPredictorOptions::Check() const {
   CheckField(num_threads >= 1, "densify", "num_threads", num_threads, "must be >= 1");
   CheckField(std::isfinite(max_distance_to_sample_px), "densify", "max_distance_to_sample_px",
              max_distance_to_sample_px, "must be finite (<= 0 = no cap)");
+  CheckField(confidence_distance_px > 0 && std::isfinite(confidence_distance_px), "densify",
+             "confidence_distance_px", confidence_distance_px, "must be > 0");
+  CheckField(confidence_spread > 0 && std::isfinite(confidence_spread), "densify",
+             "confidence_spread", confidence_spread, "must be > 0");
+  CheckField(confidence_window_px >= 3 && confidence_window_px % 2 == 1, "densify",
+             "confidence_window_px", confidence_window_px, "must be odd and >= 3");
+  CheckField(min_confidence >= 0 && min_confidence <= 1, "densify", "min_confidence",
+             min_confidence, "must be in [0, 1] (0 = the convex hull alone)");
 }
 
 std::unique_ptr<DepthPredictor> DepthPredictor::Create(const DepthPredictorOptions& options) {
@@ -75,9 +84,45 @@ DensePrediction DepthPredictor::Predict(const cv::Mat& rgb, const cv::Mat& spars
           Name() + ": backend returned " + TypeString(out.depth) + " " + SizeString(out.depth) +
               ", expected CV_32FC1 " + SizeString(sparse));
   out.trusted = TrustedRegion(sparse, options_.max_distance_to_sample_px);
+  out.confidence = DepthConfidence(sparse, options_.confidence_distance_px,
+                                   options_.confidence_spread, options_.confidence_window_px);
+  out.confidence.setTo(0, out.trusted == 0);
+  if (options_.min_confidence > 0) out.trusted.setTo(0, out.confidence < options_.min_confidence);
   out.elapsed_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   return out;
+}
+
+cv::Mat DepthConfidence(const cv::Mat& sparse, double distance_px, double spread_ref,
+                        int window_px) {
+  Require(!sparse.empty() && sparse.type() == CV_32FC1,
+          "DepthConfidence: sparse depth must be a non-empty CV_32FC1 image");
+  Require(distance_px > 0 && spread_ref > 0 && window_px >= 3 && window_px % 2 == 1,
+          "DepthConfidence: distance_px and spread_ref must be > 0, window_px odd and >= 3");
+  cv::Mat confidence(sparse.size(), CV_32F, cv::Scalar(0));
+  const cv::Mat has_sample = sparse > 0;
+  if (cv::countNonZero(has_sample) == 0) return confidence;
+  cv::Mat distance;
+  cv::distanceTransform(~has_sample, distance, cv::DIST_L2, cv::DIST_MASK_PRECISE);
+  // Max and min of the samples in the window (no sample: max 0, min +big).
+  const cv::Mat window = cv::getStructuringElement(cv::MORPH_RECT, cv::Size(window_px, window_px));
+  cv::Mat high, low, for_min = sparse.clone();
+  for_min.setTo(std::numeric_limits<float>::max(), ~has_sample);
+  cv::dilate(sparse, high, window);
+  cv::erode(for_min, low, window);
+  const float inv_distance = static_cast<float>(1.0 / distance_px);
+  const float inv_spread = static_cast<float>(1.0 / spread_ref);
+  for (int r = 0; r < sparse.rows; ++r) {
+    const float* d = distance.ptr<float>(r);
+    const float* hi = high.ptr<float>(r);
+    const float* lo = low.ptr<float>(r);
+    float* c = confidence.ptr<float>(r);
+    for (int col = 0; col < sparse.cols; ++col) {
+      const float spread = hi[col] > 0 && lo[col] <= hi[col] ? (hi[col] - lo[col]) / hi[col] : 0.f;
+      c[col] = std::exp2(-(d[col] * inv_distance + spread * inv_spread));
+    }
+  }
+  return confidence;
 }
 
 cv::Mat TrustedRegion(const cv::Mat& sparse, double max_distance_px) {

@@ -265,6 +265,10 @@ EvalReport RunEvaluation(const EvalOptions& options) {
   for (int m : options.samples)
     if (m == options.panel_samples) panel_m = m;
 
+  // Pixels (every 2nd in x and y) of the sparsification curves, per method.
+  std::vector<std::vector<std::pair<float, float>>> curve_pixels(methods.size());
+  const DepthPredictorOptions confidence_options;
+
   ProgressBar progress("eval", options.samples.size() * frames.size());
   size_t done = 0;
   for (int m : options.samples) {
@@ -285,6 +289,19 @@ EvalReport RunEvaluation(const EvalOptions& options) {
         ms[k] += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
                      .count();
         per_frame[k].push_back(ComputeDepthMetrics(pred, s.depth));
+        if (m == panel_m && methods[k].NeedsSamples()) {
+          cv::Mat confidence = DepthConfidence(
+              s.sparse, confidence_options.confidence_distance_px,
+              confidence_options.confidence_spread, confidence_options.confidence_window_px);
+          confidence.setTo(0, TrustedRegion(s.sparse) == 0);
+          for (int r = 0; r < pred.rows; r += 2) {
+            for (int c = 0; c < pred.cols; c += 2) {
+              const float g = s.depth.at<float>(r, c), p = pred.at<float>(r, c);
+              if (g > 0 && std::isfinite(p))
+                curve_pixels[k].emplace_back(confidence.at<float>(r, c), (p - g) * (p - g));
+            }
+          }
+        }
         if (!options.output_dir.empty() && m == panel_m &&
             static_cast<int>(i) < options.num_panels) {
           cv::Mat row = MakePanel(s.rgb, s.sparse, pred, s.depth);
@@ -322,16 +339,102 @@ EvalReport RunEvaluation(const EvalOptions& options) {
     AddIntervals(is_fill, first_row, &report);
   }
   if (!options.quiet) progress.Finish();
+  for (size_t k = 0; k < methods.size(); ++k) {
+    if (curve_pixels[k].empty()) continue;
+    SparsificationCurve curve = ComputeSparsification(std::move(curve_pixels[k]));
+    curve.method = methods[k].name;
+    curve.samples = panel_m;
+    report.sparsification.push_back(std::move(curve));
+  }
   if (!options.output_dir.empty()) {
     AtomicWriteText(JoinPath(options.output_dir, "eval.csv"), EvalTableCsv(report));
     AtomicWriteText(JoinPath(options.output_dir, "eval.md"), EvalTableMarkdown(report));
     AtomicWriteText(JoinPath(options.output_dir, "per_frame.csv"), EvalPerFrameCsv(report));
     WriteEvalPlot(JoinPath(options.output_dir, "accuracy_vs_samples.png"), report);
+    if (!report.sparsification.empty())
+      WriteSparsificationPlot(JoinPath(options.output_dir, "sparsification.png"), report);
   }
   return report;
 }
 
+SparsificationCurve ComputeSparsification(std::vector<std::pair<float, float>> pixels) {
+  SparsificationCurve curve;
+  if (pixels.empty()) return curve;
+  const auto curve_of = [&](std::vector<double>* out) {
+    // Prefix sums of the squared errors in the sorted order: the most trusted first.
+    std::vector<double> prefix(pixels.size() + 1, 0);
+    for (size_t i = 0; i < pixels.size(); ++i) prefix[i + 1] = prefix[i] + pixels[i].second;
+    for (int step = 1; step <= 20; ++step) {
+      const size_t n = std::max<size_t>(1, pixels.size() * step / 20);
+      out->push_back(std::sqrt(prefix[n] / n));
+    }
+  };
+  for (int step = 1; step <= 20; ++step) curve.fraction_kept.push_back(step / 20.0);
+  // Ties in confidence (every sample pixel is 1) keep the pixel order.
+  std::stable_sort(pixels.begin(), pixels.end(),
+                   [](const auto& a, const auto& b) { return a.first > b.first; });
+  curve_of(&curve.rmse);
+  std::sort(pixels.begin(), pixels.end(),
+            [](const auto& a, const auto& b) { return a.second < b.second; });
+  curve_of(&curve.oracle_rmse);
+  double area = 0;
+  for (size_t i = 0; i < curve.rmse.size(); ++i) area += curve.rmse[i] - curve.oracle_rmse[i];
+  curve.ause = area / curve.rmse.size();
+  return curve;
+}
+
+void WriteSparsificationPlot(const std::string& path, const EvalReport& report) {
+  std::vector<PlotSeries> series;
+  for (const SparsificationCurve& c : report.sparsification) {
+    PlotSeries s;
+    s.label = c.method;
+    s.x = c.fraction_kept;
+    s.y = c.rmse;
+    series.push_back(std::move(s));
+  }
+  PlotOptions o;
+  o.title = "Sparsification: RMSE of the most confident pixels, " + report.dataset +
+            (report.sparsification.empty() ? ""
+                                           : ", " + std::to_string(report.sparsification[0].samples) +
+                                                 " samples");
+  o.x_label = "fraction of pixels kept (least confident dropped first)";
+  o.y_label = "RMSE (m)";
+  WritePlot(path, series, o);
+}
+
+namespace {
+std::string EvalMainTables(const EvalReport& report);
+
+std::string SparsificationMarkdown(const EvalReport& report) {
+  if (report.sparsification.empty()) return "";
+  std::ostringstream s;
+  s << "\nSparsification (RMSE in m of the pixels kept when the least confident go first; "
+       "confidence from the distance to the nearest sample and the spread of the samples "
+       "around; 0 outside the convex hull; "
+    << report.sparsification[0].samples
+    << " samples). AUSE: mean gap to the oracle that drops the largest errors first.\n\n";
+  s << "| method |";
+  const std::vector<size_t> columns = {1, 3, 5, 9, 13, 17, 19};  // 10 % .. 100 %
+  for (size_t c : columns) s << " kept " << std::lround(100 * report.sparsification[0].fraction_kept[c]) << " % |";
+  s << " AUSE (m) |\n|---|";
+  for (size_t i = 0; i < columns.size(); ++i) s << "---:|";
+  s << "---:|\n";
+  for (const SparsificationCurve& c : report.sparsification) {
+    s << "| " << c.method << " |";
+    for (size_t i : columns) s << " " << Fmt(c.rmse[i]) << " |";
+    s << " " << Fmt(c.ause) << " |\n";
+  }
+  return s.str();
+}
+}  // namespace
+
 std::string EvalTableMarkdown(const EvalReport& report) {
+  std::string out = EvalMainTables(report);
+  return out + SparsificationMarkdown(report);
+}
+
+namespace {
+std::string EvalMainTables(const EvalReport& report) {
   std::ostringstream s;
   s << "| method | samples | frames | RMSE (m) | MAE (m) | REL | iRMSE (1/m) | delta1 | delta2 "
        "| delta3 | ms/frame |\n";
@@ -373,6 +476,7 @@ std::string EvalTableMarkdown(const EvalReport& report) {
   }
   return s.str();
 }
+}  // namespace
 
 std::string EvalTableCsv(const EvalReport& report) {
   std::ostringstream s;

@@ -16,3 +16,7 @@ s2d_add_gtest(densify_network_tests
   SOURCES network_test.cc
   LIBS s2d::densify torch opencv_imgproc)
 target_include_directories(densify_network_tests PRIVATE ${PROJECT_SOURCE_DIR}/densify/src)
+# Per-pixel confidence and the confidence-limited trusted region.
+s2d_add_gtest(densify_confidence_tests
+  SOURCES confidence_test.cc
+  LIBS s2d::densify opencv_imgproc)

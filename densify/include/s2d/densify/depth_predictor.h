@@ -20,6 +20,16 @@ struct DepthPredictorOptions {
   // Trusted region: the convex hull of the samples, further limited to pixels
   // within this distance of a sample (px, at input resolution); <= 0 = no cap.
   double max_distance_to_sample_px = 0;
+  // Per-pixel confidence in [0, 1] (DensePrediction::confidence), the same for
+  // every backend: it halves every confidence_distance_px from the nearest
+  // sample, and halves where the samples within confidence_window_px disagree
+  // by confidence_spread of their depth (every fill blends across depth edges).
+  double confidence_distance_px = 20;  // px, > 0
+  double confidence_spread = 0.1;      // relative depth spread (max - min) / max, > 0
+  int confidence_window_px = 31;       // px, odd, >= 3
+  // Trusted region = convex hull of the samples ∩ confidence >= min_confidence
+  // (0 = the hull alone, the paper's region).
+  double min_confidence = 0;
 
   template <class V>
   void VisitFields(V& v) {
@@ -27,13 +37,18 @@ struct DepthPredictorOptions {
     v("model_path", model_path);
     v("num_threads", num_threads);
     v("max_distance_to_sample_px", max_distance_to_sample_px);
+    v("confidence_distance_px", confidence_distance_px);
+    v("confidence_spread", confidence_spread);
+    v("confidence_window_px", confidence_window_px);
+    v("min_confidence", min_confidence);
   }
   void Check() const;  // throws s2d::Error naming the bad field
 };
 
 struct DensePrediction {
   cv::Mat depth;    // CV_32F metres at the input image's resolution
-  cv::Mat trusted;  // CV_8U, 255 inside the trusted region (convex hull of the samples)
+  cv::Mat trusted;  // CV_8U, 255 inside the trusted region (convex hull ∩ confidence >= min)
+  cv::Mat confidence;  // CV_32F in [0, 1] (DepthConfidence), 0 outside the convex hull
   double elapsed_ms = 0;
 };
 
@@ -74,5 +89,12 @@ void CheckPredictorInputs(const cv::Mat& rgb, const cv::Mat& sparse, bool needs_
 // and (when max_distance_px > 0) within that distance of one. Fewer than 3
 // non-collinear samples -> empty (all zero) mask.
 cv::Mat TrustedRegion(const cv::Mat& sparse, double max_distance_px = 0);
+
+// CV_32F confidence in [0, 1] of any fill of `sparse` (see DepthPredictorOptions):
+// 2^-(d / distance_px) * 2^-(spread / spread_ref), d = distance to the nearest
+// sample, spread = (max - min) / max of the samples within window_px. No
+// samples -> all zero. Throws s2d::Error on a bad image or parameter.
+cv::Mat DepthConfidence(const cv::Mat& sparse, double distance_px, double spread_ref,
+                        int window_px);
 
 }  // namespace s2d

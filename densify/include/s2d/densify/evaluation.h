@@ -67,8 +67,25 @@ struct EvalRow {
   double ratio_to_baseline = 0, ratio_ci_low = 0, ratio_ci_high = 0;
 };
 
+// RMSE against the fraction of pixels kept when the least confident go first
+// (DepthConfidence with the default DepthPredictorOptions; 0 outside the convex
+// hull), and the same for the oracle that drops the largest errors first.
+struct SparsificationCurve {
+  std::string method;
+  int samples = 0;
+  std::vector<double> fraction_kept;  // 0.05 .. 1
+  std::vector<double> rmse;           // m, by confidence
+  std::vector<double> oracle_rmse;    // m, by error
+  // Mean over the fractions of rmse - oracle_rmse (area between the curves;
+  // 0 = the confidence orders pixels as well as their true errors do).
+  double ause = 0;
+};
+
 struct EvalReport {
   std::string dataset;
+  // At the panel sample count (EvalOptions::panel_samples, else the largest),
+  // one per method that takes samples.
+  std::vector<SparsificationCurve> sparsification;
   std::vector<std::string> frame_names;
   std::vector<int> frame_groups;  // group index per frame, 0 .. num_groups - 1
   int num_groups = 0;
@@ -97,6 +114,12 @@ std::string EvalPerFrameCsv(const EvalReport& report);
 // RMSE and delta1 against the number of samples (the paper's fig. 7), one
 // line per method.
 void WriteEvalPlot(const std::string& path, const EvalReport& report);
+// RMSE vs the fraction of pixels kept (report.sparsification), one line per
+// method; the oracles are left out of the figure (they are in the table).
+void WriteSparsificationPlot(const std::string& path, const EvalReport& report);
+// Of (confidence, squared error) pairs of pixels: the curve at fractions
+// 0.05, 0.10, .., 1 (see SparsificationCurve).
+SparsificationCurve ComputeSparsification(std::vector<std::pair<float, float>> confidence_and_sq_error);
 // RGB | sparse | prediction | ground truth | |error| map, one row (CV_8UC3 RGB).
 cv::Mat MakePanel(const cv::Mat& rgb, const cv::Mat& sparse, const cv::Mat& pred,
                   const cv::Mat& gt);
