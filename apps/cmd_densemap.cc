@@ -33,6 +33,10 @@ void AddDensemapCommand(CLI::App& app) {
   cmd->add_option("--backend", backend, BackendHelp());
   cmd->add_option("--model", model, "model file for --backend cnn / torchscript");
   cmd->add_option("--max-frames", max_frames, "use only the first N frames");
+  static std::string fusion;
+  cmd->add_option("--fusion", fusion,
+                  "mapping.fusion: 'tsdf' (signed distance fusion, multi-view check, mesh.ply) "
+                  "or 'points' (per-voxel average of the points)");
   cmd->add_option("--poses", poses, "stitch with 'vo' (default) or 'gt' poses");
   cmd->add_flag("--no-eval", no_eval, "skip the ground-truth evaluation");
   cmd->add_flag("--ascii", ascii, "write map.ply as ASCII (default: binary little-endian)");
@@ -42,6 +46,7 @@ void AddDensemapCommand(CLI::App& app) {
     if (!backend.empty()) config.backend = backend;
     if (!model.empty()) config.model_path = model;
     if (max_frames > 0) config.max_frames = max_frames;
+    if (!fusion.empty()) config.mapping.fusion = fusion;
     if (!poses.empty()) config.pose_source = poses;
     if (no_eval) config.evaluate = false;
     if (ascii) config.ply_ascii = true;

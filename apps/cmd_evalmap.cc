@@ -14,7 +14,8 @@ void AddEvalmapCommand(CLI::App& app) {
       "evalmap",
       "Compare dense maps of densify backends against the ground-truth map (GT depth + poses); VO "
       "runs once and every backend densifies the same keyframes");
-  static std::string sequence, out_dir = "out_evalmap", config_path, model, poses;
+  static std::string sequence, out_dir = "out_evalmap", config_path, model, poses, landmarks;
+  static bool causes = false;
   static std::vector<std::string> backends = {"gt", "cnn", "delaunay", "nearest", "ipbasic",
                                               "bilateral"};
   static int max_frames = 0;
@@ -26,20 +27,35 @@ void AddEvalmapCommand(CLI::App& app) {
   cmd->add_option("--backends", backends, "backends to compare")->delimiter(',')->capture_default_str();
   cmd->add_option("--model", model, "model file for the cnn backend");
   cmd->add_option("--max-frames", max_frames, "use only the first N frames");
+  static std::string fusion;
+  cmd->add_option("--fusion", fusion,
+                  "mapping.fusion: 'tsdf' (signed distance fusion, multi-view check, mesh.ply) "
+                  "or 'points' (per-voxel average of the points)");
   cmd->add_option("--poses", poses,
                   "stitch with 'vo' (default) or 'gt' poses (VO still picks the keyframes and "
                   "gives the landmarks)");
+  cmd->add_option("--landmarks", landmarks,
+                  "sparse depth from 'vo' landmarks (default) or 'gt': ground-truth depth at the "
+                  "VO's landmark pixels (same pixels, true depth)");
+  cmd->add_flag("--causes", causes,
+                "separate the causes of map error: run VO poses + VO landmarks, GT poses + VO "
+                "landmarks and GT poses + GT landmark depth on the same keyframes (overrides "
+                "--poses and --landmarks)");
   cmd->callback([] {
     DensemapConfig config;
     if (!config_path.empty()) LoadYamlConfig(config_path, config);
     if (!model.empty()) config.model_path = model;
     if (max_frames > 0) config.max_frames = max_frames;
+    if (!fusion.empty()) config.mapping.fusion = fusion;
     if (!poses.empty()) config.pose_source = poses;
+    if (!landmarks.empty()) config.landmark_depth = landmarks;
     config.evaluate = true;
     config.Check();
     std::string path = sequence;
     if (path.empty()) path = EnsureDefaultSequence(JoinPath(out_dir, "synthetic_sequence"), config);
-    const EvalmapResult r = RunEvalmap(path, out_dir, config, backends);
+    const EvalmapResult r = RunEvalmap(path, out_dir, config, backends, true,
+                                       causes ? CauseSeparationSettings()
+                                              : std::vector<EvalmapSetting>{});
     std::printf("%s\nreport: %s\n", FormatEvalmapReport(r, config).c_str(), r.report_path.c_str());
     if (r.backends.empty()) throw Error("evalmap: every backend failed (see " + r.report_path + ")");
   });

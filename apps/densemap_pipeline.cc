@@ -34,6 +34,29 @@
 
 namespace s2d::app {
 
+PoseSource ParsePoseSource(const std::string& name, const std::string& field) {
+  if (name == "vo") return PoseSource::kVo;
+  if (name == "gt") return PoseSource::kGt;
+  throw Error("densemap." + field + " = '" + name + "': must be 'vo' or 'gt'");
+}
+LandmarkDepth ParseLandmarkDepth(const std::string& name, const std::string& field) {
+  if (name == "vo") return LandmarkDepth::kVo;
+  if (name == "gt") return LandmarkDepth::kGt;
+  throw Error("densemap." + field + " = '" + name + "': must be 'vo' or 'gt'");
+}
+const char* Name(PoseSource source) { return source == PoseSource::kVo ? "vo" : "gt"; }
+const char* Name(LandmarkDepth source) { return source == LandmarkDepth::kVo ? "vo" : "gt"; }
+
+std::string EvalmapSetting::Name() const {
+  return std::string(app::Name(poses)) + "_poses_" + app::Name(landmarks) + "_landmarks";
+}
+
+std::vector<EvalmapSetting> CauseSeparationSettings() {
+  return {{PoseSource::kVo, LandmarkDepth::kVo},
+          {PoseSource::kGt, LandmarkDepth::kVo},
+          {PoseSource::kGt, LandmarkDepth::kGt}};
+}
+
 void DensemapConfig::Check() const {
   const auto backends = DepthPredictor::AvailableBackends();
   CheckField(backend == "gt" || std::find(backends.begin(), backends.end(), backend) != backends.end(),
@@ -41,6 +64,8 @@ void DensemapConfig::Check() const {
   CheckField(max_frames >= 0, "densemap", "max_frames", max_frames, "must be >= 0");
   CheckField(pose_source == "vo" || pose_source == "gt", "densemap", "pose_source", pose_source,
              "must be 'vo' or 'gt'");
+  CheckField(landmark_depth == "vo" || landmark_depth == "gt", "densemap", "landmark_depth",
+             landmark_depth, "must be 'vo' or 'gt'");
   CheckField(min_sparse_samples >= 3, "densemap", "min_sparse_samples", min_sparse_samples,
              "must be >= 3 (a trusted region needs a triangle)");
   CheckField(queue_capacity >= 1, "densemap", "queue_capacity", queue_capacity, "must be >= 1");
@@ -336,6 +361,8 @@ class KeyframeDensifier {
   KeyframeDensifier(const DensemapConfig& config, const PinholeCamera& camera,
                     const std::string& out_dir, Stages* stages)
       : config_(config),
+        poses_(config.poses()),
+        landmarks_(config.landmarks()),
         camera_(camera),
         stages_(stages),
         predictor_(CreatePredictor(config)),
@@ -364,26 +391,54 @@ class KeyframeDensifier {
         }
       }
     }
-    stages_->Add("sparse depth", t);
-    if (CountSamples(sparse) < config_.min_sparse_samples) return;
-    if (config_.pose_source == "gt" && !job.gt_pose)
+    if (CountSamples(sparse) < config_.min_sparse_samples) {
+      stages_->Add("sparse depth", t);
+      return;
+    }
+    if (poses_ == PoseSource::kGt && !job.gt_pose)
       throw Error("frame " + std::to_string(kf.frame_index) + " has no ground-truth pose (pose_source gt)");
 
     // VO map units per metre, measured at the landmarks (evaluation only).
-    if (!job.gt_depth.empty()) sparse_to_gt_ratios_.push_back(MedianRatio(sparse, job.gt_depth));
+    const double vo_per_gt = job.gt_depth.empty() ? 0.0 : MedianRatio(sparse, job.gt_depth);
+    if (!job.gt_depth.empty()) sparse_to_gt_ratios_.push_back(vo_per_gt);
+    if (landmarks_ == LandmarkDepth::kGt) {
+      if (job.gt_depth.empty())
+        throw Error("frame " + std::to_string(kf.frame_index) +
+                    " has no ground-truth depth (landmark_depth gt)");
+      // Same pixels, true depth. With VO poses the map is in the VO's units, so
+      // the true depth is brought into them with this keyframe's median ratio
+      // (a per-keyframe scale, not per landmark: what remains is the error a
+      // landmark has beyond the keyframe's scale).
+      const float scale = poses_ == PoseSource::kVo ? static_cast<float>(vo_per_gt) : 1.f;
+      for (int r = 0; r < sparse.rows; ++r) {
+        float* z = sparse.ptr<float>(r);
+        const float* g = job.gt_depth.ptr<float>(r);
+        for (int c = 0; c < sparse.cols; ++c)
+          if (z[c] > 0) z[c] = g[c] > 0 && g[c] * scale <= max_depth ? g[c] * scale : 0.f;
+      }
+    }
+    stages_->Add("sparse depth", t);
+    if (CountSamples(sparse) < config_.min_sparse_samples) return;
     t.Restart();
-    cv::Mat dense, trusted;
+    cv::Mat dense, trusted, confidence;
     if (!predictor_) {
       // The ideal densifier outputs the true depth in the units of the sparse
       // samples (VO's scale), so rescale GT depth by the samples' median ratio.
       // (With GT poses the map is metric: keep GT depth as it is.)
-      dense = config_.pose_source == "gt" ? job.gt_depth
+      dense = poses_ == PoseSource::kGt ? job.gt_depth
                                           : job.gt_depth * MedianRatio(sparse, job.gt_depth);
-      trusted = TrustedRegion(sparse, config_.densify.max_distance_to_sample_px);
+      // The same trusted region and confidence as a predictor's (DepthPredictor::Predict).
+      const DepthPredictorOptions& o = config_.densify;
+      trusted = TrustedRegion(sparse, o.max_distance_to_sample_px);
+      confidence = DepthConfidence(sparse, o.confidence_distance_px, o.confidence_spread,
+                                   o.confidence_window_px);
+      confidence.setTo(0, trusted == 0);
+      if (o.min_confidence > 0) trusted.setTo(0, confidence < o.min_confidence);
     } else {
       DensePrediction prediction = predictor_->Predict(kf.rgb, sparse);
       dense = prediction.depth;
       trusted = prediction.trusted;
+      confidence = prediction.confidence;
     }
     stages_->Add("densify", t);
     if (!job.gt_depth.empty()) {
@@ -401,10 +456,11 @@ class KeyframeDensifier {
     t.Restart();
     KeyframeDepth kd;
     kd.camera = camera_;
-    kd.world_from_cam = config_.pose_source == "gt" ? *job.gt_pose : kf.world_from_cam;
+    kd.world_from_cam = poses_ == PoseSource::kGt ? *job.gt_pose : kf.world_from_cam;
     kd.rgb = kf.rgb;
     kd.depth = dense;
     kd.trusted = trusted;
+    if (config_.weight_by_confidence) kd.confidence = confidence;
     map_.AddKeyframe(kf.frame_index, kd);
     stages_->Add("mapping", t);
     densified_.push_back(kf.frame_index);
@@ -442,6 +498,8 @@ class KeyframeDensifier {
 
  private:
   const DensemapConfig& config_;
+  PoseSource poses_;
+  LandmarkDepth landmarks_;
   PinholeCamera camera_;
   Stages* stages_;
   std::unique_ptr<DepthPredictor> predictor_;
@@ -570,10 +628,13 @@ void FinishMap(KeyframeDensifier& densifier, const VoPass& pass, const DensemapC
   result->densified_keyframes = static_cast<int>(densifier.densified().size());
   result->far_samples_dropped = densifier.FarSamplesDropped();
   result->scale_source = pass.scale_source;
+  result->poses = config.poses();
+  result->landmarks = config.landmarks();
+  const bool vo_poses = result->poses == PoseSource::kVo;
   std::map<int, Eigen::Isometry3d> final_pose;
   for (const Keyframe& kf : pass.keyframes) final_pose[kf.frame_index] = kf.world_from_cam;
   DenseMap& map = densifier.map();
-  if (config.restitch_final_poses && config.pose_source == "vo" && config.mapping.keep_keyframe_clouds) {
+  if (config.restitch_final_poses && vo_poses && config.mapping.keep_keyframe_clouds) {
     const Stopwatch t;
     std::map<int64_t, Eigen::Isometry3d> poses;
     for (int idx : densifier.densified()) {
@@ -585,8 +646,10 @@ void FinishMap(KeyframeDensifier& densifier, const VoPass& pass, const DensemapC
   }
   Stopwatch t;
   const PointCloud cloud = map.Cloud();
+  const TriangleMesh mesh = map.Mesh();
   stages->Add("fuse / filter cloud", t);
   result->map_points = cloud.size();
+  result->mesh_triangles = mesh.triangles.size();
 
   t.Restart();
   result->trajectory_path = JoinPath(out_dir, "trajectory.txt");
@@ -595,13 +658,17 @@ void FinishMap(KeyframeDensifier& densifier, const VoPass& pass, const DensemapC
   PlyWriteOptions ply_options;
   ply_options.binary = !config.ply_ascii;
   WritePly(result->map_path, cloud, ply_options);
+  if (config.mapping.fusion == "tsdf") {
+    result->mesh_path = JoinPath(out_dir, "mesh.ply");
+    WritePly(result->mesh_path, mesh, ply_options);
+  }
   const auto& gt_pose_of_keyframe = densifier.gt_pose_of_keyframe();
   MapViewOptions view_options;
   Eigen::Vector3d up = Eigen::Vector3d::Zero();
   for (const auto& [idx, pose] : final_pose) {
     auto gt = gt_pose_of_keyframe.find(idx);
     const Eigen::Isometry3d& p =
-        config.pose_source == "gt" && gt != gt_pose_of_keyframe.end() ? gt->second : pose;
+        !vo_poses && gt != gt_pose_of_keyframe.end() ? gt->second : pose;
     up += p.rotation() * Eigen::Vector3d(0, -1, 0);  // camera y points down
     view_options.trajectory.push_back(p.translation());
   }
@@ -629,7 +696,7 @@ void FinishMap(KeyframeDensifier& densifier, const VoPass& pass, const DensemapC
     if (!cloud.empty() && pass.gt_map.NumVoxels() > 0) {
       t.Restart();
       Similarity3 map_to_gt;  // identity for GT poses
-      if (config.pose_source == "vo") {
+      if (vo_poses) {
         std::vector<Eigen::Isometry3d> src, dst;
         for (const auto& [idx, gt_pose] : gt_pose_of_keyframe) {
           auto it = final_pose.find(idx);
@@ -672,8 +739,10 @@ OpenedSequence OpenChecked(const std::string& sequence_path, const DensemapConfi
   Require(s.sequence->Camera().IsValid(), sequence_path + ": the sequence has no valid camera intrinsics");
   if (needs_depth && !s.sequence->HasDepth())
     throw Error(sequence_path + ": --backend gt needs a sequence with ground-truth depth");
-  if (config.pose_source == "gt" && !s.sequence->HasGroundTruthPoses())
+  if (config.poses() == PoseSource::kGt && !s.sequence->HasGroundTruthPoses())
     throw Error(sequence_path + ": pose_source gt needs a sequence with ground-truth poses");
+  if (config.landmarks() == LandmarkDepth::kGt && !s.sequence->HasDepth())
+    throw Error(sequence_path + ": landmark_depth gt needs a sequence with ground-truth depth");
   return s;
 }
 
@@ -684,7 +753,7 @@ DensemapResult RunDensemap(const std::string& sequence_path, const std::string& 
   config.Check();
   const auto run_start = Clock::now();
   const double cpu_start = ProcessCpuSeconds();
-  const bool use_gt_depth = config.backend == "gt";
+  const bool use_gt_depth = config.backend == "gt" || config.landmarks() == LandmarkDepth::kGt;
   const OpenedSequence opened = OpenChecked(sequence_path, config, use_gt_depth);
   const RgbdSequence& sequence = *opened.sequence;
 
@@ -758,15 +827,23 @@ DensemapResult RunDensemap(const std::string& sequence_path, const std::string& 
 
 EvalmapResult RunEvalmap(const std::string& sequence_path, const std::string& out_dir,
                          const DensemapConfig& config, const std::vector<std::string>& backends,
-                         bool show_progress) {
+                         bool show_progress, const std::vector<EvalmapSetting>& requested) {
   Require(!backends.empty(), "evalmap: no backends given");
+  config.Check();
+  const std::vector<EvalmapSetting> settings =
+      requested.empty() ? std::vector<EvalmapSetting>{{config.poses(), config.landmarks()}}
+                        : requested;
   std::vector<DensemapConfig> configs;
-  for (const std::string& backend : backends) {
-    DensemapConfig c = config;
-    c.backend = backend;
-    c.evaluate = true;
-    c.Check();
-    configs.push_back(c);
+  for (const EvalmapSetting& setting : settings) {
+    for (const std::string& backend : backends) {
+      DensemapConfig c = config;
+      c.backend = backend;
+      c.pose_source = Name(setting.poses);
+      c.landmark_depth = Name(setting.landmarks);
+      c.evaluate = true;
+      c.Check();
+      configs.push_back(c);
+    }
   }
   const OpenedSequence opened = OpenChecked(sequence_path, configs.front(), true);
   const RgbdSequence& sequence = *opened.sequence;
@@ -775,6 +852,7 @@ EvalmapResult RunEvalmap(const std::string& sequence_path, const std::string& ou
 
   EvalmapResult result;
   result.sequence = sequence_path;
+  result.settings = settings;
   // One VO pass; its keyframes are kept (the images are shared, not copied).
   Stages vo_stages;
   VoPass pass;
@@ -795,8 +873,11 @@ EvalmapResult RunEvalmap(const std::string& sequence_path, const std::string& ou
   result.vo_stages = vo_stages.Get();
 
   for (const DensemapConfig& c : configs) {
-    std::fprintf(stderr, "[evalmap] backend %s on %zu keyframes\n", c.backend.c_str(), jobs.size());
-    const std::string dir = JoinPath(out_dir, c.backend);
+    const EvalmapSetting setting{c.poses(), c.landmarks()};
+    std::fprintf(stderr, "[evalmap] backend %s (%s poses, %s landmark depth) on %zu keyframes\n",
+                 c.backend.c_str(), Name(setting.poses), Name(setting.landmarks), jobs.size());
+    const std::string dir = settings.size() > 1 ? JoinPath(JoinPath(out_dir, setting.Name()), c.backend)
+                                                : JoinPath(out_dir, c.backend);
     try {
       const auto start = Clock::now();
       const double cpu_start = ProcessCpuSeconds();
@@ -813,7 +894,7 @@ EvalmapResult RunEvalmap(const std::string& sequence_path, const std::string& ou
       result.backends.push_back(std::move(r));
     } catch (const Error& e) {
       std::fprintf(stderr, "[evalmap] %s: %s\n", c.backend.c_str(), e.what());
-      result.failures.push_back(c.backend + ": " + e.what());
+      result.failures.push_back(c.backend + " (" + setting.Name() + "): " + e.what());
     }
   }
   MakeDirectories(out_dir);
@@ -828,6 +909,62 @@ double MsPerCall(const std::vector<StageTime>& stages, const std::string& name, 
     if (s.name == name && s.calls) return (cpu ? s.cpu_ms : s.total_ms) / s.calls;
   return 0;
 }
+
+const DensemapResult* FindRun(const EvalmapResult& r, const std::string& backend, PoseSource poses,
+                              LandmarkDepth landmarks) {
+  for (const DensemapResult& b : r.backends)
+    if (b.backend == backend && b.poses == poses && b.landmarks == landmarks) return &b;
+  return nullptr;
+}
+
+// Empty unless the result holds the three cause-separation settings.
+std::string FormatCauseTable(const EvalmapResult& r) {
+  for (const EvalmapSetting& needed : CauseSeparationSettings()) {
+    bool found = false;
+    for (const EvalmapSetting& have : r.settings)
+      found |= have.poses == needed.poses && have.landmarks == needed.landmarks;
+    if (!found) return "";
+  }
+  const DensemapResult* ideal = FindRun(r, "gt", PoseSource::kGt, LandmarkDepth::kGt);
+  std::vector<std::string> backends;
+  for (const DensemapResult& b : r.backends)
+    if (std::find(backends.begin(), backends.end(), b.backend) == backends.end())
+      backends.push_back(b.backend);
+  std::ostringstream s;
+  char line[512];
+  s << "\n## Where the map error comes from (accuracy median, m; completeness in brackets)\n\n"
+       "A = VO poses + VO landmark depth (the real pipeline), B = GT poses + VO landmark depth, "
+       "C = GT poses + GT depth at the VO's landmark pixels. From poses = A - B; from landmark "
+       "depth = B - C; from the densifier = C - C(backend gt), the ideal densifier on the same "
+       "pixels and trusted region; C(gt) itself is the floor of the evaluation (GT noise, "
+       "colour/depth registration, voxels).\n\n"
+       "| backend | A | B | C | from poses | from landmark depth | from densifier |\n"
+       "|---|---|---|---|---|---|---|\n";
+  for (const std::string& backend : backends) {
+    const DensemapResult* a = FindRun(r, backend, PoseSource::kVo, LandmarkDepth::kVo);
+    const DensemapResult* b = FindRun(r, backend, PoseSource::kGt, LandmarkDepth::kVo);
+    const DensemapResult* c = FindRun(r, backend, PoseSource::kGt, LandmarkDepth::kGt);
+    const auto cell = [](const DensemapResult* x) -> std::string {
+      if (!x) return "failed";
+      char t[64];
+      std::snprintf(t, sizeof(t), "%.4f (%.1f %%)", x->map_accuracy.median_m,
+                    100 * x->map_accuracy.completeness);
+      return t;
+    };
+    const auto diff = [](const DensemapResult* x, const DensemapResult* y) -> std::string {
+      if (!x || !y) return "-";
+      char t[32];
+      std::snprintf(t, sizeof(t), "%+.4f", x->map_accuracy.median_m - y->map_accuracy.median_m);
+      return t;
+    };
+    std::snprintf(line, sizeof(line), "| %s | %s | %s | %s | %s | %s | %s |\n", backend.c_str(),
+                  cell(a).c_str(), cell(b).c_str(), cell(c).c_str(), diff(a, b).c_str(),
+                  diff(b, c).c_str(), backend == "gt" ? "0 (the reference)" : diff(c, ideal).c_str());
+    s << line;
+  }
+  return s.str();
+}
+
 }  // namespace
 
 std::string FormatEvalmapReport(const EvalmapResult& r, const DensemapConfig& config) {
@@ -836,34 +973,41 @@ std::string FormatEvalmapReport(const EvalmapResult& r, const DensemapConfig& co
   s << "# s2d evalmap\n\n";
   s << "| item | value |\n|---|---|\n";
   s << "| sequence | " << r.sequence << " |\n";
-  s << "| poses for stitching | " << config.pose_source << " |\n";
   std::snprintf(line, sizeof(line),
                 "| VO (run once, shared by every backend) | %d frames, %d tracked, %d lost, %d "
                 "initialising, %d Track calls, %.2f s |\n",
                 r.frames, r.tracked, r.lost, r.initializing, r.vo_track_calls, r.vo_wall_s);
   s << line;
   s << "| keyframes given to every backend | " << r.keyframes << " |\n";
+  s << "| fusion | " << config.mapping.fusion << " (voxel " << config.mapping.voxel_size_m << " m";
+  if (config.mapping.fusion == "tsdf")
+    s << ", truncation " << config.mapping.truncation_m << " m, surface kept where "
+      << config.mapping.min_keyframes << " keyframes agree within "
+      << config.mapping.consistency_tolerance_m << " m";
+  s << ") |\n";
   if (!r.backends.empty() && r.backends.front().has_ground_truth) {
     std::snprintf(line, sizeof(line), "| ATE (Sim(3), RMSE) | %.4f m |\n",
                   r.backends.front().ate.ate_sim3_rmse);
     s << line;
   }
-  s << "\n## Per backend (same keyframes, same poses)\n\n"
-       "| backend | keyframes densified | map points | accuracy median (m) | mean (m) | p90 (m) "
+  s << "\n## Per backend (same keyframes)\n\n"
+       "| poses | landmark depth | backend | keyframes densified | map points | accuracy median (m) | mean (m) | p90 (m) "
        "| completeness (GT within "
     << config.completeness_threshold_m
     << " m) | depth MAE in trusted region (m) | densify ms/keyframe (CPU) | mapping ms/keyframe (CPU) |\n"
-       "|---|---|---|---|---|---|---|---|---|---|\n";
+       "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const DensemapResult& b : r.backends) {
     std::snprintf(line, sizeof(line),
-                  "| %s | %d | %zu | %.4f | %.4f | %.4f | %.1f %% | %.4f | %.1f (%.1f) | %.1f (%.1f) |\n",
-                  b.backend.c_str(), b.densified_keyframes, b.map_points, b.map_accuracy.median_m,
+                  "| %s | %s | %s | %d | %zu | %.4f | %.4f | %.4f | %.1f %% | %.4f | %.1f (%.1f) | %.1f (%.1f) |\n",
+                  Name(b.poses), Name(b.landmarks), b.backend.c_str(), b.densified_keyframes,
+                  b.map_points, b.map_accuracy.median_m,
                   b.map_accuracy.mean_m, b.map_accuracy.p90_m, 100 * b.map_accuracy.completeness,
                   b.densify_mae_m, MsPerCall(b.stages, "densify"), MsPerCall(b.stages, "densify", true),
                   MsPerCall(b.stages, "mapping"), MsPerCall(b.stages, "mapping", true));
     s << line;
   }
   for (const std::string& f : r.failures) s << "\nfailed: " << f << "\n";
+  s << FormatCauseTable(r);
   s << "\n## VO stages (the single pass)\n\n| stage | total s | calls | ms per call | CPU ms per call |\n|---|---|---|---|---|\n";
   for (const StageTime& st : r.vo_stages) {
     std::snprintf(line, sizeof(line), "| %s | %.2f | %d | %.1f | %.1f |\n", st.name.c_str(),
@@ -889,8 +1033,11 @@ std::string FormatReport(const DensemapResult& r, const DensemapConfig& config) 
   s << "| item | value |\n|---|---|\n";
   s << "| sequence | " << r.sequence << " |\n";
   s << "| densify backend | " << r.backend << " |\n";
-  s << "| poses for stitching | " << config.pose_source
-    << (config.pose_source == "vo" && config.restitch_final_poses ? " (final BA-refined keyframe poses)" : "")
+  s << "| poses for stitching | " << Name(r.poses)
+    << (r.poses == PoseSource::kVo && config.restitch_final_poses ? " (final BA-refined keyframe poses)" : "")
+    << " |\n";
+  s << "| landmark depth | "
+    << (r.landmarks == LandmarkDepth::kVo ? "vo (triangulated)" : "gt (GT depth at the VO landmark pixels)")
     << " |\n";
   s << "| scale | " << r.scale_source << " |\n";
   s << "| frames | " << r.frames << " |\n";
@@ -898,7 +1045,9 @@ std::string FormatReport(const DensemapResult& r, const DensemapConfig& config) 
     << r.initializing << " |\n";
   s << "| keyframes (densified) | " << r.keyframes << " (" << r.densified_keyframes << ") |\n";
   s << "| sparse samples beyond max_depth_m (dropped) | " << r.far_samples_dropped << " |\n";
-  s << "| map points | " << r.map_points << " (voxel " << config.mapping.voxel_size_m << " m) |\n";
+  s << "| map points | " << r.map_points << " (voxel " << config.mapping.voxel_size_m << " m, "
+    << config.mapping.fusion << " fusion) |\n";
+  if (!r.mesh_path.empty()) s << "| mesh | " << r.mesh_triangles << " triangles (mesh.ply) |\n";
   if (r.shared_vo_pass) {
     std::snprintf(line, sizeof(line),
                   "| wall time | %.2f s densify + mapping of the kept keyframes (VO ran once for "

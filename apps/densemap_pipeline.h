@@ -31,6 +31,25 @@ inline MappingConfig DensemapMappingDefaults() {
   return mapping;
 }
 
+// Where the stitching poses come from.
+enum class PoseSource {
+  kVo,  // the VO keyframe poses (re-stitched with the BA-refined ones at the end)
+  kGt,  // the sequence's ground-truth poses (isolates densification from VO error)
+};
+// Where the depth of the sparse samples comes from.
+enum class LandmarkDepth {
+  kVo,  // the VO's triangulated landmarks
+  // Ground-truth depth at the pixels of the VO's landmarks: same pixels, true
+  // depth (in the VO's scale when the poses are the VO's, see KeyframeDensifier).
+  kGt,
+};
+// "vo" / "gt" -> enum; throws s2d::Error naming `field` for anything else.
+PoseSource ParsePoseSource(const std::string& name, const std::string& field = "pose_source");
+LandmarkDepth ParseLandmarkDepth(const std::string& name,
+                                 const std::string& field = "landmark_depth");
+const char* Name(PoseSource source);
+const char* Name(LandmarkDepth source);
+
 struct DensemapConfig {
   // Densifier: any DepthPredictor backend, or "gt" (the frame's ground-truth
   // depth inside the same trusted region: the ideal densifier, for evaluation).
@@ -42,7 +61,14 @@ struct DensemapConfig {
   // "vo": stitch with the VO keyframe poses; "gt": with ground-truth poses
   // (isolates densification from VO error; needs a sequence with poses).
   std::string pose_source = "vo";
+  // "vo": the sparse samples are the VO's landmark depths; "gt": ground-truth
+  // depth at the same pixels (evaluation: separates landmark-depth error from
+  // the densifier's; needs a sequence with ground-truth depth).
+  std::string landmark_depth = "vo";
   bool restitch_final_poses = true;  // re-fuse at the end with the BA-refined keyframe poses
+  // Fusion weight of each pixel = the densifier's confidence (mapping.fusion
+  // tsdf; densify.confidence_*), else 1.
+  bool weight_by_confidence = true;
   int min_sparse_samples = 20;  // keyframes with fewer projected landmarks are not densified
   int queue_capacity = 4;       // keyframes waiting for densify + mapping (tracking blocks when full)
   int preview_every = 5;        // write previews of every n-th densified keyframe (0 = none)
@@ -67,7 +93,9 @@ struct DensemapConfig {
     v("model_path", model_path);
     v("max_frames", max_frames);
     v("pose_source", pose_source);
+    v("landmark_depth", landmark_depth);
     v("restitch_final_poses", restitch_final_poses);
+    v("weight_by_confidence", weight_by_confidence);
     v("min_sparse_samples", min_sparse_samples);
     v("queue_capacity", queue_capacity);
     v("preview_every", preview_every);
@@ -83,6 +111,8 @@ struct DensemapConfig {
     v("mapping", mapping);
   }
   void Check() const;  // throws s2d::Error naming the bad field
+  PoseSource poses() const { return ParsePoseSource(pose_source); }
+  LandmarkDepth landmarks() const { return ParseLandmarkDepth(landmark_depth); }
 };
 
 struct StageTime {
@@ -95,6 +125,8 @@ struct StageTime {
 struct DensemapResult {
   std::string sequence;         // path or "default synthetic"
   std::string backend;
+  PoseSource poses = PoseSource::kVo;
+  LandmarkDepth landmarks = LandmarkDepth::kVo;
   int frames = 0;
   int tracked = 0;
   int lost = 0;
@@ -124,7 +156,9 @@ struct DensemapResult {
   // backend; wall_s is then this backend's densify + mapping pass only.
   bool shared_vo_pass = false;
   double vo_wall_s = 0;         // that VO pass, seconds
+  size_t mesh_triangles = 0;    // fusion tsdf
   std::string map_path, report_path, views_path, trajectory_path;
+  std::string mesh_path;        // fusion tsdf: mesh.ply
 };
 
 // Runs the whole chain on `sequence_path` (any OpenSequence layout) and writes
@@ -132,6 +166,18 @@ struct DensemapResult {
 // Throws s2d::Error for an unreadable or empty sequence, a missing model, ...
 DensemapResult RunDensemap(const std::string& sequence_path, const std::string& out_dir,
                            const DensemapConfig& config, bool show_progress = true);
+
+// One way of stitching the shared keyframes in `s2d evalmap`.
+struct EvalmapSetting {
+  PoseSource poses = PoseSource::kVo;
+  LandmarkDepth landmarks = LandmarkDepth::kVo;
+  std::string Name() const;  // "vo_poses_vo_landmarks", ...: the output sub-folder
+};
+// The three settings that separate the causes of map error: (VO poses, VO
+// landmarks) - (GT poses, VO landmarks) = error from the poses; (GT poses, VO
+// landmarks) - (GT poses, GT landmarks) = error from the landmark depth; at
+// (GT poses, GT landmarks), backend X - backend gt = error from the densifier.
+std::vector<EvalmapSetting> CauseSeparationSettings();
 
 // `s2d evalmap`: VO runs once over the sequence (or its first max_frames); its
 // keyframes (image, pose, landmarks) are kept and every backend densifies and
@@ -143,16 +189,21 @@ struct EvalmapResult {
   int keyframes = 0;         // VO keyframes handed to every backend
   double vo_wall_s = 0;      // the single VO pass (with frame loading), seconds
   std::vector<StageTime> vo_stages;
-  std::vector<DensemapResult> backends;  // in the requested order
+  std::vector<EvalmapSetting> settings;   // in the requested order
+  std::vector<DensemapResult> backends;  // per setting, the backends in the requested order
   std::vector<std::string> failures;     // "<backend>: <error>" for backends that threw
   std::string report_path;
 };
 
 // Writes out_dir/<backend>/{map.ply, report.md, ...} per backend and
 // out_dir/report.md (the side-by-side table). Needs GT depth and poses.
+// `settings` empty: the config's pose_source and landmark_depth; more than one
+// setting: out_dir/<setting>/<backend>/, and with all of
+// CauseSeparationSettings() the report adds the table of error causes.
 EvalmapResult RunEvalmap(const std::string& sequence_path, const std::string& out_dir,
                          const DensemapConfig& config, const std::vector<std::string>& backends,
-                         bool show_progress = true);
+                         bool show_progress = true,
+                         const std::vector<EvalmapSetting>& settings = {});
 
 std::string FormatEvalmapReport(const EvalmapResult& result, const DensemapConfig& config);
 

@@ -178,6 +178,76 @@ TEST_F(Densemap, EvalmapWithVoPosesSharesOneTrajectory) {
   EXPECT_LE(r.backends[0].map_accuracy.median_m, 0.25);  // bounded by VO error, as above
 }
 
+TEST_F(Densemap, EvalmapSeparatesPoseLandmarkAndDensifierError) {
+  DensemapConfig c = Config("gt", "vo");
+  c.preview_every = 0;
+  c.max_frames = 30;
+  const std::string out = Out("evalmap_causes");
+  const EvalmapResult r =
+      RunEvalmap(Seq(), out, c, {"gt", "delaunay"}, false, CauseSeparationSettings());
+  ASSERT_TRUE(r.failures.empty()) << r.failures.front();
+  EXPECT_EQ(r.vo_track_calls, 30);  // one VO pass for all six runs
+  ASSERT_EQ(r.backends.size(), 6u);
+  const auto run = [&](const std::string& backend, PoseSource poses, LandmarkDepth landmarks) {
+    for (const DensemapResult& b : r.backends)
+      if (b.backend == backend && b.poses == poses && b.landmarks == landmarks) return b;
+    ADD_FAILURE() << "no run " << backend;
+    return DensemapResult();
+  };
+  const DensemapResult ideal = run("gt", PoseSource::kGt, LandmarkDepth::kGt);
+  const DensemapResult vo_landmarks = run("delaunay", PoseSource::kGt, LandmarkDepth::kVo);
+  const DensemapResult gt_landmarks = run("delaunay", PoseSource::kGt, LandmarkDepth::kGt);
+  const DensemapResult real = run("delaunay", PoseSource::kVo, LandmarkDepth::kVo);
+  // Same pixels, true depth: the same keyframes are densified, and the fill of
+  // true samples is closer to the true depth than the fill of triangulated ones.
+  EXPECT_EQ(gt_landmarks.densified_keyframes, vo_landmarks.densified_keyframes);
+  EXPECT_LT(gt_landmarks.densify_mae_m, vo_landmarks.densify_mae_m);
+  EXPECT_LE(ideal.map_accuracy.median_m, 0.01);
+  EXPECT_LT(ideal.densify_mae_m, 1e-6);
+  // Error only grows from the ideal towards the real pipeline (small slack:
+  // the medians of different point sets).
+  EXPECT_LE(ideal.map_accuracy.median_m, gt_landmarks.map_accuracy.median_m + 0.002);
+  EXPECT_LE(gt_landmarks.map_accuracy.median_m, real.map_accuracy.median_m + 0.002);
+  EXPECT_TRUE(FileExists(out + "/gt_poses_gt_landmarks/delaunay/map.ply"));
+  EXPECT_TRUE(FileExists(out + "/vo_poses_vo_landmarks/gt/map.ply"));
+  const std::string report = ReadTextFile(r.report_path);
+  EXPECT_NE(report.find("Where the map error comes from"), std::string::npos);
+  EXPECT_NE(report.find("| delaunay | "), std::string::npos);
+  EXPECT_NE(report.find("0 (the reference)"), std::string::npos);
+  std::printf("causes (delaunay): A %.4f, B %.4f, C %.4f, C(gt) %.4f m; depth MAE B %.4f, C %.4f m\n",
+              real.map_accuracy.median_m, vo_landmarks.map_accuracy.median_m,
+              gt_landmarks.map_accuracy.median_m, ideal.map_accuracy.median_m,
+              vo_landmarks.densify_mae_m, gt_landmarks.densify_mae_m);
+}
+
+TEST_F(Densemap, LandmarkDepthAndPoseSourceAreChecked) {
+  DensemapConfig c = Config("delaunay", "vo");
+  c.landmark_depth = "true";
+  try {
+    c.Check();
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("landmark_depth"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(ParsePoseSource("GT"), Error);
+  EXPECT_EQ(ParsePoseSource("gt"), PoseSource::kGt);
+  EXPECT_EQ(ParseLandmarkDepth("vo"), LandmarkDepth::kVo);
+}
+
+TEST_F(Densemap, TsdfFusionWritesAMesh) {
+  DensemapConfig c = Config("gt", "gt");
+  c.preview_every = 0;
+  c.max_frames = 30;
+  c.mapping.fusion = "tsdf";
+  const DensemapResult r = RunDensemap(Seq(), Out("tsdf"), c, false);
+  ASSERT_TRUE(r.has_map_accuracy);
+  EXPECT_LE(r.map_accuracy.median_m, 0.01);
+  EXPECT_GT(r.mesh_triangles, 1000u);
+  const TriangleMesh mesh = ReadMeshPly(r.mesh_path);
+  EXPECT_EQ(mesh.triangles.size(), r.mesh_triangles);
+  EXPECT_NE(ReadTextFile(r.report_path).find("tsdf fusion"), std::string::npos);
+}
+
 TEST_F(Densemap, SamplesBeyondTheMapDepthRangeAreNotDensified) {
   DensemapConfig c = Config("nearest", "gt");
   c.preview_every = 0;
