@@ -401,7 +401,12 @@ class KeyframeDensifier {
     // VO map units per metre, measured at the landmarks (evaluation only).
     const double vo_per_gt = job.gt_depth.empty() ? 0.0 : MedianRatio(sparse, job.gt_depth);
     if (!job.gt_depth.empty()) sparse_to_gt_ratios_.push_back(vo_per_gt);
-    if (landmarks_ == LandmarkDepth::kGt) {
+    if (landmarks_ == LandmarkDepth::kVo && poses_ == PoseSource::kGt && vo_per_gt > 0) {
+      // Metric poses need metric samples: the keyframe's median GT / VO ratio
+      // takes out the VO's scale (and its drift, an error of the trajectory),
+      // and what stays is each landmark's depth error beyond it.
+      sparse *= 1.0 / vo_per_gt;
+    } else if (landmarks_ == LandmarkDepth::kGt) {
       if (job.gt_depth.empty())
         throw Error("frame " + std::to_string(kf.frame_index) +
                     " has no ground-truth depth (landmark_depth gt)");

@@ -59,7 +59,10 @@ struct DensemapConfig {
   std::string model_path = kShippedModel;  // relative: cwd, installed data, repo (model_path.h)
   int max_frames = 0;          // frames of the sequence to use (0 = all)
   // "vo": stitch with the VO keyframe poses; "gt": with ground-truth poses
-  // (isolates densification from VO error; needs a sequence with poses).
+  // (isolates densification from VO error; needs a sequence with poses and
+  // depth: the VO landmark depths are brought to metres per keyframe with the
+  // median GT / VO depth ratio at the landmarks, so the VO's scale and its drift
+  // count as pose error).
   std::string pose_source = "vo";
   // "vo": the sparse samples are the VO's landmark depths; "gt": ground-truth
   // depth at the same pixels (evaluation: separates landmark-depth error from
