@@ -289,7 +289,7 @@ EvalReport RunEvaluation(const EvalOptions& options) {
         ms[k] += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
                      .count();
         per_frame[k].push_back(ComputeDepthMetrics(pred, s.depth));
-        if (m == panel_m && methods[k].NeedsSamples()) {
+        if (m == panel_m && m > 0) {
           cv::Mat confidence = DepthConfidence(
               s.sparse, confidence_options.confidence_distance_px,
               confidence_options.confidence_spread, confidence_options.confidence_window_px);

@@ -130,10 +130,25 @@ void TsdfVolume::Integrate(const PinholeCamera& camera, const Eigen::Isometry3d&
             uf = fx * pc.x() / pc.z() + cx;
             vf = fy * pc.y() / pc.z() + cy;
           }
-          const int u = static_cast<int>(std::lround(uf)), v = static_cast<int>(std::lround(vf));
+          int u = static_cast<int>(std::lround(uf)), v = static_cast<int>(std::lround(vf));
           if (u < 0 || v < 0 || u >= depth.cols || v >= depth.rows) continue;
-          const float d = depth.at<float>(v, u);
-          if (!(d > 0)) continue;
+          float d = depth.at<float>(v, u);
+          if (!(d > 0)) {
+            // A hole (sensor depth with a projected-pattern gap, a dropped edge
+            // pixel): the nearest measured 8-neighbour stands in for it.
+            for (int n = 0; n < 8 && !(d > 0); ++n) {
+              static const int kDu[8] = {1, -1, 0, 0, 1, 1, -1, -1}, kDv[8] = {0, 0, 1, -1, 1, -1, 1, -1};
+              const int un = u + kDu[n], vn = v + kDv[n];
+              if (un < 0 || vn < 0 || un >= depth.cols || vn >= depth.rows) continue;
+              const float dn = depth.at<float>(vn, un);
+              if (dn > 0) {
+                d = dn;
+                u = un;
+                v = vn;
+              }
+            }
+            if (!(d > 0)) continue;
+          }
           const float sdf = d - pc.z();
           if (sdf < -trunc) continue;  // behind the surface: unknown
           const float w = confidence.empty() ? 1.f : confidence.at<float>(v, u);

@@ -83,8 +83,8 @@ struct SparsificationCurve {
 
 struct EvalReport {
   std::string dataset;
-  // At the panel sample count (EvalOptions::panel_samples, else the largest),
-  // one per method that takes samples.
+  // At the panel sample count (EvalOptions::panel_samples, else the largest;
+  // none when that is 0), one per method.
   std::vector<SparsificationCurve> sparsification;
   std::vector<std::string> frame_names;
   std::vector<int> frame_groups;  // group index per frame, 0 .. num_groups - 1

@@ -49,11 +49,14 @@ struct MappingConfig {
   int outlier_neighbors = 16;     // k of the outlier filter (neighbours per point)
   double outlier_std_ratio = 2.0; // drop points whose mean k-NN distance > mean + ratio * std
   // ---- tsdf fusion ----
-  double truncation_m = 0.08;     // signed distance band around each depth, metres (>= voxel)
+  // Signed distance band around each depth, metres (>= voxel): keyframes whose
+  // depths differ by less than this are averaged (kitchen_sequence, cnn, GT
+  // poses and GT landmark depth: 0.15 gave a map median of 1.1 cm, 0.3 2.1 cm).
+  double truncation_m = 0.15;
   // Multi-view consistency: a surface is kept only where at least this many
   // keyframes measured it within consistency_tolerance_m (1 = off).
   int min_keyframes = 2;
-  double consistency_tolerance_m = 0.04;  // metres (<= truncation_m)
+  double consistency_tolerance_m = 0.075;  // metres (<= truncation_m)
 
   template <class V>
   void VisitFields(V& v) {
