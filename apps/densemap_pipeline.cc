@@ -938,8 +938,9 @@ std::string FormatCauseTable(const EvalmapResult& r) {
   std::ostringstream s;
   char line[512];
   s << "\n## Where the map error comes from (accuracy median, m; completeness in brackets)\n\n"
-       "A = VO poses + VO landmark depth (the real pipeline), B = GT poses + VO landmark depth, "
-       "C = GT poses + GT depth at the VO's landmark pixels. From poses = A - B; from landmark "
+       "A = VO poses + VO landmark depth (the real pipeline), B = GT poses + VO landmark depth "
+       "(in metres: each keyframe's median GT / VO ratio at its landmarks takes out the VO's "
+       "scale and drift), C = GT poses + GT depth at the VO's landmark pixels. From poses = A - B; from landmark "
        "depth = B - C; from the densifier = C - C(backend gt), the ideal densifier on the same "
        "pixels and trusted region; C(gt) itself is the floor of the evaluation (GT noise, "
        "colour/depth registration, voxels).\n\n"
