@@ -6,6 +6,12 @@ s2d_add_gtest(mapping_tests
   LIBS s2d::mapping ${PCL_LIBRARIES})
 target_include_directories(mapping_tests SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 
+# DenseMapper without the app (worker thread, queue policies, re-fusion); its
+# own binary so that a -fsanitize=thread build can run just this.
+s2d_add_gtest(dense_mapper_tests
+  SOURCES dense_mapper_test.cc
+  LIBS s2d::mapping)
+
 # End-to-end densemap tests (the apps pipeline on a short synthetic sequence).
 s2d_add_gtest(densemap_tests
   SOURCES densemap_test.cc

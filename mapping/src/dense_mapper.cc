@@ -1,0 +1,315 @@
+#include "s2d/mapping/dense_mapper.h"
+
+#include <algorithm>
+#include <chrono>
+#include <condition_variable>
+#include <deque>
+#include <exception>
+#include <future>
+#include <mutex>
+#include <thread>
+
+#include "s2d/core/config.h"
+#include "s2d/core/error.h"
+#include "s2d/densify/sparse_depth.h"
+
+namespace s2d {
+
+QueueFullPolicy ParseQueueFullPolicy(const std::string& name, const std::string& field) {
+  if (name == "block") return QueueFullPolicy::kBlock;
+  if (name == "drop_oldest") return QueueFullPolicy::kDropOldest;
+  if (name == "reject") return QueueFullPolicy::kReject;
+  throw Error(field + " = '" + name + "': must be 'block', 'drop_oldest' or 'reject'");
+}
+
+const char* Name(QueueFullPolicy policy) {
+  switch (policy) {
+    case QueueFullPolicy::kBlock: return "block";
+    case QueueFullPolicy::kDropOldest: return "drop_oldest";
+    case QueueFullPolicy::kReject: return "reject";
+  }
+  return "?";
+}
+
+void DenseMapperOptions::Check() const {
+  CheckField(queue_capacity >= 1, "dense_mapper", "queue_capacity", queue_capacity, "must be >= 1");
+  CheckField(when_full == "block" || when_full == "drop_oldest" || when_full == "reject",
+             "dense_mapper", "when_full", when_full, "must be 'block', 'drop_oldest' or 'reject'");
+  CheckField(min_sparse_samples >= 3, "dense_mapper", "min_sparse_samples", min_sparse_samples,
+             "must be >= 3 (a trusted region needs a triangle)");
+  mapping.Check();
+}
+
+namespace {
+using Clock = std::chrono::steady_clock;
+double MsSince(Clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+}
+}  // namespace
+
+struct DenseMapper::Impl {
+  Impl(const PinholeCamera& camera, const DenseMapperOptions& options, Densifier densifier,
+       KeyframeCallback on_keyframe)
+      : camera(camera),
+        options(options),
+        policy(options.full_policy()),
+        custom_densifier(std::move(densifier)),
+        on_keyframe(std::move(on_keyframe)),
+        map(options.mapping) {}
+
+  const PinholeCamera camera;
+  const DenseMapperOptions options;
+  const QueueFullPolicy policy;
+  const Densifier custom_densifier;
+  const KeyframeCallback on_keyframe;
+
+  // Queue state, statistics and the worker's error: guarded by `mutex`.
+  mutable std::mutex mutex;
+  std::condition_variable not_full, not_empty, idle;
+  std::deque<MapperKeyframe> queue;
+  bool busy = false;     // the worker holds a keyframe taken from the queue
+  bool closing = false;  // destructor: drain, then stop
+  std::exception_ptr error;
+  DenseMapperStats stats;
+
+  // The map and the newest pose of every keyframe given to UpdatePoses: guarded
+  // by `map_mutex` (taken after `mutex` where both are held).
+  mutable std::mutex map_mutex;
+  DenseMap map;
+  std::map<int64_t, Eigen::Isometry3d> latest_pose;
+
+  std::unique_ptr<DepthPredictor> predictor;  // worker thread only
+  std::promise<void> ready;                   // the worker built its densifier (or failed)
+  std::thread worker;
+
+  void RethrowError() const {
+    if (error) std::rethrow_exception(error);
+  }
+
+  void Run() {
+    try {
+      if (!custom_densifier) predictor = DepthPredictor::Create(options.densify);
+    } catch (...) {
+      ready.set_exception(std::current_exception());
+      return;
+    }
+    ready.set_value();
+    for (;;) {
+      MapperKeyframe kf;
+      {
+        std::unique_lock<std::mutex> lock(mutex);
+        not_empty.wait(lock, [&] { return !queue.empty() || closing; });
+        if (queue.empty()) return;
+        kf = std::move(queue.front());
+        queue.pop_front();
+        stats.queued = queue.size();
+        busy = true;
+        not_full.notify_one();
+      }
+      std::exception_ptr failure;
+      try {
+        Process(kf);
+      } catch (...) {
+        failure = std::current_exception();
+      }
+      std::lock_guard<std::mutex> lock(mutex);
+      busy = false;
+      if (failure) {
+        // Sticky: the host sees it on its next call; what is queued is dropped.
+        error = failure;
+        stats.dropped += queue.size();
+        queue.clear();
+        stats.queued = 0;
+        closing = true;
+        not_full.notify_all();
+        idle.notify_all();
+        return;
+      }
+      if (queue.empty()) idle.notify_all();
+    }
+  }
+
+  void Process(const MapperKeyframe& kf) {
+    cv::Mat sparse;
+    if (!kf.landmarks_in_world.empty()) {
+      sparse = SparseDepthFromPoints(kf.landmarks_in_world, kf.world_from_cam, camera);
+    } else {
+      Require(kf.sparse_depth.type() == CV_32FC1 && kf.sparse_depth.rows == camera.height() &&
+                  kf.sparse_depth.cols == camera.width(),
+              "DenseMapper: keyframe " + std::to_string(kf.id) +
+                  " has neither landmarks nor a CV_32F sparse depth image of the camera's size");
+      sparse = kf.sparse_depth.clone();
+    }
+    // A sample beyond the map's depth range is a mis-triangulated landmark (or
+    // one that could never be mapped); a fill would spread it around.
+    const float max_depth = static_cast<float>(options.mapping.max_depth_m);
+    size_t far = 0;
+    for (int r = 0; r < sparse.rows; ++r) {
+      float* z = sparse.ptr<float>(r);
+      for (int c = 0; c < sparse.cols; ++c) {
+        if (z[c] > max_depth) {
+          z[c] = 0;
+          ++far;
+        }
+      }
+    }
+    if (CountSamples(sparse) < options.min_sparse_samples) {
+      std::lock_guard<std::mutex> lock(mutex);
+      stats.far_samples_dropped += far;
+      ++stats.skipped_few_samples;
+      return;
+    }
+    auto t = Clock::now();
+    DensePrediction dense = custom_densifier ? custom_densifier(kf, sparse) : predictor->Predict(kf.rgb, sparse);
+    const double densify_ms = MsSince(t);
+
+    t = Clock::now();
+    KeyframeDepth depth;
+    depth.camera = camera;
+    depth.rgb = kf.rgb;
+    depth.depth = dense.depth;
+    depth.trusted = dense.trusted;
+    if (options.weight_by_confidence) depth.confidence = dense.confidence;
+    size_t map_keyframes = 0;
+    {
+      std::lock_guard<std::mutex> lock(map_mutex);
+      // A pose given to UpdatePoses while this keyframe was being densified.
+      auto it = latest_pose.find(kf.id);
+      depth.world_from_cam = it != latest_pose.end() ? it->second : kf.world_from_cam;
+      map.AddKeyframe(kf.id, depth);
+      map_keyframes = map.NumKeyframes();
+    }
+    const double fuse_ms = MsSince(t);
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      stats.far_samples_dropped += far;
+      ++stats.densified;
+      stats.map_keyframes = map_keyframes;
+      stats.densify_ms += densify_ms;
+      stats.fuse_ms += fuse_ms;
+    }
+    if (on_keyframe) {
+      DensifiedKeyframe out;
+      out.id = kf.id;
+      out.sparse = sparse;
+      out.depth = dense.depth;
+      out.trusted = dense.trusted;
+      out.confidence = dense.confidence;
+      on_keyframe(kf, out);
+    }
+  }
+};
+
+DenseMapper::DenseMapper(const PinholeCamera& camera, const DenseMapperOptions& options,
+                         Densifier densifier, KeyframeCallback on_keyframe) {
+  options.Check();
+  if (!densifier) options.densify.Check();
+  Require(camera.IsValid(), "DenseMapper: the camera has no valid intrinsics");
+  impl_ = std::make_unique<Impl>(camera, options, std::move(densifier), std::move(on_keyframe));
+  std::future<void> started = impl_->ready.get_future();
+  Impl* impl = impl_.get();
+  impl_->worker = std::thread([impl] { impl->Run(); });
+  try {
+    started.get();
+  } catch (...) {
+    impl_->worker.join();
+    throw;
+  }
+}
+
+DenseMapper::~DenseMapper() {
+  if (!impl_) return;
+  {
+    std::lock_guard<std::mutex> lock(impl_->mutex);
+    impl_->closing = true;
+  }
+  impl_->not_empty.notify_all();
+  impl_->not_full.notify_all();
+  if (impl_->worker.joinable()) impl_->worker.join();
+}
+
+bool DenseMapper::AddKeyframe(MapperKeyframe keyframe) {
+  Impl& m = *impl_;
+  std::unique_lock<std::mutex> lock(m.mutex);
+  m.RethrowError();
+  Require(!m.closing, "DenseMapper::AddKeyframe after the mapper stopped");
+  ++m.stats.submitted;
+  const size_t capacity = static_cast<size_t>(m.options.queue_capacity);
+  if (m.queue.size() >= capacity) {
+    switch (m.policy) {
+      case QueueFullPolicy::kReject:
+        ++m.stats.rejected;
+        return false;
+      case QueueFullPolicy::kDropOldest:
+        m.queue.pop_front();
+        ++m.stats.dropped;
+        break;
+      case QueueFullPolicy::kBlock: {
+        const auto t = Clock::now();
+        m.not_full.wait(lock, [&] { return m.queue.size() < capacity || m.error || m.closing; });
+        m.stats.blocked_ms += MsSince(t);
+        m.RethrowError();
+        Require(!m.closing, "DenseMapper::AddKeyframe after the mapper stopped");
+        break;
+      }
+    }
+  }
+  m.queue.push_back(std::move(keyframe));
+  m.stats.queued = m.queue.size();
+  m.stats.max_queued = std::max(m.stats.max_queued, m.queue.size());
+  m.not_empty.notify_one();
+  return true;
+}
+
+void DenseMapper::UpdatePoses(const std::map<int64_t, Eigen::Isometry3d>& world_from_cam) {
+  Impl& m = *impl_;
+  std::lock_guard<std::mutex> lock(m.mutex);
+  m.RethrowError();
+  for (MapperKeyframe& kf : m.queue) {
+    auto it = world_from_cam.find(kf.id);
+    if (it != world_from_cam.end()) kf.world_from_cam = it->second;
+  }
+  std::lock_guard<std::mutex> map_lock(m.map_mutex);
+  for (const auto& [id, pose] : world_from_cam) m.latest_pose[id] = pose;
+  if (m.options.mapping.keep_keyframe_clouds && m.map.NumKeyframes() > 0) {
+    m.map.UpdatePoses(world_from_cam);
+    ++m.stats.pose_updates;
+  }
+}
+
+void DenseMapper::Flush() {
+  Impl& m = *impl_;
+  std::unique_lock<std::mutex> lock(m.mutex);
+  m.idle.wait(lock, [&] { return (m.queue.empty() && !m.busy) || m.error; });
+  m.RethrowError();
+}
+
+PointCloud DenseMapper::Map() const {
+  std::lock_guard<std::mutex> lock(impl_->map_mutex);
+  return impl_->map.Cloud();
+}
+
+TriangleMesh DenseMapper::Mesh() const {
+  std::lock_guard<std::mutex> lock(impl_->map_mutex);
+  return impl_->map.Mesh();
+}
+
+void DenseMapper::WritePly(const std::string& path, const PlyWriteOptions& options) const {
+  s2d::WritePly(path, Map(), options);
+}
+
+void DenseMapper::WriteMeshPly(const std::string& path, const PlyWriteOptions& options) const {
+  Require(impl_->options.mapping.fusion == "tsdf",
+          path + ": no mesh to write (mapping.fusion = " + impl_->options.mapping.fusion +
+              "; a mesh needs 'tsdf')");
+  s2d::WritePly(path, Mesh(), options);
+}
+
+DenseMapperStats DenseMapper::Stats() const {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  return impl_->stats;
+}
+
+const DenseMapperOptions& DenseMapper::options() const { return impl_->options; }
+
+}  // namespace s2d
