@@ -1,7 +1,6 @@
 #include "densemap_pipeline.h"
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
@@ -9,7 +8,6 @@
 #include <cstdlib>
 #include <deque>
 #include <exception>
-#include <future>
 #include <functional>
 #include <map>
 #include <mutex>
@@ -31,6 +29,7 @@
 #include "s2d/core/progress.h"
 #include "s2d/core/synthetic.h"
 #include "s2d/densify/sparse_depth.h"
+#include "s2d/mapping/dense_mapper.h"
 
 namespace s2d::app {
 
@@ -152,6 +151,11 @@ class Stages {
     it->cpu_ms += cpu_ms;
     ++it->calls;
   }
+  // Totals measured elsewhere (DenseMapperStats).
+  void AddTotal(const std::string& name, double wall_ms, double cpu_ms, int calls) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stages_.push_back({name, wall_ms, calls, cpu_ms});
+  }
   std::vector<StageTime> Get() const {
     std::lock_guard<std::mutex> lock(mutex_);
     return stages_;
@@ -166,49 +170,6 @@ struct Job {
   Keyframe keyframe;
   cv::Mat gt_depth;                          // the frame's GT depth, if any
   std::optional<Eigen::Isometry3d> gt_pose;  // the frame's GT pose, if any
-};
-
-// Bounded FIFO with a blocking Push: when densification falls behind, tracking
-// waits instead of dropping keyframes.
-class JobQueue {
- public:
-  explicit JobQueue(size_t capacity) : capacity_(capacity) {}
-  void Push(Job job) {
-    std::unique_lock<std::mutex> lock(mutex_);
-    not_full_.wait(lock, [&] { return jobs_.size() < capacity_ || aborted_; });
-    if (aborted_) return;  // the worker failed; its error is rethrown after join
-    jobs_.push_back(std::move(job));
-    not_empty_.notify_one();
-  }
-  // False when closed and drained.
-  bool Pop(Job* job) {
-    std::unique_lock<std::mutex> lock(mutex_);
-    not_empty_.wait(lock, [&] { return !jobs_.empty() || closed_; });
-    if (jobs_.empty()) return false;
-    *job = std::move(jobs_.front());
-    jobs_.pop_front();
-    not_full_.notify_one();
-    return true;
-  }
-  void Close() {
-    std::lock_guard<std::mutex> lock(mutex_);
-    closed_ = true;
-    not_empty_.notify_all();
-  }
-  void Abort() {
-    std::lock_guard<std::mutex> lock(mutex_);
-    aborted_ = true;
-    not_full_.notify_all();
-  }
-  size_t MaxDepth() const { return max_depth_; }
-
- private:
-  size_t capacity_;
-  size_t max_depth_ = 0;
-  std::mutex mutex_;
-  std::condition_variable not_full_, not_empty_;
-  std::deque<Job> jobs_;
-  bool closed_ = false, aborted_ = false;
 };
 
 // Loads frames ahead on its own thread (decoding PNGs costs about a third of a
@@ -337,71 +298,95 @@ Similarity3 AlignMapToGroundTruth(const std::vector<Eigen::Isometry3d>& vo,
   return sim;
 }
 
-// The densifier of one run: the backend's predictor ("gt": none), or a clear
-// error for a missing model file.
-std::unique_ptr<DepthPredictor> CreatePredictor(const DensemapConfig& config) {
-  if (config.backend == "gt") return nullptr;
-  DepthPredictorOptions options = config.densify;
-  options.backend = config.backend;
-  if (config.backend == "cnn" || config.backend == "torchscript") {
-    options.model_path = ResolveModelPath(config.model_path);
-    if (!FileExists(options.model_path)) {
-      throw Error(options.model_path +
-                  ": model file not found (the shipped CNN model; train it with `s2d train`, "
-                  "pass --model M, or pick a classical fill with --backend delaunay)");
-    }
-  }
-  return DepthPredictor::Create(options);
-}
-
-// Sparse depth -> densify -> trusted region -> mapping, one keyframe at a time,
-// with what the evaluation needs. Not thread-safe: one thread calls Process.
-class KeyframeDensifier {
+// Feeds one run's keyframes to a DenseMapper (its worker thread and bounded
+// queue: tracking blocks when it is full, no keyframe is dropped). What mapping
+// itself does not know stays here: the evaluation modes' sparse depth (GT poses,
+// GT landmark depth), the ideal densifier "gt", and per fused keyframe the
+// densify error against GT and the previews.
+class KeyframeFeed {
  public:
-  KeyframeDensifier(const DensemapConfig& config, const PinholeCamera& camera,
-                    const std::string& out_dir, Stages* stages)
+  // Builds the densifier on the mapper's worker (a missing model throws here).
+  KeyframeFeed(const DensemapConfig& config, const PinholeCamera& camera, const std::string& out_dir,
+               Stages* stages)
       : config_(config),
         poses_(config.poses()),
         landmarks_(config.landmarks()),
         camera_(camera),
         stages_(stages),
-        predictor_(CreatePredictor(config)),
-        map_(config.mapping),
         preview_dir_(JoinPath(out_dir, "keyframes")) {
     MakeDirectories(out_dir);
     if (config.preview_every > 0) MakeDirectories(preview_dir_);
+    DenseMapperOptions options;
+    options.densify = config.densify;
+    options.mapping = config.mapping;
+    options.queue_capacity = config.queue_capacity;
+    options.when_full = "block";
+    options.min_sparse_samples = config.min_sparse_samples;
+    options.weight_by_confidence = config.weight_by_confidence;
+    DenseMapper::Densifier ideal;
+    if (config.backend == "gt") {
+      ideal = [this](const MapperKeyframe& kf, const cv::Mat& sparse) { return Ideal(kf, sparse); };
+    } else {
+      options.densify.backend = config.backend;
+      if (config.backend == "cnn" || config.backend == "torchscript") {
+        options.densify.model_path = ResolveModelPath(config.model_path);
+        if (!FileExists(options.densify.model_path)) {
+          throw Error(options.densify.model_path +
+                      ": model file not found (the shipped CNN model; train it with `s2d train`, "
+                      "pass --model M, or pick a classical fill with --backend delaunay)");
+        }
+      }
+    }
+    mapper_ = std::make_unique<DenseMapper>(
+        camera, options, std::move(ideal),
+        [this](const MapperKeyframe& kf, const DensifiedKeyframe& d) { OnFused(kf, d); });
   }
 
-  void Process(const Job& job) {
+  // On the tracking thread: hands the keyframe to the mapper (blocks while its
+  // queue is full; rethrows an error of its worker).
+  void Add(const Job& job) {
     const Keyframe& kf = job.keyframe;
-    Stopwatch t;
     std::vector<Eigen::Vector3d> points;
     points.reserve(kf.landmarks.size());
     for (const auto& obs : kf.landmarks) points.push_back(obs.point_in_world);
+    MapperKeyframe m;
+    m.id = kf.frame_index;
+    m.rgb = kf.rgb;
+    {
+      std::lock_guard<std::mutex> lock(truth_mutex_);
+      truth_[m.id] = {job.gt_depth, job.gt_pose};
+    }
+    if (poses_ == PoseSource::kVo && landmarks_ == LandmarkDepth::kVo) {
+      // The real pipeline: the mapper projects the landmarks itself.
+      m.world_from_cam = kf.world_from_cam;
+      m.landmarks_in_world = std::move(points);
+      Enqueue(std::move(m));
+      return;
+    }
+    // Evaluation modes: the landmarks project with the VO pose, the depths or
+    // the stitching pose come from ground truth.
+    const Stopwatch t;
     cv::Mat sparse = SparseDepthFromPoints(points, kf.world_from_cam, camera_);
-    // A landmark beyond the map's depth range is a mis-triangulated one (or one
-    // that could never be mapped); a fill would spread it over its neighbourhood.
     const float max_depth = static_cast<float>(config_.mapping.max_depth_m);
     for (int r = 0; r < sparse.rows; ++r) {
       float* z = sparse.ptr<float>(r);
       for (int c = 0; c < sparse.cols; ++c) {
         if (z[c] > max_depth) {
           z[c] = 0;
-          ++far_samples_dropped_;
+          ++far_samples_prepared_;
         }
       }
     }
     if (CountSamples(sparse) < config_.min_sparse_samples) {
-      stages_->Add("sparse depth", t);
+      stages_->Add("sparse depth (evaluation mode)", t);
       return;
     }
     if (poses_ == PoseSource::kGt && !job.gt_pose)
       throw Error("frame " + std::to_string(kf.frame_index) + " has no ground-truth pose (pose_source gt)");
-
-    // VO map units per metre, measured at the landmarks (evaluation only).
+    // VO map units per metre, measured at the landmarks.
     const double vo_per_gt = job.gt_depth.empty() ? 0.0 : MedianRatio(sparse, job.gt_depth);
-    if (!job.gt_depth.empty()) sparse_to_gt_ratios_.push_back(vo_per_gt);
-    if (landmarks_ == LandmarkDepth::kVo && poses_ == PoseSource::kGt && vo_per_gt > 0) {
+    if (!job.gt_depth.empty()) AddRatio(vo_per_gt);
+    if (landmarks_ == LandmarkDepth::kVo && vo_per_gt > 0) {
       // Metric poses need metric samples: the keyframe's median GT / VO ratio
       // takes out the VO's scale (and its drift, an error of the trajectory),
       // and what stays is each landmark's depth error beyond it.
@@ -422,101 +407,136 @@ class KeyframeDensifier {
           if (z[c] > 0) z[c] = g[c] > 0 && g[c] * scale <= max_depth ? g[c] * scale : 0.f;
       }
     }
-    stages_->Add("sparse depth", t);
-    if (CountSamples(sparse) < config_.min_sparse_samples) return;
-    t.Restart();
-    cv::Mat dense, trusted, confidence;
-    if (!predictor_) {
-      // The ideal densifier outputs the true depth in the units of the sparse
-      // samples (VO's scale), so rescale GT depth by the samples' median ratio.
-      // (With GT poses the map is metric: keep GT depth as it is.)
-      dense = poses_ == PoseSource::kGt ? job.gt_depth
-                                          : job.gt_depth * MedianRatio(sparse, job.gt_depth);
-      // The same trusted region and confidence as a predictor's (DepthPredictor::Predict).
-      const DepthPredictorOptions& o = config_.densify;
-      trusted = TrustedRegion(sparse, o.max_distance_to_sample_px);
-      confidence = DepthConfidence(sparse, o.confidence_distance_px, o.confidence_spread,
-                                   o.confidence_window_px);
-      confidence.setTo(0, trusted == 0);
-      if (o.min_confidence > 0) trusted.setTo(0, confidence < o.min_confidence);
-    } else {
-      DensePrediction prediction = predictor_->Predict(kf.rgb, sparse);
-      dense = prediction.depth;
-      trusted = prediction.trusted;
-      confidence = prediction.confidence;
-    }
-    stages_->Add("densify", t);
-    if (!job.gt_depth.empty()) {
-      for (int r = 0; r < dense.rows; r += 2) {
-        for (int c = 0; c < dense.cols; c += 2) {
-          const float g = job.gt_depth.at<float>(r, c);
-          if (g > 0 && trusted.at<uint8_t>(r, c)) {
-            abs_error_sum_ += std::abs(dense.at<float>(r, c) - g);
-            ++abs_error_count_;
-          }
-        }
-      }
-    }
-
-    t.Restart();
-    KeyframeDepth kd;
-    kd.camera = camera_;
-    kd.world_from_cam = poses_ == PoseSource::kGt ? *job.gt_pose : kf.world_from_cam;
-    kd.rgb = kf.rgb;
-    kd.depth = dense;
-    kd.trusted = trusted;
-    if (config_.weight_by_confidence) kd.confidence = confidence;
-    map_.AddKeyframe(kf.frame_index, kd);
-    stages_->Add("mapping", t);
-    densified_.push_back(kf.frame_index);
-    if (job.gt_pose) gt_pose_of_keyframe_[kf.frame_index] = *job.gt_pose;
-
-    if (config_.preview_every > 0 && previews_++ % config_.preview_every == 0) {
-      t.Restart();
-      char stem[64];
-      std::snprintf(stem, sizeof(stem), "%06d", kf.frame_index);
-      const std::string base = JoinPath(preview_dir_, stem);
-      const double max_m = Percentile99(dense);
-      WriteRgb(base + "_rgb.jpg", kf.rgb);
-      WriteImage(base + "_sparse.png", SparsePreview(sparse, max_m));
-      cv::Mat dense_vis = ColorizeDepth(dense, 0, max_m);
-      WriteImage(base + "_dense.png", dense_vis);
-      cv::Mat trusted_vis = dense_vis * 0.3;
-      dense_vis.copyTo(trusted_vis, trusted);
-      WriteImage(base + "_trusted.png", trusted_vis);
-      stages_->Add("previews", t);
-    }
+    stages_->Add("sparse depth (evaluation mode)", t);
+    m.world_from_cam = poses_ == PoseSource::kGt ? *job.gt_pose : kf.world_from_cam;
+    m.sparse_depth = sparse;
+    Enqueue(std::move(m));
   }
 
-  DenseMap& map() { return map_; }
+  // Waits for the queue to drain, then adds the mapper's stage times.
+  void Flush() {
+    mapper_->Flush();
+    const DenseMapperStats s = mapper_->Stats();
+    const int sparse_calls = static_cast<int>(s.densified + s.skipped_few_samples);
+    stages_->AddTotal("sparse depth", s.sparse_ms, s.sparse_cpu_ms, sparse_calls);
+    stages_->AddTotal("densify", s.densify_ms, s.densify_cpu_ms, static_cast<int>(s.densified));
+    stages_->AddTotal("mapping", s.fuse_ms, s.fuse_cpu_ms, static_cast<int>(s.densified));
+  }
+
+  DenseMapper& mapper() { return *mapper_; }
+  // Valid after Flush (the mapper's worker wrote them before it went idle).
   const std::vector<int>& densified() const { return densified_; }
   const std::map<int, Eigen::Isometry3d>& gt_pose_of_keyframe() const { return gt_pose_of_keyframe_; }
   // Median over keyframes of sparse / GT depth (0 = no GT depth seen).
   double MedianSparseToGtRatio() const {
+    std::lock_guard<std::mutex> lock(truth_mutex_);
     if (sparse_to_gt_ratios_.empty()) return 0;
     std::vector<double> r = sparse_to_gt_ratios_;
     std::nth_element(r.begin(), r.begin() + r.size() / 2, r.end());
     return r[r.size() / 2];
   }
   double DensifyMae() const { return abs_error_count_ ? abs_error_sum_ / abs_error_count_ : 0; }
-  int FarSamplesDropped() const { return far_samples_dropped_; }
+  int FarSamplesDropped() const {
+    return far_samples_prepared_ + static_cast<int>(mapper_->Stats().far_samples_dropped);
+  }
 
  private:
+  struct Truth {
+    cv::Mat depth;                          // the frame's GT depth, if any
+    std::optional<Eigen::Isometry3d> pose;  // the frame's GT pose, if any
+  };
+
+  void Enqueue(MapperKeyframe m) {
+    const Stopwatch t;
+    mapper_->AddKeyframe(std::move(m));
+    stages_->Add("queue wait (tracking blocked)", t);
+  }
+  void AddRatio(double ratio) {
+    std::lock_guard<std::mutex> lock(truth_mutex_);
+    sparse_to_gt_ratios_.push_back(ratio);
+  }
+  Truth TruthOf(int64_t id, bool erase) {
+    std::lock_guard<std::mutex> lock(truth_mutex_);
+    auto it = truth_.find(id);
+    if (it == truth_.end()) return {};
+    Truth t = it->second;
+    if (erase) truth_.erase(it);
+    return t;
+  }
+
+  // The ideal densifier (worker thread): the true depth in the units of the
+  // sparse samples (VO's scale: GT depth times the samples' median ratio; with
+  // GT poses the map is metric and GT depth stays as it is), with the same
+  // trusted region and confidence as a predictor's (DepthPredictor::Predict).
+  DensePrediction Ideal(const MapperKeyframe& kf, const cv::Mat& sparse) {
+    const cv::Mat gt = TruthOf(kf.id, false).depth;
+    Require(!gt.empty(), "frame " + std::to_string(kf.id) + " has no ground-truth depth (backend gt)");
+    DensePrediction p;
+    p.depth = poses_ == PoseSource::kGt ? gt : gt * MedianRatio(sparse, gt);
+    const DepthPredictorOptions& o = config_.densify;
+    p.trusted = TrustedRegion(sparse, o.max_distance_to_sample_px);
+    p.confidence = DepthConfidence(sparse, o.confidence_distance_px, o.confidence_spread,
+                                   o.confidence_window_px);
+    p.confidence.setTo(0, p.trusted == 0);
+    if (o.min_confidence > 0) p.trusted.setTo(0, p.confidence < o.min_confidence);
+    return p;
+  }
+
+  // Worker thread, after the keyframe was fused.
+  void OnFused(const MapperKeyframe& kf, const DensifiedKeyframe& d) {
+    const Truth truth = TruthOf(kf.id, true);
+    if (!truth.depth.empty()) {
+      if (poses_ == PoseSource::kVo && landmarks_ == LandmarkDepth::kVo)
+        AddRatio(MedianRatio(d.sparse, truth.depth));
+      for (int r = 0; r < d.depth.rows; r += 2) {
+        for (int c = 0; c < d.depth.cols; c += 2) {
+          const float g = truth.depth.at<float>(r, c);
+          if (g > 0 && d.trusted.at<uint8_t>(r, c)) {
+            abs_error_sum_ += std::abs(d.depth.at<float>(r, c) - g);
+            ++abs_error_count_;
+          }
+        }
+      }
+    }
+    densified_.push_back(static_cast<int>(kf.id));
+    if (truth.pose) gt_pose_of_keyframe_[static_cast<int>(kf.id)] = *truth.pose;
+
+    if (config_.preview_every > 0 && previews_++ % config_.preview_every == 0) {
+      const Stopwatch t;
+      char stem[64];
+      std::snprintf(stem, sizeof(stem), "%06d", static_cast<int>(kf.id));
+      const std::string base = JoinPath(preview_dir_, stem);
+      const double max_m = Percentile99(d.depth);
+      WriteRgb(base + "_rgb.jpg", kf.rgb);
+      WriteImage(base + "_sparse.png", SparsePreview(d.sparse, max_m));
+      cv::Mat dense_vis = ColorizeDepth(d.depth, 0, max_m);
+      WriteImage(base + "_dense.png", dense_vis);
+      cv::Mat trusted_vis = dense_vis * 0.3;
+      dense_vis.copyTo(trusted_vis, d.trusted);
+      WriteImage(base + "_trusted.png", trusted_vis);
+      stages_->Add("previews", t);
+    }
+  }
+
   const DensemapConfig& config_;
   PoseSource poses_;
   LandmarkDepth landmarks_;
   PinholeCamera camera_;
   Stages* stages_;
-  std::unique_ptr<DepthPredictor> predictor_;
-  DenseMap map_;
   std::string preview_dir_;
+  int far_samples_prepared_ = 0;  // tracking thread
+  // Ground truth of the queued keyframes, the ratios: tracking and worker thread.
+  mutable std::mutex truth_mutex_;
+  std::map<int64_t, Truth> truth_;
+  std::vector<double> sparse_to_gt_ratios_;  // per keyframe
+  // Worker thread only (read after Flush).
   int previews_ = 0;
   std::map<int, Eigen::Isometry3d> gt_pose_of_keyframe_;  // frame index -> GT pose
   std::vector<int> densified_;                             // frame indices
-  std::vector<double> sparse_to_gt_ratios_;                // per keyframe
   double abs_error_sum_ = 0;
   size_t abs_error_count_ = 0;
-  int far_samples_dropped_ = 0;
+  // Last: its worker stops (draining the queue) before the members above go.
+  std::unique_ptr<DenseMapper> mapper_;
 };
 
 // What one VO pass over a sequence leaves behind for stitching and evaluation.
@@ -622,7 +642,7 @@ void RunVoPass(const RgbdSequence& sequence, const std::string& sequence_path, s
 // Re-stitches with the final poses, fuses, writes map.ply, trajectory.txt and
 // map_views.png, evaluates against GT and writes report.md. `start` is when the
 // timed part began; excluded_ms (GT-map building) is taken out of wall_s.
-void FinishMap(KeyframeDensifier& densifier, const VoPass& pass, const DensemapConfig& config,
+void FinishMap(KeyframeFeed& densifier, const VoPass& pass, const DensemapConfig& config,
                const std::string& out_dir, Clock::time_point start, double cpu_start_s,
                double excluded_ms, double excluded_cpu_s, Stages* stages, DensemapResult* result) {
   result->frames = pass.frames;
@@ -638,7 +658,7 @@ void FinishMap(KeyframeDensifier& densifier, const VoPass& pass, const DensemapC
   const bool vo_poses = result->poses == PoseSource::kVo;
   std::map<int, Eigen::Isometry3d> final_pose;
   for (const Keyframe& kf : pass.keyframes) final_pose[kf.frame_index] = kf.world_from_cam;
-  DenseMap& map = densifier.map();
+  DenseMapper& map = densifier.mapper();
   if (config.restitch_final_poses && vo_poses && config.mapping.keep_keyframe_clouds) {
     const Stopwatch t;
     std::map<int64_t, Eigen::Isometry3d> poses;
@@ -650,7 +670,7 @@ void FinishMap(KeyframeDensifier& densifier, const VoPass& pass, const DensemapC
     stages->Add("re-stitch with final poses", t);
   }
   Stopwatch t;
-  const PointCloud cloud = map.Cloud();
+  const PointCloud cloud = map.Map();
   const TriangleMesh mesh = map.Mesh();
   stages->Add("fuse / filter cloud", t);
   result->map_points = cloud.size();
@@ -766,66 +786,22 @@ DensemapResult RunDensemap(const std::string& sequence_path, const std::string& 
   result.sequence = sequence_path;
   result.backend = config.backend;
   Stages stages;
-  std::unique_ptr<KeyframeDensifier> densifier;
+  // The mapper's worker builds the predictor on its own thread: LibTorch's
+  // intra-op thread count (densify.num_threads) goes to OpenMP, whose setting
+  // is per calling thread. A missing model fails here, before tracking starts.
+  KeyframeFeed feed(config, sequence.Camera(), out_dir, &stages);
 
-  // ---- worker: sparse depth -> densify -> trusted region -> mapping ----
-  JobQueue queue(config.queue_capacity);
-  std::exception_ptr worker_error;
-  std::atomic<bool> worker_failed{false};
-  std::promise<void> worker_ready;
-  std::thread worker([&] {
-    // The predictor is built on the thread that runs it: LibTorch's intra-op
-    // thread count (densify.num_threads) goes to OpenMP, whose setting is per
-    // calling thread, so built elsewhere the worker kept OpenMP's default
-    // (all cores) and its idle pool threads spun against the tracking thread.
-    try {
-      densifier = std::make_unique<KeyframeDensifier>(config, sequence.Camera(), out_dir, &stages);
-    } catch (...) {
-      worker_ready.set_exception(std::current_exception());
-      return;
-    }
-    worker_ready.set_value();
-    Job job;
-    try {
-      while (queue.Pop(&job)) densifier->Process(job);
-    } catch (...) {
-      worker_error = std::current_exception();
-      worker_failed = true;
-      queue.Abort();
-    }
-  });
-  try {
-    worker_ready.get_future().get();  // a missing model fails here, before tracking starts
-  } catch (...) {
-    worker.join();
-    throw;
-  }
-
-  // ---- tracking (this thread) ----
+  // ---- tracking (this thread); densify + mapping on the mapper's worker ----
   VoPass pass;
   pass.gt_map = DenseMap(GroundTruthMappingConfig(config));
-  try {
-    RunVoPass(
-        sequence, sequence_path, opened.num_frames, config, use_gt_depth,
-        [&](Job job) {
-          const Stopwatch t;
-          queue.Push(std::move(job));
-          stages.Add("queue wait (tracking blocked)", t);
-        },
-        [&] { return worker_failed.load(); }, show_progress, &stages, &pass);
-  } catch (...) {
-    queue.Close();
-    queue.Abort();
-    worker.join();
-    throw;
-  }
-  queue.Close();
+  RunVoPass(
+      sequence, sequence_path, opened.num_frames, config, use_gt_depth,
+      [&](Job job) { feed.Add(job); }, [] { return false; }, show_progress, &stages, &pass);
   const Stopwatch t;
-  worker.join();
+  feed.Flush();
   stages.Add("drain densify queue", t);
-  if (worker_error) std::rethrow_exception(worker_error);
 
-  FinishMap(*densifier, pass, config, out_dir, run_start, cpu_start, pass.evaluation_ms,
+  FinishMap(feed, pass, config, out_dir, run_start, cpu_start, pass.evaluation_ms,
             pass.evaluation_cpu_s, &stages, &result);
   return result;
 }
@@ -887,8 +863,9 @@ EvalmapResult RunEvalmap(const std::string& sequence_path, const std::string& ou
       const auto start = Clock::now();
       const double cpu_start = ProcessCpuSeconds();
       Stages stages;
-      KeyframeDensifier densifier(c, sequence.Camera(), dir, &stages);
-      for (const Job& job : jobs) densifier.Process(job);
+      KeyframeFeed densifier(c, sequence.Camera(), dir, &stages);
+      for (const Job& job : jobs) densifier.Add(job);
+      densifier.Flush();
       DensemapResult r;
       r.sequence = sequence_path;
       r.backend = c.backend;

@@ -1,6 +1,6 @@
 #pragma once
-// The VO -> sparse depth -> densify -> mapping chain behind `s2d densemap`
-// (the only place that knows that order), callable from tests.
+// The VO -> DenseMapper (sparse depth -> densify -> mapping) chain behind
+// `s2d densemap` (the only place that joins our VO to mapping), callable from tests.
 #include <string>
 #include <vector>
 
@@ -9,18 +9,10 @@
 #include "s2d/core/metrics.h"
 #include "s2d/densify/depth_predictor.h"
 #include "s2d/mapping/dense_map.h"
+#include "s2d/mapping/dense_mapper.h"
 #include "s2d/vo/visual_odometry.h"
 
 namespace s2d::app {
-
-// One LibTorch intra-op thread for the densify worker: VO tracks on the other
-// core, and a second OpenMP thread only spins in barriers against it (measured
-// on 2 cores: 2 threads gave 5 input frames/s end to end, 1 thread 23).
-inline DepthPredictorOptions WorkerPredictorDefaults() {
-  DepthPredictorOptions options;
-  options.num_threads = 1;
-  return options;
-}
 
 // Densified depth blends foreground and background across depth edges; the
 // map drops those pixels (default synthetic sequence, cnn: mean map error
@@ -40,7 +32,7 @@ enum class PoseSource {
 enum class LandmarkDepth {
   kVo,  // the VO's triangulated landmarks
   // Ground-truth depth at the pixels of the VO's landmarks: same pixels, true
-  // depth (in the VO's scale when the poses are the VO's, see KeyframeDensifier).
+  // depth (in the VO's scale when the poses are the VO's, see KeyframeFeed).
   kGt,
 };
 // "vo" / "gt" -> enum; throws s2d::Error naming `field` for anything else.
@@ -87,7 +79,7 @@ struct DensemapConfig {
 
   VoConfig vo;
   // backend/model_path above override densify.backend/model_path.
-  DepthPredictorOptions densify = WorkerPredictorDefaults();
+  DepthPredictorOptions densify = DenseMapperPredictorDefaults();  // 1 LibTorch thread
   MappingConfig mapping = DensemapMappingDefaults();
 
   template <class V>

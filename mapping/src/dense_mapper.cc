@@ -9,6 +9,8 @@
 #include <mutex>
 #include <thread>
 
+#include <time.h>
+
 #include "s2d/core/config.h"
 #include "s2d/core/error.h"
 #include "s2d/densify/sparse_depth.h"
@@ -44,6 +46,11 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double MsSince(Clock::time_point t) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+}
+double ThreadCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return 1e3 * ts.tv_sec + 1e-6 * ts.tv_nsec;
 }
 }  // namespace
 
@@ -130,6 +137,8 @@ struct DenseMapper::Impl {
   }
 
   void Process(const MapperKeyframe& kf) {
+    auto t = Clock::now();
+    double cpu = ThreadCpuMs();
     cv::Mat sparse;
     if (!kf.landmarks_in_world.empty()) {
       sparse = SparseDepthFromPoints(kf.landmarks_in_world, kf.world_from_cam, camera);
@@ -153,17 +162,23 @@ struct DenseMapper::Impl {
         }
       }
     }
-    if (CountSamples(sparse) < options.min_sparse_samples) {
+    const bool skip = CountSamples(sparse) < options.min_sparse_samples;
+    const double sparse_ms = MsSince(t), sparse_cpu_ms = ThreadCpuMs() - cpu;
+    {
       std::lock_guard<std::mutex> lock(mutex);
       stats.far_samples_dropped += far;
-      ++stats.skipped_few_samples;
-      return;
+      stats.sparse_ms += sparse_ms;
+      stats.sparse_cpu_ms += sparse_cpu_ms;
+      if (skip) ++stats.skipped_few_samples;
     }
-    auto t = Clock::now();
+    if (skip) return;
+    t = Clock::now();
+    cpu = ThreadCpuMs();
     DensePrediction dense = custom_densifier ? custom_densifier(kf, sparse) : predictor->Predict(kf.rgb, sparse);
-    const double densify_ms = MsSince(t);
+    const double densify_ms = MsSince(t), densify_cpu_ms = ThreadCpuMs() - cpu;
 
     t = Clock::now();
+    cpu = ThreadCpuMs();
     KeyframeDepth depth;
     depth.camera = camera;
     depth.rgb = kf.rgb;
@@ -179,14 +194,15 @@ struct DenseMapper::Impl {
       map.AddKeyframe(kf.id, depth);
       map_keyframes = map.NumKeyframes();
     }
-    const double fuse_ms = MsSince(t);
+    const double fuse_ms = MsSince(t), fuse_cpu_ms = ThreadCpuMs() - cpu;
     {
       std::lock_guard<std::mutex> lock(mutex);
-      stats.far_samples_dropped += far;
       ++stats.densified;
       stats.map_keyframes = map_keyframes;
       stats.densify_ms += densify_ms;
+      stats.densify_cpu_ms += densify_cpu_ms;
       stats.fuse_ms += fuse_ms;
+      stats.fuse_cpu_ms += fuse_cpu_ms;
     }
     if (on_keyframe) {
       DensifiedKeyframe out;

@@ -107,8 +107,11 @@ struct DenseMapperStats {
   size_t pose_updates = 0;          // UpdatePoses calls that changed the map
   size_t map_keyframes = 0;         // keyframes in the map
   double blocked_ms = 0;            // callers' time waiting in AddKeyframe (kBlock)
-  double densify_ms = 0;            // worker wall time in the densifier, total
-  double fuse_ms = 0;               // worker wall time fusing into the map, total
+  // The worker's time per stage, totals: wall, and CPU of the worker thread
+  // (LibTorch's extra intra-op threads not included).
+  double sparse_ms = 0, sparse_cpu_ms = 0;    // landmarks -> sparse depth, far samples out
+  double densify_ms = 0, densify_cpu_ms = 0;  // the densifier
+  double fuse_ms = 0, fuse_cpu_ms = 0;        // fusing into the map
 };
 
 class DenseMapper {
