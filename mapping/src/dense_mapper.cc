@@ -279,16 +279,23 @@ bool DenseMapper::AddKeyframe(MapperKeyframe keyframe) {
 
 void DenseMapper::UpdatePoses(const std::map<int64_t, Eigen::Isometry3d>& world_from_cam) {
   Impl& m = *impl_;
-  std::lock_guard<std::mutex> lock(m.mutex);
+  std::unique_lock<std::mutex> lock(m.mutex);
   m.RethrowError();
   for (MapperKeyframe& kf : m.queue) {
     auto it = world_from_cam.find(kf.id);
     if (it != world_from_cam.end()) kf.world_from_cam = it->second;
   }
-  std::lock_guard<std::mutex> map_lock(m.map_mutex);
+  // The map lock is taken before the queue lock is let go, so a keyframe the
+  // worker took meanwhile finds its new pose in latest_pose; the re-fusion
+  // itself (100s of ms) does not hold up AddKeyframe.
+  std::unique_lock<std::mutex> map_lock(m.map_mutex);
+  lock.unlock();
   for (const auto& [id, pose] : world_from_cam) m.latest_pose[id] = pose;
-  if (m.options.mapping.keep_keyframe_clouds && m.map.NumKeyframes() > 0) {
-    m.map.UpdatePoses(world_from_cam);
+  const bool refuse = m.options.mapping.keep_keyframe_clouds && m.map.NumKeyframes() > 0;
+  if (refuse) m.map.UpdatePoses(world_from_cam);
+  map_lock.unlock();
+  if (refuse) {
+    std::lock_guard<std::mutex> stats_lock(m.mutex);
     ++m.stats.pose_updates;
   }
 }

@@ -8,6 +8,7 @@ WORK=$(mktemp -d "${TMPDIR:-/tmp}/s2d_install_test.XXXXXX")
 trap 'rm -rf "$WORK"' EXIT
 cmake --install "$BUILD" --prefix "$WORK/prefix" >"$WORK/install.log" || { cat "$WORK/install.log"; exit 1; }
 test -f "$WORK/prefix/include/s2d/mapping/dense_map.h"
+test -f "$WORK/prefix/include/s2d/mapping/dense_mapper.h"
 test -f "$WORK/prefix/lib/cmake/s2d/s2dConfig.cmake" || test -f "$WORK/prefix/lib/x86_64-linux-gnu/cmake/s2d/s2dConfig.cmake"
 # No heavy dependency may leak into a public header.
 if grep -rlE '#include <(pcl|torch|ceres|opengv)/' "$WORK/prefix/include/s2d"; then
@@ -30,4 +31,14 @@ cmake -S "$CONSUMER" -B "$WORK/build" "${GEN[@]}" -DCMAKE_PREFIX_PATH="$WORK/pre
 cmake --build "$WORK/build" >"$WORK/build.log" 2>&1 || { cat "$WORK/build.log"; exit 1; }
 "$WORK/build/consumer" "$WORK/map.ply"
 test -s "$WORK/map.ply"
+"$WORK/build/embed_example" "$WORK/dense_map.ply"
+test -s "$WORK/dense_map.ply"
+# docs/embedding.md shows embed_example.cc verbatim (between its marker lines).
+DOC="$CONSUMER/../../../docs/embedding.md"
+if [ -f "$DOC" ]; then
+  sed -n '/^<!-- begin tests\/install\/consumer\/embed_example.cc -->$/,/^<!-- end -->$/p' "$DOC" |
+    sed '1,2d;$d' | sed '$d' >"$WORK/doc_example.cc"
+  diff -u "$CONSUMER/embed_example.cc" "$WORK/doc_example.cc" ||
+    { echo "docs/embedding.md differs from tests/install/consumer/embed_example.cc"; exit 1; }
+fi
 echo "install test: OK"

@@ -8,3 +8,6 @@ target_link_libraries(consumer PRIVATE s2d::densify s2d::mapping s2d::vo)
 # The shipped model, as installed beside the package.
 target_compile_definitions(consumer PRIVATE
   S2D_SHIPPED_MODEL="${S2D_MODEL_DIR}/s2d_rgbd_r18_upproj_synth.s2dm")
+# The DenseMapper example that docs/embedding.md shows.
+add_executable(embed_example embed_example.cc)
+target_link_libraries(embed_example PRIVATE s2d::mapping)
