@@ -20,3 +20,7 @@ target_include_directories(densify_network_tests PRIVATE ${PROJECT_SOURCE_DIR}/d
 s2d_add_gtest(densify_shipped_model_tests
   SOURCES shipped_model_test.cc
   LIBS s2d::densify)
+# Per-pixel confidence and the confidence-limited trusted region.
+s2d_add_gtest(densify_confidence_tests
+  SOURCES confidence_test.cc
+  LIBS s2d::densify opencv_imgproc)
