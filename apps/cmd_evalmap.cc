@@ -51,6 +51,8 @@ void AddEvalmapCommand(CLI::App& app) {
     if (!landmarks.empty()) config.landmark_depth = landmarks;
     config.evaluate = true;
     config.Check();
+    PrintEffectiveConfig("evalmap", config);
+    std::fflush(stdout);
     std::string path = sequence;
     if (path.empty()) path = EnsureDefaultSequence(JoinPath(out_dir, "synthetic_sequence"), config);
     const EvalmapResult r = RunEvalmap(path, out_dir, config, backends, true,
