@@ -675,6 +675,13 @@ void FinishMap(KeyframeFeed& densifier, const VoPass& pass, const DensemapConfig
   stages->Add("fuse / filter cloud", t);
   result->map_points = cloud.size();
   result->mesh_triangles = mesh.triangles.size();
+  if (cloud.empty()) {
+    // An empty map.ply would look like a finished run: nothing is written.
+    throw Error("densemap: the map is empty (" + std::to_string(result->densified_keyframes) +
+                " of " + std::to_string(result->keyframes) + " keyframes densified, " +
+                std::to_string(pass.tracked) + " of " + std::to_string(pass.frames) +
+                " frames tracked): nothing written to " + out_dir);
+  }
 
   t.Restart();
   result->trajectory_path = JoinPath(out_dir, "trajectory.txt");

@@ -1,6 +1,6 @@
 # MappingConfig (mapping/include/s2d/mapping/dense_map.h): back-projection and
 # voxel fusion of densified keyframes.
-voxel_size_m: 0.02         # fusion voxel edge, metres (<= 0: keep every point)
+voxel_size_m: 0.02         # fusion voxel edge, metres (0: keep every point; else in [0.001, 10])
 min_depth_m: 0.1           # depths outside [min, max] are not mapped, metres
 max_depth_m: 10.0          # metres
 pixel_stride: 2            # back-project every n-th pixel in x and y

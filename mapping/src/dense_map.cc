@@ -25,8 +25,10 @@ void MappingConfig::Check() const {
     CheckField(consistency_tolerance_m > 0 && consistency_tolerance_m <= truncation_m, "mapping",
                "consistency_tolerance_m", consistency_tolerance_m, "must be in (0, truncation_m]");
   }
-  CheckField(std::isfinite(voxel_size_m), "mapping", "voxel_size_m", voxel_size_m,
-             "must be finite (<= 0 disables fusion)");
+  // 0 keeps every point; a tiny voxel would overflow the voxel keys and
+  // collapse the map instead of refining it.
+  CheckField(voxel_size_m == 0 || (voxel_size_m >= 1e-3 && voxel_size_m <= 10), "mapping",
+             "voxel_size_m", voxel_size_m, "must be 0 (no fusion) or in [0.001, 10] m");
   CheckField(min_depth_m >= 0, "mapping", "min_depth_m", min_depth_m, "must be >= 0");
   CheckField(max_depth_m > min_depth_m, "mapping", "max_depth_m", max_depth_m,
              "must be > min_depth_m");

@@ -283,6 +283,25 @@ TEST_F(Densemap, EmptyOrUnreadableSequencesGiveClearErrors) {
   EXPECT_THROW(RunDensemap(Out("does_not_exist"), Out("o2"), Config("gt", "gt"), false), Error);
 }
 
+// A run whose map ends up empty (here every point lies beyond max_depth_m)
+// is an error, and the previous run's map.ply stays.
+TEST_F(Densemap, EmptyMapIsAnErrorAndWritesNothing) {
+  DensemapConfig c = Config("gt", "gt");
+  c.mapping.max_depth_m = 0.2;  // the room is metres away
+  c.evaluate = false;
+  const std::string out = Out("empty_map");
+  MakeDirectories(out);
+  AtomicWriteText(out + "/map.ply", "previous map");
+  try {
+    RunDensemap(Seq(), out, c, false);
+    FAIL() << "no throw";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("map is empty"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(ReadTextFile(out + "/map.ply"), "previous map");
+  EXPECT_FALSE(FileExists(out + "/trajectory.txt"));
+}
+
 TEST_F(Densemap, RunInterruptedMidwayLeavesNoHalfWrittenMap) {
   // A copy of the sequence whose frame 30 is corrupt: the run stops there.
   const std::string broken = Out("broken_seq");

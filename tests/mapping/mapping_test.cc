@@ -241,6 +241,16 @@ TEST(MappingConfig, CheckNamesTheBadField) {
   config.max_depth_m = 0.05;
   EXPECT_THROW(config.Check(), Error);
   EXPECT_THROW(DenseMap{config}, Error);
+  // A 1e-9 m voxel collapsed the map through the voxel keys; a negative one
+  // silently meant "no fusion". 0 is the documented "keep every point".
+  for (double bad : {1e-9, -1.0, 100.0}) {
+    config = MappingConfig();
+    config.voxel_size_m = bad;
+    EXPECT_THROW(config.Check(), Error) << bad;
+  }
+  config = MappingConfig();
+  config.voxel_size_m = 0;
+  EXPECT_NO_THROW(config.Check());
 }
 
 PointCloud RandomCloud(size_t n, bool normals) {

@@ -33,7 +33,7 @@ struct MappingConfig {
   // averages the keyframes' depth along the viewing rays, keeps a surface only
   // where min_keyframes keyframes agree and also gives a mesh (marching cubes).
   std::string fusion = "points";
-  double voxel_size_m = 0.02;     // fusion voxel edge, metres (<= 0: no fusion, keep every point;
+  double voxel_size_m = 0.02;     // fusion voxel edge, metres (0: no fusion, keep every point; else in [0.001, 10];
                                   // tsdf needs > 0)
   double min_depth_m = 0.1;       // depths outside [min, max] are not mapped, metres
   double max_depth_m = 10.0;      // metres
