@@ -115,6 +115,29 @@ TEST_F(Densemap, ShippedCnnModelIsBoundedAndReported) {
               r.densify_mae_m);
 }
 
+// The README's demo table: `s2d densemap` with no arguments (the default
+// config, the 300-frame default room, the shipped CNN). The margins are a few
+// percent of the README's numbers, so a change that breaks the claim fails here.
+TEST_F(Densemap, DefaultRunMatchesTheReadmeTable) {
+  const DensemapConfig c;
+  if (!FileExists(ResolveModelPath(c.model_path))) {
+    GTEST_SKIP() << "shipped model " << c.model_path << " not present in this checkout";
+  }
+  const std::string out = Out("default_run");
+  const std::string seq = EnsureDefaultSequence(out + "/synthetic_sequence", c);
+  const DensemapResult r = RunDensemap(seq, out, c, false);
+  std::printf("default run: tracked %d lost %d initialising %d, map median %.4f m, "
+              "completeness %.3f\n",
+              r.tracked, r.lost, r.initializing, r.map_accuracy.median_m,
+              r.map_accuracy.completeness);
+  EXPECT_EQ(r.frames, 300);
+  EXPECT_EQ(r.lost, 0);
+  EXPECT_EQ(r.initializing, 0);
+  ASSERT_TRUE(r.has_map_accuracy);
+  EXPECT_NEAR(r.map_accuracy.median_m, 0.067, 0.003);      // README: 0.067 m
+  EXPECT_NEAR(r.map_accuracy.completeness, 0.733, 0.02);  // README: 73.3 %
+}
+
 TEST_F(Densemap, EvalmapRunsVoOnceAndGroundTruthDepthBeatsTheClassicalFills) {
   DensemapConfig c = Config("gt", "gt");  // GT poses: the map error is the densifier's alone
   c.preview_every = 0;
