@@ -6,7 +6,7 @@
 //                   (world_from_cam) followed by n lines
 //                     "<landmark_id> <u> <v> <x> <y> <z>"
 //                   (raw image pixel, landmark in world coordinates, metres)
-//   landmarks.ply   ASCII PLY, one vertex (x y z, metres, world) per live landmark
+//   landmarks.ply   ASCII PLY (mapping's writer), one vertex (x y z, metres, world; grey) per live landmark
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -23,6 +23,7 @@
 #include "s2d/core/file_util.h"
 #include "s2d/core/metrics.h"
 #include "s2d/core/progress.h"
+#include "s2d/mapping/dense_map.h"
 #include "s2d/vo/visual_odometry.h"
 #include "yaml_config.h"
 
@@ -103,11 +104,11 @@ void WriteKeyframes(const std::string& path, const std::vector<Keyframe>& keyfra
 }
 
 void WriteLandmarksPly(const std::string& path, const std::vector<Eigen::Vector3d>& points) {
-  std::ostringstream s;
-  s << "ply\nformat ascii 1.0\ncomment s2d vo landmarks, world frame, metres\nelement vertex "
-    << points.size() << "\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
-  for (const auto& p : points) s << p.x() << " " << p.y() << " " << p.z() << "\n";
-  AtomicWriteText(path, s.str());
+  PointCloud cloud;
+  for (const Eigen::Vector3d& p : points) cloud.points.push_back(p.cast<float>());
+  PlyWriteOptions options;
+  options.binary = false;
+  WritePly(path, cloud, options);
 }
 
 double Percent(double part, double whole) { return whole > 0 ? 100 * part / whole : 0.0; }
