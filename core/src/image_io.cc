@@ -13,6 +13,7 @@
 #include "s2d/core/error.h"
 #include "s2d/core/file_util.h"
 #include "s2d/core/limits.h"
+#include "readers/readers.h"
 
 namespace s2d {
 namespace {
@@ -28,25 +29,6 @@ int32_t LittleEndian32(const unsigned char* p) {
                  uint32_t(p[3]) << 24);
 }
 
-// Netpbm header token (whitespace and # comments skipped); false at the end.
-bool PnmToken(std::istream& in, std::string* token) {
-  token->clear();
-  int c;
-  while ((c = in.get()) != EOF) {
-    if (c == '#') {
-      while ((c = in.get()) != EOF && c != '\n') {
-      }
-      continue;
-    }
-    if (std::isspace(c)) {
-      if (!token->empty()) return true;
-      continue;
-    }
-    token->push_back(char(c));
-    if (token->size() > 20) return true;  // no header field is this long
-  }
-  return !token->empty();
-}
 
 int PnmNumber(const std::string& token, const std::string& path) {
   if (token.empty() || token.size() > 9 ||
@@ -59,9 +41,11 @@ int PnmNumber(const std::string& token, const std::string& path) {
 void ParsePnm(std::ifstream& in, uint64_t file_size, const std::string& path, ImageHeader* h) {
   in.seekg(0);
   std::string magic, w, ht, maxval;
-  PnmToken(in, &magic);
+  readers::PnmHeaderToken(in, &magic);
   const char kind = magic.size() == 2 ? magic[1] : '?';
-  if (!PnmToken(in, &w) || !PnmToken(in, &ht)) ThrowFileError(path, "truncated PGM/PPM header");
+  if (!readers::PnmHeaderToken(in, &w) || !readers::PnmHeaderToken(in, &ht)) {
+    ThrowFileError(path, "truncated PGM/PPM header");
+  }
   h->width = PnmNumber(w, path);
   h->height = PnmNumber(ht, path);
   h->channels = (kind == '3' || kind == '6') ? 3 : 1;
@@ -70,7 +54,7 @@ void ParsePnm(std::ifstream& in, uint64_t file_size, const std::string& path, Im
   if (kind == '1' || kind == '4') {
     h->bit_depth = 1;
   } else {
-    if (!PnmToken(in, &maxval)) ThrowFileError(path, "truncated PGM/PPM header");
+    if (!readers::PnmHeaderToken(in, &maxval)) ThrowFileError(path, "truncated PGM/PPM header");
     const int max_value = PnmNumber(maxval, path);
     if (max_value < 1 || max_value > 65535) {
       ThrowFileError(path, "PGM/PPM maxval " + maxval + " is outside 1..65535");
@@ -140,6 +124,29 @@ void ParseJpeg(std::ifstream& in, uint64_t file_size, const std::string& path, I
 }
 
 }  // namespace
+
+namespace readers {
+
+bool PnmHeaderToken(std::istream& in, std::string* token) {
+  token->clear();
+  int c;
+  while ((c = in.get()) != EOF) {
+    if (c == '#') {
+      while ((c = in.get()) != EOF && c != '\n') {
+      }
+      continue;
+    }
+    if (std::isspace(c)) {
+      if (!token->empty()) return true;
+      continue;
+    }
+    token->push_back(char(c));
+    if (token->size() > 20) return true;  // no header field is this long
+  }
+  return !token->empty();
+}
+
+}  // namespace readers
 
 ImageHeader CheckImageFile(const std::string& path) {
   std::ifstream in(path, std::ios::binary);

@@ -231,41 +231,19 @@ Eigen::Matrix3d ReadMatrix3x3File(const std::string& path) {
   return m;
 }
 
-namespace {
-
-// Reads the next header token of a Netpbm file, skipping whitespace and comments.
-bool NextToken(std::istream& in, std::string* token) {
-  token->clear();
-  int c;
-  while ((c = in.get()) != EOF) {
-    if (c == '#') {
-      while ((c = in.get()) != EOF && c != '\n') {
-      }
-      continue;
-    }
-    if (std::isspace(c)) {
-      if (!token->empty()) return true;
-      continue;
-    }
-    token->push_back(static_cast<char>(c));
-  }
-  return !token->empty();
-}
-
-}  // namespace
-
 cv::Mat ReadNetpbm(const std::string& path, bool little_endian) {
   CheckImageFile(path);  // size limits and the data's length, before allocating
   std::ifstream in(path, std::ios::binary);
   if (!in) ThrowFileError(path, FileExists(path) ? "cannot open image" : "image does not exist");
   std::string magic, w, h, maxval;
-  if (!NextToken(in, &magic) || (magic != "P5" && magic != "P6")) {
+  if (!readers::PnmHeaderToken(in, &magic) || (magic != "P5" && magic != "P6")) {
     ThrowFileError(path, "not a binary PGM/PPM file (expected P5 or P6)");
   }
-  if (!NextToken(in, &w) || !NextToken(in, &h) || !NextToken(in, &maxval)) {
+  if (!readers::PnmHeaderToken(in, &w) || !readers::PnmHeaderToken(in, &h) ||
+      !readers::PnmHeaderToken(in, &maxval)) {
     ThrowFileError(path, "truncated PGM/PPM header");
   }
-  // NextToken consumed exactly one whitespace character after maxval, as the format says.
+  // PnmHeaderToken consumed exactly one whitespace character after maxval, as the format says.
   int width = 0, height = 0, max_value = 0;
   try {
     width = std::stoi(w);

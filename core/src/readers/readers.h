@@ -2,6 +2,7 @@
 // Internal to s2d::core: one Open<Format>() per dataset layout plus the shared
 // sequence implementation they all use. dataset.cc detects and dispatches.
 #include <functional>
+#include <istream>
 #include <memory>
 #include <optional>
 #include <string>
@@ -10,6 +11,12 @@
 #include "s2d/core/dataset.h"
 
 namespace s2d::readers {
+
+// The next header token of a Netpbm (PGM/PPM) file: whitespace and # comments
+// skipped, exactly one whitespace character consumed after it, at most 21
+// characters (no header field is that long); false at the end of the stream.
+// Defined in image_io.cc.
+bool PnmHeaderToken(std::istream& in, std::string* token);
 
 // One frame of a sequence as found on disk; the meaning of the paths is the
 // reader's (e.g. KITTI: rgb = image, depth = velodyne scan, aux = calib file).
