@@ -48,7 +48,8 @@ if(S2D_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 
-# Installable CMake package: find_package(s2d) gives s2d::core, s2d::vo, s2d::densify, s2d::mapping.
+# Installable CMake package: find_package(s2d) gives s2d::core, s2d::vo, s2d::densify,
+# s2d::densify_train, s2d::mapping.
 include(CMakePackageConfigHelpers)
 # The shipped model and the configs: `s2d` finds share/s2d/<path> beside its
 # binary (apps/model_path.h); find_package(s2d) gives S2D_MODEL_DIR.

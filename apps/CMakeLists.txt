@@ -17,7 +17,7 @@ add_library(s2d_apps STATIC
   cmd_evalmap.cc
   cmd_lidar.cc)
 target_include_directories(s2d_apps PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(s2d_apps PUBLIC s2d::core s2d::vo s2d::densify s2d::mapping
+target_link_libraries(s2d_apps PUBLIC s2d::core s2d::vo s2d::densify s2d::densify_train s2d::mapping
   CLI11::CLI11 yaml-cpp opencv_imgcodecs Threads::Threads)
 target_compile_definitions(s2d_apps PUBLIC
   S2D_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -1,5 +1,8 @@
-# Densification. LibTorch is PRIVATE and confined to a few .cc files
-# (cnn_backend.cc, network.cc, model_file.cc, training.cc, torchscript_backend.cc).
+# Densification for embedders: the predictor, the backends, the classical
+# fills, the network and its model file. LibTorch is PRIVATE and confined to a
+# few .cc files (cnn_backend.cc, network.cc, model_file.cc, torchscript_backend.cc).
+# Training, its data and the evaluation protocol are the sub-library in train/
+# (s2d::densify_train), which only `s2d train` and `s2d eval` link.
 find_package(Torch REQUIRED)
 s2d_add_module(densify
   SOURCES
@@ -10,10 +13,6 @@ s2d_add_module(densify
     src/torchscript_backend.cc
     src/depth_predictor.cc
     src/sparse_depth.cc
-    src/augmentation.cc
-    src/training_data.cc
-    src/training.cc
-    src/evaluation.cc
     src/fills/classical.cc
     src/fills/nearest.cc
     src/fills/delaunay.cc
@@ -37,6 +36,8 @@ else()
                  "the CNN runs LibTorch's slower encoder")
 endif()
 
+add_subdirectory(train)
+
 find_package(CLI11 REQUIRED)
 # Inference benchmark (not a test): unpool vs fast up-projection, BN folding.
 add_executable(s2d_bench_inference bench/bench_inference.cc)
@@ -44,10 +45,12 @@ target_include_directories(s2d_bench_inference PRIVATE ${CMAKE_CURRENT_SOURCE_DI
 target_link_libraries(s2d_bench_inference PRIVATE s2d::densify torch CLI11::CLI11)
 # Headroom of learning a choice between the bilateral and Delaunay fills (not a test).
 add_executable(s2d_bench_fill_pair bench/bench_fill_pair.cc)
-target_include_directories(s2d_bench_fill_pair PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(s2d_bench_fill_pair PRIVATE s2d::densify CLI11::CLI11)
+target_include_directories(s2d_bench_fill_pair PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src
+                           ${CMAKE_CURRENT_SOURCE_DIR}/train/src)
+target_link_libraries(s2d_bench_fill_pair PRIVATE s2d::densify_train CLI11::CLI11)
 # Classical fills: speed and accuracy table (not a test), on eval's crop.
 add_executable(s2d_bench_fills bench/bench_fills.cc)
-target_include_directories(s2d_bench_fills PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(s2d_bench_fills PRIVATE s2d::densify CLI11::CLI11 opencv_imgproc)
+target_include_directories(s2d_bench_fills PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src
+                           ${CMAKE_CURRENT_SOURCE_DIR}/train/src)
+target_link_libraries(s2d_bench_fills PRIVATE s2d::densify_train CLI11::CLI11 opencv_imgproc)
 target_compile_definitions(s2d_bench_fills PRIVATE S2D_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

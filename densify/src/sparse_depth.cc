@@ -132,6 +132,47 @@ cv::Mat SampleOrb(const cv::Mat& depth_m, const cv::Mat& rgb, int m, Rng& rng) {
   return KeepIndices(depth_m, TopScoring(scored, m, rng));
 }
 
+// The VO's bucketing (VoOptions::bucket_cols x bucket_rows): the strongest
+// keypoints of each cell, at most an even share of m per cell, then the
+// strongest of those if fewer cells have texture than the share assumes.
+constexpr int kVoBucketCols = 8, kVoBucketRows = 6;
+
+cv::Mat SampleVoLike(const cv::Mat& depth_m, const cv::Mat& rgb, int m, Rng& rng) {
+  cv::Mat grey;
+  cv::cvtColor(rgb, grey, cv::COLOR_RGB2GRAY);
+  auto orb = cv::ORB::create(std::max(6 * m, 1000), 1.2f, 4, 15, 0, 2, cv::ORB::FAST_SCORE,
+                             31, 12);
+  std::vector<cv::KeyPoint> keypoints;
+  orb->detect(grey, keypoints);
+  const int cells = kVoBucketCols * kVoBucketRows;
+  std::vector<std::vector<std::pair<double, int>>> per_cell(cells);
+  std::vector<char> seen(depth_m.total(), 0);
+  for (const cv::KeyPoint& kp : keypoints) {
+    const int c = static_cast<int>(std::lround(kp.pt.x));
+    const int r = static_cast<int>(std::lround(kp.pt.y));
+    if (r < 0 || c < 0 || r >= depth_m.rows || c >= depth_m.cols) continue;
+    const int index = r * depth_m.cols + c;
+    if (seen[index] || !Valid(depth_m.at<float>(r, c))) continue;
+    seen[index] = 1;
+    const int cell = std::min(kVoBucketRows - 1, r * kVoBucketRows / depth_m.rows) * kVoBucketCols +
+                     std::min(kVoBucketCols - 1, c * kVoBucketCols / depth_m.cols);
+    per_cell[cell].emplace_back(kp.response, index);
+  }
+  const int share = std::max(1, (m + cells - 1) / cells);
+  std::vector<std::pair<double, int>> kept;
+  for (const auto& cell : per_cell) {
+    for (int i : TopScoring(cell, share, rng)) {
+      kept.emplace_back(0.0, i);  // score filled below
+    }
+  }
+  // Among the kept, the strongest m: a cell's weak corners lose to others' strong ones.
+  std::vector<double> response(depth_m.total(), 0.0);
+  for (const auto& cell : per_cell)
+    for (const auto& [score, index] : cell) response[index] = score;
+  for (auto& k : kept) k.first = response[k.second];
+  return KeepIndices(depth_m, TopScoring(kept, m, rng));
+}
+
 cv::Mat SampleEdge(const cv::Mat& depth_m, const cv::Mat& rgb, int m, Rng& rng) {
   cv::Mat grey, blurred, gx, gy, magnitude;
   cv::cvtColor(rgb, grey, cv::COLOR_RGB2GRAY);
@@ -166,13 +207,36 @@ cv::Mat SampleLidar(const cv::Mat& depth_m, int m, int beams, Rng& rng) {
 
 }  // namespace
 
-std::vector<std::string> SamplerMethods() { return {"uniform", "exact", "orb", "edge", "lidar"}; }
+std::vector<std::string> SamplerMethods() {
+  return {"uniform", "exact", "orb", "vo", "edge", "lidar"};
+}
+
+std::vector<std::string> SamplerOptions::Methods() const {
+  std::vector<std::string> out(1);
+  for (char c : method) {
+    if (c == '+') {
+      out.emplace_back();
+    } else {
+      out.back() += c;
+    }
+  }
+  return out;
+}
 
 void SamplerOptions::Check() const {
-  const auto methods = SamplerMethods();
-  CheckField(std::find(methods.begin(), methods.end(), method) != methods.end(), "sampler",
-             "method", method, "unknown method (uniform, exact, orb, edge, lidar)");
+  const auto known = SamplerMethods();
+  for (const std::string& m : Methods()) {
+    CheckField(std::find(known.begin(), known.end(), m) != known.end(), "sampler", "method",
+               method, ("unknown method '" + m +
+                        "' (uniform, exact, orb, vo, edge, lidar, or a '+'-joined list)").c_str());
+  }
   CheckField(num_samples >= 0, "sampler", "num_samples", num_samples, "must be >= 0");
+  CheckField(num_samples_max == 0 || num_samples_max >= num_samples, "sampler",
+             "num_samples_max", num_samples_max, "must be 0 (fixed count) or >= num_samples");
+  CheckField(num_samples_max == 0 || num_samples >= 1, "sampler", "num_samples", num_samples,
+             "must be >= 1 when num_samples_max draws the count");
+  CheckField(depth_noise_rel >= 0 && depth_noise_rel < 1, "sampler", "depth_noise_rel",
+             depth_noise_rel, "must be in [0, 1)");
   CheckField(lidar_beams >= 1, "sampler", "lidar_beams", lidar_beams, "must be >= 1");
   CheckField(depth_noise_std_m >= 0 && std::isfinite(depth_noise_std_m), "sampler",
              "depth_noise_std_m", depth_noise_std_m, "must be finite and >= 0");
@@ -204,36 +268,50 @@ cv::Mat SampleSparseDepth(const cv::Mat& depth_m, const cv::Mat& rgb,
   CheckDepth(depth_m);
   const cv::Mat depth = depth_m.isContinuous() ? depth_m : depth_m.clone();
   Rng rng(seed);
-  const int m = options.num_samples;
+  const std::vector<std::string> methods = options.Methods();
+  const std::string& method = methods.size() == 1 ? methods[0] : methods[rng.Below(methods.size())];
+  int m = options.num_samples;
+  if (options.num_samples_max > options.num_samples) {
+    const double lo = std::log(options.num_samples), hi = std::log(options.num_samples_max);
+    m = static_cast<int>(std::lround(std::exp(lo + (hi - lo) * rng.Uniform())));
+  }
   cv::Mat sparse;
-  if (options.method == "uniform") {
+  if (method == "uniform") {
     sparse = SampleUniform(depth, m, rng);
-  } else if (options.method == "exact") {
+  } else if (method == "exact") {
     sparse = SampleExact(depth, m, rng);
-  } else if (options.method == "orb") {
-    CheckRgb(rgb, depth, options.method);
+  } else if (method == "orb" || method == "vo") {
+    CheckRgb(rgb, depth, method);
     // ORB detects nothing within its 31-px patch of the border (and OpenCV
     // asserts on a frame smaller than that).
     if (m > 0 && (depth.cols < kOrbMinSide || depth.rows < kOrbMinSide)) {
-      throw Error("sampler orb: the " + std::to_string(depth.cols) + "x" +
+      throw Error("sampler " + method + ": the " + std::to_string(depth.cols) + "x" +
                   std::to_string(depth.rows) + " frame is smaller than ORB's " +
                   std::to_string(kOrbMinSide) + "-px patch; use the uniform sampler");
     }
-    sparse = m > 0 ? SampleOrb(depth, rgb, m, rng) : cv::Mat::zeros(depth.size(), CV_32F);
-  } else if (options.method == "edge") {
-    CheckRgb(rgb, depth, options.method);
+    if (m == 0) {
+      sparse = cv::Mat::zeros(depth.size(), CV_32F);
+    } else {
+      sparse = method == "orb" ? SampleOrb(depth, rgb, m, rng) : SampleVoLike(depth, rgb, m, rng);
+    }
+  } else if (method == "edge") {
+    CheckRgb(rgb, depth, method);
     sparse = SampleEdge(depth, rgb, m, rng);
   } else {  // "lidar"
     sparse = m > 0 ? SampleLidar(depth, m, options.lidar_beams, rng)
                    : cv::Mat::zeros(depth.size(), CV_32F);
   }
-  if (options.depth_noise_std_m > 0) {
+  if (options.depth_noise_std_m > 0 || options.depth_noise_rel > 0) {
     // Noise keeps a sample a sample: clamp to a small positive depth.
     for (int r = 0; r < sparse.rows; ++r) {
       float* p = sparse.ptr<float>(r);
-      for (int c = 0; c < sparse.cols; ++c)
-        if (p[c] > 0)
-          p[c] = std::max(1e-3f, static_cast<float>(p[c] + options.depth_noise_std_m * rng.Normal()));
+      for (int c = 0; c < sparse.cols; ++c) {
+        if (!(p[c] > 0)) continue;
+        double d = p[c];
+        if (options.depth_noise_rel > 0) d *= 1.0 + options.depth_noise_rel * rng.Normal();
+        if (options.depth_noise_std_m > 0) d += options.depth_noise_std_m * rng.Normal();
+        p[c] = std::max(1e-3f, static_cast<float>(d));
+      }
     }
   }
   return sparse;

@@ -8,8 +8,9 @@ s2d_add_gtest(densify_fills_tests
 find_package(Torch REQUIRED)
 s2d_add_gtest(densify_training_tests
   SOURCES training_test.cc
-  LIBS s2d::densify torch opencv_imgproc)
-target_include_directories(densify_training_tests PRIVATE ${PROJECT_SOURCE_DIR}/densify/src)
+  LIBS s2d::densify_train torch opencv_imgproc)
+target_include_directories(densify_training_tests PRIVATE ${PROJECT_SOURCE_DIR}/densify/src
+                           ${PROJECT_SOURCE_DIR}/densify/train/src)
 # Network, model file, cnn/torchscript backends; calls
 # /usr/bin/python3 (Debian's torch) for the authors'-weights fixture.
 s2d_add_gtest(densify_network_tests
@@ -19,8 +20,8 @@ target_include_directories(densify_network_tests PRIVATE ${PROJECT_SOURCE_DIR}/d
 # The README's headline claim about the shipped model; public API only.
 s2d_add_gtest(densify_shipped_model_tests
   SOURCES shipped_model_test.cc
-  LIBS s2d::densify)
+  LIBS s2d::densify_train)
 # Per-pixel confidence and the confidence-limited trusted region.
 s2d_add_gtest(densify_confidence_tests
   SOURCES confidence_test.cc
-  LIBS s2d::densify opencv_imgproc)
+  LIBS s2d::densify_train opencv_imgproc)

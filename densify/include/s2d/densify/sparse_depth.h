@@ -27,23 +27,38 @@ struct SamplerOptions {
   // "uniform": Bernoulli per valid pixel with p = m / n_valid (the paper).
   // "exact":   exactly m valid pixels drawn uniformly without replacement.
   // "orb":     the m strongest ORB (FAST) keypoints with valid depth, as a VO
-  //            would have landmarks; optional depth noise.
+  //            would have landmarks; they cluster on the strongest texture.
+  // "vo":      ORB keypoints spread by the VO's 8x6 bucketing grid: each cell
+  //            keeps its strongest corners, up to an even share of m, so
+  //            samples cover every textured part of the frame and none of the
+  //            textureless walls (what s2d's VO gives the densifier).
   // "edge":    the authors' sim_stereo idea: m valid pixels with the largest Sobel
   //            magnitude of the blurred grey image.
   // "lidar":   lidar_beams evenly spaced scan lines, m samples spread over them.
+  // A '+'-joined list ("uniform+orb+vo", training) draws one of them per frame,
+  // each equally likely.
   std::string method = "uniform";
   int num_samples = 200;         // m (expected or exact number of samples)
+  // > num_samples: m is drawn per frame, log-uniformly in [num_samples,
+  // num_samples_max] (training on every density the app produces); 0 = fixed m.
+  int num_samples_max = 0;
   int lidar_beams = 64;          // number of scan lines for "lidar"
   double depth_noise_std_m = 0;  // additive Gaussian depth noise (m), any method; 0 = none
+  // Multiplicative Gaussian noise, std as a fraction of the depth (triangulated
+  // landmarks err in proportion to depth); any method; 0 = none.
+  double depth_noise_rel = 0;
 
   template <class V>
   void VisitFields(V& v) {
     v("method", method);
     v("num_samples", num_samples);
+    v("num_samples_max", num_samples_max);
     v("lidar_beams", lidar_beams);
     v("depth_noise_std_m", depth_noise_std_m);
+    v("depth_noise_rel", depth_noise_rel);
   }
   void Check() const;  // throws s2d::Error naming the bad field
+  std::vector<std::string> Methods() const;  // the '+'-joined list, split
 };
 
 // Names of the sampler methods, for --help and errors.

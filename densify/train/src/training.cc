@@ -168,6 +168,7 @@ std::string Fingerprint(const TrainConfig& c) {
   if (m.predict_residual) s << "/residual";
   if (m.decoder_skips) s << "/skips";
   if (m.sample_distance) s << "/distance";
+  if (!c.train_weights.empty()) s << "/weights-" << c.train_weights;
   return s.str();
 }
 
@@ -278,7 +279,8 @@ Validation MakeValidation(const TrainConfig& config, bool verbose) {
   Validation v;
   if (config.val_data.empty()) return v;
   const std::vector<EvalFrame> frames =
-      LoadEvalFrames(config.val_data, config.max_val_frames, config.num_threads);
+      LoadEvalFrames(ResolveDataPath(config, config.val_data), config.max_val_frames,
+                     config.num_threads);
   for (size_t i = 0; i < frames.size(); ++i) {
     SamplerOptions sampler = config.sampler;
     if (!config.model.UsesDepth()) sampler.num_samples = 0;

@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <random>
 #include <sstream>
 
@@ -63,12 +65,15 @@ class SequenceSource : public FrameSource {
   std::vector<std::pair<size_t, size_t>> index_;
 };
 
+// The parts of a training mix, each drawn with its weight (default: its
+// frame count, i.e. uniform over all frames).
 class ConcatSource : public FrameSource {
  public:
-  void Add(std::unique_ptr<FrameSource> s) {
+  void Add(std::unique_ptr<FrameSource> s, double weight) {
     offsets_.push_back(total_);
     total_ += s->size();
     sources_.push_back(std::move(s));
+    weights_.push_back(weight);
   }
   size_t size() const override { return total_; }
   void Get(size_t i, cv::Mat* rgb, cv::Mat* depth) const override {
@@ -76,12 +81,26 @@ class ConcatSource : public FrameSource {
     while (offsets_[k] > i) --k;
     sources_[k]->Get(i - offsets_[k], rgb, depth);
   }
+  size_t Pick(uint64_t random) const override {
+    double sum = 0;
+    for (double w : weights_) sum += w;
+    // The top 53 bits choose the part; the rest, the frame within it.
+    const double u = static_cast<double>(random >> 11) * 0x1.0p-53 * sum;
+    size_t k = 0;
+    for (double acc = weights_[0]; k + 1 < sources_.size() && u >= acc; acc += weights_[++k]) {
+    }
+    const uint64_t within = MixSeed(random, 1);
+    return offsets_[k] + sources_[k]->Pick(within);
+  }
 
  private:
   std::vector<std::unique_ptr<FrameSource>> sources_;
   std::vector<size_t> offsets_;
+  std::vector<double> weights_;
   size_t total_ = 0;
 };
+
+}  // namespace
 
 std::vector<std::string> SplitList(const std::string& s) {
   std::vector<std::string> out;
@@ -95,9 +114,21 @@ std::vector<std::string> SplitList(const std::string& s) {
   return out;
 }
 
+std::string ResolveDataPath(const TrainConfig& config, const std::string& entry) {
+  if (config.data_root.empty() || entry.rfind("synthetic", 0) == 0 || entry.empty() ||
+      entry[0] == '/')
+    return entry;
+  return JoinPath(config.data_root, entry);
+}
+
+namespace {
+
 // A sequence folder, or a folder of sequence folders (nyudepthv2/train/<scene>).
 void AddSequences(const std::string& path, SequenceSource* source, bool verbose) {
-  if (!IsDirectory(path)) throw Error(path + ": training data folder does not exist");
+  FrameRange range;
+  bool has_range = false;
+  if (!IsDirectory(SplitFrameRange(path, &range, &has_range)))
+    throw Error(path + ": training data folder does not exist");
   try {
     DetectSequenceFormat(path);
   } catch (const Error&) {
@@ -166,16 +197,33 @@ std::unique_ptr<FrameSource> MakeSyntheticPool(const SyntheticDataConfig& config
 }
 
 std::unique_ptr<FrameSource> MakeTrainSource(const TrainConfig& config, bool verbose) {
-  auto all = std::make_unique<ConcatSource>();
-  auto sequences = std::make_unique<SequenceSource>();
-  for (const std::string& item : SplitList(config.train_data)) {
-    if (item == "synthetic") {
-      all->Add(MakeSyntheticPool(config.synthetic, config.num_threads, verbose));
-    } else {
-      AddSequences(item, sequences.get(), verbose);
-    }
+  const std::vector<std::string> entries = SplitList(config.train_data);
+  std::vector<double> weights;
+  for (const std::string& w : SplitList(config.train_weights)) {
+    char* end = nullptr;
+    const double v = std::strtod(w.c_str(), &end);
+    if (*end != 0 || !(v >= 0) || !std::isfinite(v))
+      throw Error("train.train_weights = '" + config.train_weights + "': '" + w +
+                  "' is not a weight >= 0");
+    weights.push_back(v);
   }
-  if (sequences->size() > 0) all->Add(std::move(sequences));
+  if (!weights.empty() && weights.size() != entries.size())
+    throw Error("train.train_weights = '" + config.train_weights + "' has " +
+                std::to_string(weights.size()) + " weights for " +
+                std::to_string(entries.size()) + " train_data entries");
+  auto all = std::make_unique<ConcatSource>();
+  for (size_t e = 0; e < entries.size(); ++e) {
+    std::unique_ptr<FrameSource> part;
+    if (entries[e] == "synthetic") {
+      part = MakeSyntheticPool(config.synthetic, config.num_threads, verbose);
+    } else {
+      auto sequences = std::make_unique<SequenceSource>();
+      AddSequences(ResolveDataPath(config, entries[e]), sequences.get(), verbose);
+      part = std::move(sequences);
+    }
+    const double weight = weights.empty() ? static_cast<double>(part->size()) : weights[e];
+    if (part->size() > 0 && weight > 0) all->Add(std::move(part), weight);
+  }
   if (all->size() == 0) throw Error("train.train_data = '" + config.train_data + "': no frames");
   return all;
 }
@@ -183,7 +231,7 @@ std::unique_ptr<FrameSource> MakeTrainSource(const TrainConfig& config, bool ver
 Sample MakeTrainSample(const FrameSource& source, const TrainConfig& config,
                        int64_t sample_index) {
   std::mt19937_64 rng(MixSeed(static_cast<uint64_t>(config.seed), sample_index));
-  const size_t frame = rng() % source.size();
+  const size_t frame = source.Pick(rng());
   cv::Mat rgb, depth;
   source.Get(frame, &rgb, &depth);
   const AugmentParams params = DrawAugmentParams(config.augment, rng);

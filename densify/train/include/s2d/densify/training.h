@@ -67,7 +67,16 @@ struct TrainConfig {
   // Training data: comma-separated list of sources. "synthetic" = on the fly
   // (see `synthetic`); any other entry is a folder OpenSequence() reads (TUM,
   // frame layout, NYU HDF5, ...) or a folder of such folders (nyudepthv2/train).
+  // A folder may end in a frame range, `kitchen_sequence[0:350]` (OpenSequence),
+  // to train on one part of a sequence and test on another.
   std::string train_data = "synthetic";
+  // Share of the training draws per train_data entry, comma-separated, in the
+  // same order ("0.5, 0.5"); "" = in proportion to the entries' frame counts.
+  std::string train_weights;
+  // Folder that relative sequence folders in train_data and val_data are taken
+  // from ("" = the working directory), so a recipe names its data the same way
+  // on every machine (`s2d train --data-root`).
+  std::string data_root;
   SyntheticDataConfig synthetic;
   // Fine-tuning: start from this model file's weights instead of a random
   // init (e.g. the shipped synthetic model, then train on NYU). Its
@@ -78,7 +87,8 @@ struct TrainConfig {
   // Ignored on --resume (the checkpoint has the weights); "" = random init.
   std::string init_weights;
   // Validation data: "synthetic:<seed>:<frames>" (a hold-out of random views of
-  // rooms not used for training) or a sequence folder; "" = no validation.
+  // rooms not used for training) or a sequence folder (a frame range allowed);
+  // "" = no validation.
   std::string val_data = "synthetic:900000:48";
   int max_val_frames = 48;    // cap on validation frames (evenly spaced), 0 = all
   AugmentConfig augment;
@@ -109,6 +119,8 @@ struct TrainConfig {
     v("model", model);
     v("sampler", sampler);
     v("train_data", train_data);
+    v("train_weights", train_weights);
+    v("data_root", data_root);
     v("synthetic", synthetic);
     v("init_weights", init_weights);
     v("val_data", val_data);

@@ -27,6 +27,9 @@ class FrameSource {
   virtual size_t size() const = 0;
   // Thread-safe. rgb CV_8UC3 RGB, depth CV_32F metres.
   virtual void Get(size_t i, cv::Mat* rgb, cv::Mat* depth) const = 0;
+  // The frame a training draw takes, from a uniform 64-bit random number:
+  // uniform over the frames unless a mix weights its parts.
+  virtual size_t Pick(uint64_t random) const { return random % size(); }
 };
 
 // Renders `views_per_scene` random views of each of `num_scenes` rooms (seeds
@@ -37,8 +40,14 @@ std::unique_ptr<FrameSource> MakeSyntheticPool(const SyntheticDataConfig& config
 void RenderSyntheticViews(int scene_seed, int num_views, int width, int height,
                           int num_threads, std::vector<cv::Mat>* rgbs,
                           std::vector<cv::Mat>* depths);
-// The train_data list of TrainConfig ("synthetic" and sequence folders).
+// The train_data list of TrainConfig ("synthetic" and sequence folders), drawn
+// from with train_weights.
 std::unique_ptr<FrameSource> MakeTrainSource(const TrainConfig& config, bool verbose);
+// A train_data / val_data entry with config.data_root applied: relative
+// sequence folders are taken from it; "synthetic..." and absolute paths are kept.
+std::string ResolveDataPath(const TrainConfig& config, const std::string& entry);
+// Splits a comma-separated list, trimming blanks and dropping empty entries.
+std::vector<std::string> SplitList(const std::string& s);
 
 // One network-ready sample: crop-size rgb (CV_8UC3), sparse and dense depth
 // (CV_32F m). prefilled: the depth channel (net::PrefillDepth) when the
