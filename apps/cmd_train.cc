@@ -32,6 +32,7 @@ void AddTrainCommand(CLI::App& app) {
   static bool resume = false;
   static int max_iterations = 0;
   static int threads = 0;
+  static std::string data_root;
   cmd->add_option("--config,-c", config_path, "training config (configs/train_*.yaml)")
       ->required();
   cmd->add_option("-o,--output", output_dir,
@@ -43,10 +44,14 @@ void AddTrainCommand(CLI::App& app) {
                   "stop (with a checkpoint) after this many iterations in this run; 0 = no limit");
   cmd->add_option("--threads", threads,
                   "override the config's num_threads (LibTorch threads); 0 = the config's");
+  cmd->add_option("--data-root", data_root,
+                  "folder the config's relative train_data / val_data folders are in "
+                  "(overrides its data_root)");
   cmd->callback([] {
     TrainConfig config;
     LoadYamlConfig(config_path, config);
     if (threads > 0) config.num_threads = threads;
+    if (!data_root.empty()) config.data_root = data_root;
     // Like every --model: the working directory, then an installed tree, then the repository.
     config.init_weights = ResolveModelPath(config.init_weights);
     PrintEffectiveConfig("train", config);

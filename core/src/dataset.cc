@@ -1,6 +1,7 @@
 // Format detection and dispatch to the readers in src/readers/ (one per layout).
 #include "s2d/core/dataset.h"
 
+#include <cstdlib>
 #include <functional>
 #include <vector>
 
@@ -85,16 +86,41 @@ std::string Resolve(const std::string& path, const Layout** layout) {
                  "unknown dataset layout (known: " + KnownFormats() + "; see docs/datasets.md)");
 }
 
-}  // namespace
+// Frames first, first + step, ... (< end) of another sequence.
+class FrameRangeSequence : public RgbdSequence {
+ public:
+  FrameRangeSequence(std::unique_ptr<RgbdSequence> base, const FrameRange& range,
+                     const std::string& suffix)
+      : base_(std::move(base)), range_(range), suffix_(suffix) {}
+  std::string Format() const override { return base_->Format(); }
+  std::string Name() const override { return base_->Name() + suffix_; }
+  size_t size() const override { return (range_.end - range_.first + range_.step - 1) / range_.step; }
+  RgbdFrame Frame(size_t i) const override {
+    Require(i < size(), Name() + ": frame " + std::to_string(i) + " is out of range");
+    return base_->Frame(range_.first + i * range_.step);
+  }
+  PinholeCamera Camera() const override { return base_->Camera(); }
+  std::string CameraSource() const override { return base_->CameraSource(); }
+  bool HasGroundTruthPoses() const override { return base_->HasGroundTruthPoses(); }
+  bool HasDepth() const override { return base_->HasDepth(); }
 
-std::string DetectSequenceFormat(const std::string& path) {
-  const Layout* layout = nullptr;
-  Resolve(path, &layout);
-  return layout->format;
+ private:
+  std::unique_ptr<RgbdSequence> base_;
+  FrameRange range_;
+  std::string suffix_;
+};
+
+// "" -> fallback; otherwise a non-negative decimal integer.
+size_t ParseRangeBound(const std::string& text, size_t fallback, const std::string& path) {
+  if (text.empty()) return fallback;
+  char* end = nullptr;
+  const unsigned long long v = std::strtoull(text.c_str(), &end, 10);
+  if (*end != 0 || text[0] == '-' || text[0] == '+')
+    ThrowFileError(path, "frame range: '" + text + "' is not a frame number");
+  return static_cast<size_t>(v);
 }
 
-std::unique_ptr<RgbdSequence> OpenSequence(const std::string& path,
-                                           const SequenceOptions& options) {
+std::unique_ptr<RgbdSequence> OpenFolder(const std::string& path, const SequenceOptions& options) {
   if (!options.format.empty()) {
     for (const Layout& l : Layouts()) {
       if (options.format != l.format) continue;
@@ -106,6 +132,60 @@ std::unique_ptr<RgbdSequence> OpenSequence(const std::string& path,
   const Layout* layout = nullptr;
   const std::string dir = Resolve(path, &layout);
   return layout->open(dir, options);
+}
+
+}  // namespace
+
+std::string SplitFrameRange(const std::string& path, FrameRange* range, bool* has_range) {
+  *has_range = false;
+  *range = FrameRange();
+  const size_t open = path.rfind('[');
+  if (path.empty() || path.back() != ']' || open == std::string::npos) return path;
+  // A folder whose name really ends in "[...]" is taken as it is.
+  if (IsDirectory(path)) return path;
+  const std::string inside = path.substr(open + 1, path.size() - open - 2);
+  std::vector<std::string> parts(1);
+  for (char c : inside) {
+    if (c == ':') {
+      parts.emplace_back();
+    } else {
+      parts.back() += c;
+    }
+  }
+  if (parts.size() < 2 || parts.size() > 3)
+    ThrowFileError(path, "frame range must be [first:end] or [first:end:step]");
+  range->first = ParseRangeBound(parts[0], 0, path);
+  range->end = ParseRangeBound(parts[1], 0, path);
+  range->step = parts.size() == 3 ? ParseRangeBound(parts[2], 1, path) : 1;
+  if (range->step == 0) ThrowFileError(path, "frame range: the step must be >= 1");
+  if (range->end != 0 && range->end <= range->first)
+    ThrowFileError(path, "frame range: the end must be after the first frame");
+  *has_range = true;
+  return path.substr(0, open);
+}
+
+std::string DetectSequenceFormat(const std::string& path) {
+  FrameRange range;
+  bool has_range = false;
+  const Layout* layout = nullptr;
+  Resolve(SplitFrameRange(path, &range, &has_range), &layout);
+  return layout->format;
+}
+
+std::unique_ptr<RgbdSequence> OpenSequence(const std::string& path,
+                                           const SequenceOptions& options) {
+  FrameRange range;
+  bool has_range = false;
+  const std::string folder = SplitFrameRange(path, &range, &has_range);
+  auto sequence = OpenFolder(folder, options);
+  if (!has_range) return sequence;
+  const size_t n = sequence->size();
+  if (range.end == 0 || range.end > n) range.end = n;
+  if (range.first >= range.end)
+    ThrowFileError(path, "frame range starts at frame " + std::to_string(range.first) +
+                             " but the sequence has " + std::to_string(n) + " frames");
+  return std::make_unique<FrameRangeSequence>(std::move(sequence), range,
+                                              path.substr(folder.size()));
 }
 
 }  // namespace s2d

@@ -660,6 +660,39 @@ TEST(Detection, MissingEmptyAndUnknownFoldersAreErrors) {
   fs::remove_all(dir);
 }
 
+// ---------------------------------------------------------------- frame ranges
+
+TEST(FrameRange, SelectsFramesOfTheFolderWithoutCopies) {
+  const auto all = OpenSequence(SharedData("box_sequence"));
+  ASSERT_GE(all->size(), 40u);
+  const auto part = OpenSequence(SharedData("box_sequence") + "[10:40:3]");
+  ASSERT_EQ(part->size(), 10u);  // 10, 13, ..., 37
+  EXPECT_EQ(part->Name(), all->Name() + "[10:40:3]");
+  EXPECT_EQ(part->Format(), all->Format());
+  EXPECT_EQ(DetectSequenceFormat(SharedData("box_sequence") + "[10:40:3]"), "frame");
+  for (size_t i : {0u, 9u}) {
+    const RgbdFrame a = part->Frame(i), b = all->Frame(10 + 3 * i);
+    EXPECT_EQ(a.timestamp, b.timestamp);
+    EXPECT_EQ(cv::norm(a.rgb, b.rgb, cv::NORM_INF), 0);
+    EXPECT_EQ(cv::norm(a.depth, b.depth, cv::NORM_INF), 0);
+  }
+  // Open ends: [first:] to the last frame, [:end] from frame 0.
+  EXPECT_EQ(OpenSequence(SharedData("box_sequence") + "[45:]")->size(), all->size() - 45);
+  EXPECT_EQ(OpenSequence(SharedData("box_sequence") + "[:5]")->size(), 5u);
+  EXPECT_THROW(part->Frame(10), Error);
+}
+
+TEST(FrameRange, MalformedRangesNameThePath) {
+  const std::string box = SharedData("box_sequence");
+  ExpectErrorContaining([&] { OpenSequence(box + "[5:2]"); }, {box + "[5:2]", "end must be after"});
+  ExpectErrorContaining([&] { OpenSequence(box + "[0:9:0]"); }, {"step must be >= 1"});
+  ExpectErrorContaining([&] { OpenSequence(box + "[a:9]"); }, {"'a' is not a frame number"});
+  ExpectErrorContaining([&] { OpenSequence(box + "[-1:9]"); }, {"'-1' is not a frame number"});
+  ExpectErrorContaining([&] { OpenSequence(box + "[3]"); }, {"[first:end]"});
+  ExpectErrorContaining([&] { OpenSequence(box + "[1000:]"); },
+                        {"starts at frame 1000", "frames"});
+}
+
 TEST(Detection, EveryFolderInSharedDataOpens) {
   const std::vector<std::pair<std::string, std::string>> expected = {
       {"box_sequence", "frame"},       {"nyu_five", "color_depth"}, {"nyu_h5", "nyu_h5"},

@@ -140,6 +140,81 @@ TEST(Samplers, OrbSamplesCornersWithValidDepth) {
   EXPECT_EQ(CountSamples(SampleSparseDepth(depth, flat, Options("orb", 200), 1)), 0);
 }
 
+// The VO's bucketing: texture only in the left quarter still gives samples
+// only there (no texture, no corners), but texture everywhere with a much
+// stronger patch gives samples in every grid cell, where "orb" crowds into the
+// strong patch.
+TEST(Samplers, VoSpreadsCornersOverTheBucketGridWhereOrbClusters) {
+  const cv::Mat depth = Ramp(240, 320);
+  cv::Mat rgb = Texture(240, 320, 7);
+  // Weak texture everywhere (contrast / 4), full contrast in the top-left cell.
+  cv::Mat weak = rgb / 4 + cv::Scalar(96, 96, 96);
+  rgb(cv::Rect(0, 0, 40, 40)).copyTo(weak(cv::Rect(0, 0, 40, 40)));
+  auto cells_hit = [](const cv::Mat& sparse) {
+    std::set<int> cells;
+    for (int r = 0; r < sparse.rows; ++r)
+      for (int c = 0; c < sparse.cols; ++c)
+        if (sparse.at<float>(r, c) > 0) cells.insert((r * 6 / sparse.rows) * 8 + c * 8 / sparse.cols);
+    return cells.size();
+  };
+  const cv::Mat vo = SampleSparseDepth(depth, weak, Options("vo", 96), 1);
+  const cv::Mat orb = SampleSparseDepth(depth, weak, Options("orb", 96), 1);
+  ExpectSamplesAreGroundTruth(vo, depth);
+  EXPECT_GE(CountSamples(vo), 80);
+  EXPECT_GE(cells_hit(vo), 40u);  // of 48
+  EXPECT_LT(cells_hit(orb), cells_hit(vo));
+  // No texture: no corners, no samples, as with orb.
+  const cv::Mat flat(240, 320, CV_8UC3, cv::Scalar(128, 128, 128));
+  EXPECT_EQ(CountSamples(SampleSparseDepth(depth, flat, Options("vo", 200), 1)), 0);
+}
+
+TEST(Samplers, AMixDrawsEveryMethodAndCountsLogUniformly) {
+  const cv::Mat depth = Ramp(240, 320);
+  const cv::Mat rgb = Texture(240, 320, 9);
+  SamplerOptions o = Options("exact+lidar", 50);
+  o.num_samples_max = 1000;
+  std::vector<double> logs;
+  int on_beams_only = 0;
+  for (uint64_t seed = 0; seed < 200; ++seed) {
+    const cv::Mat sparse = SampleSparseDepth(depth, rgb, o, seed);
+    const int n = CountSamples(sparse);
+    ASSERT_GE(n, 40) << seed;  // lidar rounds up to whole beams, exact is exact
+    ASSERT_LE(n, 1064) << seed;
+    logs.push_back(std::log(n));
+    // lidar's samples lie on at most 64 rows; exact's on many more.
+    int rows = 0;
+    for (int r = 0; r < sparse.rows; ++r) rows += cv::countNonZero(sparse.row(r)) > 0;
+    on_beams_only += n > 200 && rows <= 64;
+  }
+  // Log-uniform on [50, 1000]: the mean log is the log of sqrt(50 * 1000) = 224.
+  double mean = 0;
+  for (double l : logs) mean += l / logs.size();
+  EXPECT_NEAR(std::exp(mean), 224, 40);
+  EXPECT_GT(on_beams_only, 20);  // lidar was drawn
+  EXPECT_LT(on_beams_only, 100);  // and exact too (about half each, of the larger counts)
+  // The same seed, the same draw.
+  EXPECT_EQ(cv::norm(SampleSparseDepth(depth, rgb, o, 5), SampleSparseDepth(depth, rgb, o, 5),
+                     cv::NORM_INF), 0);
+}
+
+TEST(Samplers, RelativeDepthNoiseGrowsWithDepth) {
+  const cv::Mat depth = Ramp(240, 320);
+  SamplerOptions o = Options("exact", 4000);
+  o.depth_noise_rel = 0.02;
+  const cv::Mat sparse = SampleSparseDepth(depth, cv::Mat(), o, 4);
+  double sum2 = 0;
+  int n = 0;
+  for (int r = 0; r < sparse.rows; ++r)
+    for (int c = 0; c < sparse.cols; ++c)
+      if (sparse.at<float>(r, c) > 0) {
+        const double rel = sparse.at<float>(r, c) / depth.at<float>(r, c) - 1;
+        sum2 += rel * rel;
+        ++n;
+      }
+  ASSERT_EQ(n, 4000);
+  EXPECT_NEAR(std::sqrt(sum2 / n), 0.02, 0.002);
+}
+
 TEST(Samplers, DepthNoiseHasTheRequestedSpread) {
   const cv::Mat depth = Ramp(240, 320);
   SamplerOptions o = Options("exact", 2000);
@@ -187,6 +262,20 @@ TEST(Samplers, LidarLiesOnEvenlySpacedBeams) {
   ASSERT_EQ(rows.size(), 16u);
   std::vector<int> v(rows.begin(), rows.end());
   for (size_t i = 1; i < v.size(); ++i) EXPECT_EQ(v[i] - v[i - 1], 15);  // 240 / 16
+}
+
+TEST(Samplers, BadMixesAndCountRangesThrow) {
+  SamplerOptions o = Options("uniform+bogus", 50);
+  EXPECT_THROW(o.Check(), Error);
+  o = Options("uniform+", 50);
+  EXPECT_THROW(o.Check(), Error);
+  o = Options("uniform+orb", 50);
+  o.num_samples_max = 20;
+  EXPECT_THROW(o.Check(), Error);
+  o.num_samples_max = 1000;
+  EXPECT_NO_THROW(o.Check());
+  o.depth_noise_rel = -0.1;
+  EXPECT_THROW(o.Check(), Error);
 }
 
 TEST(Samplers, BadOptionsAndInputsThrow) {

@@ -12,6 +12,7 @@
 
 #include "augmentation.h"
 #include "network.h"
+#include "s2d/core/dataset.h"
 #include "s2d/core/error.h"
 #include "s2d/core/file_util.h"
 #include "s2d/core/metrics.h"
@@ -245,6 +246,44 @@ TEST(Training, BatchLoaderIsDeterministicAcrossThreadCounts) {
       EXPECT_GT(CountSamples(a.samples[i].sparse), 10);
     }
   }
+}
+
+// Real frames beside synthetic ones: a frame range keeps the test frames out
+// (kitchen 0-349 train, 400-499 test), the weights set the mix, and the loss
+// masks (depth 0) survive augmentation: no sample and no target on a hole.
+TEST(Training, RealFramesFromARangeMixWithSyntheticByWeight) {
+  TrainConfig c = TinyConfig();
+  c.data_root = SharedDataDir();
+  c.train_data = "synthetic, kitchen_sequence[0:350]";
+  c.train_weights = "1, 3";
+  const auto source = train::MakeTrainSource(c, false);
+  const size_t synthetic = 4;
+  ASSERT_EQ(source->size(), synthetic + 350);
+  // The last training frame is kitchen frame 349; frame 350 is not reachable.
+  const auto kitchen = OpenSequence(SharedData("kitchen_sequence"));
+  cv::Mat rgb, depth;
+  source->Get(synthetic + 349, &rgb, &depth);
+  EXPECT_EQ(cv::norm(depth, kitchen->Frame(349).depth, cv::NORM_INF), 0);
+  EXPECT_GT(cv::norm(depth, kitchen->Frame(350).depth, cv::NORM_INF), 0);
+  // Weights 1 : 3 -> three quarters of the draws are real frames.
+  int real = 0;
+  for (uint64_t k = 0; k < 4000; ++k) real += source->Pick(train::MixSeed(7, k)) >= synthetic;
+  EXPECT_NEAR(real / 4000.0, 0.75, 0.03);
+  // A real sample: holes stay holes (the masked loss skips them), samples only on depth.
+  c.train_weights = "0, 1";
+  const auto only_real = train::MakeTrainSource(c, false);
+  int holes = 0;
+  for (int64_t k = 0; k < 4; ++k) {
+    const train::Sample s = train::MakeTrainSample(*only_real, c, k);
+    holes += cv::countNonZero(s.depth == 0);
+    ASSERT_EQ(cv::countNonZero((s.sparse > 0) & (s.depth == 0)), 0);
+    EXPECT_GT(CountSamples(s.sparse), 10);
+  }
+  EXPECT_GT(holes, 0);  // Kinect depth has holes, and they reached the sample
+  c.train_weights = "1";
+  EXPECT_THROW(train::MakeTrainSource(c, false), Error);
+  c.train_weights = "1, -2";
+  EXPECT_THROW(train::MakeTrainSource(c, false), Error);
 }
 
 // The loader threads compute the pre-filled depth channel, so the training

@@ -37,7 +37,22 @@ struct SequenceOptions {
 std::string DetectSequenceFormat(const std::string& path);
 // Opens `path` with the detected (or forced) format. Throws s2d::Error naming
 // the path and the problem for missing folders, empty sequences, bad index files.
+// A path may end in a frame range, Python-slice style: `folder[first:end]` or
+// `folder[first:end:step]` (end exclusive; either bound may be left out, e.g.
+// `kitchen_sequence[400:]`). Frame i of the result is frame first + i * step of
+// the folder, so train/test splits and sub-sampling need no copies of the data.
 std::unique_ptr<RgbdSequence> OpenSequence(const std::string& path,
                                            const SequenceOptions& options = {});
+
+// A frame range parsed from the end of a sequence path (see OpenSequence).
+struct FrameRange {
+  size_t first = 0;
+  size_t end = 0;  // exclusive; 0 = to the last frame
+  size_t step = 1;
+};
+// Splits "folder[a:b:s]" into "folder" and the range; a path without a range
+// suffix comes back as it is, with has_range false. Throws s2d::Error naming
+// the path for a malformed range (step 0, end <= first, not a number).
+std::string SplitFrameRange(const std::string& path, FrameRange* range, bool* has_range);
 
 }  // namespace s2d

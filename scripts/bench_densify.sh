@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# Densify benchmark table (models/README.md): `s2d eval` of one or more models
+# against the best classical fill, at 50, 200 and 500 samples, per sampler:
+#   - kitchen_sequence frames 400-499, the real held-out set (training recipes
+#     may use frames 0-349 of the same room: 50 frames of gap);
+#   - the out-of-room real sets no recipe trains on (box_sequence, nyu_five,
+#     iclnuim_five, single_frames);
+#   - the synthetic hold-out (rooms 800000.., never trained on).
+# Every model and fill runs in the same `s2d eval` process on the same frames
+# and samples, so the ratios are paired.
+# Usage: bash scripts/bench_densify.sh [data_dir] [model ...]
+#   data_dir: the sample data (default ../shared/data); models: default the shipped one.
+# Output: out/bench_densify/<set>_<sampler>/eval.md and a summary on stdout.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+DATA=${1:-../shared/data}
+shift || true
+MODELS=("$@")
+[ ${#MODELS[@]} -gt 0 ] || MODELS=(models/s2d_rgbd_r18_upproj_synth.s2dm)
+S2D=${S2D:-build/apps/s2d}
+SAMPLERS=${SAMPLERS:-uniform orb vo}
+OUT=${OUT:-out/bench_densify}
+mkdir -p "$OUT"
+model_args=()
+for m in "${MODELS[@]}"; do model_args+=(--model "$m"); done
+sets=("kitchen_test|$DATA/kitchen_sequence[400:500]" "box|$DATA/box_sequence"
+      "nyu_five|$DATA/nyu_five" "iclnuim_five|$DATA/iclnuim_five"
+      "single_frames|$DATA/single_frames" "synthetic_holdout|synthetic:800000:48")
+for entry in "${sets[@]}"; do
+  name=${entry%%|*}
+  dataset=${entry#*|}
+  for sampler in $SAMPLERS; do
+    dir="$OUT/${name}_$sampler"
+    echo "[bench_densify] $name, sampler $sampler" >&2
+    "$S2D" eval "${model_args[@]}" --method delaunay,bilateral --dataset "$dataset" \
+      --samples 50,200,500 --sampler "$sampler" --panels 2 -o "$dir" >"$dir.log" 2>&1 ||
+      { cat "$dir.log"; exit 1; }
+    echo "## $name, --sampler $sampler"
+    # The paired-ratio table of eval.md.
+    sed -n '/^| method | samples | RMSE (m) \[95/,/^$/p' "$dir/eval.md"
+  done
+done
