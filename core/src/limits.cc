@@ -28,6 +28,10 @@ void CheckFrameSize(int width, int height, const std::string& what) {
       << kMaxFrameAspect << ": longer side / shorter side)";
     throw Error(s.str());
   }
+  if (width < kMinFrameSide || height < kMinFrameSide) {
+    throw Error(what + ": " + size + " frame is too small (minimum " +
+                std::to_string(kMinFrameSide) + " px a side)");
+  }
 }
 
 int CapThreadCount(int requested, const std::string& what) {

@@ -58,6 +58,23 @@ TEST(FrameSize, LimitsOnSidesPixelsAndAspect) {
   EXPECT_HAS(ErrorOf([] { CheckFrameSize(20000, 2000, "a.png"); }), "16384 px a side");
   EXPECT_HAS(ErrorOf([] { CheckFrameSize(16000, 16000, "a.png"); }), "pixels");
   EXPECT_HAS(ErrorOf([] { CheckFrameSize(0, 5, "a.png"); }), "empty");
+  EXPECT_NO_THROW(CheckFrameSize(16, 16, "x"));
+  EXPECT_HAS(ErrorOf([] { CheckFrameSize(1, 1, "a.png"); }),
+             "a.png: 1x1 frame is too small (minimum 16 px a side)");
+  EXPECT_HAS(ErrorOf([] { CheckFrameSize(200, 15, "a.png"); }), "too small");
+}
+
+// A 1x1 colour or depth file is a wrong file, not a frame: the readers say so,
+// naming the file and the minimum, instead of passing it on to an empty map.
+TEST(FrameSize, TinyColourAndDepthFilesAreErrorsNamingTheMinimum) {
+  const std::string dir = MakeTempDir();
+  const std::string rgb = dir + "/rgb.png", depth = dir + "/depth.png", ok = dir + "/ok.png";
+  ASSERT_TRUE(cv::imwrite(rgb, cv::Mat(1, 1, CV_8UC3, cv::Scalar::all(90))));
+  ASSERT_TRUE(cv::imwrite(depth, cv::Mat(1, 1, CV_16UC1, cv::Scalar(1000))));
+  ASSERT_TRUE(cv::imwrite(ok, cv::Mat(16, 16, CV_16UC1, cv::Scalar(1000))));
+  EXPECT_HAS(ErrorOf([&] { ReadRgb(rgb); }), rgb + ": 1x1 frame is too small (minimum 16 px a side)");
+  EXPECT_HAS(ErrorOf([&] { ReadDepth16(depth, 1000); }), depth + ": 1x1 frame is too small");
+  EXPECT_EQ(ReadDepth16(ok, 1000).size(), cv::Size(16, 16));
 }
 
 TEST(ThreadCount, CappedWithWarningNotPassedOn) {

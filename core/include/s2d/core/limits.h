@@ -9,12 +9,16 @@
 
 namespace s2d {
 
+// A frame under 16 px a side is no camera image but a wrong or corrupt file:
+// the VO and the orb sampler find no feature in it (ORB's patch is 31 px), and
+// a network would blow a few pixels up to its 304x228 input.
+constexpr int kMinFrameSide = 16;                   // px, either side
 constexpr int kMaxFrameSide = 16384;                // px, either side
 constexpr int64_t kMaxFramePixels = int64_t(1) << 26;  // 67 Mpx (a 16-bit one is 134 MB)
 constexpr double kMaxFrameAspect = 16;              // longer side / shorter side
 
-// Throws s2d::Error "<what>: <w>x<h> frame ... (limit ...)" unless 1 <= side <=
-// kMaxFrameSide, pixels <= kMaxFramePixels and aspect <= kMaxFrameAspect.
+// Throws s2d::Error "<what>: <w>x<h> frame ... (limit ...)" unless kMinFrameSide
+// <= side <= kMaxFrameSide, pixels <= kMaxFramePixels and aspect <= kMaxFrameAspect.
 void CheckFrameSize(int width, int height, const std::string& what);
 
 // Thread counts from flags and configs: < 1 throws naming `what`; more than
