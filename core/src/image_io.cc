@@ -123,6 +123,70 @@ void ParseJpeg(std::ifstream& in, uint64_t file_size, const std::string& path, I
   if (!has_eoi) ThrowFileError(path, "truncated JPEG: no end-of-image marker");
 }
 
+// Classic TIFF ("II*\0" / "MM\0*") and BigTIFF ("II+\0" / "MM\0+"): the first
+// IFD, which is the page cv::imread decodes. Uncompressed data must fit in the
+// file; compressed data has no such bound, so only the frame limits apply.
+void ParseTiff(std::ifstream& in, uint64_t file_size, const std::string& path, ImageHeader* h) {
+  unsigned char head[16] = {};
+  in.seekg(0);
+  in.read(reinterpret_cast<char*>(head), sizeof(head));
+  const bool little = head[0] == 'I';
+  auto read_uint = [&](const unsigned char* p, int n) {
+    uint64_t v = 0;
+    for (int i = 0; i < n; ++i) v = v << 8 | p[little ? n - 1 - i : i];
+    return v;
+  };
+  const bool big = read_uint(head + 2, 2) == 43;
+  const int offset_bytes = big ? 8 : 4, count_bytes = big ? 8 : 2, entry_bytes = big ? 20 : 12;
+  const uint64_t ifd = big ? read_uint(head + 8, 8) : read_uint(head + 4, 4);
+  unsigned char count_raw[8] = {};
+  in.clear();
+  in.seekg(std::streamoff(std::min<uint64_t>(ifd, file_size)));
+  if (ifd > file_size - count_bytes || !in.read(reinterpret_cast<char*>(count_raw), count_bytes)) {
+    ThrowFileError(path, "corrupt TIFF: the first IFD offset " + std::to_string(ifd) +
+                             " lies outside the " + std::to_string(file_size) + "-byte file");
+  }
+  const uint64_t entries = read_uint(count_raw, count_bytes);
+  if (entries > (file_size - ifd - count_bytes) / entry_bytes) {
+    ThrowFileError(path, "corrupt TIFF: the first IFD claims " + std::to_string(entries) +
+                             " entries, more than the file holds");
+  }
+  uint64_t width = 0, height = 0, bits = 1, samples = 1, compression = 1;
+  std::vector<unsigned char> table(size_t(entries * entry_bytes));
+  in.seekg(std::streamoff(ifd + count_bytes));
+  in.read(reinterpret_cast<char*>(table.data()), std::streamsize(table.size()));
+  for (uint64_t i = 0; i < entries; ++i) {
+    const unsigned char* e = table.data() + i * entry_bytes;
+    const uint64_t tag = read_uint(e, 2), type = read_uint(e + 2, 2);
+    const unsigned char* value = e + 4 + offset_bytes;  // first value, when it is stored inline
+    // SHORT or LONG (LONG8 in BigTIFF); a BitsPerSample list stored elsewhere
+    // lists equal values in practice, so 8 stands in for it (the common case).
+    const int size = type == 3 ? 2 : type == 4 ? 4 : type == 16 ? 8 : 0;
+    if (size == 0) continue;
+    const uint64_t v = read_uint(value, size);
+    const bool inline_value = read_uint(e + 4, offset_bytes) * size <= uint64_t(offset_bytes);
+    if (tag == 256) width = v;
+    if (tag == 257) height = v;
+    if (tag == 258) bits = inline_value ? v : 8;
+    if (tag == 259) compression = v;
+    if (tag == 277) samples = v;
+  }
+  if (width == 0 || height == 0) ThrowFileError(path, "corrupt TIFF: no image width or length");
+  h->known = true;
+  h->width = int(std::min<uint64_t>(width, 1u << 30));
+  h->height = int(std::min<uint64_t>(height, 1u << 30));
+  h->channels = int(std::min<uint64_t>(samples, 1u << 16));
+  h->bit_depth = int(std::min<uint64_t>(bits, 1u << 16));
+  CheckFrameSize(h->width, h->height, path);
+  const uint64_t needed = (uint64_t(h->width) * h->channels * h->bit_depth + 7) / 8 * h->height;
+  if (compression == 1 && needed > file_size) {
+    ThrowFileError(path, "truncated: the TIFF header claims " + std::to_string(h->width) + "x" +
+                             std::to_string(h->height) + " uncompressed (" +
+                             std::to_string(needed) + " bytes of samples) but the file holds " +
+                             std::to_string(file_size));
+  }
+}
+
 }  // namespace
 
 namespace readers {
@@ -173,11 +237,22 @@ ImageHeader CheckImageFile(const std::string& path) {
     const int color_type = b[25];
     h.channels = color_type == 0 || color_type == 3 ? 1 : color_type == 2 ? 3 : color_type == 4 ? 2 : 4;
     CheckFrameSize(h.width, h.height, path);
-  } else if (got >= 3 && b[0] == 0xFF && b[1] == 0xD8 && b[2] == 0xFF) {
+    return h;
+  }
+  if (got >= 3 && b[0] == 0xFF && b[1] == 0xD8 && b[2] == 0xFF) {
     ParseJpeg(in, file_size, path, &h);
-  } else if (got >= 2 && b[0] == 'P' && b[1] >= '1' && b[1] <= '6') {
+    return h;
+  }
+  if (got >= 2 && b[0] == 'P' && b[1] >= '1' && b[1] <= '6') {
     ParsePnm(in, file_size, path, &h);
-  } else if (got >= 30 && b[0] == 'B' && b[1] == 'M') {
+    return h;
+  }
+  if (got >= 8 && ((b[0] == 'I' && b[1] == 'I' && (b[2] == 42 || b[2] == 43) && b[3] == 0) ||
+                   (b[0] == 'M' && b[1] == 'M' && b[2] == 0 && (b[3] == 42 || b[3] == 43)))) {
+    ParseTiff(in, file_size, path, &h);
+    return h;
+  }
+  if (got >= 30 && b[0] == 'B' && b[1] == 'M') {
     const int32_t w = LittleEndian32(b + 18), ht = LittleEndian32(b + 22);
     const int bits = b[28] | b[29] << 8;
     // INT32_MIN has no absolute value: keep it out of range instead.
@@ -197,8 +272,9 @@ ImageHeader CheckImageFile(const std::string& path) {
                                  std::to_string(file_size) + " bytes");
       }
     }
+    return h;
   }
-  return h;
+  return h;  // known = false: a format OpenCV may still decode
 }
 
 cv::Mat ReadImageFile(const std::string& path, int imread_flags, const std::string& what) {

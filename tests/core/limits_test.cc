@@ -117,6 +117,73 @@ TEST(ImageHeaders, PngTooNarrowOrWithHugeHeaderFailsNamingTheFile) {
   EXPECT_HAS(ErrorOf([&] { ReadRgb(huge); }), huge + ": 100000x100000 frame is too large");
 }
 
+// A minimal greyscale TIFF with one strip of `pixels` bytes (cut short when
+// fewer than width*height), little- or big-endian.
+std::string MinimalTiff(bool little, uint32_t width, uint32_t height, uint16_t compression,
+                        const std::string& pixels) {
+  std::string out;
+  auto put = [&](uint64_t v, int n) {
+    for (int i = 0; i < n; ++i) out.push_back(char(v >> (8 * (little ? i : n - 1 - i))));
+  };
+  out += little ? "II" : "MM";
+  put(42, 2);
+  put(8, 4);  // the IFD follows the header
+  const int entries = 8;
+  const uint32_t data_offset = 8 + 2 + 12 * entries + 4;
+  put(entries, 2);
+  auto entry = [&](uint16_t tag, uint16_t type, uint32_t value) {
+    put(tag, 2), put(type, 2), put(1, 4);
+    put(value, type == 3 ? 2 : 4);
+    if (type == 3) put(0, 2);  // a SHORT is left-justified in its 4-byte field
+  };
+  entry(256, 4, width);
+  entry(257, 4, height);
+  entry(258, 3, 8);            // bits per sample
+  entry(259, 3, compression);  // 1 = none
+  entry(262, 3, 1);            // photometric: black is zero
+  entry(273, 4, data_offset);  // strip offset
+  entry(278, 4, height);       // rows per strip
+  entry(279, 4, uint32_t(width * height));
+  put(0, 4);  // no next IFD
+  return out + pixels;
+}
+
+// A TIFF header claiming 8000x6000 uncompressed samples in a 190-byte file
+// fails at the header, before OpenCV allocates the frame, naming the file.
+TEST(ImageHeaders, TiffClaimingMoreThanTheFileFailsBeforeAllocating) {
+  const std::string dir = MakeTempDir();
+  for (bool little : {true, false}) {
+    const std::string tag = little ? "le" : "be";
+    // Whole, it decodes: the parse agrees with libtiff in both byte orders.
+    const std::string whole = dir + "/whole_" + tag + ".tif";
+    WriteBytes(whole, MinimalTiff(little, 20, 16, 1, std::string(20 * 16, char(77))));
+    const cv::Mat grey = ReadImageFile(whole, cv::IMREAD_UNCHANGED, "image");
+    EXPECT_EQ(grey.size(), cv::Size(20, 16)) << tag;
+    EXPECT_EQ(grey.at<uint8_t>(15, 19), 77) << tag;
+    EXPECT_EQ(CheckImageFile(whole).channels, 1);
+
+    const std::string claim = dir + "/claim_" + tag + ".tif";
+    WriteBytes(claim, MinimalTiff(little, 8000, 6000, 1, std::string(80, char(1))));
+    const auto start = std::chrono::steady_clock::now();
+    EXPECT_HAS(ErrorOf([&] { ReadRgb(claim); }),
+               claim +
+                   ": truncated: the TIFF header claims 8000x6000 uncompressed (48000000 "
+                   "bytes of samples) but the file holds 190");
+    EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 1.0);
+
+    const std::string huge = dir + "/huge_" + tag + ".tif";
+    WriteBytes(huge, MinimalTiff(little, 100000, 100000, 5, std::string(80, char(1))));
+    EXPECT_HAS(ErrorOf([&] { ReadRgb(huge); }), huge + ": 100000x100000 frame is too large");
+  }
+  // OpenCV's own TIFFs (compressed) read as before.
+  const std::string written = dir + "/written.tif";
+  ASSERT_TRUE(cv::imwrite(written, cv::Mat(48, 64, CV_8UC3, cv::Scalar(10, 20, 30))));
+  EXPECT_EQ(ReadRgb(written).size(), cv::Size(64, 48));
+  const std::string bad_ifd = dir + "/bad_ifd.tif";
+  WriteBytes(bad_ifd, std::string("II*\0\xff\xff\xff\x7f", 8));
+  EXPECT_HAS(ErrorOf([&] { ReadRgb(bad_ifd); }), bad_ifd + ": corrupt TIFF");
+}
+
 TEST(ImageHeaders, TruncatedJpegIsAnError) {
   const std::string jpg = SharedData("single_frames/SUN_color.jpg");
   EXPECT_EQ(ReadRgb(jpg).channels(), 3);
