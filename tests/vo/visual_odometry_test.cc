@@ -113,7 +113,7 @@ TEST(VisualOdometry, SyntheticSequenceWithFirstFrameDepth) {
   }
   EXPECT_EQ(lost, 0);
   EXPECT_EQ(stats.reinitializations, 1);
-  EXPECT_EQ(vo.ScaleSource(), "depth of the first keyframe");
+  EXPECT_EQ(vo.Scale(), MapScale::kFirstKeyframeDepth);
   EXPECT_TRUE(AllFinite(est));
   // Every frame has a pose, none invented.
   EXPECT_EQ(stats.initializing, 0);
@@ -210,7 +210,7 @@ TEST(VisualOdometry, UnitScaleWithoutDepth) {
   const SynthSequence& seq = Sequence();
   VisualOdometry vo(seq.camera, TestConfig());
   for (size_t i = 0; i < 120; ++i) vo.Track(seq.frames[i].rgb, seq.frames[i].timestamp);
-  EXPECT_EQ(vo.ScaleSource(), "unit scale (none given)");
+  EXPECT_EQ(vo.Scale(), MapScale::kUnit);
   const Trajectory est = vo.TrajectoryEstimate();
   ASSERT_GE(est.size(), 100u);
   const TrajectoryErrors e =

@@ -135,7 +135,7 @@ bool VisualOdometry::Impl::InitializeFromDepth(Frame& cur, TrackResult* result) 
   }
   AddKeyframe(cur, static_cast<int>(seeds.size()));
   RecordPose(cur, kf);
-  if (!has_map) scale_source = "depth of the first keyframe";
+  if (!has_map) map_scale = MapScale::kFirstKeyframeDepth;
   map_is_metric = true;
   has_map = true;
   has_carry = false;
@@ -277,12 +277,12 @@ TrackStatus VisualOdometry::Impl::TryInitialize(Frame& cur, TrackResult* result)
   if (static_cast<int>(ratios.size()) >= config.min_scale_samples) {
     scale = Median(ratios);
     if (!has_map)
-      scale_source = ref_depth ? "depth of the first keyframe" : "sparse metric depth";
+      map_scale = ref_depth ? MapScale::kFirstKeyframeDepth : MapScale::kSparseMetricDepth;
     map_is_metric = true;
   } else if (has_carry && carry_median_depth > 0) {
     scale = carry_median_depth / std::max(1e-9, Median(z1));  // carry the old segment's scale
   } else if (!has_map) {
-    scale_source = "unit scale (none given)";
+    map_scale = MapScale::kUnit;
   }
   if (!std::isfinite(scale) || scale <= 0) return replace_ref();
   ba.cam_from_world[1].translation() *= scale;

@@ -118,6 +118,17 @@ const char* TrackStatusName(TrackStatus status) {
   return "?";
 }
 
+const char* MapScaleName(MapScale scale) {
+  switch (scale) {
+    case MapScale::kUnit:
+      return "unit scale (none given)";
+    case MapScale::kFirstKeyframeDepth:
+      return "depth of the first keyframe";
+    case MapScale::kSparseMetricDepth:
+      return "sparse metric depth";
+  }
+  return "?";
+}
 
 using vo::Clock;
 using vo::MsSince;
@@ -318,10 +329,12 @@ std::vector<Eigen::Vector3d> VisualOdometry::Landmarks() const {
   return out;
 }
 
-std::string VisualOdometry::ScaleSource() const {
+MapScale VisualOdometry::Scale() const {
   std::lock_guard<std::recursive_mutex> lock(impl_->mutex);
-  return impl_->scale_source;
+  return impl_->map_scale;
 }
+
+std::string VisualOdometry::ScaleSource() const { return MapScaleName(Scale()); }
 
 void VisualOdometry::SetKeyframeCallback(std::function<void(const Keyframe&)> callback) {
   std::lock_guard<std::recursive_mutex> lock(impl_->mutex);

@@ -145,7 +145,7 @@ struct VisualOdometry::Impl {
   bool has_carry = false;  // re-initialisation: anchor the new segment here
   Eigen::Isometry3d carry_world_from_cam = Eigen::Isometry3d::Identity();
   double carry_median_depth = 0;
-  std::string scale_source = "unit scale (none given)";
+  MapScale map_scale = MapScale::kUnit;
 
   // Tracking.
   bool last_tracked = false;

@@ -183,6 +183,15 @@ enum class TrackStatus {
 };
 const char* TrackStatusName(TrackStatus status);
 
+// Where the map's metric scale comes from, fixed when the first map starts.
+enum class MapScale {
+  kUnit,                // no depth given: the first baseline is the unit
+  kFirstKeyframeDepth,  // the depth given with the first keyframe
+  kSparseMetricDepth,   // sparse metric depth given with later frames
+};
+// "unit scale (none given)" / "depth of the first keyframe" / "sparse metric depth"
+const char* MapScaleName(MapScale scale);
+
 struct StageTimes {
   double features_ms = 0;  // ORB detection + bucketing + undistortion
   double matching_ms = 0;  // descriptor / projection matching
@@ -258,8 +267,8 @@ class VisualOdometry {
   Trajectory TrajectoryEstimate() const;
   // All live landmarks in world coordinates (for landmarks.ply).
   std::vector<Eigen::Vector3d> Landmarks() const;
-  // "depth of the first keyframe" / "sparse metric depth" / "unit scale (none given)"
-  std::string ScaleSource() const;
+  MapScale Scale() const;
+  std::string ScaleSource() const;  // MapScaleName(Scale()), for reports
   // Fires (on the tracking thread) when a keyframe is inserted, so densify can
   // run as a plug-in while tracking continues.
   void SetKeyframeCallback(std::function<void(const Keyframe&)> callback);
