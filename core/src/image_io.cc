@@ -5,15 +5,15 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
-#include <vector>
-
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <optional>
+#include <vector>
 
+#include "readers/readers.h"
 #include "s2d/core/error.h"
 #include "s2d/core/file_util.h"
 #include "s2d/core/limits.h"
-#include "readers/readers.h"
 
 namespace s2d {
 namespace {
@@ -49,7 +49,6 @@ void ParsePnm(std::ifstream& in, uint64_t file_size, const std::string& path, Im
   h->width = PnmNumber(w, path);
   h->height = PnmNumber(ht, path);
   h->channels = (kind == '3' || kind == '6') ? 3 : 1;
-  h->known = true;
   CheckFrameSize(h->width, h->height, path);
   if (kind == '1' || kind == '4') {
     h->bit_depth = 1;
@@ -79,6 +78,7 @@ void ParsePnm(std::ifstream& in, uint64_t file_size, const std::string& path, Im
 void ParseJpeg(std::ifstream& in, uint64_t file_size, const std::string& path, ImageHeader* h) {
   // Markers up to the first SOFn; each segment carries its length.
   uint64_t pos = 2;
+  bool found = false;
   while (pos + 4 <= file_size) {
     unsigned char m[4];
     in.seekg(std::streamoff(pos));
@@ -99,13 +99,13 @@ void ParseJpeg(std::ifstream& in, uint64_t file_size, const std::string& path, I
       h->width = int(BigEndian(f + 3, 2));
       h->channels = f[5];
       h->bit_depth = f[0];
-      h->known = true;
+      found = true;
       break;
     }
     if (marker == 0xD9 || marker == 0xDA || length < 2) break;  // EOI / scan before any SOF
     pos += 2 + length;
   }
-  if (!h->known) ThrowFileError(path, "corrupt JPEG: no frame header (SOF) before the image data");
+  if (!found) ThrowFileError(path, "corrupt JPEG: no frame header (SOF) before the image data");
   CheckFrameSize(h->width, h->height, path);
   // Entropy-coded data never holds FF D9 (an FF there is followed by 00 or a
   // restart marker), so a file cut short has no end-of-image marker in its tail;
@@ -172,7 +172,6 @@ void ParseTiff(std::ifstream& in, uint64_t file_size, const std::string& path, I
     if (tag == 277) samples = v;
   }
   if (width == 0 || height == 0) ThrowFileError(path, "corrupt TIFF: no image width or length");
-  h->known = true;
   h->width = int(std::min<uint64_t>(width, 1u << 30));
   h->height = int(std::min<uint64_t>(height, 1u << 30));
   h->channels = int(std::min<uint64_t>(samples, 1u << 16));
@@ -212,7 +211,7 @@ bool PnmHeaderToken(std::istream& in, std::string* token) {
 
 }  // namespace readers
 
-ImageHeader CheckImageFile(const std::string& path) {
+std::optional<ImageHeader> CheckImageFile(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) ThrowFileError(path, FileExists(path) ? "cannot open image" : "image does not exist");
   in.seekg(0, std::ios::end);
@@ -230,7 +229,6 @@ ImageHeader CheckImageFile(const std::string& path) {
     }
     const uint32_t w = BigEndian(b + 16, 4), ht = BigEndian(b + 20, 4);
     // Clamped so that a 2^31-or-more side reaches the check as too large, not negative.
-    h.known = true;
     h.width = int(std::min<uint32_t>(w, 1u << 30));
     h.height = int(std::min<uint32_t>(ht, 1u << 30));
     h.bit_depth = b[24];
@@ -258,7 +256,6 @@ ImageHeader CheckImageFile(const std::string& path) {
     // INT32_MIN has no absolute value: keep it out of range instead.
     const int64_t aw = std::abs(int64_t(w)), ah = std::abs(int64_t(ht));
     CheckFrameSize(int(std::min<int64_t>(aw, 1 << 30)), int(std::min<int64_t>(ah, 1 << 30)), path);
-    h.known = true;
     h.width = int(aw);
     h.height = int(ah);
     h.channels = bits == 32 ? 4 : bits == 24 ? 3 : 1;
@@ -274,7 +271,7 @@ ImageHeader CheckImageFile(const std::string& path) {
     }
     return h;
   }
-  return h;  // known = false: a format OpenCV may still decode
+  return std::nullopt;  // a format OpenCV may still decode
 }
 
 cv::Mat ReadImageFile(const std::string& path, int imread_flags, const std::string& what) {

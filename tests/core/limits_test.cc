@@ -160,7 +160,7 @@ TEST(ImageHeaders, TiffClaimingMoreThanTheFileFailsBeforeAllocating) {
     const cv::Mat grey = ReadImageFile(whole, cv::IMREAD_UNCHANGED, "image");
     EXPECT_EQ(grey.size(), cv::Size(20, 16)) << tag;
     EXPECT_EQ(grey.at<uint8_t>(15, 19), 77) << tag;
-    EXPECT_EQ(CheckImageFile(whole).channels, 1);
+    EXPECT_EQ(CheckImageFile(whole).value().channels, 1);
 
     const std::string claim = dir + "/claim_" + tag + ".tif";
     WriteBytes(claim, MinimalTiff(little, 8000, 6000, 1, std::string(80, char(1))));
@@ -231,6 +231,14 @@ TEST(Intrinsics, CallerCameraIsCheckedWhereTheSequenceOpens) {
   EXPECT_HAS(ErrorOf([&] { OpenSequence(SharedData("nyu_five"), o); }), "intrinsics fx = nan");
   o.camera = PinholeCamera(500, 500, 1e30, 240, 0, 0);
   EXPECT_HAS(ErrorOf([&] { OpenSequence(SharedData("nyu_five"), o); }), "cx = 1e+30");
+  // A given camera is used or rejected: fx = 0 once meant "none given" and fell
+  // back silently to the folder's intrinsics.
+  o.camera = PinholeCamera(0, 0, 320, 240, 0, 0);
+  EXPECT_HAS(ErrorOf([&] { OpenSequence(SharedData("nyu_five"), o); }),
+             "(given by the caller): intrinsics fx = 0: must be > 0");
+  o.camera.reset();
+  EXPECT_EQ(OpenSequence(SharedData("nyu_five"), o)->CameraSource(),
+            OpenSequence(SharedData("nyu_five"))->CameraSource());
 }
 
 TEST(Intrinsics, KittiP2OfNanIsAnError) {

@@ -150,7 +150,7 @@ std::unique_ptr<RgbdSequence> OpenColorDepth(const std::string& dir, const Seque
     f->depth = ReadDepthAnyFormat(e.depth_path, png_units, f->rgb.size());
     f->camera = camera;
   };
-  return std::make_unique<EntrySequence>(std::move(d), std::move(entries), decode, PinholeCamera());
+  return std::make_unique<EntrySequence>(std::move(d), std::move(entries), decode, std::nullopt);
 }
 
 }  // namespace s2d::readers

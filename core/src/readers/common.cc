@@ -22,15 +22,15 @@ namespace s2d {
 namespace readers {
 
 EntrySequence::EntrySequence(SequenceDescription description, std::vector<FrameEntry> entries,
-                             FrameDecoder decoder, const PinholeCamera& override_camera)
+                             FrameDecoder decoder, std::optional<PinholeCamera> override_camera)
     : d_(std::move(description)),
       entries_(std::move(entries)),
       decoder_(std::move(decoder)),
-      override_(override_camera) {
+      override_(std::move(override_camera)) {
   if (entries_.empty()) ThrowFileError(d_.name, "sequence has no frames");
   // Every layout's camera passes here, whatever its source (file, flag, default).
   CheckIntrinsics(d_.camera, d_.name + ": camera (" + d_.camera_source + ")");
-  if (HasOverride(override_)) CheckIntrinsics(override_, d_.name + ": camera given by the caller");
+  if (override_) CheckIntrinsics(*override_, d_.name + ": camera given by the caller");
 }
 
 RgbdFrame EntrySequence::Frame(size_t i) const {
@@ -44,10 +44,10 @@ RgbdFrame EntrySequence::Frame(size_t i) const {
   frame.timestamp = e.timestamp;
   frame.name = e.name;
   frame.world_from_cam = e.world_from_cam;
-  if (HasOverride(override_)) {
+  if (override_) {
     frame.camera = ResolveOverride(
-        override_, frame.rgb.empty() ? cv::Size(frame.camera.width(), frame.camera.height())
-                                     : frame.rgb.size());
+        *override_, frame.rgb.empty() ? cv::Size(frame.camera.width(), frame.camera.height())
+                                      : frame.rgb.size());
   }
   return frame;
 }
@@ -115,12 +115,9 @@ std::vector<double> ParseNumbers(const std::string& text, const std::string& pat
 
 cv::Size ReadImageSize(const std::string& path) {
   if (!FileExists(path)) ThrowFileError(path, "image does not exist");
-  const ImageHeader header = CheckImageFile(path);
-  if (header.known) return {header.width, header.height};
+  if (const auto header = CheckImageFile(path)) return {header->width, header->height};
   return ReadImageFile(path, cv::IMREAD_UNCHANGED, "image").size();
 }
-
-bool HasOverride(const PinholeCamera& camera) { return camera.fx() != 0; }
 
 PinholeCamera ResolveOverride(const PinholeCamera& c, cv::Size size) {
   if (c.width() > 0 && c.height() > 0) return c;
@@ -156,8 +153,8 @@ PinholeCamera IclNuimCamera() { return PinholeCamera(481.2, -480.0, 319.5, 239.5
 
 bool CameraFromCallerOrIntrinsicsFile(const SequenceOptions& options, const std::string& dir,
                                       cv::Size image_size, SequenceDescription* d) {
-  if (HasOverride(options.camera)) {
-    d->camera = ResolveOverride(options.camera, image_size);
+  if (options.camera) {
+    d->camera = ResolveOverride(*options.camera, image_size);
     d->camera_source = "given by the caller";
     return true;
   }

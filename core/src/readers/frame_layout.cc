@@ -111,7 +111,7 @@ std::unique_ptr<RgbdSequence> OpenFrameLayout(const std::string& dir, const Sequ
     if (!e.depth_path.empty()) f->depth = ReadDepth16(e.depth_path, 1000, 65535, f->rgb.size());
     f->camera = camera;
   };
-  return std::make_unique<EntrySequence>(std::move(d), std::move(entries), decode, PinholeCamera());
+  return std::make_unique<EntrySequence>(std::move(d), std::move(entries), decode, std::nullopt);
 }
 
 }  // namespace s2d::readers

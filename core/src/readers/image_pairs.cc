@@ -120,8 +120,8 @@ std::unique_ptr<RgbdSequence> OpenImagePairs(const std::string& dir, const Seque
   d.camera = first == "tum"   ? TumCamera(1)
              : first == "nyu" ? PinholeCamera::NyuColor()
                               : SunGuessCamera();
-  if (HasOverride(o.camera)) {
-    d.camera = ResolveOverride(o.camera, ReadImageSize(entries.front().rgb_path));
+  if (o.camera) {
+    d.camera = ResolveOverride(*o.camera, ReadImageSize(entries.front().rgb_path));
     d.camera_source = "given by the caller";
   }
   auto decode = [](const FrameEntry& e, RgbdFrame* f) {

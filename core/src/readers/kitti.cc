@@ -191,8 +191,8 @@ std::unique_ptr<RgbdSequence> OpenKitti(const std::string& dir, const SequenceOp
   d.camera_source = per_frame_calib
                         ? "P2 of calib/<n>.txt, per frame (image sizes vary; shown: frame 0)"
                         : "P2 of calib.txt";
-  if (HasOverride(o.camera)) {
-    d.camera = ResolveOverride(o.camera, {d.camera.width(), d.camera.height()});
+  if (o.camera) {
+    d.camera = ResolveOverride(*o.camera, {d.camera.width(), d.camera.height()});
     d.camera_source = "given by the caller";
   }
   auto decode = [](const FrameEntry& e, RgbdFrame* f) {

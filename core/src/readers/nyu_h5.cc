@@ -149,8 +149,8 @@ std::unique_ptr<RgbdSequence> OpenNyuH5(const std::string& dir, const SequenceOp
     d.camera = d.camera.Resized(first.rgb.cols, first.rgb.rows);
     d.camera_source += ", rescaled to the file's size";
   }
-  if (HasOverride(o.camera)) {
-    d.camera = ResolveOverride(o.camera, first.rgb.size());
+  if (o.camera) {
+    d.camera = ResolveOverride(*o.camera, first.rgb.size());
     d.camera_source = "given by the caller";
   }
   const PinholeCamera camera = d.camera;
@@ -159,7 +159,7 @@ std::unique_ptr<RgbdSequence> OpenNyuH5(const std::string& dir, const SequenceOp
     CheckSameSize(f->rgb, {camera.width(), camera.height()}, e.rgb_path, "dataset 'rgb'");
     f->camera = camera;
   };
-  return std::make_unique<EntrySequence>(std::move(d), std::move(entries), decode, PinholeCamera());
+  return std::make_unique<EntrySequence>(std::move(d), std::move(entries), decode, std::nullopt);
 }
 
 }  // namespace s2d::readers

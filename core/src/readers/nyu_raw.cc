@@ -256,8 +256,8 @@ std::unique_ptr<RgbdSequence> OpenNyuRaw(const std::string& dir, const SequenceO
   desc.name = FolderName(dir);
   desc.camera = PinholeCamera::NyuColor();
   desc.camera_source = "NYU toolbox calibration (colour camera, distorted)";
-  if (HasOverride(o.camera)) {
-    desc.camera = ResolveOverride(o.camera, {kNyuWidth, kNyuHeight});
+  if (o.camera) {
+    desc.camera = ResolveOverride(*o.camera, {kNyuWidth, kNyuHeight});
     desc.camera_source = "given by the caller";
   }
   auto decode = [](const FrameEntry& e, RgbdFrame* f) {

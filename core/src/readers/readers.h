@@ -43,7 +43,7 @@ struct SequenceDescription {
 class EntrySequence : public RgbdSequence {
  public:
   EntrySequence(SequenceDescription description, std::vector<FrameEntry> entries,
-                FrameDecoder decoder, const PinholeCamera& override_camera);
+                FrameDecoder decoder, std::optional<PinholeCamera> override_camera);
   std::string Format() const override { return d_.format; }
   std::string Name() const override { return d_.name; }
   size_t size() const override { return entries_.size(); }
@@ -57,7 +57,7 @@ class EntrySequence : public RgbdSequence {
   SequenceDescription d_;
   std::vector<FrameEntry> entries_;
   FrameDecoder decoder_;
-  PinholeCamera override_;
+  std::optional<PinholeCamera> override_;
 };
 
 // ---- helpers ----
@@ -74,8 +74,6 @@ std::vector<std::pair<int, std::string>> ReadDataLines(const std::string& path);
 std::vector<double> ParseNumbers(const std::string& text, const std::string& path, int line);
 // Size of an image (decodes it; throws naming the file).
 cv::Size ReadImageSize(const std::string& path);
-// True when the override camera is set (fx != 0).
-bool HasOverride(const PinholeCamera& camera);
 // The override with width/height filled from `size` when they are 0.
 PinholeCamera ResolveOverride(const PinholeCamera& camera, cv::Size size);
 // The first two sources of intrinsics every folder layout shares: the caller's

@@ -125,8 +125,8 @@ std::unique_ptr<RgbdSequence> OpenTum(const std::string& dir, const SequenceOpti
   if (!FileExists(entries.front().rgb_path)) {
     ThrowFileError(entries.front().rgb_path, "colour image listed in rgb.txt does not exist");
   }
-  if (HasOverride(o.camera)) {
-    d.camera = ResolveOverride(o.camera, ReadImageSize(entries.front().rgb_path));
+  if (o.camera) {
+    d.camera = ResolveOverride(*o.camera, ReadImageSize(entries.front().rgb_path));
     d.camera_source = "given by the caller";
   }
   const PinholeCamera camera = d.camera;
@@ -138,7 +138,7 @@ std::unique_ptr<RgbdSequence> OpenTum(const std::string& dir, const SequenceOpti
     }
     f->camera = camera;
   };
-  return std::make_unique<EntrySequence>(std::move(d), std::move(entries), decode, PinholeCamera());
+  return std::make_unique<EntrySequence>(std::move(d), std::move(entries), decode, std::nullopt);
 }
 
 }  // namespace s2d::readers

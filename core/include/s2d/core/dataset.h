@@ -2,6 +2,7 @@
 // One interface for every RGB-D dataset layout. Frames are loaded lazily from
 // disk by Frame(i); opening a sequence validates its index files up front.
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "s2d/core/camera.h"
@@ -28,9 +29,9 @@ class RgbdSequence {
 struct SequenceOptions {
   // Format name to force instead of detecting it from the folder ("" = detect).
   std::string format;
-  // Intrinsics that override the dataset's (used when fx != 0); width/height 0 =
-  // take them from the images.
-  PinholeCamera camera;
+  // Intrinsics that override the dataset's; width/height 0 = take them from
+  // the images.
+  std::optional<PinholeCamera> camera;
 };
 
 // Detects the layout of `path` (see README, "Datasets"). Throws if none matches.

@@ -1,24 +1,23 @@
 #pragma once
 // Image files: every reader checks and throws s2d::Error naming the file.
-#include <string>
-
 #include <opencv2/core.hpp>
+#include <optional>
+#include <string>
 
 namespace s2d {
 
-// What an image file's header says, read without decoding (PNG, JPEG, BMP,
-// PGM/PPM, TIFF; other formats: known = false).
+// What an image file's header says, read without decoding.
 struct ImageHeader {
-  bool known = false;
   int width = 0, height = 0;
   int channels = 0;   // PNG, PGM/PPM, BMP, JPEG, TIFF (0 = not stated)
   int bit_depth = 0;  // bits per sample: PNG, PGM/PPM, JPEG, TIFF (0 = not stated)
 };
-// Throws naming the file for a header that is malformed, claims a frame
-// outside CheckFrameSize (s2d/core/limits.h), or claims more raw samples than
-// the file holds (PGM/PPM, 24/32-bit BMP, uncompressed TIFF); a JPEG without
-// its end marker is truncated.
-ImageHeader CheckImageFile(const std::string& path);
+// The header of a PNG, JPEG, BMP, PGM/PPM or TIFF file; nullopt for another
+// format (left to OpenCV). Throws naming the file for a header that is
+// malformed, claims a frame outside CheckFrameSize (s2d/core/limits.h), or
+// claims more raw samples than the file holds (PGM/PPM, 24/32-bit BMP,
+// uncompressed TIFF); a JPEG without its end marker is truncated.
+std::optional<ImageHeader> CheckImageFile(const std::string& path);
 // cv::imread after CheckImageFile; OpenCV's own errors come back naming the
 // file, and the decoded size passes CheckFrameSize. Throws for an empty result.
 cv::Mat ReadImageFile(const std::string& path, int imread_flags, const std::string& what);
