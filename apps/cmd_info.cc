@@ -3,6 +3,7 @@
 // ground-truth poses); for a model file (*.s2dm) print what it carries.
 #include <algorithm>
 #include <cstdio>
+#include <filesystem>
 #include <set>
 #include <sstream>
 #include <string>
@@ -118,10 +119,6 @@ void PrintInfo(const std::string& path, const SequenceOptions& options, int max_
   std::printf("sampled:       %zu of %zu frames\n", samples.size(), n);
 }
 
-bool IsModelFile(const std::string& path) {
-  return path.size() > 5 && path.compare(path.size() - 5, 5, ".s2dm") == 0;
-}
-
 // Architecture, preprocessing, size and provenance notes of a model file.
 void PrintModelInfo(const std::string& path) {
   const ModelFile file = ReadModelFile(path);  // names the file and the problem
@@ -176,7 +173,11 @@ void AddInfoCommand(CLI::App& app) {
       ->check(CLI::PositiveNumber);
   cmd->callback([] {
     PrintEffectiveConfig("info", InfoRun{path, format, camera, samples});
-    if (IsModelFile(path)) return PrintModelInfo(path);
+    // By content, so a model of any name is described; by name too, so a
+    // corrupt .s2dm file is reported as a model file, not as a dataset.
+    if (IsModelFile(path) || std::filesystem::path(path).extension() == kModelFileExtension) {
+      return PrintModelInfo(path);
+    }
     SequenceOptions options;
     options.format = format;
     if (!camera.empty()) options.camera = ParseCamera(camera);

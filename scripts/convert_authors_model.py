@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Converts a Sparse-to-Dense PyTorch model into an s2d model file (*.s2d).
+"""Converts a Sparse-to-Dense PyTorch model into an s2d model file (*.s2dm).
 
 Input: the authors' checkpoint (fangchangma/sparse-to-dense.pytorch,
 `model_best.pth.tar`; checkpoint['model'] is a pickled nn.Module, so their code
@@ -99,7 +99,7 @@ def floats(text):
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("input", help="authors' .pth.tar or a state_dict .pth")
-    p.add_argument("output", help="s2d model file to write")
+    p.add_argument("output", help="s2d model file to write (*.s2dm)")
     p.add_argument("--encoder-layers", type=int, choices=[18, 34, 50])
     p.add_argument("--decoder", choices=["deconv2", "deconv3", "upconv", "upproj"])
     p.add_argument("--modality", choices=["rgb", "rgbd", "d"])

@@ -1,4 +1,4 @@
-"""Reader/writer of s2d model files (*.s2d); the format is documented in
+"""Reader/writer of s2d model files (*.s2dm); the format is documented in
 densify/include/s2d/densify/model_file.h. Used by convert_authors_model.py and
 the tests. Needs only numpy.
 

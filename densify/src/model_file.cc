@@ -323,6 +323,12 @@ void WriteModelFile(const std::string& path, const ModelFile& file, bool fp16_st
   });
 }
 
+bool IsModelFile(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  char magic[8] = {};
+  return f.read(magic, 8) && std::memcmp(magic, kMagic, 8) == 0;
+}
+
 ModelFile ReadModelFile(const std::string& path) {
   static_assert(sizeof(float) == 4, "IEEE float expected");
   std::ifstream f(path, std::ios::binary);

@@ -1,10 +1,11 @@
 #include <gtest/gtest.h>
 
-#include "commands.h"
-#include "run_command.h"
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 
+#include "commands.h"
+#include "run_command.h"
 #include "s2d/core/error.h"
 #include "s2d/core/pose.h"
 #include "s2d/densify/model_file.h"
@@ -98,15 +99,25 @@ TEST(InfoCommand, DescribesAModelFile) {
   EXPECT_NE(out.find("5 channels, 304x228"), std::string::npos) << out;
   EXPECT_NE(out.find("1 tensors, 0.02 M values"), std::string::npos) << out;
   EXPECT_NE(out.find("  second line"), std::string::npos) << out;
-  {
-    std::ofstream bad(dir + "/bad.s2dm", std::ios::binary);
-    bad << "S2DMODEL";
+  // Told by its content: the older name .s2d, or any other, is described too.
+  for (const char* name : {"/m.s2d", "/weights.bin"}) {
+    std::filesystem::copy_file(dir + "/m.s2dm", dir + name);
+    EXPECT_NE(RunInfo(dir + name).find("s2d model file, version 2"), std::string::npos) << name;
   }
-  try {
-    RunInfo(dir + "/bad.s2dm");
-    FAIL() << "no exception for a truncated model file";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("bad.s2dm"), std::string::npos) << e.what();
+  // Named .s2dm but not one, or cut short: an error naming the file.
+  struct BadFile {
+    const char *name, *bytes, *error;
+  };
+  for (const BadFile& bad : {BadFile{"/no_magic.s2dm", "PK\x03\x04 zip", ": not an s2d model file"},
+                             BadFile{"/cut.s2dm", "S2DMODEL", ": "}}) {
+    std::ofstream(dir + bad.name, std::ios::binary) << bad.bytes;
+    try {
+      RunInfo(dir + bad.name);
+      ADD_FAILURE() << "no exception for " << bad.name;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(dir + bad.name + bad.error), std::string::npos)
+          << e.what();
+    }
   }
 }
 

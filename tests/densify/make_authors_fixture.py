@@ -62,7 +62,7 @@ def main():
             torch.save(model.state_dict(), src)
             flags = ["--encoder-layers", str(layers), "--decoder", decoder]
         flags += ["--input-size", str(h), str(w)] + (["--fp16"] if fp16 else [])
-        subprocess.run([sys.executable, converter, src, os.path.join(out_dir, name + ".s2d")] + flags,
+        subprocess.run([sys.executable, converter, src, os.path.join(out_dir, name + ".s2dm")] + flags,
                        env=env, check=True, stdout=subprocess.DEVNULL)
         os.remove(src)
         x.numpy().astype("<f4").tofile(os.path.join(out_dir, name + "_input.bin"))

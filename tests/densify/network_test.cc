@@ -859,7 +859,7 @@ TEST(AuthorsWeights, PythonModelAndOursAgree) {
     int layers, h, w;
     ASSERT_TRUE(in >> name >> layers >> decoder >> modality >> first_layer >> h >> w) << line;
     SCOPED_TRACE(line);
-    SparseToDenseNet net = LoadModelFile(dir + "/" + name + ".s2d");
+    SparseToDenseNet net = LoadModelFile(dir + "/" + name + ".s2dm");
     const ModelSpec& spec = net->spec();
     EXPECT_EQ(spec.encoder_layers, layers);
     EXPECT_EQ(spec.decoder, decoder);
@@ -892,7 +892,7 @@ class ModelFileTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir_ = testing::MakeTempDir();
-    path_ = dir_ + "/model.s2d";
+    path_ = dir_ + "/model.s2dm";
     torch::manual_seed(11);
     net_ = SparseToDenseNet(SmallSpec(18, "upproj", "rgbd", "conv"));
     RandomiseBatchNorm(*net_, 12);
@@ -940,7 +940,7 @@ TEST_F(ModelFileTest, RoundTripF32IsExact) {
 }
 
 TEST_F(ModelFileTest, RoundTripF16WithinTolerance) {
-  const std::string half = dir_ + "/half.s2d";
+  const std::string half = dir_ + "/half.s2dm";
   SaveModelFile(half, net_, true);
   std::ifstream a(path_, std::ios::binary | std::ios::ate), b(half, std::ios::binary | std::ios::ate);
   EXPECT_LT(double(b.tellg()), 0.51 * double(a.tellg()));
@@ -960,7 +960,7 @@ TEST_F(ModelFileTest, RoundTripF16WithinTolerance) {
 }
 
 TEST_F(ModelFileTest, MissingFileNamesThePath) {
-  const std::string missing = dir_ + "/nope.s2d";
+  const std::string missing = dir_ + "/nope.s2dm";
   EXPECT_NE(ErrorOf([&] { LoadModelFile(missing); }).find(missing), std::string::npos);
 }
 
@@ -975,7 +975,7 @@ TEST_F(ModelFileTest, NotAModelFile) {
 TEST_F(ModelFileTest, TruncatedFile) {
   const std::string bytes = ReadBytes();
   for (size_t keep : {size_t(10), size_t(40), bytes.size() / 2, bytes.size() - 3}) {
-    const std::string cut = dir_ + "/cut.s2d";
+    const std::string cut = dir_ + "/cut.s2dm";
     WriteBytes(cut, bytes.substr(0, keep));
     const std::string e = ErrorOf([&] { LoadModelFile(cut); });
     EXPECT_NE(e.find(cut), std::string::npos) << e;
@@ -987,7 +987,7 @@ TEST_F(ModelFileTest, TruncatedFile) {
 TEST_F(ModelFileTest, WrongVersion) {
   std::string bytes = ReadBytes();
   bytes[8] = 3;  // u32 version right after the 8-byte magic
-  const std::string v3 = dir_ + "/v3.s2d";
+  const std::string v3 = dir_ + "/v3.s2dm";
   WriteBytes(v3, bytes);
   const std::string e = ErrorOf([&] { LoadModelFile(v3); });
   EXPECT_NE(e.find(v3 + ": format version 3, this build reads 1 and 2"), std::string::npos) << e;
@@ -999,7 +999,7 @@ TEST_F(ModelFileTest, WrongVersion) {
 TEST_F(ModelFileTest, FlippedBitAnywhereIsCorrupted) {
   const std::string bytes = ReadBytes();
   ASSERT_EQ(bytes[8], char(2));
-  const std::string flipped = dir_ + "/flipped.s2d";
+  const std::string flipped = dir_ + "/flipped.s2dm";
   for (size_t at : {size_t(14), size_t(40), size_t(200), bytes.size() / 2,
                     bytes.size() - 20, bytes.size() - 9, bytes.size() - 1}) {
     std::string b = bytes;
@@ -1021,7 +1021,7 @@ TEST_F(ModelFileTest, FormatOneStillLoads) {
   std::string bytes = ReadBytes();
   bytes[8] = 1;
   bytes.resize(bytes.size() - 4);
-  const std::string v1 = dir_ + "/v1.s2d";
+  const std::string v1 = dir_ + "/v1.s2dm";
   WriteBytes(v1, bytes);
   const ModelFile a = ReadModelFile(v1), b = ReadModelFile(path_);
   EXPECT_EQ(a.format_version, 1u);
@@ -1070,7 +1070,7 @@ TEST_F(ModelFileTest, OtherArchitectureSaysWhatDiffers) {
   // Spec claims RGB, weights are RGBd.
   ModelFile rgb = file;
   rgb.spec.modality = "rgb";
-  const std::string p1 = dir_ + "/rgb.s2d";
+  const std::string p1 = dir_ + "/rgb.s2dm";
   WriteModelFile(p1, rgb, false);
   std::string e = ErrorOf([&] { LoadModelFile(p1); });
   EXPECT_NE(e.find(p1 + ": tensor conv1.weight has shape [64, 4, 7, 7] but the network "
@@ -1081,7 +1081,7 @@ TEST_F(ModelFileTest, OtherArchitectureSaysWhatDiffers) {
   // Spec claims another decoder: its tensors are missing.
   ModelFile deconv = file;
   deconv.spec.decoder = "deconv3";
-  const std::string p2 = dir_ + "/deconv.s2d";
+  const std::string p2 = dir_ + "/deconv.s2dm";
   WriteModelFile(p2, deconv, false);
   e = ErrorOf([&] { LoadModelFile(p2); });
   EXPECT_NE(e.find("tensor decoder.layer1.deconv3.weight [256, 128, 3, 3] is missing"),
@@ -1090,14 +1090,14 @@ TEST_F(ModelFileTest, OtherArchitectureSaysWhatDiffers) {
   // An extra tensor the network does not have.
   ModelFile extra = file;
   extra.tensors.push_back({"fc.weight", {2}, {1.f, 2.f}});
-  const std::string p3 = dir_ + "/extra.s2d";
+  const std::string p3 = dir_ + "/extra.s2dm";
   WriteModelFile(p3, extra, false);
   e = ErrorOf([&] { LoadModelFile(p3); });
   EXPECT_NE(e.find("tensor fc.weight [2] is not part of the network"), std::string::npos) << e;
   // A spec field out of range names the field.
   ModelFile bad = file;
   bad.spec.encoder_layers = 19;
-  const std::string p4 = dir_ + "/bad.s2d";
+  const std::string p4 = dir_ + "/bad.s2dm";
   WriteModelFile(p4, bad, false);
   e = ErrorOf([&] { LoadModelFile(p4); });
   EXPECT_NE(e.find(p4), std::string::npos) << e;
@@ -1111,10 +1111,11 @@ TEST(ModelSpecText, RoundTripAndUnknownKeys) {
   const ModelSpec back = ModelSpecFromText(ModelSpecToText(spec), "x");
   EXPECT_EQ(ModelSpecToText(back), ModelSpecToText(spec));
   EXPECT_EQ(back.rgb_mean[2], 1.0 / 3);
-  EXPECT_NE(ErrorOf([&] { ModelSpecFromText(ModelSpecToText(spec) + "colour: blue\n", "m.s2d"); })
-                .find("m.s2d: unknown spec field 'colour'"),
+  EXPECT_NE(ErrorOf([&] {
+              ModelSpecFromText(ModelSpecToText(spec) + "colour: blue\n", "m.s2dm");
+            }).find("m.s2dm: unknown spec field 'colour'"),
             std::string::npos);
-  EXPECT_NE(ErrorOf([&] { ModelSpecFromText("modality: rgb\n", "m.s2d"); }).find("lacks field"),
+  EXPECT_NE(ErrorOf([&] { ModelSpecFromText("modality: rgb\n", "m.s2dm"); }).find("lacks field"),
             std::string::npos);
 }
 
@@ -1172,7 +1173,7 @@ TEST(Preprocessing, PrepareFrameResizesCropsAndKeepsSamples) {
 
 TEST(CnnBackend, PredictsAtInputResolutionAndMatchesTheNetwork) {
   const std::string dir = testing::MakeTempDir();
-  const std::string path = dir + "/small.s2d";
+  const std::string path = dir + "/small.s2dm";
   ModelSpec spec = SmallSpec(18, "upproj", "rgbd", "conv", 48, 64);
   torch::manual_seed(21);
   SparseToDenseNet net(spec);
@@ -1219,7 +1220,7 @@ TEST(CnnBackend, PredictsAtInputResolutionAndMatchesTheNetwork) {
 TEST(CnnBackend, BadModelPathIsAnError) {
   DepthPredictorOptions options;
   options.backend = "cnn";
-  options.model_path = testing::MakeTempDir() + "/missing.s2d";
+  options.model_path = testing::MakeTempDir() + "/missing.s2dm";
   EXPECT_NE(ErrorOf([&] { DepthPredictor::Create(options); }).find(options.model_path),
             std::string::npos);
   options.model_path = "";

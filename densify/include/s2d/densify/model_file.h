@@ -1,5 +1,5 @@
 #pragma once
-// Our model file ("*.s2d"): a network's architecture + preprocessing
+// Our model file ("*.s2dm"): a network's architecture + preprocessing
 // (ModelSpec), free-text notes and its named weights. Torch-free, so tools can
 // inspect a model without LibTorch. Layout (all integers little-endian):
 //
@@ -33,6 +33,8 @@
 namespace s2d {
 
 constexpr uint32_t kModelFileVersion = 2;  // the version written
+// The name s2d and its scripts give model files; a file loads whatever its name.
+constexpr const char* kModelFileExtension = ".s2dm";
 
 struct ModelTensor {
   std::string name;
@@ -53,6 +55,9 @@ void WriteModelFile(const std::string& path, const ModelFile& file, bool fp16_st
 // Throws s2d::Error "<path>: <problem>" for a missing, truncated or corrupt
 // file, another format version, or a spec that fails ModelSpec::Check().
 ModelFile ReadModelFile(const std::string& path);
+// True for a readable file that starts with the model file magic, whatever its
+// name: a model is told by its content, not by kModelFileExtension.
+bool IsModelFile(const std::string& path);
 
 // The spec text block ("key: value" lines) and its parser; the parser names
 // `origin` in errors and rejects unknown or missing keys.
