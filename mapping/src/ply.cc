@@ -29,6 +29,52 @@ void PutFloatLe(std::string& out, float value) {
   for (int i = 0; i < 4; ++i) out.push_back(static_cast<char>((bits >> (8 * i)) & 0xff));
 }
 
+// The header up to the vertex colours, which clouds and meshes share.
+std::string VertexHeader(const PlyWriteOptions& options, size_t vertices) {
+  std::ostringstream header;
+  header << "ply\nformat " << (options.binary ? "binary_little_endian" : "ascii") << " 1.0\n"
+         << "comment written by s2d (sparse-to-dense)\n"
+         << "element vertex " << vertices << "\n"
+         << "property float x\nproperty float y\nproperty float z\n"
+         << "property uchar red\nproperty uchar green\nproperty uchar blue\n";
+  return header.str();
+}
+
+// A vertex's position and colour; as text without the line end, so that a
+// cloud can append its normal.
+void AppendVertex(std::string& out, const Eigen::Vector3f& p, const cv::Vec3b& c, bool binary) {
+  if (binary) {
+    for (int k = 0; k < 3; ++k) PutFloatLe(out, p[k]);
+    for (int k = 0; k < 3; ++k) out.push_back(static_cast<char>(c[k]));
+    return;
+  }
+  char line[96];
+  const int n = std::snprintf(line, sizeof(line), "%.9g %.9g %.9g %d %d %d", p.x(), p.y(), p.z(),
+                              c[0], c[1], c[2]);
+  out.append(line, n);
+}
+
+// Atomically writes `header`, then the body: body(chunk, flush) appends to
+// chunk and calls flush() to write it out, which checks the write.
+template <class Body>
+void WritePlyFile(const std::string& path, const std::string& header, Body body) {
+  AtomicWrite(path, [&](const std::string& tmp) {
+    std::ofstream out(tmp, std::ios::binary);
+    if (!out) ThrowFileError(tmp, "cannot open for writing");
+    out << header;
+    std::string chunk;
+    const auto flush = [&] {
+      out.write(chunk.data(), static_cast<std::streamsize>(chunk.size()));
+      if (!out) ThrowFileError(tmp, "write failed (disk full?)");
+      chunk.clear();
+    };
+    body(chunk, flush);
+    flush();
+    out.close();
+    if (!out) ThrowFileError(tmp, "write failed");
+  });
+}
+
 }  // namespace
 
 void WritePly(const std::string& path, const PointCloud& cloud, const PlyWriteOptions& options) {
@@ -37,51 +83,28 @@ void WritePly(const std::string& path, const PointCloud& cloud, const PlyWriteOp
   Require(!cloud.HasNormals() || cloud.normals.size() == cloud.size(),
           path + ": PointCloud normals and points differ in size");
   const bool normals = options.write_normals && cloud.HasNormals();
-  std::ostringstream header;
-  header << "ply\nformat " << (options.binary ? "binary_little_endian" : "ascii") << " 1.0\n"
-         << "comment written by s2d (sparse-to-dense)\n"
-         << "element vertex " << cloud.size() << "\n"
-         << "property float x\nproperty float y\nproperty float z\n"
-         << "property uchar red\nproperty uchar green\nproperty uchar blue\n";
-  if (normals) header << "property float nx\nproperty float ny\nproperty float nz\n";
-  header << "end_header\n";
-
-  AtomicWrite(path, [&](const std::string& tmp) {
-    std::ofstream out(tmp, std::ios::binary);
-    if (!out) ThrowFileError(tmp, "cannot open for writing");
-    out << header.str();
-    std::string chunk;
-    char line[160];
+  std::string header = VertexHeader(options, cloud.size());
+  if (normals) header += "property float nx\nproperty float ny\nproperty float nz\n";
+  header += "end_header\n";
+  WritePlyFile(path, header, [&](std::string& chunk, const auto& flush) {
+    char line[96];
     for (size_t begin = 0; begin < cloud.size(); begin += kProgressChunk) {
       const size_t end = std::min(cloud.size(), begin + kProgressChunk);
-      chunk.clear();
       for (size_t i = begin; i < end; ++i) {
-        const Eigen::Vector3f& p = cloud.points[i];
         const cv::Vec3b c = cloud.HasColors() ? cloud.colors[i] : cv::Vec3b(200, 200, 200);
-        if (options.binary) {
-          for (int k = 0; k < 3; ++k) PutFloatLe(chunk, p[k]);
-          for (int k = 0; k < 3; ++k) chunk.push_back(static_cast<char>(c[k]));
-          if (normals) {
-            for (int k = 0; k < 3; ++k) PutFloatLe(chunk, cloud.normals[i][k]);
-          }
-        } else {
-          int n = std::snprintf(line, sizeof(line), "%.9g %.9g %.9g %d %d %d", p.x(), p.y(),
-                                p.z(), c[0], c[1], c[2]);
+        AppendVertex(chunk, cloud.points[i], c, options.binary);
+        if (normals && options.binary) {
+          for (int k = 0; k < 3; ++k) PutFloatLe(chunk, cloud.normals[i][k]);
+        } else if (normals) {
+          const Eigen::Vector3f& q = cloud.normals[i];
+          const int n = std::snprintf(line, sizeof(line), " %.7g %.7g %.7g", q.x(), q.y(), q.z());
           chunk.append(line, n);
-          if (normals) {
-            const Eigen::Vector3f& q = cloud.normals[i];
-            n = std::snprintf(line, sizeof(line), " %.7g %.7g %.7g", q.x(), q.y(), q.z());
-            chunk.append(line, n);
-          }
-          chunk.push_back('\n');
         }
+        if (!options.binary) chunk.push_back('\n');
       }
-      out.write(chunk.data(), static_cast<std::streamsize>(chunk.size()));
-      if (!out) ThrowFileError(tmp, "write failed (disk full?)");
+      flush();
       if (options.on_progress) options.on_progress(end);
     }
-    out.close();
-    if (!out) ThrowFileError(tmp, "write failed");
   });
 }
 
@@ -94,39 +117,17 @@ void WritePly(const std::string& path, const TriangleMesh& mesh, const PlyWriteO
             path + ": TriangleMesh has a triangle with a vertex index outside [0, " +
                 std::to_string(n) + ")");
   }
-  std::ostringstream header;
-  header << "ply\nformat " << (options.binary ? "binary_little_endian" : "ascii") << " 1.0\n"
-         << "comment written by s2d (sparse-to-dense)\n"
-         << "element vertex " << mesh.vertices.size() << "\n"
-         << "property float x\nproperty float y\nproperty float z\n"
-         << "property uchar red\nproperty uchar green\nproperty uchar blue\n"
-         << "element face " << mesh.triangles.size() << "\n"
-         << "property list uchar int vertex_indices\n"
-         << "end_header\n";
-  AtomicWrite(path, [&](const std::string& tmp) {
-    std::ofstream out(tmp, std::ios::binary);
-    if (!out) ThrowFileError(tmp, "cannot open for writing");
-    out << header.str();
-    std::string chunk;
-    char line[160];
-    const auto flush = [&] {
-      out.write(chunk.data(), static_cast<std::streamsize>(chunk.size()));
-      if (!out) ThrowFileError(tmp, "write failed (disk full?)");
-      chunk.clear();
-    };
+  const std::string header = VertexHeader(options, mesh.vertices.size()) + "element face " +
+                             std::to_string(mesh.triangles.size()) +
+                             "\nproperty list uchar int vertex_indices\nend_header\n";
+  WritePlyFile(path, header, [&](std::string& chunk, const auto& flush) {
     for (size_t i = 0; i < mesh.vertices.size(); ++i) {
-      const Eigen::Vector3f& p = mesh.vertices[i];
       const cv::Vec3b c = mesh.colors.empty() ? cv::Vec3b(200, 200, 200) : mesh.colors[i];
-      if (options.binary) {
-        for (int k = 0; k < 3; ++k) PutFloatLe(chunk, p[k]);
-        for (int k = 0; k < 3; ++k) chunk.push_back(static_cast<char>(c[k]));
-      } else {
-        const int len = std::snprintf(line, sizeof(line), "%.9g %.9g %.9g %d %d %d\n", p.x(),
-                                      p.y(), p.z(), c[0], c[1], c[2]);
-        chunk.append(line, len);
-      }
+      AppendVertex(chunk, mesh.vertices[i], c, options.binary);
+      if (!options.binary) chunk.push_back('\n');
       if (chunk.size() > (1 << 20)) flush();
     }
+    char line[64];
     for (const Eigen::Vector3i& t : mesh.triangles) {
       if (options.binary) {
         chunk.push_back(3);
@@ -140,9 +141,6 @@ void WritePly(const std::string& path, const TriangleMesh& mesh, const PlyWriteO
       }
       if (chunk.size() > (1 << 20)) flush();
     }
-    flush();
-    out.close();
-    if (!out) ThrowFileError(tmp, "write failed");
   });
 }
 
