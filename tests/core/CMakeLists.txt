@@ -17,6 +17,11 @@ s2d_add_gtest(synthetic_tests
   SOURCES synthetic_test.cc
   LIBS s2d::core)
 
+# Outputs of a run as one unit (RunOutputs, AtomicWrite leftovers).
+s2d_add_gtest(file_util_tests
+  SOURCES run_outputs_test.cc
+  LIBS s2d::core)
+
 s2d_add_gtest(timing_tests
   SOURCES timing_test.cc
   LIBS s2d::core)
