@@ -1,5 +1,6 @@
 // Pictures of a map without a viewer: z-buffered square splats, one
-// orthographic top-down view and one perspective view, side by side.
+// orthographic top-down view and one perspective view, side by side; below
+// them the mesh (tsdf fusion) from the same two views, as flat-shaded triangles.
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -84,6 +85,52 @@ void Splat(const PointCloud& cloud, const std::vector<bool>& keep, const View& v
   }
 }
 
+// Flat-shaded, z-buffered triangles in their mean vertex colour; a triangle whose
+// centroid lies above `cut` along `up` (the ceiling) is left out, as in Splat.
+void Raster(const TriangleMesh& mesh, const Eigen::Vector3d& center, const Eigen::Vector3d& up,
+            double cut, const Eigen::Vector3d& light, const View& view, cv::Mat& image) {
+  cv::Mat zbuf(image.size(), CV_64F, cv::Scalar(std::numeric_limits<double>::infinity()));
+  const bool colored = mesh.colors.size() == mesh.vertices.size();
+  for (const Eigen::Vector3i& t : mesh.triangles) {
+    const Eigen::Vector3d a = mesh.vertices[t[0]].cast<double>(), b = mesh.vertices[t[1]].cast<double>(),
+                          c = mesh.vertices[t[2]].cast<double>();
+    if (((a + b + c) / 3 - center).dot(up) > cut) continue;
+    double x[3], y[3], z[3], r;
+    if (!view.Project(a, &x[0], &y[0], &z[0], &r) || !view.Project(b, &x[1], &y[1], &z[1], &r) ||
+        !view.Project(c, &x[2], &y[2], &z[2], &r))
+      continue;
+    const double area = (x[1] - x[0]) * (y[2] - y[0]) - (x[2] - x[0]) * (y[1] - y[0]);
+    if (std::abs(area) < 1e-9) continue;
+    const int u0 = std::max(0, static_cast<int>(std::floor(std::min({x[0], x[1], x[2]}))));
+    const int u1 = std::min(image.cols - 1, static_cast<int>(std::ceil(std::max({x[0], x[1], x[2]}))));
+    const int v0 = std::max(0, static_cast<int>(std::floor(std::min({y[0], y[1], y[2]}))));
+    const int v1 = std::min(image.rows - 1, static_cast<int>(std::ceil(std::max({y[0], y[1], y[2]}))));
+    if (u0 > u1 || v0 > v1) continue;
+    Eigen::Vector3d n = (b - a).cross(c - a);
+    const double shade = n.norm() > 0 ? 0.3 + 0.7 * std::abs(n.normalized().dot(light)) : 0.3;
+    cv::Vec3d color(200, 200, 200);
+    if (colored) color = (cv::Vec3d(mesh.colors[t[0]]) + cv::Vec3d(mesh.colors[t[1]]) + cv::Vec3d(mesh.colors[t[2]])) / 3;
+    const cv::Vec3b shaded(cv::saturate_cast<uint8_t>(shade * color[0]), cv::saturate_cast<uint8_t>(shade * color[1]),
+                           cv::saturate_cast<uint8_t>(shade * color[2]));
+    for (int v = v0; v <= v1; ++v) {
+      double* zrow = zbuf.ptr<double>(v);
+      cv::Vec3b* row = image.ptr<cv::Vec3b>(v);
+      for (int u = u0; u <= u1; ++u) {
+        // Barycentric weights of the pixel centre (either winding).
+        const double w0 = ((x[1] - u) * (y[2] - v) - (x[2] - u) * (y[1] - v)) / area;
+        const double w1 = ((x[2] - u) * (y[0] - v) - (x[0] - u) * (y[2] - v)) / area;
+        const double w2 = 1 - w0 - w1;
+        if (w0 < 0 || w1 < 0 || w2 < 0) continue;
+        const double depth = w0 * z[0] + w1 * z[1] + w2 * z[2];
+        if (depth < zrow[u]) {
+          zrow[u] = depth;
+          row[u] = shaded;
+        }
+      }
+    }
+  }
+}
+
 void DrawTrajectory(const std::vector<Eigen::Vector3d>& trajectory, const View& view,
                     cv::Mat& image) {
   std::vector<cv::Point> pts;
@@ -141,6 +188,10 @@ Eigen::Vector3d RefineUpWithFloor(const PointCloud& cloud, const Eigen::Vector3d
 }  // namespace
 
 cv::Mat RenderMapViews(const PointCloud& cloud, const MapViewOptions& options) {
+  return RenderMapViews(cloud, TriangleMesh{}, options);
+}
+
+cv::Mat RenderMapViews(const PointCloud& cloud, const TriangleMesh& mesh, const MapViewOptions& options) {
   Require(options.width >= 64 && options.height >= 64, "RenderMapViews: views must be >= 64 px");
   const cv::Scalar background(30, 30, 36);
   cv::Mat top(options.height, options.width, CV_8UC3, background);
@@ -149,12 +200,29 @@ cv::Mat RenderMapViews(const PointCloud& cloud, const MapViewOptions& options) {
     cv::putText(img, text, cv::Point(10, 24), cv::FONT_HERSHEY_SIMPLEX, 0.6,
                 cv::Scalar(240, 240, 240), 1, cv::LINE_AA);
   };
+  cv::Mat mesh_top, mesh_persp;
+  if (!mesh.empty()) {
+    mesh_top = top.clone();
+    mesh_persp = top.clone();
+  }
+  // The views of the points, with the mesh's below them when there is one.
+  const auto compose = [&]() {
+    cv::Mat out;
+    cv::hconcat(top, persp, out);
+    if (mesh.empty()) return out;
+    cv::Mat below, both;
+    cv::hconcat(mesh_top, mesh_persp, below);
+    cv::vconcat(out, below, both);
+    return both;
+  };
   if (cloud.empty()) {
     label(top, "empty map");
     label(persp, "empty map");
-    cv::Mat out;
-    cv::hconcat(top, persp, out);
-    return out;
+    if (!mesh.empty()) {
+      label(mesh_top, "mesh without points");
+      label(mesh_persp, "mesh without points");
+    }
+    return compose();
   }
 
   // Frame of the pictures: centroid, up, principal horizontal axis.
@@ -253,9 +321,19 @@ cv::Mat RenderMapViews(const PointCloud& cloud, const MapViewOptions& options) {
   label(top, text);
   std::snprintf(text, sizeof(text), "perspective, %zu points", cloud.size());
   label(persp, text);
-  cv::Mat out;
-  cv::hconcat(top, persp, out);
-  return out;
+  if (!mesh.empty()) {
+    // Light from above and to one side: floors bright, walls in two shades.
+    const Eigen::Vector3d light = (up + 0.6 * e1 + 0.3 * e2).normalized();
+    Raster(mesh, center, up, cut, light, ortho, mesh_top);
+    DrawTrajectory(options.trajectory, ortho, mesh_top);
+    Raster(mesh, center, up, cut, light, view, mesh_persp);
+    DrawTrajectory(options.trajectory, view, mesh_persp);
+    std::snprintf(text, sizeof(text), "mesh, top-down%s", has_ceiling ? " (ceiling cut)" : "");
+    label(mesh_top, text);
+    std::snprintf(text, sizeof(text), "mesh, perspective, %zu triangles", mesh.triangles.size());
+    label(mesh_persp, text);
+  }
+  return compose();
 }
 
 }  // namespace s2d

@@ -489,5 +489,45 @@ TEST(RenderMapViews, ShowsTheMapFromAboveAndInPerspective) {
   EXPECT_EQ(RenderMapViews(PointCloud()).cols, 1600);
 }
 
+TEST(RenderMapViews, ShowsTheMeshBelowThePointsWhenThereIsOne) {
+  const BoxRoom room;
+  MappingConfig config;
+  config.fusion = "tsdf";
+  DenseMap map(config);
+  std::vector<Eigen::Vector3d> centres;
+  for (const auto& kf : TrajectoryKeyframes(room, 5)) {
+    map.AddKeyframe(static_cast<int64_t>(centres.size()), kf);
+    centres.push_back(kf.world_from_cam.translation());
+  }
+  const TriangleMesh mesh = map.Mesh();
+  ASSERT_FALSE(mesh.empty());
+  MapViewOptions options;
+  options.up = -Eigen::Vector3d::UnitY();
+  options.trajectory = centres;
+  const cv::Mat views = RenderMapViews(map.Cloud(), mesh, options);
+  if (const char* keep = std::getenv("S2D_KEEP_VIEWS")) WriteImage(keep, views);
+  ASSERT_EQ(views.cols, 2 * options.width);
+  ASSERT_EQ(views.rows, 2 * options.height);  // points above, mesh below
+  const auto covered = [&](int row, int half) {
+    const cv::Mat view = views(cv::Rect(half * options.width, row * options.height, options.width,
+                                        options.height));
+    cv::Mat diff, grey;
+    cv::absdiff(view, cv::Scalar(30, 30, 36), diff);
+    cv::transform(diff, grey, cv::Matx13f(1, 1, 1));
+    return cv::countNonZero(grey > 0) / static_cast<double>(view.total());
+  };
+  // Top-down, walls seen edge-on have no area as triangles (splats give them
+  // a width), so only the floor and the pillar's top remain.
+  EXPECT_GT(covered(1, 0), 0.05);
+  // In perspective the mesh covers what the points cover (measured 0.99x).
+  EXPECT_GT(covered(1, 1), 0.15);
+  EXPECT_GE(covered(1, 1), 0.9 * covered(0, 1));
+  cv::Mat diff;
+  cv::absdiff(views.rowRange(0, options.height), views.rowRange(options.height, 2 * options.height), diff);
+  EXPECT_GT(cv::countNonZero(diff.reshape(1) > 20), 0.05 * diff.total());  // not a copy of the points
+  // Without a mesh (points fusion) the picture keeps its one row.
+  EXPECT_EQ(RenderMapViews(map.Cloud(), TriangleMesh{}, options).rows, options.height);
+}
+
 }  // namespace
 }  // namespace s2d

@@ -205,5 +205,9 @@ struct MapViewOptions {
 // Two z-buffered point-splat renderings side by side (RGB, CV_8UC3): a top-down
 // orthographic view and a perspective view from above one side.
 cv::Mat RenderMapViews(const PointCloud& cloud, const MapViewOptions& options = {});
+// The same, and below them (a second row) the mesh from the same two views,
+// flat-shaded in its vertex colours, when it has triangles (tsdf fusion).
+cv::Mat RenderMapViews(const PointCloud& cloud, const TriangleMesh& mesh,
+                       const MapViewOptions& options = {});
 
 }  // namespace s2d
