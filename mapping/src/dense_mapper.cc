@@ -13,6 +13,8 @@
 
 #include "s2d/core/config.h"
 #include "s2d/core/error.h"
+#include "s2d/core/file_util.h"
+#include "s2d/core/image_io.h"
 #include "s2d/densify/sparse_depth.h"
 
 namespace s2d {
@@ -40,6 +42,49 @@ void DenseMapperOptions::Check() const {
   CheckField(min_sparse_samples >= 3, "dense_mapper", "min_sparse_samples", min_sparse_samples,
              "must be >= 3 (a trusted region needs a triangle)");
   mapping.Check();
+}
+
+size_t DropFarSamples(cv::Mat& sparse, double max_depth_m) {
+  Require(sparse.empty() || sparse.type() == CV_32FC1, "DropFarSamples: sparse depth must be CV_32F");
+  const float max_depth = static_cast<float>(max_depth_m);
+  size_t far = 0;
+  for (int r = 0; r < sparse.rows; ++r) {
+    float* z = sparse.ptr<float>(r);
+    for (int c = 0; c < sparse.cols; ++c) {
+      if (z[c] > max_depth) {
+        z[c] = 0;
+        ++far;
+      }
+    }
+  }
+  return far;
+}
+
+MapFiles WriteMapFiles(const std::string& dir, const MapSnapshot& snapshot,
+                       const MapSaveOptions& options) {
+  // An empty map.ply would look like a finished run.
+  Require(!snapshot.cloud.empty(), dir + ": the map is empty (" +
+                                       std::to_string(snapshot.world_from_cam.size()) +
+                                       " keyframes fused): nothing written");
+  MapFiles files;
+  files.map_ply = JoinPath(dir, "map.ply");
+  WritePly(files.map_ply, snapshot.cloud, options.ply);
+  if (!snapshot.mesh.empty()) {
+    files.mesh_ply = JoinPath(dir, "mesh.ply");
+    WritePly(files.mesh_ply, snapshot.mesh, options.ply);
+  }
+  if (options.views) {
+    MapViewOptions view = options.view;
+    Eigen::Vector3d up = Eigen::Vector3d::Zero();
+    for (const auto& [id, pose] : snapshot.world_from_cam) {
+      up += pose.rotation() * Eigen::Vector3d(0, -1, 0);  // camera y points down
+      if (options.view.trajectory.empty()) view.trajectory.push_back(pose.translation());
+    }
+    if (view.up.norm() == 0) view.up = up;
+    files.views_png = JoinPath(dir, "map_views.png");
+    WriteImage(files.views_png, RenderMapViews(snapshot.cloud, snapshot.mesh, view));
+  }
+  return files;
 }
 
 namespace {
@@ -84,6 +129,7 @@ struct DenseMapper::Impl {
   mutable std::mutex map_mutex;
   DenseMap map;
   std::map<int64_t, Eigen::Isometry3d> latest_pose;
+  std::map<int64_t, Eigen::Isometry3d> fused_pose;  // of the keyframes in the map
 
   std::unique_ptr<DepthPredictor> predictor;  // worker thread only
   std::promise<void> ready;                   // the worker built its densifier (or failed)
@@ -149,19 +195,7 @@ struct DenseMapper::Impl {
                   " has neither landmarks nor a CV_32F sparse depth image of the camera's size");
       sparse = kf.sparse_depth.clone();
     }
-    // A sample beyond the map's depth range is a mis-triangulated landmark (or
-    // one that could never be mapped); a fill would spread it around.
-    const float max_depth = static_cast<float>(options.mapping.max_depth_m);
-    size_t far = 0;
-    for (int r = 0; r < sparse.rows; ++r) {
-      float* z = sparse.ptr<float>(r);
-      for (int c = 0; c < sparse.cols; ++c) {
-        if (z[c] > max_depth) {
-          z[c] = 0;
-          ++far;
-        }
-      }
-    }
+    const size_t far = DropFarSamples(sparse, options.mapping.max_depth_m);
     const bool skip = CountSamples(sparse) < options.min_sparse_samples;
     const double sparse_ms = MsSince(t), sparse_cpu_ms = ThreadCpuMs() - cpu;
     {
@@ -192,6 +226,7 @@ struct DenseMapper::Impl {
       auto it = latest_pose.find(kf.id);
       depth.world_from_cam = it != latest_pose.end() ? it->second : kf.world_from_cam;
       map.AddKeyframe(kf.id, depth);
+      fused_pose[kf.id] = depth.world_from_cam;
       map_keyframes = map.NumKeyframes();
     }
     const double fuse_ms = MsSince(t), fuse_cpu_ms = ThreadCpuMs() - cpu;
@@ -292,7 +327,13 @@ void DenseMapper::UpdatePoses(const std::map<int64_t, Eigen::Isometry3d>& world_
   lock.unlock();
   for (const auto& [id, pose] : world_from_cam) m.latest_pose[id] = pose;
   const bool refuse = m.options.mapping.keep_keyframe_clouds && m.map.NumKeyframes() > 0;
-  if (refuse) m.map.UpdatePoses(world_from_cam);
+  if (refuse) {
+    for (const auto& [id, pose] : world_from_cam) {
+      auto it = m.fused_pose.find(id);
+      if (it != m.fused_pose.end()) it->second = pose;
+    }
+    m.map.UpdatePoses(world_from_cam);  // ids not in the map are ignored there
+  }
   map_lock.unlock();
   if (refuse) {
     std::lock_guard<std::mutex> stats_lock(m.mutex);
@@ -315,6 +356,27 @@ PointCloud DenseMapper::Map() const {
 TriangleMesh DenseMapper::Mesh() const {
   std::lock_guard<std::mutex> lock(impl_->map_mutex);
   return impl_->map.Mesh();
+}
+
+MapSnapshot DenseMapper::Snapshot() const {
+  std::lock_guard<std::mutex> lock(impl_->map_mutex);
+  MapSnapshot s;
+  s.cloud = impl_->map.Cloud();
+  s.mesh = impl_->map.Mesh();
+  s.world_from_cam = impl_->fused_pose;
+  return s;
+}
+
+MapFiles DenseMapper::Save(const std::string& dir, const MapSaveOptions& options) const {
+  const MapSnapshot snapshot = Snapshot();
+  RunOutputs outputs(dir, {"map.ply", "mesh.ply", "map_views.png"});
+  MapFiles staged = WriteMapFiles(outputs.staging_dir(), snapshot, options);
+  outputs.Commit();
+  MapFiles files;
+  if (!staged.map_ply.empty()) files.map_ply = outputs.FinalPath("map.ply");
+  if (!staged.mesh_ply.empty()) files.mesh_ply = outputs.FinalPath("mesh.ply");
+  if (!staged.views_png.empty()) files.views_png = outputs.FinalPath("map_views.png");
+  return files;
 }
 
 void DenseMapper::WritePly(const std::string& path, const PlyWriteOptions& options) const {

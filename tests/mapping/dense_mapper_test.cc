@@ -1,7 +1,8 @@
 // DenseMapper, the keyframe pipeline an embedding SLAM system calls: accuracy of
 // the fused map on a scene with known geometry, re-fusion after UpdatePoses, the
-// queue-full policies, worker errors, and concurrent callers (run this binary
-// in a -fsanitize=thread build to check the locking).
+// queue-full policies, worker errors, and concurrent callers (under
+// ThreadSanitizer: tests/mapping/tsan_dense_mapper.sh, `SCOPE=tsan
+// scripts/sanitize.sh`, or the ctest of -DS2D_TSAN_TESTS=ON).
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -15,7 +16,10 @@
 
 #include <gtest/gtest.h>
 
+#include <opencv2/imgcodecs.hpp>
+
 #include "s2d/core/error.h"
+#include "s2d/core/file_util.h"
 #include "s2d/mapping/dense_mapper.h"
 #include "test_scene.h"
 #include "testing/testing.h"
@@ -186,6 +190,43 @@ TEST(DenseMapper, TsdfFusionGivesAMesh) {
   EXPECT_EQ(ReadMeshPly(path).triangles.size(), mesh.triangles.size());
 }
 
+TEST(DenseMapper, SaveWritesTheMapMeshAndViewsAsOneUnit) {
+  const BoxRoom room;
+  const int n = 6;
+  DenseMapperOptions options = Delaunay();
+  options.mapping.fusion = "tsdf";
+  const std::string dir = testing::MakeTempDir();
+  {
+    DenseMapper mapper(Camera(), options);
+    for (int i = 0; i < n; ++i)
+      mapper.AddKeyframe(FromLandmarks(i, MakeKeyframe(room, TruePose(i, n), 20 + i), TruePose(i, n)));
+    mapper.Flush();
+    const MapSnapshot snapshot = mapper.Snapshot();
+    EXPECT_EQ(snapshot.world_from_cam.size(), static_cast<size_t>(n));
+    const MapFiles files = mapper.Save(dir);
+    EXPECT_EQ(ReadPly(files.map_ply).size(), snapshot.cloud.size());
+    EXPECT_EQ(ReadMeshPly(files.mesh_ply).triangles.size(), snapshot.mesh.triangles.size());
+    // map_views.png: the points and, below them, the mesh.
+    const cv::Mat views = cv::imread(files.views_png);
+    EXPECT_EQ(views.rows, 2 * MapViewOptions{}.height);
+  }
+  // A points-fusion save into the same folder: the earlier mesh.ply is not
+  // left beside the new map.
+  DenseMapper points(Camera(), Delaunay());
+  for (int i = 0; i < n; ++i)
+    points.AddKeyframe(FromLandmarks(i, MakeKeyframe(room, TruePose(i, n), 20 + i), TruePose(i, n)));
+  points.Flush();
+  const MapFiles files = points.Save(dir);
+  EXPECT_TRUE(files.mesh_ply.empty());
+  EXPECT_FALSE(FileExists(dir + "/mesh.ply"));
+  EXPECT_EQ(ListDirectory(dir), (std::vector<std::string>{"manifest.txt", "map.ply", "map_views.png"}));
+  EXPECT_EQ(cv::imread(files.views_png).rows, MapViewOptions{}.height);  // no mesh row
+  // An empty map writes nothing and leaves the folder as it was.
+  DenseMapper empty(Camera(), Delaunay());
+  S2D_EXPECT_THROW_MSG(empty.Save(dir), "the map is empty");
+  EXPECT_EQ(ListDirectory(dir), (std::vector<std::string>{"manifest.txt", "map.ply", "map_views.png"}));
+}
+
 TEST(DenseMapper, UpdatePosesReFusesTheMap) {
   const BoxRoom room;
   const int n = 6;
@@ -316,11 +357,16 @@ TEST(DenseMapper, ConcurrentCallersAllGetTheirKeyframesFused) {
   DenseMapper mapper(Camera(), options);
   std::atomic<bool> done{false};
   // A reader that snapshots the map, the statistics and moves poses meanwhile.
+  size_t snapshots = 0;
   std::thread reader([&] {
     while (!done) {
       (void)mapper.Map();
       (void)mapper.Stats();
+      const MapSnapshot s = mapper.Snapshot();
+      // One moment: every pose in the snapshot belongs to a fused keyframe.
+      EXPECT_LE(s.world_from_cam.size(), static_cast<size_t>(n));
       mapper.UpdatePoses({{0, TruePose(0, n)}});
+      ++snapshots;
     }
   });
   std::vector<std::thread> producers;
@@ -341,6 +387,8 @@ TEST(DenseMapper, ConcurrentCallersAllGetTheirKeyframesFused) {
   EXPECT_EQ(stats.densified, static_cast<size_t>(n));
   EXPECT_EQ(stats.map_keyframes, static_cast<size_t>(n));
   EXPECT_LE(stats.max_queued, 3u);
+  EXPECT_GT(snapshots, 0u);
+  EXPECT_EQ(mapper.Snapshot().world_from_cam.size(), static_cast<size_t>(n));
   EXPECT_LT(MedianDistance(room, mapper.Map()), 0.01);
 }
 

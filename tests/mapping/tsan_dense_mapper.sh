@@ -19,6 +19,6 @@ g++ -std=c++17 -O1 -g -fsanitize=thread -fPIE -pie -pthread \
   -o "$OUT/dense_mapper_tests_tsan" \
   -L"$BUILD/core" -L"$BUILD/densify" -L"$BUILD/mapping" \
   -Wl,-rpath,"$BUILD/core:$BUILD/densify:$BUILD/mapping" \
-  -ls2d_mapping -ls2d_densify -ls2d_core -lgtest_main -lgtest -lopencv_core -lopencv_imgproc
+  -ls2d_mapping -ls2d_densify -ls2d_core -lgtest_main -lgtest -lopencv_core -lopencv_imgproc -lopencv_imgcodecs
 TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1" "$OUT/dense_mapper_tests_tsan" "$@"
 echo "tsan: DenseMapper tests clean"

@@ -7,9 +7,19 @@
 //   mapper.AddKeyframe({id, rgb, world_from_cam, landmarks_in_world});   // any thread
 //   mapper.UpdatePoses(refined);                     // after BA / loop closure: re-fuse
 //   mapper.Flush();                                  // wait for the queue to drain
-//   mapper.WritePly("map.ply");                      // atomic
+//   mapper.Save("out");                              // map.ply, mesh.ply, map_views.png as one unit
 //
 // The public types are s2d's own (core, densify options), Eigen and OpenCV only.
+//
+// Why the densify header is part of this one: DenseMapper exists to run s2d's
+// densifiers, so how to build one (DepthPredictorOptions: backend, model file,
+// trusted region, confidence) is its configuration, and what a host densifier
+// returns is DensePrediction. Both are plain structs of standard and OpenCV
+// types (densify/depth_predictor.h includes nothing else; LibTorch stays in
+// densify/src). A mapping-owned copy of those fields would be a second list to
+// keep in step with every new densify option. So mapping depends on densify
+// (PUBLIC), and neither depends on vo: the layering is core <- densify <-
+// mapping, with vo beside them on core only.
 #include <cstddef>
 #include <cstdint>
 #include <functional>
@@ -23,7 +33,7 @@
 #include <opencv2/core.hpp>
 
 #include "s2d/core/camera.h"
-#include "s2d/densify/depth_predictor.h"
+#include "s2d/densify/depth_predictor.h"  // DepthPredictorOptions, DensePrediction: see above
 #include "s2d/mapping/dense_map.h"
 
 namespace s2d {
@@ -114,6 +124,39 @@ struct DenseMapperStats {
   double fuse_ms = 0, fuse_cpu_ms = 0;        // fusing into the map
 };
 
+// Sets sparse depths beyond max_depth_m to 0 (no sample) and returns how many:
+// such a sample is a mis-triangulated landmark or one that could never be
+// mapped, and a fill would spread it around. The mapper does this itself; it is
+// public for hosts that prepare sparse depth of their own the same way.
+size_t DropFarSamples(cv::Mat& sparse, double max_depth_m);
+
+// One consistent view of the map (taken under one lock): what Save writes.
+struct MapSnapshot {
+  PointCloud cloud;
+  TriangleMesh mesh;  // tsdf fusion; empty for points fusion
+  // Each fused keyframe's pose as the map uses it (after UpdatePoses), by id.
+  std::map<int64_t, Eigen::Isometry3d> world_from_cam;
+};
+
+struct MapSaveOptions {
+  PlyWriteOptions ply;         // map.ply and mesh.ply
+  bool views = true;           // map_views.png
+  MapViewOptions view;         // its trajectory and up: from the keyframe poses when left empty
+};
+
+// The paths written ("" for a file not written).
+struct MapFiles {
+  std::string map_ply, mesh_ply, views_png;
+};
+
+// Writes map.ply, mesh.ply (when the snapshot has a mesh) and map_views.png
+// (points, and the mesh below them) into `dir`, each atomically but not as one
+// unit: for a caller that stages a larger unit of its own (RunOutputs,
+// core/file_util.h), as `s2d densemap` does with its trajectory and report.
+// Throws s2d::Error, writing nothing, when the cloud is empty.
+MapFiles WriteMapFiles(const std::string& dir, const MapSnapshot& snapshot,
+                       const MapSaveOptions& options = {});
+
 class DenseMapper {
  public:
   // A densifier of the host's own (instead of options.densify's backend); runs
@@ -147,6 +190,13 @@ class DenseMapper {
   // Thread-safe snapshots of the map as it is now (keyframes still queued are not in it).
   PointCloud Map() const;
   TriangleMesh Mesh() const;  // tsdf fusion; empty for points fusion
+  MapSnapshot Snapshot() const;  // cloud, mesh and poses of one moment
+  // map.ply, mesh.ply (tsdf) and map_views.png into `dir` as one unit
+  // (RunOutputs: files of an earlier Save or run that this one does not write
+  // are removed, a manifest.txt is written last, a kill never leaves a mix).
+  // Call Flush() first to include every queued keyframe. Throws s2d::Error,
+  // leaving `dir` as it was, for an empty map.
+  MapFiles Save(const std::string& dir, const MapSaveOptions& options = {}) const;
   // Map() as PLY, written atomically (temporary file + rename).
   void WritePly(const std::string& path, const PlyWriteOptions& options = {}) const;
   // Mesh() as PLY, atomically; throws s2d::Error for points fusion (no mesh).
