@@ -13,6 +13,8 @@ add_library(s2d_apps STATIC
   cmd_densify.cc
   cmd_densemap.cc
   densemap_pipeline.cc
+  densemap_eval.cc
+  densemap_report.cc
   model_path.cc
   cmd_evalmap.cc
   cmd_lidar.cc)

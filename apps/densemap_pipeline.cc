@@ -1,35 +1,26 @@
 #include "densemap_pipeline.h"
 
+// `s2d densemap` and `s2d evalmap` as clients of s2d::DenseMapper: the VO
+// drives it, the evaluation modes feed it ground truth, and the run's files
+// are one unit (RunOutputs). Densification, the queue, fusion, re-stitching and
+// the map files are the library's (mapping/dense_mapper.h).
 #include <algorithm>
-#include <chrono>
-#include <cmath>
-#include <condition_variable>
 #include <cstdio>
-#include <cstdlib>
-#include <deque>
-#include <exception>
+#include <filesystem>
 #include <functional>
 #include <map>
 #include <mutex>
 #include <optional>
 #include <sstream>
-#include <thread>
 
-#include <sys/resource.h>
-#include <time.h>
-
-#include <Eigen/SVD>
-#include <opencv2/imgproc.hpp>
-
+#include "densemap_internal.h"
+#include "frame_prefetcher.h"
 #include "s2d/core/dataset.h"
 #include "s2d/core/error.h"
 #include "s2d/core/file_util.h"
-#include "s2d/core/image_io.h"
 #include "s2d/core/pose.h"
 #include "s2d/core/progress.h"
 #include "s2d/core/synthetic.h"
-#include "s2d/densify/sparse_depth.h"
-#include "s2d/mapping/dense_mapper.h"
 
 namespace s2d::app {
 
@@ -101,220 +92,33 @@ std::string EnsureDefaultSequence(const std::string& dir, const DensemapConfig& 
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double MsSince(Clock::time_point t) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
-}
+using internal::Job;
+using internal::Stages;
+using internal::Stopwatch;
+using Clock = SteadyClock;
+double ThreadCpuSeconds() { return ThreadCpuMs() / 1000; }
+double ProcessCpuSeconds() { return ProcessCpuMs() / 1000; }
 
-// CPU seconds of the calling thread / of the whole process.
-double ThreadCpuSeconds() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return ts.tv_sec + 1e-9 * ts.tv_nsec;
-}
-double ProcessCpuSeconds() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return u.ru_utime.tv_sec + u.ru_stime.tv_sec + 1e-6 * (u.ru_utime.tv_usec + u.ru_stime.tv_usec);
-}
+// What `s2d densemap` writes into its folder (RunOutputs replaces all of them).
+const std::vector<std::string> kDensemapOutputs = {"trajectory.txt", "map.ply",   "mesh.ply",
+                                                   "map_views.png",  "report.md", "keyframes/"};
 
-// Wall and calling-thread CPU time since construction / Restart().
-class Stopwatch {
- public:
-  Stopwatch() { Restart(); }
-  void Restart() {
-    wall_ = Clock::now();
-    cpu_s_ = ThreadCpuSeconds();
-  }
-  double WallMs() const { return MsSince(wall_); }
-  double CpuMs() const { return 1000 * (ThreadCpuSeconds() - cpu_s_); }
-
- private:
-  Clock::time_point wall_;
-  double cpu_s_ = 0;
-};
-
-// Per-stage wall time, shared between the tracking and the worker thread.
-class Stages {
- public:
-  // A stage timed on one thread: its wall time and that thread's CPU time.
-  void Add(const std::string& name, const Stopwatch& watch, double extra_ms = 0) {
-    const double wall_ms = watch.WallMs() + extra_ms, cpu_ms = watch.CpuMs() + extra_ms;
-    std::lock_guard<std::mutex> lock(mutex_);
-    auto it = std::find_if(stages_.begin(), stages_.end(),
-                           [&](const StageTime& s) { return s.name == name; });
-    if (it == stages_.end()) {
-      stages_.push_back({name, 0, 0, 0});
-      it = stages_.end() - 1;
-    }
-    it->total_ms += wall_ms;
-    it->cpu_ms += cpu_ms;
-    ++it->calls;
-  }
-  // Totals measured elsewhere (DenseMapperStats).
-  void AddTotal(const std::string& name, double wall_ms, double cpu_ms, int calls) {
-    std::lock_guard<std::mutex> lock(mutex_);
-    stages_.push_back({name, wall_ms, calls, cpu_ms});
-  }
-  std::vector<StageTime> Get() const {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return stages_;
-  }
-
- private:
-  mutable std::mutex mutex_;
-  std::vector<StageTime> stages_;
-};
-
-struct Job {
-  Keyframe keyframe;
-  cv::Mat gt_depth;                          // the frame's GT depth, if any
-  std::optional<Eigen::Isometry3d> gt_pose;  // the frame's GT pose, if any
-};
-
-// Loads frames ahead on its own thread (decoding PNGs costs about a third of a
-// VO step), bounded like the keyframe queue. Frame() of a sequence is guarded by
-// `mutex`, which the caller shares for its own reads.
-class FramePrefetcher {
- public:
-  FramePrefetcher(const RgbdSequence& sequence, size_t count, std::mutex& sequence_mutex)
-      : sequence_(sequence), count_(count), sequence_mutex_(sequence_mutex),
-        thread_([this] { Run(); }) {}
-  ~FramePrefetcher() {
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      stop_ = true;
-    }
-    changed_.notify_all();
-    thread_.join();
-  }
-  // The next frame in order; rethrows a loading error (naming the file).
-  RgbdFrame Next() {
-    std::unique_lock<std::mutex> lock(mutex_);
-    changed_.wait(lock, [&] { return !frames_.empty() || error_; });
-    if (frames_.empty()) std::rethrow_exception(error_);
-    RgbdFrame f = std::move(frames_.front());
-    frames_.pop_front();
-    changed_.notify_all();
-    return f;
-  }
-
- private:
-  void Run() {
-    for (size_t i = 0; i < count_; ++i) {
-      {
-        std::unique_lock<std::mutex> lock(mutex_);
-        changed_.wait(lock, [&] { return frames_.size() < kAhead || stop_; });
-        if (stop_) return;
-      }
-      RgbdFrame f;
-      try {
-        std::lock_guard<std::mutex> lock(sequence_mutex_);
-        f = sequence_.Frame(i);
-      } catch (...) {
-        std::lock_guard<std::mutex> lock(mutex_);
-        error_ = std::current_exception();
-        changed_.notify_all();
-        return;
-      }
-      std::lock_guard<std::mutex> lock(mutex_);
-      frames_.push_back(std::move(f));
-      changed_.notify_all();
-    }
-  }
-  static constexpr size_t kAhead = 4;
-  const RgbdSequence& sequence_;
-  size_t count_;
-  std::mutex& sequence_mutex_;
-  std::mutex mutex_;
-  std::condition_variable changed_;
-  std::deque<RgbdFrame> frames_;
-  std::exception_ptr error_;
-  bool stop_ = false;
-  std::thread thread_;  // last: starts after the members above exist
-};
-
-// Sparse samples drawn bigger so that they are visible in a preview.
-cv::Mat SparsePreview(const cv::Mat& sparse, double max_m) {
-  cv::Mat grown;
-  cv::dilate(sparse, grown, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(5, 5)));
-  return ColorizeDepth(grown, 0, max_m);
-}
-
-double Percentile99(const cv::Mat& depth) {
-  std::vector<float> v;
-  for (int r = 0; r < depth.rows; r += 4)
-    for (int c = 0; c < depth.cols; c += 4)
-      if (depth.at<float>(r, c) > 0) v.push_back(depth.at<float>(r, c));
-  if (v.empty()) return 1;
-  std::nth_element(v.begin(), v.begin() + v.size() * 99 / 100, v.end());
-  return v[v.size() * 99 / 100];
-}
-
-// Median of sparse / reference over pixels where both are valid (1 if none).
-double MedianRatio(const cv::Mat& sparse, const cv::Mat& reference) {
-  std::vector<double> ratios;
-  for (int r = 0; r < sparse.rows; ++r) {
-    const float* s = sparse.ptr<float>(r);
-    const float* g = reference.ptr<float>(r);
-    for (int c = 0; c < sparse.cols; ++c)
-      if (s[c] > 0 && g[c] > 0) ratios.push_back(s[c] / g[c]);
-  }
-  if (ratios.empty()) return 1;
-  std::nth_element(ratios.begin(), ratios.begin() + ratios.size() / 2, ratios.end());
-  return ratios[ratios.size() / 2];
-}
-
-// Similarity taking the VO map frame to the GT world from keyframe pose pairs:
-// rotation = chordal mean of gt_R * vo_R^T (a short, nearly straight path leaves
-// a position-only Umeyama fit free to roll about it), scale = fixed_scale when
-// > 0, else fitted to the positions.
-Similarity3 AlignMapToGroundTruth(const std::vector<Eigen::Isometry3d>& vo,
-                                  const std::vector<Eigen::Isometry3d>& gt, double fixed_scale) {
-  Similarity3 sim;
-  if (vo.size() < 2) return sim;
-  Eigen::Matrix3d sum = Eigen::Matrix3d::Zero();
-  for (size_t i = 0; i < vo.size(); ++i) sum += gt[i].rotation() * vo[i].rotation().transpose();
-  Eigen::JacobiSVD<Eigen::Matrix3d> svd(sum, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
-  d(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1 : 1;
-  sim.rotation = svd.matrixU() * d * svd.matrixV().transpose();
-  Eigen::Vector3d mean_vo = Eigen::Vector3d::Zero(), mean_gt = Eigen::Vector3d::Zero();
-  for (size_t i = 0; i < vo.size(); ++i) {
-    mean_vo += vo[i].translation();
-    mean_gt += gt[i].translation();
-  }
-  mean_vo /= vo.size();
-  mean_gt /= gt.size();
-  double num = 0, den = 0;
-  for (size_t i = 0; i < vo.size(); ++i) {
-    const Eigen::Vector3d a = sim.rotation * (vo[i].translation() - mean_vo);
-    num += a.dot(gt[i].translation() - mean_gt);
-    den += a.squaredNorm();
-  }
-  sim.scale = fixed_scale > 0 ? fixed_scale : den > 1e-12 ? num / den : 1.0;
-  if (!(sim.scale > 0)) sim.scale = 1.0;
-  sim.translation = mean_gt - sim.scale * sim.rotation * mean_vo;
-  return sim;
-}
-
-// Feeds one run's keyframes to a DenseMapper (its worker thread and bounded
-// queue: tracking blocks when it is full, no keyframe is dropped). What mapping
-// itself does not know stays here: the evaluation modes' sparse depth (GT poses,
-// GT landmark depth), the ideal densifier "gt", and per fused keyframe the
-// densify error against GT and the previews.
+// Feeds one run's keyframes to a DenseMapper (tracking blocks while its queue
+// is full, no keyframe is dropped). What the library does not know stays here:
+// the evaluation modes' sparse depth, the ideal densifier "gt", and per fused
+// keyframe the densify error against ground truth and the previews.
 class KeyframeFeed {
  public:
   // Builds the densifier on the mapper's worker (a missing model throws here).
-  KeyframeFeed(const DensemapConfig& config, const PinholeCamera& camera, const std::string& out_dir,
-               Stages* stages)
+  // Previews go to preview_dir (a staging folder of the run's outputs).
+  KeyframeFeed(const DensemapConfig& config, const PinholeCamera& camera,
+               const std::string& preview_dir, Stages* stages)
       : config_(config),
         poses_(config.poses()),
         landmarks_(config.landmarks()),
         camera_(camera),
         stages_(stages),
-        preview_dir_(JoinPath(out_dir, "keyframes")) {
-    MakeDirectories(out_dir);
+        preview_dir_(preview_dir) {
     if (config.preview_every > 0) MakeDirectories(preview_dir_);
     DenseMapperOptions options;
     options.densify = config.densify;
@@ -325,7 +129,11 @@ class KeyframeFeed {
     options.weight_by_confidence = config.weight_by_confidence;
     DenseMapper::Densifier ideal;
     if (config.backend == "gt") {
-      ideal = [this](const MapperKeyframe& kf, const cv::Mat& sparse) { return Ideal(kf, sparse); };
+      ideal = [this](const MapperKeyframe& kf, const cv::Mat& sparse) {
+        const cv::Mat gt = TruthOf(kf.id, false).depth;
+        Require(!gt.empty(), "frame " + std::to_string(kf.id) + " has no ground-truth depth (backend gt)");
+        return internal::IdealPrediction(gt, sparse, poses_, config_.densify);
+      };
     } else {
       options.densify.backend = config.backend;
       if (config.backend == "cnn" || config.backend == "torchscript") {
@@ -346,9 +154,6 @@ class KeyframeFeed {
   // queue is full; rethrows an error of its worker).
   void Add(const Job& job) {
     const Keyframe& kf = job.keyframe;
-    std::vector<Eigen::Vector3d> points;
-    points.reserve(kf.landmarks.size());
-    for (const auto& obs : kf.landmarks) points.push_back(obs.point_in_world);
     MapperKeyframe m;
     m.id = kf.frame_index;
     m.rgb = kf.rgb;
@@ -359,57 +164,20 @@ class KeyframeFeed {
     if (poses_ == PoseSource::kVo && landmarks_ == LandmarkDepth::kVo) {
       // The real pipeline: the mapper projects the landmarks itself.
       m.world_from_cam = kf.world_from_cam;
-      m.landmarks_in_world = std::move(points);
+      m.landmarks_in_world.reserve(kf.landmarks.size());
+      for (const auto& obs : kf.landmarks) m.landmarks_in_world.push_back(obs.point_in_world);
       Enqueue(std::move(m));
       return;
     }
     // Evaluation modes: the landmarks project with the VO pose, the depths or
     // the stitching pose come from ground truth.
     const Stopwatch t;
-    cv::Mat sparse = SparseDepthFromPoints(points, kf.world_from_cam, camera_);
-    const float max_depth = static_cast<float>(config_.mapping.max_depth_m);
-    for (int r = 0; r < sparse.rows; ++r) {
-      float* z = sparse.ptr<float>(r);
-      for (int c = 0; c < sparse.cols; ++c) {
-        if (z[c] > max_depth) {
-          z[c] = 0;
-          ++far_samples_prepared_;
-        }
-      }
-    }
-    if (CountSamples(sparse) < config_.min_sparse_samples) {
-      stages_->Add("sparse depth (evaluation mode)", t);
-      return;
-    }
-    if (poses_ == PoseSource::kGt && !job.gt_pose)
-      throw Error("frame " + std::to_string(kf.frame_index) + " has no ground-truth pose (pose_source gt)");
-    // VO map units per metre, measured at the landmarks.
-    const double vo_per_gt = job.gt_depth.empty() ? 0.0 : MedianRatio(sparse, job.gt_depth);
-    if (!job.gt_depth.empty()) AddRatio(vo_per_gt);
-    if (landmarks_ == LandmarkDepth::kVo && vo_per_gt > 0) {
-      // Metric poses need metric samples: the keyframe's median GT / VO ratio
-      // takes out the VO's scale (and its drift, an error of the trajectory),
-      // and what stays is each landmark's depth error beyond it.
-      sparse *= 1.0 / vo_per_gt;
-    } else if (landmarks_ == LandmarkDepth::kGt) {
-      if (job.gt_depth.empty())
-        throw Error("frame " + std::to_string(kf.frame_index) +
-                    " has no ground-truth depth (landmark_depth gt)");
-      // Same pixels, true depth. With VO poses the map is in the VO's units, so
-      // the true depth is brought into them with this keyframe's median ratio
-      // (a per-keyframe scale, not per landmark: what remains is the error a
-      // landmark has beyond the keyframe's scale).
-      const float scale = poses_ == PoseSource::kVo ? static_cast<float>(vo_per_gt) : 1.f;
-      for (int r = 0; r < sparse.rows; ++r) {
-        float* z = sparse.ptr<float>(r);
-        const float* g = job.gt_depth.ptr<float>(r);
-        for (int c = 0; c < sparse.cols; ++c)
-          if (z[c] > 0) z[c] = g[c] > 0 && g[c] * scale <= max_depth ? g[c] * scale : 0.f;
-      }
-    }
+    double vo_per_gt = 0;
+    m.sparse_depth = internal::EvaluationSparseDepth(job, camera_, config_, &far_samples_prepared_, &vo_per_gt);
+    if (!m.sparse_depth.empty() && !job.gt_depth.empty()) AddRatio(vo_per_gt);
     stages_->Add("sparse depth (evaluation mode)", t);
+    if (m.sparse_depth.empty()) return;  // too few samples
     m.world_from_cam = poses_ == PoseSource::kGt ? *job.gt_pose : kf.world_from_cam;
-    m.sparse_depth = sparse;
     Enqueue(std::move(m));
   }
 
@@ -425,7 +193,7 @@ class KeyframeFeed {
 
   DenseMapper& mapper() { return *mapper_; }
   // Valid after Flush (the mapper's worker wrote them before it went idle).
-  const std::vector<int>& densified() const { return densified_; }
+  size_t densified() const { return densified_; }
   const std::map<int, Eigen::Isometry3d>& gt_pose_of_keyframe() const { return gt_pose_of_keyframe_; }
   // Median over keyframes of sparse / GT depth (0 = no GT depth seen).
   double MedianSparseToGtRatio() const {
@@ -437,7 +205,7 @@ class KeyframeFeed {
   }
   double DensifyMae() const { return abs_error_count_ ? abs_error_sum_ / abs_error_count_ : 0; }
   int FarSamplesDropped() const {
-    return far_samples_prepared_ + static_cast<int>(mapper_->Stats().far_samples_dropped);
+    return static_cast<int>(far_samples_prepared_ + mapper_->Stats().far_samples_dropped);
   }
 
  private:
@@ -464,56 +232,21 @@ class KeyframeFeed {
     return t;
   }
 
-  // The ideal densifier (worker thread): the true depth in the units of the
-  // sparse samples (VO's scale: GT depth times the samples' median ratio; with
-  // GT poses the map is metric and GT depth stays as it is), with the same
-  // trusted region and confidence as a predictor's (DepthPredictor::Predict).
-  DensePrediction Ideal(const MapperKeyframe& kf, const cv::Mat& sparse) {
-    const cv::Mat gt = TruthOf(kf.id, false).depth;
-    Require(!gt.empty(), "frame " + std::to_string(kf.id) + " has no ground-truth depth (backend gt)");
-    DensePrediction p;
-    p.depth = poses_ == PoseSource::kGt ? gt : gt * MedianRatio(sparse, gt);
-    const DepthPredictorOptions& o = config_.densify;
-    p.trusted = TrustedRegion(sparse, o.max_distance_to_sample_px);
-    p.confidence = DepthConfidence(sparse, o.confidence_distance_px, o.confidence_spread,
-                                   o.confidence_window_px);
-    p.confidence.setTo(0, p.trusted == 0);
-    if (o.min_confidence > 0) p.trusted.setTo(0, p.confidence < o.min_confidence);
-    return p;
-  }
-
   // Worker thread, after the keyframe was fused.
   void OnFused(const MapperKeyframe& kf, const DensifiedKeyframe& d) {
     const Truth truth = TruthOf(kf.id, true);
     if (!truth.depth.empty()) {
       if (poses_ == PoseSource::kVo && landmarks_ == LandmarkDepth::kVo)
-        AddRatio(MedianRatio(d.sparse, truth.depth));
-      for (int r = 0; r < d.depth.rows; r += 2) {
-        for (int c = 0; c < d.depth.cols; c += 2) {
-          const float g = truth.depth.at<float>(r, c);
-          if (g > 0 && d.trusted.at<uint8_t>(r, c)) {
-            abs_error_sum_ += std::abs(d.depth.at<float>(r, c) - g);
-            ++abs_error_count_;
-          }
-        }
-      }
+        AddRatio(internal::MedianRatio(d.sparse, truth.depth));
+      internal::AddDensifyError(d, truth.depth, &abs_error_sum_, &abs_error_count_);
     }
-    densified_.push_back(static_cast<int>(kf.id));
+    ++densified_;
     if (truth.pose) gt_pose_of_keyframe_[static_cast<int>(kf.id)] = *truth.pose;
-
     if (config_.preview_every > 0 && previews_++ % config_.preview_every == 0) {
       const Stopwatch t;
       char stem[64];
       std::snprintf(stem, sizeof(stem), "%06d", static_cast<int>(kf.id));
-      const std::string base = JoinPath(preview_dir_, stem);
-      const double max_m = Percentile99(d.depth);
-      WriteRgb(base + "_rgb.jpg", kf.rgb);
-      WriteImage(base + "_sparse.png", SparsePreview(d.sparse, max_m));
-      cv::Mat dense_vis = ColorizeDepth(d.depth, 0, max_m);
-      WriteImage(base + "_dense.png", dense_vis);
-      cv::Mat trusted_vis = dense_vis * 0.3;
-      dense_vis.copyTo(trusted_vis, d.trusted);
-      WriteImage(base + "_trusted.png", trusted_vis);
+      internal::WriteKeyframePreviews(JoinPath(preview_dir_, stem), kf.rgb, d);
       stages_->Add("previews", t);
     }
   }
@@ -524,7 +257,7 @@ class KeyframeFeed {
   PinholeCamera camera_;
   Stages* stages_;
   std::string preview_dir_;
-  int far_samples_prepared_ = 0;  // tracking thread
+  size_t far_samples_prepared_ = 0;  // tracking thread
   // Ground truth of the queued keyframes, the ratios: tracking and worker thread.
   mutable std::mutex truth_mutex_;
   std::map<int64_t, Truth> truth_;
@@ -532,7 +265,7 @@ class KeyframeFeed {
   // Worker thread only (read after Flush).
   int previews_ = 0;
   std::map<int, Eigen::Isometry3d> gt_pose_of_keyframe_;  // frame index -> GT pose
-  std::vector<int> densified_;                             // frame indices
+  size_t densified_ = 0;
   double abs_error_sum_ = 0;
   size_t abs_error_count_ = 0;
   // Last: its worker stops (draining the queue) before the members above go.
@@ -639,74 +372,57 @@ void RunVoPass(const RgbdSequence& sequence, const std::string& sequence_path, s
   pass->wall_s = std::chrono::duration<double>(Clock::now() - start).count();
 }
 
-// Re-stitches with the final poses, fuses, writes map.ply, trajectory.txt and
-// map_views.png, evaluates against GT and writes report.md. `start` is when the
-// timed part began; excluded_ms (GT-map building) is taken out of wall_s.
-void FinishMap(KeyframeFeed& densifier, const VoPass& pass, const DensemapConfig& config,
-               const std::string& out_dir, Clock::time_point start, double cpu_start_s,
-               double excluded_ms, double excluded_cpu_s, Stages* stages, DensemapResult* result) {
+// Re-stitches with the final poses, writes trajectory.txt and the map files
+// (DenseMapper: map.ply, mesh.ply, map_views.png) into `staging`, evaluates
+// against GT and writes report.md there; result paths name `final_dir`, where
+// the caller's RunOutputs puts them. `start` is when the timed part began;
+// excluded_ms (GT-map building) is taken out of wall_s.
+void FinishMap(KeyframeFeed& feed, const VoPass& pass, const DensemapConfig& config,
+               const std::string& staging, const std::string& final_dir, Clock::time_point start,
+               double cpu_start_s, double excluded_ms, double excluded_cpu_s, Stages* stages,
+               DensemapResult* result) {
   result->frames = pass.frames;
   result->tracked = pass.tracked;
   result->lost = pass.lost;
   result->initializing = pass.initializing;
   result->keyframes = static_cast<int>(pass.keyframes.size());
-  result->densified_keyframes = static_cast<int>(densifier.densified().size());
-  result->far_samples_dropped = densifier.FarSamplesDropped();
+  result->densified_keyframes = static_cast<int>(feed.densified());
+  result->far_samples_dropped = feed.FarSamplesDropped();
   result->scale_source = pass.scale_source;
   result->poses = config.poses();
   result->landmarks = config.landmarks();
   const bool vo_poses = result->poses == PoseSource::kVo;
-  std::map<int, Eigen::Isometry3d> final_pose;
+  std::map<int64_t, Eigen::Isometry3d> final_pose;
   for (const Keyframe& kf : pass.keyframes) final_pose[kf.frame_index] = kf.world_from_cam;
-  DenseMapper& map = densifier.mapper();
+  DenseMapper& mapper = feed.mapper();
   if (config.restitch_final_poses && vo_poses && config.mapping.keep_keyframe_clouds) {
     const Stopwatch t;
-    std::map<int64_t, Eigen::Isometry3d> poses;
-    for (int idx : densifier.densified()) {
-      auto it = final_pose.find(idx);
-      if (it != final_pose.end()) poses[idx] = it->second;
-    }
-    map.UpdatePoses(poses);
+    mapper.UpdatePoses(final_pose);  // the mapper re-fuses the keyframes it holds
     stages->Add("re-stitch with final poses", t);
   }
   Stopwatch t;
-  const PointCloud cloud = map.Map();
-  const TriangleMesh mesh = map.Mesh();
+  const MapSnapshot snapshot = mapper.Snapshot();
   stages->Add("fuse / filter cloud", t);
+  const PointCloud& cloud = snapshot.cloud;
   result->map_points = cloud.size();
-  result->mesh_triangles = mesh.triangles.size();
+  result->mesh_triangles = snapshot.mesh.triangles.size();
   if (cloud.empty()) {
     // An empty map.ply would look like a finished run: nothing is written.
     throw Error("densemap: the map is empty (" + std::to_string(result->densified_keyframes) +
                 " of " + std::to_string(result->keyframes) + " keyframes densified, " +
                 std::to_string(pass.tracked) + " of " + std::to_string(pass.frames) +
-                " frames tracked): nothing written to " + out_dir);
+                " frames tracked): nothing written to " + final_dir);
   }
 
   t.Restart();
-  result->trajectory_path = JoinPath(out_dir, "trajectory.txt");
-  WriteTumTrajectory(result->trajectory_path, pass.trajectory);
-  result->map_path = JoinPath(out_dir, "map.ply");
-  PlyWriteOptions ply_options;
-  ply_options.binary = !config.ply_ascii;
-  WritePly(result->map_path, cloud, ply_options);
-  if (config.mapping.fusion == "tsdf") {
-    result->mesh_path = JoinPath(out_dir, "mesh.ply");
-    WritePly(result->mesh_path, mesh, ply_options);
-  }
-  const auto& gt_pose_of_keyframe = densifier.gt_pose_of_keyframe();
-  MapViewOptions view_options;
-  Eigen::Vector3d up = Eigen::Vector3d::Zero();
-  for (const auto& [idx, pose] : final_pose) {
-    auto gt = gt_pose_of_keyframe.find(idx);
-    const Eigen::Isometry3d& p =
-        !vo_poses && gt != gt_pose_of_keyframe.end() ? gt->second : pose;
-    up += p.rotation() * Eigen::Vector3d(0, -1, 0);  // camera y points down
-    view_options.trajectory.push_back(p.translation());
-  }
-  view_options.up = up;
-  result->views_path = JoinPath(out_dir, "map_views.png");
-  WriteImage(result->views_path, RenderMapViews(cloud, view_options));
+  WriteTumTrajectory(JoinPath(staging, "trajectory.txt"), pass.trajectory);
+  result->trajectory_path = JoinPath(final_dir, "trajectory.txt");
+  MapSaveOptions save;
+  save.ply.binary = !config.ply_ascii;
+  const MapFiles files = WriteMapFiles(staging, snapshot, save);
+  result->map_path = JoinPath(final_dir, "map.ply");
+  if (!files.mesh_ply.empty()) result->mesh_path = JoinPath(final_dir, "mesh.ply");
+  result->views_path = JoinPath(final_dir, "map_views.png");
   stages->Add("write outputs", t);
   result->wall_s = std::chrono::duration<double>(Clock::now() - start).count() - excluded_ms / 1000.0;
   result->frames_per_second = result->wall_s > 0 ? result->frames / result->wall_s : 0;
@@ -725,12 +441,12 @@ void FinishMap(KeyframeFeed& densifier, const VoPass& pass, const DensemapConfig
         std::fprintf(stderr, "[densemap] ATE not computed: %s\n", e.what());
       }
     }
-    if (!cloud.empty() && pass.gt_map.NumVoxels() > 0) {
+    if (pass.gt_map.NumVoxels() > 0) {
       t.Restart();
       Similarity3 map_to_gt;  // identity for GT poses
       if (vo_poses) {
         std::vector<Eigen::Isometry3d> src, dst;
-        for (const auto& [idx, gt_pose] : gt_pose_of_keyframe) {
+        for (const auto& [idx, gt_pose] : feed.gt_pose_of_keyframe()) {
           auto it = final_pose.find(idx);
           if (it == final_pose.end()) continue;
           src.push_back(it->second);
@@ -739,21 +455,21 @@ void FinishMap(KeyframeFeed& densifier, const VoPass& pass, const DensemapConfig
         // Scale: the VO map's own units per metre at its landmarks. A scale fitted
         // to the camera positions is ill-conditioned on a short path (1 cm of
         // position noise over 30 cm is 3 %, i.e. 6 cm at 2 m depth).
-        const double ratio = densifier.MedianSparseToGtRatio();
-        map_to_gt = AlignMapToGroundTruth(src, dst, ratio > 0 ? 1.0 / ratio : 0.0);
+        const double ratio = feed.MedianSparseToGtRatio();
+        map_to_gt = internal::AlignMapToGroundTruth(src, dst, ratio > 0 ? 1.0 / ratio : 0.0);
         result->map_scale = map_to_gt.scale;
       }
       PointCloud aligned = cloud;
       for (auto& p : aligned.points) p = map_to_gt(p.cast<double>()).cast<float>();
       result->map_accuracy = EvaluateMap(aligned, pass.gt_map.Cloud(), config.completeness_threshold_m);
       result->has_map_accuracy = true;
-      result->densify_mae_m = densifier.DensifyMae();
+      result->densify_mae_m = feed.DensifyMae();
       stages->Add("evaluation (not in frames/s)", t, excluded_ms);
     }
   }
   result->stages = stages->Get();
-  result->report_path = JoinPath(out_dir, "report.md");
-  AtomicWriteText(result->report_path, FormatReport(*result, config));
+  result->report_path = JoinPath(final_dir, "report.md");
+  AtomicWriteText(JoinPath(staging, "report.md"), FormatReport(*result, config));
 }
 
 struct OpenedSequence {
@@ -793,10 +509,13 @@ DensemapResult RunDensemap(const std::string& sequence_path, const std::string& 
   result.sequence = sequence_path;
   result.backend = config.backend;
   Stages stages;
+  // Everything lands in out_dir at the end, as one unit; an unwritable out_dir
+  // fails here, before any work.
+  RunOutputs outputs(out_dir, kDensemapOutputs);
   // The mapper's worker builds the predictor on its own thread: LibTorch's
   // intra-op thread count (densify.num_threads) goes to OpenMP, whose setting
   // is per calling thread. A missing model fails here, before tracking starts.
-  KeyframeFeed feed(config, sequence.Camera(), out_dir, &stages);
+  KeyframeFeed feed(config, sequence.Camera(), JoinPath(outputs.staging_dir(), "keyframes"), &stages);
 
   // ---- tracking (this thread); densify + mapping on the mapper's worker ----
   VoPass pass;
@@ -808,8 +527,9 @@ DensemapResult RunDensemap(const std::string& sequence_path, const std::string& 
   feed.Flush();
   stages.Add("drain densify queue", t);
 
-  FinishMap(feed, pass, config, out_dir, run_start, cpu_start, pass.evaluation_ms,
-            pass.evaluation_cpu_s, &stages, &result);
+  FinishMap(feed, pass, config, outputs.staging_dir(), outputs.dir(), run_start, cpu_start,
+            pass.evaluation_ms, pass.evaluation_cpu_s, &stages, &result);
+  outputs.Commit();
   return result;
 }
 
@@ -838,6 +558,15 @@ EvalmapResult RunEvalmap(const std::string& sequence_path, const std::string& ou
   if (!sequence.HasGroundTruthPoses())
     throw Error(sequence_path + ": evalmap needs a sequence with ground-truth poses");
 
+  // One unit: report.md and a folder per setting and backend (EvalmapSetting::Name).
+  std::vector<std::string> owned = {"report.md"};
+  const auto folder_of = [&](const DensemapConfig& c) {
+    const EvalmapSetting setting{c.poses(), c.landmarks()};
+    return settings.size() > 1 ? setting.Name() + "/" + c.backend : c.backend;
+  };
+  for (const DensemapConfig& c : configs) owned.push_back(folder_of(c) + "/");
+  RunOutputs outputs(out_dir, owned);
+
   EvalmapResult result;
   result.sequence = sequence_path;
   result.settings = settings;
@@ -864,13 +593,13 @@ EvalmapResult RunEvalmap(const std::string& sequence_path, const std::string& ou
     const EvalmapSetting setting{c.poses(), c.landmarks()};
     std::fprintf(stderr, "[evalmap] backend %s (%s poses, %s landmark depth) on %zu keyframes\n",
                  c.backend.c_str(), Name(setting.poses), Name(setting.landmarks), jobs.size());
-    const std::string dir = settings.size() > 1 ? JoinPath(JoinPath(out_dir, setting.Name()), c.backend)
-                                                : JoinPath(out_dir, c.backend);
+    const std::string staging = JoinPath(outputs.staging_dir(), folder_of(c));
     try {
       const auto start = Clock::now();
       const double cpu_start = ProcessCpuSeconds();
       Stages stages;
-      KeyframeFeed densifier(c, sequence.Camera(), dir, &stages);
+      MakeDirectories(staging);
+      KeyframeFeed densifier(c, sequence.Camera(), JoinPath(staging, "keyframes"), &stages);
       for (const Job& job : jobs) densifier.Add(job);
       densifier.Flush();
       DensemapResult r;
@@ -878,223 +607,22 @@ EvalmapResult RunEvalmap(const std::string& sequence_path, const std::string& ou
       r.backend = c.backend;
       r.shared_vo_pass = true;
       r.vo_wall_s = result.vo_wall_s;
-      FinishMap(densifier, pass, c, dir, start, cpu_start, 0, 0, &stages, &r);
+      FinishMap(densifier, pass, c, staging, outputs.FinalPath(folder_of(c)), start, cpu_start, 0, 0,
+                &stages, &r);
       if (!r.has_map_accuracy) throw Error(sequence_path + ": no ground truth to evaluate the map against");
       result.backends.push_back(std::move(r));
     } catch (const Error& e) {
+      // A failed backend leaves no folder (its report line says why).
+      std::error_code ec;
+      std::filesystem::remove_all(staging, ec);
       std::fprintf(stderr, "[evalmap] %s: %s\n", c.backend.c_str(), e.what());
       result.failures.push_back(c.backend + " (" + setting.Name() + "): " + e.what());
     }
   }
-  MakeDirectories(out_dir);
-  result.report_path = JoinPath(out_dir, "report.md");
-  AtomicWriteText(result.report_path, FormatEvalmapReport(result, config));
+  result.report_path = outputs.FinalPath("report.md");
+  AtomicWriteText(outputs.Path("report.md"), FormatEvalmapReport(result, config));
+  outputs.Commit();
   return result;
-}
-
-namespace {
-double MsPerCall(const std::vector<StageTime>& stages, const std::string& name, bool cpu = false) {
-  for (const StageTime& s : stages)
-    if (s.name == name && s.calls) return (cpu ? s.cpu_ms : s.total_ms) / s.calls;
-  return 0;
-}
-
-const DensemapResult* FindRun(const EvalmapResult& r, const std::string& backend, PoseSource poses,
-                              LandmarkDepth landmarks) {
-  for (const DensemapResult& b : r.backends)
-    if (b.backend == backend && b.poses == poses && b.landmarks == landmarks) return &b;
-  return nullptr;
-}
-
-// Empty unless the result holds the three cause-separation settings.
-std::string FormatCauseTable(const EvalmapResult& r) {
-  for (const EvalmapSetting& needed : CauseSeparationSettings()) {
-    bool found = false;
-    for (const EvalmapSetting& have : r.settings)
-      found |= have.poses == needed.poses && have.landmarks == needed.landmarks;
-    if (!found) return "";
-  }
-  const DensemapResult* ideal = FindRun(r, "gt", PoseSource::kGt, LandmarkDepth::kGt);
-  std::vector<std::string> backends;
-  for (const DensemapResult& b : r.backends)
-    if (std::find(backends.begin(), backends.end(), b.backend) == backends.end())
-      backends.push_back(b.backend);
-  std::ostringstream s;
-  char line[512];
-  s << "\n## Where the map error comes from (accuracy median, m; completeness in brackets)\n\n"
-       "A = VO poses + VO landmark depth (the real pipeline), B = GT poses + VO landmark depth "
-       "(in metres: each keyframe's median GT / VO ratio at its landmarks takes out the VO's "
-       "scale and drift), C = GT poses + GT depth at the VO's landmark pixels. From poses = A - B; from landmark "
-       "depth = B - C; from the densifier = C - C(backend gt), the ideal densifier on the same "
-       "pixels and trusted region; C(gt) itself is the floor of the evaluation (GT noise, "
-       "colour/depth registration, voxels).\n\n"
-       "| backend | A | B | C | from poses | from landmark depth | from densifier |\n"
-       "|---|---|---|---|---|---|---|\n";
-  for (const std::string& backend : backends) {
-    const DensemapResult* a = FindRun(r, backend, PoseSource::kVo, LandmarkDepth::kVo);
-    const DensemapResult* b = FindRun(r, backend, PoseSource::kGt, LandmarkDepth::kVo);
-    const DensemapResult* c = FindRun(r, backend, PoseSource::kGt, LandmarkDepth::kGt);
-    const auto cell = [](const DensemapResult* x) -> std::string {
-      if (!x) return "failed";
-      char t[64];
-      std::snprintf(t, sizeof(t), "%.4f (%.1f %%)", x->map_accuracy.median_m,
-                    100 * x->map_accuracy.completeness);
-      return t;
-    };
-    const auto diff = [](const DensemapResult* x, const DensemapResult* y) -> std::string {
-      if (!x || !y) return "-";
-      char t[32];
-      std::snprintf(t, sizeof(t), "%+.4f", x->map_accuracy.median_m - y->map_accuracy.median_m);
-      return t;
-    };
-    std::snprintf(line, sizeof(line), "| %s | %s | %s | %s | %s | %s | %s |\n", backend.c_str(),
-                  cell(a).c_str(), cell(b).c_str(), cell(c).c_str(), diff(a, b).c_str(),
-                  diff(b, c).c_str(), backend == "gt" ? "0 (the reference)" : diff(c, ideal).c_str());
-    s << line;
-  }
-  return s.str();
-}
-
-}  // namespace
-
-std::string FormatEvalmapReport(const EvalmapResult& r, const DensemapConfig& config) {
-  std::ostringstream s;
-  char line[512];
-  s << "# s2d evalmap\n\n";
-  s << "| item | value |\n|---|---|\n";
-  s << "| sequence | " << r.sequence << " |\n";
-  std::snprintf(line, sizeof(line),
-                "| VO (run once, shared by every backend) | %d frames, %d tracked, %d lost, %d "
-                "initialising, %d Track calls, %.2f s |\n",
-                r.frames, r.tracked, r.lost, r.initializing, r.vo_track_calls, r.vo_wall_s);
-  s << line;
-  s << "| keyframes given to every backend | " << r.keyframes << " |\n";
-  s << "| fusion | " << config.mapping.fusion << " (voxel " << config.mapping.voxel_size_m << " m";
-  if (config.mapping.fusion == "tsdf")
-    s << ", truncation " << config.mapping.truncation_m << " m, surface kept where "
-      << config.mapping.min_keyframes << " keyframes agree within "
-      << config.mapping.consistency_tolerance_m << " m";
-  s << ") |\n";
-  if (!r.backends.empty() && r.backends.front().has_ground_truth) {
-    std::snprintf(line, sizeof(line), "| ATE (Sim(3), RMSE) | %.4f m |\n",
-                  r.backends.front().ate.ate_sim3_rmse);
-    s << line;
-  }
-  s << "\n## Per backend (same keyframes)\n\n"
-       "| poses | landmark depth | backend | keyframes densified | map points | accuracy median (m) | mean (m) | p90 (m) "
-       "| completeness (GT within "
-    << config.completeness_threshold_m
-    << " m) | depth MAE in trusted region (m) | densify ms/keyframe (CPU) | mapping ms/keyframe (CPU) |\n"
-       "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
-  for (const DensemapResult& b : r.backends) {
-    std::snprintf(line, sizeof(line),
-                  "| %s | %s | %s | %d | %zu | %.4f | %.4f | %.4f | %.1f %% | %.4f | %.1f (%.1f) | %.1f (%.1f) |\n",
-                  Name(b.poses), Name(b.landmarks), b.backend.c_str(), b.densified_keyframes,
-                  b.map_points, b.map_accuracy.median_m,
-                  b.map_accuracy.mean_m, b.map_accuracy.p90_m, 100 * b.map_accuracy.completeness,
-                  b.densify_mae_m, MsPerCall(b.stages, "densify"), MsPerCall(b.stages, "densify", true),
-                  MsPerCall(b.stages, "mapping"), MsPerCall(b.stages, "mapping", true));
-    s << line;
-  }
-  for (const std::string& f : r.failures) s << "\nfailed: " << f << "\n";
-  s << FormatCauseTable(r);
-  s << "\n## VO stages (the single pass)\n\n| stage | total s | calls | ms per call | CPU ms per call |\n|---|---|---|---|---|\n";
-  for (const StageTime& st : r.vo_stages) {
-    std::snprintf(line, sizeof(line), "| %s | %.2f | %d | %.1f | %.1f |\n", st.name.c_str(),
-                  st.total_ms / 1000, st.calls, st.calls ? st.total_ms / st.calls : 0,
-                  st.calls ? st.cpu_ms / st.calls : 0);
-    s << line;
-  }
-  s << "\nAccuracy: distance of each map point to the ground-truth surface (GT depth + poses, "
-       "every "
-    << config.gt_frame_step
-    << "-th frame) after aligning the VO map to GT; completeness: fraction of GT points with a "
-       "map point within the threshold. Times are per densified keyframe, densification run "
-       "after VO on one thread (no competition with tracking); CPU: that thread's CPU time "
-       "(LibTorch's extra intra-op threads not included). Per-backend maps and reports: "
-       "<backend>/.\n";
-  return s.str();
-}
-
-std::string FormatReport(const DensemapResult& r, const DensemapConfig& config) {
-  std::ostringstream s;
-  char line[256];
-  s << "# s2d densemap report\n\n";
-  s << "| item | value |\n|---|---|\n";
-  s << "| sequence | " << r.sequence << " |\n";
-  s << "| densify backend | " << r.backend << " |\n";
-  s << "| poses for stitching | " << Name(r.poses)
-    << (r.poses == PoseSource::kVo && config.restitch_final_poses ? " (final BA-refined keyframe poses)" : "")
-    << " |\n";
-  s << "| landmark depth | "
-    << (r.landmarks == LandmarkDepth::kVo ? "vo (triangulated)" : "gt (GT depth at the VO landmark pixels)")
-    << " |\n";
-  s << "| scale | " << r.scale_source << " |\n";
-  s << "| frames | " << r.frames << " |\n";
-  s << "| tracked / lost / initialising | " << r.tracked << " / " << r.lost << " / "
-    << r.initializing << " |\n";
-  s << "| keyframes (densified) | " << r.keyframes << " (" << r.densified_keyframes << ") |\n";
-  s << "| sparse samples beyond max_depth_m (dropped) | " << r.far_samples_dropped << " |\n";
-  s << "| map points | " << r.map_points << " (voxel " << config.mapping.voxel_size_m << " m, "
-    << config.mapping.fusion << " fusion) |\n";
-  if (!r.mesh_path.empty()) s << "| mesh | " << r.mesh_triangles << " triangles (mesh.ply) |\n";
-  if (r.shared_vo_pass) {
-    std::snprintf(line, sizeof(line),
-                  "| wall time | %.2f s densify + mapping of the kept keyframes (VO ran once for "
-                  "every backend of s2d evalmap: %.2f s) |\n",
-                  r.wall_s, r.vo_wall_s);
-  } else {
-    std::snprintf(line, sizeof(line), "| wall time | %.2f s (%.1f input frames/s) |\n", r.wall_s,
-                  r.frames_per_second);
-    s << line;
-    std::snprintf(line, sizeof(line),
-                  "| CPU time | %.2f s all threads, %.2f s tracking (%.1f ms/frame); 2-core bound "
-                  "%.1f input frames/s |\n",
-                  r.cpu_s, r.tracking_cpu_s, r.frames ? 1000 * r.tracking_cpu_s / r.frames : 0.0,
-                  r.two_core_bound_fps);
-  }
-  s << line;
-  if (r.has_ground_truth) {
-    std::snprintf(line, sizeof(line),
-                  "| ATE (Sim(3) / SE(3) aligned, RMSE) | %.4f m / %.4f m over %zu poses, scale %.4f |\n",
-                  r.ate.ate_sim3_rmse, r.ate.ate_se3_rmse, r.ate.matched_poses, r.ate.sim3_scale);
-    s << line;
-  }
-  if (r.has_map_accuracy) {
-    const MapAccuracy& a = r.map_accuracy;
-    std::snprintf(line, sizeof(line),
-                  "| map accuracy (to GT surface) | median %.4f m, mean %.4f m, p90 %.4f m |\n",
-                  a.median_m, a.mean_m, a.p90_m);
-    s << line;
-    std::snprintf(line, sizeof(line), "| map completeness | %.1f %% of %zu GT points within %.2f m |\n",
-                  100 * a.completeness, a.gt_points, a.threshold_m);
-    s << line;
-    std::snprintf(line, sizeof(line), "| densified depth MAE in trusted region | %.4f m |\n",
-                  r.densify_mae_m);
-    s << line;
-    std::snprintf(line, sizeof(line),
-                  "| map alignment | rotation + translation from keyframe poses, scale %.4f "
-                  "(GT m per map unit, from GT depth at the landmarks) |\n",
-                  r.map_scale);
-    s << line;
-  }
-  s << "\n## Time per stage\n\n| stage | total s | calls | ms per call | CPU ms per call |\n|---|---|---|---|---|\n";
-  for (const StageTime& st : r.stages) {
-    std::snprintf(line, sizeof(line), "| %s | %.2f | %d | %.1f | %.1f |\n", st.name.c_str(),
-                  st.total_ms / 1000, st.calls, st.calls ? st.total_ms / st.calls : 0,
-                  st.calls ? st.cpu_ms / st.calls : 0);
-    s << line;
-  }
-  if (r.shared_vo_pass)
-    s << "\nVO ran once (s2d evalmap); this backend densified and mapped its kept keyframes on "
-         "one thread after it. The map";
-  else
-    s << "\nVO runs on the calling thread; sparse depth, densification and mapping run on one "
-         "worker thread fed through a bounded queue (tracking blocks when it is full, no keyframe "
-         "is dropped). The map";
-  s << " is re-fused at the end with the keyframe poses after local bundle "
-       "adjustment. CPU ms: CPU time of the thread that ran the stage (wall minus waiting for a core; LibTorch's extra intra-op threads not included).\n\nFiles: map.ply, trajectory.txt (TUM), map_views.png, keyframes/.\n";
-  return s.str();
 }
 
 }  // namespace s2d::app

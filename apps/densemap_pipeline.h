@@ -157,7 +157,9 @@ struct DensemapResult {
 };
 
 // Runs the whole chain on `sequence_path` (any OpenSequence layout) and writes
-// out_dir/{map.ply, trajectory.txt, keyframes/, report.md, map_views.png}.
+// out_dir/{map.ply, mesh.ply (tsdf), trajectory.txt, keyframes/, report.md,
+// map_views.png} as one unit (RunOutputs: the previous run's files are
+// replaced, manifest.txt is written last; a failed run leaves them as they were).
 // Throws s2d::Error for an unreadable or empty sequence, a missing model, ...
 DensemapResult RunDensemap(const std::string& sequence_path, const std::string& out_dir,
                            const DensemapConfig& config, bool show_progress = true);
@@ -191,7 +193,8 @@ struct EvalmapResult {
 };
 
 // Writes out_dir/<backend>/{map.ply, report.md, ...} per backend and
-// out_dir/report.md (the side-by-side table). Needs GT depth and poses.
+// out_dir/report.md (the side-by-side table), as one unit (a backend that
+// fails leaves no folder). Needs GT depth and poses.
 // `settings` empty: the config's pose_source and landmark_depth; more than one
 // setting: out_dir/<setting>/<backend>/, and with all of
 // CauseSeparationSettings() the report adds the table of error causes.

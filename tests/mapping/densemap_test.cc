@@ -3,6 +3,9 @@
 #include <fstream>
 
 #include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include "densemap_pipeline.h"
 #include "s2d/core/error.h"
@@ -323,6 +326,41 @@ TEST_F(Densemap, EmptyMapIsAnErrorAndWritesNothing) {
   }
   EXPECT_EQ(ReadTextFile(out + "/map.ply"), "previous map");
   EXPECT_FALSE(FileExists(out + "/trajectory.txt"));
+}
+
+TEST_F(Densemap, ARunReplacesEveryFileOfTheEarlierRunAsOneUnit) {
+  const std::string out = Out("two_runs");
+  // The earlier run: tsdf fusion (mesh.ply), previews of every 3rd keyframe.
+  DensemapConfig c = Config("gt", "gt");
+  c.max_frames = 30;
+  c.mapping.fusion = "tsdf";
+  const DensemapResult first = RunDensemap(Seq(), out, c, false);
+  ASSERT_FALSE(first.mesh_path.empty());
+  ASSERT_TRUE(FileExists(out + "/mesh.ply"));
+  // map_views.png shows the mesh below the points.
+  EXPECT_EQ(cv::imread(first.views_path).rows, 2 * MapViewOptions{}.height);
+  // Leftovers of a killed run: a staging folder and a temporary PLY of a pid
+  // that no longer runs, and a file that is not an output.
+  const pid_t child = fork();
+  if (child == 0) _exit(0);
+  waitpid(child, nullptr, 0);
+  const std::string pid = std::to_string(child);
+  MakeDirectories(out + "/.manifest.tmp" + pid + "_0/keyframes");
+  AtomicWriteText(out + "/.manifest.tmp" + pid + "_0/map.ply", "half");
+  AtomicWriteText(out + "/map.tmp" + pid + "_3.ply", "");
+  AtomicWriteText(out + "/notes.txt", "mine");
+  // The new run: points fusion (no mesh), no previews.
+  c.mapping.fusion = "points";
+  c.preview_every = 0;
+  const DensemapResult second = RunDensemap(Seq(), out, c, false);
+  EXPECT_TRUE(second.mesh_path.empty());
+  EXPECT_EQ(ListDirectory(out), (std::vector<std::string>{"manifest.txt", "map.ply", "map_views.png",
+                                                          "notes.txt", "report.md", "trajectory.txt"}));
+  EXPECT_EQ(ReadPly(second.map_path).size(), second.map_points);
+  EXPECT_EQ(cv::imread(second.views_path).rows, MapViewOptions{}.height);
+  const std::string manifest = ReadTextFile(out + "/manifest.txt");
+  EXPECT_NE(manifest.find("\nmap.ply\nmap_views.png\nreport.md\ntrajectory.txt\n"), std::string::npos)
+      << manifest;
 }
 
 TEST_F(Densemap, RunInterruptedMidwayLeavesNoHalfWrittenMap) {
