@@ -18,6 +18,7 @@
 #include "commands.h"
 #include "model_path.h"
 #include "s2d/core/error.h"
+#include "s2d/core/file_util.h"
 #include "s2d/core/image_io.h"
 #include "s2d/core/limits.h"
 #include "s2d/core/metrics.h"
@@ -178,16 +179,30 @@ void RunDensify(const DensifyArgs& args) {
               sparse.cols, sparse.rows, CountSamples(sparse),
               100.0 * cv::countNonZero(pred.trusted) / pred.trusted.total(), pred.elapsed_ms);
 
-  // Everything computed before the first write, so that the files of one run
-  // land together (each atomically).
+  // The files of one run land as one unit: staged, then the previous run's
+  // four files out (a run with --sparse writes no _sparse.png, and an older
+  // one must not stay beside the new depth) and these in (RunOutputs; no
+  // manifest, the folder is the user's).
   const cv::Mat preview = Preview(rgb, sparse, pred);
+  const std::filesystem::path out_path(args.output_path);
+  const std::string name = out_path.filename().string(), stem = out_path.stem().string();
+  std::vector<std::string> owned;
+  for (const std::string& file : {name, stem + "_sparse.png", stem + "_preview.png", stem + "_trusted.png"}) {
+    // A repeat run reads the earlier <stem>_sparse.png (--sparse): an input is not stale.
+    std::error_code ec;
+    const std::string path = (out_path.parent_path() / file).string();
+    const bool is_input = !args.sparse_path.empty() && std::filesystem::equivalent(path, args.sparse_path, ec);
+    if (!is_input) owned.push_back(file);
+  }
+  RunOutputs outputs(out_path.parent_path().string(), owned, "");
   // Saved so that the run can be repeated with --sparse.
-  if (args.sparse_path.empty()) WriteDepth16(sparse_out, sparse, 1000);
-  WriteDepth16(args.output_path, pred.depth, 1000);
+  if (args.sparse_path.empty()) WriteDepth16(outputs.Path(stem + "_sparse.png"), sparse, 1000);
+  WriteDepth16(outputs.Path(name), pred.depth, 1000);
   const std::string preview_path = SiblingPath(args.output_path, "_preview.png");
   const std::string trusted_path = SiblingPath(args.output_path, "_trusted.png");
-  WriteImage(preview_path, preview, true);
-  WriteImage(trusted_path, pred.trusted, false);
+  WriteImage(outputs.Path(stem + "_preview.png"), preview, true);
+  WriteImage(outputs.Path(stem + "_trusted.png"), pred.trusted, false);
+  outputs.Commit();
   std::printf("wrote %s (16-bit, mm), %s (mask, 255 = trusted) and %s\n",
               args.output_path.c_str(), trusted_path.c_str(), preview_path.c_str());
 

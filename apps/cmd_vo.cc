@@ -13,6 +13,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iomanip>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -196,16 +197,22 @@ void AddVoCommand(CLI::App& app) {
                 sequence->Format().c_str(), sequence->size(),
                 sequence->Camera().ToString().c_str());
     std::fflush(stdout);
+    // Created before the work, so that an unwritable -o fails at once.
+    std::optional<RunOutputs> outputs;
+    if (!out_dir.empty())
+      outputs.emplace(out_dir,
+                      std::vector<std::string>{"trajectory.txt", "keyframes.txt", "landmarks.ply"});
     const VoRun run = RunVo(*sequence, config, max_frames, "vo", trace);
     PrintRun(run);
     TrajectoryErrors e;
     const bool has_errors = Evaluate(run, &e);
     if (has_errors) PrintErrors(e);
     if (!out_dir.empty()) {
-      MakeDirectories(out_dir);
-      WriteTumTrajectory(JoinPath(out_dir, "trajectory.txt"), run.estimate);
-      WriteKeyframes(JoinPath(out_dir, "keyframes.txt"), run.keyframes);
-      WriteLandmarksPly(JoinPath(out_dir, "landmarks.ply"), run.landmarks);
+      // One unit (RunOutputs): never a trajectory of one run beside the landmarks of another.
+      WriteTumTrajectory(outputs->Path("trajectory.txt"), run.estimate);
+      WriteKeyframes(outputs->Path("keyframes.txt"), run.keyframes);
+      WriteLandmarksPly(outputs->Path("landmarks.ply"), run.landmarks);
+      outputs->Commit();
       std::printf("wrote %s/{trajectory.txt, keyframes.txt, landmarks.ply}\n", out_dir.c_str());
     }
     if (bench) {

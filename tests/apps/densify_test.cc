@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include "commands.h"
 #include "run_command.h"
@@ -75,6 +77,30 @@ TEST(DensifyCommand, DefaultsToTheShippedModel) {
   EXPECT_GT(m_cnn.valid_pixels, gt.total() / 3);
   EXPECT_LT(m_cnn.rmse, m_delaunay.rmse) << "cnn " << m_cnn.rmse << " delaunay " << m_delaunay.rmse;
   EXPECT_GT(m_cnn.delta1, 0.8);
+}
+
+TEST(DensifyCommand, ARunReplacesTheFilesOfTheEarlierRunAsOneUnit) {
+  const std::string dir = testing::MakeTempDir();
+  // Run 1 samples the depth and writes dense_sparse.png beside dense.png.
+  DensifyNyuFrame(dir, {"--backend", "delaunay"});
+  // Run 2 repeats from that file: it is this run's input, so it stays.
+  const std::string rgb = testing::SharedData("nyu_five/color/1.png");
+  RunCli({"--rgb", rgb, "--sparse", dir + "/dense_sparse.png", "--backend", "nearest", "-o",
+          dir + "/dense.png"});
+  EXPECT_TRUE(FileExists(dir + "/dense_sparse.png"));
+  // Run 3 reads its samples from elsewhere and writes no dense_sparse.png: the
+  // one of run 1 would be a stale file beside run 3's depth, so it goes. A
+  // temporary file of a killed writer goes too.
+  const std::string other = testing::MakeTempDir() + "/samples.png";
+  std::filesystem::copy_file(dir + "/dense_sparse.png", other);
+  const pid_t child = fork();
+  if (child == 0) _exit(0);
+  waitpid(child, nullptr, 0);
+  const std::string leftover = dir + "/dense.tmp" + std::to_string(child) + "_0.png";
+  AtomicWriteText(leftover, "");
+  RunCli({"--rgb", rgb, "--sparse", other, "--backend", "nearest", "-o", dir + "/dense.png"});
+  EXPECT_EQ(ListDirectory(dir),
+            (std::vector<std::string>{"dense.png", "dense_preview.png", "dense_trusted.png"}));
 }
 
 TEST(DensifyCommand, SparseImageOfAnotherSizeNamesTheFile) {
