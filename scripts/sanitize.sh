@@ -6,7 +6,11 @@
 #      from its replay corpus; new crashing inputs land in $BUILD_DIR/fuzz-findings/.
 # SCOPE=fuzz builds only s2d_core and the harnesses (minutes, not the whole
 # tree with LibTorch code) and runs only the replay tests; SCOPE=core adds
-# core_tests (the readers) to that. Exit status: non-zero when a
+# core_tests (the readers) to that. SCOPE=tsan is ThreadSanitizer instead, for
+# the one multi-threaded library class: DenseMapper's tests (concurrent
+# AddKeyframe, UpdatePoses and snapshots) built with -fsanitize=thread against
+# the Release libraries of ${TSAN_BUILD:-build} (tests/mapping/tsan_dense_mapper.sh;
+# ASan and TSan cannot share a build). Exit status: non-zero when a
 # test fails or a harness finds a crash. Needs: clang-14, libfuzzer-14-dev
 # (apt). Takes the build lock like scripts/build.sh.
 set -euo pipefail
@@ -16,6 +20,10 @@ FUZZ_SECONDS=${FUZZ_SECONDS:-60}
 TESTS=${TESTS:-.}
 SCOPE=${SCOPE:-all}
 JOBS=${JOBS:-2}
+if [ "$SCOPE" = tsan ]; then
+  [ -f "${TSAN_BUILD:-build}/mapping/libs2d_mapping.so" ] || bash scripts/build.sh --target s2d_mapping
+  exec bash tests/mapping/tsan_dense_mapper.sh "${TSAN_BUILD:-build}"
+fi
 command -v clang++-14 >/dev/null || { echo "sanitize.sh: needs clang-14 (apt-get install clang-14 libfuzzer-14-dev)"; exit 2; }
 
 flags="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g -O1"

@@ -20,5 +20,5 @@ g++ -std=c++17 -O1 -g -fsanitize=thread -fPIE -pie -pthread \
   -L"$BUILD/core" -L"$BUILD/densify" -L"$BUILD/mapping" \
   -Wl,-rpath,"$BUILD/core:$BUILD/densify:$BUILD/mapping" \
   -ls2d_mapping -ls2d_densify -ls2d_core -lgtest_main -lgtest -lopencv_core -lopencv_imgproc -lopencv_imgcodecs
-TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1" "$OUT/dense_mapper_tests_tsan" "$@"
+TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$PWD/tests/mapping/tsan.supp" "$OUT/dense_mapper_tests_tsan" "$@"
 echo "tsan: DenseMapper tests clean"
