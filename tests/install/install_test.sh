@@ -31,8 +31,8 @@ cmake -S "$CONSUMER" -B "$WORK/build" "${GEN[@]}" -DCMAKE_PREFIX_PATH="$WORK/pre
 cmake --build "$WORK/build" >"$WORK/build.log" 2>&1 || { cat "$WORK/build.log"; exit 1; }
 "$WORK/build/consumer" "$WORK/map.ply"
 test -s "$WORK/map.ply"
-"$WORK/build/embed_example" "$WORK/dense_map.ply"
-test -s "$WORK/dense_map.ply"
+"$WORK/build/embed_example" "$WORK/dense_map"
+test -s "$WORK/dense_map/map.ply" && test -s "$WORK/dense_map/map_views.png" && test -s "$WORK/dense_map/manifest.txt"
 # docs/embedding.md shows embed_example.cc verbatim (between its marker lines).
 DOC="$CONSUMER/../../../docs/embedding.md"
 if [ -f "$DOC" ]; then

@@ -12,7 +12,7 @@
 #include <s2d/mapping/dense_mapper.h>
 
 int main(int argc, char** argv) {
-  const std::string out = argc > 1 ? argv[1] : "dense_map.ply";
+  const std::string out = argc > 1 ? argv[1] : "dense_map";  // a folder
   const s2d::PinholeCamera camera(200, 200, 79.5, 59.5, 160, 120);  // fx fy cx cy w h
 
   s2d::DenseMapperOptions options;
@@ -43,12 +43,15 @@ int main(int argc, char** argv) {
   mapper.Flush();
   mapper.UpdatePoses(refined);
 
-  mapper.WritePly(out);  // binary PLY, atomically
+  // map.ply (+ mesh.ply with tsdf fusion) and map_views.png, as one unit: a
+  // kill never leaves files of two saves side by side; manifest.txt comes last.
+  const s2d::MapFiles files = mapper.Save(out);
   const s2d::PointCloud map = mapper.Map();
   const s2d::DenseMapperStats stats = mapper.Stats();
   double worst = 0;
   for (const auto& p : map.points) worst = std::max(worst, std::abs(p.z() - 2.0));
   std::printf("embed_example: %zu keyframes densified, %zu map points, max |z - 2| = %.4f m, "
-              "%zu re-fusion\n", stats.densified, map.size(), worst, stats.pose_updates);
+              "%zu re-fusion; wrote %s\n", stats.densified, map.size(), worst, stats.pose_updates,
+              files.map_ply.c_str());
   return stats.densified == 5 && stats.pose_updates == 1 && map.size() > 1000 && worst < 0.01 ? 0 : 1;
 }
