@@ -253,14 +253,14 @@ TEST(Training, BatchLoaderIsDeterministicAcrossThreadCounts) {
 // masks (depth 0) survive augmentation: no sample and no target on a hole.
 TEST(Training, RealFramesFromARangeMixWithSyntheticByWeight) {
   TrainConfig c = TinyConfig();
-  c.data_root = SharedDataDir();
+  c.data_root = testing::SharedDataDir();
   c.train_data = "synthetic, kitchen_sequence[0:350]";
   c.train_weights = "1, 3";
   const auto source = train::MakeTrainSource(c, false);
   const size_t synthetic = 4;
   ASSERT_EQ(source->size(), synthetic + 350);
   // The last training frame is kitchen frame 349; frame 350 is not reachable.
-  const auto kitchen = OpenSequence(SharedData("kitchen_sequence"));
+  const auto kitchen = OpenSequence(testing::SharedData("kitchen_sequence"));
   cv::Mat rgb, depth;
   source->Get(synthetic + 349, &rgb, &depth);
   EXPECT_EQ(cv::norm(depth, kitchen->Frame(349).depth, cv::NORM_INF), 0);
