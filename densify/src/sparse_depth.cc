@@ -110,12 +110,11 @@ std::vector<int> TopScoring(const std::vector<std::pair<double, int>>& scored, i
 
 constexpr int kOrbMinSide = 32;
 
-cv::Mat SampleOrb(const cv::Mat& depth_m, const cv::Mat& rgb, int m, Rng& rng) {
+// ORB keypoints on valid depth, one per pixel: (response, pixel index).
+std::vector<std::pair<double, int>> DetectWithDepth(const cv::Mat& depth_m, const cv::Mat& rgb,
+                                                    const cv::Ptr<cv::ORB>& orb) {
   cv::Mat grey;
   cv::cvtColor(rgb, grey, cv::COLOR_RGB2GRAY);
-  // Ask for more keypoints than m: some land on pixels without depth.
-  auto orb = cv::ORB::create(std::max(4 * m, 500), 1.2f, 8, 15, 0, 2, cv::ORB::HARRIS_SCORE,
-                             31, 10);
   std::vector<cv::KeyPoint> keypoints;
   orb->detect(grey, keypoints);
   std::vector<std::pair<double, int>> scored;
@@ -129,7 +128,14 @@ cv::Mat SampleOrb(const cv::Mat& depth_m, const cv::Mat& rgb, int m, Rng& rng) {
     seen[index] = 1;
     scored.emplace_back(kp.response, index);
   }
-  return KeepIndices(depth_m, TopScoring(scored, m, rng));
+  return scored;
+}
+
+cv::Mat SampleOrb(const cv::Mat& depth_m, const cv::Mat& rgb, int m, Rng& rng) {
+  // Ask for more keypoints than m: some land on pixels without depth.
+  const auto orb = cv::ORB::create(std::max(4 * m, 500), 1.2f, 8, 15, 0, 2,
+                                   cv::ORB::HARRIS_SCORE, 31, 10);
+  return KeepIndices(depth_m, TopScoring(DetectWithDepth(depth_m, rgb, orb), m, rng));
 }
 
 // The VO's bucketing (VoOptions::bucket_cols x bucket_rows): the strongest
@@ -138,38 +144,24 @@ cv::Mat SampleOrb(const cv::Mat& depth_m, const cv::Mat& rgb, int m, Rng& rng) {
 constexpr int kVoBucketCols = 8, kVoBucketRows = 6;
 
 cv::Mat SampleVoLike(const cv::Mat& depth_m, const cv::Mat& rgb, int m, Rng& rng) {
-  cv::Mat grey;
-  cv::cvtColor(rgb, grey, cv::COLOR_RGB2GRAY);
-  auto orb = cv::ORB::create(std::max(6 * m, 1000), 1.2f, 4, 15, 0, 2, cv::ORB::FAST_SCORE,
-                             31, 12);
-  std::vector<cv::KeyPoint> keypoints;
-  orb->detect(grey, keypoints);
+  const auto orb = cv::ORB::create(std::max(6 * m, 1000), 1.2f, 4, 15, 0, 2,
+                                   cv::ORB::FAST_SCORE, 31, 12);
   const int cells = kVoBucketCols * kVoBucketRows;
   std::vector<std::vector<std::pair<double, int>>> per_cell(cells);
-  std::vector<char> seen(depth_m.total(), 0);
-  for (const cv::KeyPoint& kp : keypoints) {
-    const int c = static_cast<int>(std::lround(kp.pt.x));
-    const int r = static_cast<int>(std::lround(kp.pt.y));
-    if (r < 0 || c < 0 || r >= depth_m.rows || c >= depth_m.cols) continue;
-    const int index = r * depth_m.cols + c;
-    if (seen[index] || !Valid(depth_m.at<float>(r, c))) continue;
-    seen[index] = 1;
+  for (const auto& [score, index] : DetectWithDepth(depth_m, rgb, orb)) {
+    const int r = index / depth_m.cols, c = index % depth_m.cols;
     const int cell = std::min(kVoBucketRows - 1, r * kVoBucketRows / depth_m.rows) * kVoBucketCols +
                      std::min(kVoBucketCols - 1, c * kVoBucketCols / depth_m.cols);
-    per_cell[cell].emplace_back(kp.response, index);
+    per_cell[cell].emplace_back(score, index);
   }
   const int share = std::max(1, (m + cells - 1) / cells);
-  std::vector<std::pair<double, int>> kept;
-  for (const auto& cell : per_cell) {
-    for (int i : TopScoring(cell, share, rng)) {
-      kept.emplace_back(0.0, i);  // score filled below
-    }
-  }
-  // Among the kept, the strongest m: a cell's weak corners lose to others' strong ones.
   std::vector<double> response(depth_m.total(), 0.0);
   for (const auto& cell : per_cell)
     for (const auto& [score, index] : cell) response[index] = score;
-  for (auto& k : kept) k.first = response[k.second];
+  std::vector<std::pair<double, int>> kept;
+  for (const auto& cell : per_cell)
+    for (int index : TopScoring(cell, share, rng)) kept.emplace_back(response[index], index);
+  // Among the kept, the strongest m: a cell's weak corners lose to others' strong ones.
   return KeepIndices(depth_m, TopScoring(kept, m, rng));
 }
 
