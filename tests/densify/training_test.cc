@@ -513,6 +513,40 @@ TEST(Evaluation, TableMatchesComputeDepthMetricsOnTheSamePredictions) {
   EXPECT_NE(md.find("RMSE against the best classical fill"), std::string::npos) << md;
 }
 
+// The app's input: `s2d eval --sampler orb|vo` on real frames of a frame
+// range. Every method sees the same corner samples (the same pixels, fewer
+// than asked where corners run out), and the rows are those of a direct run.
+TEST(Evaluation, CornerSamplersOnARealFrameRange) {
+  for (const std::string sampler : {"orb", "vo"}) {
+    EvalOptions o;
+    o.methods = {"nearest", "delaunay"};
+    o.dataset = testing::SharedData("kitchen_sequence") + "[400:500:50]";
+    o.samples = {200};
+    o.sampler.method = sampler;
+    o.quiet = true;
+    const EvalReport report = RunEvaluation(o);
+    ASSERT_EQ(report.rows.size(), 2u);
+    ASSERT_EQ(report.frame_names.size(), 2u);  // frames 400 and 450
+    const std::vector<EvalFrame> frames = LoadEvalFrames(o.dataset, 0);
+    DepthPredictorOptions po;
+    po.backend = "delaunay";
+    auto predictor = DepthPredictor::Create(po);
+    DepthMetricsAverage average;
+    for (size_t i = 0; i < frames.size(); ++i) {
+      SamplerOptions so = o.sampler;
+      so.num_samples = 200;
+      const train::Sample s = train::MakeEvalSample(frames[i].rgb, frames[i].depth, ModelSpec(),
+                                                    so, train::MixSeed(o.seed, i * 100003 + 200));
+      const int n = CountSamples(s.sparse);
+      EXPECT_GT(n, 50) << sampler;
+      EXPECT_LE(n, 200) << sampler;
+      average.Add(ComputeDepthMetrics(predictor->PredictDepth(s.rgb, s.sparse), s.depth));
+    }
+    EXPECT_NEAR(report.rows[1].metrics.rmse, average.Mean().rmse, 1e-9) << sampler;
+    EXPECT_GT(report.rows[1].metrics.rmse, 0.05) << sampler;  // real frames, corner samples
+  }
+}
+
 TEST(Evaluation, BootstrapIntervalsResamplePairedGroupsOfFrames) {
   const std::vector<double> b = {0.1, 0.4, 0.2, 0.9, 0.3};
   std::vector<double> a;
