@@ -433,7 +433,6 @@ void FinishMap(KeyframeFeed& feed, const VoPass& pass, const DensemapConfig& con
 
   // ---- evaluation where ground truth exists ----
   if (config.evaluate && pass.gt_trajectory.size() >= 3) {
-    result->has_ground_truth = true;
     if (pass.trajectory.size() >= 3) {
       try {
         result->ate = EvaluateTrajectory(pass.gt_trajectory, pass.trajectory);
@@ -462,7 +461,6 @@ void FinishMap(KeyframeFeed& feed, const VoPass& pass, const DensemapConfig& con
       PointCloud aligned = cloud;
       for (auto& p : aligned.points) p = map_to_gt(p.cast<double>()).cast<float>();
       result->map_accuracy = EvaluateMap(aligned, pass.gt_map.Cloud(), config.completeness_threshold_m);
-      result->has_map_accuracy = true;
       result->densify_mae_m = feed.DensifyMae();
       stages->Add("evaluation (not in frames/s)", t, excluded_ms);
     }
@@ -609,7 +607,7 @@ EvalmapResult RunEvalmap(const std::string& sequence_path, const std::string& ou
       r.vo_wall_s = result.vo_wall_s;
       FinishMap(densifier, pass, c, staging, outputs.FinalPath(folder_of(c)), start, cpu_start, 0, 0,
                 &stages, &r);
-      if (!r.has_map_accuracy) throw Error(sequence_path + ": no ground truth to evaluate the map against");
+      if (!r.map_accuracy) throw Error(sequence_path + ": no ground truth to evaluate the map against");
       result.backends.push_back(std::move(r));
     } catch (const Error& e) {
       // A failed backend leaves no folder (its report line says why).

@@ -1,6 +1,7 @@
 #pragma once
 // The VO -> DenseMapper (sparse depth -> densify -> mapping) chain behind
 // `s2d densemap` (the only place that joins our VO to mapping), callable from tests.
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -141,10 +142,10 @@ struct DensemapResult {
   double two_core_bound_fps = 0;
   std::vector<StageTime> stages;
   std::string scale_source;
-  bool has_ground_truth = false;
-  TrajectoryErrors ate;
-  bool has_map_accuracy = false;
-  MapAccuracy map_accuracy;     // after the Sim(3) alignment of the trajectory
+  // Empty where there is no ground truth, or the trajectory could not be
+  // evaluated (fewer than 3 matched poses): never a report of zeros.
+  std::optional<TrajectoryErrors> ate;
+  std::optional<MapAccuracy> map_accuracy;  // after the Sim(3) alignment of the trajectory
   double map_scale = 1;         // GT metres per map unit used to align the map
   double densify_mae_m = 0;     // mean |dense - gt| inside the trusted region (GT depth)
   // Set by RunEvalmap: the keyframes came from one VO pass shared by every

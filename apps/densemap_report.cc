@@ -90,14 +90,14 @@ std::string FormatCauseTable(const EvalmapResult& r) {
     const auto cell = [](const DensemapResult* x) -> std::string {
       if (!x) return "failed";
       char t[64];
-      std::snprintf(t, sizeof(t), "%.4f (%.1f %%)", x->map_accuracy.median_m,
-                    100 * x->map_accuracy.completeness);
+      std::snprintf(t, sizeof(t), "%.4f (%.1f %%)", x->map_accuracy->median_m,
+                    100 * x->map_accuracy->completeness);
       return t;
     };
     const auto diff = [](const DensemapResult* x, const DensemapResult* y) -> std::string {
       if (!x || !y) return "-";
       char t[32];
-      std::snprintf(t, sizeof(t), "%+.4f", x->map_accuracy.median_m - y->map_accuracy.median_m);
+      std::snprintf(t, sizeof(t), "%+.4f", x->map_accuracy->median_m - y->map_accuracy->median_m);
       return t;
     };
     std::snprintf(line, sizeof(line), "| %s | %s | %s | %s | %s | %s | %s |\n", backend.c_str(),
@@ -128,9 +128,9 @@ std::string FormatEvalmapReport(const EvalmapResult& r, const DensemapConfig& co
       << config.mapping.min_keyframes << " keyframes agree within "
       << config.mapping.consistency_tolerance_m << " m";
   s << ") |\n";
-  if (!r.backends.empty() && r.backends.front().has_ground_truth) {
+  if (!r.backends.empty() && r.backends.front().ate) {
     std::snprintf(line, sizeof(line), "| ATE (Sim(3), RMSE) | %.4f m |\n",
-                  r.backends.front().ate.ate_sim3_rmse);
+                  r.backends.front().ate->ate_sim3_rmse);
     s << line;
   }
   s << "\n## Per backend (same keyframes)\n\n"
@@ -143,8 +143,8 @@ std::string FormatEvalmapReport(const EvalmapResult& r, const DensemapConfig& co
     std::snprintf(line, sizeof(line),
                   "| %s | %s | %s | %d | %zu | %.4f | %.4f | %.4f | %.1f %% | %.4f | %.1f (%.1f) | %.1f (%.1f) |\n",
                   Name(b.poses), Name(b.landmarks), b.backend.c_str(), b.densified_keyframes,
-                  b.map_points, b.map_accuracy.median_m,
-                  b.map_accuracy.mean_m, b.map_accuracy.p90_m, 100 * b.map_accuracy.completeness,
+                  b.map_points, b.map_accuracy->median_m,
+                  b.map_accuracy->mean_m, b.map_accuracy->p90_m, 100 * b.map_accuracy->completeness,
                   b.densify_mae_m, MsPerCall(b.stages, "densify"), MsPerCall(b.stages, "densify", true),
                   MsPerCall(b.stages, "mapping"), MsPerCall(b.stages, "mapping", true));
     s << line;
@@ -207,14 +207,14 @@ std::string FormatReport(const DensemapResult& r, const DensemapConfig& config) 
                   r.two_core_bound_fps);
   }
   s << line;
-  if (r.has_ground_truth) {
+  if (r.ate) {
     std::snprintf(line, sizeof(line),
                   "| ATE (Sim(3) / SE(3) aligned, RMSE) | %.4f m / %.4f m over %zu poses, scale %.4f |\n",
-                  r.ate.ate_sim3_rmse, r.ate.ate_se3_rmse, r.ate.matched_poses, r.ate.sim3_scale);
+                  r.ate->ate_sim3_rmse, r.ate->ate_se3_rmse, r.ate->matched_poses, r.ate->sim3_scale);
     s << line;
   }
-  if (r.has_map_accuracy) {
-    const MapAccuracy& a = r.map_accuracy;
+  if (r.map_accuracy) {
+    const MapAccuracy& a = *r.map_accuracy;
     std::snprintf(line, sizeof(line),
                   "| map accuracy (to GT surface) | median %.4f m, mean %.4f m, p90 %.4f m |\n",
                   a.median_m, a.mean_m, a.p90_m);

@@ -52,10 +52,10 @@ TEST_F(Densemap, GroundTruthDepthAndPosesGiveAMapWithinOneCentimetre) {
   const DensemapResult r = RunDensemap(Seq(), Out("gt_gt"), Config("gt", "gt"), false);
   EXPECT_EQ(r.frames, 45);
   EXPECT_GE(r.densified_keyframes, 3);
-  ASSERT_TRUE(r.has_map_accuracy);
-  EXPECT_LE(r.map_accuracy.median_m, 0.01);
-  EXPECT_LE(r.map_accuracy.mean_m, 0.01);
-  EXPECT_GT(r.map_accuracy.completeness, 0.3);
+  ASSERT_TRUE(r.map_accuracy.has_value());
+  EXPECT_LE(r.map_accuracy->median_m, 0.01);
+  EXPECT_LE(r.map_accuracy->mean_m, 0.01);
+  EXPECT_GT(r.map_accuracy->completeness, 0.3);
   EXPECT_LT(r.densify_mae_m, 1e-6);
 }
 
@@ -63,23 +63,23 @@ TEST_F(Densemap, GroundTruthDepthWithVoPosesIsBoundedByVoError) {
   const DensemapResult r = RunDensemap(Seq(), Out("gt_vo"), Config("gt", "vo"), false);
   ASSERT_GE(r.tracked, 15);  // VO initialisation may take a third of this short clip
   ASSERT_GE(r.densified_keyframes, 2);
-  ASSERT_TRUE(r.has_ground_truth);
-  EXPECT_LT(r.ate.ate_sim3_rmse, 0.1);
-  ASSERT_TRUE(r.has_map_accuracy);
+  ASSERT_TRUE(r.ate.has_value());
+  EXPECT_LT(r.ate->ate_sim3_rmse, 0.1);
+  ASSERT_TRUE(r.map_accuracy.has_value());
   // Bounded by the VO's pose and scale error (measured 0.3 to 16 cm with the
   // VO versions of 12 Dec); the 1 cm check above isolates the mapping chain.
-  EXPECT_LE(r.map_accuracy.median_m, 0.25);
-  EXPECT_GT(r.map_accuracy.completeness, 0.3);
+  EXPECT_LE(r.map_accuracy->median_m, 0.25);
+  EXPECT_GT(r.map_accuracy->completeness, 0.3);
   std::printf("gt depth + VO poses: ATE %.4f m, map median %.4f m mean %.4f m, completeness %.3f\n",
-              r.ate.ate_sim3_rmse, r.map_accuracy.median_m, r.map_accuracy.mean_m,
-              r.map_accuracy.completeness);
+              r.ate->ate_sim3_rmse, r.map_accuracy->median_m, r.map_accuracy->mean_m,
+              r.map_accuracy->completeness);
 }
 
 TEST_F(Densemap, ClassicalFillWritesEveryOutputAndIsBounded) {
   const std::string out = Out("delaunay");
   const DensemapResult r = RunDensemap(Seq(), out, Config("delaunay", "vo"), false);
-  ASSERT_TRUE(r.has_map_accuracy);
-  EXPECT_LE(r.map_accuracy.median_m, 0.4);
+  ASSERT_TRUE(r.map_accuracy.has_value());
+  EXPECT_LE(r.map_accuracy->median_m, 0.4);
   EXPECT_GT(r.map_points, 1000u);
   const PointCloud map = ReadPly(out + "/map.ply");
   EXPECT_EQ(map.size(), r.map_points);
@@ -100,7 +100,7 @@ TEST_F(Densemap, ClassicalFillWritesEveryOutputAndIsBounded) {
   for (const auto& name : ListDirectory(out + "/keyframes")) previews += name.find("_trusted.png") != std::string::npos;
   EXPECT_GE(previews, 1);
   std::printf("delaunay: map median %.4f m mean %.4f m, completeness %.3f, depth MAE %.4f m\n",
-              r.map_accuracy.median_m, r.map_accuracy.mean_m, r.map_accuracy.completeness,
+              r.map_accuracy->median_m, r.map_accuracy->mean_m, r.map_accuracy->completeness,
               r.densify_mae_m);
 }
 
@@ -111,10 +111,10 @@ TEST_F(Densemap, ShippedCnnModelIsBoundedAndReported) {
   }
   c.max_frames = 30;
   const DensemapResult r = RunDensemap(Seq(), Out("cnn"), c, false);
-  ASSERT_TRUE(r.has_map_accuracy);
-  EXPECT_LE(r.map_accuracy.median_m, 0.3);
+  ASSERT_TRUE(r.map_accuracy.has_value());
+  EXPECT_LE(r.map_accuracy->median_m, 0.3);
   std::printf("cnn: map median %.4f m mean %.4f m, completeness %.3f, depth MAE %.4f m\n",
-              r.map_accuracy.median_m, r.map_accuracy.mean_m, r.map_accuracy.completeness,
+              r.map_accuracy->median_m, r.map_accuracy->mean_m, r.map_accuracy->completeness,
               r.densify_mae_m);
 }
 
@@ -131,14 +131,14 @@ TEST_F(Densemap, DefaultRunMatchesTheReadmeTable) {
   const DensemapResult r = RunDensemap(seq, out, c, false);
   std::printf("default run: tracked %d lost %d initialising %d, map median %.4f m, "
               "completeness %.3f\n",
-              r.tracked, r.lost, r.initializing, r.map_accuracy.median_m,
-              r.map_accuracy.completeness);
+              r.tracked, r.lost, r.initializing, r.map_accuracy->median_m,
+              r.map_accuracy->completeness);
   EXPECT_EQ(r.frames, 300);
   EXPECT_EQ(r.lost, 0);
   EXPECT_EQ(r.initializing, 0);
-  ASSERT_TRUE(r.has_map_accuracy);
-  EXPECT_NEAR(r.map_accuracy.median_m, 0.067, 0.003);      // README: 0.067 m
-  EXPECT_NEAR(r.map_accuracy.completeness, 0.733, 0.02);  // README: 73.3 %
+  ASSERT_TRUE(r.map_accuracy.has_value());
+  EXPECT_NEAR(r.map_accuracy->median_m, 0.067, 0.003);      // README: 0.067 m
+  EXPECT_NEAR(r.map_accuracy->completeness, 0.733, 0.02);  // README: 73.3 %
 }
 
 TEST_F(Densemap, EvalmapRunsVoOnceAndGroundTruthDepthBeatsTheClassicalFills) {
@@ -164,7 +164,7 @@ TEST_F(Densemap, EvalmapRunsVoOnceAndGroundTruthDepthBeatsTheClassicalFills) {
     EXPECT_EQ(b.keyframes, r.keyframes);
     EXPECT_EQ(b.densified_keyframes, gt.densified_keyframes);
     EXPECT_EQ(ReadTextFile(out + "/" + b.backend + "/trajectory.txt"), trajectory);
-    ASSERT_TRUE(b.has_map_accuracy);
+    ASSERT_TRUE(b.map_accuracy.has_value());
     int densify_calls = 0;
     for (const StageTime& s : b.stages) {
       EXPECT_EQ(s.name.find("vo"), std::string::npos) << s.name;  // no VO inside a backend
@@ -174,14 +174,14 @@ TEST_F(Densemap, EvalmapRunsVoOnceAndGroundTruthDepthBeatsTheClassicalFills) {
     EXPECT_TRUE(FileExists(out + "/" + b.backend + "/map.ply"));
     if (i > 0) {
       // The ideal densifier is more accurate than every classical fill.
-      EXPECT_LT(gt.map_accuracy.mean_m, b.map_accuracy.mean_m);
+      EXPECT_LT(gt.map_accuracy->mean_m, b.map_accuracy->mean_m);
       EXPECT_LT(gt.densify_mae_m, b.densify_mae_m);
     }
     std::printf("evalmap %-9s: median %.4f m mean %.4f m, completeness %.3f, depth MAE %.4f m\n",
-                b.backend.c_str(), b.map_accuracy.median_m, b.map_accuracy.mean_m,
-                b.map_accuracy.completeness, b.densify_mae_m);
+                b.backend.c_str(), b.map_accuracy->median_m, b.map_accuracy->mean_m,
+                b.map_accuracy->completeness, b.densify_mae_m);
   }
-  EXPECT_LE(gt.map_accuracy.median_m, 0.01);
+  EXPECT_LE(gt.map_accuracy->median_m, 0.01);
   const std::string report = ReadTextFile(out + "/report.md");
   for (const std::string& b : backends) EXPECT_NE(report.find("| " + b + " |"), std::string::npos) << b;
   EXPECT_NE(report.find("run once"), std::string::npos);
@@ -199,9 +199,9 @@ TEST_F(Densemap, EvalmapWithVoPosesSharesOneTrajectory) {
   EXPECT_NE(ReadTextFile(r.report_path).find("failed: cnn"), std::string::npos);
   EXPECT_EQ(r.backends[1].backend, "nearest");
   EXPECT_EQ(r.vo_track_calls, 30);
-  EXPECT_EQ(r.backends[0].ate.ate_sim3_rmse, r.backends[1].ate.ate_sim3_rmse);
+  EXPECT_EQ(r.backends[0].ate->ate_sim3_rmse, r.backends[1].ate->ate_sim3_rmse);
   EXPECT_EQ(r.backends[0].map_scale, r.backends[1].map_scale);  // same keyframes, same alignment
-  EXPECT_LE(r.backends[0].map_accuracy.median_m, 0.25);  // bounded by VO error, as above
+  EXPECT_LE(r.backends[0].map_accuracy->median_m, 0.25);  // bounded by VO error, as above
 }
 
 TEST_F(Densemap, EvalmapSeparatesPoseLandmarkAndDensifierError) {
@@ -228,12 +228,12 @@ TEST_F(Densemap, EvalmapSeparatesPoseLandmarkAndDensifierError) {
   // true samples is closer to the true depth than the fill of triangulated ones.
   EXPECT_EQ(gt_landmarks.densified_keyframes, vo_landmarks.densified_keyframes);
   EXPECT_LT(gt_landmarks.densify_mae_m, vo_landmarks.densify_mae_m);
-  EXPECT_LE(ideal.map_accuracy.median_m, 0.01);
+  EXPECT_LE(ideal.map_accuracy->median_m, 0.01);
   EXPECT_LT(ideal.densify_mae_m, 1e-6);
   // Error only grows from the ideal towards the real pipeline (small slack:
   // the medians of different point sets).
-  EXPECT_LE(ideal.map_accuracy.median_m, gt_landmarks.map_accuracy.median_m + 0.002);
-  EXPECT_LE(gt_landmarks.map_accuracy.median_m, real.map_accuracy.median_m + 0.002);
+  EXPECT_LE(ideal.map_accuracy->median_m, gt_landmarks.map_accuracy->median_m + 0.002);
+  EXPECT_LE(gt_landmarks.map_accuracy->median_m, real.map_accuracy->median_m + 0.002);
   EXPECT_TRUE(FileExists(out + "/gt_poses_gt_landmarks/delaunay/map.ply"));
   EXPECT_TRUE(FileExists(out + "/vo_poses_vo_landmarks/gt/map.ply"));
   const std::string report = ReadTextFile(r.report_path);
@@ -241,8 +241,8 @@ TEST_F(Densemap, EvalmapSeparatesPoseLandmarkAndDensifierError) {
   EXPECT_NE(report.find("| delaunay | "), std::string::npos);
   EXPECT_NE(report.find("0 (the reference)"), std::string::npos);
   std::printf("causes (delaunay): A %.4f, B %.4f, C %.4f, C(gt) %.4f m; depth MAE B %.4f, C %.4f m\n",
-              real.map_accuracy.median_m, vo_landmarks.map_accuracy.median_m,
-              gt_landmarks.map_accuracy.median_m, ideal.map_accuracy.median_m,
+              real.map_accuracy->median_m, vo_landmarks.map_accuracy->median_m,
+              gt_landmarks.map_accuracy->median_m, ideal.map_accuracy->median_m,
               vo_landmarks.densify_mae_m, gt_landmarks.densify_mae_m);
 }
 
@@ -266,8 +266,8 @@ TEST_F(Densemap, TsdfFusionWritesAMesh) {
   c.max_frames = 30;
   c.mapping.fusion = "tsdf";
   const DensemapResult r = RunDensemap(Seq(), Out("tsdf"), c, false);
-  ASSERT_TRUE(r.has_map_accuracy);
-  EXPECT_LE(r.map_accuracy.median_m, 0.01);
+  ASSERT_TRUE(r.map_accuracy.has_value());
+  EXPECT_LE(r.map_accuracy->median_m, 0.01);
   EXPECT_GT(r.mesh_triangles, 1000u);
   const TriangleMesh mesh = ReadMeshPly(r.mesh_path);
   EXPECT_EQ(mesh.triangles.size(), r.mesh_triangles);
