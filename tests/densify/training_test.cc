@@ -318,8 +318,8 @@ TEST(Training, ResumeGivesTheSameRunAsNoInterruption) {
   ASSERT_TRUE(a.finished);
   ASSERT_EQ(a.iteration_losses.size(), 6u);
   ASSERT_EQ(a.epochs.size(), 2u);
-  EXPECT_TRUE(a.epochs[1].has_validation);
-  EXPECT_GT(a.epochs[1].val_rmse, 0);
+  ASSERT_TRUE(a.epochs[1].validation);
+  EXPECT_GT(a.epochs[1].validation->rmse, 0);
 
   TrainOptions part;
   part.output_dir = testing::MakeTempDir() + "/part";
@@ -338,7 +338,8 @@ TEST(Training, ResumeGivesTheSameRunAsNoInterruption) {
   EXPECT_NEAR(b2.iteration_losses[1], a.iteration_losses[5], 1e-5 * a.iteration_losses[5]);
   ASSERT_EQ(b2.epochs.size(), 2u);
   EXPECT_NEAR(b2.epochs[1].train_loss, a.epochs[1].train_loss, 1e-5 * a.epochs[1].train_loss);
-  EXPECT_NEAR(b2.epochs[1].val_rmse, a.epochs[1].val_rmse, 1e-4);
+  ASSERT_TRUE(b2.epochs[1].validation);
+  EXPECT_NEAR(b2.epochs[1].validation->rmse, a.epochs[1].validation->rmse, 1e-4);
   EXPECT_TRUE(FileExists(part.output_dir + "/metrics.csv"));
   EXPECT_TRUE(FileExists(part.output_dir + "/curves.png"));
   EXPECT_TRUE(FileExists(part.output_dir + "/model.s2dm"));

@@ -178,11 +178,11 @@ std::string EpochCsv(const std::vector<EpochRecord>& records) {
        "val_delta1,val_delta2,val_delta3\n";
   char buf[512];
   for (const EpochRecord& r : records) {
-    if (r.has_validation) {
+    if (r.validation) {
+      const DepthMetrics& v = *r.validation;
       std::snprintf(buf, sizeof(buf), "%d,%lld,%.6f,%.6g,%.3f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f\n",
                     r.epoch, static_cast<long long>(r.iteration), r.train_loss, r.learning_rate,
-                    r.images_per_second, r.val_rmse, r.val_mae, r.val_rel, r.val_delta1,
-                    r.val_delta2, r.val_delta3);
+                    r.images_per_second, v.rmse, v.mae, v.rel, v.delta1, v.delta2, v.delta3);
     } else {
       std::snprintf(buf, sizeof(buf), "%d,%lld,%.6f,%.6g,%.3f,,,,,,\n", r.epoch,
                     static_cast<long long>(r.iteration), r.train_loss, r.learning_rate,
@@ -211,14 +211,15 @@ std::vector<EpochRecord> ParseEpochCsv(const std::string& text) {
     r.train_loss = std::stod(f[2]);
     r.learning_rate = std::stod(f[3]);
     r.images_per_second = std::stod(f[4]);
-    r.has_validation = !f[5].empty();
-    if (r.has_validation) {
-      r.val_rmse = std::stod(f[5]);
-      r.val_mae = std::stod(f[6]);
-      r.val_rel = std::stod(f[7]);
-      r.val_delta1 = std::stod(f[8]);
-      r.val_delta2 = std::stod(f[9]);
-      r.val_delta3 = std::stod(f[10]);
+    if (!f[5].empty()) {
+      DepthMetrics v;
+      v.rmse = std::stod(f[5]);
+      v.mae = std::stod(f[6]);
+      v.rel = std::stod(f[7]);
+      v.delta1 = std::stod(f[8]);
+      v.delta2 = std::stod(f[9]);
+      v.delta3 = std::stod(f[10]);
+      r.validation = v;
     }
     out.push_back(r);
   }
@@ -252,11 +253,11 @@ void WriteCurves(const std::string& dir, const std::vector<EpochRecord>& records
   for (const EpochRecord& r : records) {
     loss.x.push_back(r.epoch);
     loss.y.push_back(r.train_loss);
-    if (r.has_validation) {
+    if (r.validation) {
       rmse.x.push_back(r.epoch);
-      rmse.y.push_back(r.val_rmse);
+      rmse.y.push_back(r.validation->rmse);
       mae.x.push_back(r.epoch);
-      mae.y.push_back(r.val_mae);
+      mae.y.push_back(r.validation->mae);
     }
   }
   PlotOptions o;
@@ -532,23 +533,19 @@ TrainReport RunTraining(const TrainConfig& config, const TrainOptions& options) 
         r.train_loss = state.epoch_loss_sum / std::max<int64_t>(1, state.epoch_loss_count);
         r.learning_rate = lr;
         r.images_per_second = ips;
-        if (!validation.samples.empty()) {
-          const DepthMetrics m = Validate(net, config.model, validation, config.batch_size);
-          r.has_validation = true;
-          r.val_rmse = m.rmse;
-          r.val_mae = m.mae;
-          r.val_rel = m.rel;
-          r.val_delta1 = m.delta1;
-          r.val_delta2 = m.delta2;
-          r.val_delta3 = m.delta3;
-        }
+        if (!validation.samples.empty())
+          r.validation = Validate(net, config.model, validation, config.batch_size);
         state.records.push_back(r);
         state.epoch_loss_sum = 0;
         state.epoch_loss_count = 0;
-        if (verbose) {
+        if (verbose && r.validation) {
           std::fprintf(stderr,
                        "\nepoch %d: train loss %.4f, val RMSE %.4f m, REL %.4f, delta1 %.4f\n",
-                       r.epoch, r.train_loss, r.val_rmse, r.val_rel, r.val_delta1);
+                       r.epoch, r.train_loss, r.validation->rmse, r.validation->rel,
+                       r.validation->delta1);
+        } else if (verbose) {
+          std::fprintf(stderr, "\nepoch %d: train loss %.4f (no validation data)\n", r.epoch,
+                       r.train_loss);
         }
         AtomicWriteText(csv_path, EpochCsv(state.records));
         WriteCurves(options.output_dir, state.records, loss_log);

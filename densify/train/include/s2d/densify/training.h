@@ -5,11 +5,13 @@
 // validation into a CSV and a PNG plot. LibTorch stays in densify/src.
 #include <atomic>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include <opencv2/core.hpp>
 
+#include "s2d/core/metrics.h"
 #include "s2d/densify/model_spec.h"
 #include "s2d/densify/sparse_depth.h"
 
@@ -163,9 +165,9 @@ struct EpochRecord {
   double train_loss = 0;    // mean over the epoch
   double learning_rate = 0;
   double images_per_second = 0;
-  bool has_validation = false;
-  double val_rmse = 0, val_mae = 0, val_rel = 0, val_delta1 = 0, val_delta2 = 0,
-         val_delta3 = 0;
+  // The validation set's metrics (rmse, mae, rel, delta1..3 are kept in the
+  // CSV); empty when the config has no val_data.
+  std::optional<DepthMetrics> validation;
 };
 
 struct TrainReport {
