@@ -1,3 +1,4 @@
+# Result (200 samples, ratio to the best fill): box_sequence uniform 1.26x (stage 4: 2.09x, shipped 1.01x), kitchen 400-499 orb 0.94x (stage 4: 0.89x); not shipped (models/README.md).
 # Stage-4 variant: a fifth of the draws real instead of half, no depth noise,
 # 800 iterations. Tests whether the candidate's uniform-sample regression
 # (box_sequence 2.09x) comes from the share of kitchen frames.
