@@ -169,6 +169,45 @@ TEST(AbsolutePose, HalfOutliers) {
   }
 }
 
+// Keypoints of a coarse pyramid level localise worse: with their sigma given,
+// the inlier threshold grows with it. Half the points carry 3 px noise (a
+// keypoint of scale 2.5); at a 2 px threshold most of them are rejected
+// without sigma and kept with it, while gross outliers stay out.
+TEST(AbsolutePose, PerPointSigmaWidensTheThresholdOfCoarseKeypoints) {
+  std::mt19937 rng(31);
+  const Eigen::Isometry3d cam_from_world = RandomPose(rng, 10, 0.3);
+  const auto points = RandomPoints(rng, 300);
+  std::vector<Eigen::Vector3d> bearings;
+  std::vector<double> sigma;
+  for (size_t i = 0; i < points.size(); ++i) {
+    const int kind = i % 3;  // 0: fine keypoint, 1: coarse keypoint, 2: gross outlier
+    bearings.push_back(Bearing(kind == 2   ? RandomObservation(rng)
+                               : kind == 1 ? Observe(cam_from_world, points[i], rng, 3.0)
+                                           : Observe(cam_from_world, points[i], rng, 0.3)));
+    sigma.push_back(kind == 1 ? 2.5 : 1.0);
+  }
+  const RansacOptions options = TestRansacOptions();
+  const AbsolutePoseResult plain = EstimateAbsolutePose(bearings, points, options);
+  const AbsolutePoseResult scaled = EstimateAbsolutePose(bearings, points, options, sigma);
+  ASSERT_TRUE(plain.success);
+  ASSERT_TRUE(scaled.success);
+  int coarse_plain = 0, coarse_scaled = 0, outliers_scaled = 0;
+  for (size_t i = 0; i < points.size(); ++i) {
+    if (i % 3 == 1) {
+      coarse_plain += plain.inliers[i];
+      coarse_scaled += scaled.inliers[i];
+    }
+    if (i % 3 == 2) outliers_scaled += scaled.inliers[i];
+  }
+  // Of 100, with 3 px noise per axis: within 2 px about 20, within 5 px about 75.
+  EXPECT_LT(coarse_plain, 35);
+  EXPECT_GT(coarse_scaled, 65);
+  EXPECT_LT(outliers_scaled, 5);  // of 100 random bearings
+  EXPECT_LT(RotationErrorDeg(scaled.cam_from_world, cam_from_world), 0.5);
+  // A sigma list of the wrong length is refused, not read out of bounds.
+  EXPECT_FALSE(EstimateAbsolutePose(bearings, points, options, {1.0, 2.0}).success);
+}
+
 // Motion-only refinement alone: from a pose several degrees and centimetres
 // off, exact without noise, and with noise the Huber loss keeps 10 % gross
 // outliers from pulling it away.

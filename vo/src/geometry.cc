@@ -137,15 +137,18 @@ RelativePoseResult EstimateRelativePose(const std::vector<Eigen::Vector3d>& bear
 
 AbsolutePoseResult EstimateAbsolutePose(const std::vector<Eigen::Vector3d>& bearings,
                                         const std::vector<Eigen::Vector3d>& points_in_world,
-                                        const RansacOptions& options) {
+                                        const RansacOptions& options,
+                                        const std::vector<double>& sigma) {
   AbsolutePoseResult result;
   const size_t n = bearings.size();
   result.inliers.assign(n, 0);
-  if (n < 4 || points_in_world.size() != n) return result;
+  if (n < 4 || points_in_world.size() != n || (!sigma.empty() && sigma.size() != n)) return result;
   opengv::bearingVectors_t b(bearings.begin(), bearings.end());
   opengv::points_t p(points_in_world.begin(), points_in_world.end());
   const opengv::absolute_pose::CentralAbsoluteAdapter adapter(b, p);
-  const double threshold = options.OpenGvThreshold();
+  // 1 - cos grows with the square of the angle, so with the square of sigma.
+  std::vector<double> threshold(n, options.OpenGvThreshold());
+  for (size_t i = 0; i < sigma.size(); ++i) threshold[i] *= sigma[i] * sigma[i];
   // 1 - cos(angle) between the bearing and the ray to the point.
   const auto error = [&](const Eigen::Isometry3d& cam_from_world, size_t i) {
     const Eigen::Vector3d ray = cam_from_world * points_in_world[i];
@@ -154,7 +157,7 @@ AbsolutePoseResult EstimateAbsolutePose(const std::vector<Eigen::Vector3d>& bear
   };
   const auto count = [&](const Eigen::Isometry3d& cam_from_world) {
     int c = 0;
-    for (size_t i = 0; i < n; ++i) c += error(cam_from_world, i) < threshold;
+    for (size_t i = 0; i < n; ++i) c += error(cam_from_world, i) < threshold[i];
     return c;
   };
   Eigen::Isometry3d best = Eigen::Isometry3d::Identity();
@@ -202,7 +205,7 @@ AbsolutePoseResult EstimateAbsolutePose(const std::vector<Eigen::Vector3d>& bear
     }
   }
   if (best_count < 4) return result;
-  for (size_t i = 0; i < n; ++i) result.inliers[i] = error(best, i) < threshold;
+  for (size_t i = 0; i < n; ++i) result.inliers[i] = error(best, i) < threshold[i];
   result.cam_from_world = best;
   result.num_inliers = best_count;
   result.success = true;

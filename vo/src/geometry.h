@@ -41,9 +41,13 @@ struct AbsolutePoseResult {
 // its solutions), inliers by OpenGV's bearing threshold, the adaptive stop on
 // the best inlier ratio, a fixed seed. OpenGV's P3P, our loop: its Ransac
 // spends most of the time in per-point virtual calls and allocations.
+// sigma (optional, one per point): the point's localisation noise relative to
+// a full-resolution keypoint; its inlier threshold grows with it (a keypoint
+// of a coarse pyramid level is worth its level's scale in pixels).
 AbsolutePoseResult EstimateAbsolutePose(const std::vector<Eigen::Vector3d>& bearings,
                                         const std::vector<Eigen::Vector3d>& points_in_world,
-                                        const RansacOptions& options);
+                                        const RansacOptions& options,
+                                        const std::vector<double>& sigma = {});
 
 // Linear (DLT) triangulation of normalised observations n1, n2 of two cameras.
 // False when the result is not finite.

@@ -33,9 +33,12 @@ bool VisualOdometry::Impl::RelocalizeAgainst(int kf, const std::vector<std::pair
   for (const auto& [i, j] : m) match[j] = k.landmark_of[i];
   const auto t1 = Clock::now();
   Eigen::Isometry3d pose = k.cam_from_world;
-  const int n = PoseFromMatches(cur, &match, true, &pose, false, 2, &reloc_ransac);
+  // A hypothesis needs fewer inliers than tracking: the guided search around
+  // it (TrackWithGuess) must still reach min_tracked_inliers.
+  const int n =
+      PoseFromMatches(cur, &match, true, &pose, false, 2, &reloc_ransac, config.reloc_min_inliers);
   result->stages.pose_ms += MsSince(t1);
-  if (n < config.min_tracked_inliers) return false;
+  if (n < config.reloc_min_inliers) return false;
   last_tracked = false;
   return TrackWithGuess(cur, pose, config.search_radius_px, true, result);
 }
@@ -46,11 +49,11 @@ bool VisualOdometry::Impl::Relocalize(Frame& cur, TrackResult* result) {
     const auto t0 = Clock::now();
     const Frame& k = keyframes[kf].frame;
     const std::vector<int> idx = MappedKeypoints(k, landmarks);
-    if (static_cast<int>(idx.size()) < config.min_tracked_inliers) continue;
+    if (static_cast<int>(idx.size()) < config.reloc_min_inliers) continue;
     const auto m = vo::MatchDescriptors(k.features.descriptors, idx, cur.features.descriptors, {},
                                         config.max_hamming, config.ratio_test, false);
     result->stages.matching_ms += MsSince(t0);
-    if (static_cast<int>(m.size()) < config.min_tracked_inliers) continue;
+    if (static_cast<int>(m.size()) < config.reloc_min_inliers) continue;
     if (RelocalizeAgainst(kf, m, cur, result)) return true;
   }
   // The whole map: rank the older keyframes by their matches, try the best.
@@ -67,10 +70,10 @@ bool VisualOdometry::Impl::Relocalize(Frame& cur, TrackResult* result) {
     if (std::find(recent.begin(), recent.end(), kf) != recent.end()) continue;
     const Frame& k = keyframes[kf].frame;
     const std::vector<int> idx = MappedKeypoints(k, landmarks);
-    if (static_cast<int>(idx.size()) < config.min_tracked_inliers) continue;
+    if (static_cast<int>(idx.size()) < config.reloc_min_inliers) continue;
     auto m = vo::MatchDescriptors(k.features.descriptors, idx, cur.features.descriptors, {},
                                   config.max_hamming, config.ratio_test, false);
-    if (static_cast<int>(m.size()) >= config.min_tracked_inliers)
+    if (static_cast<int>(m.size()) >= config.reloc_min_inliers)
       candidates.push_back({kf, std::move(m)});
   }
   std::sort(candidates.begin(), candidates.end(), [](const Candidate& a, const Candidate& b) {

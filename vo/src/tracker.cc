@@ -53,21 +53,24 @@ std::vector<int64_t> VisualOdometry::Impl::SearchByProjection(const Frame& cur, 
 int VisualOdometry::Impl::PoseFromMatches(const Frame& cur, std::vector<int64_t>* match,
                                           bool use_ransac, Eigen::Isometry3d* cam_from_world,
                                           bool from_prediction, int rounds,
-                                          const vo::RansacOptions* options) {
+                                          const vo::RansacOptions* options, int min_inliers) {
+  const int need = min_inliers > 0 ? min_inliers : config.min_tracked_inliers;
   std::vector<int> kp;
   std::vector<Eigen::Vector3d> bearings, points;
+  std::vector<double> sigma;
   for (size_t i = 0; i < match->size(); ++i) {
     if ((*match)[i] < 0) continue;
     kp.push_back(static_cast<int>(i));
     bearings.push_back(cur.features.bearings[i]);
     points.push_back(landmarks.at((*match)[i]).point_in_world);
+    sigma.push_back(1.0 / cur.features.weight[i]);
   }
-  if (static_cast<int>(kp.size()) < config.min_tracked_inliers) return 0;
+  if (static_cast<int>(kp.size()) < need) return 0;
   std::vector<char> inl(kp.size(), 1);
   if (use_ransac) {
     const vo::AbsolutePoseResult abs =
-        vo::EstimateAbsolutePose(bearings, points, options ? *options : ransac);
-    if (!abs.success || abs.num_inliers < config.min_tracked_inliers) return 0;
+        vo::EstimateAbsolutePose(bearings, points, options ? *options : ransac, sigma);
+    if (!abs.success || abs.num_inliers < need) return 0;
     *cam_from_world = abs.cam_from_world;
     inl = abs.inliers;
   }
@@ -87,7 +90,7 @@ int VisualOdometry::Impl::PoseFromMatches(const Frame& cur, std::vector<int64_t>
       n_in.push_back(cur.features.normalized[kp[k]]);
       w_in.push_back(cur.features.weight[kp[k]]);
     }
-    if (static_cast<int>(p_in.size()) < config.min_tracked_inliers) return 0;
+    if (static_cast<int>(p_in.size()) < need) return 0;
     vo::RefinePose(p_in, n_in, fx, fy, config.huber_px, config.motion_refine_iterations,
                    cam_from_world, w_in);
     count = 0;
@@ -130,6 +133,14 @@ bool VisualOdometry::Impl::TrackWithGuess(Frame& cur, const Eigen::Isometry3d& g
   }
   // One refinement is enough here: the second pass below polishes the pose.
   if (n == 0) n = PoseFromMatches(cur, &match, true, &pose, false, /*rounds=*/1);
+  if (n < config.min_tracked_inliers) {
+    // Under blur the matches spread beyond the RANSAC threshold, and no
+    // 4-point sample explains enough of them. A robust
+    // refinement from the guess (the motion model, or a relocalisation
+    // hypothesis) still finds the pose when most matches agree with it.
+    pose = guess;
+    n = PoseFromMatches(cur, &match, false, &pose, /*from_prediction=*/true);
+  }
   result->stages.pose_ms += MsSince(t1);
   if (n < config.min_tracked_inliers) return false;
   // Second pass: re-project the local map with the refined pose, tight window.

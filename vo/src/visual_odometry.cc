@@ -99,6 +99,8 @@ void VoConfig::Check() const {
   CheckField(ba_max_observers >= 0, c, "ba_max_observers", ba_max_observers, "must be >= 0");
   CheckField(depth_prior_sigma >= 0, c, "depth_prior_sigma", depth_prior_sigma, "must be >= 0");
   CheckField(ba_iterations >= 1, c, "ba_iterations", ba_iterations, "must be >= 1");
+  CheckField(reloc_min_inliers >= 6 && reloc_min_inliers <= min_tracked_inliers, c,
+             "reloc_min_inliers", reloc_min_inliers, "must be in [6, min_tracked_inliers]");
   CheckField(reloc_keyframes >= 1, c, "reloc_keyframes", reloc_keyframes, "must be >= 1");
   CheckField(max_lost_before_reinit >= 1, c, "max_lost_before_reinit", max_lost_before_reinit,
              "must be >= 1");

@@ -217,7 +217,8 @@ struct VisualOdometry::Impl {
   // from_prediction its matches may hold gross outliers (a wide search window).
   int PoseFromMatches(const Frame& cur, std::vector<int64_t>* match, bool use_ransac,
                       Eigen::Isometry3d* cam_from_world, bool from_prediction = false,
-                      int rounds = 2, const vo::RansacOptions* options = nullptr);
+                      int rounds = 2, const vo::RansacOptions* options = nullptr,
+                      int min_inliers = 0);
   // Full tracking of `cur` from an initial pose guess; true on success.
   bool TrackWithGuess(Frame& cur, const Eigen::Isometry3d& guess, double radius, bool trust_guess,
                       TrackResult* result);

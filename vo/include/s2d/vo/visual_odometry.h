@@ -104,6 +104,9 @@ struct VoConfig {
   // --- Recovery ---
   int reloc_keyframes = 5;  // keyframes of the map with the most descriptor matches tried
   int reloc_ransac_iterations = 3000;  // P3P RANSAC iteration cap when relocalising
+  // P3P inliers a relocalisation hypothesis needs; the projection search around
+  // it must then find min_tracked_inliers, so a wrong hypothesis is rejected.
+  int reloc_min_inliers = 12;
   int reloc_global_every = 5;  // lost frames: every N-th also searches all keyframes (1 = each)
   // Consecutive LOST frames before a new map segment starts, for maps without
   // metric scale. A map scaled by measured depth is never replaced by a
@@ -168,6 +171,7 @@ struct VoConfig {
     v("ba_thread", ba_thread);
     v("reloc_keyframes", reloc_keyframes);
     v("reloc_ransac_iterations", reloc_ransac_iterations);
+    v("reloc_min_inliers", reloc_min_inliers);
     v("reloc_global_every", reloc_global_every);
     v("max_lost_before_reinit", max_lost_before_reinit);
     v("random_seed", random_seed);
