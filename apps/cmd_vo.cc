@@ -122,10 +122,11 @@ double TrackedPercent(const VoStatistics& s) {
 void PrintRun(const VoRun& run) {
   const VoStatistics& s = run.stats;
   std::printf(
-      "frames %d: ok %d, lost %d, initializing %d, (re)initialisations %d, relocalisations %d; "
+      "frames %d: ok %d, lost %d, initializing %d, (re)initialisations %d, relocalisations %d "
+      "(%d bridged); "
       "%d of the frames without a pose localised after (re)initialisation, %zu poses in the "
       "trajectory; tracked %.1f %%\n",
-      s.frames, s.ok, s.lost, s.initializing, s.reinitializations, s.relocalizations, s.backfilled,
+      s.frames, s.ok, s.lost, s.initializing, s.reinitializations, s.relocalizations, s.bridges, s.backfilled,
       run.estimate.size(), TrackedPercent(s));
   std::printf("keyframes %d, landmarks %d, scale: %s, %.2f s (%.1f frames/s)\n", s.keyframes,
               s.landmarks, run.scale_source.c_str(), run.seconds,

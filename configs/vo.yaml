@@ -73,6 +73,7 @@ ba_thread: false  # run local BA on its own thread
 reloc_keyframes: 5  # keyframes of the map with the most descriptor matches tried for relocalisation
 reloc_ransac_iterations: 3000  # P3P RANSAC iteration cap when relocalising
 reloc_min_inliers: 12  # P3P inliers a relocalisation hypothesis needs (the projection search around it must then find min_tracked_inliers)
+bridge_losses: true  # a lost frame relocalisation cannot place: five-point pose from the newest keyframe, scaled by shared landmarks, becomes a keyframe
 reloc_global_every: 5  # while lost, every N-th frame also searches all keyframes (the others: the recent ones)
 max_lost_before_reinit: 5  # consecutive LOST frames before a new segment starts (maps without metric scale; a depth-scaled map keeps relocalising)
 random_seed: 0  # seed of RANSAC and sampling

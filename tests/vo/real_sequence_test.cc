@@ -1,6 +1,6 @@
-// The VO on real handheld footage: the first 150 frames of kitchen_sequence
-// (Kinect v1, 7-Scenes "redkitchen": blur, fast rotation), with the sequence's
-// own intrinsics file and the first frame's depth only, as `s2d vo` runs it.
+// The VO on real handheld footage: kitchen_sequence (Kinect v1, 7-Scenes
+// "redkitchen": blur, fast rotation), with the first frame's depth only, as
+// `s2d vo` runs it.
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -36,6 +36,62 @@ TEST(VisualOdometryReal, KitchenFirst150FramesHoldOneMap) {
   EXPECT_EQ(stats.reinitializations, 1);  // one map segment
   EXPECT_EQ(e.matched_poses, 150u);
   EXPECT_LE(e.ate_sim3_rmse, 0.02 * e.gt_path_length);
+}
+
+struct KitchenRun {
+  VoStatistics stats;
+  TrajectoryErrors errors;
+  int lost = 0;
+};
+
+KitchenRun RunKitchen(const PinholeCamera* camera) {
+  const auto sequence = OpenSequence(testing::SharedData("kitchen_sequence"));
+  EXPECT_EQ(sequence->size(), 500u);
+  VisualOdometry vo(camera ? *camera : sequence->Camera(), VoConfig{});
+  Trajectory gt;
+  KitchenRun run;
+  for (size_t i = 0; i < sequence->size(); ++i) {
+    const RgbdFrame frame = sequence->Frame(i);
+    const TrackResult r = vo.Track(frame.rgb, frame.timestamp, i == 0 ? frame.depth : cv::Mat());
+    run.lost += r.status == TrackStatus::kLost;
+    gt.push_back({frame.timestamp, *frame.world_from_cam});
+  }
+  run.stats = vo.Statistics();
+  run.errors = EvaluateTrajectory(gt, vo.TrajectoryEstimate());
+  std::printf("kitchen 500: ok %d lost %d segments %d relocalisations %d (%d bridged), "
+              "ATE Sim3 %.2f %% SE3 %.2f %% of %.3f m\n",
+              run.stats.ok, run.lost, run.stats.reinitializations, run.stats.relocalizations,
+              run.stats.bridges, 100 * run.errors.ate_sim3_rmse / run.errors.gt_path_length,
+              100 * run.errors.ate_se3_rmse / run.errors.gt_path_length,
+              run.errors.gt_path_length);
+  return run;
+}
+
+// The whole walk with the sequence's own intrinsics file: the targets
+// for tracking and trajectory error (the README's VO table).
+TEST(VisualOdometryReal, KitchenWholeWalkHoldsOneMap) {
+  const KitchenRun run = RunKitchen(nullptr);
+  EXPECT_GE(run.stats.ok, 0.98 * 500);
+  EXPECT_EQ(run.stats.initializing, 0);
+  EXPECT_EQ(run.stats.reinitializations, 1);  // one map segment
+  EXPECT_LE(run.errors.ate_sim3_rmse, 0.01 * run.errors.gt_path_length);
+  EXPECT_LE(run.errors.ate_se3_rmse, 0.02 * run.errors.gt_path_length);
+}
+
+// At 545 px the map runs thin in the bland, blurred stretch around frames
+// 230-290 and relocalisation finds too few inliers: the bridge from the
+// newest keyframe carries the same map and scale on (without it 250 frames
+// are lost for good).
+TEST(VisualOdometryReal, KitchenBridgesALossInTheSameMap) {
+  const auto sequence = OpenSequence(testing::SharedData("kitchen_sequence"));
+  const PinholeCamera c = sequence->Camera();
+  const PinholeCamera camera(545, 545, c.cx(), c.cy(), c.width(), c.height());
+  const KitchenRun run = RunKitchen(&camera);
+  EXPECT_GE(run.stats.bridges, 1);
+  EXPECT_LE(run.lost, 10);
+  EXPECT_EQ(run.stats.reinitializations, 1);
+  EXPECT_EQ(run.errors.matched_poses, 500u);
+  EXPECT_LE(run.errors.ate_sim3_rmse, 0.02 * run.errors.gt_path_length);
 }
 
 }  // namespace

@@ -171,6 +171,7 @@ TrackResult VisualOdometry::Impl::Track(const cv::Mat& image, double timestamp, 
 
   TrackStatus status;
   bool flow_only = false;  // pose from optical flow alone: no keyframe from this frame
+  bool bridged = false;    // Bridge made this frame a keyframe already
   if (!has_map || has_carry) {
     PendingFrame pending_frame{cur.index, cur.timestamp,
                                cur.features};  // TryInitialize may take cur
@@ -212,6 +213,7 @@ TrackResult VisualOdometry::Impl::Track(const cv::Mat& image, double timestamp, 
     }
     if (!ok) {
       ok = Relocalize(cur, &result);
+      if (!ok && config.bridge_losses) ok = bridged = Bridge(cur, &result);
       if (ok) ++stats.relocalizations;
     }
     status = ok ? TrackStatus::kOk : TrackStatus::kLost;
@@ -224,7 +226,7 @@ TrackResult VisualOdometry::Impl::Track(const cv::Mat& image, double timestamp, 
     } else {
       has_velocity = false;
     }
-    if (!flow_only && NeedKeyframe(cur, result.num_inliers))
+    if (!flow_only && !bridged && NeedKeyframe(cur, result.num_inliers))
       InsertKeyframe(cur, result.num_inliers, &result);
     RecordPose(cur, static_cast<int>(keyframes.size()) - 1);
     SetFlowPoints(cur);

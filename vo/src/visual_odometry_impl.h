@@ -234,6 +234,9 @@ struct VisualOdometry::Impl {
   bool Relocalize(Frame& cur, TrackResult* result);
   // P3P on the descriptor matches of cur to keyframe kf's landmarks, then full
   // tracking from that pose.
+  // A pose from the newest keyframe by five-point and shared landmarks; the
+  // frame becomes a keyframe. True on success.
+  bool Bridge(Frame& cur, TrackResult* result);
   bool RelocalizeAgainst(int kf, const std::vector<std::pair<int, int>>& matches, Frame& cur,
                          TrackResult* result);
 

@@ -3,7 +3,8 @@
 // map from the first frame's measured depth, or OpenGV five-point initialisation
 // without depth; P3P tracking in RANSAC against a local map, with optical flow
 // as a fallback under blur; Ceres (TinySolver) motion-only refinement, Ceres
-// local bundle adjustment; relocalisation against every keyframe of the map.
+// local bundle adjustment; relocalisation against every keyframe of the map,
+// and a five-point bridge from the newest keyframe where the map ran thin.
 // OpenGV and Ceres stay in vo/src (pimpl).
 //
 // Embedding it takes a few lines:
@@ -108,6 +109,10 @@ struct VoConfig {
   // it must then find min_tracked_inliers, so a wrong hypothesis is rejected.
   int reloc_min_inliers = 12;
   int reloc_global_every = 5;  // lost frames: every N-th also searches all keyframes (1 = each)
+  // A lost frame that relocalisation cannot place gets a five-point pose from
+  // the newest keyframe, scaled by the landmarks both see, and becomes a
+  // keyframe: the same map and scale go on where the map ran thin.
+  bool bridge_losses = true;
   // Consecutive LOST frames before a new map segment starts, for maps without
   // metric scale. A map scaled by measured depth is never replaced by a
   // segment without it (its scale would be a guess): the VO keeps relocalising
@@ -173,6 +178,7 @@ struct VoConfig {
     v("reloc_ransac_iterations", reloc_ransac_iterations);
     v("reloc_min_inliers", reloc_min_inliers);
     v("reloc_global_every", reloc_global_every);
+    v("bridge_losses", bridge_losses);
     v("max_lost_before_reinit", max_lost_before_reinit);
     v("random_seed", random_seed);
   }
@@ -241,6 +247,7 @@ struct VoStatistics {
   int initializing = 0;       // kInitializing frames
   int reinitializations = 0;  // kReinitialized frames (the first initialisation included)
   int relocalizations = 0;    // LOST -> OK without a new segment
+  int bridges = 0;  // of them: by a five-point pose from the newest keyframe (bridge_losses)
   // Frames without a pose when tracked (initialising / lost before a new
   // segment) localised afterwards against the new map: in the trajectory.
   int backfilled = 0;
