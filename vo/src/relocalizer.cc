@@ -181,6 +181,7 @@ bool VisualOdometry::Impl::Bridge(Frame& cur, TrackResult* result) {
   if (static_cast<int>(kept.size()) < config.min_scale_samples || n < config.min_tracked_inliers)
     return false;
   const int new_kf = static_cast<int>(keyframes.size());
+  cur.landmark_of.assign(cur.features.size(), -1);
   for (const auto& [j, id] : kept) {
     cur.landmark_of[j] = id;
     ++landmarks.at(id).found;
