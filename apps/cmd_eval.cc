@@ -1,10 +1,10 @@
 // `s2d eval --model M | --method <classical> ... --dataset D --samples 0,20,50,200,500`
 #include <cstdio>
-#include <sstream>
 
 #include "commands.h"
 #include "model_path.h"
 #include "s2d/core/error.h"
+#include "s2d/core/text.h"
 #include "s2d/densify/evaluation.h"
 #include "yaml_config.h"
 
@@ -74,9 +74,7 @@ void AddEvalCommand(CLI::App& app) {
     for (const auto& m : methods) options.methods.push_back(m);
     options.dataset = dataset;
     options.samples.clear();
-    std::stringstream in(samples_text);
-    std::string item;
-    while (std::getline(in, item, ',')) {
+    for (const std::string& item : Split(samples_text, ',')) {
       int value = -1;
       try {
         size_t used = 0;

@@ -13,6 +13,7 @@
 #include "s2d/core/dataset.h"
 #include "s2d/core/error.h"
 #include "s2d/core/limits.h"
+#include "s2d/core/text.h"
 #include "s2d/densify/model_file.h"
 #include "yaml_config.h"
 
@@ -20,9 +21,7 @@ namespace s2d::app {
 
 PinholeCamera ParseCamera(const std::string& text) {
   std::vector<double> v;
-  std::stringstream s(text);
-  std::string item;
-  while (std::getline(s, item, ',')) {
+  for (const std::string& item : Split(text, ',')) {
     try {
       size_t used = 0;
       v.push_back(std::stod(item, &used));

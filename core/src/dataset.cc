@@ -8,6 +8,7 @@
 #include "readers/readers.h"
 #include "s2d/core/error.h"
 #include "s2d/core/file_util.h"
+#include "s2d/core/text.h"
 
 namespace s2d {
 namespace {
@@ -144,14 +145,7 @@ std::string SplitFrameRange(const std::string& path, FrameRange* range, bool* ha
   // A folder whose name really ends in "[...]" is taken as it is.
   if (IsDirectory(path)) return path;
   const std::string inside = path.substr(open + 1, path.size() - open - 2);
-  std::vector<std::string> parts(1);
-  for (char c : inside) {
-    if (c == ':') {
-      parts.emplace_back();
-    } else {
-      parts.back() += c;
-    }
-  }
+  const std::vector<std::string> parts = Split(inside, ':');
   if (parts.size() < 2 || parts.size() > 3)
     ThrowFileError(path, "frame range must be [first:end] or [first:end:step]");
   range->first = ParseRangeBound(parts[0], 0, path);

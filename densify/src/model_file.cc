@@ -17,6 +17,7 @@
 #include "s2d/core/error.h"
 #include "s2d/core/file_util.h"
 #include "s2d/core/limits.h"
+#include "s2d/core/text.h"
 
 namespace s2d {
 
@@ -32,13 +33,6 @@ bool OneOf(const std::string& v, std::initializer_list<const char*> options) {
     if (v == o) return true;
   }
   return false;
-}
-
-std::string Trim(const std::string& s) {
-  const size_t b = s.find_first_not_of(" \t\r");
-  if (b == std::string::npos) return "";
-  const size_t e = s.find_last_not_of(" \t\r");
-  return s.substr(b, e - b + 1);
 }
 
 // Writes each ModelSpec field as "key: value".
@@ -106,9 +100,7 @@ struct SpecReader {
   void operator()(const char* key, std::vector<double>& v) {
     if (auto t = Take(key)) {
       v.clear();
-      std::stringstream in(*t);
-      std::string item;
-      while (std::getline(in, item, ',')) v.push_back(ParseDouble(key, Trim(item)));
+      for (const std::string& item : Split(*t, ',')) v.push_back(ParseDouble(key, Trim(item)));
     }
   }
 };

@@ -11,6 +11,7 @@
 
 #include "s2d/core/config.h"
 #include "s2d/core/error.h"
+#include "s2d/core/text.h"
 
 namespace s2d {
 namespace {
@@ -203,17 +204,7 @@ std::vector<std::string> SamplerMethods() {
   return {"uniform", "exact", "orb", "vo", "edge", "lidar"};
 }
 
-std::vector<std::string> SamplerOptions::Methods() const {
-  std::vector<std::string> out(1);
-  for (char c : method) {
-    if (c == '+') {
-      out.emplace_back();
-    } else {
-      out.back() += c;
-    }
-  }
-  return out;
-}
+std::vector<std::string> SamplerOptions::Methods() const { return Split(method, '+'); }
 
 void SamplerOptions::Check() const {
   const auto known = SamplerMethods();

@@ -5,6 +5,7 @@ s2d_add_gtest(core_tests
     metrics_test.cc
     readers_test.cc
     limits_test.cc
+    text_test.cc
   LIBS s2d::core opencv_imgcodecs opencv_calib3d)
 # readers_test writes small malformed .h5 files.
 find_package(HDF5 REQUIRED COMPONENTS C CXX)

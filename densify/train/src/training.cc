@@ -23,6 +23,7 @@
 #include "s2d/core/metrics.h"
 #include "s2d/core/plot.h"
 #include "s2d/core/progress.h"
+#include "s2d/core/text.h"
 #include "s2d/densify/evaluation.h"
 #include "training_data.h"
 #include "training_internal.h"
@@ -200,10 +201,7 @@ std::vector<EpochRecord> ParseEpochCsv(const std::string& text) {
   std::getline(in, line);  // header
   while (std::getline(in, line)) {
     if (line.empty()) continue;
-    std::vector<std::string> f;
-    std::stringstream ls(line);
-    std::string item;
-    while (std::getline(ls, item, ',')) f.push_back(item);
+    std::vector<std::string> f = Split(line, ',');
     while (f.size() < 11) f.push_back("");
     EpochRecord r;
     r.epoch = std::stoi(f[0]);

@@ -6,13 +6,13 @@
 #include <cstdio>
 #include <cstdlib>
 #include <random>
-#include <sstream>
 
 #include "augmentation.h"
 #include "network.h"
 #include "s2d/core/error.h"
 #include "s2d/core/file_util.h"
 #include "s2d/core/synthetic.h"
+#include "s2d/core/text.h"
 
 namespace s2d::train {
 
@@ -104,12 +104,9 @@ class ConcatSource : public FrameSource {
 
 std::vector<std::string> SplitList(const std::string& s) {
   std::vector<std::string> out;
-  std::stringstream in(s);
-  std::string item;
-  while (std::getline(in, item, ',')) {
-    item.erase(0, item.find_first_not_of(" \t"));
-    item.erase(item.find_last_not_of(" \t") + 1);
-    if (!item.empty()) out.push_back(item);
+  for (const std::string& field : Split(s, ',')) {
+    std::string item = Trim(field);
+    if (!item.empty()) out.push_back(std::move(item));
   }
   return out;
 }

@@ -1,0 +1,31 @@
+#pragma once
+// Splitting and trimming of the short lists that options and small text files
+// hold: frame ranges "0:350:5", sampler mixes "uniform+orb", comma lists.
+#include <string>
+#include <vector>
+
+namespace s2d {
+
+// Every field between separators, empty ones included: "a,,b" gives three
+// fields and "" one, so a caller can reject an empty field by name.
+inline std::vector<std::string> Split(const std::string& text, char separator) {
+  std::vector<std::string> fields(1);
+  for (char c : text) {
+    if (c == separator) {
+      fields.emplace_back();
+    } else {
+      fields.back() += c;
+    }
+  }
+  return fields;
+}
+
+// Without leading and trailing spaces, tabs and carriage returns.
+inline std::string Trim(const std::string& s) {
+  const size_t b = s.find_first_not_of(" \t\r");
+  if (b == std::string::npos) return "";
+  const size_t e = s.find_last_not_of(" \t\r");
+  return s.substr(b, e - b + 1);
+}
+
+}  // namespace s2d
