@@ -20,11 +20,14 @@ for seed in 1 2 3 4 5; do
   sequences+=("$dir")
 done
 # kitchen_sequence's intrinsics file holds the depth camera's (585); its colour
-# camera is also run with 525, the focal length the 7-Scenes literature uses.
+# camera's focal length is unpublished (7-Scenes papers use 525), so kitchen is
+# also run at 505-565 px: how robust the VO is to that error.
 runs=()
 for seq in "${sequences[@]}"; do
   runs+=("$seq|")
-  [ "$(basename "$seq")" = kitchen_sequence ] && runs+=("$seq|525,525,320,240")
+  if [ "$(basename "$seq")" = kitchen_sequence ]; then
+    for f in 505 525 545 565; do runs+=("$seq|$f,$f,320,240"); done
+  fi
 done
 header_done=0
 for run in "${runs[@]}"; do
