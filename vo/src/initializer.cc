@@ -35,9 +35,9 @@ vo::RelativePoseResult VisualOdometry::Impl::RelativePoseFromDepth(const std::ve
   std::vector<size_t> which;
   for (size_t m = 0; m < matches.size(); ++m) {
     const int i = matches[m].first;
-    const double d = DepthAt(init_ref.depth, init_ref.features.keypoints[i]);
+    const double d = DepthAt(init_ref->depth, init_ref->features.keypoints[i]);
     if (d <= 0) continue;
-    const Eigen::Vector2d& n = init_ref.features.normalized[i];
+    const Eigen::Vector2d& n = init_ref->features.normalized[i];
     points.push_back(d * Eigen::Vector3d(n.x(), n.y(), 1.0));  // in the reference camera
     bearings.push_back(b2[m]);
     which.push_back(m);
@@ -139,8 +139,8 @@ bool VisualOdometry::Impl::InitializeFromDepth(Frame& cur, TrackResult* result) 
   map_is_metric = true;
   has_map = true;
   has_carry = false;
-  has_init_ref = false;
-  has_velocity = false;
+  init_ref.reset();
+  velocity.reset();
   pending.clear();
   result->num_inliers = static_cast<int>(seeds.size());
   result->is_keyframe = true;
@@ -152,9 +152,8 @@ bool VisualOdometry::Impl::InitializeFromDepth(Frame& cur, TrackResult* result) 
 
 void VisualOdometry::Impl::SetInitRef(Frame&& f) {
   init_ref = std::move(f);
-  init_ref.rgb = init_ref.rgb.clone();
-  init_ref.depth = init_ref.depth.clone();  // the caller may reuse its buffers
-  has_init_ref = true;
+  init_ref->rgb = init_ref->rgb.clone();
+  init_ref->depth = init_ref->depth.clone();  // the caller may reuse its buffers
 }
 
 TrackStatus VisualOdometry::Impl::TryInitialize(Frame& cur, TrackResult* result) {
@@ -162,20 +161,20 @@ TrackStatus VisualOdometry::Impl::TryInitialize(Frame& cur, TrackResult* result)
   if (static_cast<int>(cur.features.size()) < config.init_min_matches) {
     return NoPoseStatus();  // black / textureless: wait (keep the reference)
   }
-  if (!has_init_ref) {
+  if (!init_ref) {
     SetInitRef(std::move(cur));
     return NoPoseStatus();
   }
-  const int waited = cur.index - init_ref.index;
+  const int waited = cur.index - init_ref->index;
   // A reference with metric depth is the scale of the whole map: keep it
   // while it still matches, however long the parallax takes to come.
-  const bool ref_has_depth = CountDepthSamples(init_ref) >= config.min_scale_samples;
+  const bool ref_has_depth = CountDepthSamples(*init_ref) >= config.min_scale_samples;
   auto replace_ref = [&]() {
     if (waited >= config.init_max_frames && !ref_has_depth) SetInitRef(std::move(cur));
     return NoPoseStatus();
   };
   const auto matches =
-      vo::MatchDescriptors(init_ref.features.descriptors, {}, cur.features.descriptors, {},
+      vo::MatchDescriptors(init_ref->features.descriptors, {}, cur.features.descriptors, {},
                            config.max_hamming, config.ratio_test, config.cross_check);
   result->stages.matching_ms += MsSince(t0);
   const auto t1 = Clock::now();
@@ -187,8 +186,8 @@ TrackStatus VisualOdometry::Impl::TryInitialize(Frame& cur, TrackResult* result)
   std::vector<double> disp;
   std::vector<Eigen::Vector3d> b1, b2;
   for (const auto& [i, j] : matches) {
-    disp.push_back((init_ref.features.undistorted_px[i] - cur.features.undistorted_px[j]).norm());
-    b1.push_back(init_ref.features.bearings[i]);
+    disp.push_back((init_ref->features.undistorted_px[i] - cur.features.undistorted_px[j]).norm());
+    b1.push_back(init_ref->features.bearings[i]);
     b2.push_back(cur.features.bearings[j]);
   }
   if (Median(disp) < 3 * config.ransac_threshold_px) return replace_ref();
@@ -211,18 +210,18 @@ TrackStatus VisualOdometry::Impl::TryInitialize(Frame& cur, TrackResult* result)
     if (!rel.inliers[m]) continue;
     const auto [i, j] = matches[m];
     Eigen::Vector3d x;
-    if (!vo::Triangulate(cam1, cam2, init_ref.features.normalized[i], cur.features.normalized[j],
+    if (!vo::Triangulate(cam1, cam2, init_ref->features.normalized[i], cur.features.normalized[j],
                          &x))
       continue;
     if (x.z() <= 0 || (cam2 * x).z() <= 0) continue;
     const double angle = vo::ParallaxAngle(cam1, cam2, x);
     parallax.push_back(angle);
     if (angle < config.min_triangulation_angle_deg * kDegToRad) continue;
-    if (ErrorSq(init_ref, i, cam1, x) > max_err2 || ErrorSq(cur, j, cam2, x) > max_err2) continue;
+    if (ErrorSq(*init_ref, i, cam1, x) > max_err2 || ErrorSq(cur, j, cam2, x) > max_err2) continue;
     const int p = static_cast<int>(ba.points_in_world.size());
     ba.points_in_world.push_back(x);
     ba.observations.push_back(
-        {0, p, init_ref.features.normalized[i], init_ref.features.weight[i]});
+        {0, p, init_ref->features.normalized[i], init_ref->features.weight[i]});
     ba.observations.push_back({1, p, cur.features.normalized[j], cur.features.weight[j]});
     kept.push_back({i, j});
   }
@@ -258,7 +257,7 @@ TrackStatus VisualOdometry::Impl::TryInitialize(Frame& cur, TrackResult* result)
   double scale = 1.0 / baseline;
   std::vector<double> ratios;
   for (size_t p = 0; p < kept.size(); ++p) {
-    const double d = DepthAt(init_ref.depth, init_ref.features.keypoints[kept[p].first]);
+    const double d = DepthAt(init_ref->depth, init_ref->features.keypoints[kept[p].first]);
     const double z = ba.points_in_world[p].z();
     if (d > 0 && z > 0) ratios.push_back(d / z);
   }
@@ -292,7 +291,7 @@ TrackStatus VisualOdometry::Impl::TryInitialize(Frame& cur, TrackResult* result)
   if (config.depth_prior_sigma > 0 && !ratios.empty()) {
     ba.depth_prior_sigma = config.depth_prior_sigma;
     for (size_t p = 0; p < kept.size(); ++p) {
-      const double d1 = DepthAt(init_ref.depth, init_ref.features.keypoints[kept[p].first]);
+      const double d1 = DepthAt(init_ref->depth, init_ref->features.keypoints[kept[p].first]);
       const double d2 = DepthAt(cur.depth, cur.features.keypoints[kept[p].second]);
       const Eigen::Vector3d& x = ba.points_in_world[p];
       if (DepthAgrees(d1, x.z())) ba.depth_priors.push_back({0, static_cast<int>(p), d1});
@@ -307,9 +306,9 @@ TrackStatus VisualOdometry::Impl::TryInitialize(Frame& cur, TrackResult* result)
   const Eigen::Isometry3d world_from_cam1 =
       has_carry ? carry_world_from_cam : Eigen::Isometry3d::Identity();
   ++segment;
-  init_ref.cam_from_world = world_from_cam1.inverse();
-  cur.cam_from_world = cam2_from_cam1 * init_ref.cam_from_world;
-  init_ref.landmark_of.assign(init_ref.features.size(), -1);
+  init_ref->cam_from_world = world_from_cam1.inverse();
+  cur.cam_from_world = cam2_from_cam1 * init_ref->cam_from_world;
+  init_ref->landmark_of.assign(init_ref->features.size(), -1);
   cur.landmark_of.assign(cur.features.size(), -1);
   const int kf1 = static_cast<int>(keyframes.size());
   const int kf2 = kf1 + 1;
@@ -323,28 +322,25 @@ TrackStatus VisualOdometry::Impl::TryInitialize(Frame& cur, TrackResult* result)
     l.visible = l.found = 1;
     const int64_t id = next_landmark_id++;
     landmarks.emplace(id, std::move(l));
-    init_ref.landmark_of[kept[p].first] = id;
+    init_ref->landmark_of[kept[p].first] = id;
     cur.landmark_of[kept[p].second] = id;
   }
-  const int n_frames = std::max(1, cur.index - init_ref.index);
+  const int n_frames = std::max(1, cur.index - init_ref->index);
   // Per-frame velocity: the pair's motion spread evenly over the frames between.
   const Eigen::AngleAxisd aa(cam2_from_cam1.rotation());
-  velocity = Eigen::Isometry3d::Identity();
-  velocity.linear() = Eigen::AngleAxisd(aa.angle() / n_frames, aa.axis()).toRotationMatrix();
-  velocity.translation() = cam2_from_cam1.translation() / n_frames;
-  has_velocity = true;
+  Eigen::Isometry3d per_frame = Eigen::Isometry3d::Identity();
+  per_frame.linear() = Eigen::AngleAxisd(aa.angle() / n_frames, aa.axis()).toRotationMatrix();
+  per_frame.translation() = cam2_from_cam1.translation() / n_frames;
+  velocity = per_frame;
   cur.rgb = cur.rgb.clone();
   cur.depth = cur.depth.clone();
-  const int ref_frame_index = init_ref.index;
-  AddKeyframe(std::move(init_ref), static_cast<int>(kept.size()));
-  has_init_ref = false;
-  const int id2 = AddKeyframe(cur, static_cast<int>(kept.size()));
-  (void)id2;
+  AddKeyframe(std::move(*init_ref), static_cast<int>(kept.size()));
+  init_ref.reset();
+  AddKeyframe(cur, static_cast<int>(kept.size()));
   PoseRecord r0;
   r0.timestamp = keyframes[kf1].frame.timestamp;
   r0.ref_kf = kf1;
   poses.push_back(r0);
-  (void)ref_frame_index;
   has_map = true;
   has_carry = false;
   result->num_inliers = static_cast<int>(kept.size());
@@ -375,7 +371,7 @@ void VisualOdometry::Impl::BackfillPending(int kf1, int kf2) {
     f.features = std::move(p.features);
     f.landmark_of.assign(f.features.size(), -1);
     Eigen::Isometry3d guess = ref.cam_from_world;
-    for (int k = ref.index; k < f.index; ++k) guess = velocity * guess;
+    for (int k = ref.index; k < f.index; ++k) guess = *velocity * guess;
     std::vector<int64_t> match =
         SearchByProjection(f, guess, ids, config.search_radius_lost_px, false);
     Eigen::Isometry3d pose = guess;

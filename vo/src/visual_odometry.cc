@@ -180,7 +180,7 @@ TrackResult VisualOdometry::Impl::Track(const cv::Mat& image, double timestamp, 
     if (has_map && Relocalize(cur, &result)) {
       status = TrackStatus::kOk;
       has_carry = false;
-      has_init_ref = false;
+      init_ref.reset();
       ++stats.relocalizations;
     } else if (InitializeFromDepth(cur, &result)) {
       status = TrackStatus::kReinitialized;
@@ -203,7 +203,7 @@ TrackResult VisualOdometry::Impl::Track(const cv::Mat& image, double timestamp, 
     bool ok = false;
     if (last_tracked) {
       const Eigen::Isometry3d guess =
-          has_velocity ? velocity * last.cam_from_world : last.cam_from_world;
+          velocity ? *velocity * last.cam_from_world : last.cam_from_world;
       ok = TrackWithGuess(cur, guess, config.search_radius_px, config.guess_min_inlier_ratio < 1,
                           &result);
       if (!ok)
@@ -222,9 +222,8 @@ TrackResult VisualOdometry::Impl::Track(const cv::Mat& image, double timestamp, 
   if (status == TrackStatus::kOk) {
     if (last_tracked && cur.index == last.index + 1) {
       velocity = cur.cam_from_world * last.cam_from_world.inverse();
-      has_velocity = true;
     } else {
-      has_velocity = false;
+      velocity.reset();
     }
     if (!flow_only && !bridged && NeedKeyframe(cur, result.num_inliers))
       InsertKeyframe(cur, result.num_inliers, &result);
@@ -241,11 +240,11 @@ TrackResult VisualOdometry::Impl::Track(const cv::Mat& image, double timestamp, 
       carry_median_depth = MedianSceneDepth(last);
     }
     last_tracked = false;
-    has_velocity = false;
+    velocity.reset();
     const bool keep_metric_map = map_is_metric && metric_depth.empty();
     if (consecutive_lost >= config.max_lost_before_reinit && !has_carry && !keep_metric_map) {
       has_carry = true;  // start a new segment anchored at the last tracked pose
-      has_init_ref = false;
+      init_ref.reset();
     }
   }
 

@@ -11,6 +11,7 @@
 #include <functional>
 #include <future>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <unordered_map>
 #include <opencv2/core.hpp>
@@ -140,8 +141,7 @@ struct VisualOdometry::Impl {
   bool map_is_metric = false;  // scaled by measured depth
 
   // Initialisation.
-  bool has_init_ref = false;
-  Frame init_ref;
+  std::optional<Frame> init_ref;  // the first view of a two-view initialisation
   bool has_carry = false;  // re-initialisation: anchor the new segment here
   Eigen::Isometry3d carry_world_from_cam = Eigen::Isometry3d::Identity();
   double carry_median_depth = 0;
@@ -150,8 +150,7 @@ struct VisualOdometry::Impl {
   // Tracking.
   bool last_tracked = false;
   Frame last;
-  bool has_velocity = false;
-  Eigen::Isometry3d velocity = Eigen::Isometry3d::Identity();  // cur_from_prev
+  std::optional<Eigen::Isometry3d> velocity;  // cur_from_prev, when the last two frames were tracked
   int consecutive_lost = 0;
   int frame_counter = 0;
   int query_stamp = 0;
