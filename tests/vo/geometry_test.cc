@@ -16,12 +16,32 @@ double RotationErrorDeg(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) 
   return Eigen::AngleAxisd(a.rotation().transpose() * b.rotation()).angle() * 180 / M_PI;
 }
 
+// Random vectors with their components drawn in a fixed order. The order in
+// which function arguments are evaluated is unspecified (GCC takes them last
+// to first, Clang first to last), so Vector3d(n(rng), n(rng), n(rng)) gives
+// each compiler other trials. Last to first keeps the trials the tolerances
+// below were measured on.
+template <class Distribution>
+Eigen::Vector3d Draw3(Distribution& d, std::mt19937& rng) {
+  const double z = d(rng);
+  const double y = d(rng);
+  const double x = d(rng);
+  return Eigen::Vector3d(x, y, z);
+}
+
+template <class Distribution>
+Eigen::Vector2d Draw2(Distribution& d, std::mt19937& rng) {
+  const double y = d(rng);
+  const double x = d(rng);
+  return Eigen::Vector2d(x, y);
+}
+
 Eigen::Isometry3d RandomPose(std::mt19937& rng, double rot_deg, double trans_m) {
   std::normal_distribution<double> n(0, 1);
-  Eigen::Vector3d axis(n(rng), n(rng), n(rng));
+  const Eigen::Vector3d axis = Draw3(n, rng);
   Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
   t.linear() = Eigen::AngleAxisd(rot_deg * M_PI / 180, axis.normalized()).toRotationMatrix();
-  t.translation() = Eigen::Vector3d(n(rng), n(rng), n(rng)).normalized() * trans_m;
+  t.translation() = Draw3(n, rng).normalized() * trans_m;
   return t;
 }
 
@@ -29,7 +49,11 @@ Eigen::Isometry3d RandomPose(std::mt19937& rng, double rot_deg, double trans_m) 
 std::vector<Eigen::Vector3d> RandomPoints(std::mt19937& rng, int n) {
   std::uniform_real_distribution<double> xy(-1.5, 1.5), z(2.0, 6.0);
   std::vector<Eigen::Vector3d> p(n);
-  for (auto& x : p) x = Eigen::Vector3d(xy(rng), xy(rng), z(rng));
+  for (auto& x : p) {
+    const double depth = z(rng);  // drawn last to first, as in Draw3
+    const double y = xy(rng);
+    x = Eigen::Vector3d(xy(rng), y, depth);
+  }
   return p;
 }
 
@@ -38,7 +62,8 @@ Eigen::Vector2d Observe(const Eigen::Isometry3d& cam_from_world, const Eigen::Ve
                         std::mt19937& rng, double noise_px) {
   std::normal_distribution<double> n(0, noise_px);
   const Eigen::Vector3d p = cam_from_world * x;
-  return Eigen::Vector2d(p.x() / p.z() + n(rng) / kFx, p.y() / p.z() + n(rng) / kFy);
+  const Eigen::Vector2d noise = Draw2(n, rng);
+  return Eigen::Vector2d(p.x() / p.z() + noise.x() / kFx, p.y() / p.z() + noise.y() / kFy);
 }
 
 Eigen::Vector3d Bearing(const Eigen::Vector2d& n) {
@@ -48,7 +73,7 @@ Eigen::Vector3d Bearing(const Eigen::Vector2d& n) {
 // A random far-off observation: an outlier.
 Eigen::Vector2d RandomObservation(std::mt19937& rng) {
   std::uniform_real_distribution<double> u(-0.6, 0.6);
-  return Eigen::Vector2d(u(rng), u(rng));
+  return Draw2(u, rng);
 }
 
 // RANSAC settings of the tests: 2 px threshold at the test camera's focal length.
@@ -314,13 +339,13 @@ TEST(BundleAdjustment, PerturbedProblemConvergesBack) {
 
   BaProblem perturbed = gt;
   for (int c = 2; c < 6; ++c) {
-    perturbed.cam_from_world[c].translation() += 0.02 * Eigen::Vector3d(n(rng), n(rng), n(rng));
+    perturbed.cam_from_world[c].translation() += 0.02 * Draw3(n, rng);
     perturbed.cam_from_world[c].linear() =
-        Eigen::AngleAxisd(0.01, Eigen::Vector3d(n(rng), n(rng), n(rng)).normalized())
+        Eigen::AngleAxisd(0.01, Draw3(n, rng).normalized())
             .toRotationMatrix() *
         perturbed.cam_from_world[c].linear();
   }
-  for (auto& x : perturbed.points_in_world) x += 0.05 * Eigen::Vector3d(n(rng), n(rng), n(rng));
+  for (auto& x : perturbed.points_in_world) x += 0.05 * Draw3(n, rng);
   const BaSummary s = BundleAdjust(kFx, kFy, 2.0, 50, &perturbed);
   ASSERT_TRUE(s.usable);
   EXPECT_GT(s.initial_cost, 1.0);
