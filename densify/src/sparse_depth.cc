@@ -92,9 +92,10 @@ cv::Mat SampleExact(const cv::Mat& depth_m, int m, Rng& rng) {
   return KeepIndices(depth_m, valid);
 }
 
-// The m highest-scoring valid pixels; ties broken by a seeded random key so the
-// choice among equal scores is unbiased yet deterministic.
-std::vector<int> TopScoring(const std::vector<std::pair<double, int>>& scored, int m, Rng& rng) {
+// The m highest-scoring (score, index) pairs; ties broken by a seeded random
+// key so the choice among equal scores is unbiased yet deterministic.
+std::vector<std::pair<double, int>> Strongest(const std::vector<std::pair<double, int>>& scored,
+                                              int m, Rng& rng) {
   std::vector<std::tuple<double, double, int>> keyed;
   keyed.reserve(scored.size());
   for (const auto& [score, index] : scored) keyed.emplace_back(score, rng.Uniform(), index);
@@ -104,8 +105,15 @@ std::vector<int> TopScoring(const std::vector<std::pair<double, int>>& scored, i
                       if (std::get<0>(a) != std::get<0>(b)) return std::get<0>(a) > std::get<0>(b);
                       return std::get<1>(a) < std::get<1>(b);
                     });
+  std::vector<std::pair<double, int>> best;
+  for (size_t i = 0; i < k; ++i) best.emplace_back(std::get<0>(keyed[i]), std::get<2>(keyed[i]));
+  return best;
+}
+
+// The same, pixel indices only.
+std::vector<int> TopScoring(const std::vector<std::pair<double, int>>& scored, int m, Rng& rng) {
   std::vector<int> indices;
-  for (size_t i = 0; i < k; ++i) indices.push_back(std::get<2>(keyed[i]));
+  for (const auto& [score, index] : Strongest(scored, m, rng)) indices.push_back(index);
   return indices;
 }
 
@@ -156,12 +164,11 @@ cv::Mat SampleVoLike(const cv::Mat& depth_m, const cv::Mat& rgb, int m, Rng& rng
     per_cell[cell].emplace_back(score, index);
   }
   const int share = std::max(1, (m + cells - 1) / cells);
-  std::vector<double> response(depth_m.total(), 0.0);
-  for (const auto& cell : per_cell)
-    for (const auto& [score, index] : cell) response[index] = score;
   std::vector<std::pair<double, int>> kept;
-  for (const auto& cell : per_cell)
-    for (int index : TopScoring(cell, share, rng)) kept.emplace_back(response[index], index);
+  for (const auto& cell : per_cell) {
+    const auto best = Strongest(cell, share, rng);
+    kept.insert(kept.end(), best.begin(), best.end());
+  }
   // Among the kept, the strongest m: a cell's weak corners lose to others' strong ones.
   return KeepIndices(depth_m, TopScoring(kept, m, rng));
 }
