@@ -48,6 +48,11 @@ min_scale_samples: 10  # depth samples needed for a metric scale
 min_tracked_inliers: 30  # fewer -> LOST
 motion_refine_iterations: 10  # Ceres TinySolver (Levenberg-Marquardt) iterations of the motion-only refinement (it stops earlier when converged)
 huber_px: 2.0  # Huber loss width, pixels
+# Constant-velocity prior on the camera centre while tracking, sigma = ratio x
+# median scene depth; 0 = off. 0.002 halves the kitchen Sim(3) error when the
+# focal length is 5-15 % off, but costs accuracy on box_sequence and the
+# synthetic rooms (README, VO section), so it is off.
+motion_prior_depth_ratio: 0.0
 guess_min_inlier_ratio: 1.0  # skip P3P RANSAC when the refined prediction keeps this fraction of matches (1 = always RANSAC; faster, less accurate)
 flow_fallback: true  # optical flow of the last frame's map points when ORB matching fails (motion blur)
 flow_window_px: 21  # Lucas-Kanade window side, px

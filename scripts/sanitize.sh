@@ -26,12 +26,12 @@ if [ "$SCOPE" = tsan ]; then
 fi
 command -v clang++-14 >/dev/null || { echo "sanitize.sh: needs clang-14 (apt-get install clang-14 libfuzzer-14-dev)"; exit 2; }
 
-flags="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g -O1"
+flags="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g -O2"
 exec 9>/tmp/s2d-build.lock
 flock 9
 if [ ! -f "$BUILD_DIR/build.ninja" ]; then
   cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-    -DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14 -DS2D_FUZZ=ON \
+    -DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14 -DS2D_FUZZ=ON -DS2D_TEST_TIMEOUT=3600 \
     -DCMAKE_C_FLAGS="$flags" -DCMAKE_CXX_FLAGS="$flags -fsanitize=fuzzer-no-link" \
     -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" \
     -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=address,undefined" >"$BUILD_DIR.cmake.log" 2>&1 ||

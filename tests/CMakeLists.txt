@@ -21,13 +21,16 @@ target_compile_definitions(s2d_testing PRIVATE
   S2D_SHARED_DATA_DIR="${S2D_SHARED_DATA_DIR}"
   S2D_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
+# Per-case limit; sanitizer builds run several times slower and raise it.
+set(S2D_TEST_TIMEOUT 600 CACHE STRING "ctest timeout of each test case, seconds")
+
 # s2d_add_gtest(<name> SOURCES ... LIBS ...): one test binary, its cases
 # registered with ctest one by one (so ctest -R and -j work per case).
 function(s2d_add_gtest name)
   cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE s2d_testing GTest::gtest_main ${ARG_LIBS})
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${S2D_TEST_TIMEOUT})
 endfunction()
 
 add_subdirectory(core)

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -269,6 +270,57 @@ TEST(RefinePose, ConvergesFromAPerturbedPose) {
                2.0, 20, &untouched);
     EXPECT_TRUE(untouched.isApprox(start));
   }
+}
+
+// The centre prior: negligible when wide, binding when tight (the solver then
+// lands on the prior's centre, which needs its Jacobian right), and it holds
+// the translation that points in a small field of view leave loose.
+TEST(RefinePose, CentrePriorPullsOnlyWhereThePointsLeaveThePoseLoose) {
+  std::mt19937 rng(21);
+  const Eigen::Isometry3d cam_from_world = RandomPose(rng, 10, 0.3);
+  const Eigen::Vector3d centre = cam_from_world.inverse().translation();
+  const auto points = RandomPoints(rng, 150);
+  std::vector<Eigen::Vector2d> exact;
+  for (const auto& x : points) exact.push_back(Observe(cam_from_world, x, rng, 0));
+  const Eigen::Isometry3d start = RandomPose(rng, 2, 0.03) * cam_from_world;
+
+  CentrePrior wide{centre + Eigen::Vector3d(0.05, -0.03, 0.02), 1e3};
+  Eigen::Isometry3d refined = start;
+  RefinePose(points, exact, kFx, kFy, 2.0, 20, &refined, {}, &wide);
+  EXPECT_LT((refined.inverse().translation() - centre).norm(), 1e-5);
+
+  CentrePrior tight{centre + Eigen::Vector3d(0.05, -0.03, 0.02), 1e-6};
+  refined = start;
+  RefinePose(points, exact, kFx, kFy, 2.0, 50, &refined, {}, &tight);
+  EXPECT_LT((refined.inverse().translation() - tight.centre_in_world).norm(), 1e-4);
+
+  // A 10 x 10 cm patch 4 m away, 1 px noise: translation and rotation trade
+  // off. With the true centre as a 5 mm prior the centre error is smaller.
+  std::uniform_real_distribution<double> patch(-0.05, 0.05);
+  std::vector<double> without, with;
+  for (int trial = 0; trial < 20; ++trial) {
+    const Eigen::Isometry3d truth = RandomPose(rng, 3, 0.1);
+    const Eigen::Vector3d c = truth.inverse().translation();
+    std::vector<Eigen::Vector3d> world;
+    std::vector<Eigen::Vector2d> seen;
+    for (int i = 0; i < 60; ++i) {
+      const double y = patch(rng);
+      const Eigen::Vector3d in_cam(patch(rng), y, 4.0);
+      world.push_back(truth.inverse() * in_cam);
+      seen.push_back(Observe(truth, world.back(), rng, 1.0));
+    }
+    const Eigen::Isometry3d guess = RandomPose(rng, 0.5, 0.01) * truth;
+    Eigen::Isometry3d a = guess, b = guess;
+    RefinePose(world, seen, kFx, kFy, 2.0, 20, &a);
+    CentrePrior prior{c, 0.005};
+    RefinePose(world, seen, kFx, kFy, 2.0, 20, &b, {}, &prior);
+    without.push_back((a.inverse().translation() - c).norm());
+    with.push_back((b.inverse().translation() - c).norm());
+  }
+  std::sort(without.begin(), without.end());
+  std::sort(with.begin(), with.end());
+  EXPECT_LT(with[10], 0.5 * without[10]) << "median centre error with " << with[10] << " m, without "
+                                         << without[10] << " m";
 }
 
 // Every 5th observation 50 px off in a random direction: the Huber loss keeps

@@ -346,6 +346,11 @@ TEST(VisualOdometry, RejectsWrongImageAndConfig) {
   bad = VoConfig{};
   bad.bucket_cols = 100000;  // was a std::bad_alloc in the first frame
   EXPECT_THROW(bad.Check(), Error);
+  for (double ratio : {-0.01, 2.0, std::nan("")}) {
+    bad = VoConfig{};
+    bad.motion_prior_depth_ratio = ratio;
+    EXPECT_THROW(bad.Check(), Error) << ratio;
+  }
 }
 
 }  // namespace

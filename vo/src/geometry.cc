@@ -275,8 +275,10 @@ struct PoseCost {
   const std::vector<double>& weights;
   double fx, fy, huber;
   Eigen::Isometry3d start;
+  const CentrePrior* prior;  // null: none
 
-  int NumResiduals() const { return 2 * static_cast<int>(points.size()); }
+  int NumObservationResiduals() const { return 2 * static_cast<int>(points.size()); }
+  int NumResiduals() const { return NumObservationResiduals() + (prior ? 3 : 0); }
 
   bool operator()(const double* d, double* residuals, double* jacobian) const {
     const Eigen::Isometry3d pose = ExpLeft(d, start);
@@ -323,6 +325,24 @@ struct PoseCost {
         jacobian[c * NumResiduals() + 2 * i + 1] = j(1, c);
       }
     }
+    if (prior) {
+      // Centre c = -R^T t with R = exp(w) R0, t = exp(w) t0 + v:
+      // dc/dv = -R^T, dc/dw = -R^T [v]x J (J the left Jacobian).
+      const Eigen::Matrix3d rt = pose.rotation().transpose();
+      const Eigen::Vector3d c = -rt * pose.translation();
+      const Eigen::Vector3d r = (c - prior->centre_in_world) / prior->sigma;
+      const int base = NumObservationResiduals();
+      for (int k = 0; k < 3; ++k) residuals[base + k] = r[k];
+      if (jacobian != nullptr) {
+        Eigen::Matrix3d vx;
+        vx << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+        Eigen::Matrix<double, 3, 6> j;
+        j.leftCols<3>() = -rt * vx * left_jacobian / prior->sigma;
+        j.rightCols<3>() = -rt / prior->sigma;
+        for (int c = 0; c < 6; ++c)
+          for (int k = 0; k < 3; ++k) jacobian[c * NumResiduals() + base + k] = j(k, c);
+      }
+    }
     return true;
   }
 };
@@ -332,11 +352,13 @@ struct PoseCost {
 void RefinePose(const std::vector<Eigen::Vector3d>& points_in_world,
                 const std::vector<Eigen::Vector2d>& normalized, double fx, double fy,
                 double huber_px, int max_iterations, Eigen::Isometry3d* cam_from_world,
-                const std::vector<double>& weights) {
+                const std::vector<double>& weights, const CentrePrior* prior) {
   if (points_in_world.size() < 4 || points_in_world.size() != normalized.size()) return;
   if (!weights.empty() && weights.size() != points_in_world.size()) return;
+  if (prior && !(prior->sigma > 0 && prior->centre_in_world.allFinite())) prior = nullptr;
   // Ceres' small dense solver: no ceres::Problem to build on every frame.
-  const PoseCost cost{points_in_world, normalized, weights, fx, fy, huber_px, *cam_from_world};
+  const PoseCost cost{points_in_world, normalized, weights, fx, fy, huber_px, *cam_from_world,
+                      prior};
   Eigen::Matrix<double, 6, 1> d = Eigen::Matrix<double, 6, 1>::Zero();
   Eigen::VectorXd residuals(cost.NumResiduals());
   cost(d.data(), residuals.data(), nullptr);

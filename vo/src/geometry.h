@@ -63,12 +63,20 @@ double ReprojectionErrorSq(const Eigen::Isometry3d& cam_from_world,
                            const Eigen::Vector3d& point_in_world, const Eigen::Vector2d& normalized,
                            double fx, double fy);
 
+// A Gaussian prior on the camera centre (in world), sigma in map units: the
+// motion model's prediction, which pins the directions the points leave
+// loose (translation against rotation when they cover a small field of view).
+struct CentrePrior {
+  Eigen::Vector3d centre_in_world = Eigen::Vector3d::Zero();
+  double sigma = 0;
+};
+
 // Motion-only refinement of cam_from_world with a Huber loss; points fixed.
-// weights: per observation 1 / pixel sigma (empty = all 1).
+// weights: per observation 1 / pixel sigma (empty = all 1). prior: optional.
 void RefinePose(const std::vector<Eigen::Vector3d>& points_in_world,
                 const std::vector<Eigen::Vector2d>& normalized, double fx, double fy,
                 double huber_px, int max_iterations, Eigen::Isometry3d* cam_from_world,
-                const std::vector<double>& weights = {});
+                const std::vector<double>& weights = {}, const CentrePrior* prior = nullptr);
 
 struct BaObservation {
   int camera = 0;

@@ -53,7 +53,8 @@ std::vector<int64_t> VisualOdometry::Impl::SearchByProjection(const Frame& cur, 
 int VisualOdometry::Impl::PoseFromMatches(const Frame& cur, std::vector<int64_t>* match,
                                           bool use_ransac, Eigen::Isometry3d* cam_from_world,
                                           bool from_prediction, int rounds,
-                                          const vo::RansacOptions* options, int min_inliers) {
+                                          const vo::RansacOptions* options, int min_inliers,
+                                          const vo::CentrePrior* prior) {
   const int need = min_inliers > 0 ? min_inliers : config.min_tracked_inliers;
   std::vector<int> kp;
   std::vector<Eigen::Vector3d> bearings, points;
@@ -92,7 +93,7 @@ int VisualOdometry::Impl::PoseFromMatches(const Frame& cur, std::vector<int64_t>
     }
     if (static_cast<int>(p_in.size()) < need) return 0;
     vo::RefinePose(p_in, n_in, fx, fy, config.huber_px, config.motion_refine_iterations,
-                   cam_from_world, w_in);
+                   cam_from_world, w_in, prior);
     count = 0;
     for (size_t k = 0; k < kp.size(); ++k) {
       inl[k] = ErrorSq(cur, kp[k], *cam_from_world, points[k]) <=
@@ -108,7 +109,7 @@ int VisualOdometry::Impl::PoseFromMatches(const Frame& cur, std::vector<int64_t>
 
 // Full tracking of `cur` from an initial pose guess; true on success.
 bool VisualOdometry::Impl::TrackWithGuess(Frame& cur, const Eigen::Isometry3d& guess, double radius, bool trust_guess,
-                    TrackResult* result) {
+                    TrackResult* result, const vo::CentrePrior* prior) {
   auto t0 = Clock::now();
   const std::vector<int64_t> ids =
       LocalLandmarks(last_tracked ? &last : nullptr, config.ba_window);
@@ -121,7 +122,8 @@ bool VisualOdometry::Impl::TrackWithGuess(Frame& cur, const Eigen::Isometry3d& g
     // A good prediction needs no hypotheses: refine it directly and accept it
     // when it explains most matches; otherwise fall back to P3P RANSAC.
     std::vector<int64_t> refined_match = match;
-    n = PoseFromMatches(cur, &refined_match, false, &pose, /*from_prediction=*/true);
+    n = PoseFromMatches(cur, &refined_match, false, &pose, /*from_prediction=*/true, 2, nullptr, 0,
+                        prior);
     const int matched = static_cast<int>(
         std::count_if(match.begin(), match.end(), [](int64_t id) { return id >= 0; }));
     if (n >= 2 * config.min_tracked_inliers && n >= config.guess_min_inlier_ratio * matched) {
@@ -132,14 +134,14 @@ bool VisualOdometry::Impl::TrackWithGuess(Frame& cur, const Eigen::Isometry3d& g
     }
   }
   // One refinement is enough here: the second pass below polishes the pose.
-  if (n == 0) n = PoseFromMatches(cur, &match, true, &pose, false, /*rounds=*/1);
+  if (n == 0) n = PoseFromMatches(cur, &match, true, &pose, false, /*rounds=*/1, nullptr, 0, prior);
   if (n < config.min_tracked_inliers) {
     // Under blur the matches spread beyond the RANSAC threshold, and no
     // 4-point sample explains enough of them. A robust
     // refinement from the guess (the motion model, or a relocalisation
     // hypothesis) still finds the pose when most matches agree with it.
     pose = guess;
-    n = PoseFromMatches(cur, &match, false, &pose, /*from_prediction=*/true);
+    n = PoseFromMatches(cur, &match, false, &pose, /*from_prediction=*/true, 2, nullptr, 0, prior);
   }
   result->stages.pose_ms += MsSince(t1);
   if (n < config.min_tracked_inliers) return false;
@@ -150,7 +152,7 @@ bool VisualOdometry::Impl::TrackWithGuess(Frame& cur, const Eigen::Isometry3d& g
   result->stages.matching_ms += MsSince(t0);
   t1 = Clock::now();
   Eigen::Isometry3d pose2 = pose;
-  const int n2 = PoseFromMatches(cur, &match2, false, &pose2);
+  const int n2 = PoseFromMatches(cur, &match2, false, &pose2, false, 2, nullptr, 0, prior);
   result->stages.pose_ms += MsSince(t1);
   if (n2 >= n) {
     pose = pose2;
@@ -164,6 +166,14 @@ bool VisualOdometry::Impl::TrackWithGuess(Frame& cur, const Eigen::Isometry3d& g
   }
   result->num_inliers = n;
   return true;
+}
+
+std::optional<vo::CentrePrior> VisualOdometry::Impl::MotionPrior(
+    const Eigen::Isometry3d& predicted) const {
+  if (!(config.motion_prior_depth_ratio > 0)) return std::nullopt;
+  const double depth = MedianSceneDepth(last);
+  if (!(depth > 0)) return std::nullopt;
+  return vo::CentrePrior{predicted.inverse().translation(), config.motion_prior_depth_ratio * depth};
 }
 
 // Frame-to-frame optical flow of the last frame's map points: under motion blur

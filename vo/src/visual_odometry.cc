@@ -86,6 +86,8 @@ void VoConfig::Check() const {
   CheckField(guess_min_inlier_ratio > 0 && guess_min_inlier_ratio <= 1, c, "guess_min_inlier_ratio",
              guess_min_inlier_ratio, "must be in (0, 1]");
   CheckField(huber_px > 0, c, "huber_px", huber_px, "must be > 0");
+  CheckField(motion_prior_depth_ratio >= 0 && motion_prior_depth_ratio <= 1, c,
+             "motion_prior_depth_ratio", motion_prior_depth_ratio, "must be in [0, 1] (0 = off)");
   CheckField(kf_min_tracked_ratio > 0 && kf_min_tracked_ratio <= 1, c, "kf_min_tracked_ratio",
              kf_min_tracked_ratio, "must be in (0, 1]");
   CheckField(kf_max_interval >= 1, c, "kf_max_interval", kf_max_interval, "must be >= 1");
@@ -204,8 +206,10 @@ TrackResult VisualOdometry::Impl::Track(const cv::Mat& image, double timestamp, 
     if (last_tracked) {
       const Eigen::Isometry3d guess =
           velocity ? *velocity * last.cam_from_world : last.cam_from_world;
+      const std::optional<vo::CentrePrior> prior =
+          velocity ? MotionPrior(guess) : std::nullopt;
       ok = TrackWithGuess(cur, guess, config.search_radius_px, config.guess_min_inlier_ratio < 1,
-                          &result);
+                          &result, prior ? &*prior : nullptr);
       if (!ok)
         ok = TrackWithGuess(cur, last.cam_from_world, config.search_radius_lost_px, false,
                             &result);

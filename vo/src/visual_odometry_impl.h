@@ -217,10 +217,14 @@ struct VisualOdometry::Impl {
   int PoseFromMatches(const Frame& cur, std::vector<int64_t>* match, bool use_ransac,
                       Eigen::Isometry3d* cam_from_world, bool from_prediction = false,
                       int rounds = 2, const vo::RansacOptions* options = nullptr,
-                      int min_inliers = 0);
+                      int min_inliers = 0, const vo::CentrePrior* prior = nullptr);
   // Full tracking of `cur` from an initial pose guess; true on success.
+  // prior: the motion model's centre, for every refinement (null: none).
   bool TrackWithGuess(Frame& cur, const Eigen::Isometry3d& guess, double radius, bool trust_guess,
-                      TrackResult* result);
+                      TrackResult* result, const vo::CentrePrior* prior = nullptr);
+  // The constant-velocity prediction's centre with motion_prior_depth_ratio
+  // of the last frame's median scene depth as sigma; empty when off or unknown.
+  std::optional<vo::CentrePrior> MotionPrior(const Eigen::Isometry3d& predicted) const;
   // Optical flow of the last frame's tracked map points into cur, P3P, then
   // projection matching from that pose. *flow_only: ORB matching failed and
   // the pose rests on the flow alone (no keyframe from such a frame).

@@ -78,6 +78,10 @@ struct VoConfig {
   int min_tracked_inliers = 30;       // fewer -> LOST
   int motion_refine_iterations = 10;  // Ceres TinySolver iterations, motion-only refinement
   double huber_px = 2.0;              // Huber loss width, pixels
+  // Constant-velocity prior on the camera centre in tracking, sigma = ratio x
+  // median scene depth (0 = off): holds the translation that points seen in a
+  // small part of the image leave loose against rotation.
+  double motion_prior_depth_ratio = 0.0;
   // Skip P3P RANSAC when refining the constant-velocity prediction keeps this
   // fraction of the matches as inliers (1 = always RANSAC). Faster, but on the
   // synthetic sequences less accurate and more often lost: off by default.
@@ -158,6 +162,7 @@ struct VoConfig {
     v("min_tracked_inliers", min_tracked_inliers);
     v("motion_refine_iterations", motion_refine_iterations);
     v("huber_px", huber_px);
+    v("motion_prior_depth_ratio", motion_prior_depth_ratio);
     v("guess_min_inlier_ratio", guess_min_inlier_ratio);
     v("flow_fallback", flow_fallback);
     v("flow_window_px", flow_window_px);
