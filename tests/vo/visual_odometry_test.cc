@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <set>
+#include <map>
 #include <cstdio>
 #include <cstdlib>
 #include <optional>
@@ -139,6 +141,50 @@ TEST(VisualOdometry, SyntheticSequenceWithFirstFrameDepth) {
     }
   }
   EXPECT_GT(checked, 1000);
+}
+
+// Map-point fusion: the keyframes share more of their landmarks (each seen by
+// more keyframes, fewer landmarks for the same surfaces), and the trajectory
+// stays as accurate. Every keyframe still holds each landmark at most once.
+TEST(VisualOdometry, FusionMergesLandmarksSeenTwice) {
+  const SynthSequence& seq = Sequence();
+  struct Outcome {
+    double observations_per_landmark = 0;
+    double ate_percent = 0;
+    int lost = 0;
+  };
+  auto run = [&](int fuse) {
+    VoConfig config = TestConfig();
+    config.fuse_neighbours = fuse;
+    VisualOdometry vo(seq.camera, config);
+    Outcome out;
+    for (size_t i = 0; i < seq.frames.size(); ++i) {
+      const TrackResult r = vo.Track(seq.frames[i].rgb, seq.frames[i].timestamp,
+                                     i == 0 ? seq.frames[0].depth : cv::Mat());
+      out.lost += r.status == TrackStatus::kLost;
+    }
+    std::map<int64_t, int> seen_by;
+    for (const Keyframe& kf : vo.Keyframes()) {
+      std::set<int64_t> ids;
+      for (const LandmarkObservation& o : kf.landmarks) {
+        EXPECT_TRUE(ids.insert(o.landmark_id).second) << "keyframe " << kf.frame_index;
+        ++seen_by[o.landmark_id];
+      }
+    }
+    int total = 0;
+    for (const auto& [id, n] : seen_by) total += n;
+    out.observations_per_landmark = static_cast<double>(total) / std::max<size_t>(1, seen_by.size());
+    const TrajectoryErrors e = EvaluateTrajectory(seq.gt, vo.TrajectoryEstimate());
+    out.ate_percent = 100 * e.ate_sim3_rmse / e.gt_path_length;
+    return out;
+  };
+  const Outcome plain = run(0), fused = run(5);
+  std::printf("observations per landmark %.2f -> %.2f, ATE %.2f -> %.2f %%\n",
+              plain.observations_per_landmark, fused.observations_per_landmark, plain.ate_percent,
+              fused.ate_percent);
+  EXPECT_EQ(fused.lost, 0);
+  EXPECT_GT(fused.observations_per_landmark, 1.1 * plain.observations_per_landmark);
+  EXPECT_LT(fused.ate_percent, 1.0);
 }
 
 // The five-point initialisation without depth still works: it waits for

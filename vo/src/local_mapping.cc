@@ -100,6 +100,95 @@ std::vector<int> VisualOdometry::Impl::TriangulationNeighbours(const Frame& cur)
   return out;
 }
 
+std::vector<int> VisualOdometry::Impl::CovisibleKeyframes(int kf, int count) const {
+  std::unordered_map<int, int> shared;
+  for (int64_t id : keyframes[kf].frame.landmark_of) {
+    auto it = id >= 0 ? landmarks.find(id) : landmarks.end();
+    if (it == landmarks.end()) continue;
+    for (const auto& obs : it->second.observations)
+      if (obs.first != kf && keyframes[obs.first].segment == segment) ++shared[obs.first];
+  }
+  std::vector<std::pair<int, int>> ranked;  // (shared, keyframe)
+  for (const auto& [k, n] : shared) ranked.push_back({n, k});
+  std::sort(ranked.begin(), ranked.end(), std::greater<>());
+  std::vector<int> out;
+  for (const auto& [n, k] : ranked) {
+    if (static_cast<int>(out.size()) >= count) break;
+    out.push_back(k);
+  }
+  return out;
+}
+
+bool VisualOdometry::Impl::MergeLandmarks(int64_t a, int64_t b) {
+  Landmark* keep = &landmarks.at(a);
+  Landmark* drop = &landmarks.at(b);
+  if (drop->observations.size() > keep->observations.size()) {
+    std::swap(a, b);
+    std::swap(keep, drop);
+  }
+  // The kept point must explain every observation it takes over: two
+  // landmarks with alike descriptors near one keypoint may be two points.
+  const double max_err2 = config.max_reprojection_error_px * config.max_reprojection_error_px;
+  for (const auto& [kf, kp] : drop->observations) {
+    const Frame& f = keyframes[kf].frame;
+    if (ErrorSq(f, kp, f.cam_from_world, keep->point_in_world) > max_err2) return false;
+  }
+  for (const auto& [kf, kp] : drop->observations) {
+    int64_t& slot = keyframes[kf].frame.landmark_of[kp];
+    if (slot != b) continue;
+    const bool seen = std::any_of(keep->observations.begin(), keep->observations.end(),
+                                  [kf = kf](const auto& o) { return o.first == kf; });
+    if (seen) {
+      slot = -1;  // one landmark per keyframe: the kept one's observation stays
+      continue;
+    }
+    slot = a;
+    keep->observations.push_back({kf, kp});
+  }
+  keep->visible += drop->visible;
+  keep->found += drop->found;
+  keep->depth_anchored = keep->depth_anchored || drop->depth_anchored;
+  keep->created_kf = std::min(keep->created_kf, drop->created_kf);
+  drop->observations.clear();
+  landmarks.erase(b);
+  return true;
+}
+
+int VisualOdometry::Impl::FuseInto(const std::vector<int64_t>& ids, int kf) {
+  Frame& g = keyframes[kf].frame;
+  const double max_err2 = config.max_reprojection_error_px * config.max_reprojection_error_px;
+  const Eigen::Vector4d& b = extractor.bounds();
+  std::vector<int> cand;
+  int fused = 0;
+  for (int64_t id : ids) {
+    auto it = landmarks.find(id);
+    if (it == landmarks.end()) continue;  // merged away earlier in this loop
+    Landmark& l = it->second;
+    if (std::any_of(l.observations.begin(), l.observations.end(),
+                    [kf](const auto& o) { return o.first == kf; }))
+      continue;
+    const Eigen::Vector3d p = g.cam_from_world * l.point_in_world;
+    if (!(p.z() > 1e-3)) continue;
+    const Eigen::Vector2d px(fx * p.x() / p.z() + camera.cx(), fy * p.y() / p.z() + camera.cy());
+    if (px.x() < b[0] || px.y() < b[1] || px.x() > b[2] || px.y() > b[3]) continue;
+    g.features.InRadius(px, 2 * config.max_reprojection_error_px, &cand);
+    BestTwoMatches m;
+    for (int k : cand) m.Offer(vo::Hamming(l.descriptor, 0, g.features.descriptors, k), k);
+    if (!m.Accepted(config.max_hamming, config.ratio_test)) continue;
+    if (ErrorSq(g, m.index, g.cam_from_world, l.point_in_world) > max_err2) continue;
+    const int64_t there = g.landmark_of[m.index];
+    if (there == id) continue;
+    if (there < 0) {
+      l.observations.push_back({kf, m.index});
+      g.landmark_of[m.index] = id;
+    } else if (!MergeLandmarks(there, id)) {
+      continue;
+    }
+    ++fused;
+  }
+  return fused;
+}
+
 void VisualOdometry::Impl::InsertKeyframe(Frame& cur, int inliers, TrackResult* result) {
   const auto t0 = Clock::now();
   cur.rgb = cur.rgb.clone();
@@ -149,6 +238,20 @@ void VisualOdometry::Impl::InsertKeyframe(Frame& cur, int inliers, TrackResult* 
       f.landmark_of[i] = lid;
       g.landmark_of[j] = lid;
     }
+  }
+  if (config.fuse_neighbours > 0) {
+    const std::vector<int> covisible = CovisibleKeyframes(id, config.fuse_neighbours);
+    std::vector<int64_t> mine, theirs;
+    for (int64_t lid : f.landmark_of)
+      if (lid >= 0) mine.push_back(lid);
+    for (int k : covisible) {
+      FuseInto(mine, k);
+      for (int64_t lid : keyframes[k].frame.landmark_of)
+        if (lid >= 0) theirs.push_back(lid);
+    }
+    std::sort(theirs.begin(), theirs.end());
+    theirs.erase(std::unique(theirs.begin(), theirs.end()), theirs.end());
+    FuseInto(theirs, id);
   }
   // Culling: landmarks rarely found where they should be visible, or seen by too few keyframes.
   std::vector<int64_t> dead;

@@ -76,6 +76,8 @@ void VoConfig::Check() const {
              triangulation_neighbours, "must be >= 1");
   CheckField(triangulation_window >= triangulation_neighbours, c, "triangulation_window",
              triangulation_window, "must be >= triangulation_neighbours");
+  CheckField(fuse_neighbours >= 0 && fuse_neighbours <= 100, c, "fuse_neighbours", fuse_neighbours,
+             "must be in [0, 100] (0 = off)");
   CheckField(min_depth_m > 0, c, "min_depth_m", min_depth_m, "must be > 0");
   CheckField(max_depth_m > min_depth_m, c, "max_depth_m", max_depth_m, "must be > min_depth_m");
   CheckField(min_scale_samples >= 1, c, "min_scale_samples", min_scale_samples, "must be >= 1");

@@ -254,6 +254,15 @@ struct VisualOdometry::Impl {
   // triangulation_window of the segment, those sharing the most landmarks with
   // cur and far enough from it for parallax.
   std::vector<int> TriangulationNeighbours(const Frame& cur) const;
+  // The `count` keyframes of the segment sharing the most landmarks with keyframe kf.
+  std::vector<int> CovisibleKeyframes(int kf, int count) const;
+  // Projects landmarks `ids` into keyframe kf: each gains the keypoint it
+  // lands on (descriptor and reprojection checked) or merges with the
+  // landmark already there. Returns how many were fused.
+  int FuseInto(const std::vector<int64_t>& ids, int kf);
+  // Keeps the landmark with more observations and moves the other's to it,
+  // when the kept point explains them all; false (nothing changed) otherwise.
+  bool MergeLandmarks(int64_t a, int64_t b);
   void InsertKeyframe(Frame& cur, int inliers, TrackResult* result);
   // Measured depth priors of the observations of camera `c` (a keyframe with metric depth).
   // A keypoint on a depth edge reads the depth of the other surface: such

@@ -69,6 +69,11 @@ struct VoConfig {
   // landmarks and at least half kf_min_translation_ratio * scene depth away.
   int triangulation_neighbours = 3;
   int triangulation_window = 20;
+  // Map-point fusion at each new keyframe: its landmarks and those of its
+  // fuse_neighbours most covisible keyframes are projected into each other;
+  // a landmark gains the keypoint it lands on, or merges with the landmark
+  // that keypoint already holds (one surface point triangulated twice). 0 = off.
+  int fuse_neighbours = 0;
   // --- Scale ---
   bool use_first_frame_depth = true;  // apps: pass the first frame's depth as metric_depth
   double min_depth_m = 0.1;           // valid measured depth range, metres
@@ -155,6 +160,7 @@ struct VoConfig {
     v("cull_after_keyframes", cull_after_keyframes);
     v("triangulation_neighbours", triangulation_neighbours);
     v("triangulation_window", triangulation_window);
+    v("fuse_neighbours", fuse_neighbours);
     v("use_first_frame_depth", use_first_frame_depth);
     v("min_depth_m", min_depth_m);
     v("max_depth_m", max_depth_m);
