@@ -25,6 +25,7 @@
 #include "s2d/core/metrics.h"
 #include "s2d/core/progress.h"
 #include "s2d/mapping/dense_map.h"
+#include "s2d/vo/depth_scale.h"
 #include "s2d/vo/visual_odometry.h"
 #include "yaml_config.h"
 
@@ -151,6 +152,25 @@ void PrintErrors(const TrajectoryErrors& e) {
   std::printf(" -> scale drift %.2f %%\n", 100 * e.scale_drift);
 }
 
+// The map's scale against the sequence's measured depth, when its keyframes
+// beyond the first have depth (an RGB-D sequence): nullopt otherwise.
+std::optional<MapDepthScale> DepthScaleOf(const VoRun& run, const RgbdSequence& sequence) {
+  const bool has_depth = std::any_of(run.keyframes.begin(), run.keyframes.end(), [&](const Keyframe& k) {
+    return k.frame_index > 0 && !sequence.Frame(static_cast<size_t>(k.frame_index)).depth.empty();
+  });
+  if (!has_depth) return std::nullopt;
+  return MeasureMapDepthScale(run.keyframes, [&](int index) {
+    return sequence.Frame(static_cast<size_t>(index)).depth;
+  });
+}
+
+void PrintDepthScale(const MapDepthScale& d) {
+  std::printf("map depth scale (measured / map depth at the landmarks, %zu keyframes) per %d frames:",
+              d.keyframes.size(), d.window);
+  for (double r : d.window_ratios) std::printf(" %.3f", r);
+  std::printf(" -> spread %.2f %%\n", 100 * d.spread);
+}
+
 bool Evaluate(const VoRun& run, TrajectoryErrors* e) {
   if (run.ground_truth.size() < 3 || run.estimate.size() < 3) return false;
   try {
@@ -208,6 +228,8 @@ void AddVoCommand(CLI::App& app) {
     TrajectoryErrors e;
     const bool has_errors = Evaluate(run, &e);
     if (has_errors) PrintErrors(e);
+    const std::optional<MapDepthScale> depth_scale = DepthScaleOf(run, *sequence);
+    if (depth_scale) PrintDepthScale(*depth_scale);
     if (!out_dir.empty()) {
       // One unit (RunOutputs): never a trajectory of one run beside the landmarks of another.
       WriteTumTrajectory(outputs->Path("trajectory.txt"), run.estimate);
@@ -229,12 +251,16 @@ void AddVoCommand(CLI::App& app) {
       std::printf(
           "\n| %s %dx%d | ORB ms | matching ms | pose ms | tracking ms | mapping ms | BA ms/KF "
           "| Track() ms | tracked %% | lost | segments | ATE Sim3 %% path | ATE SE3 %% path | scale "
-          "error %% | scale drift %% |\n"
-          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+          "error %% | scale drift %% | depth-scale spread %% |\n"
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
           sequence->Name().c_str(), sequence->Camera().width(), sequence->Camera().height());
+      const std::optional<MapDepthScale> depth_scale2 = DepthScaleOf(run2, *sequence);
+      const std::optional<MapDepthScale>* depth_scales[2] = {
+          config.ba_thread ? &depth_scale2 : &depth_scale, config.ba_thread ? &depth_scale : &depth_scale2};
       for (int k = 0; k < 2; ++k) {
         const VoStatistics& s = runs[k]->stats;
-        char ate[64] = "-", ate_se3[64] = "-", scale[64] = "-", drift[64] = "-";
+        char ate[64] = "-", ate_se3[64] = "-", scale[64] = "-", drift[64] = "-", spread[64] = "-";
+        if (*depth_scales[k]) std::snprintf(spread, sizeof(spread), "%.2f", 100 * (*depth_scales[k])->spread);
         if (has[k]) {
           const TrajectoryErrors& er = *errs[k];
           std::snprintf(ate, sizeof(ate), "%.2f", Percent(er.ate_sim3_rmse, er.gt_path_length));
@@ -245,16 +271,18 @@ void AddVoCommand(CLI::App& app) {
         }
         std::printf(
             "| BA %s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.1f | %d | %d | %s | %s | "
-            "%s | %s |\n",
+            "%s | %s | %s |\n",
             k == 0 ? "on tracking thread" : "on own thread", s.median.features_ms,
             s.median.matching_ms, s.median.pose_ms, s.median_tracking_ms, s.median.mapping_ms,
             s.median.ba_ms, s.median_total_ms, TrackedPercent(s), s.lost, s.reinitializations,
-            ate, ate_se3, scale, drift);
+            ate, ate_se3, scale, drift, spread);
       }
       std::printf(
           "(medians over frames; tracking = ORB + matching + pose per frame; scale error = "
           "|Sim(3) scale - 1| against ground truth; scale drift = spread of the Sim(3) scales of "
-          "100-frame windows; segments = map (re)initialisations, the first included)\n");
+          "100-frame windows; depth-scale spread = spread of the map's scale against the sequence's "
+          "measured depth over 100-frame windows (RGB-D sequences); segments = map "
+          "(re)initialisations, the first included)\n");
     }
   });
 }

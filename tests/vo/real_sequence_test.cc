@@ -7,6 +7,7 @@
 
 #include "s2d/core/dataset.h"
 #include "s2d/core/metrics.h"
+#include "s2d/vo/depth_scale.h"
 #include "s2d/vo/visual_odometry.h"
 #include "testing/testing.h"
 
@@ -41,6 +42,7 @@ TEST(VisualOdometryReal, KitchenFirst150FramesHoldOneMap) {
 struct KitchenRun {
   VoStatistics stats;
   TrajectoryErrors errors;
+  MapDepthScale depth_scale;  // the map against the Kinect depth it was not given
   int lost = 0;
 };
 
@@ -58,12 +60,14 @@ KitchenRun RunKitchen(const PinholeCamera* camera) {
   }
   run.stats = vo.Statistics();
   run.errors = EvaluateTrajectory(gt, vo.TrajectoryEstimate());
+  run.depth_scale = MeasureMapDepthScale(
+      vo.Keyframes(), [&](int index) { return sequence->Frame(static_cast<size_t>(index)).depth; });
   std::printf("kitchen 500: ok %d lost %d segments %d relocalisations %d (%d bridged), "
-              "ATE Sim3 %.2f %% SE3 %.2f %% of %.3f m\n",
+              "ATE Sim3 %.2f %% SE3 %.2f %% of %.3f m, map depth-scale spread %.2f %%\n",
               run.stats.ok, run.lost, run.stats.reinitializations, run.stats.relocalizations,
               run.stats.bridges, 100 * run.errors.ate_sim3_rmse / run.errors.gt_path_length,
               100 * run.errors.ate_se3_rmse / run.errors.gt_path_length,
-              run.errors.gt_path_length);
+              run.errors.gt_path_length, 100 * run.depth_scale.spread);
   return run;
 }
 
@@ -76,6 +80,13 @@ TEST(VisualOdometryReal, KitchenWholeWalkHoldsOneMap) {
   EXPECT_EQ(run.stats.reinitializations, 1);  // one map segment
   EXPECT_LE(run.errors.ate_sim3_rmse, 0.01 * run.errors.gt_path_length);
   EXPECT_LE(run.errors.ate_se3_rmse, 0.02 * run.errors.gt_path_length);
+  // The map keeps frame 0's metric scale against the Kinect depth it never
+  // saw (measured spread 3.4 %, every keyframe within 6 %).
+  EXPECT_LE(run.depth_scale.spread, 0.05);
+  EXPECT_GE(run.depth_scale.keyframes.size(), 40u);
+  for (const KeyframeDepthScale& k : run.depth_scale.keyframes) {
+    EXPECT_NEAR(k.ratio, 1.0, 0.1) << "keyframe at frame " << k.frame_index;
+  }
 }
 
 // At 545 px the map runs thin in the bland, blurred stretch around frames
