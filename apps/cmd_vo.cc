@@ -260,14 +260,17 @@ void AddVoCommand(CLI::App& app) {
       for (int k = 0; k < 2; ++k) {
         const VoStatistics& s = runs[k]->stats;
         char ate[64] = "-", ate_se3[64] = "-", scale[64] = "-", drift[64] = "-", spread[64] = "-";
-        if (*depth_scales[k]) std::snprintf(spread, sizeof(spread), "%.2f", 100 * (*depth_scales[k])->spread);
+        // A spread needs two windows: "-" on sequences shorter than 200 frames.
+        if (*depth_scales[k] && (*depth_scales[k])->window_ratios.size() >= 2)
+          std::snprintf(spread, sizeof(spread), "%.2f", 100 * (*depth_scales[k])->spread);
         if (has[k]) {
           const TrajectoryErrors& er = *errs[k];
           std::snprintf(ate, sizeof(ate), "%.2f", Percent(er.ate_sim3_rmse, er.gt_path_length));
           std::snprintf(ate_se3, sizeof(ate_se3), "%.2f",
                         Percent(er.ate_se3_rmse, er.gt_path_length));
           std::snprintf(scale, sizeof(scale), "%.2f", 100 * std::abs(er.sim3_scale - 1));
-          std::snprintf(drift, sizeof(drift), "%.2f", 100 * er.scale_drift);
+          if (er.window_scales.size() >= 2)
+            std::snprintf(drift, sizeof(drift), "%.2f", 100 * er.scale_drift);
         }
         std::printf(
             "| BA %s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.1f | %d | %d | %s | %s | "
