@@ -90,9 +90,14 @@ class SceneBuilder {
 
   void Build() {
     s_.config = config_;
-    s_.room = Vec3(rng_.Uniform(config_.room_size_min_m, config_.room_size_max_m),
-                   rng_.Uniform(config_.room_size_min_m, config_.room_size_max_m),
-                   rng_.Uniform(config_.room_height_min_m, config_.room_height_max_m));
+    // C++ leaves the order in which a call's arguments are evaluated to the
+    // compiler (GCC: last to first, Clang: first to last), so two draws in one
+    // call would give each compiler another scene. Every draw here is its own
+    // statement, in GCC's order: the scenes all measured numbers were made with.
+    const double height = rng_.Uniform(config_.room_height_min_m, config_.room_height_max_m);
+    const double depth = rng_.Uniform(config_.room_size_min_m, config_.room_size_max_m);
+    const double width = rng_.Uniform(config_.room_size_min_m, config_.room_size_max_m);
+    s_.room = Vec3(width, depth, height);
     MakeRoomMaterials();
     MakePath();
     // num_objects = 0 gives a bare room (door and rug count as furniture).
@@ -129,39 +134,56 @@ class SceneBuilder {
     return m;
   }
 
-  Vec3 PaleColor() {
-    return Hsv(rng_.Uniform(), rng_.Uniform(0.03, 0.35), rng_.Uniform(0.5, 0.85));
+  // Hsv of uniform draws of value, saturation, hue, in that order (see Build).
+  Vec3 RandomHsv(double h_lo, double h_hi, double s_lo, double s_hi, double v_lo, double v_hi) {
+    const double v = rng_.Uniform(v_lo, v_hi);
+    const double sat = rng_.Uniform(s_lo, s_hi);
+    const double h = rng_.Uniform(h_lo, h_hi);
+    return Hsv(h, sat, v);
   }
-  Vec3 VividColor() { return Hsv(rng_.Uniform(), rng_.Uniform(0.4, 0.9), rng_.Uniform(0.3, 0.85)); }
-  Vec3 WoodColor() {
-    return Hsv(rng_.Uniform(0.04, 0.11), rng_.Uniform(0.4, 0.8), rng_.Uniform(0.2, 0.6));
-  }
+  Vec3 PaleColor() { return RandomHsv(0, 1, 0.03, 0.35, 0.5, 0.85); }
+  Vec3 VividColor() { return RandomHsv(0, 1, 0.4, 0.9, 0.3, 0.85); }
+  Vec3 WoodColor() { return RandomHsv(0.04, 0.11, 0.4, 0.8, 0.2, 0.6); }
   Vec3 AnyColor() { return rng_.Chance(0.5) ? VividColor() : PaleColor(); }
 
   int WallMaterial() {
     const Vec3 base = PaleColor();
     switch (rng_.Int(0, 5)) {
-      case 0:
-        return AddMaterial(Make(Texture::kPlaster, base, Vary(rng_, base, 0.35), base * 0.5,
-                                rng_.Uniform(0.15, 0.5)));
-      case 1:
-        return AddMaterial(Make(Texture::kStripes, base, Vary(rng_, base, 0.4), AnyColor(),
-                                rng_.Uniform(0.05, 0.2)));
-      case 2:
-        return AddMaterial(
-            Make(Texture::kBricks,
-                 Hsv(rng_.Uniform(0.0, 0.08), rng_.Uniform(0.3, 0.7), rng_.Uniform(0.25, 0.6)),
-                 Vary(rng_, base, 0.3), Vec3::Constant(rng_.Uniform(0.4, 0.8)),
-                 rng_.Uniform(0.06, 0.1)));
-      case 3:
-        return AddMaterial(Make(Texture::kTiles, base, Vary(rng_, base, 0.25), base * 0.6,
-                                rng_.Uniform(0.1, 0.3)));
-      case 4:
-        return AddMaterial(Make(Texture::kBlotches, base, Vary(rng_, base, 0.4), AnyColor(),
-                                rng_.Uniform(0.2, 0.6)));
-      default:
-        return AddMaterial(
-            Make(Texture::kCarpet, base, Vary(rng_, base, 0.4), base, rng_.Uniform(0.05, 0.15)));
+      // The draws of each Make(), last argument first (see Build).
+      case 0: {
+        const double scale = rng_.Uniform(0.15, 0.5);
+        const Vec3 c2 = Vary(rng_, base, 0.35);
+        return AddMaterial(Make(Texture::kPlaster, base, c2, base * 0.5, scale));
+      }
+      case 1: {
+        const double scale = rng_.Uniform(0.05, 0.2);
+        const Vec3 c3 = AnyColor();
+        const Vec3 c2 = Vary(rng_, base, 0.4);
+        return AddMaterial(Make(Texture::kStripes, base, c2, c3, scale));
+      }
+      case 2: {
+        const double scale = rng_.Uniform(0.06, 0.1);
+        const Vec3 c3 = Vec3::Constant(rng_.Uniform(0.4, 0.8));
+        const Vec3 c2 = Vary(rng_, base, 0.3);
+        const Vec3 c1 = RandomHsv(0.0, 0.08, 0.3, 0.7, 0.25, 0.6);
+        return AddMaterial(Make(Texture::kBricks, c1, c2, c3, scale));
+      }
+      case 3: {
+        const double scale = rng_.Uniform(0.1, 0.3);
+        const Vec3 c2 = Vary(rng_, base, 0.25);
+        return AddMaterial(Make(Texture::kTiles, base, c2, base * 0.6, scale));
+      }
+      case 4: {
+        const double scale = rng_.Uniform(0.2, 0.6);
+        const Vec3 c3 = AnyColor();
+        const Vec3 c2 = Vary(rng_, base, 0.4);
+        return AddMaterial(Make(Texture::kBlotches, base, c2, c3, scale));
+      }
+      default: {
+        const double scale = rng_.Uniform(0.05, 0.15);
+        const Vec3 c2 = Vary(rng_, base, 0.4);
+        return AddMaterial(Make(Texture::kCarpet, base, c2, base, scale));
+      }
     }
   }
 
@@ -169,22 +191,28 @@ class SceneBuilder {
     switch (rng_.Int(0, 3)) {
       case 0: {
         const Vec3 w = WoodColor();
-        return AddMaterial(
-            Make(Texture::kWood, w, Vary(rng_, w, 0.5), w * 0.3, rng_.Uniform(0.1, 0.22)));
+        const double scale = rng_.Uniform(0.1, 0.22);
+        const Vec3 c2 = Vary(rng_, w, 0.5);
+        return AddMaterial(Make(Texture::kWood, w, c2, w * 0.3, scale));
       }
       case 1: {
         const Vec3 c = AnyColor();
-        return AddMaterial(Make(Texture::kTiles, c, Vary(rng_, c, 0.4), PaleColor() * 0.7,
-                                rng_.Uniform(0.25, 0.6)));
+        const double scale = rng_.Uniform(0.25, 0.6);
+        const Vec3 c3 = PaleColor() * 0.7;
+        const Vec3 c2 = Vary(rng_, c, 0.4);
+        return AddMaterial(Make(Texture::kTiles, c, c2, c3, scale));
       }
       case 2: {
         const Vec3 c = AnyColor();
-        return AddMaterial(Make(Texture::kChecker, c, PaleColor(), c, rng_.Uniform(0.25, 0.5)));
+        const double scale = rng_.Uniform(0.25, 0.5);
+        const Vec3 c2 = PaleColor();
+        return AddMaterial(Make(Texture::kChecker, c, c2, c, scale));
       }
       default: {
         const Vec3 c = AnyColor();
-        return AddMaterial(
-            Make(Texture::kCarpet, c, Vary(rng_, c, 0.5), c, rng_.Uniform(0.08, 0.25)));
+        const double scale = rng_.Uniform(0.08, 0.25);
+        const Vec3 c2 = Vary(rng_, c, 0.5);
+        return AddMaterial(Make(Texture::kCarpet, c, c2, c, scale));
       }
     }
   }
@@ -194,23 +222,29 @@ class SceneBuilder {
       case 0:
       case 1: {
         const Vec3 w = WoodColor();
-        return AddMaterial(
-            Make(Texture::kWood, w, Vary(rng_, w, 0.5), w * 0.4, rng_.Uniform(0.06, 0.2)));
+        const double scale = rng_.Uniform(0.06, 0.2);
+        const Vec3 c2 = Vary(rng_, w, 0.5);
+        return AddMaterial(Make(Texture::kWood, w, c2, w * 0.4, scale));
       }
       case 2: {
         const Vec3 c = AnyColor();
-        return AddMaterial(
-            Make(Texture::kPlaster, c, Vary(rng_, c, 0.4), c * 0.5, rng_.Uniform(0.05, 0.3)));
+        const double scale = rng_.Uniform(0.05, 0.3);
+        const Vec3 c2 = Vary(rng_, c, 0.4);
+        return AddMaterial(Make(Texture::kPlaster, c, c2, c * 0.5, scale));
       }
       case 3: {
         const Vec3 c = AnyColor();
-        return AddMaterial(
-            Make(Texture::kStripes, c, Vary(rng_, c, 0.5), AnyColor(), rng_.Uniform(0.03, 0.1)));
+        const double scale = rng_.Uniform(0.03, 0.1);
+        const Vec3 c3 = AnyColor();
+        const Vec3 c2 = Vary(rng_, c, 0.5);
+        return AddMaterial(Make(Texture::kStripes, c, c2, c3, scale));
       }
       default: {
         const Vec3 c = VividColor();
-        return AddMaterial(
-            Make(Texture::kBlotches, c, Vary(rng_, c, 0.5), AnyColor(), rng_.Uniform(0.05, 0.25)));
+        const double scale = rng_.Uniform(0.05, 0.25);
+        const Vec3 c3 = AnyColor();
+        const Vec3 c2 = Vary(rng_, c, 0.5);
+        return AddMaterial(Make(Texture::kBlotches, c, c2, c3, scale));
       }
     }
   }
@@ -219,25 +253,36 @@ class SceneBuilder {
     const Texture kinds[] = {Texture::kPlaster, Texture::kStripes, Texture::kChecker,
                              Texture::kBlotches, Texture::kMosaic};
     const Vec3 c = VividColor();
-    return AddMaterial(
-        Make(kinds[rng_.Int(0, 4)], c, Vary(rng_, c, 0.6), AnyColor(), rng_.Uniform(0.02, 0.08)));
+    const double scale = rng_.Uniform(0.02, 0.08);
+    const Vec3 c3 = AnyColor();
+    const Vec3 c2 = Vary(rng_, c, 0.6);
+    const Texture kind = kinds[rng_.Int(0, 4)];
+    return AddMaterial(Make(kind, c, c2, c3, scale));
   }
 
   int PosterMaterial() {
     const Texture kinds[] = {Texture::kMosaic, Texture::kMosaic, Texture::kStripes,
                              Texture::kBlotches, Texture::kChecker};
-    return AddMaterial(Make(kinds[rng_.Int(0, 4)], VividColor(), VividColor(), AnyColor(),
-                            rng_.Uniform(0.04, 0.15)));
+    const double scale = rng_.Uniform(0.04, 0.15);
+    const Vec3 c3 = AnyColor();
+    const Vec3 c2 = VividColor();
+    const Vec3 c1 = VividColor();
+    const Texture kind = kinds[rng_.Int(0, 4)];
+    return AddMaterial(Make(kind, c1, c2, c3, scale));
   }
 
   void MakeRoomMaterials() {
     s_.floor_material = FloorMaterial();
-    const Vec3 ceiling = Hsv(rng_.Uniform(), rng_.Uniform(0, 0.1), rng_.Uniform(0.6, 0.85));
-    s_.ceiling_material =
-        rng_.Chance(0.5) ? AddMaterial(Make(Texture::kTiles, ceiling, Vary(rng_, ceiling, 0.1),
-                                            ceiling * 0.6, rng_.Uniform(0.5, 0.65)))
-                         : AddMaterial(Make(Texture::kPlaster, ceiling, Vary(rng_, ceiling, 0.25),
-                                            ceiling, rng_.Uniform(0.3, 0.8)));
+    const Vec3 ceiling = RandomHsv(0, 1, 0, 0.1, 0.6, 0.85);
+    if (rng_.Chance(0.5)) {
+      const double scale = rng_.Uniform(0.5, 0.65);
+      const Vec3 c2 = Vary(rng_, ceiling, 0.1);
+      s_.ceiling_material = AddMaterial(Make(Texture::kTiles, ceiling, c2, ceiling * 0.6, scale));
+    } else {
+      const double scale = rng_.Uniform(0.3, 0.8);
+      const Vec3 c2 = Vary(rng_, ceiling, 0.25);
+      s_.ceiling_material = AddMaterial(Make(Texture::kPlaster, ceiling, c2, ceiling, scale));
+    }
     const int main_wall = WallMaterial();
     for (int w = 0; w < 4; ++w) s_.wall_materials[w] = main_wall;
     if (rng_.Chance(0.6)) s_.wall_materials[rng_.Int(0, 3)] = WallMaterial();  // accent wall
@@ -252,9 +297,10 @@ class SceneBuilder {
 
   void MakePath() {
     const double margin = PathMargin();
-    s_.path_center =
-        Vec2(s_.room.x() / 2, s_.room.y() / 2) +
-        Vec2(rng_.Uniform(-0.1, 0.1), rng_.Uniform(-0.1, 0.1)) * std::min(s_.room.x(), s_.room.y());
+    const double shift_y = rng_.Uniform(-0.1, 0.1);
+    const double shift_x = rng_.Uniform(-0.1, 0.1);
+    s_.path_center = Vec2(s_.room.x() / 2, s_.room.y() / 2) +
+                     Vec2(shift_x, shift_y) * std::min(s_.room.x(), s_.room.y());
     for (int i = 0; i < 2; ++i) {
       const double to_wall =
           std::min(s_.path_center[i], s_.room[i] - s_.path_center[i]) - margin - 0.06;
@@ -319,9 +365,10 @@ class SceneBuilder {
   Primitive Sphere(const Vec3& center, double radius, int material) {
     Primitive p;
     p.shape = Shape::kSphere;
-    p.world_from_local = Eigen::Translation3d(center) *
-                         Eigen::AngleAxisd(rng_.Uniform(0, 2 * kPi), Vec3::UnitZ()) *
-                         Eigen::AngleAxisd(rng_.Uniform(0, kPi), Vec3::UnitX());
+    const double tilt = rng_.Uniform(0, kPi);
+    const double spin = rng_.Uniform(0, 2 * kPi);
+    p.world_from_local = Eigen::Translation3d(center) * Eigen::AngleAxisd(spin, Vec3::UnitZ()) *
+                         Eigen::AngleAxisd(tilt, Vec3::UnitX());
     p.half = Vec3::Constant(radius);
     p.material = material;
     p.top_material = material;
@@ -386,7 +433,8 @@ class SceneBuilder {
     for (int i = 0; i < count; ++i) {
       const double r = rng_.Uniform(0.04, std::min({0.16, hx, hy}));
       if (hx - r < 0.02 || hy - r < 0.02) continue;
-      const Vec2 local(rng_.Uniform(-hx + r, hx - r), rng_.Uniform(-hy + r, hy - r));
+      const double local_y = rng_.Uniform(-hy + r, hy - r);
+      const Vec2 local(rng_.Uniform(-hx + r, hx - r), local_y);
       bool free = true;
       for (const auto& [c, pr] : placed) free = free && (c - local).norm() > r + pr + 0.01;
       if (!free) continue;
@@ -475,8 +523,11 @@ class SceneBuilder {
                      book_d = (b - th) * rng_.Uniform(0.6, 0.9);
         const double len = (a - 2 * th) * rng_.Uniform(0.5, 0.98);
         const double x0 = rng_.Uniform(-(a / 2 - th) + len / 2, (a / 2 - th) - len / 2);
-        const Material spines = Make(Texture::kStripes, VividColor(), VividColor(), AnyColor(),
-                                     rng_.Uniform(0.02, 0.045));
+        const double spine_scale = rng_.Uniform(0.02, 0.045);
+        const Vec3 c3 = AnyColor();
+        const Vec3 c2 = VividColor();
+        const Vec3 c1 = VividColor();
+        const Material spines = Make(Texture::kStripes, c1, c2, c3, spine_scale);
         const int books = AddMaterial(spines);
         Material tops = spines;
         tops.texture = Texture::kPlaster;
@@ -526,7 +577,8 @@ class SceneBuilder {
     for (int attempt = 0; attempt < 20; ++attempt) {
       const double w = rng_.Uniform(0.6, 1.6), d = rng_.Uniform(0.5, 1.0);
       const double h = rng_.Uniform(0.65, 0.8), thick = rng_.Uniform(0.03, 0.06);
-      const Vec2 center(rng_.Uniform(0, s_.room.x()), rng_.Uniform(0, s_.room.y()));
+      const double center_y = rng_.Uniform(0, s_.room.y());
+      const Vec2 center(rng_.Uniform(0, s_.room.x()), center_y);
       const double yaw = rng_.Uniform(0, kPi);
       std::vector<Primitive> group;
       const int top = FurnitureMaterial();
@@ -549,24 +601,28 @@ class SceneBuilder {
 
   void PlaceFloorThing() {
     for (int attempt = 0; attempt < 20; ++attempt) {
-      const Vec2 c(rng_.Uniform(0, s_.room.x()), rng_.Uniform(0, s_.room.y()));
+      const double c_y = rng_.Uniform(0, s_.room.y());
+      const Vec2 c(rng_.Uniform(0, s_.room.x()), c_y);
       std::vector<Primitive> group;
       const int kind = rng_.Int(0, 5);
       if (kind <= 1) {  // crate, maybe with a second one on top
-        const Vec3 half(rng_.Uniform(0.15, 0.45), rng_.Uniform(0.15, 0.45),
-                        rng_.Uniform(0.15, 0.4));
+        const double half_z = rng_.Uniform(0.15, 0.4);
+        const double half_y = rng_.Uniform(0.15, 0.45);
+        const Vec3 half(rng_.Uniform(0.15, 0.45), half_y, half_z);
         const double yaw = rng_.Uniform(0, kPi);
         group.push_back(Box(Vec3(c.x(), c.y(), half.z()), half, yaw,
                             rng_.Chance(0.5) ? FurnitureMaterial() : ObjectMaterial()));
         if (rng_.Chance(0.4)) {
-          const Vec3 h2 = half.cwiseProduct(
-              Vec3(rng_.Uniform(0.5, 0.9), rng_.Uniform(0.5, 0.9), rng_.Uniform(0.6, 1.0)));
+          const double shrink_z = rng_.Uniform(0.6, 1.0);
+          const double shrink_y = rng_.Uniform(0.5, 0.9);
+          const Vec3 h2 = half.cwiseProduct(Vec3(rng_.Uniform(0.5, 0.9), shrink_y, shrink_z));
           group.push_back(Box(Vec3(c.x(), c.y(), 2 * half.z() + h2.z()), h2,
                               yaw + rng_.Uniform(-0.4, 0.4), ObjectMaterial()));
         }
       } else if (kind == 2) {  // bin / stool / drum
         const double r = rng_.Uniform(0.1, 0.35), h = rng_.Uniform(0.15, 0.6);
-        group.push_back(Cylinder(Vec3(c.x(), c.y(), h), r, h, ObjectMaterial(), ObjectMaterial()));
+        const int top = ObjectMaterial();
+        group.push_back(Cylinder(Vec3(c.x(), c.y(), h), r, h, ObjectMaterial(), top));
       } else if (kind == 3) {  // pillar, floor to ceiling
         const double r = rng_.Uniform(0.12, 0.3);
         group.push_back(Cylinder(Vec3(c.x(), c.y(), (s_.room.z() - 0.05) / 2), r,
@@ -655,13 +711,20 @@ class SceneBuilder {
     }
   }
 
+  int AddPlasterOfPaleColours() {
+    const Vec3 c3 = PaleColor();
+    const Vec3 c2 = PaleColor();
+    const Vec3 c1 = PaleColor();
+    return AddMaterial(Make(Texture::kPlaster, c1, c2, c3, 0.3));
+  }
+
   // Skirting boards along the walls (under the furniture: no overlap test).
   void PlaceBaseboards() {
     const double h = rng_.Uniform(0.05, 0.14), th = rng_.Uniform(0.01, 0.02);
     const int material =
         rng_.Chance(0.5)
             ? FurnitureMaterial()
-            : AddMaterial(Make(Texture::kPlaster, PaleColor(), PaleColor(), PaleColor(), 0.3));
+            : AddPlasterOfPaleColours();
     for (int w = 0; w < 4; ++w) {
       Vec2 center;
       double yaw;

@@ -208,6 +208,34 @@ TEST(SyntheticScene, DeterministicPerSeedAndThreadCount) {
   EXPECT_NE(a.RoomSize().x(), c.RoomSize().x());
 }
 
+// A seed names one scene on every compiler. The values are those of the GCC
+// build that made every published number and training set; a draw whose order
+// the compiler picks (two draws as arguments of one call) gives Clang another
+// room, and fails here in the sanitizer build.
+TEST(SyntheticScene, SeedGivesTheSameSceneOnEveryCompiler) {
+  SynthConfig config;
+  config.width = 64;
+  config.height = 48;
+  const SyntheticScene scene = SyntheticScene::Generate(config, 3);
+  const Trajectory t = scene.MakeTrajectory(config);
+  const Eigen::Vector3d room = scene.RoomSize();
+  const Eigen::Vector3d start = t.front().world_from_cam.translation();
+  const RgbdFrame frame = scene.Render(config.Camera(), t[20].world_from_cam, 1);
+  const double rgb_mean = cv::mean(frame.rgb.reshape(1))[0], depth_mean = cv::mean(frame.depth)[0];
+  std::printf("room %.6f %.6f %.6f start %.6f %.6f %.6f rgb mean %.6f depth mean %.6f\n", room.x(),
+              room.y(), room.z(), start.x(), start.y(), start.z(), rgb_mean, depth_mean);
+  EXPECT_NEAR(room.x(), 7.706664, 1e-5);
+  EXPECT_NEAR(room.y(), 3.393509, 1e-5);
+  EXPECT_NEAR(room.z(), 2.615004, 1e-5);
+  EXPECT_NEAR(start.x(), 1.680249, 1e-5);
+  EXPECT_NEAR(start.y(), 2.281666, 1e-5);
+  EXPECT_NEAR(start.z(), 1.126537, 1e-5);
+  // The render depends on every material and object draw; rounding may differ
+  // by compiler, another scene by far more.
+  EXPECT_NEAR(rgb_mean, 120.753906, 0.05);
+  EXPECT_NEAR(depth_mean, 3.489157, 1e-3);
+}
+
 TEST(SyntheticScene, DepthRangeIsNyuLikeAndImagesAreTextured) {
   const SynthConfig config = SmallConfig();
   double lo = 1e9, hi = 0;
