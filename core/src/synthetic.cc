@@ -146,21 +146,28 @@ class SceneBuilder {
   Vec3 WoodColor() { return RandomHsv(0.04, 0.11, 0.4, 0.8, 0.2, 0.6); }
   Vec3 AnyColor() { return rng_.Chance(0.5) ? VividColor() : PaleColor(); }
 
+  // Make(t, c, Vary(c, vary), c3, Uniform(lo, hi)), its draws in GCC's order (see Build).
+  int AddVaried(Texture t, const Vec3& c, double vary, const Vec3& c3, double lo, double hi) {
+    const double scale = rng_.Uniform(lo, hi);
+    const Vec3 varied = Vary(rng_, c, vary);
+    return AddMaterial(Make(t, c, varied, c3, scale));
+  }
+  // The same with AnyColor() as c3.
+  int AddVariedWithAccent(Texture t, const Vec3& c, double vary, double lo, double hi) {
+    const double scale = rng_.Uniform(lo, hi);
+    const Vec3 accent = AnyColor();
+    const Vec3 varied = Vary(rng_, c, vary);
+    return AddMaterial(Make(t, c, varied, accent, scale));
+  }
+
   int WallMaterial() {
     const Vec3 base = PaleColor();
     switch (rng_.Int(0, 5)) {
       // The draws of each Make(), last argument first (see Build).
-      case 0: {
-        const double scale = rng_.Uniform(0.15, 0.5);
-        const Vec3 c2 = Vary(rng_, base, 0.35);
-        return AddMaterial(Make(Texture::kPlaster, base, c2, base * 0.5, scale));
-      }
-      case 1: {
-        const double scale = rng_.Uniform(0.05, 0.2);
-        const Vec3 c3 = AnyColor();
-        const Vec3 c2 = Vary(rng_, base, 0.4);
-        return AddMaterial(Make(Texture::kStripes, base, c2, c3, scale));
-      }
+      case 0:
+        return AddVaried(Texture::kPlaster, base, 0.35, base * 0.5, 0.15, 0.5);
+      case 1:
+        return AddVariedWithAccent(Texture::kStripes, base, 0.4, 0.05, 0.2);
       case 2: {
         const double scale = rng_.Uniform(0.06, 0.1);
         const Vec3 c3 = Vec3::Constant(rng_.Uniform(0.4, 0.8));
@@ -168,22 +175,12 @@ class SceneBuilder {
         const Vec3 c1 = RandomHsv(0.0, 0.08, 0.3, 0.7, 0.25, 0.6);
         return AddMaterial(Make(Texture::kBricks, c1, c2, c3, scale));
       }
-      case 3: {
-        const double scale = rng_.Uniform(0.1, 0.3);
-        const Vec3 c2 = Vary(rng_, base, 0.25);
-        return AddMaterial(Make(Texture::kTiles, base, c2, base * 0.6, scale));
-      }
-      case 4: {
-        const double scale = rng_.Uniform(0.2, 0.6);
-        const Vec3 c3 = AnyColor();
-        const Vec3 c2 = Vary(rng_, base, 0.4);
-        return AddMaterial(Make(Texture::kBlotches, base, c2, c3, scale));
-      }
-      default: {
-        const double scale = rng_.Uniform(0.05, 0.15);
-        const Vec3 c2 = Vary(rng_, base, 0.4);
-        return AddMaterial(Make(Texture::kCarpet, base, c2, base, scale));
-      }
+      case 3:
+        return AddVaried(Texture::kTiles, base, 0.25, base * 0.6, 0.1, 0.3);
+      case 4:
+        return AddVariedWithAccent(Texture::kBlotches, base, 0.4, 0.2, 0.6);
+      default:
+        return AddVaried(Texture::kCarpet, base, 0.4, base, 0.05, 0.15);
     }
   }
 
@@ -191,9 +188,7 @@ class SceneBuilder {
     switch (rng_.Int(0, 3)) {
       case 0: {
         const Vec3 w = WoodColor();
-        const double scale = rng_.Uniform(0.1, 0.22);
-        const Vec3 c2 = Vary(rng_, w, 0.5);
-        return AddMaterial(Make(Texture::kWood, w, c2, w * 0.3, scale));
+        return AddVaried(Texture::kWood, w, 0.5, w * 0.3, 0.1, 0.22);
       }
       case 1: {
         const Vec3 c = AnyColor();
@@ -210,9 +205,7 @@ class SceneBuilder {
       }
       default: {
         const Vec3 c = AnyColor();
-        const double scale = rng_.Uniform(0.08, 0.25);
-        const Vec3 c2 = Vary(rng_, c, 0.5);
-        return AddMaterial(Make(Texture::kCarpet, c, c2, c, scale));
+        return AddVaried(Texture::kCarpet, c, 0.5, c, 0.08, 0.25);
       }
     }
   }
@@ -222,29 +215,19 @@ class SceneBuilder {
       case 0:
       case 1: {
         const Vec3 w = WoodColor();
-        const double scale = rng_.Uniform(0.06, 0.2);
-        const Vec3 c2 = Vary(rng_, w, 0.5);
-        return AddMaterial(Make(Texture::kWood, w, c2, w * 0.4, scale));
+        return AddVaried(Texture::kWood, w, 0.5, w * 0.4, 0.06, 0.2);
       }
       case 2: {
         const Vec3 c = AnyColor();
-        const double scale = rng_.Uniform(0.05, 0.3);
-        const Vec3 c2 = Vary(rng_, c, 0.4);
-        return AddMaterial(Make(Texture::kPlaster, c, c2, c * 0.5, scale));
+        return AddVaried(Texture::kPlaster, c, 0.4, c * 0.5, 0.05, 0.3);
       }
       case 3: {
         const Vec3 c = AnyColor();
-        const double scale = rng_.Uniform(0.03, 0.1);
-        const Vec3 c3 = AnyColor();
-        const Vec3 c2 = Vary(rng_, c, 0.5);
-        return AddMaterial(Make(Texture::kStripes, c, c2, c3, scale));
+        return AddVariedWithAccent(Texture::kStripes, c, 0.5, 0.03, 0.1);
       }
       default: {
         const Vec3 c = VividColor();
-        const double scale = rng_.Uniform(0.05, 0.25);
-        const Vec3 c3 = AnyColor();
-        const Vec3 c2 = Vary(rng_, c, 0.5);
-        return AddMaterial(Make(Texture::kBlotches, c, c2, c3, scale));
+        return AddVariedWithAccent(Texture::kBlotches, c, 0.5, 0.05, 0.25);
       }
     }
   }
@@ -274,15 +257,9 @@ class SceneBuilder {
   void MakeRoomMaterials() {
     s_.floor_material = FloorMaterial();
     const Vec3 ceiling = RandomHsv(0, 1, 0, 0.1, 0.6, 0.85);
-    if (rng_.Chance(0.5)) {
-      const double scale = rng_.Uniform(0.5, 0.65);
-      const Vec3 c2 = Vary(rng_, ceiling, 0.1);
-      s_.ceiling_material = AddMaterial(Make(Texture::kTiles, ceiling, c2, ceiling * 0.6, scale));
-    } else {
-      const double scale = rng_.Uniform(0.3, 0.8);
-      const Vec3 c2 = Vary(rng_, ceiling, 0.25);
-      s_.ceiling_material = AddMaterial(Make(Texture::kPlaster, ceiling, c2, ceiling, scale));
-    }
+    s_.ceiling_material = rng_.Chance(0.5)
+                              ? AddVaried(Texture::kTiles, ceiling, 0.1, ceiling * 0.6, 0.5, 0.65)
+                              : AddVaried(Texture::kPlaster, ceiling, 0.25, ceiling, 0.3, 0.8);
     const int main_wall = WallMaterial();
     for (int w = 0; w < 4; ++w) s_.wall_materials[w] = main_wall;
     if (rng_.Chance(0.6)) s_.wall_materials[rng_.Int(0, 3)] = WallMaterial();  // accent wall
