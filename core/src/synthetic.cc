@@ -593,8 +593,9 @@ class SceneBuilder {
           const double shrink_z = rng_.Uniform(0.6, 1.0);
           const double shrink_y = rng_.Uniform(0.5, 0.9);
           const Vec3 h2 = half.cwiseProduct(Vec3(rng_.Uniform(0.5, 0.9), shrink_y, shrink_z));
+          const int material = ObjectMaterial();
           group.push_back(Box(Vec3(c.x(), c.y(), 2 * half.z() + h2.z()), h2,
-                              yaw + rng_.Uniform(-0.4, 0.4), ObjectMaterial()));
+                              yaw + rng_.Uniform(-0.4, 0.4), material));
         }
       } else if (kind == 2) {  // bin / stool / drum
         const double r = rng_.Uniform(0.1, 0.35), h = rng_.Uniform(0.15, 0.6);
@@ -722,7 +723,7 @@ class SceneBuilder {
       Vec2 center;
       double yaw;
       WallFrame(w, along, 0.012, &center, &yaw);
-      const Vec3 plate = Hsv(rng_.Uniform(), rng_.Uniform(0, 0.15), rng_.Uniform(0.6, 0.9));
+      const Vec3 plate = RandomHsv(0, 1, 0, 0.15, 0.6, 0.9);
       const int plate_material = AddMaterial(Make(Texture::kPlaster, plate, plate, plate, 0.05));
       const int insert_material =
           AddMaterial(Make(Texture::kPlaster, plate * 0.3, plate * 0.2, plate * 0.2, 0.05));
@@ -739,11 +740,18 @@ class SceneBuilder {
 
   void PlaceRug() {
     const double w = rng_.Uniform(1.0, 0.8 * s_.room.x()), d = rng_.Uniform(1.0, 0.8 * s_.room.y());
-    const Vec2 c = s_.path_center + Vec2(rng_.Uniform(-0.3, 0.3), rng_.Uniform(-0.3, 0.3));
-    const int material = rng_.Chance(0.5)
-                             ? PosterMaterial()
-                             : AddMaterial(Make(Texture::kStripes, VividColor(), AnyColor(),
-                                                PaleColor(), rng_.Uniform(0.05, 0.2)));
+    const double shift_y = rng_.Uniform(-0.3, 0.3);
+    const Vec2 c = s_.path_center + Vec2(rng_.Uniform(-0.3, 0.3), shift_y);
+    int material = 0;
+    if (rng_.Chance(0.5)) {
+      material = PosterMaterial();
+    } else {
+      const double scale = rng_.Uniform(0.05, 0.2);
+      const Vec3 c3 = PaleColor();
+      const Vec3 c2 = AnyColor();
+      const Vec3 c1 = VividColor();
+      material = AddMaterial(Make(Texture::kStripes, c1, c2, c3, scale));
+    }
     // A rug lies under furniture: no overlap test, only the room bounds.
     TryAdd({Box(Vec3(c.x(), c.y(), 0.004), Vec3(w / 2, d / 2, 0.004), rng_.Uniform(-0.3, 0.3),
                 material)},
@@ -756,9 +764,10 @@ class SceneBuilder {
     for (int i = 0; i < n; ++i) {
       synth::Light light;
       for (int attempt = 0; attempt < 20; ++attempt) {
+        const double below_ceiling = rng_.Uniform(0.15, 0.35);
+        const double y = rng_.Uniform(0.2, 0.8) * s_.room.y();
         light.position_in_world =
-            Vec3(rng_.Uniform(0.2, 0.8) * s_.room.x(), rng_.Uniform(0.2, 0.8) * s_.room.y(),
-                 s_.room.z() - rng_.Uniform(0.15, 0.35));
+            Vec3(rng_.Uniform(0.2, 0.8) * s_.room.x(), y, s_.room.z() - below_ceiling);
         if (s_.DistanceToSurfaces(light.position_in_world) > 0.1) break;
       }
       // Brighter lights for bigger rooms, shared among the lights.
