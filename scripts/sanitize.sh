@@ -59,7 +59,9 @@ export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=0:detect_container_overflow=0:a
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
 status=0
 if [ "$TESTS" != none ]; then
-  (cd "$BUILD_DIR" && ctest -R "$TESTS" -j "$JOBS" --output-on-failure --timeout 1800) || status=1
+  # install.*: its outside consumer is built without the sanitizers and cannot
+  # link against the sanitized libraries.
+  (cd "$BUILD_DIR" && ctest -R "$TESTS" -E "^install\\." -j "$JOBS" --output-on-failure --timeout 1800) || status=1
 fi
 
 findings="$BUILD_DIR/fuzz-findings"
