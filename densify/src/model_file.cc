@@ -82,7 +82,11 @@ struct SpecReader {
   void operator()(const char* key, int& v) {
     if (auto t = Take(key)) {
       const double d = ParseDouble(key, *t);
-      if (d != std::floor(d)) throw Error(origin + ": spec field " + key + " = '" + *t + "' is not an integer");
+      // Range first: converting a double beyond int to int is undefined.
+      if (!(d >= std::numeric_limits<int>::min() && d <= std::numeric_limits<int>::max()) ||
+          d != std::floor(d)) {
+        throw Error(origin + ": spec field " + key + " = '" + *t + "' is not an integer in int's range");
+      }
       v = int(d);
     }
   }

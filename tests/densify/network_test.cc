@@ -1117,6 +1117,11 @@ TEST(ModelSpecText, RoundTripAndUnknownKeys) {
             std::string::npos);
   EXPECT_NE(ErrorOf([&] { ModelSpecFromText("modality: rgb\n", "m.s2dm"); }).find("lacks field"),
             std::string::npos);
+  // An integer field far beyond int (found by the model_file fuzzer under UBSan).
+  std::string huge = ModelSpecToText(spec);
+  huge.replace(huge.find("encoder_layers: 34"), 18, "encoder_layers: 1e30");
+  EXPECT_NE(ErrorOf([&] { ModelSpecFromText(huge, "m.s2dm"); }).find("encoder_layers = '1e30' is not an integer"),
+            std::string::npos);
 }
 
 // ---------------------------------------------------------------- preprocessing
