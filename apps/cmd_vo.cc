@@ -152,16 +152,14 @@ void PrintErrors(const TrajectoryErrors& e) {
   std::printf(" -> scale drift %.2f %%\n", 100 * e.scale_drift);
 }
 
-// The map's scale against the sequence's measured depth, when its keyframes
-// beyond the first have depth (an RGB-D sequence): nullopt otherwise.
+// The map's scale against the sequence's measured depth (frame 0's depth is
+// the map's own, so it is left out); nullopt when no keyframe has depth.
 std::optional<MapDepthScale> DepthScaleOf(const VoRun& run, const RgbdSequence& sequence) {
-  const bool has_depth = std::any_of(run.keyframes.begin(), run.keyframes.end(), [&](const Keyframe& k) {
-    return k.frame_index > 0 && !sequence.Frame(static_cast<size_t>(k.frame_index)).depth.empty();
+  MapDepthScale d = MeasureMapDepthScale(run.keyframes, [&](int index) {
+    return index > 0 ? sequence.Frame(static_cast<size_t>(index)).depth : cv::Mat();
   });
-  if (!has_depth) return std::nullopt;
-  return MeasureMapDepthScale(run.keyframes, [&](int index) {
-    return sequence.Frame(static_cast<size_t>(index)).depth;
-  });
+  if (d.keyframes.empty()) return std::nullopt;
+  return d;
 }
 
 void PrintDepthScale(const MapDepthScale& d) {
