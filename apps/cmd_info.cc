@@ -30,10 +30,14 @@ PinholeCamera ParseCamera(const std::string& text) {
       throw Error("--camera '" + text + "': '" + item + "' is not a number");
     }
   }
-  if (v.size() != 4 || v[0] == 0 || v[1] == 0) {
-    throw Error("--camera '" + text + "': expected fx,fy,cx,cy with fx, fy non-zero");
+  if ((v.size() != 4 && v.size() != 8 && v.size() != 9) || v[0] == 0 || v[1] == 0) {
+    throw Error("--camera '" + text +
+                "': expected fx,fy,cx,cy with fx, fy non-zero, optionally followed by "
+                "OpenCV's distortion k1,k2,p1,p2[,k3]");
   }
-  const PinholeCamera camera(v[0], v[1], v[2], v[3], 0, 0);
+  Distortion distortion;
+  if (v.size() >= 8) distortion = {v[4], v[5], v[6], v[7], v.size() == 9 ? v[8] : 0.0};
+  const PinholeCamera camera(v[0], v[1], v[2], v[3], 0, 0, distortion);
   CheckIntrinsics(camera, "--camera '" + text + "'");
   return camera;
 }
@@ -167,7 +171,7 @@ void AddInfoCommand(CLI::App& app) {
       ->required();
   cmd->add_option("--format", format,
                   "force a format: tum, frame, nyu_raw, nyu_h5, kitti, color_depth, images");
-  cmd->add_option("--camera", camera, "override intrinsics: fx,fy,cx,cy (pixels)");
+  cmd->add_option("--camera", camera, "override intrinsics: fx,fy,cx,cy (pixels)[,k1,k2,p1,p2[,k3]] (OpenCV distortion)");
   cmd->add_option("--samples", samples, "frames sampled for the depth range (evenly spaced)")
       ->check(CLI::PositiveNumber);
   cmd->callback([] {

@@ -196,8 +196,9 @@ void AddVoCommand(CLI::App& app) {
   cmd->add_option("--config", config_path, "YAML config (see configs/vo.yaml)");
   cmd->add_option("--format", format, "force a sequence format instead of detecting it");
   cmd->add_option("--camera", camera,
-                  "override the sequence's intrinsics: fx,fy,cx,cy (pixels), e.g. when its "
-                  "file holds another camera's");
+                  "override the sequence's intrinsics: fx,fy,cx,cy (pixels), optionally "
+                  "followed by OpenCV's distortion k1,k2,p1,p2[,k3]; e.g. when its file holds "
+                  "another camera's");
   cmd->add_option("--max-frames", max_frames, "process at most N frames (0 = all)");
   cmd->add_flag("--trace", trace, "print one line per frame: status, inliers, features, time");
   cmd->add_flag(

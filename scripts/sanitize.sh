@@ -60,8 +60,11 @@ export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
 status=0
 if [ "$TESTS" != none ]; then
   # install.*: its outside consumer is built without the sanitizers and cannot
-  # link against the sanitized libraries.
-  (cd "$BUILD_DIR" && ctest -R "$TESTS" -E "^install\\." -j "$JOBS" --output-on-failure --timeout 1800) || status=1
+  # link against the sanitized libraries. Densemap.DefaultRunMatchesTheReadmeTable:
+  # the README's 300-frame demo needs over an hour under ASan; the same pipeline
+  # (VO, CNN, fusion, PLY) runs in the shorter Densemap tests.
+  (cd "$BUILD_DIR" && ctest -R "$TESTS" -E "^install\\.|^Densemap\\.DefaultRunMatchesTheReadmeTable$" \
+    -j "$JOBS" --output-on-failure --timeout 1800) || status=1
 fi
 
 findings="$BUILD_DIR/fuzz-findings"

@@ -67,6 +67,24 @@ TEST(InfoCommand, ImpossibleCameraIsAnError) {
   }
 }
 
+// A camera with lens distortion is given as OpenCV's coefficients after the
+// four intrinsics; a count that fits neither form, or a NaN coefficient, is an error.
+TEST(InfoCommand, CameraFlagTakesOpenCvDistortion) {
+  const PinholeCamera five = ParseCamera("585,585,320,240,0.1,-0.2,0.001,0.002,0.3");
+  EXPECT_DOUBLE_EQ(five.distortion().k1, 0.1);
+  EXPECT_DOUBLE_EQ(five.distortion().k2, -0.2);
+  EXPECT_DOUBLE_EQ(five.distortion().p1, 0.001);
+  EXPECT_DOUBLE_EQ(five.distortion().p2, 0.002);
+  EXPECT_DOUBLE_EQ(five.distortion().k3, 0.3);
+  const PinholeCamera four = ParseCamera("585,585,320,240,0.1,-0.2,0,0");
+  EXPECT_DOUBLE_EQ(four.distortion().k2, -0.2);
+  EXPECT_DOUBLE_EQ(four.distortion().k3, 0);
+  EXPECT_FALSE(ParseCamera("585,585,320,240").HasDistortion());
+  for (const char* bad : {"585,585,320,240,0.1", "585,585,320,240,nan,0,0,0"}) {
+    EXPECT_THROW(ParseCamera(bad), Error) << bad;
+  }
+}
+
 // `--samples 12abc` ran as 12 and `-5` went on to the sampler.
 TEST(EvalCommand, SampleCountsMustBeWholeNonNegativeNumbers) {
   for (const char* item : {"12abc", "-5", "x"}) {
