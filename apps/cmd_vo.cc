@@ -60,8 +60,9 @@ VoRun RunVo(const RgbdSequence& sequence, const VoConfig& config, size_t max_fra
     const TrackResult r = vo.Track(frame.rgb, frame.timestamp, metric);
     if (frame.world_from_cam) run.ground_truth.push_back({frame.timestamp, *frame.world_from_cam});
     if (trace) {
-      std::printf("frame %zu %s inliers %d features %d%s %.1f ms\n", i, TrackStatusName(r.status),
-                  r.num_inliers, r.num_features, r.is_keyframe ? " keyframe" : "", r.elapsed_ms);
+      std::printf("frame %zu %s (%s) inliers %d features %d%s %.1f ms\n", i,
+                  TrackStatusName(r.status), TrackMethodName(r.method), r.num_inliers,
+                  r.num_features, r.is_keyframe ? " keyframe" : "", r.elapsed_ms);
     }
     if (i % 10 == 0 || i + 1 == n) {
       std::ostringstream extra;
@@ -123,12 +124,12 @@ double TrackedPercent(const VoStatistics& s) {
 void PrintRun(const VoRun& run) {
   const VoStatistics& s = run.stats;
   std::printf(
-      "frames %d: ok %d, lost %d, initializing %d, (re)initialisations %d, relocalisations %d "
-      "(%d bridged); "
+      "frames %d: ok %d (%d repeated the previous image), lost %d, initializing %d, "
+      "(re)initialisations %d, relocalisations %d (%d bridged); "
       "%d of the frames without a pose localised after (re)initialisation, %zu poses in the "
       "trajectory; tracked %.1f %%\n",
-      s.frames, s.ok, s.lost, s.initializing, s.reinitializations, s.relocalizations, s.bridges, s.backfilled,
-      run.estimate.size(), TrackedPercent(s));
+      s.frames, s.ok, s.repeated, s.lost, s.initializing, s.reinitializations, s.relocalizations,
+      s.bridges, s.backfilled, run.estimate.size(), TrackedPercent(s));
   std::printf("keyframes %d, landmarks %d, scale: %s, %.2f s (%.1f frames/s)\n", s.keyframes,
               s.landmarks, run.scale_source.c_str(), run.seconds,
               run.seconds > 0 ? s.frames / run.seconds : 0.0);
@@ -162,7 +163,14 @@ std::optional<MapDepthScale> DepthScaleOf(const VoRun& run, const RgbdSequence& 
   return d;
 }
 
-void PrintDepthScale(const MapDepthScale& d) {
+// With `trace`, also one line per keyframe: where a scale break starts.
+void PrintDepthScale(const MapDepthScale& d, bool trace) {
+  if (trace) {
+    for (const KeyframeDepthScale& k : d.keyframes) {
+      std::printf("keyframe at frame %d: map depth scale %.3f (%d samples)\n", k.frame_index,
+                  k.ratio, k.samples);
+    }
+  }
   std::printf("map depth scale (measured / map depth at the landmarks, %zu keyframes) per %d frames:",
               d.keyframes.size(), d.window);
   for (double r : d.window_ratios) std::printf(" %.3f", r);
@@ -228,7 +236,7 @@ void AddVoCommand(CLI::App& app) {
     const bool has_errors = Evaluate(run, &e);
     if (has_errors) PrintErrors(e);
     const std::optional<MapDepthScale> depth_scale = DepthScaleOf(run, *sequence);
-    if (depth_scale) PrintDepthScale(*depth_scale);
+    if (depth_scale) PrintDepthScale(*depth_scale, trace);
     if (!out_dir.empty()) {
       // One unit (RunOutputs): never a trajectory of one run beside the landmarks of another.
       WriteTumTrajectory(outputs->Path("trajectory.txt"), run.estimate);

@@ -82,4 +82,5 @@ reloc_min_inliers: 12  # P3P inliers a relocalisation hypothesis needs (the proj
 bridge_losses: true  # a lost frame relocalisation cannot place: five-point pose from the newest keyframe, scaled by shared landmarks, becomes a keyframe
 reloc_global_every: 5  # while lost, every N-th frame also searches all keyframes (the others: the recent ones)
 max_lost_before_reinit: 5  # consecutive LOST frames before a new segment starts (maps without metric scale; a depth-scaled map keeps relocalising)
-random_seed: 0  # seed of RANSAC and sampling
+random_seed: 0  # RANSAC sampling; runs with other seeds show how much a result owes to chance
+skip_repeated_images: false  # an image identical to the previous one keeps its pose and is left out of the motion model (configs/experiments/vo_skip_repeated_images.yaml)

@@ -4,20 +4,23 @@
 # box_sequence and the synthetic rooms of seeds 1-5 (rendered by
 # scripts/bench_vo.sh into out/bench_vo/). Cells: Sim(3) ATE % of the path,
 # with the lost frames in brackets when there are any. Two runs at a time.
-# Usage: bash scripts/vo_sweep.sh [config.yaml] [data_dir]   (default: default config, ../shared/data)
+# SEEDS="0 1 2 3" runs every cell once per RANSAC seed (random_seed appended to
+# the config, which must not set it) and prints the median and the range: the
+# VO's outcome on a hard stretch depends on its samples, and one run hides that.
+# Usage: [SEEDS="0 1 2 3"] bash scripts/vo_sweep.sh [config.yaml] [data_dir]
+#        (default: default config, seed 0, ../shared/data)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 CONFIG=${1:-}
 DATA=${2:-../shared/data}
 S2D=${S2D:-build/apps/s2d}
+SEEDS=${SEEDS:-0}
 OUT=out/vo_sweep/$(basename "${CONFIG:-default}" .yaml)
 mkdir -p "$OUT"
 for seed in 1 2 3 4 5; do
   [ -f "out/bench_vo/synth_seed$seed/groundtruth.txt" ] ||
     { echo "vo_sweep: out/bench_vo/synth_seed$seed missing: run scripts/bench_vo.sh once" >&2; exit 1; }
 done
-config_args=()
-[ -n "$CONFIG" ] && config_args=(--config "$CONFIG")
 names=() ; commands=()
 for f in 505 525 545 565 575 585 595; do
   names+=("k$f")
@@ -25,20 +28,34 @@ for f in 505 525 545 565 575 585 595; do
 done
 names+=(box); commands+=("$DATA/box_sequence")
 for seed in 1 2 3 4 5; do names+=("s$seed"); commands+=("out/bench_vo/synth_seed$seed"); done
-for i in "${!names[@]}"; do
-  # shellcheck disable=SC2086
-  "$S2D" vo ${commands[$i]} "${config_args[@]}" >"$OUT/${names[$i]}.log" 2>&1 &
-  [ "$(jobs -r | wc -l)" -ge 2 ] && wait -n
+for r in $SEEDS; do
+  config="$OUT/config_seed$r.yaml"
+  { [ -n "$CONFIG" ] && cat "$CONFIG"; echo; echo "random_seed: $r"; } >"$config"
+  for i in "${!names[@]}"; do
+    # shellcheck disable=SC2086
+    "$S2D" vo ${commands[$i]} --config "$config" >"$OUT/${names[$i]}_seed$r.log" 2>&1 &
+    [ "$(jobs -r | wc -l)" -ge 2 ] && wait -n
+  done
 done
 wait
 row="| ${CONFIG:-default config} |"
 for n in "${names[@]}"; do
-  log="$OUT/$n.log"
-  ate=$(grep -o '= [0-9.]* % of' "$log" | head -1 | cut -d' ' -f2)
-  lost=$(grep -o 'lost [0-9]*' "$log" | head -1 | cut -d' ' -f2)
-  cell=${ate:--}
-  [ "${lost:-0}" != 0 ] && cell="$cell ($lost)"
-  row="$row $cell |"
+  cells=""
+  for r in $SEEDS; do
+    log="$OUT/${n}_seed$r.log"
+    ate=$(grep -o '= [0-9.]* % of' "$log" | head -1 | cut -d' ' -f2)
+    lost=$(grep -o 'lost [0-9]*' "$log" | head -1 | cut -d' ' -f2)
+    cells="$cells ${ate:-nan}:${lost:-0}"
+  done
+  # One seed: "ATE (lost)"; several: "median [min-max] (lost frames, summed)".
+  row="$row $(echo $cells | tr ' ' '\n' | sort -t: -k1,1g | awk -F: '
+    { a[NR] = $1; lost += $2 }
+    END {
+      m = (NR % 2) ? a[(NR + 1) / 2] : (a[NR / 2] + a[NR / 2 + 1]) / 2
+      cell = (NR == 1) ? sprintf("%.2f", a[1]) : sprintf("%.2f [%.2f-%.2f]", m, a[1], a[NR])
+      if (lost > 0) cell = cell " (" lost ")"
+      print cell
+    }') |"
 done
 echo "| config | kitchen 505 | 525 | 545 | 565 | 575 | 585 (file) | 595 | box | seed 1 | 2 | 3 | 4 | 5 |"
 echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"

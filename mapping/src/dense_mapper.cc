@@ -1,7 +1,6 @@
 #include "s2d/mapping/dense_mapper.h"
 
 #include <algorithm>
-#include <chrono>
 #include <condition_variable>
 #include <deque>
 #include <exception>
@@ -9,12 +8,11 @@
 #include <mutex>
 #include <thread>
 
-#include <time.h>
-
 #include "s2d/core/config.h"
 #include "s2d/core/error.h"
 #include "s2d/core/file_util.h"
 #include "s2d/core/image_io.h"
+#include "s2d/core/timing.h"
 #include "s2d/densify/sparse_depth.h"
 
 namespace s2d {
@@ -87,17 +85,7 @@ MapFiles WriteMapFiles(const std::string& dir, const MapSnapshot& snapshot,
   return files;
 }
 
-namespace {
-using Clock = std::chrono::steady_clock;
-double MsSince(Clock::time_point t) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
-}
-double ThreadCpuMs() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return 1e3 * ts.tv_sec + 1e-6 * ts.tv_nsec;
-}
-}  // namespace
+using Clock = SteadyClock;
 
 struct DenseMapper::Impl {
   Impl(const PinholeCamera& camera, const DenseMapperOptions& options, Densifier densifier,

@@ -24,7 +24,7 @@ struct InfoCase {
   const char* frames;
 };
 
-// Issue 2: `s2d info` reads every folder in ../shared/data, with the format and
+// `s2d info` reads every folder in ../shared/data, with the format and
 // frame count the data README states.
 TEST(InfoCommand, ReadsEverySharedDataFolder) {
   const InfoCase cases[] = {{"box_sequence", "format:        frame", "frames:        50"},

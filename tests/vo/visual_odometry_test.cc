@@ -338,6 +338,77 @@ TEST(VisualOdometry, BadInputRecovers) {
   EXPECT_LE(static_cast<int>(est.size()), with_pose + stats.reinitializations + stats.backfilled);
 }
 
+// A stalling driver delivers the previous image again (kitchen_sequence: 47 of
+// 500 frames). The repeat keeps the previous pose exactly and tracking goes on
+// as accurately; skip_repeated_images = false tracks the repeat like any frame.
+TEST(VisualOdometry, RepeatedImageKeepsThePreviousPose) {
+  const SynthSequence& seq = Sequence();
+  for (const bool skip : {true, false}) {
+    SCOPED_TRACE(skip ? "skip_repeated_images" : "tracked");
+    VoConfig config = TestConfig();
+    config.skip_repeated_images = skip;
+    VisualOdometry vo(seq.camera, config);
+    Trajectory gt;
+    double t = 0;
+    Eigen::Isometry3d previous = Eigen::Isometry3d::Identity();
+    for (int i = 0; i < 150; ++i) {
+      const int deliveries = i % 10 == 9 ? 2 : 1;  // every tenth image twice
+      for (int k = 0; k < deliveries; ++k) {
+        const TrackResult r =
+            vo.Track(seq.frames[i].rgb, t, i == 0 ? seq.frames[0].depth : cv::Mat());
+        ASSERT_TRUE(r.HasPose()) << "frame " << i;
+        EXPECT_EQ(r.repeated_image, skip && k == 1) << "frame " << i;
+        if (skip && k == 1) EXPECT_EQ(r.world_from_cam.matrix(), previous.matrix()) << i;
+        previous = r.world_from_cam;
+        gt.push_back({t, seq.gt[i].world_from_cam});
+        t += 1.0 / 30;
+      }
+    }
+    const VoStatistics stats = vo.Statistics();
+    EXPECT_EQ(stats.repeated, skip ? 15 : 0);
+    EXPECT_EQ(stats.lost, 0);
+    const Trajectory est = vo.TrajectoryEstimate();
+    ASSERT_EQ(est.size(), gt.size());
+    const TrajectoryErrors e = EvaluateTrajectory(gt, est);
+    std::printf("%s: ATE %.2f %% of %.3f m\n", skip ? "skipped" : "tracked",
+                100 * e.ate_sim3_rmse / e.gt_path_length, e.gt_path_length);
+    EXPECT_LE(e.ate_sim3_rmse, 0.01 * e.gt_path_length);
+  }
+}
+
+// random_seed reaches the RANSAC sampling: one seed gives one trajectory, bit
+// for bit; another seed another trajectory, as accurate. (A seed that changed
+// nothing would make a seed sweep measure nothing.)
+TEST(VisualOdometry, RandomSeedChangesTheSamplingOnly) {
+  const SynthSequence& seq = Sequence();
+  auto run = [&](int seed) {
+    VoConfig config = TestConfig();
+    config.random_seed = seed;
+    VisualOdometry vo(seq.camera, config);
+    for (int i = 0; i < 100; ++i) {
+      vo.Track(seq.frames[i].rgb, seq.frames[i].timestamp, i == 0 ? seq.frames[0].depth : cv::Mat());
+    }
+    return vo.TrajectoryEstimate();
+  };
+  const Trajectory a = run(0), again = run(0), b = run(7);
+  ASSERT_EQ(a.size(), 100u);
+  ASSERT_EQ(b.size(), 100u);
+  double same = 0, other = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    same = std::max(same, (a[i].world_from_cam.matrix() - again[i].world_from_cam.matrix()).norm());
+    other = std::max(other, (a[i].world_from_cam.matrix() - b[i].world_from_cam.matrix()).norm());
+  }
+  EXPECT_EQ(same, 0);
+  EXPECT_GT(other, 1e-9);
+  const Trajectory gt(seq.gt.begin(), seq.gt.begin() + 100);
+  for (const Trajectory* est : {&a, &b}) {
+    const TrajectoryErrors e = EvaluateTrajectory(gt, *est);
+    std::printf("seed %d: ATE %.2f %% of %.3f m\n", est == &a ? 0 : 7,
+                100 * e.ate_sim3_rmse / e.gt_path_length, e.gt_path_length);
+    EXPECT_LE(e.ate_sim3_rmse, 0.02 * e.gt_path_length);
+  }
+}
+
 // A pure-rotation stretch (the camera pans 15 degrees in place and back): no
 // new landmarks can be triangulated, tracking must survive or recover.
 TEST(VisualOdometry, PureRotationStretch) {

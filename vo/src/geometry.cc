@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <opengv/absolute_pose/CentralAbsoluteAdapter.hpp>
@@ -101,7 +102,12 @@ RelativePoseResult EstimateRelativePose(const std::vector<Eigen::Vector3d>& bear
   opengv::relative_pose::CentralRelativeAdapter adapter(b1, b2);
   using Problem = opengv::sac_problems::relative_pose::CentralRelativePoseSacProblem;
   opengv::sac::Ransac<Problem> ransac;
-  ransac.sac_model_ = std::make_shared<Problem>(adapter, Problem::STEWENIUS, /*randomSeed=*/false);
+  auto problem = std::make_shared<Problem>(adapter, Problem::STEWENIUS, /*randomSeed=*/false);
+  // OpenGV binds its generator at construction: reseed both.
+  problem->rng_alg_.seed(options.seed);
+  problem->rng_gen_ = std::make_shared<std::function<int()>>(
+      std::bind(*problem->rng_dist_, problem->rng_alg_));
+  ransac.sac_model_ = problem;
   ransac.threshold_ = options.OpenGvThreshold();
   ransac.max_iterations_ = options.max_iterations;
   ransac.probability_ = options.probability;
@@ -169,7 +175,7 @@ AbsolutePoseResult EstimateAbsolutePose(const std::vector<Eigen::Vector3d>& bear
     const double all_good = std::clamp(w4, 1e-12, 1.0 - 1e-12);
     needed = log_failure / std::log(1.0 - all_good);
   };
-  std::mt19937 rng(12345);  // deterministic, as OpenGV's RANSAC without randomSeed
+  std::mt19937 rng(options.seed);
   std::uniform_int_distribution<size_t> pick(0, n - 1);
   for (int it = 0; it < options.max_iterations && it < needed; ++it) {
     size_t s[4];
@@ -426,6 +432,20 @@ BaSummary BundleAdjust(double fx, double fy, double huber_px, int max_iterations
     if (p.allFinite()) ba->points_in_world[i] = p;
   }
   return out;
+}
+
+Eigen::Isometry3d SplitMotion(const Eigen::Isometry3d& motion, int n) {
+  const Eigen::AngleAxisd aa(motion.rotation());
+  Eigen::Isometry3d step = Eigen::Isometry3d::Identity();
+  step.linear() = Eigen::AngleAxisd(aa.angle() / n, aa.axis()).toRotationMatrix();
+  step.translation() = motion.translation() / n;
+  return step;
+}
+
+Eigen::Isometry3d RepeatMotion(const Eigen::Isometry3d& step, int n) {
+  Eigen::Isometry3d motion = Eigen::Isometry3d::Identity();
+  for (int i = 0; i < n; ++i) motion = step * motion;
+  return motion;
 }
 
 }  // namespace s2d::vo

@@ -15,6 +15,7 @@ struct RansacOptions {
   double focal_px = 500;      // focal length used to turn pixels into an angle
   int max_iterations = 500;
   double probability = 0.999;
+  unsigned seed = 12345;  // of the sampling; OpenGV's own fixed seed by default
   // OpenGV's threshold: 1 - cos(angle) of the bearing error.
   double OpenGvThreshold() const;
 };
@@ -59,6 +60,11 @@ double ParallaxAngle(const Eigen::Isometry3d& cam1_from_world,
                      const Eigen::Isometry3d& cam2_from_world,
                      const Eigen::Vector3d& point_in_world);
 // Squared reprojection error in pixels (infinity for points behind the camera).
+// One of n equal steps of `motion` (rotation angle and translation divided by
+// n), and `step` applied n times: the constant-velocity model over n frame intervals.
+Eigen::Isometry3d SplitMotion(const Eigen::Isometry3d& motion, int n);
+Eigen::Isometry3d RepeatMotion(const Eigen::Isometry3d& step, int n);
+
 double ReprojectionErrorSq(const Eigen::Isometry3d& cam_from_world,
                            const Eigen::Vector3d& point_in_world, const Eigen::Vector2d& normalized,
                            double fx, double fy);

@@ -327,11 +327,7 @@ TrackStatus VisualOdometry::Impl::TryInitialize(Frame& cur, TrackResult* result)
   }
   const int n_frames = std::max(1, cur.index - init_ref->index);
   // Per-frame velocity: the pair's motion spread evenly over the frames between.
-  const Eigen::AngleAxisd aa(cam2_from_cam1.rotation());
-  Eigen::Isometry3d per_frame = Eigen::Isometry3d::Identity();
-  per_frame.linear() = Eigen::AngleAxisd(aa.angle() / n_frames, aa.axis()).toRotationMatrix();
-  per_frame.translation() = cam2_from_cam1.translation() / n_frames;
-  velocity = per_frame;
+  velocity = vo::SplitMotion(cam2_from_cam1, n_frames);
   cur.rgb = cur.rgb.clone();
   cur.depth = cur.depth.clone();
   AddKeyframe(std::move(*init_ref), static_cast<int>(kept.size()));
@@ -370,8 +366,8 @@ void VisualOdometry::Impl::BackfillPending(int kf1, int kf2) {
     f.timestamp = p.timestamp;
     f.features = std::move(p.features);
     f.landmark_of.assign(f.features.size(), -1);
-    Eigen::Isometry3d guess = ref.cam_from_world;
-    for (int k = ref.index; k < f.index; ++k) guess = *velocity * guess;
+    const Eigen::Isometry3d guess =
+        vo::RepeatMotion(*velocity, std::max(0, f.index - ref.index)) * ref.cam_from_world;
     std::vector<int64_t> match =
         SearchByProjection(f, guess, ids, config.search_radius_lost_px, false);
     Eigen::Isometry3d pose = guess;

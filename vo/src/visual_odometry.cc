@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <deque>
 #include <future>
 #include <mutex>
@@ -108,6 +109,7 @@ void VoConfig::Check() const {
   CheckField(reloc_keyframes >= 1, c, "reloc_keyframes", reloc_keyframes, "must be >= 1");
   CheckField(max_lost_before_reinit >= 1, c, "max_lost_before_reinit", max_lost_before_reinit,
              "must be >= 1");
+  CheckField(random_seed >= 0, c, "random_seed", random_seed, "must be >= 0");
 }
 
 const char* TrackStatusName(TrackStatus status) {
@@ -120,6 +122,26 @@ const char* TrackStatusName(TrackStatus status) {
       return "lost";
     case TrackStatus::kReinitialized:
       return "reinitialized";
+  }
+  return "?";
+}
+
+const char* TrackMethodName(TrackMethod method) {
+  switch (method) {
+    case TrackMethod::kNone:
+      return "none";
+    case TrackMethod::kMotionModel:
+      return "motion model";
+    case TrackMethod::kWideSearch:
+      return "wide search";
+    case TrackMethod::kOpticalFlow:
+      return "optical flow";
+    case TrackMethod::kRelocalised:
+      return "relocalised";
+    case TrackMethod::kBridged:
+      return "bridged";
+    case TrackMethod::kRepeated:
+      return "repeated image";
   }
   return "?";
 }
@@ -139,6 +161,19 @@ const char* MapScaleName(MapScale scale) {
 using vo::Clock;
 using vo::MsSince;
 using vo::Median;
+
+namespace {
+
+bool SameImage(const cv::Mat& a, const cv::Mat& b) {
+  if (a.size() != b.size() || a.type() != b.type()) return false;
+  const size_t row_bytes = a.cols * a.elemSize();
+  for (int r = 0; r < a.rows; ++r) {
+    if (std::memcmp(a.ptr(r), b.ptr(r), row_bytes) != 0) return false;
+  }
+  return true;
+}
+
+}  // namespace
 
 TrackResult VisualOdometry::Impl::Track(const cv::Mat& image, double timestamp, const cv::Mat& metric_depth) {
   const auto t_start = Clock::now();
@@ -167,6 +202,10 @@ TrackResult VisualOdometry::Impl::Track(const cv::Mat& image, double timestamp, 
     cv::cvtColor(image, gray, cv::COLOR_RGB2GRAY);
   else
     gray = image;
+  if (config.skip_repeated_images && has_map && !has_carry && last_tracked &&
+      SameImage(gray, last.gray)) {
+    return TrackRepeated(timestamp, t_start);
+  }
   cur.features = extractor.Extract(gray);
   cur.gray = image.channels() == 3 ? gray : image.clone();  // the caller may reuse its buffer
   cur.landmark_of.assign(cur.features.size(), -1);
@@ -183,6 +222,7 @@ TrackResult VisualOdometry::Impl::Track(const cv::Mat& image, double timestamp, 
     // A lost segment still tries its old map first.
     if (has_map && Relocalize(cur, &result)) {
       status = TrackStatus::kOk;
+      result.method = TrackMethod::kRelocalised;
       has_carry = false;
       init_ref.reset();
       ++stats.relocalizations;
@@ -212,21 +252,25 @@ TrackResult VisualOdometry::Impl::Track(const cv::Mat& image, double timestamp, 
           velocity ? MotionPrior(guess) : std::nullopt;
       ok = TrackWithGuess(cur, guess, config.search_radius_px, config.guess_min_inlier_ratio < 1,
                           &result, prior ? &*prior : nullptr);
-      if (!ok)
-        ok = TrackWithGuess(cur, last.cam_from_world, config.search_radius_lost_px, false,
-                            &result);
-      if (!ok) ok = TrackWithFlow(cur, &result, &flow_only);
+      if (ok) result.method = TrackMethod::kMotionModel;
+      if (!ok && (ok = TrackWithGuess(cur, last.cam_from_world, config.search_radius_lost_px,
+                                      false, &result)))
+        result.method = TrackMethod::kWideSearch;
+      if (!ok && (ok = TrackWithFlow(cur, &result, &flow_only)))
+        result.method = TrackMethod::kOpticalFlow;
     }
     if (!ok) {
-      ok = Relocalize(cur, &result);
-      if (!ok && config.bridge_losses) ok = bridged = Bridge(cur, &result);
+      if ((ok = Relocalize(cur, &result))) result.method = TrackMethod::kRelocalised;
+      if (!ok && config.bridge_losses && (ok = bridged = Bridge(cur, &result)))
+        result.method = TrackMethod::kBridged;
       if (ok) ++stats.relocalizations;
     }
     status = ok ? TrackStatus::kOk : TrackStatus::kLost;
   }
 
   if (status == TrackStatus::kOk) {
-    if (last_tracked && cur.index == last.index + 1) {
+    // Repeated images between last and cur do not count: the stream stalled.
+    if (last_tracked && cur.index == last.index + 1 + repeats_since_last) {
       velocity = cur.cam_from_world * last.cam_from_world.inverse();
     } else {
       velocity.reset();
@@ -237,6 +281,7 @@ TrackResult VisualOdometry::Impl::Track(const cv::Mat& image, double timestamp, 
     SetFlowPoints(cur);
     last = std::move(cur);
     last_tracked = true;
+    last_inliers = result.num_inliers;
     consecutive_lost = 0;
   } else if (status == TrackStatus::kLost) {
     result.num_inliers = 0;
@@ -254,6 +299,7 @@ TrackResult VisualOdometry::Impl::Track(const cv::Mat& image, double timestamp, 
     }
   }
 
+  repeats_since_last = 0;
   result.status = status;
   if (result.HasPose()) {
     result.world_from_cam =
@@ -284,6 +330,28 @@ TrackResult VisualOdometry::Impl::Track(const cv::Mat& image, double timestamp, 
   t_total.push_back(result.elapsed_ms);
   t_tracking.push_back(result.stages.features_ms + result.stages.matching_ms +
                        result.stages.pose_ms);
+  return result;
+}
+
+// The previous frame's pose, recorded against the same keyframe so that BA
+// moves both. Left out of the timing medians: nothing was tracked.
+TrackResult VisualOdometry::Impl::TrackRepeated(double timestamp, Clock::time_point t_start) {
+  Frame record;
+  record.timestamp = timestamp;
+  record.cam_from_world = last.cam_from_world;
+  RecordPose(record, static_cast<int>(keyframes.size()) - 1);
+  ++repeats_since_last;
+  ++stats.frames;
+  ++stats.ok;
+  ++stats.repeated;
+  TrackResult result;
+  result.status = TrackStatus::kOk;
+  result.repeated_image = true;
+  result.method = TrackMethod::kRepeated;
+  result.world_from_cam = last.cam_from_world.inverse();
+  result.num_inliers = last_inliers;
+  result.num_features = static_cast<int>(last.features.size());
+  result.elapsed_ms = MsSince(t_start);
   return result;
 }
 

@@ -118,6 +118,7 @@ struct VisualOdometry::Impl {
     ransac.focal_px = 0.5 * (fx + fy);
     ransac.max_iterations = config.ransac_max_iterations;
     ransac.probability = config.ransac_probability;
+    ransac.seed += static_cast<unsigned>(config.random_seed);
     reloc_ransac = ransac;
     reloc_ransac.max_iterations = config.reloc_ransac_iterations;
   }
@@ -151,6 +152,8 @@ struct VisualOdometry::Impl {
   bool last_tracked = false;
   Frame last;
   std::optional<Eigen::Isometry3d> velocity;  // cur_from_prev, when the last two frames were tracked
+  int last_inliers = 0;
+  int repeats_since_last = 0;  // Track() calls given last's image again
   int consecutive_lost = 0;
   int frame_counter = 0;
   int query_stamp = 0;
@@ -235,11 +238,11 @@ struct VisualOdometry::Impl {
   // --- relocalisation (relocalizer.cc)
   // Brute-force matching against recent keyframes (no prediction).
   bool Relocalize(Frame& cur, TrackResult* result);
-  // P3P on the descriptor matches of cur to keyframe kf's landmarks, then full
-  // tracking from that pose.
   // A pose from the newest keyframe by five-point and shared landmarks; the
   // frame becomes a keyframe. True on success.
   bool Bridge(Frame& cur, TrackResult* result);
+  // P3P on the descriptor matches of cur to keyframe kf's landmarks, then full
+  // tracking from that pose.
   bool RelocalizeAgainst(int kf, const std::vector<std::pair<int, int>>& matches, Frame& cur,
                          TrackResult* result);
 
@@ -286,6 +289,7 @@ struct VisualOdometry::Impl {
 
   // --- per frame (visual_odometry.cc)
   TrackResult Track(const cv::Mat& image, double timestamp, const cv::Mat& metric_depth);
+  TrackResult TrackRepeated(double timestamp, vo::Clock::time_point t_start);
 };
 
 }  // namespace s2d

@@ -127,7 +127,11 @@ struct VoConfig {
   // segment without it (its scale would be a guess): the VO keeps relocalising
   // against it, unless a frame brings depth of its own.
   int max_lost_before_reinit = 5;
-  int random_seed = 0;             // seed of RANSAC and sampling
+  int random_seed = 0;  // RANSAC sampling; another seed shows how much a result owes to chance
+  // An image identical to the previous one (a stalling driver repeats frames)
+  // keeps the previous pose and is left out of the motion model. Off: on
+  // kitchen_sequence (47 repeats) it lost over RANSAC seeds (README, VO).
+  bool skip_repeated_images = false;
 
   template <class V>
   void VisitFields(V& v) {
@@ -192,6 +196,7 @@ struct VoConfig {
     v("bridge_losses", bridge_losses);
     v("max_lost_before_reinit", max_lost_before_reinit);
     v("random_seed", random_seed);
+    v("skip_repeated_images", skip_repeated_images);
   }
   void Check() const;  // throws s2d::Error naming the bad field and value
 };
@@ -203,6 +208,18 @@ enum class TrackStatus {
   kReinitialized,  // a (new) map segment started at this frame; pose valid
 };
 const char* TrackStatusName(TrackStatus status);
+
+// How a kOk frame got its pose, in the order they are tried.
+enum class TrackMethod {
+  kNone,          // no pose, or not tracked (initialisation)
+  kMotionModel,   // projection search around the constant-velocity prediction
+  kWideSearch,    // wider search around the last pose
+  kOpticalFlow,   // KLT from the last frame's tracked points
+  kRelocalised,   // descriptor matches against the map's keyframes, P3P
+  kBridged,       // five-point pose from the newest keyframe (bridge_losses)
+  kRepeated,      // the previous image again: the previous pose
+};
+const char* TrackMethodName(TrackMethod method);  // "motion model", "wide search", ...
 
 // Where the map's metric scale comes from, fixed when the first map starts.
 enum class MapScale {
@@ -228,6 +245,11 @@ struct TrackResult {
   int num_inliers = 0;   // pose inliers (or initialisation landmarks)
   int num_features = 0;  // keypoints detected
   bool is_keyframe = false;
+  // With skip_repeated_images: the image is the previous one again, as a
+  // stalling camera driver delivers (kitchen_sequence repeats 47 of 500; its
+  // ground truth stalls with them). The previous pose; nothing else changes.
+  bool repeated_image = false;
+  TrackMethod method = TrackMethod::kNone;
   double elapsed_ms = 0;  // whole Track() call
   StageTimes stages;
   bool HasPose() const {
@@ -262,6 +284,7 @@ struct VoStatistics {
   // Frames without a pose when tracked (initialising / lost before a new
   // segment) localised afterwards against the new map: in the trajectory.
   int backfilled = 0;
+  int repeated = 0;  // kOk frames whose image repeated the previous one (repeated_image)
   int keyframes = 0;
   int landmarks = 0;  // landmarks alive now
   StageTimes median;  // per-stage medians over frames, ms
