@@ -1,3 +1,3 @@
-# Result: kitchen median over seven focal lengths 2.62 -> 1.55 %, box_sequence 0.60 -> 0.55; worse at 585 px (0.68 -> 1.38) and on seeds 1, 2, 4 (scripts/vo_sweep.sh; README, VO).
+# Result (SEEDS="0 1 2 3" scripts/vo_sweep.sh, median over the seeds): box_sequence 0.61 -> 0.57 %, synthetic seed 1 0.78 -> 0.57; kitchen 1.03 -> 1.84 % at 585 px and 43 frames lost at 575 px (README, VO).
 # VO with map-point fusion against the 5 most covisible keyframes (README, VO: options that are off).
 fuse_neighbours: 5
