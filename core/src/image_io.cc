@@ -162,7 +162,9 @@ void ParseTiff(std::ifstream& in, uint64_t file_size, const std::string& path, I
     // SHORT or LONG (LONG8 in BigTIFF); a BitsPerSample list stored elsewhere
     // lists equal values in practice, so 8 stands in for it (the common case).
     const int size = type == 3 ? 2 : type == 4 ? 4 : type == 16 ? 8 : 0;
-    if (size == 0) continue;
+    // An 8-byte value does not fit a classic TIFF's 4-byte value field (LONG8
+    // is BigTIFF's): reading it inline would run past the entry.
+    if (size == 0 || size > offset_bytes) continue;
     const uint64_t v = read_uint(value, size);
     const bool inline_value = read_uint(e + 4, offset_bytes) * size <= uint64_t(offset_bytes);
     if (tag == 256) width = v;

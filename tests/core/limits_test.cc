@@ -182,6 +182,17 @@ TEST(ImageHeaders, TiffClaimingMoreThanTheFileFailsBeforeAllocating) {
   const std::string bad_ifd = dir + "/bad_ifd.tif";
   WriteBytes(bad_ifd, std::string("II*\0\xff\xff\xff\x7f", 8));
   EXPECT_HAS(ErrorOf([&] { ReadRgb(bad_ifd); }), bad_ifd + ": corrupt TIFF");
+  // An 8-byte LONG8 value (BigTIFF's type) in a classic TIFF's 4-byte field
+  // was read inline, past the entry (found by the image fuzzer under ASan;
+  // input in the regression corpus): the width came from the next entry's bytes.
+  for (bool little : {true, false}) {
+    std::string bytes = MinimalTiff(little, 20, 16, 1, std::string(20 * 16, char(77)));
+    bytes[10 + 2 + (little ? 0 : 1)] = 16;  // type of the first entry, ImageWidth
+    const std::string long8 = dir + (little ? "/long8_le.tif" : "/long8_be.tif");
+    WriteBytes(long8, bytes);
+    EXPECT_HAS(ErrorOf([&] { CheckImageFile(long8); }),
+               long8 + ": corrupt TIFF: no image width or length");
+  }
 }
 
 TEST(ImageHeaders, TruncatedJpegIsAnError) {
