@@ -30,13 +30,7 @@ int32_t LittleEndian32(const unsigned char* p) {
 }
 
 
-int PnmNumber(const std::string& token, const std::string& path) {
-  if (token.empty() || token.size() > 9 ||
-      !std::all_of(token.begin(), token.end(), [](char c) { return c >= '0' && c <= '9'; })) {
-    ThrowFileError(path, "bad PGM/PPM header field '" + token + "'");
-  }
-  return std::stoi(token);
-}
+
 
 void ParsePnm(std::ifstream& in, uint64_t file_size, const std::string& path, ImageHeader* h) {
   in.seekg(0);
@@ -46,15 +40,15 @@ void ParsePnm(std::ifstream& in, uint64_t file_size, const std::string& path, Im
   if (!readers::PnmHeaderToken(in, &w) || !readers::PnmHeaderToken(in, &ht)) {
     ThrowFileError(path, "truncated PGM/PPM header");
   }
-  h->width = PnmNumber(w, path);
-  h->height = PnmNumber(ht, path);
+  h->width = readers::PnmNumber(w, path);
+  h->height = readers::PnmNumber(ht, path);
   h->channels = (kind == '3' || kind == '6') ? 3 : 1;
   CheckFrameSize(h->width, h->height, path);
   if (kind == '1' || kind == '4') {
     h->bit_depth = 1;
   } else {
     if (!readers::PnmHeaderToken(in, &maxval)) ThrowFileError(path, "truncated PGM/PPM header");
-    const int max_value = PnmNumber(maxval, path);
+    const int max_value = readers::PnmNumber(maxval, path);
     if (max_value < 1 || max_value > 65535) {
       ThrowFileError(path, "PGM/PPM maxval " + maxval + " is outside 1..65535");
     }
@@ -191,6 +185,14 @@ void ParseTiff(std::ifstream& in, uint64_t file_size, const std::string& path, I
 }  // namespace
 
 namespace readers {
+
+int PnmNumber(const std::string& token, const std::string& path) {
+  if (token.empty() || token.size() > 9 ||
+      !std::all_of(token.begin(), token.end(), [](char c) { return c >= '0' && c <= '9'; })) {
+    ThrowFileError(path, "bad PGM/PPM header field '" + token + "'");
+  }
+  return std::stoi(token);
+}
 
 bool PnmHeaderToken(std::istream& in, std::string* token) {
   token->clear();

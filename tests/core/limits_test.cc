@@ -101,6 +101,23 @@ TEST(ImageHeaders, HugeOrOverclaimingNetpbmFailsBeforeAllocating) {
   EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 1.0);
 }
 
+// A comment before the magic number hid the header from the size checks, and
+// std::stoi read the width "1P5" as 1: a 1x640 frame came back (found by the
+// image fuzzer; input in the regression corpus). The magic must open the file.
+TEST(ImageHeaders, NetpbmMagicMustOpenTheFile) {
+  const std::string dir = MakeTempDir();
+  const std::string comment_first = dir + "/comment_first.ppm";
+  WriteBytes(comment_first, "#\nP6\n1P5 640 480\n" + std::string(3840, '\x07'));
+  EXPECT_HAS(ErrorOf([&] { ReadNetpbm(comment_first); }),
+             comment_first + ": not a binary PGM/PPM file (expected P5 or P6)");
+  const std::string narrow = dir + "/narrow.pgm";
+  WriteBytes(narrow, "P5\n1 640\n255\n" + std::string(640, '\x07'));
+  EXPECT_HAS(ErrorOf([&] { ReadNetpbm(narrow); }), narrow + ": 1x640 frame has aspect ratio 640");
+  const std::string ok = dir + "/ok.pgm";
+  WriteBytes(ok, "P5\n# a comment after the magic is fine\n32 24\n255\n" + std::string(768, '\x07'));
+  EXPECT_EQ(ReadNetpbm(ok).size(), cv::Size(32, 24));
+}
+
 TEST(ImageHeaders, PngTooNarrowOrWithHugeHeaderFailsNamingTheFile) {
   const std::string dir = MakeTempDir();
   const std::string narrow = dir + "/narrow.png";

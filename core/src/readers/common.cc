@@ -233,7 +233,10 @@ cv::Mat ReadNetpbm(const std::string& path, bool little_endian) {
   std::ifstream in(path, std::ios::binary);
   if (!in) ThrowFileError(path, FileExists(path) ? "cannot open image" : "image does not exist");
   std::string magic, w, h, maxval;
-  if (!readers::PnmHeaderToken(in, &magic) || (magic != "P5" && magic != "P6")) {
+  // The magic number opens the file (a comment may not come first): the
+  // header CheckImageFile checked.
+  if (in.peek() != 'P' || !readers::PnmHeaderToken(in, &magic) ||
+      (magic != "P5" && magic != "P6")) {
     ThrowFileError(path, "not a binary PGM/PPM file (expected P5 or P6)");
   }
   if (!readers::PnmHeaderToken(in, &w) || !readers::PnmHeaderToken(in, &h) ||
@@ -241,16 +244,10 @@ cv::Mat ReadNetpbm(const std::string& path, bool little_endian) {
     ThrowFileError(path, "truncated PGM/PPM header");
   }
   // PnmHeaderToken consumed exactly one whitespace character after maxval, as the format says.
-  int width = 0, height = 0, max_value = 0;
-  try {
-    width = std::stoi(w);
-    height = std::stoi(h);
-    max_value = std::stoi(maxval);
-  } catch (const std::exception&) {
-    ThrowFileError(path, "bad PGM/PPM header '" + magic + " " + w + " " + h + " " + maxval + "'");
-  }
-  if (width <= 0 || height <= 0 || width > kMaxFrameSide || height > kMaxFrameSide ||
-      max_value <= 0 || max_value > 65535) {
+  const int width = readers::PnmNumber(w, path), height = readers::PnmNumber(h, path);
+  const int max_value = readers::PnmNumber(maxval, path);
+  CheckFrameSize(width, height, path);
+  if (max_value <= 0 || max_value > 65535) {
     ThrowFileError(path, "bad PGM/PPM header '" + magic + " " + w + " " + h + " " + maxval + "'");
   }
   const int channels = magic == "P6" ? 3 : 1;

@@ -17,6 +17,8 @@ namespace s2d::readers {
 // characters (no header field is that long); false at the end of the stream.
 // Defined in image_io.cc.
 bool PnmHeaderToken(std::istream& in, std::string* token);
+// A header field: digits only (std::stoi would take "1P5" as 1); else an error naming path.
+int PnmNumber(const std::string& token, const std::string& path);
 
 // One frame of a sequence as found on disk; the meaning of the paths is the
 // reader's (e.g. KITTI: rgb = image, depth = velodyne scan, aux = calib file).
