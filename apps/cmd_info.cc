@@ -171,7 +171,8 @@ void AddInfoCommand(CLI::App& app) {
       ->required();
   cmd->add_option("--format", format,
                   "force a format: tum, frame, nyu_raw, nyu_h5, kitti, color_depth, images");
-  cmd->add_option("--camera", camera, "override intrinsics: fx,fy,cx,cy (pixels)[,k1,k2,p1,p2[,k3]] (OpenCV distortion)");
+  cmd->add_option("--camera", camera,
+                  "override intrinsics: fx,fy,cx,cy (pixels)[,k1,k2,p1,p2[,k3]] (OpenCV distortion)");
   cmd->add_option("--samples", samples, "frames sampled for the depth range (evenly spaced)")
       ->check(CLI::PositiveNumber);
   cmd->callback([] {

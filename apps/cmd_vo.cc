@@ -208,7 +208,9 @@ void AddVoCommand(CLI::App& app) {
                   "followed by OpenCV's distortion k1,k2,p1,p2[,k3]; e.g. when its file holds "
                   "another camera's");
   cmd->add_option("--max-frames", max_frames, "process at most N frames (0 = all)");
-  cmd->add_flag("--trace", trace, "print one line per frame (status, how its pose was found, inliers, features, time) and the map depth scale per keyframe");
+  cmd->add_flag("--trace", trace,
+                "print one line per frame (status, how its pose was found, inliers, features, "
+                "time) and the map depth scale per keyframe");
   cmd->add_flag(
       "--bench", bench,
       "benchmark: run with BA on the tracking thread and on its own thread, print a table");

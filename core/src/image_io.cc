@@ -29,9 +29,6 @@ int32_t LittleEndian32(const unsigned char* p) {
                  uint32_t(p[3]) << 24);
 }
 
-
-
-
 void ParsePnm(std::ifstream& in, uint64_t file_size, const std::string& path, ImageHeader* h) {
   in.seekg(0);
   std::string magic, w, ht, maxval;

@@ -357,7 +357,7 @@ TEST(VisualOdometry, RepeatedImageKeepsThePreviousPose) {
         const TrackResult r =
             vo.Track(seq.frames[i].rgb, t, i == 0 ? seq.frames[0].depth : cv::Mat());
         ASSERT_TRUE(r.HasPose()) << "frame " << i;
-        EXPECT_EQ(r.repeated_image, skip && k == 1) << "frame " << i;
+        EXPECT_EQ(r.method == TrackMethod::kRepeated, skip && k == 1) << "frame " << i;
         if (skip && k == 1) EXPECT_EQ(r.world_from_cam.matrix(), previous.matrix()) << i;
         previous = r.world_from_cam;
         gt.push_back({t, seq.gt[i].world_from_cam});

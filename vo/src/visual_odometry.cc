@@ -244,27 +244,31 @@ TrackResult VisualOdometry::Impl::Track(const cv::Mat& image, double timestamp, 
       consecutive_lost = 0;
     }
   } else {
-    bool ok = false;
     if (last_tracked) {
       const Eigen::Isometry3d guess =
           velocity ? *velocity * last.cam_from_world : last.cam_from_world;
       const std::optional<vo::CentrePrior> prior =
           velocity ? MotionPrior(guess) : std::nullopt;
-      ok = TrackWithGuess(cur, guess, config.search_radius_px, config.guess_min_inlier_ratio < 1,
-                          &result, prior ? &*prior : nullptr);
-      if (ok) result.method = TrackMethod::kMotionModel;
-      if (!ok && (ok = TrackWithGuess(cur, last.cam_from_world, config.search_radius_lost_px,
-                                      false, &result)))
+      if (TrackWithGuess(cur, guess, config.search_radius_px, config.guess_min_inlier_ratio < 1,
+                         &result, prior ? &*prior : nullptr)) {
+        result.method = TrackMethod::kMotionModel;
+      } else if (TrackWithGuess(cur, last.cam_from_world, config.search_radius_lost_px, false,
+                                &result)) {
         result.method = TrackMethod::kWideSearch;
-      if (!ok && (ok = TrackWithFlow(cur, &result, &flow_only)))
+      } else if (TrackWithFlow(cur, &result, &flow_only)) {
         result.method = TrackMethod::kOpticalFlow;
+      }
     }
-    if (!ok) {
-      if ((ok = Relocalize(cur, &result))) result.method = TrackMethod::kRelocalised;
-      if (!ok && config.bridge_losses && (ok = bridged = Bridge(cur, &result)))
+    if (result.method == TrackMethod::kNone) {
+      if (Relocalize(cur, &result)) {
+        result.method = TrackMethod::kRelocalised;
+      } else if (config.bridge_losses && Bridge(cur, &result)) {
         result.method = TrackMethod::kBridged;
-      if (ok) ++stats.relocalizations;
+        bridged = true;
+      }
+      if (result.method != TrackMethod::kNone) ++stats.relocalizations;
     }
+    const bool ok = result.method != TrackMethod::kNone;
     status = ok ? TrackStatus::kOk : TrackStatus::kLost;
   }
 
@@ -346,7 +350,6 @@ TrackResult VisualOdometry::Impl::TrackRepeated(double timestamp, Clock::time_po
   ++stats.repeated;
   TrackResult result;
   result.status = TrackStatus::kOk;
-  result.repeated_image = true;
   result.method = TrackMethod::kRepeated;
   result.world_from_cam = last.cam_from_world.inverse();
   result.num_inliers = last_inliers;

@@ -217,7 +217,7 @@ enum class TrackMethod {
   kOpticalFlow,   // KLT from the last frame's tracked points
   kRelocalised,   // descriptor matches against the map's keyframes, P3P
   kBridged,       // five-point pose from the newest keyframe (bridge_losses)
-  kRepeated,      // the previous image again: the previous pose
+  kRepeated,      // skip_repeated_images: the previous image again, the previous pose
 };
 const char* TrackMethodName(TrackMethod method);  // "motion model", "wide search", ...
 
@@ -245,10 +245,6 @@ struct TrackResult {
   int num_inliers = 0;   // pose inliers (or initialisation landmarks)
   int num_features = 0;  // keypoints detected
   bool is_keyframe = false;
-  // With skip_repeated_images: the image is the previous one again, as a
-  // stalling camera driver delivers (kitchen_sequence repeats 47 of 500; its
-  // ground truth stalls with them). The previous pose; nothing else changes.
-  bool repeated_image = false;
   TrackMethod method = TrackMethod::kNone;
   double elapsed_ms = 0;  // whole Track() call
   StageTimes stages;
@@ -284,7 +280,7 @@ struct VoStatistics {
   // Frames without a pose when tracked (initialising / lost before a new
   // segment) localised afterwards against the new map: in the trajectory.
   int backfilled = 0;
-  int repeated = 0;  // kOk frames whose image repeated the previous one (repeated_image)
+  int repeated = 0;  // kOk frames whose image repeated the previous one (TrackMethod::kRepeated)
   int keyframes = 0;
   int landmarks = 0;  // landmarks alive now
   StageTimes median;  // per-stage medians over frames, ms
