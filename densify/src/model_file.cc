@@ -230,6 +230,13 @@ void ModelSpec::Check() const {
   if (predict_residual && depth_prefill == "none") {
     bad("predict_residual", "true", "needs a depth_prefill other than none");
   }
+  if (!(normalise_depth_to >= 0) || !std::isfinite(normalise_depth_to)) {
+    bad("normalise_depth_to", std::to_string(normalise_depth_to), "must be >= 0 m (0 = off)");
+  }
+  if (normalise_depth_to > 0 && !UsesDepth()) {
+    bad("normalise_depth_to", std::to_string(normalise_depth_to),
+        "needs a modality with depth (rgbd or d), not " + modality);
+  }
   if (sample_distance && !UsesDepth()) {
     bad("sample_distance", "true", "needs a modality with depth (rgbd or d), not " + modality);
   }
@@ -265,7 +272,8 @@ ModelSpec ModelSpecFromText(const std::string& text, const std::string& origin) 
   }
   // Fields added after the first model files: older files keep the defaults,
   // which is what those files were trained with.
-  for (const char* added : {"depth_prefill", "predict_residual", "decoder_skips", "sample_distance"}) {
+  for (const char* added : {"depth_prefill", "predict_residual", "decoder_skips", "sample_distance",
+                            "normalise_depth_to"}) {
     r.missing.erase(std::remove(r.missing.begin(), r.missing.end(), added), r.missing.end());
   }
   if (!r.missing.empty()) throw Error(origin + ": spec lacks field '" + r.missing.front() + "'");

@@ -565,6 +565,29 @@ torch::Tensor SparseToDenseNetImpl::Forward(torch::Tensor x, int64_t output_heig
                 spec_.modality + "' needs N x " + std::to_string(spec_.InputChannels()) +
                 " x H x W");
   }
+  if (!(spec_.normalise_depth_to > 0)) return ForwardRelative(x, output_height, output_width);
+  const torch::Tensor scale = DepthNormalisation(x);
+  const int64_t rgb = spec_.RgbChannels(), depth = spec_.DepthChannels();
+  std::vector<torch::Tensor> parts;
+  if (rgb > 0) parts.push_back(x.narrow(1, 0, rgb));
+  parts.push_back(x.narrow(1, rgb, depth) / scale);
+  if (x.size(1) > rgb + depth) parts.push_back(x.narrow(1, rgb + depth, x.size(1) - rgb - depth));
+  return ForwardRelative(torch::cat(parts, 1), output_height, output_width) * scale;
+}
+
+torch::Tensor SparseToDenseNetImpl::DepthNormalisation(const torch::Tensor& x) const {
+  // The first depth channel: the samples, or their dense fill.
+  torch::NoGradGuard no_grad;
+  const torch::Tensor depth = x.narrow(1, spec_.RgbChannels(), 1);
+  const torch::Tensor has = (depth > 0).to(depth.scalar_type());
+  const torch::Tensor count = has.sum({1, 2, 3}, /*keepdim=*/true);
+  const torch::Tensor mean = (depth * has).sum({1, 2, 3}, /*keepdim=*/true) / count.clamp_min(1);
+  const double reference = spec_.normalise_depth_to * spec_.depth_scale;  // in network units
+  return torch::where(mean > 0, mean / reference, torch::ones_like(mean));
+}
+
+torch::Tensor SparseToDenseNetImpl::ForwardRelative(torch::Tensor x, int64_t output_height,
+                                                    int64_t output_width) {
   // The pre-filled depth channel(s), before any channel dropout touches them.
   const int64_t depth_channels = spec_.DepthChannels();
   const torch::Tensor prefilled = spec_.predict_residual

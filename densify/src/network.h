@@ -40,6 +40,10 @@ class SparseToDenseNetImpl : public torch::nn::Module {
   void UseFastUpprojForTraining();
 
  private:
+  // Forward on depth already divided by the per-image scale (normalise_depth_to).
+  torch::Tensor ForwardRelative(torch::Tensor x, int64_t output_height, int64_t output_width);
+  // N x 1 x 1 x 1: each image's depth mean / normalise_depth_to (1 where it has no depth).
+  torch::Tensor DepthNormalisation(const torch::Tensor& x) const;
   ModelSpec spec_;
   struct Impl;  // layer bookkeeping, defined in network.cc
   std::shared_ptr<Impl> impl_;

@@ -755,6 +755,53 @@ TEST(Network, FourFillNetStartsNearTheGatedPairAndLearnsToSnapToAFill) {
   EXPECT_LT(after, 0.5 * before);
 }
 
+// normalise_depth_to: depth s times farther in, depth s times farther out,
+// in training mode and after inference preparation; without it a trained
+// net is not scale-equivariant (so the check can fail).
+TEST(Network, NormalisedDepthMakesTheNetScaleEquivariant) {
+  ModelSpec spec = SmallSpec(18, "upproj", "rgbd", "conv", 40, 52);
+  spec.depth_prefill = "bilateral+delaunay+minmax";
+  spec.predict_residual = true;
+  spec.decoder_skips = true;
+  spec.sample_distance = true;
+  const cv::Mat rgb = TwoColourRgb(), sparse = DiagonalSamples();
+  const torch::Tensor x = MakeInputTensor(spec, rgb, sparse);
+  torch::Tensor far = x.clone();
+  far.narrow(1, 3, 4).mul_(2.5);  // the four depth channels; sample distance is unitless
+  const auto output_ratio = [&](SparseToDenseNet& net) {
+    torch::NoGradGuard no_grad;
+    return MaxAbsDiff(net->forward(far), 2.5 * net->forward(x)) /
+           net->forward(x).abs().max().item<double>();
+  };
+  const auto trained = [&](const ModelSpec& s) {
+    torch::manual_seed(11);
+    SparseToDenseNet net(s);
+    RandomiseBatchNorm(*net, 12);
+    torch::NoGradGuard no_grad;
+    for (auto& p : net->named_parameters())
+      if (p.key().rfind("conv3", 0) == 0) p.value().normal_(0, 0.05);
+    net->eval();
+    return net;
+  };
+  SparseToDenseNet absolute = trained(spec);
+  EXPECT_GT(output_ratio(absolute), 1e-2);
+
+  spec.normalise_depth_to = 2.0;
+  SparseToDenseNet relative = trained(spec);
+  EXPECT_LT(output_ratio(relative), 1e-5);
+  relative->PrepareForInference(/*fold_batchnorm=*/true, /*fast_upproj=*/true);
+  EXPECT_LT(output_ratio(relative), 1e-4);
+
+  // The spec text keeps the field, checks it, and older files default to off.
+  EXPECT_EQ(ModelSpecFromText(ModelSpecToText(spec), "t").normalise_depth_to, 2.0);
+  ModelSpec bad = spec;
+  bad.normalise_depth_to = -1;
+  EXPECT_NE(ErrorOf([&] { bad.Check(); }).find("normalise_depth_to"), std::string::npos);
+  bad = SmallSpec(18, "upproj", "rgb", "conv");
+  bad.normalise_depth_to = 2.0;
+  EXPECT_NE(ErrorOf([&] { bad.Check(); }).find("normalise_depth_to"), std::string::npos);
+}
+
 TEST(Preprocessing, PrefilledDepthChannelIsTheClassicalFill) {
   ModelSpec spec = SmallSpec(18, "upproj", "d", "conv", 20, 30);
   cv::Mat sparse(20, 30, CV_32F, cv::Scalar(0));
@@ -800,7 +847,8 @@ TEST(ModelSpecText, PrefillFieldsAreCheckedAndOptionalInOlderFiles) {
   std::istringstream lines(ModelSpecToText(ModelSpec()));
   for (std::string line; std::getline(lines, line);) {
     if (line.rfind("depth_prefill", 0) != 0 && line.rfind("predict_residual", 0) != 0 &&
-        line.rfind("decoder_skips", 0) != 0 && line.rfind("sample_distance", 0) != 0) {
+        line.rfind("decoder_skips", 0) != 0 && line.rfind("sample_distance", 0) != 0 &&
+        line.rfind("normalise_depth_to", 0) != 0) {
       old_text += line + "\n";
     }
   }
@@ -809,6 +857,7 @@ TEST(ModelSpecText, PrefillFieldsAreCheckedAndOptionalInOlderFiles) {
   EXPECT_FALSE(old.predict_residual);
   EXPECT_FALSE(old.decoder_skips);
   EXPECT_FALSE(old.sample_distance);
+  EXPECT_EQ(old.normalise_depth_to, 0);
   ModelSpec bad;
   bad.predict_residual = true;
   EXPECT_NE(ErrorOf([&] { bad.Check(); }).find("predict_residual"), std::string::npos);

@@ -169,6 +169,7 @@ std::string Fingerprint(const TrainConfig& c) {
   if (m.predict_residual) s << "/residual";
   if (m.decoder_skips) s << "/skips";
   if (m.sample_distance) s << "/distance";
+  if (m.normalise_depth_to > 0) s << "/relative-" << m.normalise_depth_to;
   if (!c.train_weights.empty()) s << "/weights-" << c.train_weights;
   return s.str();
 }

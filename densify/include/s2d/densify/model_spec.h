@@ -62,6 +62,15 @@ struct ModelSpec {
   // drift away from them, so the gate needs this to know whom to trust.
   bool sample_distance = false;
   static constexpr float kSampleDistanceCap = 3.f;
+  // Not in the paper: > 0 makes the network see relative depth only. Per
+  // frame, its depth channels are scaled so that their mean (over the pixels
+  // that have depth) becomes this many metres, and the prediction is scaled
+  // back. The net is then scale-equivariant: samples s times farther give a
+  // depth map s times farther. A monocular VO's depth has no absolute scale of
+  // its own, and a net trained on one room's depth range cannot learn that
+  // range as a prior and impose it on a closer or farther scene. 0 = off
+  // (absolute depth in, absolute depth out, as in the paper).
+  double normalise_depth_to = 0;
 
   template <class V>
   void VisitFields(V& v) {
@@ -81,6 +90,7 @@ struct ModelSpec {
     v("predict_residual", predict_residual);
     v("decoder_skips", decoder_skips);
     v("sample_distance", sample_distance);
+    v("normalise_depth_to", normalise_depth_to);
   }
   void Check() const;  // throws s2d::Error naming the bad field and value
   // Depth channels of the input: 2 for "bilateral+delaunay", 4 for
