@@ -251,6 +251,30 @@ TEST(Training, BatchLoaderIsDeterministicAcrossThreadCounts) {
 // Real frames beside synthetic ones: a frame range keeps the test frames out
 // (kitchen 0-349 train, 400-499 test), the weights set the mix, and the loss
 // masks (depth 0) survive augmentation: no sample and no target on a hole.
+// The same config with another sensor_edge_margin_px.
+TrainConfig WithEdgeMargin(TrainConfig c, int sensor_edge_margin_px) {
+  c.sensor_edge_margin_px = sensor_edge_margin_px;
+  return c;
+}
+
+// A step in depth and a hole: the band covers both, the rest keeps its depth.
+TEST(Training, MaskNearDepthEdgesClearsTheBandAtStepsAndHoles) {
+  cv::Mat depth(40, 60, CV_32F, cv::Scalar(2.0));
+  depth.colRange(30, 60).setTo(3.0);                  // a 50 % jump at x = 29 | 30
+  depth(cv::Rect(5, 30, 4, 4)).setTo(0);              // a hole
+  depth(cv::Rect(5, 5, 10, 10)).setTo(2.1);           // a 5 % step: a slope, not an edge
+  cv::Mat masked = depth.clone();
+  train::MaskNearDepthEdges(&masked, 3);
+  EXPECT_EQ(masked.at<float>(20, 26), 0);   // within 3 px of the step
+  EXPECT_EQ(masked.at<float>(20, 33), 0);
+  EXPECT_EQ(masked.at<float>(20, 25), 2.f);  // 4 px away
+  EXPECT_EQ(masked.at<float>(20, 34), 3.f);
+  EXPECT_EQ(masked.at<float>(31, 11), 0);    // 3 px right of the hole
+  EXPECT_EQ(masked.at<float>(31, 13), 2.f);
+  EXPECT_EQ(masked.at<float>(10, 10), 2.1f);  // the small step is kept
+  EXPECT_EQ(cv::countNonZero((masked != depth) & (masked != 0)), 0);
+}
+
 TEST(Training, RealFramesFromARangeMixWithSyntheticByWeight) {
   TrainConfig c = TinyConfig();
   c.data_root = testing::SharedDataDir();
@@ -280,6 +304,25 @@ TEST(Training, RealFramesFromARangeMixWithSyntheticByWeight) {
     EXPECT_GT(CountSamples(s.sparse), 10);
   }
   EXPECT_GT(holes, 0);  // Kinect depth has holes, and they reached the sample
+  // sensor_edge_margin_px: real frames lose the band at depth edges and holes
+  // from the loss, and keep their samples; synthetic frames keep everything.
+  c.sensor_edge_margin_px = 4;
+  for (int64_t k = 0; k < 4; ++k) {
+    const train::Sample plain = train::MakeTrainSample(*only_real, WithEdgeMargin(c, 0), k);
+    const train::Sample banded = train::MakeTrainSample(*only_real, c, k);
+    EXPECT_EQ(cv::norm(plain.sparse, banded.sparse, cv::NORM_INF), 0);
+    EXPECT_GT(cv::countNonZero(banded.depth == 0), cv::countNonZero(plain.depth == 0));
+    EXPECT_EQ(cv::countNonZero((banded.depth != plain.depth) & (banded.depth != 0)), 0);
+  }
+  c.train_weights = "1, 0";
+  const auto only_synthetic = train::MakeTrainSource(c, false);
+  EXPECT_FALSE(only_synthetic->IsSensorFrame(0));
+  EXPECT_TRUE(only_real->IsSensorFrame(synthetic));
+  EXPECT_EQ(cv::norm(train::MakeTrainSample(*only_synthetic, c, 1).depth,
+                     train::MakeTrainSample(*only_synthetic, WithEdgeMargin(c, 0), 1).depth,
+                     cv::NORM_INF),
+            0);
+  c.sensor_edge_margin_px = 0;
   c.train_weights = "1";
   EXPECT_THROW(train::MakeTrainSource(c, false), Error);
   c.train_weights = "1, -2";

@@ -74,6 +74,8 @@ void TrainConfig::Check() const {
   CheckField(checkpoint_every_iterations >= 0, "train", "checkpoint_every_iterations",
              checkpoint_every_iterations, "must be >= 0");
   CheckField(max_val_frames >= 0, "train", "max_val_frames", max_val_frames, "must be >= 0");
+  CheckField(sensor_edge_margin_px >= 0 && sensor_edge_margin_px <= 64, "train",
+             "sensor_edge_margin_px", sensor_edge_margin_px, "must be in 0..64 px");
 }
 
 namespace train {
@@ -171,6 +173,7 @@ std::string Fingerprint(const TrainConfig& c) {
   if (m.sample_distance) s << "/distance";
   if (m.normalise_depth_to > 0) s << "/relative-" << m.normalise_depth_to;
   if (!c.train_weights.empty()) s << "/weights-" << c.train_weights;
+  if (c.sensor_edge_margin_px > 0) s << "/edge-margin-" << c.sensor_edge_margin_px;
   return s.str();
 }
 

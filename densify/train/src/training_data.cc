@@ -5,7 +5,10 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <limits>
 #include <random>
+
+#include <opencv2/imgproc.hpp>
 
 #include "augmentation.h"
 #include "network.h"
@@ -58,6 +61,7 @@ class SequenceSource : public FrameSource {
     *rgb = frame.rgb;
     *depth = frame.depth;
   }
+  bool IsSensorFrame(size_t) const override { return true; }
 
  private:
   std::vector<std::unique_ptr<RgbdSequence>> sequences_;
@@ -77,9 +81,12 @@ class ConcatSource : public FrameSource {
   }
   size_t size() const override { return total_; }
   void Get(size_t i, cv::Mat* rgb, cv::Mat* depth) const override {
-    size_t k = sources_.size() - 1;
-    while (offsets_[k] > i) --k;
+    const size_t k = Part(i);
     sources_[k]->Get(i - offsets_[k], rgb, depth);
+  }
+  bool IsSensorFrame(size_t i) const override {
+    const size_t k = Part(i);
+    return sources_[k]->IsSensorFrame(i - offsets_[k]);
   }
   size_t Pick(uint64_t random) const override {
     double sum = 0;
@@ -94,6 +101,11 @@ class ConcatSource : public FrameSource {
   }
 
  private:
+  size_t Part(size_t i) const {
+    size_t k = sources_.size() - 1;
+    while (offsets_[k] > i) --k;
+    return k;
+  }
   std::vector<std::unique_ptr<FrameSource>> sources_;
   std::vector<size_t> offsets_;
   std::vector<double> weights_;
@@ -241,7 +253,28 @@ Sample MakeTrainSample(const FrameSource& source, const TrainConfig& config,
   } else {
     s.sparse = cv::Mat::zeros(s.depth.size(), CV_32F);
   }
+  // After sampling: the sensor measured these samples; only the loss skips the band.
+  if (config.sensor_edge_margin_px > 0 && source.IsSensorFrame(frame))
+    MaskNearDepthEdges(&s.depth, config.sensor_edge_margin_px);
   return s;
+}
+
+void MaskNearDepthEdges(cv::Mat* depth, int margin_px) {
+  CV_Assert(depth->type() == CV_32F);
+  const cv::Mat holes = *depth <= 0;
+  cv::Mat lowest;  // holes do not lower the 3x3 minimum
+  depth->copyTo(lowest);
+  lowest.setTo(std::numeric_limits<float>::max(), holes);
+  cv::Mat highest;
+  cv::erode(lowest, lowest, cv::Mat());
+  cv::dilate(*depth, highest, cv::Mat());
+  cv::Mat band = (highest > 1.1f * lowest) & ~holes;
+  cv::Mat hole_border;
+  cv::dilate(holes, hole_border, cv::Mat());
+  band |= hole_border & ~holes;
+  const int k = 2 * margin_px + 1;
+  cv::dilate(band, band, cv::getStructuringElement(cv::MORPH_RECT, {k, k}));
+  depth->setTo(0, band);
 }
 
 Sample MakeEvalSample(const cv::Mat& rgb, const cv::Mat& depth, const ModelSpec& spec,

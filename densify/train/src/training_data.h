@@ -30,6 +30,8 @@ class FrameSource {
   // The frame a training draw takes, from a uniform 64-bit random number:
   // uniform over the frames unless a mix weights its parts.
   virtual size_t Pick(uint64_t random) const { return random % size(); }
+  // Frame i comes from a real sensor (a sequence folder), not a renderer.
+  virtual bool IsSensorFrame(size_t /*i*/) const { return false; }
 };
 
 // Renders `views_per_scene` random views of each of `num_scenes` rooms (seeds
@@ -64,6 +66,11 @@ struct Batch {
 // seeded from (seed, global sample index).
 Sample MakeTrainSample(const FrameSource& source, const TrainConfig& config,
                        int64_t sample_index);
+// Sets depth (CV_32F, 0 = hole) to 0 within margin_px of a depth edge (a
+// jump of more than 10 % between neighbours) or of a hole: there an
+// unregistered colour/depth pair puts the depth edge a few pixels off the
+// colour edge, and the loss should not learn that offset.
+void MaskNearDepthEdges(cv::Mat* depth, int margin_px);
 // Non-augmented sample (resize + centre crop, sampling seeded by `seed`).
 Sample MakeEvalSample(const cv::Mat& rgb, const cv::Mat& depth, const ModelSpec& spec,
                       const SamplerOptions& sampler, uint64_t seed);

@@ -80,6 +80,13 @@ struct TrainConfig {
   // on every machine (`s2d train --data-root`).
   std::string data_root;
   SyntheticDataConfig synthetic;
+  // Frames from sequence folders (real sensors): the loss ignores ground truth
+  // within this many pixels (of the network input) of a depth edge or hole.
+  // Where colour and depth are not registered (kitchen_sequence, 7-Scenes: a
+  // few pixels at room depth), the depth edge there is off the colour edge,
+  // and a net trained on it learns to distrust colour edges. The samples are
+  // still drawn there. 0 = off.
+  int sensor_edge_margin_px = 0;
   // Fine-tuning: start from this model file's weights instead of a random
   // init (e.g. the shipped synthetic model, then train on NYU). Its
   // architecture and depth_scale must match `model`, except that a model
@@ -124,6 +131,7 @@ struct TrainConfig {
     v("train_weights", train_weights);
     v("data_root", data_root);
     v("synthetic", synthetic);
+    v("sensor_edge_margin_px", sensor_edge_margin_px);
     v("init_weights", init_weights);
     v("val_data", val_data);
     v("max_val_frames", max_val_frames);
