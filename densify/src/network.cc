@@ -565,14 +565,14 @@ torch::Tensor SparseToDenseNetImpl::Forward(torch::Tensor x, int64_t output_heig
                 spec_.modality + "' needs N x " + std::to_string(spec_.InputChannels()) +
                 " x H x W");
   }
-  if (!(spec_.normalise_depth_to > 0)) return ForwardRelative(x, output_height, output_width);
+  if (!(spec_.normalise_depth_to > 0)) return ForwardLayers(x, output_height, output_width);
   const torch::Tensor scale = DepthNormalisation(x);
   const int64_t rgb = spec_.RgbChannels(), depth = spec_.DepthChannels();
   std::vector<torch::Tensor> parts;
   if (rgb > 0) parts.push_back(x.narrow(1, 0, rgb));
   parts.push_back(x.narrow(1, rgb, depth) / scale);
   if (x.size(1) > rgb + depth) parts.push_back(x.narrow(1, rgb + depth, x.size(1) - rgb - depth));
-  return ForwardRelative(torch::cat(parts, 1), output_height, output_width) * scale;
+  return ForwardLayers(torch::cat(parts, 1), output_height, output_width) * scale;
 }
 
 torch::Tensor SparseToDenseNetImpl::DepthNormalisation(const torch::Tensor& x) const {
@@ -586,8 +586,8 @@ torch::Tensor SparseToDenseNetImpl::DepthNormalisation(const torch::Tensor& x) c
   return torch::where(mean > 0, mean / reference, torch::ones_like(mean));
 }
 
-torch::Tensor SparseToDenseNetImpl::ForwardRelative(torch::Tensor x, int64_t output_height,
-                                                    int64_t output_width) {
+torch::Tensor SparseToDenseNetImpl::ForwardLayers(torch::Tensor x, int64_t output_height,
+                                                  int64_t output_width) {
   // The pre-filled depth channel(s), before any channel dropout touches them.
   const int64_t depth_channels = spec_.DepthChannels();
   const torch::Tensor prefilled = spec_.predict_residual

@@ -40,8 +40,9 @@ class SparseToDenseNetImpl : public torch::nn::Module {
   void UseFastUpprojForTraining();
 
  private:
-  // Forward on depth already divided by the per-image scale (normalise_depth_to).
-  torch::Tensor ForwardRelative(torch::Tensor x, int64_t output_height, int64_t output_width);
+  // The layers and the head on depth as given (Forward divides it by each
+  // frame's scale first when spec.normalise_depth_to is set).
+  torch::Tensor ForwardLayers(torch::Tensor x, int64_t output_height, int64_t output_width);
   // N x 1 x 1 x 1: each image's depth mean / normalise_depth_to (1 where it has no depth).
   torch::Tensor DepthNormalisation(const torch::Tensor& x) const;
   ModelSpec spec_;

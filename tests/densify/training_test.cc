@@ -260,16 +260,16 @@ TrainConfig WithEdgeMargin(TrainConfig c, int sensor_edge_margin_px) {
 // A step in depth and a hole: the band covers both, the rest keeps its depth.
 TEST(Training, MaskNearDepthEdgesClearsTheBandAtStepsAndHoles) {
   cv::Mat depth(40, 60, CV_32F, cv::Scalar(2.0));
-  depth.colRange(30, 60).setTo(3.0);                  // a 50 % jump at x = 29 | 30
-  depth(cv::Rect(5, 30, 4, 4)).setTo(0);              // a hole
-  depth(cv::Rect(5, 5, 10, 10)).setTo(2.1);           // a 5 % step: a slope, not an edge
+  depth.colRange(30, 60).setTo(3.0);         // a 50 % jump at x = 29 | 30
+  depth(cv::Rect(5, 30, 4, 4)).setTo(0);     // a hole
+  depth(cv::Rect(5, 5, 10, 10)).setTo(2.1);  // a 5 % step: a slope, not an edge
   cv::Mat masked = depth.clone();
   train::MaskNearDepthEdges(&masked, 3);
-  EXPECT_EQ(masked.at<float>(20, 26), 0);   // within 3 px of the step
+  EXPECT_EQ(masked.at<float>(20, 26), 0);  // within 3 px of the step
   EXPECT_EQ(masked.at<float>(20, 33), 0);
   EXPECT_EQ(masked.at<float>(20, 25), 2.f);  // 4 px away
   EXPECT_EQ(masked.at<float>(20, 34), 3.f);
-  EXPECT_EQ(masked.at<float>(31, 11), 0);    // 3 px right of the hole
+  EXPECT_EQ(masked.at<float>(31, 11), 0);  // 3 px right of the hole
   EXPECT_EQ(masked.at<float>(31, 13), 2.f);
   EXPECT_EQ(masked.at<float>(10, 10), 2.1f);  // the small step is kept
   EXPECT_EQ(cv::countNonZero((masked != depth) & (masked != 0)), 0);

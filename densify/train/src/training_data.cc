@@ -262,11 +262,10 @@ Sample MakeTrainSample(const FrameSource& source, const TrainConfig& config,
 void MaskNearDepthEdges(cv::Mat* depth, int margin_px) {
   CV_Assert(depth->type() == CV_32F);
   const cv::Mat holes = *depth <= 0;
-  cv::Mat lowest;  // holes do not lower the 3x3 minimum
-  depth->copyTo(lowest);
+  cv::Mat lowest = depth->clone();  // 3x3 minimum; holes do not lower it
   lowest.setTo(std::numeric_limits<float>::max(), holes);
-  cv::Mat highest;
   cv::erode(lowest, lowest, cv::Mat());
+  cv::Mat highest;  // 3x3 maximum
   cv::dilate(*depth, highest, cv::Mat());
   cv::Mat band = (highest > 1.1f * lowest) & ~holes;
   cv::Mat hole_border;

@@ -63,13 +63,14 @@ struct ModelSpec {
   bool sample_distance = false;
   static constexpr float kSampleDistanceCap = 3.f;
   // Not in the paper: > 0 makes the network see relative depth only. Per
-  // frame, its depth channels are scaled so that their mean (over the pixels
-  // that have depth) becomes this many metres, and the prediction is scaled
-  // back. The net is then scale-equivariant: samples s times farther give a
-  // depth map s times farther. A monocular VO's depth has no absolute scale of
-  // its own, and a net trained on one room's depth range cannot learn that
-  // range as a prior and impose it on a closer or farther scene. 0 = off
-  // (absolute depth in, absolute depth out, as in the paper).
+  // frame, its depth channels are divided by one factor that maps the mean of
+  // the first one (over the pixels that have depth) to this many metres, and
+  // the prediction is multiplied by it. The net is then scale-equivariant:
+  // samples s times farther give a depth map s times farther. A monocular
+  // VO's depth has no absolute scale of its own, and a net trained on one
+  // room's depth range cannot learn that range as a prior and impose it on a
+  // closer or farther scene. 0 = off (absolute depth in and out, as in the
+  // paper).
   double normalise_depth_to = 0;
 
   template <class V>
