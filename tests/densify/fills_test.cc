@@ -213,12 +213,60 @@ TEST(Fills, BilateralRespectsColourEdgesAtDepthEdges) {
   EXPECT_LT(bilateral, 0.7 * nearest) << bilateral << " vs " << nearest;
 }
 
-TEST(Fills, BilateralGivesTheSameDepthOnOneThreadAndOnSeveral) {
-  const cv::Mat rgb = ReadRgb(testing::SharedData("nyu_five/color/1.png"));
-  const cv::Mat depth = ReadDepth16(testing::SharedData("nyu_five/depth/1.pgm"), 1000);
+// A real NYU frame (nyu_five/<frame>) and uniform samples of its depth.
+struct SampledNyuFrame {
+  cv::Mat rgb, sparse;
+};
+SampledNyuFrame SampleNyuFrame(int frame, int num_samples, uint64_t seed) {
+  const std::string name = std::to_string(frame);
+  SampledNyuFrame f;
+  f.rgb = ReadRgb(testing::SharedData("nyu_five/color/" + name + ".png"));
+  const cv::Mat depth = ReadDepth16(testing::SharedData("nyu_five/depth/" + name + ".pgm"), 1000);
   SamplerOptions so;
-  so.num_samples = 500;
-  const cv::Mat sparse = SampleSparseDepth(depth, rgb, so, 3);
+  so.num_samples = num_samples;
+  f.sparse = SampleSparseDepth(depth, f.rgb, so, seed);
+  return f;
+}
+
+TEST(Fills, BilateralEqualsTheDirectWeightedSum) {
+  // The fill's formula (bilateral.cc) summed directly over every sample, in
+  // double, against the blocked, vectorised implementation: a real frame with
+  // its own colours, so that the colour weights span their whole range.
+  const auto [rgb, sparse] = SampleNyuFrame(2, 300, 4);
+  const cv::Mat fill = MakeFill("bilateral")->PredictDepth(rgb, sparse);
+  std::vector<cv::Point> at;
+  cv::findNonZero(sparse > 0, at);
+  ASSERT_GT(at.size(), 200u);
+  const double sigma_s = std::sqrt(static_cast<double>(sparse.total()) / at.size());
+  const double radius = 2.5 * sigma_s, sigma_c = 20.0;
+  int compared = 0;
+  double worst = 0;
+  for (int r = 0; r < rgb.rows; r += 7) {
+    for (int c = 0; c < rgb.cols; c += 5) {
+      if (sparse.at<float>(r, c) > 0) continue;
+      const cv::Vec3b p = rgb.at<cv::Vec3b>(r, c);
+      double sum_w = 0, sum_wd = 0;
+      for (const cv::Point& q : at) {
+        const double d2 = (q.x - c) * (q.x - c) + (q.y - r) * (q.y - r);
+        if (d2 > radius * radius) continue;
+        const cv::Vec3b s = rgb.at<cv::Vec3b>(q);
+        double colour2 = 0;
+        for (int k = 0; k < 3; ++k) colour2 += (s[k] - p[k]) * (s[k] - p[k]);
+        const double w = std::exp(-d2 / (2 * sigma_s * sigma_s) - colour2 / (2 * sigma_c * sigma_c));
+        sum_w += w;
+        sum_wd += w * sparse.at<float>(q);
+      }
+      if (sum_w < 1e-9) continue;  // the nearest-sample fallback decides there
+      worst = std::max(worst, std::abs(fill.at<float>(r, c) - sum_wd / sum_w) / (sum_wd / sum_w));
+      ++compared;
+    }
+  }
+  EXPECT_GT(compared, 5000);
+  EXPECT_LT(worst, 1e-4) << "largest relative difference over " << compared << " pixels";
+}
+
+TEST(Fills, BilateralGivesTheSameDepthOnOneThreadAndOnSeveral) {
+  const auto [rgb, sparse] = SampleNyuFrame(1, 500, 3);
   const int threads = cv::getNumThreads();
   cv::setNumThreads(1);
   const cv::Mat serial = MakeFill("bilateral")->PredictDepth(rgb, sparse);

@@ -40,9 +40,9 @@ void RasteriseTriangle(const cv::Point2f v[3], const float inverse_depth[3], cv:
 
 }  // namespace
 
-cv::Mat FillDelaunay(const cv::Mat& sparse) {
+cv::Mat FillDelaunay(const cv::Mat& sparse, const cv::Mat& nearest) {
   // Outside the hull (and for degenerate sample sets) the nearest fill stands.
-  cv::Mat dense = FillNearest(sparse);
+  cv::Mat dense = nearest.empty() ? FillNearest(sparse) : nearest.clone();
   std::vector<cv::Point2f> points;
   for (int r = 0; r < sparse.rows; ++r) {
     const float* s = sparse.ptr<float>(r);

@@ -19,7 +19,8 @@ cv::Mat FillNearest(const cv::Mat& sparse);
 // Piecewise-linear interpolation of INVERSE depth on the Delaunay triangulation
 // of the samples (exact for a plane under perspective, since 1/z is affine in the
 // pixel coordinates of a plane); nearest neighbour outside the hull.
-cv::Mat FillDelaunay(const cv::Mat& sparse);
+// nearest: FillNearest(sparse), when the caller has it already (else computed).
+cv::Mat FillDelaunay(const cv::Mat& sparse, const cv::Mat& nearest = cv::Mat());
 
 // The nearest (smallest) and farthest (largest) sample depth in a square
 // window of half-size round(MeanSampleSpacing) around each pixel: at a depth
@@ -35,8 +36,10 @@ cv::Mat FillIpBasic(const cv::Mat& sparse);
 
 // Joint bilateral interpolation guided by rgb (CV_8UC3): Gaussian weights in
 // space (sigma = mean sample spacing) times Gaussian weights on the colour
-// difference between the pixel and the sample.
-cv::Mat FillBilateral(const cv::Mat& rgb, const cv::Mat& sparse);
+// difference between the pixel and the sample; nearest neighbour where no
+// sample is in reach (nearest: as for FillDelaunay).
+cv::Mat FillBilateral(const cv::Mat& rgb, const cv::Mat& sparse,
+                      const cv::Mat& nearest = cv::Mat());
 
 // Mean spacing between samples if they were spread evenly: sqrt(area / n), px.
 double MeanSampleSpacing(const cv::Mat& sparse);
