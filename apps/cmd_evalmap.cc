@@ -41,6 +41,12 @@ void AddEvalmapCommand(CLI::App& app) {
                 "separate the causes of map error: run VO poses + VO landmarks, GT poses + VO "
                 "landmarks and GT poses + GT landmark depth on the same keyframes (overrides "
                 "--poses and --landmarks)");
+  static std::vector<double> min_confidences;
+  cmd->add_option("--min-confidence", min_confidences,
+                  "run every setting once per densify.min_confidence in this list (e.g. "
+                  "0,0.25,0.5,0.7): the report's tables get a row per value and "
+                  "confidence_curve.png draws accuracy against completeness")
+      ->delimiter(',');
   cmd->callback([] {
     DensemapConfig config;
     if (!config_path.empty()) LoadYamlConfig(config_path, config);
@@ -55,10 +61,17 @@ void AddEvalmapCommand(CLI::App& app) {
     std::fflush(stdout);
     std::string path = sequence;
     if (path.empty()) path = EnsureDefaultSequence(JoinPath(out_dir, "synthetic_sequence"), config);
+    std::vector<EvalmapSetting> settings =
+        causes ? CauseSeparationSettings() : std::vector<EvalmapSetting>{};
+    if (!min_confidences.empty() && settings.empty())
+      settings = {{config.poses(), config.landmarks()}};
+    for (double t : min_confidences)
+      if (!(t >= 0 && t <= 1))
+        throw Error("evalmap --min-confidence: " + std::to_string(t) + " is not in [0, 1]");
     const EvalmapResult r = RunEvalmap(path, out_dir, config, backends, true,
-                                       causes ? CauseSeparationSettings()
-                                              : std::vector<EvalmapSetting>{});
+                                       WithMinConfidences(settings, min_confidences));
     std::printf("%s\nreport: %s\n", FormatEvalmapReport(r, config).c_str(), r.report_path.c_str());
+    if (!r.curve_path.empty()) std::printf("confidence curve: %s\n", r.curve_path.c_str());
     if (r.backends.empty()) throw Error("evalmap: every backend failed (see " + r.report_path + ")");
   });
 }

@@ -38,7 +38,35 @@ const char* Name(PoseSource source) { return source == PoseSource::kVo ? "vo" : 
 const char* Name(LandmarkDepth source) { return source == LandmarkDepth::kVo ? "vo" : "gt"; }
 
 std::string EvalmapSetting::Name() const {
-  return std::string(app::Name(poses)) + "_poses_" + app::Name(landmarks) + "_landmarks";
+  std::string name = std::string(app::Name(poses)) + "_poses_" + app::Name(landmarks) + "_landmarks";
+  if (min_confidence >= 0) {
+    char value[32];
+    std::snprintf(value, sizeof(value), "%g", min_confidence);
+    name += std::string("_min_confidence_") + value;
+  }
+  return name;
+}
+
+std::vector<double> ConfidenceThresholds(const std::vector<EvalmapSetting>& settings) {
+  std::vector<double> out;
+  for (const EvalmapSetting& s : settings)
+    if (s.min_confidence >= 0 && std::find(out.begin(), out.end(), s.min_confidence) == out.end())
+      out.push_back(s.min_confidence);
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+std::vector<EvalmapSetting> WithMinConfidences(const std::vector<EvalmapSetting>& settings,
+                                               const std::vector<double>& thresholds) {
+  if (thresholds.empty()) return settings;
+  std::vector<EvalmapSetting> out;
+  for (double t : thresholds) {
+    for (EvalmapSetting s : settings) {
+      s.min_confidence = t;
+      out.push_back(s);
+    }
+  }
+  return out;
 }
 
 std::vector<EvalmapSetting> CauseSeparationSettings() {
@@ -391,6 +419,7 @@ void FinishMap(KeyframeFeed& feed, const VoPass& pass, const DensemapConfig& con
   result->scale_source = pass.scale_source;
   result->poses = config.poses();
   result->landmarks = config.landmarks();
+  result->min_confidence = config.densify.min_confidence;
   const bool vo_poses = result->poses == PoseSource::kVo;
   std::map<int64_t, Eigen::Isometry3d> final_pose;
   for (const Keyframe& kf : pass.keyframes) final_pose[kf.frame_index] = kf.world_from_cam;
@@ -546,6 +575,7 @@ EvalmapResult RunEvalmap(const std::string& sequence_path, const std::string& ou
       c.backend = backend;
       c.pose_source = Name(setting.poses);
       c.landmark_depth = Name(setting.landmarks);
+      if (setting.min_confidence >= 0) c.densify.min_confidence = setting.min_confidence;
       c.evaluate = true;
       c.Check();
       configs.push_back(c);
@@ -556,11 +586,18 @@ EvalmapResult RunEvalmap(const std::string& sequence_path, const std::string& ou
   if (!sequence.HasGroundTruthPoses())
     throw Error(sequence_path + ": evalmap needs a sequence with ground-truth poses");
 
-  // One unit: report.md and a folder per setting and backend (EvalmapSetting::Name).
+  // One unit: report.md (+ the confidence curve) and a folder per setting and
+  // backend (EvalmapSetting::Name).
+  const bool curve = ConfidenceThresholds(settings).size() > 1;
   std::vector<std::string> owned = {"report.md"};
+  if (curve) owned.push_back(kConfidenceCurveFile);
+  const auto setting_of = [&](const DensemapConfig& c) {
+    EvalmapSetting setting{c.poses(), c.landmarks()};
+    if (curve) setting.min_confidence = c.densify.min_confidence;
+    return setting;
+  };
   const auto folder_of = [&](const DensemapConfig& c) {
-    const EvalmapSetting setting{c.poses(), c.landmarks()};
-    return settings.size() > 1 ? setting.Name() + "/" + c.backend : c.backend;
+    return settings.size() > 1 ? setting_of(c).Name() + "/" + c.backend : c.backend;
   };
   for (const DensemapConfig& c : configs) owned.push_back(folder_of(c) + "/");
   RunOutputs outputs(out_dir, owned);
@@ -588,9 +625,12 @@ EvalmapResult RunEvalmap(const std::string& sequence_path, const std::string& ou
   result.vo_stages = vo_stages.Get();
 
   for (const DensemapConfig& c : configs) {
-    const EvalmapSetting setting{c.poses(), c.landmarks()};
-    std::fprintf(stderr, "[evalmap] backend %s (%s poses, %s landmark depth) on %zu keyframes\n",
-                 c.backend.c_str(), Name(setting.poses), Name(setting.landmarks), jobs.size());
+    const EvalmapSetting setting = setting_of(c);
+    std::fprintf(stderr,
+                 "[evalmap] backend %s (%s poses, %s landmark depth, min_confidence %g) on %zu "
+                 "keyframes\n",
+                 c.backend.c_str(), Name(setting.poses), Name(setting.landmarks),
+                 c.densify.min_confidence, jobs.size());
     const std::string staging = JoinPath(outputs.staging_dir(), folder_of(c));
     try {
       const auto start = Clock::now();
@@ -619,6 +659,10 @@ EvalmapResult RunEvalmap(const std::string& sequence_path, const std::string& ou
   }
   result.report_path = outputs.FinalPath("report.md");
   AtomicWriteText(outputs.Path("report.md"), FormatEvalmapReport(result, config));
+  if (curve) {
+    WriteConfidenceCurve(result, outputs.Path(kConfidenceCurveFile));
+    result.curve_path = outputs.FinalPath(kConfidenceCurveFile);
+  }
   outputs.Commit();
   return result;
 }

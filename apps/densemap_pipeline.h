@@ -123,6 +123,7 @@ struct DensemapResult {
   std::string backend;
   PoseSource poses = PoseSource::kVo;
   LandmarkDepth landmarks = LandmarkDepth::kVo;
+  double min_confidence = 0;    // densify.min_confidence: trusted = hull ∩ confidence >= it
   int frames = 0;
   int tracked = 0;
   int lost = 0;
@@ -169,8 +170,16 @@ DensemapResult RunDensemap(const std::string& sequence_path, const std::string& 
 struct EvalmapSetting {
   PoseSource poses = PoseSource::kVo;
   LandmarkDepth landmarks = LandmarkDepth::kVo;
-  std::string Name() const;  // "vo_poses_vo_landmarks", ...: the output sub-folder
+  // densify.min_confidence of this setting; < 0: the config's. Raising it
+  // trades completeness for accuracy (the report's curve).
+  double min_confidence = -1;
+  // "vo_poses_vo_landmarks", "gt_poses_gt_landmarks_min_confidence_0.5", ...:
+  // the output sub-folder
+  std::string Name() const;
 };
+// Every setting once per threshold (empty: the settings as they are).
+std::vector<EvalmapSetting> WithMinConfidences(const std::vector<EvalmapSetting>& settings,
+                                               const std::vector<double>& thresholds);
 // The three settings that separate the causes of map error: (VO poses, VO
 // landmarks) - (GT poses, VO landmarks) = error from the poses; (GT poses, VO
 // landmarks) - (GT poses, GT landmarks) = error from the landmark depth; at
@@ -191,7 +200,15 @@ struct EvalmapResult {
   std::vector<DensemapResult> backends;  // per setting, the backends in the requested order
   std::vector<std::string> failures;     // "<backend>: <error>" for backends that threw
   std::string report_path;
+  std::string curve_path;  // kConfidenceCurveFile, when the settings hold several thresholds
 };
+
+// The distinct min_confidence values (>= 0) of the settings, ascending.
+std::vector<double> ConfidenceThresholds(const std::vector<EvalmapSetting>& settings);
+// With several thresholds evalmap also draws map accuracy (median) against
+// completeness, one curve per backend and setting, a point per threshold.
+inline constexpr char kConfidenceCurveFile[] = "confidence_curve.png";
+void WriteConfidenceCurve(const EvalmapResult& result, const std::string& path);
 
 // Writes out_dir/<backend>/{map.ply, report.md, ...} per backend and
 // out_dir/report.md (the side-by-side table), as one unit (a backend that

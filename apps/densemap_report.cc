@@ -10,6 +10,7 @@
 
 #include "densemap_internal.h"
 #include "s2d/core/image_io.h"
+#include "s2d/core/plot.h"
 
 namespace s2d::app {
 
@@ -53,13 +54,26 @@ double MsPerCall(const std::vector<StageTime>& stages, const std::string& name, 
 }
 
 const DensemapResult* FindRun(const EvalmapResult& r, const std::string& backend, PoseSource poses,
-                              LandmarkDepth landmarks) {
+                              LandmarkDepth landmarks, double min_confidence) {
   for (const DensemapResult& b : r.backends)
-    if (b.backend == backend && b.poses == poses && b.landmarks == landmarks) return &b;
+    if (b.backend == backend && b.poses == poses && b.landmarks == landmarks &&
+        b.min_confidence == min_confidence)
+      return &b;
   return nullptr;
 }
 
-// Empty unless the result holds the three cause-separation settings.
+// The min_confidence values the runs used, ascending.
+std::vector<double> RunThresholds(const EvalmapResult& r) {
+  std::vector<double> out;
+  for (const DensemapResult& b : r.backends)
+    if (std::find(out.begin(), out.end(), b.min_confidence) == out.end())
+      out.push_back(b.min_confidence);
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+// Empty unless the result holds the three cause-separation settings; one row
+// per backend and min_confidence.
 std::string FormatCauseTable(const EvalmapResult& r) {
   for (const EvalmapSetting& needed : CauseSeparationSettings()) {
     bool found = false;
@@ -67,7 +81,6 @@ std::string FormatCauseTable(const EvalmapResult& r) {
       found |= have.poses == needed.poses && have.landmarks == needed.landmarks;
     if (!found) return "";
   }
-  const DensemapResult* ideal = FindRun(r, "gt", PoseSource::kGt, LandmarkDepth::kGt);
   std::vector<std::string> backends;
   for (const DensemapResult& b : r.backends)
     if (std::find(backends.begin(), backends.end(), b.backend) == backends.end())
@@ -81,12 +94,14 @@ std::string FormatCauseTable(const EvalmapResult& r) {
        "depth = B - C; from the densifier = C - C(backend gt), the ideal densifier on the same "
        "pixels and trusted region; C(gt) itself is the floor of the evaluation (GT noise, "
        "colour/depth registration, voxels).\n\n"
-       "| backend | A | B | C | from poses | from landmark depth | from densifier |\n"
-       "|---|---|---|---|---|---|---|\n";
+       "| min confidence | backend | A | B | C | from poses | from landmark depth | from densifier |\n"
+       "|---|---|---|---|---|---|---|---|\n";
+  for (double t : RunThresholds(r)) {
+  const DensemapResult* ideal = FindRun(r, "gt", PoseSource::kGt, LandmarkDepth::kGt, t);
   for (const std::string& backend : backends) {
-    const DensemapResult* a = FindRun(r, backend, PoseSource::kVo, LandmarkDepth::kVo);
-    const DensemapResult* b = FindRun(r, backend, PoseSource::kGt, LandmarkDepth::kVo);
-    const DensemapResult* c = FindRun(r, backend, PoseSource::kGt, LandmarkDepth::kGt);
+    const DensemapResult* a = FindRun(r, backend, PoseSource::kVo, LandmarkDepth::kVo, t);
+    const DensemapResult* b = FindRun(r, backend, PoseSource::kGt, LandmarkDepth::kVo, t);
+    const DensemapResult* c = FindRun(r, backend, PoseSource::kGt, LandmarkDepth::kGt, t);
     const auto cell = [](const DensemapResult* x) -> std::string {
       if (!x) return "failed";
       char t[64];
@@ -100,10 +115,12 @@ std::string FormatCauseTable(const EvalmapResult& r) {
       std::snprintf(t, sizeof(t), "%+.4f", x->map_accuracy->median_m - y->map_accuracy->median_m);
       return t;
     };
-    std::snprintf(line, sizeof(line), "| %s | %s | %s | %s | %s | %s | %s |\n", backend.c_str(),
-                  cell(a).c_str(), cell(b).c_str(), cell(c).c_str(), diff(a, b).c_str(),
-                  diff(b, c).c_str(), backend == "gt" ? "0 (the reference)" : diff(c, ideal).c_str());
+    std::snprintf(line, sizeof(line), "| %g | %s | %s | %s | %s | %s | %s | %s |\n", t,
+                  backend.c_str(), cell(a).c_str(), cell(b).c_str(), cell(c).c_str(),
+                  diff(a, b).c_str(), diff(b, c).c_str(),
+                  backend == "gt" ? "0 (the reference)" : diff(c, ideal).c_str());
     s << line;
+  }
   }
   return s.str();
 }
@@ -134,15 +151,16 @@ std::string FormatEvalmapReport(const EvalmapResult& r, const DensemapConfig& co
     s << line;
   }
   s << "\n## Per backend (same keyframes)\n\n"
-       "| poses | landmark depth | backend | keyframes densified | map points | accuracy median (m) | mean (m) | p90 (m) "
+       "| poses | landmark depth | min confidence | backend | keyframes densified | map points | accuracy median (m) | mean (m) | p90 (m) "
        "| completeness (GT within "
     << config.completeness_threshold_m
     << " m) | depth MAE in trusted region (m) | densify ms/keyframe (CPU) | mapping ms/keyframe (CPU) |\n"
-       "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+       "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const DensemapResult& b : r.backends) {
     std::snprintf(line, sizeof(line),
-                  "| %s | %s | %s | %d | %zu | %.4f | %.4f | %.4f | %.1f %% | %.4f | %.1f (%.1f) | %.1f (%.1f) |\n",
-                  Name(b.poses), Name(b.landmarks), b.backend.c_str(), b.densified_keyframes,
+                  "| %s | %s | %g | %s | %d | %zu | %.4f | %.4f | %.4f | %.1f %% | %.4f | %.1f (%.1f) | %.1f (%.1f) |\n",
+                  Name(b.poses), Name(b.landmarks), b.min_confidence, b.backend.c_str(),
+                  b.densified_keyframes,
                   b.map_points, b.map_accuracy->median_m,
                   b.map_accuracy->mean_m, b.map_accuracy->p90_m, 100 * b.map_accuracy->completeness,
                   b.densify_mae_m, MsPerCall(b.stages, "densify"), MsPerCall(b.stages, "densify", true),
@@ -151,6 +169,10 @@ std::string FormatEvalmapReport(const EvalmapResult& r, const DensemapConfig& co
   }
   for (const std::string& f : r.failures) s << "\nfailed: " << f << "\n";
   s << FormatCauseTable(r);
+  if (!r.curve_path.empty() || RunThresholds(r).size() > 1)
+    s << "\nAccuracy against completeness as min_confidence rises: " << kConfidenceCurveFile
+      << " (the trusted region is the samples' convex hull where the confidence is at least "
+         "min_confidence).\n";
   s << "\n## VO stages (the single pass)\n\n| stage | total s | calls | ms per call | CPU ms per call |\n|---|---|---|---|---|\n";
   for (const StageTime& st : r.vo_stages) {
     std::snprintf(line, sizeof(line), "| %s | %.2f | %d | %.1f | %.1f |\n", st.name.c_str(),
@@ -167,6 +189,41 @@ std::string FormatEvalmapReport(const EvalmapResult& r, const DensemapConfig& co
        "(LibTorch's extra intra-op threads not included). Per-backend maps and reports: "
        "<backend>/.\n";
   return s.str();
+}
+
+void WriteConfidenceCurve(const EvalmapResult& r, const std::string& path) {
+  const std::vector<double> thresholds = RunThresholds(r);
+  std::vector<PlotSeries> series;
+  std::vector<std::string> seen;  // one curve per backend and setting
+  for (const DensemapResult& b : r.backends) {
+    // A, B, C as in the cause table.
+    const char* setting = b.poses == PoseSource::kVo
+                              ? (b.landmarks == LandmarkDepth::kVo ? "A" : "VO poses, GT depth")
+                              : (b.landmarks == LandmarkDepth::kVo ? "B" : "C");
+    const std::string label = b.backend + " " + setting;
+    if (std::find(seen.begin(), seen.end(), label) != seen.end()) continue;
+    seen.push_back(label);
+    PlotSeries curve;
+    curve.label = label;
+    for (double t : thresholds) {
+      const DensemapResult* run = FindRun(r, b.backend, b.poses, b.landmarks, t);
+      if (!run || !run->map_accuracy) continue;
+      curve.x.push_back(100 * run->map_accuracy->completeness);
+      curve.y.push_back(run->map_accuracy->median_m);
+    }
+    series.push_back(curve);
+  }
+  std::string values;
+  for (double t : thresholds) {
+    char v[32];
+    std::snprintf(v, sizeof(v), "%s%g", values.empty() ? "" : ", ", t);
+    values += v;
+  }
+  PlotOptions options;
+  options.title = "map accuracy vs completeness, min_confidence " + values;
+  options.x_label = "completeness (% of GT points covered)";
+  options.y_label = "accuracy median (m)";
+  WritePlot(path, series, options);
 }
 
 std::string FormatReport(const DensemapResult& r, const DensemapConfig& config) {

@@ -204,6 +204,34 @@ TEST_F(Densemap, EvalmapWithVoPosesSharesOneTrajectory) {
   EXPECT_LE(r.backends[0].map_accuracy->median_m, 0.25);  // bounded by VO error, as above
 }
 
+TEST_F(Densemap, EvalmapTradesCompletenessForAccuracyAsMinConfidenceRises) {
+  DensemapConfig c = Config("gt", "vo");
+  c.preview_every = 0;
+  c.max_frames = 30;
+  const std::string out = Out("evalmap_confidence");
+  const std::vector<EvalmapSetting> settings =
+      WithMinConfidences({{PoseSource::kGt, LandmarkDepth::kGt}}, {0, 0.6});
+  ASSERT_EQ(settings.size(), 2u);
+  const EvalmapResult r = RunEvalmap(Seq(), out, c, {"delaunay"}, false, settings);
+  ASSERT_TRUE(r.failures.empty()) << r.failures.front();
+  ASSERT_EQ(r.backends.size(), 2u);
+  const DensemapResult& all = r.backends[0];
+  const DensemapResult& confident = r.backends[1];
+  EXPECT_EQ(all.min_confidence, 0);
+  EXPECT_EQ(confident.min_confidence, 0.6);
+  // The trusted region shrinks to where the samples are near and agree: fewer
+  // points, less of the room covered, and those points closer to the surface.
+  EXPECT_LT(confident.map_points, 0.9 * all.map_points);
+  EXPECT_LT(confident.map_accuracy->completeness, all.map_accuracy->completeness);
+  EXPECT_LT(confident.map_accuracy->median_m, 0.9 * all.map_accuracy->median_m)
+      << confident.map_accuracy->median_m << " vs " << all.map_accuracy->median_m;
+  EXPECT_TRUE(FileExists(out + "/gt_poses_gt_landmarks_min_confidence_0.6/delaunay/map.ply"));
+  EXPECT_EQ(r.curve_path, JoinPath(out, kConfidenceCurveFile));
+  EXPECT_TRUE(FileExists(r.curve_path));
+  const std::string report = ReadTextFile(r.report_path);
+  EXPECT_NE(report.find("| gt | gt | 0.6 | delaunay |"), std::string::npos) << report;
+}
+
 TEST_F(Densemap, EvalmapSeparatesPoseLandmarkAndDensifierError) {
   DensemapConfig c = Config("gt", "vo");
   c.preview_every = 0;
