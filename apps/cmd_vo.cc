@@ -1,18 +1,12 @@
 // `s2d vo <sequence> [-o out/]`: monocular VO on any sequence reader's frames.
 // Outputs (in -o):
 //   trajectory.txt  TUM format (timestamp tx ty tz qx qy qz qw), tracked frames only
-//   keyframes.txt   per keyframe a line
-//                     "KF <frame_index> <timestamp> tx ty tz qx qy qz qw <n>"
-//                   (world_from_cam) followed by n lines
-//                     "<landmark_id> <u> <v> <x> <y> <z>"
-//                   (raw image pixel, landmark in world coordinates, metres)
+//   keyframes.txt   per keyframe its pose and landmarks (s2d/vo/keyframes_file.h)
 //   landmarks.ply   ASCII PLY (mapping's writer), one vertex (x y z, metres, world; grey) per live landmark
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
-#include <iomanip>
 #include <optional>
 #include <sstream>
 #include <string>
@@ -26,6 +20,7 @@
 #include "s2d/core/progress.h"
 #include "s2d/mapping/dense_map.h"
 #include "s2d/vo/depth_scale.h"
+#include "s2d/vo/keyframes_file.h"
 #include "s2d/vo/visual_odometry.h"
 #include "yaml_config.h"
 
@@ -78,32 +73,6 @@ VoRun RunVo(const RgbdSequence& sequence, const VoConfig& config, size_t max_fra
   run.landmarks = vo.Landmarks();
   run.scale_source = vo.ScaleSource();
   return run;
-}
-
-std::string PoseLine(const Eigen::Isometry3d& world_from_cam) {
-  const Eigen::Quaterniond q(world_from_cam.rotation());
-  const Eigen::Vector3d t = world_from_cam.translation();
-  std::ostringstream s;
-  s << std::setprecision(9) << t.x() << " " << t.y() << " " << t.z() << " " << q.x() << " " << q.y()
-    << " " << q.z() << " " << q.w();
-  return s.str();
-}
-
-void WriteKeyframes(const std::string& path, const std::vector<Keyframe>& keyframes) {
-  std::ostringstream s;
-  s << "# s2d vo keyframes\n"
-       "# KF <frame_index> <timestamp> tx ty tz qx qy qz qw <n>   (world_from_cam)\n"
-       "# then n lines: <landmark_id> <u> <v> <x> <y> <z>   (raw pixel, point in world, m)\n";
-  for (const Keyframe& k : keyframes) {
-    s << "KF " << k.frame_index << " " << std::setprecision(17) << k.timestamp << " "
-      << PoseLine(k.world_from_cam) << " " << k.landmarks.size() << "\n";
-    for (const LandmarkObservation& o : k.landmarks) {
-      s << o.landmark_id << " " << std::setprecision(7) << o.pixel.x() << " " << o.pixel.y() << " "
-        << o.point_in_world.x() << " " << o.point_in_world.y() << " " << o.point_in_world.z()
-        << "\n";
-    }
-  }
-  AtomicWriteText(path, s.str());
 }
 
 void WriteLandmarksPly(const std::string& path, const std::vector<Eigen::Vector3d>& points) {
@@ -242,7 +211,7 @@ void AddVoCommand(CLI::App& app) {
     if (!out_dir.empty()) {
       // One unit (RunOutputs): never a trajectory of one run beside the landmarks of another.
       WriteTumTrajectory(outputs->Path("trajectory.txt"), run.estimate);
-      WriteKeyframes(outputs->Path("keyframes.txt"), run.keyframes);
+      WriteKeyframesFile(outputs->Path("keyframes.txt"), run.keyframes);
       WriteLandmarksPly(outputs->Path("landmarks.ply"), run.landmarks);
       outputs->Commit();
       std::printf("wrote %s/{trajectory.txt, keyframes.txt, landmarks.ply}\n", out_dir.c_str());

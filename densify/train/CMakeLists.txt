@@ -10,5 +10,5 @@ s2d_add_module(densify_train
     src/training.cc
     src/evaluation.cc
   PUBLIC_DEPS s2d::densify
-  PRIVATE_DEPS torch opencv_imgproc opencv_imgcodecs opencv_features2d)
+  PRIVATE_DEPS s2d::vo torch opencv_imgproc opencv_imgcodecs opencv_features2d)
 target_include_directories(s2d_densify_train PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../src)

@@ -8,7 +8,7 @@ s2d_add_gtest(densify_fills_tests
 find_package(Torch REQUIRED)
 s2d_add_gtest(densify_training_tests
   SOURCES training_test.cc
-  LIBS s2d::densify_train torch opencv_imgproc)
+  LIBS s2d::densify_train s2d::vo torch opencv_imgproc)
 target_include_directories(densify_training_tests PRIVATE ${PROJECT_SOURCE_DIR}/densify/src
                            ${PROJECT_SOURCE_DIR}/densify/train/src)
 # Network, model file, cnn/torchscript backends; calls

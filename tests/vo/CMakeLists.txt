@@ -8,5 +8,6 @@ s2d_add_gtest(vo_tests
     visual_odometry_test.cc
     real_sequence_test.cc
     depth_scale_test.cc
+    keyframes_file_test.cc
   LIBS s2d::vo s2d::core opencv_features2d opencv_imgproc)
 target_include_directories(vo_tests PRIVATE ${PROJECT_SOURCE_DIR}/vo/src)

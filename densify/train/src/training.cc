@@ -74,6 +74,11 @@ void TrainConfig::Check() const {
   CheckField(checkpoint_every_iterations >= 0, "train", "checkpoint_every_iterations",
              checkpoint_every_iterations, "must be >= 0");
   CheckField(max_val_frames >= 0, "train", "max_val_frames", max_val_frames, "must be >= 0");
+  CheckField(landmark_samples_share >= 0 && landmark_samples_share <= 1, "train",
+             "landmark_samples_share", landmark_samples_share, "must be in [0, 1]");
+  CheckField(landmark_samples_share == 0 || !landmark_samples.empty(), "train",
+             "landmark_samples_share", landmark_samples_share,
+             "needs landmark_samples (the VO keyframes files)");
   CheckField(sensor_edge_margin_px >= 0 && sensor_edge_margin_px <= 64, "train",
              "sensor_edge_margin_px", sensor_edge_margin_px, "must be in 0..64 px");
 }
@@ -174,6 +179,8 @@ std::string Fingerprint(const TrainConfig& c) {
   if (m.normalise_depth_to > 0) s << "/relative-" << m.normalise_depth_to;
   if (!c.train_weights.empty()) s << "/weights-" << c.train_weights;
   if (c.sensor_edge_margin_px > 0) s << "/edge-margin-" << c.sensor_edge_margin_px;
+  if (c.landmark_samples_share > 0)
+    s << "/landmarks-" << c.landmark_samples_share << "-" << c.landmark_samples;
   return s.str();
 }
 

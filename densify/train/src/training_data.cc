@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <limits>
+#include <map>
 #include <random>
 
 #include <opencv2/imgproc.hpp>
@@ -16,6 +17,7 @@
 #include "s2d/core/file_util.h"
 #include "s2d/core/synthetic.h"
 #include "s2d/core/text.h"
+#include "s2d/vo/keyframes_file.h"
 
 namespace s2d::train {
 
@@ -62,8 +64,32 @@ class SequenceSource : public FrameSource {
     *depth = frame.depth;
   }
   bool IsSensorFrame(size_t) const override { return true; }
+  const std::vector<LandmarkSamples>* Landmarks(size_t i) const override {
+    auto it = landmarks_.find(i);
+    return it == landmarks_.end() ? nullptr : &it->second;
+  }
+  size_t num_sequences() const { return sequences_.size(); }
+  // The keyframes of `s2d vo <this one-sequence source> -o` (keyframes file `path`).
+  void AttachKeyframes(const std::vector<Keyframe>& keyframes, const std::string& path) {
+    for (const Keyframe& k : keyframes) {
+      if (static_cast<size_t>(k.frame_index) >= index_.size())
+        throw Error(path + ": keyframe at frame " + std::to_string(k.frame_index) +
+                    ", but the training entry has " + std::to_string(index_.size()) +
+                    " frames (was the VO run on this entry, with the same frame range?)");
+      const Eigen::Isometry3d cam_from_world = k.world_from_cam.inverse();
+      LandmarkSamples samples;
+      for (const LandmarkObservation& o : k.landmarks) {
+        const double z = (cam_from_world * o.point_in_world).z();
+        if (z > 0)
+          samples.push_back({static_cast<float>(o.pixel.x()), static_cast<float>(o.pixel.y()),
+                             static_cast<float>(z)});
+      }
+      landmarks_[static_cast<size_t>(k.frame_index)].push_back(std::move(samples));
+    }
+  }
 
  private:
+  std::map<size_t, std::vector<LandmarkSamples>> landmarks_;  // by frame
   std::vector<std::unique_ptr<RgbdSequence>> sequences_;
   std::vector<std::unique_ptr<std::mutex>> mutexes_;
   std::vector<std::pair<size_t, size_t>> index_;
@@ -87,6 +113,10 @@ class ConcatSource : public FrameSource {
   bool IsSensorFrame(size_t i) const override {
     const size_t k = Part(i);
     return sources_[k]->IsSensorFrame(i - offsets_[k]);
+  }
+  const std::vector<LandmarkSamples>* Landmarks(size_t i) const override {
+    const size_t k = Part(i);
+    return sources_[k]->Landmarks(i - offsets_[k]);
   }
   size_t Pick(uint64_t random) const override {
     double sum = 0;
@@ -220,6 +250,20 @@ std::unique_ptr<FrameSource> MakeTrainSource(const TrainConfig& config, bool ver
     throw Error("train.train_weights = '" + config.train_weights + "' has " +
                 std::to_string(weights.size()) + " weights for " +
                 std::to_string(entries.size()) + " train_data entries");
+  // landmark_samples: "<train_data entry>=<keyframes file>, ...".
+  std::vector<std::pair<std::string, std::string>> landmark_files;
+  for (const std::string& item : SplitList(config.landmark_samples)) {
+    const size_t eq = item.rfind('=');
+    const std::string entry = eq == std::string::npos ? "" : Trim(item.substr(0, eq));
+    const std::string path = eq == std::string::npos ? "" : Trim(item.substr(eq + 1));
+    if (entry.empty() || path.empty())
+      throw Error("train.landmark_samples: '" + item +
+                  "' is not '<train_data entry>=<keyframes.txt of s2d vo>'");
+    if (std::find(entries.begin(), entries.end(), entry) == entries.end())
+      throw Error("train.landmark_samples: '" + entry + "' is not one of train_data's entries ('" +
+                  config.train_data + "')");
+    landmark_files.push_back({entry, path});
+  }
   auto all = std::make_unique<ConcatSource>();
   for (size_t e = 0; e < entries.size(); ++e) {
     std::unique_ptr<FrameSource> part;
@@ -228,6 +272,18 @@ std::unique_ptr<FrameSource> MakeTrainSource(const TrainConfig& config, bool ver
     } else {
       auto sequences = std::make_unique<SequenceSource>();
       AddSequences(ResolveDataPath(config, entries[e]), sequences.get(), verbose);
+      for (const auto& [entry, path] : landmark_files) {
+        if (entry != entries[e]) continue;
+        if (sequences->num_sequences() != 1)
+          throw Error("train.landmark_samples: '" + entry + "' holds " +
+                      std::to_string(sequences->num_sequences()) +
+                      " sequences; VO keyframes belong to one");
+        const std::vector<Keyframe> keyframes = ReadKeyframesFile(path);
+        sequences->AttachKeyframes(keyframes, path);
+        if (verbose)
+          std::fprintf(stderr, "train data: %s: %zu VO keyframes from %s\n", entry.c_str(),
+                       keyframes.size(), path.c_str());
+      }
       part = std::move(sequences);
     }
     const double weight = weights.empty() ? static_cast<double>(part->size()) : weights[e];
@@ -249,7 +305,18 @@ Sample MakeTrainSample(const FrameSource& source, const TrainConfig& config,
   AugmentAndCrop(rgb, depth, params, spec.resize_height,
                  cv::Size(spec.input_width, spec.input_height), &s.rgb, &s.depth);
   if (spec.UsesDepth()) {
-    s.sparse = SampleSparseDepth(s.depth, s.rgb, config.sampler, rng());
+    // A frame the VO made a keyframe may take that keyframe's landmarks.
+    const std::vector<LandmarkSamples>* keyframes =
+        config.landmark_samples_share > 0 ? source.Landmarks(frame) : nullptr;
+    if (keyframes &&
+        std::uniform_real_distribution<double>(0, 1)(rng) < config.landmark_samples_share) {
+      const LandmarkSamples& samples = (*keyframes)[rng() % keyframes->size()];
+      const cv::Size crop(spec.input_width, spec.input_height);
+      s.sparse = WarpLandmarkSamples(
+          samples, depth, AugmentTransform(rgb.size(), params, spec.resize_height, crop), crop,
+          params.scale);
+    }
+    if (s.sparse.empty()) s.sparse = SampleSparseDepth(s.depth, s.rgb, config.sampler, rng());
   } else {
     s.sparse = cv::Mat::zeros(s.depth.size(), CV_32F);
   }
@@ -257,6 +324,32 @@ Sample MakeTrainSample(const FrameSource& source, const TrainConfig& config,
   if (config.sensor_edge_margin_px > 0 && source.IsSensorFrame(frame))
     MaskNearDepthEdges(&s.depth, config.sensor_edge_margin_px);
   return s;
+}
+
+cv::Mat WarpLandmarkSamples(const LandmarkSamples& samples, const cv::Mat& depth,
+                            const cv::Matx23d& transform, cv::Size crop, double scale) {
+  constexpr size_t kMinWithGroundTruth = 10;
+  std::vector<double> ratios;  // ground truth / landmark depth
+  for (const LandmarkSample& l : samples) {
+    const int x = static_cast<int>(std::lround(l.u)), y = static_cast<int>(std::lround(l.v));
+    if (x < 0 || y < 0 || x >= depth.cols || y >= depth.rows) continue;
+    const float g = depth.at<float>(y, x);
+    if (g > 0) ratios.push_back(g / l.z);
+  }
+  if (ratios.size() < kMinWithGroundTruth) return cv::Mat();
+  std::nth_element(ratios.begin(), ratios.begin() + ratios.size() / 2, ratios.end());
+  const double to_metres = ratios[ratios.size() / 2] / scale;
+  cv::Mat sparse(crop, CV_32F, cv::Scalar(0));
+  for (const LandmarkSample& l : samples) {
+    const cv::Vec3d p(l.u, l.v, 1.0);
+    const int x = static_cast<int>(std::lround(transform.row(0).dot(p.t())));
+    const int y = static_cast<int>(std::lround(transform.row(1).dot(p.t())));
+    if (x < 0 || y < 0 || x >= crop.width || y >= crop.height) continue;
+    const float z = static_cast<float>(l.z * to_metres);
+    float& out = sparse.at<float>(y, x);
+    if (out == 0 || z < out) out = z;  // two on one pixel: the nearer occludes
+  }
+  return sparse;
 }
 
 void MaskNearDepthEdges(cv::Mat* depth, int margin_px) {

@@ -20,6 +20,13 @@
 
 namespace s2d::train {
 
+// A landmark a VO keyframe observed: its raw pixel and its depth along the
+// keyframe's optical axis, in the VO's units.
+struct LandmarkSample {
+  float u = 0, v = 0, z = 0;
+};
+using LandmarkSamples = std::vector<LandmarkSample>;  // one keyframe's
+
 // Full frames (any size) with ground-truth depth.
 class FrameSource {
  public:
@@ -32,6 +39,9 @@ class FrameSource {
   virtual size_t Pick(uint64_t random) const { return random % size(); }
   // Frame i comes from a real sensor (a sequence folder), not a renderer.
   virtual bool IsSensorFrame(size_t /*i*/) const { return false; }
+  // The VO keyframes of frame i (TrainConfig::landmark_samples), one per VO
+  // run that made it a keyframe; null when it has none.
+  virtual const std::vector<LandmarkSamples>* Landmarks(size_t /*i*/) const { return nullptr; }
 };
 
 // Renders `views_per_scene` random views of each of `num_scenes` rooms (seeds
@@ -71,6 +81,14 @@ Sample MakeTrainSample(const FrameSource& source, const TrainConfig& config,
 // unregistered colour/depth pair puts the depth edge a few pixels off the
 // colour edge, and the loss should not learn that offset.
 void MaskNearDepthEdges(cv::Mat* depth, int margin_px);
+// A keyframe's landmarks moved with the augmentation into the crop (the
+// 2x3 source -> crop pixel map `transform`; depth divided by `scale`, as
+// AugmentAndCrop does with depth), each scaled by the keyframe's median ratio
+// of ground-truth depth (`depth`, the source frame's) to landmark depth.
+// CV_32F crop-size sparse depth; empty when fewer than 10 landmarks have
+// ground truth under them (then the ratio is not known).
+cv::Mat WarpLandmarkSamples(const LandmarkSamples& samples, const cv::Mat& depth,
+                            const cv::Matx23d& transform, cv::Size crop, double scale);
 // Non-augmented sample (resize + centre crop, sampling seeded by `seed`).
 Sample MakeEvalSample(const cv::Mat& rgb, const cv::Mat& depth, const ModelSpec& spec,
                       const SamplerOptions& sampler, uint64_t seed);

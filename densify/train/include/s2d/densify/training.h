@@ -87,6 +87,17 @@ struct TrainConfig {
   // and a net trained on it learns to distrust colour edges. The samples are
   // still drawn there. 0 = off.
   int sensor_edge_margin_px = 0;
+  // The VO's own landmarks as samples: "<train_data entry>=<keyframes.txt>, ..."
+  // where the file is what `s2d vo <that entry> -o <dir>` wrote (frame indices
+  // are the entry's; an entry may be named more than once, e.g. VO runs with
+  // other seeds). A draw of a frame with VO keyframes takes one of them as its
+  // samples with probability landmark_samples_share, instead of the sampler's.
+  // They are the landmarks' reprojected depth with its triangulation noise;
+  // the keyframe's median ratio to the ground truth at those pixels takes out
+  // the VO's scale (as evalmap's GT-pose runs do), so the net learns the
+  // noise, not the VO's scale drift. The samples move with the augmentation.
+  std::string landmark_samples;
+  double landmark_samples_share = 0;
   // Fine-tuning: start from this model file's weights instead of a random
   // init (e.g. the shipped synthetic model, then train on NYU). Its
   // architecture and depth_scale must match `model`, except that a model
@@ -132,6 +143,8 @@ struct TrainConfig {
     v("data_root", data_root);
     v("synthetic", synthetic);
     v("sensor_edge_margin_px", sensor_edge_margin_px);
+    v("landmark_samples", landmark_samples);
+    v("landmark_samples_share", landmark_samples_share);
     v("init_weights", init_weights);
     v("val_data", val_data);
     v("max_val_frames", max_val_frames);
