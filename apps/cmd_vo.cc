@@ -2,7 +2,7 @@
 // Outputs (in -o):
 //   trajectory.txt  TUM format (timestamp tx ty tz qx qy qz qw), tracked frames only
 //   keyframes.txt   per keyframe its pose and landmarks (s2d/vo/keyframes_file.h)
-//   landmarks.ply   ASCII PLY (mapping's writer), one vertex (x y z, metres, world; grey) per live landmark
+//   landmarks.ply   ASCII PLY, one vertex (x y z, metres, world) per live landmark
 #include <algorithm>
 #include <chrono>
 #include <cmath>

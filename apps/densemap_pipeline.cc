@@ -38,7 +38,8 @@ const char* Name(PoseSource source) { return source == PoseSource::kVo ? "vo" : 
 const char* Name(LandmarkDepth source) { return source == LandmarkDepth::kVo ? "vo" : "gt"; }
 
 std::string EvalmapSetting::Name() const {
-  std::string name = std::string(app::Name(poses)) + "_poses_" + app::Name(landmarks) + "_landmarks";
+  std::string name =
+      std::string(app::Name(poses)) + "_poses_" + app::Name(landmarks) + "_landmarks";
   if (min_confidence >= 0) {
     char value[32];
     std::snprintf(value, sizeof(value), "%g", min_confidence);

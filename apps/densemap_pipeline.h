@@ -123,7 +123,7 @@ struct DensemapResult {
   std::string backend;
   PoseSource poses = PoseSource::kVo;
   LandmarkDepth landmarks = LandmarkDepth::kVo;
-  double min_confidence = 0;    // densify.min_confidence: trusted = hull ∩ confidence >= it
+  double min_confidence = 0;  // densify.min_confidence: trusted = hull ∩ confidence >= it
   int frames = 0;
   int tracked = 0;
   int lost = 0;

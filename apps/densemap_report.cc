@@ -90,37 +90,38 @@ std::string FormatCauseTable(const EvalmapResult& r) {
   s << "\n## Where the map error comes from (accuracy median, m; completeness in brackets)\n\n"
        "A = VO poses + VO landmark depth (the real pipeline), B = GT poses + VO landmark depth "
        "(in metres: each keyframe's median GT / VO ratio at its landmarks takes out the VO's "
-       "scale and drift), C = GT poses + GT depth at the VO's landmark pixels. From poses = A - B; from landmark "
-       "depth = B - C; from the densifier = C - C(backend gt), the ideal densifier on the same "
-       "pixels and trusted region; C(gt) itself is the floor of the evaluation (GT noise, "
-       "colour/depth registration, voxels).\n\n"
-       "| min confidence | backend | A | B | C | from poses | from landmark depth | from densifier |\n"
+       "scale and drift), C = GT poses + GT depth at the VO's landmark pixels. From poses = A - B; "
+       "from landmark depth = B - C; from the densifier = C - C(backend gt), the ideal densifier "
+       "on the same pixels and trusted region; C(gt) itself is the floor of the evaluation (GT "
+       "noise, colour/depth registration, voxels).\n\n"
+       "| min confidence | backend | A | B | C | from poses | from landmark depth "
+       "| from densifier |\n"
        "|---|---|---|---|---|---|---|---|\n";
   for (double t : RunThresholds(r)) {
-  const DensemapResult* ideal = FindRun(r, "gt", PoseSource::kGt, LandmarkDepth::kGt, t);
-  for (const std::string& backend : backends) {
-    const DensemapResult* a = FindRun(r, backend, PoseSource::kVo, LandmarkDepth::kVo, t);
-    const DensemapResult* b = FindRun(r, backend, PoseSource::kGt, LandmarkDepth::kVo, t);
-    const DensemapResult* c = FindRun(r, backend, PoseSource::kGt, LandmarkDepth::kGt, t);
-    const auto cell = [](const DensemapResult* x) -> std::string {
-      if (!x) return "failed";
-      char t[64];
-      std::snprintf(t, sizeof(t), "%.4f (%.1f %%)", x->map_accuracy->median_m,
-                    100 * x->map_accuracy->completeness);
-      return t;
-    };
-    const auto diff = [](const DensemapResult* x, const DensemapResult* y) -> std::string {
-      if (!x || !y) return "-";
-      char t[32];
-      std::snprintf(t, sizeof(t), "%+.4f", x->map_accuracy->median_m - y->map_accuracy->median_m);
-      return t;
-    };
-    std::snprintf(line, sizeof(line), "| %g | %s | %s | %s | %s | %s | %s | %s |\n", t,
-                  backend.c_str(), cell(a).c_str(), cell(b).c_str(), cell(c).c_str(),
-                  diff(a, b).c_str(), diff(b, c).c_str(),
-                  backend == "gt" ? "0 (the reference)" : diff(c, ideal).c_str());
-    s << line;
-  }
+    const DensemapResult* ideal = FindRun(r, "gt", PoseSource::kGt, LandmarkDepth::kGt, t);
+    for (const std::string& backend : backends) {
+      const DensemapResult* a = FindRun(r, backend, PoseSource::kVo, LandmarkDepth::kVo, t);
+      const DensemapResult* b = FindRun(r, backend, PoseSource::kGt, LandmarkDepth::kVo, t);
+      const DensemapResult* c = FindRun(r, backend, PoseSource::kGt, LandmarkDepth::kGt, t);
+      const auto cell = [](const DensemapResult* x) -> std::string {
+        if (!x) return "failed";
+        char t[64];
+        std::snprintf(t, sizeof(t), "%.4f (%.1f %%)", x->map_accuracy->median_m,
+                      100 * x->map_accuracy->completeness);
+        return t;
+      };
+      const auto diff = [](const DensemapResult* x, const DensemapResult* y) -> std::string {
+        if (!x || !y) return "-";
+        char t[32];
+        std::snprintf(t, sizeof(t), "%+.4f", x->map_accuracy->median_m - y->map_accuracy->median_m);
+        return t;
+      };
+      std::snprintf(line, sizeof(line), "| %g | %s | %s | %s | %s | %s | %s | %s |\n", t,
+                    backend.c_str(), cell(a).c_str(), cell(b).c_str(), cell(c).c_str(),
+                    diff(a, b).c_str(), diff(b, c).c_str(),
+                    backend == "gt" ? "0 (the reference)" : diff(c, ideal).c_str());
+      s << line;
+    }
   }
   return s.str();
 }
@@ -151,20 +152,23 @@ std::string FormatEvalmapReport(const EvalmapResult& r, const DensemapConfig& co
     s << line;
   }
   s << "\n## Per backend (same keyframes)\n\n"
-       "| poses | landmark depth | min confidence | backend | keyframes densified | map points | accuracy median (m) | mean (m) | p90 (m) "
+       "| poses | landmark depth | min confidence | backend | keyframes densified | map points | "
+       "accuracy median (m) | mean (m) | p90 (m) "
        "| completeness (GT within "
     << config.completeness_threshold_m
-    << " m) | depth MAE in trusted region (m) | densify ms/keyframe (CPU) | mapping ms/keyframe (CPU) |\n"
+    << " m) | depth MAE in trusted region (m) | densify ms/keyframe (CPU) | mapping ms/keyframe "
+       "(CPU) |\n"
        "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const DensemapResult& b : r.backends) {
     std::snprintf(line, sizeof(line),
-                  "| %s | %s | %g | %s | %d | %zu | %.4f | %.4f | %.4f | %.1f %% | %.4f | %.1f (%.1f) | %.1f (%.1f) |\n",
+                  "| %s | %s | %g | %s | %d | %zu | %.4f | %.4f | %.4f | %.1f %% | %.4f | %.1f "
+                  "(%.1f) | %.1f (%.1f) |\n",
                   Name(b.poses), Name(b.landmarks), b.min_confidence, b.backend.c_str(),
-                  b.densified_keyframes,
-                  b.map_points, b.map_accuracy->median_m,
+                  b.densified_keyframes, b.map_points, b.map_accuracy->median_m,
                   b.map_accuracy->mean_m, b.map_accuracy->p90_m, 100 * b.map_accuracy->completeness,
-                  b.densify_mae_m, MsPerCall(b.stages, "densify"), MsPerCall(b.stages, "densify", true),
-                  MsPerCall(b.stages, "mapping"), MsPerCall(b.stages, "mapping", true));
+                  b.densify_mae_m, MsPerCall(b.stages, "densify"),
+                  MsPerCall(b.stages, "densify", true), MsPerCall(b.stages, "mapping"),
+                  MsPerCall(b.stages, "mapping", true));
     s << line;
   }
   for (const std::string& f : r.failures) s << "\nfailed: " << f << "\n";

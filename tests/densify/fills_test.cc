@@ -252,7 +252,8 @@ TEST(Fills, BilateralEqualsTheDirectWeightedSum) {
         const cv::Vec3b s = rgb.at<cv::Vec3b>(q);
         double colour2 = 0;
         for (int k = 0; k < 3; ++k) colour2 += (s[k] - p[k]) * (s[k] - p[k]);
-        const double w = std::exp(-d2 / (2 * sigma_s * sigma_s) - colour2 / (2 * sigma_c * sigma_c));
+        const double w =
+            std::exp(-d2 / (2 * sigma_s * sigma_s) - colour2 / (2 * sigma_c * sigma_c));
         sum_w += w;
         sum_wd += w * sparse.at<float>(q);
       }

@@ -368,7 +368,8 @@ TEST(Training, VoKeyframesGiveTheirLandmarksAsSamples) {
   TrainConfig c = TinyConfig();
   c.data_root = testing::SharedDataDir();
   c.train_data = "kitchen_sequence[0:20]";
-  c.landmark_samples = "kitchen_sequence[0:20]=" + WriteKitchenKeyframes(testing::MakeTempDir(), 0, 20);
+  c.landmark_samples =
+      "kitchen_sequence[0:20]=" + WriteKitchenKeyframes(testing::MakeTempDir(), 0, 20);
   c.landmark_samples_share = 1;
   c.Check();
   const auto source = train::MakeTrainSource(c, false);
@@ -405,7 +406,8 @@ TEST(Training, VoKeyframesGiveTheirLandmarksAsSamples) {
   TrainConfig bad = c;
   bad.landmark_samples = "kitchen_sequence=" + WriteKitchenKeyframes(testing::MakeTempDir(), 0, 2);
   EXPECT_THROW(train::MakeTrainSource(bad, false), Error);
-  bad.landmark_samples = "kitchen_sequence[0:20]=" + WriteKitchenKeyframes(testing::MakeTempDir(), 19, 2);
+  bad.landmark_samples =
+      "kitchen_sequence[0:20]=" + WriteKitchenKeyframes(testing::MakeTempDir(), 19, 2);
   EXPECT_THROW(train::MakeTrainSource(bad, false), Error);
   const std::string broken = JoinPath(testing::MakeTempDir(), "keyframes.txt");
   AtomicWriteText(broken, "KF 3 0.1 0 0 0 0 0 0 1 2\n7 10 10 0 0 1\n");

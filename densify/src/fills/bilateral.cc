@@ -63,7 +63,7 @@ cv::Mat FillBilateral(const cv::Mat& rgb, const cv::Mat& sparse, const cv::Mat& 
   cv::parallel_for_(cv::Range(0, sparse.rows), [&](const cv::Range& rows) {
     std::vector<float> pr(cell), pg(cell), pb(cell), sum_w(cell), sum_wd(cell);
     std::vector<float> exponent, weight;
-    std::vector<int> reach;  // samples within radius of the row, 3x3 cells around
+    std::vector<int> reach;         // samples within radius of the row, 3x3 cells around
     std::vector<int> first, count;  // per sample in reach: its pixels of the span
     for (int r = rows.start; r < rows.end; ++r) {
       const cv::Vec3b* im = rgb.ptr<cv::Vec3b>(r);

@@ -312,9 +312,9 @@ Sample MakeTrainSample(const FrameSource& source, const TrainConfig& config,
         std::uniform_real_distribution<double>(0, 1)(rng) < config.landmark_samples_share) {
       const LandmarkSamples& samples = (*keyframes)[rng() % keyframes->size()];
       const cv::Size crop(spec.input_width, spec.input_height);
-      s.sparse = WarpLandmarkSamples(
-          samples, depth, AugmentTransform(rgb.size(), params, spec.resize_height, crop), crop,
-          params.scale);
+      s.sparse = WarpLandmarkSamples(samples, depth,
+                                     AugmentTransform(rgb.size(), params, spec.resize_height, crop),
+                                     crop, params.scale);
     }
     if (s.sparse.empty()) s.sparse = SampleSparseDepth(s.depth, s.rgb, config.sampler, rng());
   } else {
