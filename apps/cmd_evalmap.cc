@@ -65,9 +65,6 @@ void AddEvalmapCommand(CLI::App& app) {
         causes ? CauseSeparationSettings() : std::vector<EvalmapSetting>{};
     if (!min_confidences.empty() && settings.empty())
       settings = {{config.poses(), config.landmarks()}};
-    for (double t : min_confidences)
-      if (!(t >= 0 && t <= 1))
-        throw Error("evalmap --min-confidence: " + std::to_string(t) + " is not in [0, 1]");
     const EvalmapResult r = RunEvalmap(path, out_dir, config, backends, true,
                                        WithMinConfidences(settings, min_confidences));
     std::printf("%s\nreport: %s\n", FormatEvalmapReport(r, config).c_str(), r.report_path.c_str());

@@ -17,6 +17,7 @@
 #include "s2d/core/file_util.h"
 #include "s2d/core/synthetic.h"
 #include "s2d/core/text.h"
+#include "s2d/core/timing.h"
 #include "s2d/vo/keyframes_file.h"
 
 namespace s2d::train {
@@ -337,8 +338,7 @@ cv::Mat WarpLandmarkSamples(const LandmarkSamples& samples, const cv::Mat& depth
     if (g > 0) ratios.push_back(g / l.z);
   }
   if (ratios.size() < kMinWithGroundTruth) return cv::Mat();
-  std::nth_element(ratios.begin(), ratios.begin() + ratios.size() / 2, ratios.end());
-  const double to_metres = ratios[ratios.size() / 2] / scale;
+  const double to_metres = Median(std::move(ratios)) / scale;
   cv::Mat sparse(crop, CV_32F, cv::Scalar(0));
   for (const LandmarkSample& l : samples) {
     const cv::Vec3d p(l.u, l.v, 1.0);
