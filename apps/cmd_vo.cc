@@ -55,9 +55,10 @@ VoRun RunVo(const RgbdSequence& sequence, const VoConfig& config, size_t max_fra
     const TrackResult r = vo.Track(frame.rgb, frame.timestamp, metric);
     if (frame.world_from_cam) run.ground_truth.push_back({frame.timestamp, *frame.world_from_cam});
     if (trace) {
-      std::printf("frame %zu %s (%s) inliers %d features %d%s %.1f ms\n", i,
+      std::printf("frame %zu %s (%s) inliers %d features %d%s%s %.1f ms\n", i,
                   TrackStatusName(r.status), TrackMethodName(r.method), r.num_inliers,
-                  r.num_features, r.is_keyframe ? " keyframe" : "", r.elapsed_ms);
+                  r.num_features, r.is_keyframe ? " keyframe" : "",
+                  r.loop_closed ? " loop closed" : "", r.elapsed_ms);
     }
     if (i % 10 == 0 || i + 1 == n) {
       std::ostringstream extra;
@@ -99,8 +100,8 @@ void PrintRun(const VoRun& run) {
       "trajectory; tracked %.1f %%\n",
       s.frames, s.ok, s.repeated, s.lost, s.initializing, s.reinitializations, s.relocalizations,
       s.bridges, s.backfilled, run.estimate.size(), TrackedPercent(s));
-  std::printf("keyframes %d, landmarks %d, scale: %s, %.2f s (%.1f frames/s)\n", s.keyframes,
-              s.landmarks, run.scale_source.c_str(), run.seconds,
+  std::printf("keyframes %d, landmarks %d, loops closed %d, scale: %s, %.2f s (%.1f frames/s)\n",
+              s.keyframes, s.landmarks, s.loop_closures, run.scale_source.c_str(), run.seconds,
               run.seconds > 0 ? s.frames / run.seconds : 0.0);
 
   std::printf(

@@ -46,6 +46,7 @@ max_depth_m: 20.0  # valid measured depth range, metres
 min_scale_samples: 10  # depth samples needed for a metric scale
 
 # Tracking
+local_map_covisible: 5  # after a loop: keyframes of the old place (sharing landmarks with the newest) tracked against too
 min_tracked_inliers: 30  # fewer -> LOST
 motion_refine_iterations: 10  # Ceres TinySolver (Levenberg-Marquardt) iterations of the motion-only refinement (it stops earlier when converged)
 huber_px: 2.0  # Huber loss width, pixels
@@ -82,5 +83,15 @@ reloc_min_inliers: 12  # P3P inliers a relocalisation hypothesis needs (the proj
 bridge_losses: true  # a lost frame relocalisation cannot place: five-point pose from the newest keyframe, scaled by shared landmarks, becomes a keyframe
 reloc_global_every: 5  # while lost, every N-th frame also searches all keyframes (the others: the recent ones)
 max_lost_before_reinit: 5  # consecutive LOST frames before a new segment starts (maps without metric scale; a depth-scaled map keeps relocalising)
+
+# Loop closing (a keyframe back at a place mapped long before)
+loop_closure: true  # Sim(3) pose graph + merge of the two places' landmarks
+loop_min_gap: 30  # candidates are at least this many keyframes older
+loop_max_distance_ratio: 0.5  # candidate camera within ratio * scene depth of the keyframe's
+loop_max_angle_deg: 30  # and its viewing direction within this angle, degrees
+loop_candidates: 3  # candidates verified (most descriptor matches first)
+loop_min_inliers: 60  # pose inliers on the old place's landmarks a loop needs
+loop_max_scale_change: 0.25  # a larger scale correction is taken for a wrong loop
+loop_global_ba: true  # after a loop: BA over every keyframe of the segment
 random_seed: 0  # RANSAC sampling; runs with other seeds show how much a result owes to chance
 skip_repeated_images: false  # an image identical to the previous one keeps its pose and is left out of the motion model (configs/experiments/vo_skip_repeated_images.yaml)

@@ -252,6 +252,59 @@ TEST(VisualOdometry, KidnapRelocalisesIntoTheSameMap) {
   EXPECT_LE(all.ate_sim3_rmse, 0.01 * all.gt_path_length);
 }
 
+// Seed 1's orbit comes back to its start at about frame 340 (640x480: at
+// 320x240 the VO loses too many frames on this room). Without a loop closure
+// the map's scale drifts by 5 % on the way; the loop back onto frame 0's
+// landmarks takes most of it out.
+TEST(VisualOdometry, LoopClosurePullsTheDriftBack) {
+  SynthConfig config;
+  config.seed = 1;
+  config.num_frames = 380;
+  const SyntheticScene scene = SyntheticScene::Generate(config, config.seed);
+  const PinholeCamera camera = config.Camera();
+  const Trajectory gt = scene.MakeTrajectory(config);
+  std::vector<RgbdFrame> frames;
+  for (const StampedPose& p : gt) frames.push_back(scene.Render(camera, p.world_from_cam, 2));
+  // Mean position error of the frames after the loop, in frame 0's world
+  // (the VO's map starts at frame 0's camera with its measured scale, so no
+  // alignment is fitted: drift shows in full).
+  auto run = [&](bool loop_closure, VoStatistics* stats) {
+    VoConfig c;
+    c.loop_closure = loop_closure;
+    VisualOdometry vo(camera, c);
+    int closed_at = -1;
+    for (size_t i = 0; i < frames.size(); ++i) {
+      const TrackResult r =
+          vo.Track(frames[i].rgb, gt[i].timestamp, i == 0 ? frames[0].depth : cv::Mat());
+      if (r.loop_closed && closed_at < 0) closed_at = static_cast<int>(i);
+    }
+    *stats = vo.Statistics();
+    const Trajectory est = vo.TrajectoryEstimate();
+    EXPECT_EQ(est.size(), gt.size());
+    const Eigen::Isometry3d gt_from_vo = gt[0].world_from_cam * est[0].world_from_cam.inverse();
+    double error = 0;
+    int n = 0;
+    for (size_t i = 345; i < est.size(); ++i, ++n) {
+      error +=
+          ((gt_from_vo * est[i].world_from_cam).translation() - gt[i].world_from_cam.translation())
+              .norm();
+    }
+    error /= std::max(n, 1);
+    std::printf(
+        "loop closure %s: loops %d (first at frame %d), lost %d, after the loop %.4f m off\n",
+        loop_closure ? "on" : "off", stats->loop_closures, closed_at, stats->lost, error);
+    return error;
+  };
+  VoStatistics off_stats, on_stats;
+  const double off = run(false, &off_stats);
+  const double on = run(true, &on_stats);
+  EXPECT_EQ(off_stats.loop_closures, 0);
+  EXPECT_GE(on_stats.loop_closures, 1);
+  EXPECT_EQ(on_stats.lost, 0);
+  EXPECT_EQ(on_stats.reinitializations, 1);
+  EXPECT_LT(on, 0.5 * off);
+}
+
 TEST(VisualOdometry, UnitScaleWithoutDepth) {
   const SynthSequence& seq = Sequence();
   VisualOdometry vo(seq.camera, TestConfig());

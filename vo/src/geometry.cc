@@ -1,5 +1,7 @@
 #include "geometry.h"
 
+#include "ceres_solve.h"
+
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
 #include <ceres/tiny_solver.h>
@@ -411,17 +413,7 @@ BaSummary BundleAdjust(double fx, double fy, double huber_px, int max_iterations
       problem.SetParameterBlockConstant(&cams[6 * i]);
     }
   }
-  ceres::Solver::Options options;
-  options.linear_solver_type = ceres::DENSE_SCHUR;
-  options.max_num_iterations = max_iterations;
-  options.num_threads = 1;
-  options.logging_type = ceres::SILENT;
-  ceres::Solver::Summary summary;
-  ceres::Solve(options, &problem, &summary);
-  out.initial_cost = summary.initial_cost;
-  out.final_cost = summary.final_cost;
-  out.iterations = static_cast<int>(summary.iterations.size());
-  out.usable = summary.IsSolutionUsable() && std::isfinite(summary.final_cost);
+  SolveQuietly(ceres::DENSE_SCHUR, max_iterations, &problem, &out);
   if (!out.usable) return out;
   for (size_t i = 0; i < num_cameras; ++i) {
     const Eigen::Isometry3d pose = FromParams(&cams[6 * i]);

@@ -278,6 +278,13 @@ void VisualOdometry::Impl::InsertKeyframe(Frame& cur, int inliers, TrackResult* 
     result->stages.ba_ms += MsSince(t1);
     cur.cam_from_world = f.cam_from_world;
   }
+  const auto t2 = Clock::now();
+  if (CloseLoop(id)) {
+    result->loop_closed = true;
+    cur.cam_from_world = f.cam_from_world;
+    cur.landmark_of = f.landmark_of;
+  }
+  result->stages.mapping_ms += MsSince(t2);
   if (callback) callback(PublicKeyframe(keyframes[id]));
 }
 

@@ -32,6 +32,15 @@ double VisualOdometry::Impl::DepthAt(const cv::Mat& depth, const cv::KeyPoint& k
   return d;
 }
 
+std::vector<int> VisualOdometry::Impl::MappedKeypoints(const Frame& f) const {
+  std::vector<int> idx;
+  for (size_t i = 0; i < f.landmark_of.size(); ++i) {
+    if (f.landmark_of[i] >= 0 && landmarks.count(f.landmark_of[i]))
+      idx.push_back(static_cast<int>(i));
+  }
+  return idx;
+}
+
 void VisualOdometry::Impl::RemoveLandmark(int64_t id) {
   auto it = landmarks.find(id);
   if (it == landmarks.end()) return;
@@ -117,8 +126,23 @@ std::vector<int64_t> VisualOdometry::Impl::LocalLandmarks(const Frame* extra, in
   };
   if (extra)
     for (int64_t id : extra->landmark_of) add(id);
-  for (int kf : SegmentKeyframes(num_kfs)) {
+  const std::vector<int> recent = SegmentKeyframes(num_kfs);
+  for (int kf : recent) {
     for (int64_t id : keyframes[kf].frame.landmark_of) add(id);
+  }
+  // After a loop closure the newest keyframe shares landmarks with keyframes
+  // mapped long before (loop_min_gap keyframes back or more): their
+  // landmarks join, so that tracking holds on to the old place's map.
+  // (Adding merely older covisible keyframes made tracking worse: their
+  // landmarks disagree with the drifted recent ones until a loop corrects them.)
+  if (config.local_map_covisible > 0 && !recent.empty()) {
+    int added = 0;
+    for (int kf : CovisibleKeyframes(recent.front(), num_kfs + config.local_map_covisible)) {
+      if (added >= config.local_map_covisible) break;
+      if (kf > recent.front() - config.loop_min_gap) continue;
+      for (int64_t id : keyframes[kf].frame.landmark_of) add(id);
+      ++added;
+    }
   }
   return ids;
 }

@@ -14,21 +14,6 @@ using vo::kDegToRad;
 using vo::Median;
 using vo::MsSince;
 
-namespace {
-
-// Keypoints of a keyframe that hold a live landmark.
-std::vector<int> MappedKeypoints(const vo::Frame& k,
-                                 const std::unordered_map<int64_t, vo::Landmark>& landmarks) {
-  std::vector<int> idx;
-  for (size_t i = 0; i < k.landmark_of.size(); ++i) {
-    if (k.landmark_of[i] >= 0 && landmarks.count(k.landmark_of[i]))
-      idx.push_back(static_cast<int>(i));
-  }
-  return idx;
-}
-
-}  // namespace
-
 bool VisualOdometry::Impl::RelocalizeAgainst(int kf, const std::vector<std::pair<int, int>>& m,
                                              Frame& cur, TrackResult* result) {
   const Frame& k = keyframes[kf].frame;
@@ -51,7 +36,7 @@ bool VisualOdometry::Impl::Relocalize(Frame& cur, TrackResult* result) {
   for (int kf : recent) {
     const auto t0 = Clock::now();
     const Frame& k = keyframes[kf].frame;
-    const std::vector<int> idx = MappedKeypoints(k, landmarks);
+    const std::vector<int> idx = MappedKeypoints(k);
     if (static_cast<int>(idx.size()) < config.reloc_min_inliers) continue;
     const auto m = vo::MatchDescriptors(k.features.descriptors, idx, cur.features.descriptors, {},
                                         config.max_hamming, config.ratio_test, false);
@@ -72,7 +57,7 @@ bool VisualOdometry::Impl::Relocalize(Frame& cur, TrackResult* result) {
   for (int kf : SegmentKeyframes(static_cast<int>(keyframes.size()))) {
     if (std::find(recent.begin(), recent.end(), kf) != recent.end()) continue;
     const Frame& k = keyframes[kf].frame;
-    const std::vector<int> idx = MappedKeypoints(k, landmarks);
+    const std::vector<int> idx = MappedKeypoints(k);
     if (static_cast<int>(idx.size()) < config.reloc_min_inliers) continue;
     auto m = vo::MatchDescriptors(k.features.descriptors, idx, cur.features.descriptors, {},
                                   config.max_hamming, config.ratio_test, false);

@@ -60,6 +60,17 @@ void VoConfig::Check() const {
   CheckField(reloc_global_every >= 1, c, "reloc_global_every", reloc_global_every, "must be >= 1");
   CheckField(reloc_ransac_iterations >= 1, c, "reloc_ransac_iterations", reloc_ransac_iterations,
              "must be >= 1");
+  CheckField(local_map_covisible >= 0 && local_map_covisible <= 100, c, "local_map_covisible",
+             local_map_covisible, "must be in [0, 100]");
+  CheckField(loop_min_gap >= 1, c, "loop_min_gap", loop_min_gap, "must be >= 1");
+  CheckField(loop_max_distance_ratio > 0, c, "loop_max_distance_ratio", loop_max_distance_ratio,
+             "must be > 0");
+  CheckField(loop_max_angle_deg > 0 && loop_max_angle_deg <= 180, c, "loop_max_angle_deg",
+             loop_max_angle_deg, "must be in (0, 180]");
+  CheckField(loop_candidates >= 1, c, "loop_candidates", loop_candidates, "must be >= 1");
+  CheckField(loop_min_inliers >= 8, c, "loop_min_inliers", loop_min_inliers, "must be >= 8");
+  CheckField(loop_max_scale_change > 0, c, "loop_max_scale_change", loop_max_scale_change,
+             "must be > 0");
   CheckField(ransac_threshold_px > 0, c, "ransac_threshold_px", ransac_threshold_px, "must be > 0");
   CheckField(ransac_max_iterations >= 1, c, "ransac_max_iterations", ransac_max_iterations,
              "must be >= 1");

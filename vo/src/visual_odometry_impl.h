@@ -5,6 +5,7 @@
 //   tracker.cc        per-frame pose: projection search, P3P RANSAC, refinement
 //   relocalizer.cc    recovering a lost frame against the whole map
 //   local_mapping.cc  keyframe insertion, triangulation, culling, local BA
+//   loop_closing.cc   a keyframe back at an old place: Sim(3) pose graph, merge
 //   visual_odometry.cc  the per-frame driver and the public facade
 #include <chrono>
 #include <deque>
@@ -18,6 +19,7 @@
 #include <vector>
 
 #include "geometry.h"
+#include "pose_graph.h"
 #include "orb_features.h"
 #include "s2d/core/timing.h"
 #include "s2d/vo/visual_odometry.h"
@@ -177,6 +179,8 @@ struct VisualOdometry::Impl {
   // --- map (map.cc)
   std::vector<int> SegmentKeyframes(int count) const;
   double DepthAt(const cv::Mat& depth, const cv::KeyPoint& kp) const;
+  // Keypoints of f that hold a live landmark.
+  std::vector<int> MappedKeypoints(const Frame& f) const;
   void RemoveLandmark(int64_t id);
   Keyframe PublicKeyframe(const KeyframeData& kd) const;
   int AddKeyframe(Frame frame, int tracked);
@@ -286,6 +290,21 @@ struct VisualOdometry::Impl {
   void ApplyBa(BaJob job);
   void PollBa();
   void WaitBa();
+
+  // --- loop closing (loop_closing.cc)
+  // Keyframe kf (the newest) against older keyframes of its segment that are
+  // near its pose but share no landmarks with it: descriptor matches, P3P and
+  // a guided search give its pose in the old map and the scale between the
+  // two; a Sim(3) pose graph spreads that correction over the keyframes in
+  // between, and the old landmarks merge with the new. True when it closed.
+  bool CloseLoop(int kf);
+  // Older keyframes of the segment that could show kf's place, best first.
+  std::vector<int> LoopCandidates(int kf) const;
+  // Corrects every keyframe, landmark and pose record of the segment from
+  // the loop's Sim(3) of keyframe kf (the pose graph's other nodes follow).
+  // loop_inliers: the matches that measured it (the loop edge's weight).
+  bool CorrectLoop(int kf, int old_kf, const vo::Sim3& kf_world_from_cam, int loop_inliers);
+  int SharedLandmarks(int a, int b) const;  // landmarks keyframes a and b both observe
 
   // --- per frame (visual_odometry.cc)
   TrackResult Track(const cv::Mat& image, double timestamp, const cv::Mat& metric_depth);

@@ -4,7 +4,9 @@
 // without depth; P3P tracking in RANSAC against a local map, with optical flow
 // as a fallback under blur; Ceres (TinySolver) motion-only refinement, Ceres
 // local bundle adjustment; relocalisation against every keyframe of the map,
-// and a five-point bridge from the newest keyframe where the map ran thin.
+// a five-point bridge from the newest keyframe where the map ran thin, and
+// loop closing (Sim(3) pose graph in Ceres, then BA over the whole map) when
+// the camera comes back to a place it mapped long before.
 // OpenGV and Ceres stay in vo/src (pimpl).
 //
 // Embedding it takes a few lines:
@@ -81,6 +83,10 @@ struct VoConfig {
   int min_scale_samples = 10;         // depth samples needed for a metric scale
   // --- Tracking ---
   int min_tracked_inliers = 30;       // fewer -> LOST
+  // Tracking searches the landmarks of the newest ba_window keyframes and of
+  // up to local_map_covisible older ones sharing landmarks with the newest
+  // (after a loop closure, the old place's keyframes). 0 = recent ones only.
+  int local_map_covisible = 5;
   int motion_refine_iterations = 10;  // Ceres TinySolver iterations, motion-only refinement
   double huber_px = 2.0;              // Huber loss width, pixels
   // Constant-velocity prior on the camera centre in tracking, sigma = ratio x
@@ -127,6 +133,23 @@ struct VoConfig {
   // segment without it (its scale would be a guess): the VO keeps relocalising
   // against it, unless a frame brings depth of its own.
   int max_lost_before_reinit = 5;
+  // --- Loop closing ---
+  // At each keyframe, older keyframes of the segment (at least loop_min_gap
+  // keyframes back, sharing fewer than reloc_min_inliers landmarks with it)
+  // whose camera lies within loop_max_distance_ratio x scene depth and
+  // loop_max_angle_deg of its own are matched by descriptors; the best
+  // loop_candidates are verified by P3P and a guided search (loop_min_inliers).
+  // A loop corrects the keyframes, landmarks and trajectory by a Sim(3) pose
+  // graph (consecutive keyframes keep their relative poses, as firmly as the
+  // landmarks they share hold them) and merges the two places' landmarks.
+  bool loop_closure = true;
+  int loop_min_gap = 30;
+  double loop_max_distance_ratio = 0.5;
+  double loop_max_angle_deg = 30;
+  int loop_candidates = 3;
+  int loop_min_inliers = 60;
+  double loop_max_scale_change = 0.25;  // larger scale corrections are taken for wrong loops
+  bool loop_global_ba = true;           // after a loop: BA over every keyframe of the segment
   int random_seed = 0;  // RANSAC sampling; another seed shows how much a result owes to chance
   // An image identical to the previous one (a stalling driver repeats frames)
   // keeps the previous pose and is left out of the motion model. Off: on
@@ -170,6 +193,7 @@ struct VoConfig {
     v("max_depth_m", max_depth_m);
     v("min_scale_samples", min_scale_samples);
     v("min_tracked_inliers", min_tracked_inliers);
+    v("local_map_covisible", local_map_covisible);
     v("motion_refine_iterations", motion_refine_iterations);
     v("huber_px", huber_px);
     v("motion_prior_depth_ratio", motion_prior_depth_ratio);
@@ -195,6 +219,14 @@ struct VoConfig {
     v("reloc_global_every", reloc_global_every);
     v("bridge_losses", bridge_losses);
     v("max_lost_before_reinit", max_lost_before_reinit);
+    v("loop_closure", loop_closure);
+    v("loop_min_gap", loop_min_gap);
+    v("loop_max_distance_ratio", loop_max_distance_ratio);
+    v("loop_max_angle_deg", loop_max_angle_deg);
+    v("loop_candidates", loop_candidates);
+    v("loop_min_inliers", loop_min_inliers);
+    v("loop_max_scale_change", loop_max_scale_change);
+    v("loop_global_ba", loop_global_ba);
     v("random_seed", random_seed);
     v("skip_repeated_images", skip_repeated_images);
   }
@@ -245,6 +277,9 @@ struct TrackResult {
   int num_inliers = 0;   // pose inliers (or initialisation landmarks)
   int num_features = 0;  // keypoints detected
   bool is_keyframe = false;
+  // A loop was closed at this keyframe: earlier keyframes' poses and
+  // landmarks changed (Keyframes() has them; a dense map should re-stitch).
+  bool loop_closed = false;
   TrackMethod method = TrackMethod::kNone;
   double elapsed_ms = 0;  // whole Track() call
   StageTimes stages;
@@ -280,6 +315,7 @@ struct VoStatistics {
   // Frames without a pose when tracked (initialising / lost before a new
   // segment) localised afterwards against the new map: in the trajectory.
   int backfilled = 0;
+  int loop_closures = 0;  // loops closed (keyframes, landmarks and trajectory corrected)
   int repeated = 0;  // kOk frames whose image repeated the previous one (TrackMethod::kRepeated)
   int keyframes = 0;
   int landmarks = 0;  // landmarks alive now
