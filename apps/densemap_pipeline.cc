@@ -423,11 +423,15 @@ void FinishMap(KeyframeFeed& feed, const VoPass& pass, const DensemapConfig& con
   result->min_confidence = config.densify.min_confidence;
   const bool vo_poses = result->poses == PoseSource::kVo;
   std::map<int64_t, Eigen::Isometry3d> final_pose;
-  for (const Keyframe& kf : pass.keyframes) final_pose[kf.frame_index] = kf.world_from_cam;
+  std::map<int64_t, double> final_scale;  // loop closures' scale corrections
+  for (const Keyframe& kf : pass.keyframes) {
+    final_pose[kf.frame_index] = kf.world_from_cam;
+    if (kf.depth_scale != 1) final_scale[kf.frame_index] = kf.depth_scale;
+  }
   DenseMapper& mapper = feed.mapper();
   if (config.restitch_final_poses && vo_poses && config.mapping.keep_keyframe_clouds) {
     const Stopwatch t;
-    mapper.UpdatePoses(final_pose);  // the mapper re-fuses the keyframes it holds
+    mapper.UpdatePoses(final_pose, final_scale);  // the mapper re-fuses the keyframes it holds
     stages->Add("re-stitch with final poses", t);
   }
   Stopwatch t;

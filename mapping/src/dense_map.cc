@@ -62,6 +62,11 @@ void PointCloud::Append(const PointCloud& other) {
 
 namespace {
 
+void CheckDepthScale(double scale) {
+  Require(std::isfinite(scale) && scale > 0,
+          "mapping: depth_scale must be > 0, got " + std::to_string(scale));
+}
+
 void CheckKeyframe(const KeyframeDepth& kf) {
   Require(kf.camera.IsValid(), "mapping: keyframe camera is not set");
   Require(kf.depth.type() == CV_32FC1, "mapping: keyframe depth must be CV_32F metres");
@@ -80,6 +85,7 @@ void CheckKeyframe(const KeyframeDepth& kf) {
     Require(kf.confidence.type() == CV_32FC1 && kf.confidence.size() == kf.depth.size(),
             "mapping: keyframe confidence must be CV_32F of the depth's size");
   }
+  CheckDepthScale(kf.depth_scale);
 }
 
 }  // namespace
@@ -295,6 +301,7 @@ struct DenseMap::Impl {
   // (bounded size per keyframe), so it can be re-posed without the depth image.
   struct KeyframeCloud {
     Eigen::Isometry3d world_from_cam;
+    double depth_scale = 1;  // applied to points_in_cam already
     std::vector<Eigen::Vector3f> points_in_cam;
     std::vector<cv::Vec3b> colors;
     std::vector<float> weights;
@@ -304,8 +311,9 @@ struct DenseMap::Impl {
   struct KeyframeImage {
     PinholeCamera camera;
     Eigen::Isometry3d world_from_cam;
-    cv::Mat depth;  // MappableDepth
+    cv::Mat depth;  // MappableDepth, depth_scale applied
     cv::Mat rgb, confidence;
+    double depth_scale = 1;
   };
 
   explicit Impl(const MappingConfig& c)
@@ -382,15 +390,17 @@ DenseMap::~DenseMap() = default;
 DenseMap::DenseMap(DenseMap&&) noexcept = default;
 DenseMap& DenseMap::operator=(DenseMap&&) noexcept = default;
 
-size_t DenseMap::AddKeyframe(int64_t keyframe_id, const KeyframeDepth& keyframe) {
-  CheckKeyframe(keyframe);
+size_t DenseMap::AddKeyframe(int64_t keyframe_id, const KeyframeDepth& given) {
+  CheckKeyframe(given);
+  KeyframeDepth keyframe = given;
+  if (given.depth_scale != 1) keyframe.depth = given.depth * given.depth_scale;
   Impl& m = *impl_;
   const MappingConfig& config = m.config;
   if (m.tsdf) {
     size_t count = 0;
     Impl::KeyframeImage image{keyframe.camera, keyframe.world_from_cam,
                               internal::MappableDepth(keyframe, config, &count), keyframe.rgb,
-                              keyframe.confidence};
+                              keyframe.confidence, keyframe.depth_scale};
     m.input_points += count;
     m.seen[keyframe_id] = true;
     if (!config.keep_keyframe_clouds) {
@@ -418,6 +428,7 @@ size_t DenseMap::AddKeyframe(int64_t keyframe_id, const KeyframeDepth& keyframe)
                                                   Eigen::Isometry3d::Identity());
   Impl::KeyframeCloud kf;
   kf.world_from_cam = keyframe.world_from_cam;
+  kf.depth_scale = keyframe.depth_scale;
   if (config.voxel_size_m > 0) {
     // Half the map voxel: keeps detail for re-posing while bounding the size.
     internal::VoxelGrid local(config.voxel_size_m * 0.5);
@@ -444,11 +455,28 @@ size_t DenseMap::AddKeyframe(int64_t keyframe_id, const KeyframeDepth& keyframe)
   return in_cam.size();
 }
 
-void DenseMap::UpdatePoses(const std::map<int64_t, Eigen::Isometry3d>& world_from_cam) {
+void DenseMap::UpdatePoses(const std::map<int64_t, Eigen::Isometry3d>& world_from_cam,
+                           const std::map<int64_t, double>& depth_scale) {
   Impl& m = *impl_;
   Require(m.config.keep_keyframe_clouds,
           "DenseMap::UpdatePoses needs mapping.keep_keyframe_clouds = true");
+  for (const auto& [id, scale] : depth_scale) CheckDepthScale(scale);
   bool changed = false;
+  // A new scale stretches the keyframe's points (or depth) about its camera.
+  for (const auto& [id, scale] : depth_scale) {
+    auto image = m.images.find(id);
+    if (image != m.images.end() && scale != image->second.depth_scale) {
+      image->second.depth = image->second.depth * (scale / image->second.depth_scale);
+      image->second.depth_scale = scale;
+      changed = true;
+    }
+    auto it = m.keyframes.find(id);
+    if (it == m.keyframes.end() || scale == it->second.depth_scale) continue;
+    const float factor = static_cast<float>(scale / it->second.depth_scale);
+    for (Eigen::Vector3f& p : it->second.points_in_cam) p *= factor;
+    it->second.depth_scale = scale;
+    changed = true;
+  }
   for (const auto& [id, pose] : world_from_cam) {
     auto image = m.images.find(id);
     if (image != m.images.end()) {

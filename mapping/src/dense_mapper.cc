@@ -1,6 +1,7 @@
 #include "s2d/mapping/dense_mapper.h"
 
 #include <algorithm>
+#include <cmath>
 #include <condition_variable>
 #include <deque>
 #include <exception>
@@ -117,6 +118,7 @@ struct DenseMapper::Impl {
   mutable std::mutex map_mutex;
   DenseMap map;
   std::map<int64_t, Eigen::Isometry3d> latest_pose;
+  std::map<int64_t, double> latest_scale;
   std::map<int64_t, Eigen::Isometry3d> fused_pose;  // of the keyframes in the map
 
   std::unique_ptr<DepthPredictor> predictor;  // worker thread only
@@ -213,6 +215,8 @@ struct DenseMapper::Impl {
       // A pose given to UpdatePoses while this keyframe was being densified.
       auto it = latest_pose.find(kf.id);
       depth.world_from_cam = it != latest_pose.end() ? it->second : kf.world_from_cam;
+      auto scale = latest_scale.find(kf.id);
+      if (scale != latest_scale.end()) depth.depth_scale = scale->second;
       map.AddKeyframe(kf.id, depth);
       fused_pose[kf.id] = depth.world_from_cam;
       map_keyframes = map.NumKeyframes();
@@ -300,27 +304,32 @@ bool DenseMapper::AddKeyframe(MapperKeyframe keyframe) {
   return true;
 }
 
-void DenseMapper::UpdatePoses(const std::map<int64_t, Eigen::Isometry3d>& world_from_cam) {
+void DenseMapper::UpdatePoses(const std::map<int64_t, Eigen::Isometry3d>& world_from_cam,
+                              const std::map<int64_t, double>& depth_scale) {
   Impl& m = *impl_;
+  for (const auto& [id, scale] : depth_scale) {
+    if (!(std::isfinite(scale) && scale > 0))
+      throw Error("DenseMapper::UpdatePoses: depth scale of keyframe " + std::to_string(id) +
+                  " must be > 0, got " + std::to_string(scale));
+  }
   std::unique_lock<std::mutex> lock(m.mutex);
   m.RethrowError();
-  for (MapperKeyframe& kf : m.queue) {
-    auto it = world_from_cam.find(kf.id);
-    if (it != world_from_cam.end()) kf.world_from_cam = it->second;
-  }
+  // Queued keyframes keep the pose their samples were given with (landmarks
+  // project with it); the worker fuses them with latest_pose / latest_scale.
   // The map lock is taken before the queue lock is let go, so a keyframe the
-  // worker took meanwhile finds its new pose in latest_pose; the re-fusion
-  // itself (100s of ms) does not hold up AddKeyframe.
+  // worker took meanwhile finds its new pose there; the re-fusion itself
+  // (100s of ms) does not hold up AddKeyframe.
   std::unique_lock<std::mutex> map_lock(m.map_mutex);
   lock.unlock();
   for (const auto& [id, pose] : world_from_cam) m.latest_pose[id] = pose;
+  for (const auto& [id, scale] : depth_scale) m.latest_scale[id] = scale;
   const bool refuse = m.options.mapping.keep_keyframe_clouds && m.map.NumKeyframes() > 0;
   if (refuse) {
     for (const auto& [id, pose] : world_from_cam) {
       auto it = m.fused_pose.find(id);
       if (it != m.fused_pose.end()) it->second = pose;
     }
-    m.map.UpdatePoses(world_from_cam);  // ids not in the map are ignored there
+    m.map.UpdatePoses(world_from_cam, depth_scale);  // ids not in the map are ignored there
   }
   map_lock.unlock();
   if (refuse) {

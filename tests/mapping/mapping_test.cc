@@ -209,6 +209,38 @@ TEST(DenseMap, UpdatePosesReStitchesWithRefinedPoses) {
   EXPECT_LT(MaxSurfaceDistance(room, streaming.Cloud()), 0.01);
 }
 
+// A monocular map's loop closure rescales keyframes: depth made at 0.8x the
+// room's scale, given with depth_scale 1.25 or corrected afterwards by
+// UpdatePoses, lands on the room; the scale is relative to the depth as added.
+TEST(DenseMap, DepthScaleStretchesKeyframesAboutTheirCamera) {
+  const BoxRoom room;
+  const auto kfs = TrajectoryKeyframes(room, 4);
+  for (const std::string fusion : {"points", "tsdf"}) {
+    MappingConfig config;
+    config.fusion = fusion;
+    DenseMap map(config), given_scaled(config);
+    std::map<int64_t, double> scale;
+    for (size_t i = 0; i < kfs.size(); ++i) {
+      KeyframeDepth shrunk = kfs[i];
+      shrunk.depth = kfs[i].depth * 0.8;
+      map.AddKeyframe(static_cast<int64_t>(i), shrunk);
+      shrunk.depth_scale = 1.25;
+      given_scaled.AddKeyframe(static_cast<int64_t>(i), shrunk);
+      scale[static_cast<int64_t>(i)] = 1.25;
+    }
+    EXPECT_GT(MaxSurfaceDistance(room, map.Cloud()), 0.2) << fusion;
+    EXPECT_LT(MaxSurfaceDistance(room, given_scaled.Cloud()), 0.03) << fusion;
+    map.UpdatePoses({}, scale);
+    EXPECT_LT(MaxSurfaceDistance(room, map.Cloud()), 0.03) << fusion;
+    map.UpdatePoses({}, scale);  // the same scale again changes nothing
+    EXPECT_LT(MaxSurfaceDistance(room, map.Cloud()), 0.03) << fusion;
+    EXPECT_THROW(map.UpdatePoses({}, {{0, 0.0}}), Error);
+    KeyframeDepth bad = kfs[0];
+    bad.depth_scale = -1;
+    EXPECT_THROW(map.AddKeyframe(9, bad), Error);
+  }
+}
+
 TEST(DenseMap, OutlierRemovalDropsIsolatedPoints) {
   const BoxRoom room;
   MappingConfig config;

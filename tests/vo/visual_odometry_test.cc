@@ -279,6 +279,17 @@ TEST(VisualOdometry, LoopClosurePullsTheDriftBack) {
       if (r.loop_closed && closed_at < 0) closed_at = static_cast<int>(i);
     }
     *stats = vo.Statistics();
+    // The loop's scale correction is published per keyframe (for dense maps
+    // made from earlier landmarks); without a loop there is none.
+    double most_rescaled = 0;
+    for (const Keyframe& k : vo.Keyframes())
+      most_rescaled = std::max(most_rescaled, std::abs(k.depth_scale - 1));
+    if (loop_closure) {
+      EXPECT_GT(most_rescaled, 0.002);  // 0.7 % measured
+      EXPECT_LT(most_rescaled, 0.25);
+    } else {
+      EXPECT_EQ(most_rescaled, 0);
+    }
     const Trajectory est = vo.TrajectoryEstimate();
     EXPECT_EQ(est.size(), gt.size());
     const Eigen::Isometry3d gt_from_vo = gt[0].world_from_cam * est[0].world_from_cam.inverse();

@@ -200,7 +200,10 @@ bool VisualOdometry::Impl::CorrectLoop(int kf, int old_kf, const Sim3& kf_world_
     if (it == node_of.end()) continue;
     l.point_in_world = after[it->second] * (before[it->second].Inverse() * l.point_in_world);
   }
-  for (int k : nodes) keyframes[k].frame.cam_from_world = after[node_of[k]].Isometry().inverse();
+  for (int k : nodes) {
+    keyframes[k].frame.cam_from_world = after[node_of[k]].Isometry().inverse();
+    keyframes[k].depth_scale *= after[node_of[k]].scale;
+  }
   // Frames hold their pose relative to a keyframe, in that keyframe's scale.
   for (PoseRecord& r : poses) {
     auto it = node_of.find(r.ref_kf);

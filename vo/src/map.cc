@@ -57,6 +57,7 @@ Keyframe VisualOdometry::Impl::PublicKeyframe(const KeyframeData& kd) const {
   k.frame_index = kd.frame.index;
   k.timestamp = kd.frame.timestamp;
   k.world_from_cam = kd.frame.cam_from_world.inverse();
+  k.depth_scale = kd.depth_scale;
   k.rgb = kd.frame.rgb;
   for (size_t i = 0; i < kd.frame.landmark_of.size(); ++i) {
     const int64_t id = kd.frame.landmark_of[i];

@@ -53,6 +53,7 @@ struct KeyframeData {
   int segment = 0;
   Frame frame;
   int tracked = 0;  // landmarks tracked when inserted
+  double depth_scale = 1;  // loop closings' scale corrections since it was published
 };
 
 struct Landmark {

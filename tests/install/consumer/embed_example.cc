@@ -39,9 +39,10 @@ int main(int argc, char** argv) {
     refined[id].translation().x() += 0.01;
   }
   // After bundle adjustment or a loop closure: the map is re-fused with the
-  // refined poses (keyframes still queued take them too).
+  // refined poses (keyframes still queued take them too). A loop closure of a
+  // monocular VO also rescales keyframes: pass s2d::Keyframe::depth_scale by id.
   mapper.Flush();
-  mapper.UpdatePoses(refined);
+  mapper.UpdatePoses(refined, /*depth_scale=*/{});
 
   // map.ply (+ mesh.ply with tsdf fusion) and map_views.png, as one unit: a
   // kill never leaves files of two saves side by side; manifest.txt comes last.

@@ -110,6 +110,10 @@ struct KeyframeDepth {
   // CV_32F in [0, 1], the densifier's per-pixel confidence: the weight of the
   // pixel in TSDF fusion (empty = 1 everywhere; points fusion ignores it).
   cv::Mat confidence;
+  // Multiplies depth: how much the map's scale at this keyframe changed since
+  // the depth was made (a monocular map's loop closure rescales it; 1 = none).
+  // UpdatePoses may set it anew.
+  double depth_scale = 1;
 };
 
 // Back-projects the trusted pixels of `keyframe` (every config.pixel_stride-th
@@ -129,8 +133,11 @@ class DenseMap {
   // keep_keyframe_clouds is on (then the map is re-fused).
   size_t AddKeyframe(int64_t keyframe_id, const KeyframeDepth& keyframe);
   // Re-stitches the map with new poses for the given keyframes (others keep
-  // theirs). Needs keep_keyframe_clouds; throws s2d::Error otherwise.
-  void UpdatePoses(const std::map<int64_t, Eigen::Isometry3d>& world_from_cam);
+  // theirs) and, optionally, new depth scales (KeyframeDepth::depth_scale, by
+  // id: relative to the depth as added, replacing the earlier one). Needs
+  // keep_keyframe_clouds; throws s2d::Error otherwise or on a scale <= 0.
+  void UpdatePoses(const std::map<int64_t, Eigen::Isometry3d>& world_from_cam,
+                   const std::map<int64_t, double>& depth_scale = {});
 
   // The fused cloud, after the optional outlier removal. points: one point per
   // voxel (mean position and colour); tsdf: the mesh's vertices.

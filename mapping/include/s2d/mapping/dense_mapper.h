@@ -5,7 +5,7 @@
 //
 //   s2d::DenseMapper mapper(camera, options);        // builds the densifier (throws on a bad model)
 //   mapper.AddKeyframe({id, rgb, world_from_cam, landmarks_in_world});   // any thread
-//   mapper.UpdatePoses(refined);                     // after BA / loop closure: re-fuse
+//   mapper.UpdatePoses(refined, scales);             // after BA / loop closure: re-fuse
 //   mapper.Flush();                                  // wait for the queue to drain
 //   mapper.Save("out");                              // map.ply, mesh.ply, map_views.png as one unit
 //
@@ -182,8 +182,13 @@ class DenseMapper {
   bool AddKeyframe(MapperKeyframe keyframe);
   // Thread-safe. New poses for keyframes by id, in the map or still queued
   // (unknown ids are ignored; with mapping.keep_keyframe_clouds off only queued
-  // ones can change). The map is re-fused at once.
-  void UpdatePoses(const std::map<int64_t, Eigen::Isometry3d>& world_from_cam);
+  // ones can change), and optionally new depth scales: how much the map's
+  // scale at a keyframe changed since it was added (a loop closure rescales
+  // a monocular map; s2d::Keyframe::depth_scale), relative to the keyframe as
+  // added. A queued keyframe is still densified from its samples as given
+  // and fused with the newest pose and scale. The map is re-fused at once.
+  void UpdatePoses(const std::map<int64_t, Eigen::Isometry3d>& world_from_cam,
+                   const std::map<int64_t, double>& depth_scale = {});
   // Blocks until every queued keyframe is fused; rethrows an error of the worker.
   void Flush();
 

@@ -300,6 +300,10 @@ struct Keyframe {
   int frame_index = -1;  // index of the Track() call (0-based)
   double timestamp = 0;  // seconds
   Eigen::Isometry3d world_from_cam = Eigen::Isometry3d::Identity();
+  // How much the map's scale at this keyframe changed since it was first
+  // published (a loop closure rescales a monocular map): depth made from its
+  // landmarks then, times this, fits the map now (DenseMapper::UpdatePoses).
+  double depth_scale = 1;
   cv::Mat rgb;  // CV_8UC3 RGB (shared, not copied)
   std::vector<LandmarkObservation> landmarks;
 };
