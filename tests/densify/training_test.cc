@@ -727,3 +727,113 @@ TEST(Plot, DrawsSeriesInsideTheImage) {
 
 }  // namespace
 }  // namespace s2d
+
+namespace s2d {
+namespace {
+
+// A made-up frame: textured colour with a black square, depth 2 m on the left
+// half and 3 m on the right (a step at x = 80).
+void KinectTestFrame(cv::Mat* rgb, cv::Mat* depth) {
+  *rgb = cv::Mat(120, 160, CV_8UC3);
+  cv::randu(*rgb, cv::Scalar::all(60), cv::Scalar::all(220));
+  (*rgb)(cv::Rect(10, 10, 20, 20)).setTo(cv::Scalar::all(5));
+  *depth = cv::Mat(120, 160, CV_32F, cv::Scalar(2.0f));
+  (*depth)(cv::Rect(80, 0, 80, 120)).setTo(cv::Scalar(3.0f));
+}
+
+SensorEffectsConfig OnlyEffect(const std::string& name) {
+  SensorEffectsConfig c;
+  c.probability = 1;
+  c.motion_blur_max_px = name == "blur" ? 8 : 0;
+  c.jpeg_quality_min = name == "jpeg" ? 40 : 0;
+  c.vignetting_max = name == "vignetting" ? 0.4 : 0;
+  c.misregistration_max_px = name == "shift" ? 3 : 0;
+  c.depth_quantisation = name == "quantisation";
+  c.dark_hole_intensity = name == "holes" ? 20 : 0;
+  return c;
+}
+
+TEST(Training, SensorEffectsAreKinectLike) {
+  cv::Mat rgb0, depth0;
+  KinectTestFrame(&rgb0, &depth0);
+  auto apply = [&](const SensorEffectsConfig& c, uint64_t seed, cv::Mat* rgb, cv::Mat* depth) {
+    *rgb = rgb0.clone();
+    *depth = depth0.clone();
+    std::mt19937_64 rng(seed);
+    train::ApplySensorEffects(c, rng, rgb, depth);
+  };
+  cv::Mat rgb, depth;
+  // Off: nothing changes.
+  SensorEffectsConfig off;
+  apply(off, 1, &rgb, &depth);
+  EXPECT_EQ(cv::norm(rgb, rgb0, cv::NORM_INF), 0);
+  EXPECT_EQ(cv::norm(depth, depth0, cv::NORM_INF), 0);
+  // Dark surfaces lose their depth, the rest keeps it.
+  apply(OnlyEffect("holes"), 1, &rgb, &depth);
+  EXPECT_EQ(cv::countNonZero(depth(cv::Rect(10, 10, 20, 20))), 0);
+  EXPECT_EQ(cv::countNonZero(depth), 160 * 120 - 400);
+  // Disparity in 1/8 px: depth = fb / (n / 8), within half a step of the truth.
+  apply(OnlyEffect("quantisation"), 1, &rgb, &depth);
+  const double fb = 585.0 * 0.075 * 160 / 640;
+  for (const auto& [x, z] : {std::pair<int, double>{10, 2.0}, {120, 3.0}}) {
+    const double q = depth.at<float>(50, x);
+    const double eighths = 8 * fb / q;
+    EXPECT_NEAR(eighths, std::round(eighths), 1e-3) << z;
+    EXPECT_LE(std::abs(q - z), 0.5 * z * z / (8 * fb) + 1e-6) << z;
+    EXPECT_GT(std::abs(q - z), 1e-4) << z;  // at 160 px the steps are centimetres
+  }
+  // Misregistration moves the depth step by the same few pixels everywhere.
+  int shifted = 0;
+  for (uint64_t seed = 1; seed <= 8; ++seed) {
+    apply(OnlyEffect("shift"), seed, &rgb, &depth);
+    int step_x = -1;
+    for (int x = 1; x < 160; ++x)
+      if (depth.at<float>(60, x) > 2.5f && depth.at<float>(60, x - 1) < 2.5f) step_x = x;
+    ASSERT_GE(step_x, 77);
+    ASSERT_LE(step_x, 83);
+    shifted += step_x != 80;
+    EXPECT_EQ(cv::norm(rgb, rgb0, cv::NORM_INF), 0);  // colour stays
+  }
+  EXPECT_GE(shifted, 4);
+  // Vignetting darkens the corners, not the centre.
+  SensorEffectsConfig vignetting = OnlyEffect("vignetting");
+  double corner = 0, centre = 0;
+  for (uint64_t seed = 1; seed <= 8; ++seed) {
+    apply(vignetting, seed, &rgb, &depth);
+    corner += cv::mean(rgb(cv::Rect(140, 100, 20, 20)))[0] /
+              cv::mean(rgb0(cv::Rect(140, 100, 20, 20)))[0];
+    centre +=
+        cv::mean(rgb(cv::Rect(70, 50, 20, 20)))[0] / cv::mean(rgb0(cv::Rect(70, 50, 20, 20)))[0];
+  }
+  EXPECT_LT(corner / 8, 0.93);
+  EXPECT_GT(centre / 8, 0.98);
+  // Motion blur smooths the texture; JPEG changes it a little; depth stays.
+  auto texture = [](const cv::Mat& m) {
+    cv::Mat grey, lap;
+    cv::cvtColor(m, grey, cv::COLOR_RGB2GRAY);
+    cv::Laplacian(grey, lap, CV_32F);
+    cv::Scalar mean, sd;
+    cv::meanStdDev(lap, mean, sd);
+    return sd[0];
+  };
+  double blurred = 0;
+  for (uint64_t seed = 1; seed <= 8; ++seed) {
+    apply(OnlyEffect("blur"), seed, &rgb, &depth);
+    blurred += texture(rgb) / texture(rgb0);
+    EXPECT_EQ(cv::norm(depth, depth0, cv::NORM_INF), 0);
+  }
+  EXPECT_LT(blurred / 8, 0.7);
+  apply(OnlyEffect("jpeg"), 1, &rgb, &depth);
+  EXPECT_GT(cv::norm(rgb, rgb0, cv::NORM_L1), 0);
+  EXPECT_LT(cv::norm(rgb, rgb0, cv::NORM_L1) / rgb.total() / 3, 40);
+  // Bad settings name the field.
+  SensorEffectsConfig bad;
+  bad.probability = 1.5;
+  EXPECT_THROW(bad.Check(), Error);
+  bad = SensorEffectsConfig();
+  bad.jpeg_quality_min = 99;
+  EXPECT_THROW(bad.Check(), Error);
+}
+
+}  // namespace
+}  // namespace s2d

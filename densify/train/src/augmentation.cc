@@ -1,8 +1,9 @@
 #include "augmentation.h"
 
 #include <cmath>
-
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <vector>
 
 #include "s2d/core/config.h"
 #include "s2d/core/error.h"
@@ -21,7 +22,101 @@ void AugmentConfig::Check() const {
              "flip_probability", flip_probability, "must be in [0, 1]");
 }
 
+void SensorEffectsConfig::Check() const {
+  const char* c = "train.sensor_effects";
+  CheckField(probability >= 0 && probability <= 1, c, "probability", probability,
+             "must be in [0, 1]");
+  CheckField(motion_blur_max_px >= 0 && motion_blur_max_px <= 50, c, "motion_blur_max_px",
+             motion_blur_max_px, "must be in [0, 50] px");
+  CheckField(jpeg_quality_min == 0 || (jpeg_quality_min >= 5 && jpeg_quality_min <= 95), c,
+             "jpeg_quality_min", jpeg_quality_min, "must be 0 (off) or in [5, 95]");
+  CheckField(vignetting_max >= 0 && vignetting_max < 1, c, "vignetting_max", vignetting_max,
+             "must be in [0, 1)");
+  CheckField(misregistration_max_px >= 0 && misregistration_max_px <= 20, c,
+             "misregistration_max_px", misregistration_max_px, "must be in [0, 20] px");
+  CheckField(dark_hole_intensity >= 0 && dark_hole_intensity <= 255, c, "dark_hole_intensity",
+             dark_hole_intensity, "must be in [0, 255]");
+}
+
 namespace train {
+
+void ApplySensorEffects(const SensorEffectsConfig& config, std::mt19937_64& rng, cv::Mat* rgb,
+                        cv::Mat* depth) {
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  // Every value is drawn whatever the config, so one effect's setting does not
+  // change the others' draws.
+  const bool apply = unit(rng) < config.probability;
+  const double blur_px = config.motion_blur_max_px * unit(rng), blur_angle = M_PI * unit(rng);
+  const int quality =
+      config.jpeg_quality_min + static_cast<int>((96 - config.jpeg_quality_min) * unit(rng));
+  const double vignetting = config.vignetting_max * unit(rng);
+  const int shift_range = 2 * config.misregistration_max_px + 1;
+  const int dx = static_cast<int>(shift_range * unit(rng)) - config.misregistration_max_px;
+  const int dy = static_cast<int>(shift_range * unit(rng)) - config.misregistration_max_px;
+  if (!apply) return;
+  cv::Mat& d = *depth;
+  if (!d.empty() && config.dark_hole_intensity > 0 && !rgb->empty()) {
+    // The projector's pattern is lost on dark (and specular) surfaces.
+    for (int y = 0; y < d.rows; ++y) {
+      const cv::Vec3b* c = rgb->ptr<cv::Vec3b>(y);
+      float* z = d.ptr<float>(y);
+      for (int x = 0; x < d.cols; ++x) {
+        if (c[x][0] < config.dark_hole_intensity && c[x][1] < config.dark_hole_intensity &&
+            c[x][2] < config.dark_hole_intensity)
+          z[x] = 0;
+      }
+    }
+  }
+  if (!d.empty() && config.depth_quantisation) {
+    // Kinect v1 measures disparity in 1/8 px: depth steps grow with z^2
+    // (about 1.1 cm at 2 m at 640 px).
+    const double fb = 585.0 * 0.075 * d.cols / 640.0;  // focal (px) x baseline (m)
+    for (int y = 0; y < d.rows; ++y) {
+      float* z = d.ptr<float>(y);
+      for (int x = 0; x < d.cols; ++x) {
+        if (z[x] <= 0) continue;
+        const double disparity = std::round(8.0 * fb / z[x]) / 8.0;
+        z[x] = disparity > 0 ? static_cast<float>(fb / disparity) : 0.f;
+      }
+    }
+  }
+  if (!d.empty() && (dx != 0 || dy != 0)) {
+    // Colour and depth cameras apart and not registered: depth off by a few px.
+    const cv::Matx23d shift(1, 0, dx, 0, 1, dy);
+    cv::Mat moved;
+    cv::warpAffine(d, moved, shift, d.size(), cv::INTER_NEAREST, cv::BORDER_CONSTANT, 0);
+    d = moved;
+  }
+  if (rgb->empty()) return;
+  if (vignetting > 0) {
+    const double cx = 0.5 * (rgb->cols - 1), cy = 0.5 * (rgb->rows - 1);
+    const double r2_corner = cx * cx + cy * cy;
+    for (int y = 0; y < rgb->rows; ++y) {
+      cv::Vec3b* c = rgb->ptr<cv::Vec3b>(y);
+      for (int x = 0; x < rgb->cols; ++x) {
+        const double gain =
+            1 - vignetting * ((x - cx) * (x - cx) + (y - cy) * (y - cy)) / r2_corner;
+        for (int k = 0; k < 3; ++k) c[x][k] = cv::saturate_cast<uchar>(c[x][k] * gain);
+      }
+    }
+  }
+  if (blur_px >= 1) {
+    // A hand-held camera's motion smears the image along one direction.
+    const int size = 2 * static_cast<int>(std::ceil(0.5 * blur_px)) + 1;
+    cv::Mat kernel = cv::Mat::zeros(size, size, CV_32F);
+    const cv::Point2d centre(0.5 * (size - 1), 0.5 * (size - 1));
+    const cv::Point2d half(0.5 * blur_px * std::cos(blur_angle),
+                           0.5 * blur_px * std::sin(blur_angle));
+    cv::line(kernel, centre - half, centre + half, cv::Scalar(1), 1, cv::LINE_AA);
+    kernel /= cv::sum(kernel)[0];
+    cv::filter2D(*rgb, *rgb, -1, kernel, cv::Point(-1, -1), 0, cv::BORDER_REFLECT);
+  }
+  if (config.jpeg_quality_min > 0) {
+    std::vector<uchar> bytes;
+    cv::imencode(".jpg", *rgb, bytes, {cv::IMWRITE_JPEG_QUALITY, quality});
+    *rgb = cv::imdecode(bytes, cv::IMREAD_COLOR);
+  }
+}
 
 AugmentParams DrawAugmentParams(const AugmentConfig& config, std::mt19937_64& rng) {
   AugmentParams p;

@@ -37,4 +37,11 @@ cv::Matx23d AugmentTransform(cv::Size source_size, const AugmentParams& params,
 // pixel's grey) factors on CV_8UC3, in that order; clamped to [0, 255].
 cv::Mat ColorJitter(const cv::Mat& rgb, double brightness, double contrast, double saturation);
 
+// Kinect-like sensor effects (SensorEffectsConfig) on a rendered frame, in
+// place, at its own resolution: holes on dark surfaces, disparity
+// quantisation, colour/depth misregistration, vignetting, motion blur, JPEG.
+// rgb CV_8UC3, depth CV_32F metres (either may be empty).
+void ApplySensorEffects(const SensorEffectsConfig& config, std::mt19937_64& rng, cv::Mat* rgb,
+                        cv::Mat* depth);
+
 }  // namespace s2d::train

@@ -51,6 +51,7 @@ void TrainConfig::Check() const {
   sampler.Check();
   synthetic.Check();
   augment.Check();
+  sensor_effects.Check();
   CheckField(!train_data.empty(), "train", "train_data", train_data, "must not be empty");
   CheckField(std::find(kLosses.begin(), kLosses.end(), loss) != kLosses.end(), "train", "loss",
              loss, (std::string("must be ") + kLossList).c_str());
@@ -179,6 +180,7 @@ std::string Fingerprint(const TrainConfig& c) {
   if (m.normalise_depth_to > 0) s << "/relative-" << m.normalise_depth_to;
   if (!c.train_weights.empty()) s << "/weights-" << c.train_weights;
   if (c.sensor_edge_margin_px > 0) s << "/edge-margin-" << c.sensor_edge_margin_px;
+  if (c.sensor_effects.probability > 0) s << "/sensor-effects-" << c.sensor_effects.probability;
   if (c.landmark_samples_share > 0)
     s << "/landmarks-" << c.landmark_samples_share << "-" << c.landmark_samples;
   return s.str();

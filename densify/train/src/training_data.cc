@@ -300,6 +300,13 @@ Sample MakeTrainSample(const FrameSource& source, const TrainConfig& config,
   const size_t frame = source.Pick(rng());
   cv::Mat rgb, depth;
   source.Get(frame, &rgb, &depth);
+  if (config.sensor_effects.probability > 0 && !source.IsSensorFrame(frame)) {
+    // A stream of its own: with the effects off, the draws below are unchanged.
+    std::mt19937_64 sensor_rng(MixSeed(static_cast<uint64_t>(config.seed) ^ 0x5E50, sample_index));
+    rgb = rgb.clone();  // the source keeps its frames
+    depth = depth.clone();
+    ApplySensorEffects(config.sensor_effects, sensor_rng, &rgb, &depth);
+  }
   const AugmentParams params = DrawAugmentParams(config.augment, rng);
   const ModelSpec& spec = config.model;
   Sample s;

@@ -42,6 +42,32 @@ struct AugmentConfig {
   void Check() const;
 };
 
+// Kinect-like sensor effects for synthetic training frames (real frames have
+// their own): with `probability` per draw, each effect below that is on is
+// applied to the rendered frame before the paper's augmentation. They come
+// from a random stream of their own, so probability 0 leaves training as it was.
+struct SensorEffectsConfig {
+  double probability = 0;
+  double motion_blur_max_px = 8;   // linear blur, random direction, length U[0, max] px
+  int jpeg_quality_min = 40;       // JPEG re-encoding at quality U[min, 95] (0 = off)
+  double vignetting_max = 0.4;     // gain 1 - k (r / r_corner)^2, k in U[0, max]
+  int misregistration_max_px = 3;  // depth shifted against colour by up to this, px
+  bool depth_quantisation = true;  // disparity in 1/8 px steps (585 px x 7.5 cm at 640 px)
+  int dark_hole_intensity = 20;    // depth dropped where every channel is below it (0 = off)
+
+  template <class V>
+  void VisitFields(V& v) {
+    v("probability", probability);
+    v("motion_blur_max_px", motion_blur_max_px);
+    v("jpeg_quality_min", jpeg_quality_min);
+    v("vignetting_max", vignetting_max);
+    v("misregistration_max_px", misregistration_max_px);
+    v("depth_quantisation", depth_quantisation);
+    v("dark_hole_intensity", dark_hole_intensity);
+  }
+  void Check() const;
+};
+
 // On-the-fly synthetic data (core/synthetic.h): a pool of random views of
 // random procedural rooms, rendered once and kept in memory, then augmented and
 // re-sampled every time they are drawn.
@@ -87,6 +113,7 @@ struct TrainConfig {
   // and a net trained on it learns to distrust colour edges. The samples are
   // still drawn there. 0 = off.
   int sensor_edge_margin_px = 0;
+  SensorEffectsConfig sensor_effects;  // synthetic frames only
   // The VO's own landmarks as samples: "<train_data entry>=<keyframes.txt>, ..."
   // where the file is what `s2d vo <that entry> -o <dir>` wrote (frame indices
   // are the entry's; an entry may be named more than once, e.g. VO runs with
@@ -143,6 +170,7 @@ struct TrainConfig {
     v("data_root", data_root);
     v("synthetic", synthetic);
     v("sensor_edge_margin_px", sensor_edge_margin_px);
+    v("sensor_effects", sensor_effects);
     v("landmark_samples", landmark_samples);
     v("landmark_samples_share", landmark_samples_share);
     v("init_weights", init_weights);
