@@ -284,6 +284,7 @@ void VisualOdometry::Impl::InsertKeyframe(Frame& cur, int inliers, TrackResult* 
     cur.cam_from_world = f.cam_from_world;
     cur.landmark_of = f.landmark_of;
   }
+  old_place_keyframes = OldPlaceKeyframes(id);
   result->stages.mapping_ms += MsSince(t2);
   if (callback) callback(PublicKeyframe(keyframes[id]));
 }

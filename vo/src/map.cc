@@ -114,6 +114,16 @@ double VisualOdometry::Impl::MedianSceneDepth(const Frame& f) const {
   return Median(z);
 }
 
+std::vector<int> VisualOdometry::Impl::OldPlaceKeyframes(int kf) const {
+  std::vector<int> out;
+  if (config.local_map_covisible <= 0) return out;
+  for (int k : CovisibleKeyframes(kf, config.ba_window + config.local_map_covisible)) {
+    if (static_cast<int>(out.size()) >= config.local_map_covisible) break;
+    if (k <= kf - config.loop_min_gap) out.push_back(k);
+  }
+  return out;
+}
+
 // Landmarks of the recent keyframes of this segment plus those of the last frame.
 std::vector<int64_t> VisualOdometry::Impl::LocalLandmarks(const Frame* extra, int num_kfs) {
   std::vector<int64_t> ids;
@@ -131,19 +141,10 @@ std::vector<int64_t> VisualOdometry::Impl::LocalLandmarks(const Frame* extra, in
   for (int kf : recent) {
     for (int64_t id : keyframes[kf].frame.landmark_of) add(id);
   }
-  // After a loop closure the newest keyframe shares landmarks with keyframes
-  // mapped long before (loop_min_gap keyframes back or more): their
-  // landmarks join, so that tracking holds on to the old place's map.
-  // (Adding merely older covisible keyframes made tracking worse: their
-  // landmarks disagree with the drifted recent ones until a loop corrects them.)
-  if (config.local_map_covisible > 0 && !recent.empty()) {
-    int added = 0;
-    for (int kf : CovisibleKeyframes(recent.front(), num_kfs + config.local_map_covisible)) {
-      if (added >= config.local_map_covisible) break;
-      if (kf > recent.front() - config.loop_min_gap) continue;
-      for (int64_t id : keyframes[kf].frame.landmark_of) add(id);
-      ++added;
-    }
+  // After a loop closure, the old place's keyframes (OldPlaceKeyframes).
+  for (int kf : old_place_keyframes) {
+    if (keyframes[kf].segment != segment) continue;  // a new segment started since
+    for (int64_t id : keyframes[kf].frame.landmark_of) add(id);
   }
   return ids;
 }

@@ -161,6 +161,9 @@ struct VisualOdometry::Impl {
   int frame_counter = 0;
   int query_stamp = 0;
   std::vector<PoseRecord> poses;
+  // OldPlaceKeyframes of the newest keyframe, set once per keyframe (tracking
+  // reads it every frame).
+  std::vector<int> old_place_keyframes;
   // Frames without a pose while (re)initialising, localised once the map exists.
   struct PendingFrame {
     int index = 0;
@@ -191,8 +194,14 @@ struct VisualOdometry::Impl {
   double ErrorSq(const Frame& f, int kp, const Eigen::Isometry3d& cam_from_world,
                  const Eigen::Vector3d& x) const;
   double MedianSceneDepth(const Frame& f) const;
-  // Landmarks of the recent keyframes of this segment plus those of the last frame.
+  // Landmarks of the recent keyframes of this segment plus those of the last
+  // frame and of old_place_keyframes.
   std::vector<int64_t> LocalLandmarks(const Frame* extra, int num_kfs);
+  // Up to local_map_covisible keyframes, loop_min_gap or more older than kf,
+  // that share landmarks with it: after a loop closure, the old place's map.
+  // (Adding merely older covisible keyframes made tracking worse: their
+  // landmarks disagree with the drifted recent ones until a loop corrects them.)
+  std::vector<int> OldPlaceKeyframes(int kf) const;
 
   // --- initialisation (initializer.cc)
   TrackStatus NoPoseStatus() const;
