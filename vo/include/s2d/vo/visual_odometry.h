@@ -116,7 +116,7 @@ struct VoConfig {
   double depth_prior_sigma =
       0.02;                // BA weight of measured depth: relative error worth huber_px (0 = off)
   int ba_iterations = 10;  // Ceres iterations per local BA
-  bool ba_thread = false;  // run local BA on its own thread
+  bool ba_thread = false;  // run local BA on its own thread (not deterministic; README, VO)
   // --- Recovery ---
   int reloc_keyframes = 5;  // keyframes of the map with the most descriptor matches tried
   int reloc_ransac_iterations = 3000;  // P3P RANSAC iteration cap when relocalising
