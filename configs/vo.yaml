@@ -74,7 +74,7 @@ ba_fixed: 1  # oldest keyframes of the window held fixed (gauge)
 ba_max_observers: 20  # older keyframes seeing the window's landmarks, held fixed (scale)
 depth_prior_sigma: 0.02  # BA weight of measured depth: relative error worth huber_px (0 = off)
 ba_iterations: 10  # Ceres iterations per local BA
-ba_thread: false  # run local BA on its own thread (not deterministic; on kitchen_sequence it can lose the bland stretch: README, VO)
+ba_thread: false  # run local BA on its own thread (not deterministic: README, VO)
 
 # Recovery
 reloc_keyframes: 5  # keyframes of the map with the most descriptor matches tried for relocalisation

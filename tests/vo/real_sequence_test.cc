@@ -89,20 +89,52 @@ TEST(VisualOdometryReal, KitchenWholeWalkHoldsOneMap) {
   }
 }
 
-// At 545 px the map runs thin in the bland, blurred stretch around frames
-// 230-290 and relocalisation finds too few inliers: the bridge from the
-// newest keyframe carries the same map and scale on (without it 250 frames
-// are lost for good).
+// At 595 px the map runs thin in the bland, blurred stretch around frames
+// 230-290 and neither the recent keyframes nor the old ones give a pose: the
+// bridge from the newest keyframe carries the same map and scale on
+// (without it 107 frames are lost, until relocalisation at an old place).
 TEST(VisualOdometryReal, KitchenBridgesALossInTheSameMap) {
   const auto sequence = OpenSequence(testing::SharedData("kitchen_sequence"));
   const PinholeCamera c = sequence->Camera();
-  const PinholeCamera camera(545, 545, c.cx(), c.cy(), c.width(), c.height());
+  const PinholeCamera camera(595, 595, c.cx(), c.cy(), c.width(), c.height());
   const KitchenRun run = RunKitchen(&camera);
   EXPECT_GE(run.stats.bridges, 1);
   EXPECT_LE(run.lost, 10);
   EXPECT_EQ(run.stats.reinitializations, 1);
   EXPECT_EQ(run.errors.matched_poses, 500u);
   EXPECT_LE(run.errors.ate_sim3_rmse, 0.02 * run.errors.gt_path_length);
+}
+
+// Carried back to the start: after frame 239 the walk jumps to frames
+// 455-499, which see what frames 30-50 saw, 20 keyframes back. The relocaliser
+// must search the map around the old keyframe it matched, not the newest
+// keyframes' local map (which sees another part of the kitchen).
+TEST(VisualOdometryReal, KitchenRelocalisesAtAnOldPlace) {
+  const auto sequence = OpenSequence(testing::SharedData("kitchen_sequence"));
+  ASSERT_EQ(sequence->size(), 500u);
+  VisualOdometry vo(sequence->Camera(), VoConfig{});
+  Trajectory gt;
+  int revisit_ok = 0;
+  for (size_t i = 0; i < sequence->size(); ++i) {
+    if (i >= 240 && i < 455) continue;
+    const RgbdFrame frame = sequence->Frame(i);
+    const TrackResult r = vo.Track(frame.rgb, frame.timestamp, i == 0 ? frame.depth : cv::Mat());
+    if (i >= 455) revisit_ok += r.status == TrackStatus::kOk;
+    gt.push_back({frame.timestamp, *frame.world_from_cam});
+  }
+  const VoStatistics stats = vo.Statistics();
+  const TrajectoryErrors e = EvaluateTrajectory(gt, vo.TrajectoryEstimate());
+  std::printf(
+      "kitchen 0-239 + 455-499: revisit ok %d of 45, segments %d, relocalisations %d, "
+      "ATE Sim3 %.2f %% of %.3f m, scale %.3f\n",
+      revisit_ok, stats.reinitializations, stats.relocalizations,
+      100 * e.ate_sim3_rmse / e.gt_path_length, e.gt_path_length, e.sim3_scale);
+  EXPECT_EQ(stats.reinitializations, 1);  // one map segment
+  EXPECT_GE(stats.relocalizations, 1);
+  EXPECT_GE(revisit_ok, 40);
+  // One alignment over both parts: a revisit placed in another frame or
+  // scale would show as a large error.
+  EXPECT_LE(e.ate_sim3_rmse, 0.02 * e.gt_path_length);
 }
 
 }  // namespace

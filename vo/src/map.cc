@@ -125,7 +125,8 @@ std::vector<int> VisualOdometry::Impl::OldPlaceKeyframes(int kf) const {
 }
 
 // Landmarks of the recent keyframes of this segment plus those of the last frame.
-std::vector<int64_t> VisualOdometry::Impl::LocalLandmarks(const Frame* extra, int num_kfs) {
+std::vector<int64_t> VisualOdometry::Impl::LocalLandmarks(const Frame* extra, int num_kfs,
+                                                          const std::vector<int>& also) {
   std::vector<int64_t> ids;
   const int frame_index = ++query_stamp;
   auto add = [&](int64_t id) {
@@ -144,6 +145,9 @@ std::vector<int64_t> VisualOdometry::Impl::LocalLandmarks(const Frame* extra, in
   // After a loop closure, the old place's keyframes (OldPlaceKeyframes).
   for (int kf : old_place_keyframes) {
     if (keyframes[kf].segment != segment) continue;  // a new segment started since
+    for (int64_t id : keyframes[kf].frame.landmark_of) add(id);
+  }
+  for (int kf : also) {
     for (int64_t id : keyframes[kf].frame.landmark_of) add(id);
   }
   return ids;

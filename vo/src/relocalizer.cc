@@ -28,7 +28,11 @@ bool VisualOdometry::Impl::RelocalizeAgainst(int kf, const std::vector<std::pair
   result->stages.pose_ms += MsSince(t1);
   if (n < config.reloc_min_inliers) return false;
   last_tracked = false;
-  return TrackWithGuess(cur, pose, config.search_radius_px, true, result);
+  // The guided search must look at the map around the keyframe matched: after
+  // a long loss that is not the newest keyframes' local map.
+  std::vector<int> around = CovisibleKeyframes(kf, config.ba_window);
+  around.push_back(kf);
+  return TrackWithGuess(cur, pose, config.search_radius_px, true, result, nullptr, around);
 }
 
 bool VisualOdometry::Impl::Relocalize(Frame& cur, TrackResult* result) {

@@ -108,11 +108,13 @@ int VisualOdometry::Impl::PoseFromMatches(const Frame& cur, std::vector<int64_t>
 }
 
 // Full tracking of `cur` from an initial pose guess; true on success.
-bool VisualOdometry::Impl::TrackWithGuess(Frame& cur, const Eigen::Isometry3d& guess, double radius, bool trust_guess,
-                    TrackResult* result, const vo::CentrePrior* prior) {
+bool VisualOdometry::Impl::TrackWithGuess(Frame& cur, const Eigen::Isometry3d& guess, double radius,
+                                          bool trust_guess, TrackResult* result,
+                                          const vo::CentrePrior* prior,
+                                          const std::vector<int>& also_keyframes) {
   auto t0 = Clock::now();
   const std::vector<int64_t> ids =
-      LocalLandmarks(last_tracked ? &last : nullptr, config.ba_window);
+      LocalLandmarks(last_tracked ? &last : nullptr, config.ba_window, also_keyframes);
   std::vector<int64_t> match = SearchByProjection(cur, guess, ids, radius, false);
   result->stages.matching_ms += MsSince(t0);
   auto t1 = Clock::now();

@@ -195,8 +195,9 @@ struct VisualOdometry::Impl {
                  const Eigen::Vector3d& x) const;
   double MedianSceneDepth(const Frame& f) const;
   // Landmarks of the recent keyframes of this segment plus those of the last
-  // frame and of old_place_keyframes.
-  std::vector<int64_t> LocalLandmarks(const Frame* extra, int num_kfs);
+  // frame, of old_place_keyframes and of `also` (keyframe ids).
+  std::vector<int64_t> LocalLandmarks(const Frame* extra, int num_kfs,
+                                      const std::vector<int>& also = {});
   // Up to local_map_covisible keyframes, loop_min_gap or more older than kf,
   // that share landmarks with it: after a loop closure, the old place's map.
   // (Adding merely older covisible keyframes made tracking worse: their
@@ -237,8 +238,10 @@ struct VisualOdometry::Impl {
                       int min_inliers = 0, const vo::CentrePrior* prior = nullptr);
   // Full tracking of `cur` from an initial pose guess; true on success.
   // prior: the motion model's centre, for every refinement (null: none).
+  // also_keyframes: keyframes whose landmarks join the local map searched.
   bool TrackWithGuess(Frame& cur, const Eigen::Isometry3d& guess, double radius, bool trust_guess,
-                      TrackResult* result, const vo::CentrePrior* prior = nullptr);
+                      TrackResult* result, const vo::CentrePrior* prior = nullptr,
+                      const std::vector<int>& also_keyframes = {});
   // The constant-velocity prediction's centre with motion_prior_depth_ratio
   // of the last frame's median scene depth as sigma; empty when off or unknown.
   std::optional<vo::CentrePrior> MotionPrior(const Eigen::Isometry3d& predicted) const;
