@@ -36,6 +36,7 @@ max_reprojection_error_px: 3.0  # landmark / observation rejection, pixels
 min_landmark_observations: 2  # culled if fewer after cull_after_keyframes
 triangulation_neighbours: 3  # keyframes new landmarks are triangulated against (most shared landmarks, enough baseline)
 triangulation_window: 20  # ... chosen among the newest this many keyframes
+triangulation_max_pair_scale_error: 0.05  # skip a neighbour whose pair puts shared landmarks off the map's depth by more (0 = off)
 fuse_neighbours: 0  # map-point fusion with this many most covisible keyframes at each new keyframe (0 = off)
 cull_after_keyframes: 3  # keyframes after creation before culling
 

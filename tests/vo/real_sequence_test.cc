@@ -105,6 +105,22 @@ TEST(VisualOdometryReal, KitchenBridgesALossInTheSameMap) {
   EXPECT_LE(run.errors.ate_sim3_rmse, 0.02 * run.errors.gt_path_length);
 }
 
+// At 565 px (a focal-length error of 3.4 %) keyframes taken while the camera
+// is nearly at rest in the bland stretch used to triangulate landmarks from
+// pose noise, and the map's scale broke (depth-scale spread 15.5 %). A
+// neighbour whose pair puts the shared landmarks off the map's depth is now
+// skipped (triangulation_max_pair_scale_error).
+TEST(VisualOdometryReal, KitchenKeepsItsScaleWithAWrongFocalLength) {
+  const auto sequence = OpenSequence(testing::SharedData("kitchen_sequence"));
+  const PinholeCamera c = sequence->Camera();
+  const PinholeCamera camera(565, 565, c.cx(), c.cy(), c.width(), c.height());
+  const KitchenRun run = RunKitchen(&camera);
+  EXPECT_LE(run.lost, 10);
+  EXPECT_EQ(run.stats.reinitializations, 1);
+  EXPECT_LE(run.depth_scale.spread, 0.08);                                // measured 4.4 %
+  EXPECT_LE(run.errors.ate_sim3_rmse, 0.02 * run.errors.gt_path_length);  // measured 1.1 %
+}
+
 // Carried back to the start: after frame 239 the walk jumps to frames
 // 455-499, which see what frames 30-50 saw, 20 keyframes back. The relocaliser
 // must search the map around the old keyframe it matched, not the newest

@@ -189,6 +189,33 @@ int VisualOdometry::Impl::FuseInto(const std::vector<int64_t>& ids, int kf) {
   return fused;
 }
 
+// The landmarks both keyframes see, triangulated again from the pair: with
+// too short a baseline for the poses' noise (a camera nearly at rest), their
+// depth comes out off the map's, and so would the new landmarks'.
+bool VisualOdometry::Impl::PairAgreesWithMap(const Frame& f, const Frame& g) const {
+  if (config.triangulation_max_pair_scale_error <= 0) return true;
+  std::unordered_map<int64_t, int> in_g;  // landmark -> keypoint of g
+  for (size_t j = 0; j < g.landmark_of.size(); ++j)
+    if (g.landmark_of[j] >= 0) in_g[g.landmark_of[j]] = static_cast<int>(j);
+  std::vector<double> ratios;
+  for (size_t i = 0; i < f.landmark_of.size(); ++i) {
+    auto it = f.landmark_of[i] >= 0 ? in_g.find(f.landmark_of[i]) : in_g.end();
+    auto l = it != in_g.end() ? landmarks.find(it->first) : landmarks.end();
+    if (l == landmarks.end()) continue;
+    Eigen::Vector3d x;
+    if (!vo::Triangulate(f.cam_from_world, g.cam_from_world, f.features.normalized[i],
+                         g.features.normalized[it->second], &x) ||
+        vo::ParallaxAngle(f.cam_from_world, g.cam_from_world, x) <
+            config.min_triangulation_angle_deg * kDegToRad)
+      continue;
+    const double z_map = (f.cam_from_world * l->second.point_in_world).z();
+    const double z_pair = (f.cam_from_world * x).z();
+    if (z_map > 0 && z_pair > 0) ratios.push_back(z_pair / z_map);
+  }
+  if (static_cast<int>(ratios.size()) < config.min_scale_samples) return true;  // nothing to go by
+  return std::abs(Median(ratios) - 1) < config.triangulation_max_pair_scale_error;
+}
+
 void VisualOdometry::Impl::InsertKeyframe(Frame& cur, int inliers, TrackResult* result) {
   const auto t0 = Clock::now();
   cur.rgb = cur.rgb.clone();
@@ -207,6 +234,7 @@ void VisualOdometry::Impl::InsertKeyframe(Frame& cur, int inliers, TrackResult* 
   const double max_err2 = config.max_reprojection_error_px * config.max_reprojection_error_px;
   for (int nb : neighbours) {
     Frame& g = keyframes[nb].frame;
+    if (!PairAgreesWithMap(f, g)) continue;
     std::vector<int> a, b;
     for (size_t i = 0; i < f.landmark_of.size(); ++i)
       if (f.landmark_of[i] < 0) a.push_back(static_cast<int>(i));

@@ -109,6 +109,8 @@ void VoConfig::Check() const {
              kf_min_interval, "must be in [1, kf_max_interval]");
   CheckField(kf_min_translation_ratio > 0, c, "kf_min_translation_ratio", kf_min_translation_ratio,
              "must be > 0");
+  CheckField(triangulation_max_pair_scale_error >= 0, c, "triangulation_max_pair_scale_error",
+             triangulation_max_pair_scale_error, "must be >= 0 (0 = off)");
   CheckField(ba_window >= 2, c, "ba_window", ba_window, "must be >= 2");
   CheckField(ba_fixed >= 1 && ba_fixed < ba_window, c, "ba_fixed", ba_fixed,
              "must be in [1, ba_window)");

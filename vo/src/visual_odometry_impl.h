@@ -283,6 +283,9 @@ struct VisualOdometry::Impl {
   // Keeps the landmark with more observations and moves the other's to it,
   // when the kept point explains them all; false (nothing changed) otherwise.
   bool MergeLandmarks(int64_t a, int64_t b);
+  // Whether keyframes f and g, triangulating the landmarks both see, put them
+  // at the map's depth (median within triangulation_max_pair_scale_error).
+  bool PairAgreesWithMap(const Frame& f, const Frame& g) const;
   void InsertKeyframe(Frame& cur, int inliers, TrackResult* result);
   // Measured depth priors of the observations of camera `c` (a keyframe with metric depth).
   // A keypoint on a depth edge reads the depth of the other surface: such

@@ -71,6 +71,10 @@ struct VoConfig {
   // landmarks and at least half kf_min_translation_ratio * scene depth away.
   int triangulation_neighbours = 3;
   int triangulation_window = 20;
+  // A neighbour is skipped when the landmarks both keyframes see, triangulated
+  // again from the pair, come out at a median depth off the map's by more than
+  // this (a baseline too short for the poses' noise). 0 = off.
+  double triangulation_max_pair_scale_error = 0.05;
   // Map-point fusion at each new keyframe: its landmarks and those of its
   // fuse_neighbours most covisible keyframes are projected into each other;
   // a landmark gains the keypoint it lands on, or merges with the landmark
@@ -187,6 +191,7 @@ struct VoConfig {
     v("cull_after_keyframes", cull_after_keyframes);
     v("triangulation_neighbours", triangulation_neighbours);
     v("triangulation_window", triangulation_window);
+    v("triangulation_max_pair_scale_error", triangulation_max_pair_scale_error);
     v("fuse_neighbours", fuse_neighbours);
     v("use_first_frame_depth", use_first_frame_depth);
     v("min_depth_m", min_depth_m);
