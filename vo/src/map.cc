@@ -124,7 +124,8 @@ std::vector<int> VisualOdometry::Impl::OldPlaceKeyframes(int kf) const {
   return out;
 }
 
-// Landmarks of the recent keyframes of this segment plus those of the last frame.
+// Landmarks of the recent keyframes of this segment, of the last frame, of the
+// old place after a loop closure and of the keyframes asked for.
 std::vector<int64_t> VisualOdometry::Impl::LocalLandmarks(const Frame* extra, int num_kfs,
                                                           const std::vector<int>& also) {
   std::vector<int64_t> ids;
