@@ -88,6 +88,14 @@ double MedianRatio(const cv::Mat& sparse, const cv::Mat& reference);
 Similarity3 AlignMapToGroundTruth(const std::vector<Eigen::Isometry3d>& vo,
                                   const std::vector<Eigen::Isometry3d>& gt, double fixed_scale);
 
+// Takes out of kf the young landmarks (num_keyframes 2: seen by only the pair
+// they were triangulated from) that agree with none of their
+// isolated_landmark_neighbours nearest landmarks in the image (IsolatedSamples):
+// almost always wrong triangulations, which every fill would spread over their
+// neighbourhood. A lone landmark seen by more keyframes, or from measured
+// depth, stays (a far surface through a gap). Returns how many went.
+int DropIsolatedYoungLandmarks(Keyframe* kf, const DensemapConfig& config);
+
 // The sparse depth of an evaluation mode (GT poses and/or GT landmark depth):
 // the VO landmarks projected with the VO pose, samples beyond max_depth_m
 // dropped (counted in *far), then brought to metres (GT poses) or replaced by

@@ -21,6 +21,7 @@
 #include "s2d/core/pose.h"
 #include "s2d/core/progress.h"
 #include "s2d/core/synthetic.h"
+#include "s2d/densify/sparse_depth.h"
 
 namespace s2d::app {
 
@@ -87,6 +88,10 @@ void DensemapConfig::Check() const {
              landmark_depth, "must be 'vo' or 'gt'");
   CheckField(min_sparse_samples >= 3, "densemap", "min_sparse_samples", min_sparse_samples,
              "must be >= 3 (a trusted region needs a triangle)");
+  CheckField(isolated_landmark_neighbours >= 0, "densemap", "isolated_landmark_neighbours",
+             isolated_landmark_neighbours, "must be >= 0 (0 = off)");
+  CheckField(isolated_landmark_tolerance > 0, "densemap", "isolated_landmark_tolerance",
+             isolated_landmark_tolerance, "must be > 0");
   CheckField(queue_capacity >= 1, "densemap", "queue_capacity", queue_capacity, "must be >= 1");
   CheckField(preview_every >= 0, "densemap", "preview_every", preview_every, "must be >= 0");
   CheckField(gt_frame_step >= 1, "densemap", "gt_frame_step", gt_frame_step, "must be >= 1");
@@ -118,6 +123,39 @@ std::string EnsureDefaultSequence(const std::string& dir, const DensemapConfig& 
   std::fprintf(stderr, "[densemap] rendered %d frames in %.1f s\n", summary.frames, summary.seconds);
   return dir;
 }
+
+namespace internal {
+
+int DropIsolatedYoungLandmarks(Keyframe* kf, const DensemapConfig& config) {
+  if (config.isolated_landmark_neighbours <= 0) return 0;
+  const Eigen::Isometry3d cam_from_world = kf->world_from_cam.inverse();
+  std::vector<size_t> index;
+  std::vector<Eigen::Vector2d> pixels;
+  std::vector<double> depths;
+  for (size_t i = 0; i < kf->landmarks.size(); ++i) {
+    const LandmarkObservation& o = kf->landmarks[i];
+    const double z = (cam_from_world * o.point_in_world).z();
+    if (!(z > 0)) continue;
+    index.push_back(i);
+    pixels.push_back(o.pixel);
+    depths.push_back(z);
+  }
+  const std::vector<bool> isolated = IsolatedSamples(
+      pixels, depths, config.isolated_landmark_neighbours, config.isolated_landmark_tolerance);
+  std::vector<bool> drop(kf->landmarks.size(), false);
+  for (size_t j = 0; j < index.size(); ++j) {
+    const LandmarkObservation& o = kf->landmarks[index[j]];
+    drop[index[j]] = isolated[j] && o.num_keyframes == 2 && !o.from_measured_depth;
+  }
+  std::vector<LandmarkObservation> kept;
+  for (size_t i = 0; i < drop.size(); ++i)
+    if (!drop[i]) kept.push_back(kf->landmarks[i]);
+  const int dropped = static_cast<int>(kf->landmarks.size() - kept.size());
+  kf->landmarks = std::move(kept);
+  return dropped;
+}
+
+}  // namespace internal
 
 namespace {
 
@@ -181,7 +219,8 @@ class KeyframeFeed {
 
   // On the tracking thread: hands the keyframe to the mapper (blocks while its
   // queue is full; rethrows an error of its worker).
-  void Add(const Job& job) {
+  void Add(Job job) {
+    isolated_landmarks_dropped_ += internal::DropIsolatedYoungLandmarks(&job.keyframe, config_);
     const Keyframe& kf = job.keyframe;
     MapperKeyframe m;
     m.id = kf.frame_index;
@@ -233,6 +272,7 @@ class KeyframeFeed {
     return r[r.size() / 2];
   }
   double DensifyMae() const { return abs_error_count_ ? abs_error_sum_ / abs_error_count_ : 0; }
+  int IsolatedLandmarksDropped() const { return isolated_landmarks_dropped_; }
   int FarSamplesDropped() const {
     return static_cast<int>(far_samples_prepared_ + mapper_->Stats().far_samples_dropped);
   }
@@ -287,6 +327,7 @@ class KeyframeFeed {
   Stages* stages_;
   std::string preview_dir_;
   size_t far_samples_prepared_ = 0;  // tracking thread
+  int isolated_landmarks_dropped_ = 0;  // tracking thread
   // Ground truth of the queued keyframes, the ratios: tracking and worker thread.
   mutable std::mutex truth_mutex_;
   std::map<int64_t, Truth> truth_;
@@ -417,6 +458,7 @@ void FinishMap(KeyframeFeed& feed, const VoPass& pass, const DensemapConfig& con
   result->keyframes = static_cast<int>(pass.keyframes.size());
   result->densified_keyframes = static_cast<int>(feed.densified());
   result->far_samples_dropped = feed.FarSamplesDropped();
+  result->isolated_landmarks_dropped = feed.IsolatedLandmarksDropped();
   result->scale_source = pass.scale_source;
   result->poses = config.poses();
   result->landmarks = config.landmarks();
@@ -554,7 +596,8 @@ DensemapResult RunDensemap(const std::string& sequence_path, const std::string& 
   pass.gt_map = DenseMap(GroundTruthMappingConfig(config));
   RunVoPass(
       sequence, sequence_path, opened.num_frames, config, use_gt_depth,
-      [&](Job job) { feed.Add(job); }, [] { return false; }, show_progress, &stages, &pass);
+      [&](Job job) { feed.Add(std::move(job)); }, [] { return false; }, show_progress, &stages,
+      &pass);
   const Stopwatch t;
   feed.Flush();
   stages.Add("drain densify queue", t);

@@ -66,6 +66,14 @@ struct DensemapConfig {
   // tsdf; densify.confidence_*), else 1.
   bool weight_by_confidence = true;
   int min_sparse_samples = 20;  // keyframes with fewer projected landmarks are not densified
+  // > 0: a young landmark (seen by only the 2 keyframes it was triangulated
+  // from) whose depth differs by more than the tolerance (relative) from each
+  // of its this many nearest landmarks in the image is not densified
+  // (internal::DropIsolatedYoungLandmarks). Off by default: it sharpens room-
+  // scale maps (kitchen_sequence, the synthetic rooms) but costs close-range,
+  // cluttered scenes completeness (box_sequence; README, Dense maps).
+  int isolated_landmark_neighbours = 0;
+  double isolated_landmark_tolerance = 0.1;
   int queue_capacity = 4;       // keyframes waiting for densify + mapping (tracking blocks when full)
   int preview_every = 5;        // write previews of every n-th densified keyframe (0 = none)
   bool ply_ascii = false;       // map.ply as ASCII instead of binary little-endian
@@ -93,6 +101,8 @@ struct DensemapConfig {
     v("restitch_final_poses", restitch_final_poses);
     v("weight_by_confidence", weight_by_confidence);
     v("min_sparse_samples", min_sparse_samples);
+    v("isolated_landmark_neighbours", isolated_landmark_neighbours);
+    v("isolated_landmark_tolerance", isolated_landmark_tolerance);
     v("queue_capacity", queue_capacity);
     v("preview_every", preview_every);
     v("ply_ascii", ply_ascii);
@@ -131,6 +141,7 @@ struct DensemapResult {
   int keyframes = 0;
   int densified_keyframes = 0;
   int far_samples_dropped = 0;  // landmark samples beyond mapping.max_depth_m, not densified
+  int isolated_landmarks_dropped = 0;  // young landmarks agreeing with none of their neighbours
   size_t map_points = 0;
   double wall_s = 0;            // VO + densify + mapping (+ writing), without evaluation
   double frames_per_second = 0;

@@ -156,19 +156,19 @@ std::string FormatEvalmapReport(const EvalmapResult& r, const DensemapConfig& co
        "accuracy median (m) | mean (m) | p90 (m) "
        "| completeness (GT within "
     << config.completeness_threshold_m
-    << " m) | depth MAE in trusted region (m) | densify ms/keyframe (CPU) | mapping ms/keyframe "
-       "(CPU) |\n"
-       "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    << " m) | precision (map within it) | depth MAE in trusted region (m) "
+       "| densify ms/keyframe (CPU) | mapping ms/keyframe (CPU) |\n"
+       "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const DensemapResult& b : r.backends) {
-    std::snprintf(line, sizeof(line),
-                  "| %s | %s | %g | %s | %d | %zu | %.4f | %.4f | %.4f | %.1f %% | %.4f | %.1f "
-                  "(%.1f) | %.1f (%.1f) |\n",
-                  Name(b.poses), Name(b.landmarks), b.min_confidence, b.backend.c_str(),
-                  b.densified_keyframes, b.map_points, b.map_accuracy->median_m,
-                  b.map_accuracy->mean_m, b.map_accuracy->p90_m, 100 * b.map_accuracy->completeness,
-                  b.densify_mae_m, MsPerCall(b.stages, "densify"),
-                  MsPerCall(b.stages, "densify", true), MsPerCall(b.stages, "mapping"),
-                  MsPerCall(b.stages, "mapping", true));
+    std::snprintf(
+        line, sizeof(line),
+        "| %s | %s | %g | %s | %d | %zu | %.4f | %.4f | %.4f | %.1f %% | %.1f %% | %.4f | "
+        "%.1f (%.1f) | %.1f (%.1f) |\n",
+        Name(b.poses), Name(b.landmarks), b.min_confidence, b.backend.c_str(),
+        b.densified_keyframes, b.map_points, b.map_accuracy->median_m, b.map_accuracy->mean_m,
+        b.map_accuracy->p90_m, 100 * b.map_accuracy->completeness, 100 * b.map_accuracy->precision,
+        b.densify_mae_m, MsPerCall(b.stages, "densify"), MsPerCall(b.stages, "densify", true),
+        MsPerCall(b.stages, "mapping"), MsPerCall(b.stages, "mapping", true));
     s << line;
   }
   for (const std::string& f : r.failures) s << "\nfailed: " << f << "\n";
@@ -249,6 +249,7 @@ std::string FormatReport(const DensemapResult& r, const DensemapConfig& config) 
     << r.initializing << " |\n";
   s << "| keyframes (densified) | " << r.keyframes << " (" << r.densified_keyframes << ") |\n";
   s << "| sparse samples beyond max_depth_m (dropped) | " << r.far_samples_dropped << " |\n";
+  s << "| isolated young landmarks (not densified) | " << r.isolated_landmarks_dropped << " |\n";
   s << "| map points | " << r.map_points << " (voxel " << config.mapping.voxel_size_m << " m, "
     << config.mapping.fusion << " fusion) |\n";
   if (!r.mesh_path.empty()) s << "| mesh | " << r.mesh_triangles << " triangles (mesh.ply) |\n";
@@ -282,6 +283,10 @@ std::string FormatReport(const DensemapResult& r, const DensemapConfig& config) 
     s << line;
     std::snprintf(line, sizeof(line), "| map completeness | %.1f %% of %zu GT points within %.2f m |\n",
                   100 * a.completeness, a.gt_points, a.threshold_m);
+    s << line;
+    std::snprintf(line, sizeof(line),
+                  "| map precision | %.1f %% of the map points within %.2f m of the GT surface |\n",
+                  100 * a.precision, a.threshold_m);
     s << line;
     std::snprintf(line, sizeof(line), "| densified depth MAE in trusted region | %.4f m |\n",
                   r.densify_mae_m);

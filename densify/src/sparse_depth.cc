@@ -312,4 +312,41 @@ int CountSamples(const cv::Mat& sparse_m) {
   return cv::countNonZero(sparse_m > 0);
 }
 
+std::vector<bool> IsolatedSamples(const std::vector<Eigen::Vector2d>& pixels,
+                                  const std::vector<double>& depths, int neighbours,
+                                  double tolerance) {
+  Require(pixels.size() == depths.size(), "IsolatedSamples: as many pixels as depths needed");
+  Require(neighbours >= 1 && tolerance > 0,
+          "IsolatedSamples: neighbours must be >= 1 and tolerance > 0");
+  const size_t n = pixels.size(), k = static_cast<size_t>(neighbours);
+  std::vector<double> log_depth(n);
+  for (size_t i = 0; i < n; ++i) {
+    Require(depths[i] > 0, "IsolatedSamples: depths must be > 0");
+    log_depth[i] = std::log(depths[i]);
+  }
+  std::vector<bool> isolated(n, false);
+  if (n <= k) return isolated;
+  const double max_log_step = std::log1p(tolerance);
+  // Brute force over a few hundred samples per keyframe, keeping the k nearest
+  // in a small sorted array (k is a handful): about a millisecond at 600.
+  std::vector<std::pair<double, size_t>> nearest;  // squared px, index; ascending
+  nearest.reserve(k + 1);
+  for (size_t i = 0; i < n; ++i) {
+    nearest.clear();
+    for (size_t j = 0; j < n; ++j) {
+      if (j == i) continue;
+      const double d2 = (pixels[j] - pixels[i]).squaredNorm();
+      if (nearest.size() == k && d2 >= nearest.back().first) continue;
+      auto at = std::upper_bound(nearest.begin(), nearest.end(), d2,
+                                 [](double d, const auto& e) { return d < e.first; });
+      nearest.insert(at, {d2, j});
+      if (nearest.size() > k) nearest.pop_back();
+    }
+    isolated[i] = std::none_of(nearest.begin(), nearest.end(), [&](const auto& e) {
+      return std::abs(log_depth[e.second] - log_depth[i]) <= max_log_step;
+    });
+  }
+  return isolated;
+}
+
 }  // namespace s2d

@@ -136,6 +136,9 @@ MapAccuracy EvaluateMap(const PointCloud& map, const PointCloud& gt, double thre
   };
   acc.median_m = nth(0.5);
   acc.p90_m = nth(0.9);
+  acc.precision = static_cast<double>(std::count_if(d.begin(), d.end(),
+                                                    [&](double x) { return x <= threshold_m; })) /
+                  d.size();
 
   pcl::KdTreeFLANN<pcl::PointXYZ> map_tree;
   map_tree.setInputCloud(ToPcl(map));

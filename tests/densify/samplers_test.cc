@@ -364,5 +364,47 @@ TEST(Samplers, OrbOnATinyFrameIsAClearError) {
   }
 }
 
+// A sloped wall of samples on a 10 px grid, a foreground box of 12 samples,
+// and wrong depths: lone ones and a pair side by side.
+TEST(Samplers, IsolatedSamplesAreTheLoneWrongDepths) {
+  std::vector<Eigen::Vector2d> pixels;
+  std::vector<double> depths;
+  const auto add = [&](double x, double y, double z) {
+    pixels.emplace_back(x, y);
+    depths.push_back(z);
+    return pixels.size() - 1;
+  };
+  for (int y = 5; y < 120; y += 10)
+    for (int x = 5; x < 160; x += 10) add(x, y, 2.0 + 0.01 * x);  // 2.05 .. 3.55 m
+  std::vector<size_t> box;
+  for (int y = 0; y < 3; ++y)
+    for (int x = 0; x < 4; ++x) box.push_back(add(42 + 10 * x, 42 + 10 * y, 1.0));
+  const size_t far = add(100, 90, 7.0), near = add(130, 20, 0.9), mild = add(20, 100, 2.2 * 1.25);
+  const size_t pair_a = add(60, 100, 6.0), pair_b = add(61, 101, 6.1);
+
+  const std::vector<bool> isolated = IsolatedSamples(pixels, depths, 6, 0.1);
+  ASSERT_EQ(isolated.size(), pixels.size());
+  EXPECT_TRUE(isolated[far]);
+  EXPECT_TRUE(isolated[near]);
+  EXPECT_TRUE(isolated[mild]);  // 25 % off, beyond the 10 % tolerance
+  // Each of the pair agrees with the other (the filter's limit: a thin object
+  // has few samples too), and every sample of the box agrees with the box.
+  EXPECT_FALSE(isolated[pair_a]);
+  EXPECT_FALSE(isolated[pair_b]);
+  for (size_t i : box) EXPECT_FALSE(isolated[i]) << "box sample " << i;
+  size_t flagged = 0;
+  for (bool b : isolated) flagged += b;
+  EXPECT_EQ(flagged, 3u);  // nothing of the wall either
+
+  // A looser tolerance keeps the mild one.
+  EXPECT_FALSE(IsolatedSamples(pixels, depths, 6, 0.3)[mild]);
+  // Too few samples to judge; bad arguments.
+  EXPECT_EQ(IsolatedSamples({{1, 1}, {5, 5}}, {1.0, 9.0}, 6, 0.1), std::vector<bool>(2, false));
+  EXPECT_THROW(IsolatedSamples(pixels, depths, 0, 0.1), Error);
+  EXPECT_THROW(IsolatedSamples(pixels, depths, 6, 0), Error);
+  EXPECT_THROW(IsolatedSamples({{1, 1}}, {}, 6, 0.1), Error);
+  EXPECT_THROW(IsolatedSamples({{1, 1}}, {-1.0}, 6, 0.1), Error);
+}
+
 }  // namespace
 }  // namespace s2d

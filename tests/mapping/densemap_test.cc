@@ -1,12 +1,13 @@
 // End-to-end: synthetic sequence -> VO -> sparse -> densify -> map, against GT.
-#include <filesystem>
-#include <fstream>
-
 #include <gtest/gtest.h>
-#include <opencv2/imgcodecs.hpp>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <filesystem>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+
+#include "densemap_internal.h"
 #include "densemap_pipeline.h"
 #include "s2d/core/error.h"
 #include "s2d/core/file_util.h"
@@ -312,6 +313,48 @@ TEST_F(Densemap, SamplesBeyondTheMapDepthRangeAreNotDensified) {
   EXPECT_NE(ReadTextFile(r.report_path).find("beyond max_depth_m (dropped) | " +
                                              std::to_string(r.far_samples_dropped)),
             std::string::npos);
+}
+
+// A keyframe 2 m from a wall of young landmarks, with lone wrong ones of each kind.
+TEST(DensemapLandmarks, OnlyYoungIsolatedLandmarksAreNotDensified) {
+  Keyframe kf;
+  kf.world_from_cam.translation() = Eigen::Vector3d(0.5, 0, -2);  // looks along +z
+  const auto add = [&](double u, double v, double depth, int num_keyframes, bool measured) {
+    LandmarkObservation o;
+    o.landmark_id = static_cast<int64_t>(kf.landmarks.size());
+    o.pixel = Eigen::Vector2d(u, v);
+    o.num_keyframes = num_keyframes;
+    o.from_measured_depth = measured;
+    // Any ray will do: the filter judges pixels and depths in the camera.
+    o.point_in_world = kf.world_from_cam * Eigen::Vector3d(0.001 * u, 0.001 * v, depth);
+    kf.landmarks.push_back(o);
+    return o.landmark_id;
+  };
+  for (int v = 10; v < 200; v += 20)
+    for (int u = 10; u < 300; u += 20) add(u, v, 2.0, 2, false);
+  const int64_t young = add(105, 105, 4.0, 2, false);
+  const int64_t seen_often = add(145, 65, 4.0, 5, false);
+  const int64_t measured = add(65, 145, 0.8, 1, true);
+  const int64_t unknown = add(185, 25, 0.5, 0, false);
+  const size_t n = kf.landmarks.size();
+
+  DensemapConfig c;
+  Keyframe off = kf;
+  c.isolated_landmark_neighbours = 0;
+  EXPECT_EQ(internal::DropIsolatedYoungLandmarks(&off, c), 0);
+  EXPECT_EQ(off.landmarks.size(), n);
+
+  c.isolated_landmark_neighbours = 6;
+  EXPECT_EQ(internal::DropIsolatedYoungLandmarks(&kf, c), 1);
+  ASSERT_EQ(kf.landmarks.size(), n - 1);
+  const auto has = [&](int64_t id) {
+    return std::any_of(kf.landmarks.begin(), kf.landmarks.end(),
+                       [&](const LandmarkObservation& o) { return o.landmark_id == id; });
+  };
+  EXPECT_FALSE(has(young));
+  EXPECT_TRUE(has(seen_often));
+  EXPECT_TRUE(has(measured));
+  EXPECT_TRUE(has(unknown));
 }
 
 TEST_F(Densemap, MissingModelIsAClearError) {

@@ -428,7 +428,18 @@ TEST(EvaluateMap, DistancesAndCompletenessOfKnownClouds) {
   acc = EvaluateMap(half, gt, 0.05);
   EXPECT_LT(acc.median_m, 1e-6);
   EXPECT_NEAR(acc.completeness, 0.5 + 0.05 / 2.0, 0.01);  // + the 5 cm band
+  EXPECT_NEAR(acc.precision, 1.0, 1e-9);
   EXPECT_EQ(EvaluateMap(PointCloud(), gt).completeness, 0.0);
+  // Precision: a quarter of the map 20 cm off the surface.
+  PointCloud spray = half;
+  const size_t num_on = spray.size();
+  for (size_t i = 0; i < num_on / 3; ++i) {
+    const Eigen::Vector3f off_surface = spray.points[i] + Eigen::Vector3f(0, 0, 0.2f);
+    spray.points.push_back(off_surface);
+  }
+  acc = EvaluateMap(spray, gt, 0.05);
+  EXPECT_NEAR(acc.precision, static_cast<double>(num_on) / spray.size(), 1e-9);
+  EXPECT_NEAR(acc.completeness, 0.5 + 0.05 / 2.0, 0.01);  // unchanged by the stray points
   // Points on the surface between coarse GT samples are on it (point-to-plane),
   // not 0.7 spacing away; and a point beyond the GT patch keeps its NN distance.
   const PointCloud coarse = PlaneGrid(0, 0.02, 1.0);

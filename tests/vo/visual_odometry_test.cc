@@ -67,11 +67,23 @@ bool AllFinite(const Trajectory& t) {
 TEST(VisualOdometry, SyntheticSequenceWithFirstFrameDepth) {
   const SynthSequence& seq = Sequence();
   VisualOdometry vo(seq.camera, TestConfig());
-  int callbacks = 0;
+  int callbacks = 0, young = 0, older = 0;
   vo.SetKeyframeCallback([&](const Keyframe& kf) {
     ++callbacks;
     EXPECT_FALSE(kf.rgb.empty());
     EXPECT_TRUE(kf.world_from_cam.matrix().allFinite());
+    // How established each landmark is when the keyframe is published: the
+    // first keyframe's come from the depth given; a triangulated one has at
+    // least the pair it was made from.
+    for (const LandmarkObservation& o : kf.landmarks) {
+      if (kf.frame_index == 0) {
+        EXPECT_TRUE(o.from_measured_depth);
+        EXPECT_EQ(o.num_keyframes, 1);
+      } else if (!o.from_measured_depth) {
+        EXPECT_GE(o.num_keyframes, 2);
+        (o.num_keyframes == 2 ? young : older) += 1;
+      }
+    }
   });
   int lost = 0;
   for (size_t i = 0; i < seq.frames.size(); ++i) {
@@ -126,6 +138,8 @@ TEST(VisualOdometry, SyntheticSequenceWithFirstFrameDepth) {
   EXPECT_NEAR(e.sim3_scale, 1.0, 0.02);
   const auto kfs = vo.Keyframes();
   EXPECT_EQ(callbacks, static_cast<int>(kfs.size()));
+  EXPECT_GT(young, 0);
+  EXPECT_GT(older, 0);
   ASSERT_GE(kfs.size(), 5u);
   // Landmarks reproject onto their pixels in the keyframe that observes them.
   int checked = 0;

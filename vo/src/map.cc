@@ -70,6 +70,8 @@ Keyframe VisualOdometry::Impl::PublicKeyframe(const KeyframeData& kd) const {
         Eigen::Vector2d(kd.frame.features.keypoints[i].pt.x, kd.frame.features.keypoints[i].pt.y);
     o.pixel_sigma = 1.0 / kd.frame.features.weight[i];
     o.point_in_world = it->second.point_in_world;
+    o.num_keyframes = static_cast<int>(it->second.observations.size());
+    o.from_measured_depth = it->second.depth_anchored;
     k.landmarks.push_back(o);
   }
   return k;

@@ -74,4 +74,16 @@ cv::Mat SampleSparseDepth(const cv::Mat& depth_m, const cv::Mat& rgb,
 // Number of non-zero pixels of a CV_32F sparse depth image.
 int CountSamples(const cv::Mat& sparse_m);
 
+// For each sample (an image pixel and its depth > 0): true when its depth
+// differs by more than `tolerance` (|log(z / z_n)| > log(1 + tolerance)) from
+// every one of its `neighbours` nearest samples in the image. Such a sample is
+// a wrong triangulation, or the one sample of a surface (a far wall seen
+// through a gap): the caller decides with what else it knows (the VO: how many
+// keyframes saw the landmark). All false with fewer than neighbours + 1
+// samples. Throws s2d::Error on mismatched sizes or neighbours < 1,
+// tolerance <= 0.
+std::vector<bool> IsolatedSamples(const std::vector<Eigen::Vector2d>& pixels,
+                                  const std::vector<double>& depths, int neighbours,
+                                  double tolerance);
+
 }  // namespace s2d

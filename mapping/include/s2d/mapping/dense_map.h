@@ -191,6 +191,9 @@ struct MapAccuracy {
   double mean_m = 0;        // mean of the same
   double p90_m = 0;         // 90th percentile of the same
   double completeness = 0;  // fraction of GT points with a map point within threshold_m
+  // Fraction of map points within threshold_m of the GT surface. Completeness
+  // alone rewards a wrong depth ramp, which crosses every surface behind it.
+  double precision = 0;
   double threshold_m = 0.05;
 };
 // Distances through PCL kd-trees. Accuracy: map point to the GT surface, i.e. to

@@ -299,6 +299,12 @@ struct LandmarkObservation {
   double pixel_sigma =
       1;  // localisation sigma of the keypoint, pixels (its ORB pyramid level's scale)
   Eigen::Vector3d point_in_world = Eigen::Vector3d::Zero();
+  // Keyframes that observed it when this keyframe was published. 2 = only the
+  // pair it was triangulated from: a young landmark, the least certain one
+  // (kitchen_sequence: those that stay at 2 are a third of them more than 10 %
+  // off the true depth). 0 = not known (e.g. read from a keyframes file).
+  int num_keyframes = 0;
+  bool from_measured_depth = false;  // back-projected from the depth given to Track()
 };
 
 struct Keyframe {
