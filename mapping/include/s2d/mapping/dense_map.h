@@ -191,8 +191,9 @@ struct MapAccuracy {
   double mean_m = 0;        // mean of the same
   double p90_m = 0;         // 90th percentile of the same
   double completeness = 0;  // fraction of GT points with a map point within threshold_m
-  // Fraction of map points within threshold_m of the GT surface. Completeness
-  // alone rewards a wrong depth ramp, which crosses every surface behind it.
+  // Fraction of map points within threshold_m of the GT surface: completeness
+  // cannot see points off the surface (a wrong depth ramp even adds to it
+  // where it crosses one).
   double precision = 0;
   double threshold_m = 0.05;
 };
