@@ -1,11 +1,12 @@
 // End-to-end: synthetic sequence -> VO -> sparse -> densify -> map, against GT.
-#include <gtest/gtest.h>
-#include <sys/wait.h>
-#include <unistd.h>
-
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
+
+#include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include "densemap_internal.h"
 #include "densemap_pipeline.h"
