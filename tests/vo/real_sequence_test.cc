@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <functional>
 
 #include "s2d/core/dataset.h"
 #include "s2d/core/metrics.h"
@@ -14,31 +15,6 @@
 namespace s2d {
 namespace {
 
-TEST(VisualOdometryReal, KitchenFirst150FramesHoldOneMap) {
-  const auto sequence = OpenSequence(testing::SharedData("kitchen_sequence"));
-  ASSERT_GE(sequence->size(), 150u);
-  VisualOdometry vo(sequence->Camera(), VoConfig{});
-  Trajectory gt;
-  int lost = 0;
-  for (size_t i = 0; i < 150; ++i) {
-    const RgbdFrame frame = sequence->Frame(i);
-    const TrackResult r = vo.Track(frame.rgb, frame.timestamp, i == 0 ? frame.depth : cv::Mat());
-    lost += r.status == TrackStatus::kLost;
-    ASSERT_TRUE(frame.world_from_cam.has_value());
-    gt.push_back({frame.timestamp, *frame.world_from_cam});
-  }
-  const VoStatistics stats = vo.Statistics();
-  const TrajectoryErrors e = EvaluateTrajectory(gt, vo.TrajectoryEstimate());
-  std::printf("kitchen 150: ok %d lost %d segments %d, ATE Sim3 %.4f m = %.2f %% of %.3f m\n",
-              stats.ok, stats.lost, stats.reinitializations, e.ate_sim3_rmse,
-              100 * e.ate_sim3_rmse / e.gt_path_length, e.gt_path_length);
-  EXPECT_EQ(lost, 0);
-  EXPECT_EQ(stats.initializing, 0);
-  EXPECT_EQ(stats.reinitializations, 1);  // one map segment
-  EXPECT_EQ(e.matched_poses, 150u);
-  EXPECT_LE(e.ate_sim3_rmse, 0.02 * e.gt_path_length);
-}
-
 struct KitchenRun {
   VoStatistics stats;
   TrajectoryErrors errors;
@@ -46,29 +22,50 @@ struct KitchenRun {
   int lost = 0;
 };
 
-KitchenRun RunKitchen(const PinholeCamera* camera) {
+// Runs the VO over kitchen_sequence as `s2d vo` does (the first frame's depth
+// only): the frames `use` keeps (all when it is empty), in order; `on_frame`
+// sees each frame's result.
+KitchenRun RunKitchen(const PinholeCamera* camera, const std::function<bool(size_t)>& use = {},
+                      const std::function<void(size_t, const TrackResult&)>& on_frame = {}) {
   const auto sequence = OpenSequence(testing::SharedData("kitchen_sequence"));
   EXPECT_EQ(sequence->size(), 500u);
   VisualOdometry vo(camera ? *camera : sequence->Camera(), VoConfig{});
   Trajectory gt;
   KitchenRun run;
   for (size_t i = 0; i < sequence->size(); ++i) {
+    if (use && !use(i)) continue;
     const RgbdFrame frame = sequence->Frame(i);
     const TrackResult r = vo.Track(frame.rgb, frame.timestamp, i == 0 ? frame.depth : cv::Mat());
     run.lost += r.status == TrackStatus::kLost;
+    if (on_frame) on_frame(i, r);
+    if (!frame.world_from_cam) {
+      ADD_FAILURE() << "kitchen_sequence frame " << i << " has no ground-truth pose";
+      return run;
+    }
     gt.push_back({frame.timestamp, *frame.world_from_cam});
   }
   run.stats = vo.Statistics();
   run.errors = EvaluateTrajectory(gt, vo.TrajectoryEstimate());
   run.depth_scale = MeasureMapDepthScale(
       vo.Keyframes(), [&](int index) { return sequence->Frame(static_cast<size_t>(index)).depth; });
-  std::printf("kitchen 500: ok %d lost %d segments %d relocalisations %d (%d bridged), "
-              "ATE Sim3 %.2f %% SE3 %.2f %% of %.3f m, map depth-scale spread %.2f %%\n",
-              run.stats.ok, run.lost, run.stats.reinitializations, run.stats.relocalizations,
-              run.stats.bridges, 100 * run.errors.ate_sim3_rmse / run.errors.gt_path_length,
-              100 * run.errors.ate_se3_rmse / run.errors.gt_path_length,
-              run.errors.gt_path_length, 100 * run.depth_scale.spread);
+  std::printf(
+      "kitchen, %zu frames: ok %d lost %d segments %d relocalisations %d (%d bridged), "
+      "ATE Sim3 %.2f %% SE3 %.2f %% of %.3f m, Sim3 scale %.3f, map depth-scale spread "
+      "%.2f %%\n",
+      gt.size(), run.stats.ok, run.lost, run.stats.reinitializations, run.stats.relocalizations,
+      run.stats.bridges, 100 * run.errors.ate_sim3_rmse / run.errors.gt_path_length,
+      100 * run.errors.ate_se3_rmse / run.errors.gt_path_length, run.errors.gt_path_length,
+      run.errors.sim3_scale, 100 * run.depth_scale.spread);
   return run;
+}
+
+TEST(VisualOdometryReal, KitchenFirst150FramesHoldOneMap) {
+  const KitchenRun run = RunKitchen(nullptr, [](size_t i) { return i < 150; });
+  EXPECT_EQ(run.lost, 0);
+  EXPECT_EQ(run.stats.initializing, 0);
+  EXPECT_EQ(run.stats.reinitializations, 1);  // one map segment
+  EXPECT_EQ(run.errors.matched_poses, 150u);
+  EXPECT_LE(run.errors.ate_sim3_rmse, 0.02 * run.errors.gt_path_length);
 }
 
 // The whole walk with the sequence's own intrinsics file: the targets
@@ -126,31 +123,19 @@ TEST(VisualOdometryReal, KitchenKeepsItsScaleWithAWrongFocalLength) {
 // must search the map around the old keyframe it matched, not the newest
 // keyframes' local map (which sees another part of the kitchen).
 TEST(VisualOdometryReal, KitchenRelocalisesAtAnOldPlace) {
-  const auto sequence = OpenSequence(testing::SharedData("kitchen_sequence"));
-  ASSERT_EQ(sequence->size(), 500u);
-  VisualOdometry vo(sequence->Camera(), VoConfig{});
-  Trajectory gt;
   int revisit_ok = 0;
-  for (size_t i = 0; i < sequence->size(); ++i) {
-    if (i >= 240 && i < 455) continue;
-    const RgbdFrame frame = sequence->Frame(i);
-    const TrackResult r = vo.Track(frame.rgb, frame.timestamp, i == 0 ? frame.depth : cv::Mat());
-    if (i >= 455) revisit_ok += r.status == TrackStatus::kOk;
-    gt.push_back({frame.timestamp, *frame.world_from_cam});
-  }
-  const VoStatistics stats = vo.Statistics();
-  const TrajectoryErrors e = EvaluateTrajectory(gt, vo.TrajectoryEstimate());
-  std::printf(
-      "kitchen 0-239 + 455-499: revisit ok %d of 45, segments %d, relocalisations %d, "
-      "ATE Sim3 %.2f %% of %.3f m, scale %.3f\n",
-      revisit_ok, stats.reinitializations, stats.relocalizations,
-      100 * e.ate_sim3_rmse / e.gt_path_length, e.gt_path_length, e.sim3_scale);
-  EXPECT_EQ(stats.reinitializations, 1);  // one map segment
-  EXPECT_GE(stats.relocalizations, 1);
+  const KitchenRun run = RunKitchen(
+      nullptr, [](size_t i) { return i < 240 || i >= 455; },
+      [&](size_t i, const TrackResult& r) {
+        revisit_ok += i >= 455 && r.status == TrackStatus::kOk;
+      });
+  std::printf("revisit frames 455-499: ok %d of 45\n", revisit_ok);
+  EXPECT_EQ(run.stats.reinitializations, 1);  // one map segment
+  EXPECT_GE(run.stats.relocalizations, 1);
   EXPECT_GE(revisit_ok, 40);
   // One alignment over both parts: a revisit placed in another frame or
   // scale would show as a large error.
-  EXPECT_LE(e.ate_sim3_rmse, 0.02 * e.gt_path_length);
+  EXPECT_LE(run.errors.ate_sim3_rmse, 0.02 * run.errors.gt_path_length);
 }
 
 }  // namespace
