@@ -53,7 +53,8 @@ void AddEvalCommand(CLI::App& app) {
                   "classical fill(s): nearest, delaunay, ipbasic, bilateral (comma or repeat)")
       ->delimiter(',');
   cmd->add_option("--dataset,-d", dataset,
-                  "sequence folder with ground-truth depth, or synthetic:<seed>:<frames>")
+                  "sequence folder with ground-truth depth, or "
+                  "synthetic:<seed>:<frames>[:<plain wall chance>]")
       ->required();
   cmd->add_option("--samples", samples_text, "comma-separated sample counts")
       ->capture_default_str();

@@ -15,6 +15,7 @@ num_objects: 14         # furniture placement attempts
 num_pictures: 5         # pictures on the walls
 max_lights: 3           # 1..max_lights point lights
 shadows: true           # shadow rays
+plain_wall_chance: 0    # chance that each wall and the ceiling is one flat colour (textureless)
 
 # Hand-held camera
 camera_speed_mps: 0.35     # m/s

@@ -86,7 +86,10 @@ Vec3 Vary(Rng& rng, const Vec3& base, double amount) {
 class SceneBuilder {
  public:
   SceneBuilder(const SynthConfig& config, int seed, SyntheticScene::Impl* scene)
-      : config_(config), rng_(0x5EEDull * 1000003ull + static_cast<uint64_t>(seed)), s_(*scene) {}
+      : config_(config),
+        seed_(static_cast<uint64_t>(seed)),
+        rng_(0x5EEDull * 1000003ull + seed_),
+        s_(*scene) {}
 
   void Build() {
     s_.config = config_;
@@ -110,6 +113,7 @@ class SceneBuilder {
     }
     if (config_.num_objects > 0 && rng_.Chance(0.5)) PlaceRug();
     PlaceLights();
+    if (config_.plain_wall_chance > 0) PaintPlainWalls();
   }
 
  private:
@@ -263,6 +267,23 @@ class SceneBuilder {
     const int main_wall = WallMaterial();
     for (int w = 0; w < 4; ++w) s_.wall_materials[w] = main_wall;
     if (rng_.Chance(0.6)) s_.wall_materials[rng_.Int(0, 3)] = WallMaterial();  // accent wall
+  }
+
+  // Repaints walls and the ceiling in one flat colour, their own base colour.
+  // Its draws come from a generator of its own, after everything else, so the
+  // room, the furniture and the path are the same with and without it.
+  void PaintPlainWalls() {
+    Rng paint_rng(0x9A1Dull * 1000003ull + seed_);
+    auto paint = [&](int* material) {
+      if (!paint_rng.Chance(config_.plain_wall_chance)) return;
+      Material m = s_.materials[*material];
+      m.texture = Texture::kPaint;
+      m.seed = paint_rng.Bits();
+      s_.materials.push_back(m);
+      *material = static_cast<int>(s_.materials.size()) - 1;
+    };
+    for (int& wall : s_.wall_materials) paint(&wall);
+    paint(&s_.ceiling_material);
   }
 
   // Clearance the object placement keeps from the camera path: the configured
@@ -779,6 +800,7 @@ class SceneBuilder {
 
   static constexpr double kHeightSweep = 0.06;  // metres, slow up/down of the hand
   const SynthConfig& config_;
+  uint64_t seed_;
   Rng rng_;
   SyntheticScene::Impl& s_;
   std::vector<Vec3> path_points_;
@@ -824,6 +846,8 @@ void SynthConfig::Check() const {
   CheckField(num_pictures >= 0 && num_pictures <= 50, c, "num_pictures", num_pictures,
              "must be in [0, 50]");
   CheckField(max_lights >= 1 && max_lights <= 8, c, "max_lights", max_lights, "must be in [1, 8]");
+  CheckField(plain_wall_chance >= 0 && plain_wall_chance <= 1, c, "plain_wall_chance",
+             plain_wall_chance, "must be in [0, 1]");
   CheckField(camera_speed_mps >= 0 && camera_speed_mps <= 5, c, "camera_speed_mps",
              camera_speed_mps, "must be in [0, 5] m/s");
   CheckField(rotation_jitter_deg >= 0 && rotation_jitter_deg <= 30, c, "rotation_jitter_deg",

@@ -22,6 +22,7 @@ enum class Texture {
   kBricks,    // brick bond with mortar
   kMosaic,    // Voronoi cells of palette colours (posters, rugs)
   kCarpet,    // fine noise with a coarse pattern
+  kPaint,     // one flat colour: nothing for a corner detector (a plain painted wall)
 };
 
 struct Material {

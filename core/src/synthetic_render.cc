@@ -83,6 +83,8 @@ Vec3 Albedo(const Material& m, const Vec2& uv_m) {
   const uint32_t seed = m.seed;
   Vec3 c = m.c1;
   switch (m.texture) {
+    case Texture::kPaint:
+      break;
     case Texture::kPlaster: {
       const double n = Fbm(u, v, seed, 4);
       c = Mix(m.c1, m.c2, SmoothStep(0.3, 0.7, n));

@@ -16,7 +16,7 @@ target_link_libraries(core_tests PRIVATE ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES}
 # The synthetic renderer (its own binary: the core readers' tests change often).
 s2d_add_gtest(synthetic_tests
   SOURCES synthetic_test.cc
-  LIBS s2d::core)
+  LIBS s2d::core opencv_features2d)  # FAST corners on plain walls
 
 # Outputs of a run as one unit (RunOutputs, AtomicWrite leftovers).
 s2d_add_gtest(file_util_tests

@@ -4,6 +4,8 @@
 
 #include <cmath>
 #include <fstream>
+#include <opencv2/features2d.hpp>
+#include <opencv2/imgproc.hpp>
 #include <random>
 #include <sstream>
 
@@ -269,6 +271,72 @@ TEST(SyntheticScene, DepthRangeIsNyuLikeAndImagesAreTextured) {
   EXPECT_LE(hi, 12.0);
   EXPECT_LT(lo, 2.0);
   EXPECT_GT(hi, 3.0);
+}
+
+// Plain walls keep the room (depth, path) and take the corners off the walls
+// and the ceiling, not off the floor or the furniture.
+TEST(SyntheticScene, PlainWallsAreTexturelessInTheSameRoom) {
+  SynthConfig textured = SmallConfig();
+  textured.width = 320;
+  textured.height = 240;
+  SynthConfig plain = textured;
+  plain.plain_wall_chance = 1;
+  EXPECT_NO_THROW(plain.Check());
+  // The same room without furniture: room size, materials and path are drawn
+  // before any object, so where its depth equals the full room's the pixel
+  // sees the room's own surfaces.
+  SynthConfig bare = textured;
+  bare.num_objects = 0;
+  bare.num_pictures = 0;
+  const PinholeCamera camera = textured.Camera();
+  // FAST at ORB's default threshold: the corners the VO and the orb sampler start from.
+  auto corners = [](const cv::Mat& rgb, const cv::Mat& mask, bool inside) {
+    cv::Mat grey;
+    cv::cvtColor(rgb, grey, cv::COLOR_RGB2GRAY);
+    std::vector<cv::KeyPoint> keypoints;
+    cv::FAST(grey, keypoints, 20);
+    int n = 0;
+    for (const auto& k : keypoints) n += (mask.at<uint8_t>(k.pt) != 0) == inside;
+    return n;
+  };
+  int walls_textured = 0, walls_plain = 0, rest_textured = 0, rest_plain = 0;
+  for (int seed = 1; seed <= 4; ++seed) {
+    const SyntheticScene a = SyntheticScene::Generate(textured, seed);
+    const SyntheticScene b = SyntheticScene::Generate(plain, seed);
+    const SyntheticScene room = SyntheticScene::Generate(bare, seed);
+    const Trajectory ta = a.MakeTrajectory(textured), tb = b.MakeTrajectory(plain);
+    ASSERT_EQ(ta.size(), tb.size());
+    for (size_t f = 0; f < ta.size(); f += 30) {
+      const Eigen::Isometry3d& pose = ta[f].world_from_cam;
+      EXPECT_TRUE(pose.isApprox(tb[f].world_from_cam, 1e-12));
+      const RgbdFrame fa = a.Render(camera, pose);
+      const RgbdFrame fb = b.Render(camera, pose);
+      EXPECT_EQ(cv::norm(fa.depth, fb.depth, cv::NORM_INF), 0) << "seed " << seed;
+      const RgbdFrame fr = room.Render(camera, pose);
+      cv::Mat walls(fa.depth.size(), CV_8U, cv::Scalar(0));
+      for (int y = 0; y < walls.rows; ++y) {
+        for (int x = 0; x < walls.cols; ++x) {
+          const float z = fa.depth.at<float>(y, x);
+          const Eigen::Vector3d p = pose * camera.Unproject({x, y}, z);
+          if (std::abs(z - fr.depth.at<float>(y, x)) < 1e-4f && p.z() > 0.02)
+            walls.at<uint8_t>(y, x) = 255;
+        }
+      }
+      cv::erode(walls, walls, cv::Mat(), {-1, -1}, 4);  // off the edges with the furniture
+      walls_textured += corners(fa.rgb, walls, true);
+      walls_plain += corners(fb.rgb, walls, true);
+      rest_textured += corners(fa.rgb, walls, false);
+      rest_plain += corners(fb.rgb, walls, false);
+    }
+  }
+  std::printf("FAST corners on walls and ceiling: textured %d, plain %d; elsewhere %d, %d\n",
+              walls_textured, walls_plain, rest_textured, rest_plain);
+  EXPECT_LT(walls_plain, 0.1 * walls_textured);
+  EXPECT_GT(walls_textured, 100);
+  EXPECT_NEAR(rest_plain, rest_textured, 0.15 * rest_textured);
+
+  plain.plain_wall_chance = 1.5;
+  EXPECT_THROW(plain.Check(), Error);
 }
 
 TEST(SyntheticScene, TrajectoryIsSmoothAndKeepsClearance) {

@@ -616,6 +616,12 @@ TEST(Evaluation, TableMatchesComputeDepthMetricsOnTheSamePredictions) {
   EXPECT_TRUE(FileExists(o.output_dir + "/accuracy_vs_samples_delta1.png"));
   EXPECT_TRUE(FileExists(o.output_dir + "/panel_0_m100.png"));
   EXPECT_THROW(LoadEvalFrames("synthetic:oops", 0), Error);
+  EXPECT_THROW(LoadEvalFrames("synthetic:777:3:1.5", 0), Error);
+  // A third field paints the walls plain: the same views, the same depth, other colours.
+  const auto plain = LoadEvalFrames("synthetic:777:3:1", 0);
+  ASSERT_EQ(plain.size(), 3u);
+  EXPECT_EQ(cv::norm(plain[0].depth, frames[0].depth, cv::NORM_INF), 0);
+  EXPECT_GT(cv::norm(plain[0].rgb, frames[0].rgb, cv::NORM_L1), 0);
 
   // Per frame: one CSV line per frame and row; each row is compared with the
   // better fill of its count. The three frames are views of one room, which

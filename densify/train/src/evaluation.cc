@@ -139,17 +139,21 @@ std::vector<EvalFrame> LoadEvalFrames(const std::string& dataset, int max_frames
   std::vector<EvalFrame> frames;
   if (dataset.rfind("synthetic:", 0) == 0) {
     int seed = 0, count = 0;
+    double plain_wall_chance = 0;
     char extra = 0;
-    if (std::sscanf(dataset.c_str(), "synthetic:%d:%d%c", &seed, &count, &extra) != 2 ||
-        count <= 0) {
-      throw Error("dataset '" + dataset + "': expected synthetic:<seed>:<frames>");
+    const int fields = std::sscanf(dataset.c_str(), "synthetic:%d:%d:%lf%c", &seed, &count,
+                                   &plain_wall_chance, &extra);
+    if ((fields != 2 && fields != 3) || count <= 0 || plain_wall_chance < 0 ||
+        plain_wall_chance > 1) {
+      throw Error("dataset '" + dataset +
+                  "': expected synthetic:<seed>:<frames>[:<plain wall chance 0..1>]");
     }
     if (max_frames > 0) count = std::min(count, max_frames);
     for (int k = 0; static_cast<int>(frames.size()) < count; ++k) {
       std::vector<cv::Mat> rgbs, depths;
       const int views = std::min(kSyntheticViewsPerRoom, count - static_cast<int>(frames.size()));
-      train::RenderSyntheticViews(seed + k, views, kSyntheticWidth,
-                                  kSyntheticHeight, num_threads, &rgbs, &depths);
+      train::RenderSyntheticViews(seed + k, views, kSyntheticWidth, kSyntheticHeight,
+                                  plain_wall_chance, num_threads, &rgbs, &depths);
       for (size_t v = 0; v < rgbs.size() && static_cast<int>(frames.size()) < count; ++v) {
         const std::string room = "synthetic_" + std::to_string(seed + k);
         frames.push_back({room + "_" + std::to_string(v), rgbs[v], depths[v], room});

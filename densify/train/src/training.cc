@@ -44,6 +44,8 @@ void SyntheticDataConfig::Check() const {
              render_width, "must be in [16, 4096]");
   CheckField(render_height >= 16 && render_height <= 4096, "train.synthetic", "render_height",
              render_height, "must be in [16, 4096]");
+  CheckField(plain_wall_chance >= 0 && plain_wall_chance <= 1, "train.synthetic",
+             "plain_wall_chance", plain_wall_chance, "must be in [0, 1]");
 }
 
 void TrainConfig::Check() const {

@@ -195,12 +195,13 @@ void AddSequences(const std::string& path, SequenceSource* source, bool verbose)
 }  // namespace
 
 void RenderSyntheticViews(int scene_seed, int num_views, int width, int height,
-                          int num_threads, std::vector<cv::Mat>* rgbs,
+                          double plain_wall_chance, int num_threads, std::vector<cv::Mat>* rgbs,
                           std::vector<cv::Mat>* depths) {
   SynthConfig synth;
   synth.seed = scene_seed;
   synth.width = width;
   synth.height = height;
+  synth.plain_wall_chance = plain_wall_chance;
   // A long hand-held path; the views are spread along it (about 1 s apart) so
   // they look at different parts of the room.
   synth.num_frames = std::max(30, num_views * 30);
@@ -224,7 +225,8 @@ std::unique_ptr<FrameSource> MakeSyntheticPool(const SyntheticDataConfig& config
   const auto start = std::chrono::steady_clock::now();
   for (int k = 0; k < config.num_scenes; ++k) {
     RenderSyntheticViews(config.seed + k, config.views_per_scene, config.render_width,
-                         config.render_height, num_threads, &pool->rgbs_, &pool->depths_);
+                         config.render_height, config.plain_wall_chance, num_threads, &pool->rgbs_,
+                         &pool->depths_);
     if (verbose) {
       const double s =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

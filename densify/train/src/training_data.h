@@ -49,8 +49,9 @@ class FrameSource {
 std::unique_ptr<FrameSource> MakeSyntheticPool(const SyntheticDataConfig& config,
                                                int num_threads, bool verbose);
 // Random views of synthetic rooms, frame i of scene seed + i / views, deterministic.
+// plain_wall_chance: SynthConfig's (0 = the rooms as textured as ever).
 void RenderSyntheticViews(int scene_seed, int num_views, int width, int height,
-                          int num_threads, std::vector<cv::Mat>* rgbs,
+                          double plain_wall_chance, int num_threads, std::vector<cv::Mat>* rgbs,
                           std::vector<cv::Mat>* depths);
 // The train_data list of TrainConfig ("synthetic" and sequence folders), drawn
 // from with train_weights.

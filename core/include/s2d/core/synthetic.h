@@ -34,6 +34,10 @@ struct SynthConfig {
   int num_pictures = 5;            // pictures / posters on the walls
   int max_lights = 3;              // 1..max_lights point lights under the ceiling
   bool shadows = true;             // cast shadow rays to the lights
+  // Chance that each wall and the ceiling is plain paint (one flat colour, as
+  // where ORB finds nothing on real walls). Drawn apart from the rest of the
+  // room, so 0 gives every seed's room as before and any value keeps its layout.
+  double plain_wall_chance = 0;
 
   // Camera (hand-held).
   double camera_speed_mps = 0.35;    // mean translation speed, m/s (less in small rooms)
@@ -68,6 +72,7 @@ struct SynthConfig {
     v("num_pictures", num_pictures);
     v("max_lights", max_lights);
     v("shadows", shadows);
+    v("plain_wall_chance", plain_wall_chance);
     v("camera_speed_mps", camera_speed_mps);
     v("camera_height_min_m", camera_height_min_m);
     v("camera_height_max_m", camera_height_max_m);

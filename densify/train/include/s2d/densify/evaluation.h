@@ -22,10 +22,12 @@ struct EvalFrame {
   std::string group;
 };
 
-// "synthetic:<seed>:<frames>": random views (8 per room) of procedural rooms
-// with seeds seed, seed + 1, ... rendered at 320x240 (keep the seed away from
-// the training seeds); anything else: a folder OpenSequence() reads. At most
-// max_frames frames (evenly spaced; 0 = all). Frames without depth are an error.
+// "synthetic:<seed>:<frames>[:<p>]": random views (8 per room) of procedural
+// rooms with seeds seed, seed + 1, ... rendered at 320x240 (keep the seed away
+// from the training seeds); p is the chance of each wall and the ceiling being
+// plain paint (SynthConfig::plain_wall_chance, 0 if left out). Anything else:
+// a folder OpenSequence() reads. At most max_frames frames (evenly spaced;
+// 0 = all). Frames without depth are an error.
 std::vector<EvalFrame> LoadEvalFrames(const std::string& dataset, int max_frames,
                                       int num_threads = 2);
 

@@ -77,6 +77,7 @@ struct SyntheticDataConfig {
   int views_per_scene = 40;    // random camera poses per room
   int render_width = 320;      // px (NYU Kinect intrinsics resized to this size)
   int render_height = 240;     // px
+  double plain_wall_chance = 0;  // each wall and ceiling one flat colour (SynthConfig)
 
   template <class V>
   void VisitFields(V& v) {
@@ -85,6 +86,7 @@ struct SyntheticDataConfig {
     v("views_per_scene", views_per_scene);
     v("render_width", render_width);
     v("render_height", render_height);
+    v("plain_wall_chance", plain_wall_chance);
   }
   void Check() const;
 };
