@@ -5,7 +5,9 @@
 #     may use frames 0-349 of the same room: 50 frames of gap);
 #   - the out-of-room real sets no recipe trains on (box_sequence, nyu_five,
 #     iclnuim_five, single_frames);
-#   - the synthetic hold-out (rooms 800000.., never trained on).
+#   - the synthetic hold-out (rooms 800000.., never trained on), and the same
+#     rooms with plain walls and ceilings (synthetic:800000:48:1), where ORB
+#     finds nothing on the walls.
 # Every model and fill runs in the same `s2d eval` process on the same frames
 # and samples, so the ratios are paired.
 # Usage: bash scripts/bench_densify.sh [data_dir] [model ...]
@@ -25,7 +27,8 @@ model_args=()
 for m in "${MODELS[@]}"; do model_args+=(--model "$m"); done
 sets=("kitchen_test|$DATA/kitchen_sequence[400:500]" "box|$DATA/box_sequence"
       "nyu_five|$DATA/nyu_five" "iclnuim_five|$DATA/iclnuim_five"
-      "single_frames|$DATA/single_frames" "synthetic_holdout|synthetic:800000:48")
+      "single_frames|$DATA/single_frames" "synthetic_holdout|synthetic:800000:48"
+      "synthetic_plain_holdout|synthetic:800000:48:1")
 for entry in "${sets[@]}"; do
   name=${entry%%|*}
   dataset=${entry#*|}

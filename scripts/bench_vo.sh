@@ -3,7 +3,9 @@
 # on the real sequences and on synthetic rooms (seeds 1..5, rendered once into
 # out/bench_vo/). Prints one markdown row per sequence, BA on the tracking thread.
 # The loop rows: the same rooms for 700 frames, one orbit and more, so the
-# camera comes back to where it started (loop closing).
+# camera comes back to where it started (loop closing). The plain rows: the
+# same rooms with plain walls and ceiling (configs/experiments/synth_plain_walls.yaml),
+# where only the furniture and the floor give features.
 # Usage: bash scripts/bench_vo.sh [data_dir]   (data_dir: the sample data with
 # kitchen_sequence/ and box_sequence/; default ../shared/data)
 set -euo pipefail
@@ -24,6 +26,12 @@ done
 for seed in 1 2 3 4 5; do
   dir="$OUT/synth_loop_seed$seed"
   [ -f "$dir/groundtruth.txt" ] || "$S2D" synth -o "$dir" --seed "$seed" --frames 700 >"$OUT/synth_loop_seed$seed.synth.log" 2>&1
+  sequences+=("$dir")
+done
+for seed in 1 2 3 4 5; do
+  dir="$OUT/synth_plain_seed$seed"
+  [ -f "$dir/groundtruth.txt" ] || "$S2D" synth -o "$dir" --seed "$seed" \
+    --config configs/experiments/synth_plain_walls.yaml >"$OUT/synth_plain_seed$seed.synth.log" 2>&1
   sequences+=("$dir")
 done
 # kitchen_sequence's intrinsics file holds the depth camera's (585); its colour

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # One row of VO accuracy for a config: kitchen_sequence at seven focal lengths
 # (its colour camera's is unpublished; the file holds the depth camera's 585),
-# box_sequence and the synthetic rooms of seeds 1-5 (rendered by
-# scripts/bench_vo.sh into out/bench_vo/). Cells: Sim(3) ATE % of the path,
+# box_sequence, the synthetic rooms of seeds 1-5 and the same rooms with plain
+# walls (p1-p5; all rendered by scripts/bench_vo.sh into out/bench_vo/). Cells: Sim(3) ATE % of the path,
 # with the lost frames in brackets when there are any. Two runs at a time.
 # SEEDS="0 1 2 3" runs every cell once per RANSAC seed (random_seed appended to
 # the config, which must not set it) and prints the median and the range: the
@@ -18,8 +18,10 @@ SEEDS=${SEEDS:-0}
 OUT=out/vo_sweep/$(basename "${CONFIG:-default}" .yaml)
 mkdir -p "$OUT"
 for seed in 1 2 3 4 5; do
-  [ -f "out/bench_vo/synth_seed$seed/groundtruth.txt" ] ||
-    { echo "vo_sweep: out/bench_vo/synth_seed$seed missing: run scripts/bench_vo.sh once" >&2; exit 1; }
+  for room in synth_seed$seed synth_plain_seed$seed; do
+    [ -f "out/bench_vo/$room/groundtruth.txt" ] ||
+      { echo "vo_sweep: out/bench_vo/$room missing: run scripts/bench_vo.sh once" >&2; exit 1; }
+  done
 done
 names=() ; commands=()
 for f in 505 525 545 565 575 585 595; do
@@ -28,6 +30,7 @@ for f in 505 525 545 565 575 585 595; do
 done
 names+=(box); commands+=("$DATA/box_sequence")
 for seed in 1 2 3 4 5; do names+=("s$seed"); commands+=("out/bench_vo/synth_seed$seed"); done
+for seed in 1 2 3 4 5; do names+=("p$seed"); commands+=("out/bench_vo/synth_plain_seed$seed"); done
 for r in $SEEDS; do
   config="$OUT/config_seed$r.yaml"
   { [ -n "$CONFIG" ] && cat "$CONFIG"; echo; echo "random_seed: $r"; } >"$config"
@@ -57,6 +60,6 @@ for n in "${names[@]}"; do
       print cell
     }') |"
 done
-echo "| config | kitchen 505 | 525 | 545 | 565 | 575 | 585 (file) | 595 | box | seed 1 | 2 | 3 | 4 | 5 |"
-echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+echo "| config | kitchen 505 | 525 | 545 | 565 | 575 | 585 (file) | 595 | box | seed 1 | 2 | 3 | 4 | 5 | plain 1 | 2 | 3 | 4 | 5 |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 echo "$row"
