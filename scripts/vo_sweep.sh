@@ -7,7 +7,7 @@
 # SEEDS="0 1 2 3" runs every cell once per RANSAC seed (random_seed appended to
 # the config, which must not set it) and prints the median and the range: the
 # VO's outcome on a hard stretch depends on its samples, and one run hides that.
-# Usage: [SEEDS="0 1 2 3"] bash scripts/vo_sweep.sh [config.yaml] [data_dir]
+# Usage: [SEEDS="0 1 2 3"] [SUMMARY_ONLY=1] bash scripts/vo_sweep.sh [config.yaml] [data_dir]
 #        (default: default config, seed 0, ../shared/data)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -32,6 +32,7 @@ names+=(box); commands+=("$DATA/box_sequence")
 for seed in 1 2 3 4 5; do names+=("s$seed"); commands+=("out/bench_vo/synth_seed$seed"); done
 for seed in 1 2 3 4 5; do names+=("p$seed"); commands+=("out/bench_vo/synth_plain_seed$seed"); done
 for r in $SEEDS; do
+  [ -n "${SUMMARY_ONLY:-}" ] && break  # SUMMARY_ONLY=1: the table from the logs already in $OUT
   config="$OUT/config_seed$r.yaml"
   { [ -n "$CONFIG" ] && cat "$CONFIG"; echo; echo "random_seed: $r"; } >"$config"
   for i in "${!names[@]}"; do
@@ -46,8 +47,10 @@ for n in "${names[@]}"; do
   cells=""
   for r in $SEEDS; do
     log="$OUT/${n}_seed$r.log"
+    [ -f "$log" ] || { cells="$cells nan:0"; continue; }  # a sweep from before this cell existed
     ate=$(grep -o '= [0-9.]* % of' "$log" | head -1 | cut -d' ' -f2)
-    lost=$(grep -o 'lost [0-9]*' "$log" | head -1 | cut -d' ' -f2)
+    # The summary line; the progress lines also say "lost" (a frame's status).
+    lost=$(grep -m1 '^frames ' "$log" | grep -o 'lost [0-9]*' | cut -d' ' -f2)
     cells="$cells ${ate:-nan}:${lost:-0}"
   done
   # One seed: "ATE (lost)"; several: "median [min-max] (lost frames, summed)".
