@@ -55,10 +55,12 @@ for n in "${names[@]}"; do
   done
   # One seed: "ATE (lost)"; several: "median [min-max] (lost frames, summed)".
   row="$row $(echo $cells | tr ' ' '\n' | sort -t: -k1,1g | awk -F: '
-    { a[NR] = $1; lost += $2 }
+    $1 == "nan" { next }
+    { a[++n] = $1; lost += $2 }
     END {
-      m = (NR % 2) ? a[(NR + 1) / 2] : (a[NR / 2] + a[NR / 2 + 1]) / 2
-      cell = (NR == 1) ? sprintf("%.2f", a[1]) : sprintf("%.2f [%.2f-%.2f]", m, a[1], a[NR])
+      if (n == 0) { print "-"; exit }
+      m = (n % 2) ? a[(n + 1) / 2] : (a[n / 2] + a[n / 2 + 1]) / 2
+      cell = (n == 1) ? sprintf("%.2f", a[1]) : sprintf("%.2f [%.2f-%.2f]", m, a[1], a[n])
       if (lost > 0) cell = cell " (" lost ")"
       print cell
     }') |"
