@@ -3,7 +3,8 @@
 # (its colour camera's is unpublished; the file holds the depth camera's 585),
 # box_sequence, the synthetic rooms of seeds 1-5 and the same rooms with plain
 # walls (p1-p5; all rendered by scripts/bench_vo.sh into out/bench_vo/). Cells: Sim(3) ATE % of the path,
-# with the lost frames in brackets when there are any. Two runs at a time.
+# with the lost frames in brackets when there are any; a second row has the
+# median over the seeds of the map's depth-scale spread. Two runs at a time.
 # SEEDS="0 1 2 3" runs every cell once per RANSAC seed (random_seed appended to
 # the config, which must not set it) and prints the median and the range: the
 # VO's outcome on a hard stretch depends on its samples, and one run hides that.
@@ -43,8 +44,10 @@ for r in $SEEDS; do
 done
 wait
 row="| ${CONFIG:-default config} |"
+spread_row="| ${CONFIG:-default config}, depth-scale spread % |"
 for n in "${names[@]}"; do
   cells=""
+  spreads=""
   for r in $SEEDS; do
     log="$OUT/${n}_seed$r.log"
     [ -f "$log" ] || { cells="$cells nan:0"; continue; }  # a sweep from before this cell existed
@@ -52,7 +55,19 @@ for n in "${names[@]}"; do
     # The summary line; the progress lines also say "lost" (a frame's status).
     lost=$(grep -m1 '^frames ' "$log" | grep -o 'lost [0-9]*' | cut -d' ' -f2)
     cells="$cells ${ate:-nan}:${lost:-0}"
+    # The map's depth-scale spread (RGB-D sequences with two or more 100-frame windows).
+    line=$(grep 'per 100 frames: .* spread' "$log" | tail -1 || true)
+    if [ "$(echo "$line" | sed 's/.*frames: //; s/ ->.*//' | wc -w)" -ge 2 ]; then
+      spreads="$spreads $(echo "$line" | grep -o 'spread [0-9.]*' | cut -d' ' -f2)"
+    fi
   done
+  # Median of the seeds' spreads, or "-".
+  spread_row="$spread_row $(echo $spreads | tr ' ' '\n' | sort -g | awk '
+    NF { a[++n] = $1 }
+    END {
+      if (n == 0) { print "-"; exit }
+      printf "%.2f\n", (n % 2) ? a[(n + 1) / 2] : (a[n / 2] + a[n / 2 + 1]) / 2
+    }') |"
   # One seed: "ATE (lost)"; several: "median [min-max] (lost frames, summed)".
   row="$row $(echo $cells | tr ' ' '\n' | sort -t: -k1,1g | awk -F: '
     $1 == "nan" { next }
@@ -68,3 +83,4 @@ done
 echo "| config | kitchen 505 | 525 | 545 | 565 | 575 | 585 (file) | 595 | box | seed 1 | 2 | 3 | 4 | 5 | plain 1 | 2 | 3 | 4 | 5 |"
 echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 echo "$row"
+echo "$spread_row"
