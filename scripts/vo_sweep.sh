@@ -43,6 +43,21 @@ for r in $SEEDS; do
   done
 done
 wait
+# Reads "value:lost" lines (value nan: no log) and prints their median, with
+# the range when there are several and range is 1, and the lost frames summed
+# when any; "-" when there is no value.
+summarise() {
+  sort -t: -k1,1g | awk -F: -v range="$1" '
+    $1 == "nan" || $1 == "" { next }
+    { a[++n] = $1; lost += $2 }
+    END {
+      if (n == 0) { print "-"; exit }
+      m = (n % 2) ? a[(n + 1) / 2] : (a[n / 2] + a[n / 2 + 1]) / 2
+      cell = (n == 1 || !range) ? sprintf("%.2f", m) : sprintf("%.2f [%.2f-%.2f]", m, a[1], a[n])
+      if (lost > 0) cell = cell " (" lost ")"
+      print cell
+    }'
+}
 row="| ${CONFIG:-default config} |"
 spread_row="| ${CONFIG:-default config}, depth-scale spread % |"
 for n in "${names[@]}"; do
@@ -58,27 +73,12 @@ for n in "${names[@]}"; do
     # The map's depth-scale spread (RGB-D sequences with two or more 100-frame windows).
     line=$(grep 'per 100 frames: .* spread' "$log" | tail -1 || true)
     if [ "$(echo "$line" | sed 's/.*frames: //; s/ ->.*//' | wc -w)" -ge 2 ]; then
-      spreads="$spreads $(echo "$line" | grep -o 'spread [0-9.]*' | cut -d' ' -f2)"
+      spreads="$spreads $(echo "$line" | grep -o 'spread [0-9.]*' | cut -d' ' -f2):0"
     fi
   done
-  # Median of the seeds' spreads, or "-".
-  spread_row="$spread_row $(echo $spreads | tr ' ' '\n' | sort -g | awk '
-    NF { a[++n] = $1 }
-    END {
-      if (n == 0) { print "-"; exit }
-      printf "%.2f\n", (n % 2) ? a[(n + 1) / 2] : (a[n / 2] + a[n / 2 + 1]) / 2
-    }') |"
   # One seed: "ATE (lost)"; several: "median [min-max] (lost frames, summed)".
-  row="$row $(echo $cells | tr ' ' '\n' | sort -t: -k1,1g | awk -F: '
-    $1 == "nan" { next }
-    { a[++n] = $1; lost += $2 }
-    END {
-      if (n == 0) { print "-"; exit }
-      m = (n % 2) ? a[(n + 1) / 2] : (a[n / 2] + a[n / 2 + 1]) / 2
-      cell = (n == 1) ? sprintf("%.2f", a[1]) : sprintf("%.2f [%.2f-%.2f]", m, a[1], a[n])
-      if (lost > 0) cell = cell " (" lost ")"
-      print cell
-    }') |"
+  row="$row $(echo $cells | tr ' ' '\n' | summarise 1) |"
+  spread_row="$spread_row $(echo $spreads | tr ' ' '\n' | summarise 0) |"
 done
 echo "| config | kitchen 505 | 525 | 545 | 565 | 575 | 585 (file) | 595 | box | seed 1 | 2 | 3 | 4 | 5 | plain 1 | 2 | 3 | 4 | 5 |"
 echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
