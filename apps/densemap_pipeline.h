@@ -17,10 +17,14 @@ namespace s2d::app {
 
 // Densified depth blends foreground and background across depth edges; the
 // map drops those pixels (default synthetic sequence, cnn: mean map error
-// 0.146 -> 0.118 m, completeness 72.2 -> 70.0 %).
+// 0.146 -> 0.118 m, completeness 72.2 -> 70.0 %). A point that 5 other
+// keyframes see past is a wrong prediction floating in free space
+// (kitchen_sequence, cnn: map median 0.081 -> 0.070 m at 69.3 -> 69.0 %
+// completeness; box_sequence unchanged; README "Dense maps").
 inline MappingConfig DensemapMappingDefaults() {
   MappingConfig mapping;
   mapping.max_depth_step = 0.03;
+  mapping.free_space_max_violations = 5;
   return mapping;
 }
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <unordered_map>
 #include <utility>
 
@@ -36,6 +37,14 @@ void MappingConfig::Check() const {
              "must be in [1, 64]");
   CheckField(max_depth_step >= 0 && std::isfinite(max_depth_step), "mapping", "max_depth_step",
              max_depth_step, "must be >= 0 (0 = keep depth-edge pixels)");
+  CheckField(free_space_max_violations >= 0, "mapping", "free_space_max_violations",
+             free_space_max_violations, "must be >= 0 (0 = off)");
+  CheckField(free_space_tolerance > 0 && free_space_tolerance < 1, "mapping",
+             "free_space_tolerance", free_space_tolerance, "must be in (0, 1)");
+  if (free_space_max_violations > 0 && fusion == "points") {
+    CheckField(keep_keyframe_clouds, "mapping", "keep_keyframe_clouds", keep_keyframe_clouds,
+               "must be true for the free-space check (free_space_max_violations > 0)");
+  }
   CheckField(min_voxel_points >= 1, "mapping", "min_voxel_points", min_voxel_points,
              "must be >= 1");
   CheckField(outlier_neighbors >= 2, "mapping", "outlier_neighbors", outlier_neighbors,
@@ -300,6 +309,7 @@ struct DenseMap::Impl {
   // A keyframe's contribution in its own camera frame, already voxelised there
   // (bounded size per keyframe), so it can be re-posed without the depth image.
   struct KeyframeCloud {
+    PinholeCamera camera;
     Eigen::Isometry3d world_from_cam;
     double depth_scale = 1;  // applied to points_in_cam already
     std::vector<Eigen::Vector3f> points_in_cam;
@@ -371,6 +381,79 @@ struct DenseMap::Impl {
     for (const auto& [id, kf] : keyframes) Fuse(kf);
   }
 
+  // What one keyframe sees: its nearest surface per 4x4-pixel cell, from its
+  // own cloud. Cells follow the pinhole model without distortion, for the
+  // buffer and the points tested against it alike.
+  struct SeenDepth {
+    static constexpr int kCell = 4;
+    Eigen::Isometry3f cam_from_world;
+    float fx, fy, cx, cy;
+    int cols, rows;
+    std::vector<float> nearest;  // metres; infinity = nothing seen
+
+    int CellOf(const Eigen::Vector3f& q) const {  // q in this camera; -1 outside
+      if (!(q.z() > 0)) return -1;
+      const float x = fx * q.x() / q.z() + cx, y = fy * q.y() / q.z() + cy;
+      if (!(x >= 0 && y >= 0 && x < cols && y < rows)) return -1;
+      return static_cast<int>(y) * cols + static_cast<int>(x);
+    }
+  };
+
+  static SeenDepth SeenBy(const KeyframeCloud& kf) {
+    SeenDepth b;
+    constexpr int kCell = SeenDepth::kCell;
+    b.cam_from_world = kf.world_from_cam.inverse().cast<float>();
+    b.fx = static_cast<float>(kf.camera.fx()) / kCell;
+    b.fy = static_cast<float>(kf.camera.fy()) / kCell;
+    b.cx = static_cast<float>(kf.camera.cx()) / kCell;
+    b.cy = static_cast<float>(kf.camera.cy()) / kCell;
+    b.cols = (kf.camera.width() + kCell - 1) / kCell;
+    b.rows = (kf.camera.height() + kCell - 1) / kCell;
+    const float inf = std::numeric_limits<float>::infinity();
+    std::vector<float> nearest(static_cast<size_t>(b.cols) * b.rows, inf);
+    for (const Eigen::Vector3f& q : kf.points_in_cam) {
+      const int cell = b.CellOf(q);
+      if (cell >= 0) nearest[cell] = std::min(nearest[cell], q.z());
+    }
+    // Edges sit a few pixels apart in two keyframes' depth (pose error,
+    // densifier blur): a cell holds the nearest surface of its 3x3 neighbours.
+    b.nearest.assign(nearest.size(), inf);
+    for (int v = 0; v < b.rows; ++v) {
+      for (int u = 0; u < b.cols; ++u) {
+        float z = nearest[static_cast<size_t>(v) * b.cols + u];
+        if (!std::isfinite(z)) continue;  // nothing seen here
+        for (int vv = std::max(0, v - 1); vv <= std::min(b.rows - 1, v + 1); ++vv)
+          for (int uu = std::max(0, u - 1); uu <= std::min(b.cols - 1, u + 1); ++uu)
+            z = std::min(z, nearest[static_cast<size_t>(vv) * b.cols + uu]);
+        b.nearest[static_cast<size_t>(v) * b.cols + u] = z;
+      }
+    }
+    return b;
+  }
+
+  // Leaves out the points that free_space_max_violations keyframes see past:
+  // the keyframe's surface along the point's ray lies beyond it by more than
+  // free_space_tolerance of its depth.
+  PointCloud DropSeenThrough(const PointCloud& cloud) const {
+    std::vector<SeenDepth> seen;
+    for (const auto& [id, kf] : keyframes) seen.push_back(SeenBy(kf));
+    const float keep_ratio = 1.f - static_cast<float>(config.free_space_tolerance);
+    PointCloud out;
+    for (size_t i = 0; i < cloud.size(); ++i) {
+      int violations = 0;
+      for (const SeenDepth& b : seen) {
+        const Eigen::Vector3f q = b.cam_from_world * cloud.points[i];
+        const int cell = b.CellOf(q);
+        if (cell >= 0 && std::isfinite(b.nearest[cell]) && q.z() < keep_ratio * b.nearest[cell])
+          ++violations;
+      }
+      if (violations >= config.free_space_max_violations) continue;
+      out.points.push_back(cloud.points[i]);
+      if (cloud.HasColors()) out.colors.push_back(cloud.colors[i]);
+    }
+    return out;
+  }
+
   MappingConfig config;
   internal::VoxelGrid grid;
   PointCloud raw;  // voxel_size_m <= 0: every point
@@ -427,6 +510,7 @@ size_t DenseMap::AddKeyframe(int64_t keyframe_id, const KeyframeDepth& given) {
   const PointCloud in_cam = internal::BackProject(keyframe, config, m.Rays(keyframe.camera),
                                                   Eigen::Isometry3d::Identity());
   Impl::KeyframeCloud kf;
+  kf.camera = keyframe.camera;
   kf.world_from_cam = keyframe.world_from_cam;
   kf.depth_scale = keyframe.depth_scale;
   if (config.voxel_size_m > 0) {
@@ -500,6 +584,7 @@ PointCloud DenseMap::Cloud() const {
     cloud.colors = std::move(mesh.colors);
   } else {
     cloud = m.config.voxel_size_m > 0 ? m.grid.Cloud(m.config.min_voxel_points) : m.raw;
+    if (m.config.free_space_max_violations > 0) cloud = m.DropSeenThrough(cloud);
   }
   if (m.config.remove_outliers && cloud.size() > static_cast<size_t>(m.config.outlier_neighbors)) {
     cloud = RemoveStatisticalOutliers(cloud, m.config.outlier_neighbors, m.config.outlier_std_ratio);

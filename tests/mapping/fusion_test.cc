@@ -1,5 +1,6 @@
 // TSDF fusion: averaging noisy keyframes, the multi-view consistency check,
-// re-fusion with refined poses, and the mesh PLY.
+// re-fusion with refined poses, and the mesh PLY; the points fusion's
+// free-space check.
 #include <algorithm>
 #include <filesystem>
 #include <map>
@@ -145,6 +146,80 @@ TEST(TsdfFusion, ConsistencyCheckRemovesAnInjectedOutlierKeyframe) {
     } else {
       EXPECT_EQ(far, 0u) << "the consistency check left points of the outlier keyframe";
       EXPECT_LT(Quantile(d, 0.95), 0.015);
+    }
+  }
+}
+
+MappingConfig PointsWithFreeSpaceCheck(int max_violations) {
+  MappingConfig c;
+  c.voxel_size_m = 0.02;
+  c.pixel_stride = 1;
+  c.free_space_max_violations = max_violations;
+  c.free_space_tolerance = 0.1;
+  return c;
+}
+
+TEST(PointsFusion, FreeSpaceCheckDropsAKeyframeFloatingInFrontOfTheWalls) {
+  const BoxRoom room;
+  auto kfs = Keyframes(room, 6);
+  // Each keyframe trusts the middle of its image only (a hull), so each sees
+  // part of what the others map.
+  for (KeyframeDepth& kf : kfs) {
+    kf.trusted = cv::Mat(kf.depth.size(), CV_8U, cv::Scalar(0));
+    kf.trusted(cv::Rect(kf.depth.cols / 5, kf.depth.rows / 5, 3 * kf.depth.cols / 5,
+                        3 * kf.depth.rows / 5)) = 255;
+  }
+  // A keyframe whose depth is 30 % too near: its surface floats in the room,
+  // where the other keyframes see through to the walls.
+  KeyframeDepth outlier = kfs[2];
+  const cv::Mat too_near = kfs[2].depth * 0.7;
+  outlier.depth = too_near;
+  kfs.push_back(outlier);
+  size_t far_without = 0, near_without = 0;
+  for (int max_violations : {0, 2}) {
+    DenseMap map(PointsWithFreeSpaceCheck(max_violations));
+    for (size_t i = 0; i < kfs.size(); ++i) map.AddKeyframe(static_cast<int64_t>(i), kfs[i]);
+    const auto d = Distances(room, map.Cloud().points);
+    ASSERT_FALSE(d.empty());
+    const size_t far = d.end() - std::upper_bound(d.begin(), d.end(), 0.1);
+    const size_t near = std::upper_bound(d.begin(), d.end(), 0.02) - d.begin();
+    if (max_violations == 0) {
+      EXPECT_GT(far, 4000u) << "the floating keyframe is in the unchecked map";
+      far_without = far;
+      near_without = near;
+    } else {
+      // What is left of it lies where fewer than 2 other keyframes look.
+      EXPECT_LT(far, 0.15 * far_without) << "the free-space check left the floating keyframe";
+      EXPECT_GT(near, 0.97 * near_without) << "the check also removed the true surface";
+    }
+  }
+}
+
+TEST(PointsFusion, FreeSpaceCheckKeepsTheWallsOneWrongKeyframeSeesPast) {
+  const BoxRoom room;
+  auto kfs = Keyframes(room, 6);
+  size_t near_clean = 0;
+  {
+    DenseMap clean(PointsWithFreeSpaceCheck(0));
+    for (size_t i = 0; i < kfs.size(); ++i) clean.AddKeyframe(static_cast<int64_t>(i), kfs[i]);
+    const auto d = Distances(room, clean.Cloud().points);
+    near_clean = std::upper_bound(d.begin(), d.end(), 0.02) - d.begin();
+  }
+  // One keyframe 30 % too far sees "through" every true wall in its view; one
+  // vote must not remove them.
+  KeyframeDepth outlier = kfs[2];
+  const cv::Mat too_far = kfs[2].depth * 1.3;
+  outlier.depth = too_far;
+  kfs.push_back(outlier);
+  for (int max_violations : {1, 2}) {
+    DenseMap map(PointsWithFreeSpaceCheck(max_violations));
+    for (size_t i = 0; i < kfs.size(); ++i) map.AddKeyframe(static_cast<int64_t>(i), kfs[i]);
+    const auto d = Distances(room, map.Cloud().points);
+    const size_t near = std::upper_bound(d.begin(), d.end(), 0.02) - d.begin();
+    if (max_violations == 1) {
+      EXPECT_LT(near, 0.8 * near_clean) << "a single vote should remove the walls it sees past";
+    } else {
+      EXPECT_GT(near, 0.97 * near_clean);
     }
   }
 }

@@ -283,6 +283,20 @@ TEST(MappingConfig, CheckNamesTheBadField) {
   config = MappingConfig();
   config.voxel_size_m = 0;
   EXPECT_NO_THROW(config.Check());
+  // The free-space check tests points against the keyframes' own clouds.
+  config = MappingConfig();
+  config.free_space_max_violations = 5;
+  config.keep_keyframe_clouds = false;
+  try {
+    config.Check();
+    FAIL() << "no throw";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("mapping.keep_keyframe_clouds"), std::string::npos)
+        << e.what();
+  }
+  config = MappingConfig();
+  config.free_space_tolerance = 1.0;
+  EXPECT_THROW(config.Check(), Error);
 }
 
 PointCloud RandomCloud(size_t n, bool normals) {

@@ -43,6 +43,14 @@ struct MappingConfig {
   // densifiers blend foreground and background; it is not mapped (0 = off).
   double max_depth_step = 0.0;
   int min_voxel_points = 1;       // voxels with fewer fused points are left out of Cloud()
+  // Free-space check (points fusion; needs keep_keyframe_clouds): a map point
+  // nearer than (1 - free_space_tolerance) x the depth another keyframe maps
+  // along the same ray lies in space that keyframe sees through, so one of the
+  // two predictions is wrong. Cloud() leaves out the points that this many
+  // keyframes see through (0 = off; `s2d densemap` uses 5). One keyframe that
+  // predicts too far must not outvote the true surface, hence several.
+  int free_space_max_violations = 0;
+  double free_space_tolerance = 0.2;
   bool keep_keyframe_clouds = true;  // keep per-keyframe clouds (camera frame, voxelised) so
                                      // UpdatePoses() can re-stitch with refined poses
   bool remove_outliers = false;   // statistical outlier removal in Cloud() (PCL)
@@ -67,6 +75,8 @@ struct MappingConfig {
     v("pixel_stride", pixel_stride);
     v("max_depth_step", max_depth_step);
     v("min_voxel_points", min_voxel_points);
+    v("free_space_max_violations", free_space_max_violations);
+    v("free_space_tolerance", free_space_tolerance);
     v("keep_keyframe_clouds", keep_keyframe_clouds);
     v("remove_outliers", remove_outliers);
     v("outlier_neighbors", outlier_neighbors);
