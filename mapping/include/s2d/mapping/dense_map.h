@@ -48,7 +48,8 @@ struct MappingConfig {
   // along the same ray lies in space that keyframe sees through, so one of the
   // two predictions is wrong. Cloud() leaves out the points that this many
   // keyframes see through (0 = off; `s2d densemap` uses 5). One keyframe that
-  // predicts too far must not outvote the true surface, hence several.
+  // predicts too far must not outvote the true surface, hence several. Cost:
+  // map points x keyframes per Cloud() call.
   int free_space_max_violations = 0;
   double free_space_tolerance = 0.2;
   bool keep_keyframe_clouds = true;  // keep per-keyframe clouds (camera frame, voxelised) so
