@@ -42,8 +42,9 @@ void MappingConfig::Check() const {
   CheckField(free_space_tolerance > 0 && free_space_tolerance < 1, "mapping",
              "free_space_tolerance", free_space_tolerance, "must be in (0, 1)");
   if (free_space_max_violations > 0 && fusion == "points") {
-    CheckField(keep_keyframe_clouds, "mapping", "keep_keyframe_clouds", keep_keyframe_clouds,
-               "must be true for the free-space check (free_space_max_violations > 0)");
+    CheckField(keep_keyframe_clouds, "mapping", "keep_keyframe_clouds", "false",
+               "the free-space check needs the keyframe clouds: set it true, or "
+               "free_space_max_violations: 0 for a map without them");
   }
   CheckField(min_voxel_points >= 1, "mapping", "min_voxel_points", min_voxel_points,
              "must be >= 1");
