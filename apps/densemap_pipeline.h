@@ -19,7 +19,7 @@ namespace s2d::app {
 // map drops those pixels (default synthetic sequence, cnn: mean map error
 // 0.146 -> 0.118 m, completeness 72.2 -> 70.0 %). A point that 5 other
 // keyframes see past is a wrong prediction floating in free space
-// (kitchen_sequence, cnn: map median 0.081 -> 0.070 m at 69.3 -> 69.0 %
+// (kitchen_sequence, cnn: map median 0.081 -> 0.062 m at 69.3 -> 68.1 %
 // completeness; box_sequence unchanged; README "Dense maps").
 inline MappingConfig DensemapMappingDefaults() {
   MappingConfig mapping;

@@ -27,6 +27,7 @@ mapping:
   voxel_size_m: 0.02
   pixel_stride: 2
   max_depth_step: 0.03   # flying pixels on depth edges: mean map error -20 %, completeness -2 points (densemap_pipeline.h)
-  free_space_max_violations: 5   # drop points 5 keyframes see past (kitchen cnn: median 8.1 -> 7.0 cm; README)
-  free_space_tolerance: 0.2      # ... by more than this fraction of their depth
+  free_space_max_violations: 5   # drop points 5 keyframes see past (kitchen cnn: median 8.1 -> 6.2 cm; README)
+  free_space_tolerance: 0.1      # ... by more than this fraction of their depth
+  free_space_min_margin_m: 0.15  # ... and more than this, metres
   remove_outliers: false

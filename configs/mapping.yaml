@@ -7,7 +7,8 @@ pixel_stride: 2            # back-project every n-th pixel in x and y
 max_depth_step: 0.03       # drop depth-edge ("flying") pixels: 4-neighbour jump > 3 % of the depth (0 = keep)
 min_voxel_points: 1        # voxels with fewer fused points are dropped
 free_space_max_violations: 0  # drop points this many keyframes see past (0 = off; s2d densemap: 5)
-free_space_tolerance: 0.2  # ... by more than this fraction of their depth
+free_space_tolerance: 0.1  # ... by more than this fraction of their depth
+free_space_min_margin_m: 0.15  # ... and more than this, metres
 keep_keyframe_clouds: true # keep per-keyframe clouds so the map can be re-stitched with refined poses
 remove_outliers: false     # statistical outlier removal (PCL) on the final cloud
 outlier_neighbors: 16      # k of the outlier filter

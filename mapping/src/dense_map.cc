@@ -41,6 +41,8 @@ void MappingConfig::Check() const {
              free_space_max_violations, "must be >= 0 (0 = off)");
   CheckField(free_space_tolerance > 0 && free_space_tolerance < 1, "mapping",
              "free_space_tolerance", free_space_tolerance, "must be in (0, 1)");
+  CheckField(free_space_min_margin_m >= 0 && std::isfinite(free_space_min_margin_m), "mapping",
+             "free_space_min_margin_m", free_space_min_margin_m, "must be >= 0");
   if (free_space_max_violations > 0 && fusion == "points") {
     CheckField(keep_keyframe_clouds, "mapping", "keep_keyframe_clouds", "false",
                "the free-space check needs the keyframe clouds: set it true, or "
@@ -434,18 +436,20 @@ struct DenseMap::Impl {
 
   // Leaves out the points that free_space_max_violations keyframes see past:
   // the keyframe's surface along the point's ray lies beyond it by more than
-  // free_space_tolerance of its depth.
+  // free_space_tolerance of its depth and more than free_space_min_margin_m.
   PointCloud DropSeenThrough(const PointCloud& cloud) const {
     std::vector<SeenDepth> seen;
     for (const auto& [id, kf] : keyframes) seen.push_back(SeenBy(kf));
     const float keep_ratio = 1.f - static_cast<float>(config.free_space_tolerance);
+    const float min_margin = static_cast<float>(config.free_space_min_margin_m);
     PointCloud out;
     for (size_t i = 0; i < cloud.size(); ++i) {
       int violations = 0;
       for (const SeenDepth& b : seen) {
         const Eigen::Vector3f q = b.cam_from_world * cloud.points[i];
         const int cell = b.CellOf(q);
-        if (cell >= 0 && std::isfinite(b.nearest[cell]) && q.z() < keep_ratio * b.nearest[cell])
+        if (cell >= 0 && std::isfinite(b.nearest[cell]) && q.z() < keep_ratio * b.nearest[cell] &&
+            q.z() < b.nearest[cell] - min_margin)
           ++violations;
       }
       if (violations >= config.free_space_max_violations) continue;

@@ -44,14 +44,16 @@ struct MappingConfig {
   double max_depth_step = 0.0;
   int min_voxel_points = 1;       // voxels with fewer fused points are left out of Cloud()
   // Free-space check (points fusion; needs keep_keyframe_clouds): a map point
-  // nearer than (1 - free_space_tolerance) x the depth another keyframe maps
-  // along the same ray lies in space that keyframe sees through, so one of the
-  // two predictions is wrong. Cloud() leaves out the points that this many
-  // keyframes see through (0 = off; `s2d densemap` uses 5). One keyframe that
-  // predicts too far must not outvote the true surface, hence several. Cost:
-  // map points x keyframes per Cloud() call.
+  // in front of the depth another keyframe maps along the same ray, by more
+  // than free_space_tolerance of that depth and more than
+  // free_space_min_margin_m, lies in space that keyframe sees through, so one
+  // of the two predictions is wrong. Cloud() leaves out the points that this
+  // many keyframes see through (0 = off; `s2d densemap` uses 5). One keyframe
+  // that predicts too far must not outvote the true surface, hence several.
+  // Cost: map points x keyframes per Cloud() call.
   int free_space_max_violations = 0;
-  double free_space_tolerance = 0.2;
+  double free_space_tolerance = 0.1;      // of the depth seen past
+  double free_space_min_margin_m = 0.15;  // metres: close range needs more than 10 %
   bool keep_keyframe_clouds = true;  // keep per-keyframe clouds (camera frame, voxelised) so
                                      // UpdatePoses() can re-stitch with refined poses
   bool remove_outliers = false;   // statistical outlier removal in Cloud() (PCL)
@@ -78,6 +80,7 @@ struct MappingConfig {
     v("min_voxel_points", min_voxel_points);
     v("free_space_max_violations", free_space_max_violations);
     v("free_space_tolerance", free_space_tolerance);
+    v("free_space_min_margin_m", free_space_min_margin_m);
     v("keep_keyframe_clouds", keep_keyframe_clouds);
     v("remove_outliers", remove_outliers);
     v("outlier_neighbors", outlier_neighbors);
