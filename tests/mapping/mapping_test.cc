@@ -297,6 +297,9 @@ TEST(MappingConfig, CheckNamesTheBadField) {
   config = MappingConfig();
   config.free_space_tolerance = 1.0;
   EXPECT_THROW(config.Check(), Error);
+  config = MappingConfig();
+  config.free_space_min_margin_m = -0.1;
+  EXPECT_THROW(config.Check(), Error);
 }
 
 PointCloud RandomCloud(size_t n, bool normals) {
