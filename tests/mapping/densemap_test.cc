@@ -139,7 +139,7 @@ TEST_F(Densemap, DefaultRunMatchesTheReadmeTable) {
   EXPECT_EQ(r.lost, 0);
   EXPECT_EQ(r.initializing, 0);
   ASSERT_TRUE(r.map_accuracy.has_value());
-  EXPECT_NEAR(r.map_accuracy->median_m, 0.063, 0.003);      // README: 0.063 m
+  EXPECT_NEAR(r.map_accuracy->median_m, 0.063, 0.003);     // README: 0.063 m
   EXPECT_NEAR(r.map_accuracy->completeness, 0.706, 0.02);  // README: 70.6 %
 }
 
