@@ -28,9 +28,11 @@ void AddEvalmapCommand(CLI::App& app) {
   cmd->add_option("--model", model, "model file for the cnn backend");
   cmd->add_option("--max-frames", max_frames, "use only the first N frames");
   static std::string fusion;
-  cmd->add_option("--fusion", fusion,
-                  "mapping.fusion: 'tsdf' (signed distance fusion, multi-view check, mesh.ply) "
-                  "or 'points' (per-voxel average of the points)");
+  cmd->add_option(
+      "--fusion", fusion,
+      "mapping.fusion: 'points' (per-voxel average of the points; with mapping.mesh, the "
+      "default, also mesh.ply from a TSDF beside it) or 'tsdf' (signed distance "
+      "fusion, multi-view check: the map is the mesh's vertices)");
   cmd->add_option("--poses", poses,
                   "stitch with 'vo' (default) or 'gt' poses (VO still picks the keyframes and "
                   "gives the landmarks)");

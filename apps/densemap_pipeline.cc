@@ -537,6 +537,13 @@ void FinishMap(KeyframeFeed& feed, const VoPass& pass, const DensemapConfig& con
       PointCloud aligned = cloud;
       for (auto& p : aligned.points) p = map_to_gt(p.cast<double>()).cast<float>();
       result->map_accuracy = EvaluateMap(aligned, pass.gt_map.Cloud(), config.completeness_threshold_m);
+      if (!snapshot.mesh.empty()) {
+        PointCloud vertices;
+        for (const Eigen::Vector3f& p : snapshot.mesh.vertices)
+          vertices.points.push_back(map_to_gt(p.cast<double>()).cast<float>());
+        result->mesh_accuracy =
+            EvaluateMap(vertices, pass.gt_map.Cloud(), config.completeness_threshold_m);
+      }
       result->densify_mae_m = feed.DensifyMae();
       stages->Add("evaluation (not in frames/s)", t, excluded_ms);
     }

@@ -20,11 +20,17 @@ namespace s2d::app {
 // 0.146 -> 0.118 m, completeness 72.2 -> 70.0 %). A point that 5 other
 // keyframes see past is a wrong prediction floating in free space
 // (kitchen_sequence, cnn: map median 0.081 -> 0.062 m at 69.3 -> 68.1 %
-// completeness; box_sequence unchanged; README "Dense maps").
+// completeness; box_sequence unchanged), and a point behind the surface 3
+// other keyframes map in front of it along its own ray was predicted too far
+// (kitchen 0.063 -> 0.050 m at 68.2 -> 65.3 %, box 0.030 -> 0.027 m; README
+// "Dense maps"). The points map is the more complete one; a TSDF fused beside
+// it gives mesh.ply.
 inline MappingConfig DensemapMappingDefaults() {
   MappingConfig mapping;
   mapping.max_depth_step = 0.03;
   mapping.free_space_max_violations = 5;
+  mapping.occluded_max_violations = 3;
+  mapping.mesh = true;
   return mapping;
 }
 
@@ -162,20 +168,21 @@ struct DensemapResult {
   // evaluated (fewer than 3 matched poses): never a report of zeros.
   std::optional<TrajectoryErrors> ate;
   std::optional<MapAccuracy> map_accuracy;  // after the Sim(3) alignment of the trajectory
+  std::optional<MapAccuracy> mesh_accuracy;  // the mesh's vertices, the same alignment
   double map_scale = 1;         // GT metres per map unit used to align the map
   double densify_mae_m = 0;     // mean |dense - gt| inside the trusted region (GT depth)
   // Set by RunEvalmap: the keyframes came from one VO pass shared by every
   // backend; wall_s is then this backend's densify + mapping pass only.
   bool shared_vo_pass = false;
   double vo_wall_s = 0;         // that VO pass, seconds
-  size_t mesh_triangles = 0;    // fusion tsdf
+  size_t mesh_triangles = 0;    // fusion tsdf or mapping.mesh
   std::string map_path, report_path, views_path, trajectory_path;
-  std::string mesh_path;        // fusion tsdf: mesh.ply
+  std::string mesh_path;  // fusion tsdf or mapping.mesh: mesh.ply
 };
 
 // Runs the whole chain on `sequence_path` (any OpenSequence layout) and writes
-// out_dir/{map.ply, mesh.ply (tsdf), trajectory.txt, keyframes/, report.md,
-// map_views.png} as one unit (RunOutputs: the previous run's files are
+// out_dir/{map.ply, mesh.ply (fusion tsdf or mapping.mesh), trajectory.txt,
+// keyframes/, report.md, map_views.png} as one unit (RunOutputs: the previous run's files are
 // replaced, manifest.txt is written last; a failed run leaves them as they were).
 // Throws s2d::Error for an unreadable or empty sequence, a missing model, ...
 DensemapResult RunDensemap(const std::string& sequence_path, const std::string& out_dir,

@@ -288,6 +288,14 @@ std::string FormatReport(const DensemapResult& r, const DensemapConfig& config) 
                   "| map precision | %.1f %% of the map points within %.2f m of the GT surface |\n",
                   100 * a.precision, a.threshold_m);
     s << line;
+    if (r.mesh_accuracy) {
+      const MapAccuracy& m = *r.mesh_accuracy;
+      std::snprintf(line, sizeof(line),
+                    "| mesh accuracy (its vertices) | median %.4f m, mean %.4f m, p90 %.4f m; "
+                    "completeness %.1f %%, precision %.1f %% |\n",
+                    m.median_m, m.mean_m, m.p90_m, 100 * m.completeness, 100 * m.precision);
+      s << line;
+    }
     std::snprintf(line, sizeof(line), "| densified depth MAE in trusted region | %.4f m |\n",
                   r.densify_mae_m);
     s << line;
@@ -312,7 +320,9 @@ std::string FormatReport(const DensemapResult& r, const DensemapConfig& config) 
          "worker thread fed through a bounded queue (tracking blocks when it is full, no keyframe "
          "is dropped). The map";
   s << " is re-fused at the end with the keyframe poses after local bundle "
-       "adjustment. CPU ms: CPU time of the thread that ran the stage (wall minus waiting for a core; LibTorch's extra intra-op threads not included).\n\nFiles: map.ply, mesh.ply (tsdf fusion), trajectory.txt (TUM), map_views.png, keyframes/, "
+       "adjustment. CPU ms: CPU time of the thread that ran the stage (wall minus waiting for a "
+       "core; LibTorch's extra intra-op threads not included).\n\nFiles: map.ply, mesh.ply "
+       "(mapping.mesh or tsdf fusion), trajectory.txt (TUM), map_views.png, keyframes/, "
        "written as one unit; manifest.txt, written last, lists them.\n";
   return s.str();
 }

@@ -30,4 +30,6 @@ mapping:
   free_space_max_violations: 5   # drop points 5 keyframes see past (kitchen cnn: median 8.1 -> 6.2 cm; README)
   free_space_tolerance: 0.1      # ... by more than this fraction of their depth
   free_space_min_margin_m: 0.15  # ... and more than this, metres
+  occluded_max_violations: 3     # drop points behind what 3 others map in front (kitchen cnn: 6.3 -> 5.0 cm; README)
+  mesh: true             # also fuse a TSDF beside the points map: mesh.ply (truncation_m, min_keyframes, ...)
   remove_outliers: false

@@ -16,9 +16,9 @@ namespace s2d {
 void MappingConfig::Check() const {
   CheckField(fusion == "points" || fusion == "tsdf", "mapping", "fusion", fusion,
              "must be 'points' or 'tsdf'");
-  if (fusion == "tsdf") {
+  if (fusion == "tsdf" || mesh) {
     CheckField(voxel_size_m > 0, "mapping", "voxel_size_m", voxel_size_m,
-               "must be > 0 with fusion tsdf");
+               fusion == "tsdf" ? "must be > 0 with fusion tsdf" : "must be > 0 with mesh: true");
     CheckField(truncation_m >= voxel_size_m && std::isfinite(truncation_m), "mapping",
                "truncation_m", truncation_m, "must be >= voxel_size_m");
     CheckField(min_keyframes >= 1 && min_keyframes <= 1000, "mapping", "min_keyframes",
@@ -43,10 +43,17 @@ void MappingConfig::Check() const {
              "free_space_tolerance", free_space_tolerance, "must be in (0, 1)");
   CheckField(free_space_min_margin_m >= 0 && std::isfinite(free_space_min_margin_m), "mapping",
              "free_space_min_margin_m", free_space_min_margin_m, "must be >= 0");
+  CheckField(occluded_max_violations >= 0, "mapping", "occluded_max_violations",
+             occluded_max_violations, "must be >= 0 (0 = off)");
   if (free_space_max_violations > 0 && fusion == "points") {
     CheckField(keep_keyframe_clouds, "mapping", "keep_keyframe_clouds", "false",
                "the free-space check needs the keyframe clouds: set it true, or "
                "free_space_max_violations: 0 for a map without them");
+  }
+  if (occluded_max_violations > 0 && fusion == "points") {
+    CheckField(keep_keyframe_clouds, "mapping", "keep_keyframe_clouds", "false",
+               "the occlusion check needs the keyframe clouds: set it true, or "
+               "occluded_max_violations: 0 for a map without them");
   }
   CheckField(min_voxel_points >= 1, "mapping", "min_voxel_points", min_voxel_points,
              "must be >= 1");
@@ -331,7 +338,7 @@ struct DenseMap::Impl {
 
   explicit Impl(const MappingConfig& c)
       : config(c), grid(c.voxel_size_m > 0 ? c.voxel_size_m : 1.0) {
-    if (c.fusion == "tsdf") {
+    if (c.fusion == "tsdf" || c.mesh) {
       internal::TsdfOptions o;
       o.voxel_size = static_cast<float>(c.voxel_size_m);
       o.truncation = static_cast<float>(c.truncation_m);
@@ -356,13 +363,23 @@ struct DenseMap::Impl {
     return *it->second;
   }
 
-  void Fuse(const KeyframeCloud& kf) {
+  // Adds kf's points (those `keep` marks, all when empty) to `into` / `into_raw`.
+  void FuseInto(const KeyframeCloud& kf, const std::vector<bool>& keep, internal::VoxelGrid* into,
+                PointCloud* into_raw) const {
     const Eigen::Matrix3f rotation = kf.world_from_cam.rotation().cast<float>();
     const Eigen::Vector3f translation = kf.world_from_cam.translation().cast<float>();
     for (size_t i = 0; i < kf.points_in_cam.size(); ++i) {
-      AddWorldPoint(rotation * kf.points_in_cam[i] + translation, kf.colors[i], kf.weights[i]);
+      if (!keep.empty() && !keep[i]) continue;
+      const Eigen::Vector3f p = rotation * kf.points_in_cam[i] + translation;
+      if (config.voxel_size_m > 0) {
+        into->Add(p, kf.colors[i], kf.weights[i]);
+      } else {
+        into_raw->points.push_back(p);
+        into_raw->colors.push_back(kf.colors[i]);
+      }
     }
   }
+  void Fuse(const KeyframeCloud& kf) { FuseInto(kf, {}, &grid, &raw); }
 
   void AddWorldPoint(const Eigen::Vector3f& p, const cv::Vec3b& c, float w) {
     if (config.voxel_size_m > 0) {
@@ -373,12 +390,14 @@ struct DenseMap::Impl {
     }
   }
 
+  bool PointsFusion() const { return config.fusion != "tsdf"; }
+
   void Refuse() {
     if (tsdf) {
       tsdf->Clear();
       for (const auto& [id, kf] : images) Integrate(kf);
-      return;
     }
+    if (!PointsFusion()) return;
     grid.Clear();
     raw = PointCloud();
     for (const auto& [id, kf] : keyframes) Fuse(kf);
@@ -434,37 +453,80 @@ struct DenseMap::Impl {
     return b;
   }
 
-  // Leaves out the points that free_space_max_violations keyframes see past:
-  // the keyframe's surface along the point's ray lies beyond it by more than
-  // free_space_tolerance of its depth and more than free_space_min_margin_m.
-  PointCloud DropSeenThrough(const PointCloud& cloud) const {
+  // Which points of each keyframe's cloud (in the order of `keyframes`) the
+  // two visibility checks keep. Free space: a point that
+  // free_space_max_violations keyframes see past (their surface along its ray
+  // lies beyond it by more than free_space_tolerance of its depth and more
+  // than free_space_min_margin_m) floats where they look through. Occlusion:
+  // a point behind the surface that occluded_max_violations other keyframes
+  // map in front of it along its own keyframe's ray (same tolerance and
+  // margin) was predicted too far. Only points that pass the free-space check
+  // count as such a surface, so a floating keyframe blocks nothing.
+  std::vector<std::vector<bool>> VisibilityChecked() const {
+    std::vector<const KeyframeCloud*> kfs;
     std::vector<SeenDepth> seen;
-    for (const auto& [id, kf] : keyframes) seen.push_back(SeenBy(kf));
+    for (const auto& [id, kf] : keyframes) {
+      kfs.push_back(&kf);
+      seen.push_back(SeenBy(kf));
+    }
     const float keep_ratio = 1.f - static_cast<float>(config.free_space_tolerance);
     const float min_margin = static_cast<float>(config.free_space_min_margin_m);
-    PointCloud out;
-    for (size_t i = 0; i < cloud.size(); ++i) {
-      int violations = 0;
-      for (const SeenDepth& b : seen) {
-        const Eigen::Vector3f q = b.cam_from_world * cloud.points[i];
-        const int cell = b.CellOf(q);
-        if (cell >= 0 && std::isfinite(b.nearest[cell]) && q.z() < keep_ratio * b.nearest[cell] &&
-            q.z() < b.nearest[cell] - min_margin)
-          ++violations;
+    const auto in_front_of = [&](float z, float surface) {
+      return std::isfinite(surface) && z < keep_ratio * surface && z < surface - min_margin;
+    };
+    std::vector<std::vector<bool>> keep(kfs.size());
+    const int max_seen_past = config.free_space_max_violations;
+    for (size_t k = 0; k < kfs.size(); ++k) {
+      keep[k].assign(kfs[k]->points_in_cam.size(), true);
+      if (max_seen_past <= 0) continue;
+      const Eigen::Isometry3f world_from_k = kfs[k]->world_from_cam.cast<float>();
+      for (size_t i = 0; i < keep[k].size(); ++i) {
+        const Eigen::Vector3f w = world_from_k * kfs[k]->points_in_cam[i];
+        int votes = 0;
+        for (size_t b = 0; b < seen.size() && votes < max_seen_past; ++b) {
+          const Eigen::Vector3f q = seen[b].cam_from_world * w;
+          const int cell = seen[b].CellOf(q);
+          votes += cell >= 0 && in_front_of(q.z(), seen[b].nearest[cell]);
+        }
+        keep[k][i] = votes < max_seen_past;
       }
-      if (violations >= config.free_space_max_violations) continue;
-      out.points.push_back(cloud.points[i]);
-      if (cloud.HasColors()) out.colors.push_back(cloud.colors[i]);
     }
-    return out;
+    if (config.occluded_max_violations <= 0) return keep;
+    std::vector<std::vector<bool>> kept = keep;
+    for (size_t j = 0; j < kfs.size(); ++j) {
+      const SeenDepth& mine = seen[j];
+      // Per cell: how many other keyframes map a point in front of this one's
+      // nearest surface there (`last` counts each keyframe once).
+      std::vector<int> in_front(mine.nearest.size(), 0), last(mine.nearest.size(), -1);
+      for (size_t k = 0; k < kfs.size(); ++k) {
+        if (k == j) continue;
+        const Eigen::Isometry3f j_from_k =
+            mine.cam_from_world * kfs[k]->world_from_cam.cast<float>();
+        for (size_t i = 0; i < kfs[k]->points_in_cam.size(); ++i) {
+          if (!keep[k][i]) continue;
+          const Eigen::Vector3f q = j_from_k * kfs[k]->points_in_cam[i];
+          const int cell = mine.CellOf(q);
+          if (cell < 0 || last[cell] == static_cast<int>(k)) continue;
+          if (in_front_of(q.z(), mine.nearest[cell])) {
+            last[cell] = static_cast<int>(k);
+            ++in_front[cell];
+          }
+        }
+      }
+      for (size_t i = 0; i < kept[j].size(); ++i) {
+        const int cell = mine.CellOf(kfs[j]->points_in_cam[i]);
+        if (cell >= 0 && in_front[cell] >= config.occluded_max_violations) kept[j][i] = false;
+      }
+    }
+    return kept;
   }
 
   MappingConfig config;
   internal::VoxelGrid grid;
   PointCloud raw;  // voxel_size_m <= 0: every point
   std::map<int64_t, KeyframeCloud> keyframes;
-  std::unique_ptr<internal::TsdfVolume> tsdf;  // fusion "tsdf"
-  std::map<int64_t, KeyframeImage> images;     // fusion "tsdf" with keep_keyframe_clouds
+  std::unique_ptr<internal::TsdfVolume> tsdf;  // fusion "tsdf", or config.mesh
+  std::map<int64_t, KeyframeImage> images;     // tsdf with keep_keyframe_clouds
   std::map<int64_t, bool> seen;
   std::unordered_map<std::string, std::unique_ptr<internal::RayTable>> ray_tables;
   size_t input_points = 0;
@@ -484,32 +546,30 @@ size_t DenseMap::AddKeyframe(int64_t keyframe_id, const KeyframeDepth& given) {
   if (given.depth_scale != 1) keyframe.depth = given.depth * given.depth_scale;
   Impl& m = *impl_;
   const MappingConfig& config = m.config;
+  m.seen[keyframe_id] = true;
+  const bool replaced = m.images.count(keyframe_id) > 0 || m.keyframes.count(keyframe_id) > 0;
   if (m.tsdf) {
     size_t count = 0;
-    Impl::KeyframeImage image{keyframe.camera, keyframe.world_from_cam,
-                              internal::MappableDepth(keyframe, config, &count), keyframe.rgb,
-                              keyframe.confidence, keyframe.depth_scale};
-    m.input_points += count;
-    m.seen[keyframe_id] = true;
+    Impl::KeyframeImage image{
+        keyframe.camera, keyframe.world_from_cam, internal::MappableDepth(keyframe, config, &count),
+        keyframe.rgb,    keyframe.confidence,     keyframe.depth_scale};
     if (!config.keep_keyframe_clouds) {
       m.Integrate(image);
+    } else {
+      m.images[keyframe_id] = std::move(image);
+      if (!replaced) m.Integrate(m.images[keyframe_id]);
+    }
+    if (!m.PointsFusion()) {
+      m.input_points += count;
+      if (replaced && config.keep_keyframe_clouds) m.Refuse();
       return count;
     }
-    const bool replaced = m.images.count(keyframe_id) > 0;
-    m.images[keyframe_id] = std::move(image);
-    if (replaced) {
-      m.Refuse();
-    } else {
-      m.Integrate(m.images[keyframe_id]);
-    }
-    return count;
   }
   if (!config.keep_keyframe_clouds) {
     const PointCloud cloud =
         internal::BackProject(keyframe, config, m.Rays(keyframe.camera), keyframe.world_from_cam);
     for (size_t i = 0; i < cloud.size(); ++i) m.AddWorldPoint(cloud.points[i], cloud.colors[i], 1.f);
     m.input_points += cloud.size();
-    m.seen[keyframe_id] = true;
     return cloud.size();
   }
   const PointCloud in_cam = internal::BackProject(keyframe, config, m.Rays(keyframe.camera),
@@ -533,9 +593,7 @@ size_t DenseMap::AddKeyframe(int64_t keyframe_id, const KeyframeDepth& given) {
     kf.weights.assign(in_cam.size(), 1.f);
   }
   m.input_points += in_cam.size();
-  const bool replaced = m.keyframes.count(keyframe_id) > 0;
   m.keyframes[keyframe_id] = std::move(kf);
-  m.seen[keyframe_id] = true;
   if (replaced) {
     m.Refuse();
   } else {
@@ -583,13 +641,21 @@ void DenseMap::UpdatePoses(const std::map<int64_t, Eigen::Isometry3d>& world_fro
 PointCloud DenseMap::Cloud() const {
   const Impl& m = *impl_;
   PointCloud cloud;
-  if (m.tsdf) {
+  if (!m.PointsFusion()) {
     TriangleMesh mesh = m.tsdf->ExtractMesh();
     cloud.points = std::move(mesh.vertices);
     cloud.colors = std::move(mesh.colors);
   } else {
-    cloud = m.config.voxel_size_m > 0 ? m.grid.Cloud(m.config.min_voxel_points) : m.raw;
-    if (m.config.free_space_max_violations > 0) cloud = m.DropSeenThrough(cloud);
+    if (m.config.free_space_max_violations > 0 || m.config.occluded_max_violations > 0) {
+      // The checks judge each keyframe's own points; the survivors are fused anew.
+      const std::vector<std::vector<bool>> keep = m.VisibilityChecked();
+      internal::VoxelGrid kept(m.config.voxel_size_m > 0 ? m.config.voxel_size_m : 1.0);
+      size_t j = 0;
+      for (const auto& [id, kf] : m.keyframes) m.FuseInto(kf, keep[j++], &kept, &cloud);
+      if (m.config.voxel_size_m > 0) cloud = kept.Cloud(m.config.min_voxel_points);
+    } else {
+      cloud = m.config.voxel_size_m > 0 ? m.grid.Cloud(m.config.min_voxel_points) : m.raw;
+    }
   }
   if (m.config.remove_outliers && cloud.size() > static_cast<size_t>(m.config.outlier_neighbors)) {
     cloud = RemoveStatisticalOutliers(cloud, m.config.outlier_neighbors, m.config.outlier_std_ratio);
@@ -602,7 +668,7 @@ TriangleMesh DenseMap::Mesh() const {
 }
 
 size_t DenseMap::NumVoxels() const {
-  if (impl_->tsdf) return impl_->tsdf->NumObservedVoxels();
+  if (!impl_->PointsFusion()) return impl_->tsdf->NumObservedVoxels();
   return impl_->config.voxel_size_m > 0 ? impl_->grid.size() : impl_->raw.size();
 }
 size_t DenseMap::NumKeyframes() const { return impl_->seen.size(); }

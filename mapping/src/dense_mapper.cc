@@ -381,9 +381,10 @@ void DenseMapper::WritePly(const std::string& path, const PlyWriteOptions& optio
 }
 
 void DenseMapper::WriteMeshPly(const std::string& path, const PlyWriteOptions& options) const {
-  Require(impl_->options.mapping.fusion == "tsdf",
-          path + ": no mesh to write (mapping.fusion = " + impl_->options.mapping.fusion +
-              "; a mesh needs 'tsdf')");
+  const MappingConfig& mapping = impl_->options.mapping;
+  Require(mapping.fusion == "tsdf" || mapping.mesh,
+          path + ": no mesh to write (mapping.fusion = " + mapping.fusion +
+              " without mapping.mesh; set mesh: true, or fusion: tsdf)");
   s2d::WritePly(path, Mesh(), options);
 }
 

@@ -165,7 +165,12 @@ TEST(DenseMapper, FusedMapOfAKnownSceneIsAccurate) {
   const std::string path = testing::MakeTempDir() + "/map.ply";
   mapper.WritePly(path);
   EXPECT_EQ(ReadPly(path).size(), map.size());
-  EXPECT_THROW(mapper.WriteMeshPly(path), Error);  // points fusion has no mesh
+  try {
+    mapper.WriteMeshPly(path);  // points fusion without mapping.mesh has no mesh
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("mesh: true"), std::string::npos) << e.what();
+  }
 }
 
 TEST(DenseMapper, TsdfFusionGivesAMesh) {
@@ -188,6 +193,32 @@ TEST(DenseMapper, TsdfFusionGivesAMesh) {
   const std::string path = testing::MakeTempDir() + "/mesh.ply";
   mapper.WriteMeshPly(path);
   EXPECT_EQ(ReadMeshPly(path).triangles.size(), mesh.triangles.size());
+}
+
+TEST(DenseMapper, PointsFusionWithMeshWritesBoth) {
+  // What `s2d densemap` runs: the points map, and mesh.ply from a TSDF beside it.
+  const BoxRoom room;
+  const int n = 6;
+  DenseMapperOptions options = Delaunay();
+  options.mapping.mesh = true;
+  DenseMapper mapper(Camera(), options), points_only(Camera(), Delaunay());
+  for (int i = 0; i < n; ++i) {
+    const SceneKeyframe kf = MakeKeyframe(room, TruePose(i, n), 20 + i);
+    mapper.AddKeyframe(FromLandmarks(i, kf, TruePose(i, n)));
+    points_only.AddKeyframe(FromLandmarks(i, kf, TruePose(i, n)));
+  }
+  mapper.Flush();
+  points_only.Flush();
+  const MapSnapshot snapshot = mapper.Snapshot();
+  ASSERT_GT(snapshot.mesh.triangles.size(), 1000u);
+  EXPECT_EQ(snapshot.cloud.size(), points_only.Map().size());  // the points map, not the vertices
+  PointCloud vertices;
+  vertices.points = snapshot.mesh.vertices;
+  EXPECT_LT(MedianDistance(room, vertices), 0.01);
+  const MapFiles files = mapper.Save(testing::MakeTempDir());
+  EXPECT_EQ(ReadPly(files.map_ply).size(), snapshot.cloud.size());
+  EXPECT_EQ(ReadMeshPly(files.mesh_ply).triangles.size(), snapshot.mesh.triangles.size());
+  EXPECT_EQ(cv::imread(files.views_png).rows, 2 * MapViewOptions{}.height);
 }
 
 TEST(DenseMapper, SaveWritesTheMapMeshAndViewsAsOneUnit) {

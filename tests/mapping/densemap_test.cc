@@ -421,8 +421,9 @@ TEST_F(Densemap, ARunReplacesEveryFileOfTheEarlierRunAsOneUnit) {
   AtomicWriteText(out + "/.manifest.tmp" + pid + "_0/map.ply", "half");
   AtomicWriteText(out + "/map.tmp" + pid + "_3.ply", "");
   AtomicWriteText(out + "/notes.txt", "mine");
-  // The new run: points fusion (no mesh), no previews.
+  // The new run: points fusion without a mesh, no previews.
   c.mapping.fusion = "points";
+  c.mapping.mesh = false;
   c.preview_every = 0;
   const DensemapResult second = RunDensemap(Seq(), out, c, false);
   EXPECT_TRUE(second.mesh_path.empty());

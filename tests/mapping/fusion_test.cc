@@ -224,6 +224,92 @@ TEST(PointsFusion, FreeSpaceCheckKeepsTheWallsOneWrongKeyframeSeesPast) {
   }
 }
 
+// Each keyframe trusts the middle of its image only (a hull), so each sees
+// part of what the others map.
+void TrustTheMiddle(std::vector<KeyframeDepth>* kfs) {
+  for (KeyframeDepth& kf : *kfs) {
+    kf.trusted = cv::Mat(kf.depth.size(), CV_8U, cv::Scalar(0));
+    kf.trusted(cv::Rect(kf.depth.cols / 5, kf.depth.rows / 5, 3 * kf.depth.cols / 5,
+                        3 * kf.depth.rows / 5)) = 255;
+  }
+}
+
+MappingConfig PointsWithOcclusionCheck(int max_violations) {
+  MappingConfig c = PointsWithFreeSpaceCheck(0);
+  c.occluded_max_violations = max_violations;
+  return c;
+}
+
+TEST(PointsFusion, OcclusionCheckDropsAKeyframeBehindTheWalls) {
+  const BoxRoom room;
+  auto kfs = Keyframes(room, 6);
+  TrustTheMiddle(&kfs);
+  // A keyframe whose depth is 30 % too far: its rays pass through the walls
+  // that the other keyframes map, and its surface lies behind them, where
+  // no other keyframe can see past the walls to contradict it.
+  KeyframeDepth outlier = kfs[2];
+  const cv::Mat too_far = kfs[2].depth * 1.3;
+  outlier.depth = too_far;
+  kfs.push_back(outlier);
+  size_t far_without = 0, near_without = 0;
+  for (int max_violations : {0, 2}) {
+    DenseMap map(PointsWithOcclusionCheck(max_violations));
+    for (size_t i = 0; i < kfs.size(); ++i) map.AddKeyframe(static_cast<int64_t>(i), kfs[i]);
+    const auto d = Distances(room, map.Cloud().points);
+    ASSERT_FALSE(d.empty());
+    const size_t far = d.end() - std::upper_bound(d.begin(), d.end(), 0.1);
+    const size_t near = std::upper_bound(d.begin(), d.end(), 0.02) - d.begin();
+    if (max_violations == 0) {
+      EXPECT_GT(far, 4000u) << "the keyframe behind the walls is in the unchecked map";
+      far_without = far;
+      near_without = near;
+    } else {
+      EXPECT_LT(far, 0.15 * far_without)
+          << "the occlusion check left the keyframe behind the walls";
+      EXPECT_GT(near, 0.97 * near_without) << "the check also removed the true surface";
+    }
+  }
+}
+
+TEST(PointsFusion, OcclusionCheckKeepsTheWallsOneKeyframeFloatsInFrontOf) {
+  const BoxRoom room;
+  auto kfs = Keyframes(room, 6);
+  TrustTheMiddle(&kfs);
+  size_t near_clean = 0;
+  {
+    DenseMap clean(PointsWithOcclusionCheck(0));
+    for (size_t i = 0; i < kfs.size(); ++i) clean.AddKeyframe(static_cast<int64_t>(i), kfs[i]);
+    const auto d = Distances(room, clean.Cloud().points);
+    near_clean = std::upper_bound(d.begin(), d.end(), 0.02) - d.begin();
+  }
+  // One keyframe 30 % too near puts a surface in front of the walls that the
+  // others see; its one vote must not remove them.
+  KeyframeDepth outlier = kfs[2];
+  const cv::Mat too_near = kfs[2].depth * 0.7;
+  outlier.depth = too_near;
+  kfs.push_back(outlier);
+  for (int max_violations : {1, 2}) {
+    DenseMap map(PointsWithOcclusionCheck(max_violations));
+    for (size_t i = 0; i < kfs.size(); ++i) map.AddKeyframe(static_cast<int64_t>(i), kfs[i]);
+    const auto d = Distances(room, map.Cloud().points);
+    const size_t near = std::upper_bound(d.begin(), d.end(), 0.02) - d.begin();
+    if (max_violations == 1) {
+      EXPECT_LT(near, 0.8 * near_clean) << "a single vote should remove the walls behind it";
+    } else {
+      EXPECT_GT(near, 0.97 * near_clean);
+    }
+  }
+  // With the free-space check on, the floating keyframe's points are gone
+  // before they can block anything: even one vote keeps the walls.
+  MappingConfig both = PointsWithOcclusionCheck(1);
+  both.free_space_max_violations = 2;
+  DenseMap map(both);
+  for (size_t i = 0; i < kfs.size(); ++i) map.AddKeyframe(static_cast<int64_t>(i), kfs[i]);
+  const auto d = Distances(room, map.Cloud().points);
+  EXPECT_GT(std::upper_bound(d.begin(), d.end(), 0.02) - d.begin(), 0.97 * near_clean);
+  EXPECT_LT(d.end() - std::upper_bound(d.begin(), d.end(), 0.1), 1000);
+}
+
 TEST(TsdfFusion, UpdatePosesReFusesWithRefinedPoses) {
   const BoxRoom room;
   const auto kfs = Keyframes(room, 5);
@@ -244,6 +330,58 @@ TEST(TsdfFusion, UpdatePosesReFusesWithRefinedPoses) {
   EXPECT_GT(Quantile(before, 0.9), 0.03);
   EXPECT_LT(Quantile(after, 0.9), 0.01);
   EXPECT_GT(after.size(), before.size());  // the keyframes agree again
+}
+
+TEST(PointsFusion, MeshBesideThePointsMapFollowsRefinedPoses) {
+  // mapping.mesh: the points map stays what it is without the mesh, and a TSDF
+  // fused beside it gives a surface, which UpdatePoses re-fuses with the points.
+  const BoxRoom room;
+  const auto kfs = Keyframes(room, 5);
+  MappingConfig plain;
+  plain.voxel_size_m = 0.02;
+  plain.pixel_stride = 1;
+  MappingConfig with_mesh = plain;
+  with_mesh.mesh = true;
+  with_mesh.truncation_m = 0.1;
+  with_mesh.consistency_tolerance_m = 0.05;
+  DenseMap points(plain), both(with_mesh);
+  std::mt19937 rng(5);
+  std::normal_distribution<double> noise(0, 0.05);
+  std::map<int64_t, Eigen::Isometry3d> truth;
+  for (size_t i = 0; i < kfs.size(); ++i) {
+    KeyframeDepth drifted = kfs[i];
+    drifted.world_from_cam.translation() += Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+    points.AddKeyframe(static_cast<int64_t>(i), drifted);
+    both.AddKeyframe(static_cast<int64_t>(i), drifted);
+    truth[static_cast<int64_t>(i)] = kfs[i].world_from_cam;
+  }
+  EXPECT_TRUE(points.Mesh().empty());
+  ASSERT_EQ(both.Cloud().size(), points.Cloud().size());
+  EXPECT_EQ(both.Cloud().points.front(), points.Cloud().points.front());
+  EXPECT_EQ(both.NumVoxels(), points.NumVoxels());  // the points map's voxels, not the TSDF's
+  const auto mesh_before = Distances(room, both.Mesh().vertices);
+  both.UpdatePoses(truth);
+  const TriangleMesh mesh = both.Mesh();
+  ASSERT_GT(mesh.triangles.size(), 5000u);
+  const auto mesh_after = Distances(room, mesh.vertices);
+  const auto cloud_after = Distances(room, both.Cloud().points);
+  std::printf("mesh vertices to the surface, p90: %.4f m drifted (%zu), %.4f m refined (%zu)\n",
+              Quantile(mesh_before, 0.9), mesh_before.size(), Quantile(mesh_after, 0.9),
+              mesh_after.size());
+  // Drifted keyframes disagree: the consistency check leaves less of a worse mesh.
+  EXPECT_GT(Quantile(mesh_before, 0.9), 1.5 * Quantile(mesh_after, 0.9));
+  EXPECT_GT(mesh_after.size(), mesh_before.size());
+  EXPECT_LT(Quantile(mesh_after, 0.5), 0.004);
+  EXPECT_LT(Quantile(mesh_after, 0.9), 0.01);
+  EXPECT_LT(Quantile(cloud_after, 0.9), 0.01);
+  // A mesh needs a voxel size; the error names the field and the reason.
+  with_mesh.voxel_size_m = 0;
+  try {
+    with_mesh.Check();
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("mesh"), std::string::npos) << e.what();
+  }
 }
 
 TEST(TsdfFusion, ConfidenceWeightsTheAverage) {

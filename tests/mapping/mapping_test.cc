@@ -300,6 +300,19 @@ TEST(MappingConfig, CheckNamesTheBadField) {
   config = MappingConfig();
   config.free_space_min_margin_m = -0.1;
   EXPECT_THROW(config.Check(), Error);
+  // So does the occlusion check.
+  config = MappingConfig();
+  config.occluded_max_violations = 3;
+  config.keep_keyframe_clouds = false;
+  try {
+    config.Check();
+    FAIL() << "no throw";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("occlusion check"), std::string::npos) << e.what();
+  }
+  config = MappingConfig();
+  config.occluded_max_violations = -1;
+  EXPECT_THROW(config.Check(), Error);
 }
 
 PointCloud RandomCloud(size_t n, bool normals) {

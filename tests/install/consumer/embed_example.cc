@@ -44,7 +44,7 @@ int main(int argc, char** argv) {
   mapper.Flush();
   mapper.UpdatePoses(refined, /*depth_scale=*/{});
 
-  // map.ply (+ mesh.ply with tsdf fusion) and map_views.png, as one unit: a
+  // map.ply (+ mesh.ply with tsdf fusion or mapping.mesh) and map_views.png, as one unit: a
   // kill never leaves files of two saves side by side; manifest.txt comes last.
   const s2d::MapFiles files = mapper.Save(out);
   const s2d::PointCloud map = mapper.Map();

@@ -43,23 +43,39 @@ struct MappingConfig {
   // densifiers blend foreground and background; it is not mapped (0 = off).
   double max_depth_step = 0.0;
   int min_voxel_points = 1;       // voxels with fewer fused points are left out of Cloud()
-  // Free-space check (points fusion; needs keep_keyframe_clouds): a map point
-  // in front of the depth another keyframe maps along the same ray, by more
-  // than free_space_tolerance of that depth and more than
+  // Visibility checks (points fusion; need keep_keyframe_clouds). Each judges
+  // every keyframe's own points, and Cloud() fuses the points both keep.
+  // Free space: a point in front of the depth another keyframe maps along the
+  // same ray, by more than free_space_tolerance of that depth and more than
   // free_space_min_margin_m, lies in space that keyframe sees through, so one
-  // of the two predictions is wrong. Cloud() leaves out the points that this
-  // many keyframes see through (0 = off; `s2d densemap` uses 5). One keyframe
-  // that predicts too far must not outvote the true surface, hence several.
-  // Cost: map points x keyframes per Cloud() call.
+  // of the two predictions is wrong. Left out: points that
+  // free_space_max_violations keyframes see through (0 = off; `s2d densemap`
+  // uses 5). One keyframe that predicts too far must not outvote the true
+  // surface, hence several.
   int free_space_max_violations = 0;
   double free_space_tolerance = 0.1;      // of the depth seen past
   double free_space_min_margin_m = 0.15;  // metres: close range needs more than 10 %
+  // Occlusion, the other way round: a keyframe's point behind the surface
+  // that occluded_max_violations other keyframes map in front of it along the
+  // keyframe's own ray (same tolerance and margin) was predicted too far: its
+  // ray passes through a surface they agree on. Only points that pass the
+  // free-space check count as that surface. A surface really hidden behind
+  // another is seen through a gap, where the others map nothing (0 = off;
+  // `s2d densemap` uses 3).
+  // Cost per Cloud() call: keyframe points x keyframes (kitchen_sequence,
+  // 53 keyframes: 0.6 s free space, 0.9 s with both).
+  int occluded_max_violations = 0;
   bool keep_keyframe_clouds = true;  // keep per-keyframe clouds (camera frame, voxelised) so
                                      // UpdatePoses() can re-stitch with refined poses
   bool remove_outliers = false;   // statistical outlier removal in Cloud() (PCL)
   int outlier_neighbors = 16;     // k of the outlier filter (neighbours per point)
   double outlier_std_ratio = 2.0; // drop points whose mean k-NN distance > mean + ratio * std
-  // ---- tsdf fusion ----
+  // Points fusion: also fuse every keyframe into a TSDF (the tsdf fields
+  // below), so that Mesh() gives a surface beside the points map; fusion tsdf
+  // always has one. Costs a TSDF integration per keyframe and, with
+  // keep_keyframe_clouds, each keyframe's depth image kept for re-fusion.
+  bool mesh = false;
+  // ---- tsdf fusion (and the mesh of points fusion) ----
   // Signed distance band around each depth, metres (>= voxel): keyframes whose
   // depths differ by less than this are averaged (kitchen_sequence, cnn, GT
   // poses and GT landmark depth: 0.15 gave a map median of 1.1 cm, 0.3 2.1 cm).
@@ -81,7 +97,9 @@ struct MappingConfig {
     v("free_space_max_violations", free_space_max_violations);
     v("free_space_tolerance", free_space_tolerance);
     v("free_space_min_margin_m", free_space_min_margin_m);
+    v("occluded_max_violations", occluded_max_violations);
     v("keep_keyframe_clouds", keep_keyframe_clouds);
+    v("mesh", mesh);
     v("remove_outliers", remove_outliers);
     v("outlier_neighbors", outlier_neighbors);
     v("outlier_std_ratio", outlier_std_ratio);
@@ -156,7 +174,8 @@ class DenseMap {
   // The fused cloud, after the optional outlier removal. points: one point per
   // voxel (mean position and colour); tsdf: the mesh's vertices.
   PointCloud Cloud() const;
-  // tsdf: the surface by marching cubes, coloured; points: empty.
+  // The surface by marching cubes, coloured (fusion tsdf, or points fusion
+  // with config.mesh); empty otherwise.
   TriangleMesh Mesh() const;
   size_t NumVoxels() const;
   size_t NumKeyframes() const;

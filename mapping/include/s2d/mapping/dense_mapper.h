@@ -133,7 +133,7 @@ size_t DropFarSamples(cv::Mat& sparse, double max_depth_m);
 // One consistent view of the map (taken under one lock): what Save writes.
 struct MapSnapshot {
   PointCloud cloud;
-  TriangleMesh mesh;  // tsdf fusion; empty for points fusion
+  TriangleMesh mesh;  // fusion tsdf or mapping.mesh; empty otherwise
   // Each fused keyframe's pose as the map uses it (after UpdatePoses), by id.
   std::map<int64_t, Eigen::Isometry3d> world_from_cam;
 };
@@ -194,9 +194,9 @@ class DenseMapper {
 
   // Thread-safe snapshots of the map as it is now (keyframes still queued are not in it).
   PointCloud Map() const;
-  TriangleMesh Mesh() const;  // tsdf fusion; empty for points fusion
+  TriangleMesh Mesh() const;     // fusion tsdf or mapping.mesh; empty otherwise
   MapSnapshot Snapshot() const;  // cloud, mesh and poses of one moment
-  // map.ply, mesh.ply (tsdf) and map_views.png into `dir` as one unit
+  // map.ply, mesh.ply (when there is a mesh) and map_views.png into `dir` as one unit
   // (RunOutputs: files of an earlier Save or run that this one does not write
   // are removed, a manifest.txt is written last, a kill never leaves a mix).
   // Call Flush() first to include every queued keyframe. Throws s2d::Error,
@@ -204,7 +204,8 @@ class DenseMapper {
   MapFiles Save(const std::string& dir, const MapSaveOptions& options = {}) const;
   // Map() as PLY, written atomically (temporary file + rename).
   void WritePly(const std::string& path, const PlyWriteOptions& options = {}) const;
-  // Mesh() as PLY, atomically; throws s2d::Error for points fusion (no mesh).
+  // Mesh() as PLY, atomically; throws s2d::Error when the map makes no mesh
+  // (points fusion without mapping.mesh).
   void WriteMeshPly(const std::string& path, const PlyWriteOptions& options = {}) const;
   DenseMapperStats Stats() const;
   const DenseMapperOptions& options() const;
