@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <opencv2/core/utility.hpp>
 #include <unordered_map>
 #include <utility>
 
@@ -364,7 +365,7 @@ struct DenseMap::Impl {
   }
 
   // Adds kf's points (those `keep` marks, all when empty) to `into` / `into_raw`.
-  void FuseInto(const KeyframeCloud& kf, const std::vector<bool>& keep, internal::VoxelGrid* into,
+  void FuseInto(const KeyframeCloud& kf, const std::vector<char>& keep, internal::VoxelGrid* into,
                 PointCloud* into_raw) const {
     const Eigen::Matrix3f rotation = kf.world_from_cam.rotation().cast<float>();
     const Eigen::Vector3f translation = kf.world_from_cam.translation().cast<float>();
@@ -462,7 +463,7 @@ struct DenseMap::Impl {
   // map in front of it along its own keyframe's ray (same tolerance and
   // margin) was predicted too far. Only points that pass the free-space check
   // count as such a surface, so a floating keyframe blocks nothing.
-  std::vector<std::vector<bool>> VisibilityChecked() const {
+  std::vector<std::vector<char>> VisibilityChecked() const {
     std::vector<const KeyframeCloud*> kfs;
     std::vector<SeenDepth> seen;
     for (const auto& [id, kf] : keyframes) {
@@ -474,50 +475,57 @@ struct DenseMap::Impl {
     const auto in_front_of = [&](float z, float surface) {
       return std::isfinite(surface) && z < keep_ratio * surface && z < surface - min_margin;
     };
-    std::vector<std::vector<bool>> keep(kfs.size());
+    // Keyframes are judged independently: OpenCV's threads share them
+    // (std::vector<char>, not <bool>, so that they write apart).
+    const int n = static_cast<int>(kfs.size());
+    std::vector<std::vector<char>> keep(kfs.size());
     const int max_seen_past = config.free_space_max_violations;
-    for (size_t k = 0; k < kfs.size(); ++k) {
-      keep[k].assign(kfs[k]->points_in_cam.size(), true);
-      if (max_seen_past <= 0) continue;
-      const Eigen::Isometry3f world_from_k = kfs[k]->world_from_cam.cast<float>();
-      for (size_t i = 0; i < keep[k].size(); ++i) {
-        const Eigen::Vector3f w = world_from_k * kfs[k]->points_in_cam[i];
-        int votes = 0;
-        for (size_t b = 0; b < seen.size() && votes < max_seen_past; ++b) {
-          const Eigen::Vector3f q = seen[b].cam_from_world * w;
-          const int cell = seen[b].CellOf(q);
-          votes += cell >= 0 && in_front_of(q.z(), seen[b].nearest[cell]);
+    cv::parallel_for_(cv::Range(0, n), [&](const cv::Range& range) {
+      for (int k = range.start; k < range.end; ++k) {
+        keep[k].assign(kfs[k]->points_in_cam.size(), 1);
+        if (max_seen_past <= 0) continue;
+        const Eigen::Isometry3f world_from_k = kfs[k]->world_from_cam.cast<float>();
+        for (size_t i = 0; i < keep[k].size(); ++i) {
+          const Eigen::Vector3f w = world_from_k * kfs[k]->points_in_cam[i];
+          int votes = 0;
+          for (size_t b = 0; b < seen.size() && votes < max_seen_past; ++b) {
+            const Eigen::Vector3f q = seen[b].cam_from_world * w;
+            const int cell = seen[b].CellOf(q);
+            votes += cell >= 0 && in_front_of(q.z(), seen[b].nearest[cell]);
+          }
+          keep[k][i] = votes < max_seen_past;
         }
-        keep[k][i] = votes < max_seen_past;
       }
-    }
+    });
     if (config.occluded_max_violations <= 0) return keep;
-    std::vector<std::vector<bool>> kept = keep;
-    for (size_t j = 0; j < kfs.size(); ++j) {
-      const SeenDepth& mine = seen[j];
-      // Per cell: how many other keyframes map a point in front of this one's
-      // nearest surface there (`last` counts each keyframe once).
-      std::vector<int> in_front(mine.nearest.size(), 0), last(mine.nearest.size(), -1);
-      for (size_t k = 0; k < kfs.size(); ++k) {
-        if (k == j) continue;
-        const Eigen::Isometry3f j_from_k =
-            mine.cam_from_world * kfs[k]->world_from_cam.cast<float>();
-        for (size_t i = 0; i < kfs[k]->points_in_cam.size(); ++i) {
-          if (!keep[k][i]) continue;
-          const Eigen::Vector3f q = j_from_k * kfs[k]->points_in_cam[i];
-          const int cell = mine.CellOf(q);
-          if (cell < 0 || last[cell] == static_cast<int>(k)) continue;
-          if (in_front_of(q.z(), mine.nearest[cell])) {
-            last[cell] = static_cast<int>(k);
-            ++in_front[cell];
+    std::vector<std::vector<char>> kept = keep;
+    cv::parallel_for_(cv::Range(0, n), [&](const cv::Range& range) {
+      for (int j = range.start; j < range.end; ++j) {
+        const SeenDepth& mine = seen[j];
+        // Per cell: how many other keyframes map a point in front of this one's
+        // nearest surface there (`last` counts each keyframe once).
+        std::vector<int> in_front(mine.nearest.size(), 0), last(mine.nearest.size(), -1);
+        for (int k = 0; k < n; ++k) {
+          if (k == j) continue;
+          const Eigen::Isometry3f j_from_k =
+              mine.cam_from_world * kfs[k]->world_from_cam.cast<float>();
+          for (size_t i = 0; i < kfs[k]->points_in_cam.size(); ++i) {
+            if (!keep[k][i]) continue;
+            const Eigen::Vector3f q = j_from_k * kfs[k]->points_in_cam[i];
+            const int cell = mine.CellOf(q);
+            if (cell < 0 || last[cell] == k) continue;
+            if (in_front_of(q.z(), mine.nearest[cell])) {
+              last[cell] = k;
+              ++in_front[cell];
+            }
           }
         }
+        for (size_t i = 0; i < kept[j].size(); ++i) {
+          const int cell = mine.CellOf(kfs[j]->points_in_cam[i]);
+          if (cell >= 0 && in_front[cell] >= config.occluded_max_violations) kept[j][i] = 0;
+        }
       }
-      for (size_t i = 0; i < kept[j].size(); ++i) {
-        const int cell = mine.CellOf(kfs[j]->points_in_cam[i]);
-        if (cell >= 0 && in_front[cell] >= config.occluded_max_violations) kept[j][i] = false;
-      }
-    }
+    });
     return kept;
   }
 
@@ -648,7 +656,7 @@ PointCloud DenseMap::Cloud() const {
   } else {
     if (m.config.free_space_max_violations > 0 || m.config.occluded_max_violations > 0) {
       // The checks judge each keyframe's own points; the survivors are fused anew.
-      const std::vector<std::vector<bool>> keep = m.VisibilityChecked();
+      const std::vector<std::vector<char>> keep = m.VisibilityChecked();
       internal::VoxelGrid kept(m.config.voxel_size_m > 0 ? m.config.voxel_size_m : 1.0);
       size_t j = 0;
       for (const auto& [id, kf] : m.keyframes) m.FuseInto(kf, keep[j++], &kept, &cloud);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <opencv2/core/utility.hpp>
 #include <unordered_set>
 
 // The marching-cubes case tables (edgeTable, triTable) and the cube's corner and
@@ -109,70 +110,81 @@ void TsdfVolume::Integrate(const PinholeCamera& camera, const Eigen::Isometry3d&
   const float fx = static_cast<float>(camera.fx()), fy = static_cast<float>(camera.fy());
   const float cx = static_cast<float>(camera.cx()), cy = static_cast<float>(camera.cy());
   const float tolerance = options_.tolerance;
-  for (const Eigen::Vector3i& b : new_blocks) {
-    std::unique_ptr<Block>& block = blocks_[PackBlock(b)];
+  // Blocks are created first; their voxels are then updated apart, on
+  // OpenCV's threads (each voxel depends on this keyframe and itself only).
+  std::vector<Block*> block_of(new_blocks.size());
+  for (size_t n = 0; n < new_blocks.size(); ++n) {
+    std::unique_ptr<Block>& block = blocks_[PackBlock(new_blocks[n])];
     if (!block) block = std::make_unique<Block>();
-    const Eigen::Vector3f origin = b.cast<float>() * block_size;
-    for (int i = 0; i < kB; ++i) {
-      for (int j = 0; j < kB; ++j) {
-        for (int k = 0; k < kB; ++k) {
-          const Eigen::Vector3f centre =
-              origin + voxel * Eigen::Vector3f(i + 0.5f, j + 0.5f, k + 0.5f);
-          const Eigen::Vector3f pc = cr * centre + ct;
-          if (pc.z() <= 1e-3f) continue;
-          float uf, vf;
-          if (distorted) {
-            Eigen::Vector2d pixel;
-            if (!camera.Project(pc.cast<double>(), &pixel)) continue;
-            uf = static_cast<float>(pixel.x());
-            vf = static_cast<float>(pixel.y());
-          } else {
-            uf = fx * pc.x() / pc.z() + cx;
-            vf = fy * pc.y() / pc.z() + cy;
-          }
-          int u = static_cast<int>(std::lround(uf)), v = static_cast<int>(std::lround(vf));
-          if (u < 0 || v < 0 || u >= depth.cols || v >= depth.rows) continue;
-          float d = depth.at<float>(v, u);
-          if (!(d > 0)) {
-            // A hole (sensor depth with a projected-pattern gap, a dropped edge
-            // pixel): the nearest measured 8-neighbour stands in for it.
-            for (int n = 0; n < 8 && !(d > 0); ++n) {
-              static const int kDu[8] = {1, -1, 0, 0, 1, 1, -1, -1}, kDv[8] = {0, 0, 1, -1, 1, -1, 1, -1};
-              const int un = u + kDu[n], vn = v + kDv[n];
-              if (un < 0 || vn < 0 || un >= depth.cols || vn >= depth.rows) continue;
-              const float dn = depth.at<float>(vn, un);
-              if (dn > 0) {
-                d = dn;
-                u = un;
-                v = vn;
-              }
+    block_of[n] = block.get();
+  }
+  cv::parallel_for_(cv::Range(0, static_cast<int>(new_blocks.size())), [&](const cv::Range& range) {
+    for (int n = range.start; n < range.end; ++n) {
+      const Eigen::Vector3i& b = new_blocks[n];
+      Block* block = block_of[n];
+      const Eigen::Vector3f origin = b.cast<float>() * block_size;
+      for (int i = 0; i < kB; ++i) {
+        for (int j = 0; j < kB; ++j) {
+          for (int k = 0; k < kB; ++k) {
+            const Eigen::Vector3f centre =
+                origin + voxel * Eigen::Vector3f(i + 0.5f, j + 0.5f, k + 0.5f);
+            const Eigen::Vector3f pc = cr * centre + ct;
+            if (pc.z() <= 1e-3f) continue;
+            float uf, vf;
+            if (distorted) {
+              Eigen::Vector2d pixel;
+              if (!camera.Project(pc.cast<double>(), &pixel)) continue;
+              uf = static_cast<float>(pixel.x());
+              vf = static_cast<float>(pixel.y());
+            } else {
+              uf = fx * pc.x() / pc.z() + cx;
+              vf = fy * pc.y() / pc.z() + cy;
             }
-            if (!(d > 0)) continue;
-          }
-          const float sdf = d - pc.z();
-          if (sdf < -trunc) continue;  // behind the surface: unknown
-          const float w = confidence.empty() ? 1.f : confidence.at<float>(v, u);
-          if (!(w > 0)) continue;
-          Voxel& voxel_ref = block->voxels[(i * kB + j) * kB + k];
-          const float t = std::min(1.f, sdf / trunc);
-          voxel_ref.tsdf = (voxel_ref.tsdf * voxel_ref.weight + t * w) / (voxel_ref.weight + w);
-          voxel_ref.weight += w;
-          if (std::abs(sdf) <= tolerance && voxel_ref.last_integration != integrations_) {
-            voxel_ref.last_integration = integrations_;
-            if (voxel_ref.keyframes < 0xffff) ++voxel_ref.keyframes;
-          }
-          if (sdf < trunc) {
-            const cv::Vec3b c = rgb.empty() ? cv::Vec3b(160, 160, 160) : rgb.at<cv::Vec3b>(v, u);
-            const float cw = voxel_ref.color_weight;
-            voxel_ref.r = (voxel_ref.r * cw + c[0] * w) / (cw + w);
-            voxel_ref.g = (voxel_ref.g * cw + c[1] * w) / (cw + w);
-            voxel_ref.b = (voxel_ref.b * cw + c[2] * w) / (cw + w);
-            voxel_ref.color_weight = cw + w;
+            int u = static_cast<int>(std::lround(uf)), v = static_cast<int>(std::lround(vf));
+            if (u < 0 || v < 0 || u >= depth.cols || v >= depth.rows) continue;
+            float d = depth.at<float>(v, u);
+            if (!(d > 0)) {
+              // A hole (sensor depth with a projected-pattern gap, a dropped edge
+              // pixel): the nearest measured 8-neighbour stands in for it.
+              for (int n = 0; n < 8 && !(d > 0); ++n) {
+                static const int kDu[8] = {1, -1, 0, 0, 1, 1, -1, -1},
+                                 kDv[8] = {0, 0, 1, -1, 1, -1, 1, -1};
+                const int un = u + kDu[n], vn = v + kDv[n];
+                if (un < 0 || vn < 0 || un >= depth.cols || vn >= depth.rows) continue;
+                const float dn = depth.at<float>(vn, un);
+                if (dn > 0) {
+                  d = dn;
+                  u = un;
+                  v = vn;
+                }
+              }
+              if (!(d > 0)) continue;
+            }
+            const float sdf = d - pc.z();
+            if (sdf < -trunc) continue;  // behind the surface: unknown
+            const float w = confidence.empty() ? 1.f : confidence.at<float>(v, u);
+            if (!(w > 0)) continue;
+            Voxel& voxel_ref = block->voxels[(i * kB + j) * kB + k];
+            const float t = std::min(1.f, sdf / trunc);
+            voxel_ref.tsdf = (voxel_ref.tsdf * voxel_ref.weight + t * w) / (voxel_ref.weight + w);
+            voxel_ref.weight += w;
+            if (std::abs(sdf) <= tolerance && voxel_ref.last_integration != integrations_) {
+              voxel_ref.last_integration = integrations_;
+              if (voxel_ref.keyframes < 0xffff) ++voxel_ref.keyframes;
+            }
+            if (sdf < trunc) {
+              const cv::Vec3b c = rgb.empty() ? cv::Vec3b(160, 160, 160) : rgb.at<cv::Vec3b>(v, u);
+              const float cw = voxel_ref.color_weight;
+              voxel_ref.r = (voxel_ref.r * cw + c[0] * w) / (cw + w);
+              voxel_ref.g = (voxel_ref.g * cw + c[1] * w) / (cw + w);
+              voxel_ref.b = (voxel_ref.b * cw + c[2] * w) / (cw + w);
+              voxel_ref.color_weight = cw + w;
+            }
           }
         }
       }
     }
-  }
+  });
 }
 
 TriangleMesh TsdfVolume::ExtractMesh() const {

@@ -139,8 +139,13 @@ TEST_F(Densemap, DefaultRunMatchesTheReadmeTable) {
   EXPECT_EQ(r.lost, 0);
   EXPECT_EQ(r.initializing, 0);
   ASSERT_TRUE(r.map_accuracy.has_value());
-  EXPECT_NEAR(r.map_accuracy->median_m, 0.063, 0.003);     // README: 0.063 m
-  EXPECT_NEAR(r.map_accuracy->completeness, 0.706, 0.02);  // README: 70.6 %
+  EXPECT_NEAR(r.map_accuracy->median_m, 0.062, 0.003);     // README: 0.062 m
+  EXPECT_NEAR(r.map_accuracy->completeness, 0.704, 0.02);  // README: 70.4 %
+  // The mesh beside the points map (README: its vertices 0.048 m, 42.0 %).
+  ASSERT_TRUE(r.mesh_accuracy.has_value());
+  EXPECT_FALSE(r.mesh_path.empty());
+  EXPECT_NEAR(r.mesh_accuracy->median_m, 0.048, 0.004);
+  EXPECT_NEAR(r.mesh_accuracy->completeness, 0.42, 0.03);
 }
 
 TEST_F(Densemap, EvalmapRunsVoOnceAndGroundTruthDepthBeatsTheClassicalFills) {

@@ -62,8 +62,8 @@ struct MappingConfig {
   // free-space check count as that surface. A surface really hidden behind
   // another is seen through a gap, where the others map nothing (0 = off;
   // `s2d densemap` uses 3).
-  // Cost per Cloud() call: keyframe points x keyframes (kitchen_sequence,
-  // 53 keyframes: 0.6 s free space, 0.9 s with both).
+  // Cost per Cloud() call: keyframe points x keyframes, on OpenCV's threads
+  // (kitchen_sequence, 53 keyframes, 2 cores: about 0.5 s for both).
   int occluded_max_violations = 0;
   bool keep_keyframe_clouds = true;  // keep per-keyframe clouds (camera frame, voxelised) so
                                      // UpdatePoses() can re-stitch with refined poses
