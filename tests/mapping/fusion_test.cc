@@ -150,164 +150,107 @@ TEST(TsdfFusion, ConsistencyCheckRemovesAnInjectedOutlierKeyframe) {
   }
 }
 
-MappingConfig PointsWithFreeSpaceCheck(int max_violations) {
+MappingConfig PointsWithChecks(int free_space_votes, int occluded_votes) {
   MappingConfig c;
   c.voxel_size_m = 0.02;
   c.pixel_stride = 1;
-  c.free_space_max_violations = max_violations;
+  c.free_space_max_violations = free_space_votes;
   c.free_space_tolerance = 0.1;
+  c.occluded_max_violations = occluded_votes;
   return c;
 }
 
-TEST(PointsFusion, FreeSpaceCheckDropsAKeyframeFloatingInFrontOfTheWalls) {
-  const BoxRoom room;
-  auto kfs = Keyframes(room, 6);
-  // Each keyframe trusts the middle of its image only (a hull), so each sees
-  // part of what the others map.
+// Six keyframes of the box room, each trusting the middle of its image only
+// (a hull), so that each sees part of what the others map; with
+// `wrong_depth` != 1, a seventh: keyframe 2 again with its depth times that.
+std::vector<KeyframeDepth> RoomWithAWrongKeyframe(const BoxRoom& room, double wrong_depth) {
+  std::vector<KeyframeDepth> kfs = Keyframes(room, 6);
   for (KeyframeDepth& kf : kfs) {
     kf.trusted = cv::Mat(kf.depth.size(), CV_8U, cv::Scalar(0));
     kf.trusted(cv::Rect(kf.depth.cols / 5, kf.depth.rows / 5, 3 * kf.depth.cols / 5,
                         3 * kf.depth.rows / 5)) = 255;
   }
+  if (wrong_depth != 1) {
+    KeyframeDepth wrong = kfs[2];
+    const cv::Mat scaled = kfs[2].depth * wrong_depth;
+    wrong.depth = scaled;
+    kfs.push_back(wrong);
+  }
+  return kfs;
+}
+
+// The map's points within 2 cm of the room's surface and those more than 10 cm off it.
+struct NearAndFar {
+  size_t near = 0, far = 0;
+};
+NearAndFar MapPoints(const BoxRoom& room, const std::vector<KeyframeDepth>& kfs,
+                     const MappingConfig& config) {
+  DenseMap map(config);
+  for (size_t i = 0; i < kfs.size(); ++i) map.AddKeyframe(static_cast<int64_t>(i), kfs[i]);
+  const auto d = Distances(room, map.Cloud().points);
+  NearAndFar n;
+  n.near = std::upper_bound(d.begin(), d.end(), 0.02) - d.begin();
+  n.far = d.end() - std::upper_bound(d.begin(), d.end(), 0.1);
+  return n;
+}
+
+TEST(PointsFusion, FreeSpaceCheckDropsAKeyframeFloatingInFrontOfTheWalls) {
   // A keyframe whose depth is 30 % too near: its surface floats in the room,
   // where the other keyframes see through to the walls.
-  KeyframeDepth outlier = kfs[2];
-  const cv::Mat too_near = kfs[2].depth * 0.7;
-  outlier.depth = too_near;
-  kfs.push_back(outlier);
-  size_t far_without = 0, near_without = 0;
-  for (int max_violations : {0, 2}) {
-    DenseMap map(PointsWithFreeSpaceCheck(max_violations));
-    for (size_t i = 0; i < kfs.size(); ++i) map.AddKeyframe(static_cast<int64_t>(i), kfs[i]);
-    const auto d = Distances(room, map.Cloud().points);
-    ASSERT_FALSE(d.empty());
-    const size_t far = d.end() - std::upper_bound(d.begin(), d.end(), 0.1);
-    const size_t near = std::upper_bound(d.begin(), d.end(), 0.02) - d.begin();
-    if (max_violations == 0) {
-      EXPECT_GT(far, 4000u) << "the floating keyframe is in the unchecked map";
-      far_without = far;
-      near_without = near;
-    } else {
-      // What is left of it lies where fewer than 2 other keyframes look.
-      EXPECT_LT(far, 0.15 * far_without) << "the free-space check left the floating keyframe";
-      EXPECT_GT(near, 0.97 * near_without) << "the check also removed the true surface";
-    }
-  }
+  const BoxRoom room;
+  const auto kfs = RoomWithAWrongKeyframe(room, 0.7);
+  const NearAndFar unchecked = MapPoints(room, kfs, PointsWithChecks(0, 0));
+  const NearAndFar checked = MapPoints(room, kfs, PointsWithChecks(2, 0));
+  EXPECT_GT(unchecked.far, 4000u) << "the floating keyframe is in the unchecked map";
+  // What is left of it lies where fewer than 2 other keyframes look.
+  EXPECT_LT(checked.far, 0.15 * unchecked.far) << "the free-space check left the floating keyframe";
+  EXPECT_GT(checked.near, 0.97 * unchecked.near) << "the check also removed the true surface";
 }
 
 TEST(PointsFusion, FreeSpaceCheckKeepsTheWallsOneWrongKeyframeSeesPast) {
-  const BoxRoom room;
-  auto kfs = Keyframes(room, 6);
-  size_t near_clean = 0;
-  {
-    DenseMap clean(PointsWithFreeSpaceCheck(0));
-    for (size_t i = 0; i < kfs.size(); ++i) clean.AddKeyframe(static_cast<int64_t>(i), kfs[i]);
-    const auto d = Distances(room, clean.Cloud().points);
-    near_clean = std::upper_bound(d.begin(), d.end(), 0.02) - d.begin();
-  }
   // One keyframe 30 % too far sees "through" every true wall in its view; one
   // vote must not remove them.
+  const BoxRoom room;
+  const size_t near_clean = MapPoints(room, Keyframes(room, 6), PointsWithChecks(0, 0)).near;
+  std::vector<KeyframeDepth> kfs = Keyframes(room, 6);
   KeyframeDepth outlier = kfs[2];
   const cv::Mat too_far = kfs[2].depth * 1.3;
   outlier.depth = too_far;
   kfs.push_back(outlier);
-  for (int max_violations : {1, 2}) {
-    DenseMap map(PointsWithFreeSpaceCheck(max_violations));
-    for (size_t i = 0; i < kfs.size(); ++i) map.AddKeyframe(static_cast<int64_t>(i), kfs[i]);
-    const auto d = Distances(room, map.Cloud().points);
-    const size_t near = std::upper_bound(d.begin(), d.end(), 0.02) - d.begin();
-    if (max_violations == 1) {
-      EXPECT_LT(near, 0.8 * near_clean) << "a single vote should remove the walls it sees past";
-    } else {
-      EXPECT_GT(near, 0.97 * near_clean);
-    }
-  }
-}
-
-// Each keyframe trusts the middle of its image only (a hull), so each sees
-// part of what the others map.
-void TrustTheMiddle(std::vector<KeyframeDepth>* kfs) {
-  for (KeyframeDepth& kf : *kfs) {
-    kf.trusted = cv::Mat(kf.depth.size(), CV_8U, cv::Scalar(0));
-    kf.trusted(cv::Rect(kf.depth.cols / 5, kf.depth.rows / 5, 3 * kf.depth.cols / 5,
-                        3 * kf.depth.rows / 5)) = 255;
-  }
-}
-
-MappingConfig PointsWithOcclusionCheck(int max_violations) {
-  MappingConfig c = PointsWithFreeSpaceCheck(0);
-  c.occluded_max_violations = max_violations;
-  return c;
+  EXPECT_LT(MapPoints(room, kfs, PointsWithChecks(1, 0)).near, 0.8 * near_clean)
+      << "a single vote should remove the walls it sees past";
+  EXPECT_GT(MapPoints(room, kfs, PointsWithChecks(2, 0)).near, 0.97 * near_clean);
 }
 
 TEST(PointsFusion, OcclusionCheckDropsAKeyframeBehindTheWalls) {
-  const BoxRoom room;
-  auto kfs = Keyframes(room, 6);
-  TrustTheMiddle(&kfs);
   // A keyframe whose depth is 30 % too far: its rays pass through the walls
   // that the other keyframes map, and its surface lies behind them, where
   // no other keyframe can see past the walls to contradict it.
-  KeyframeDepth outlier = kfs[2];
-  const cv::Mat too_far = kfs[2].depth * 1.3;
-  outlier.depth = too_far;
-  kfs.push_back(outlier);
-  size_t far_without = 0, near_without = 0;
-  for (int max_violations : {0, 2}) {
-    DenseMap map(PointsWithOcclusionCheck(max_violations));
-    for (size_t i = 0; i < kfs.size(); ++i) map.AddKeyframe(static_cast<int64_t>(i), kfs[i]);
-    const auto d = Distances(room, map.Cloud().points);
-    ASSERT_FALSE(d.empty());
-    const size_t far = d.end() - std::upper_bound(d.begin(), d.end(), 0.1);
-    const size_t near = std::upper_bound(d.begin(), d.end(), 0.02) - d.begin();
-    if (max_violations == 0) {
-      EXPECT_GT(far, 4000u) << "the keyframe behind the walls is in the unchecked map";
-      far_without = far;
-      near_without = near;
-    } else {
-      EXPECT_LT(far, 0.15 * far_without)
-          << "the occlusion check left the keyframe behind the walls";
-      EXPECT_GT(near, 0.97 * near_without) << "the check also removed the true surface";
-    }
-  }
+  const BoxRoom room;
+  const auto kfs = RoomWithAWrongKeyframe(room, 1.3);
+  const NearAndFar unchecked = MapPoints(room, kfs, PointsWithChecks(0, 0));
+  const NearAndFar checked = MapPoints(room, kfs, PointsWithChecks(0, 2));
+  EXPECT_GT(unchecked.far, 4000u) << "the keyframe behind the walls is in the unchecked map";
+  EXPECT_LT(checked.far, 0.15 * unchecked.far)
+      << "the occlusion check left the keyframe behind the walls";
+  EXPECT_GT(checked.near, 0.97 * unchecked.near) << "the check also removed the true surface";
 }
 
 TEST(PointsFusion, OcclusionCheckKeepsTheWallsOneKeyframeFloatsInFrontOf) {
-  const BoxRoom room;
-  auto kfs = Keyframes(room, 6);
-  TrustTheMiddle(&kfs);
-  size_t near_clean = 0;
-  {
-    DenseMap clean(PointsWithOcclusionCheck(0));
-    for (size_t i = 0; i < kfs.size(); ++i) clean.AddKeyframe(static_cast<int64_t>(i), kfs[i]);
-    const auto d = Distances(room, clean.Cloud().points);
-    near_clean = std::upper_bound(d.begin(), d.end(), 0.02) - d.begin();
-  }
   // One keyframe 30 % too near puts a surface in front of the walls that the
   // others see; its one vote must not remove them.
-  KeyframeDepth outlier = kfs[2];
-  const cv::Mat too_near = kfs[2].depth * 0.7;
-  outlier.depth = too_near;
-  kfs.push_back(outlier);
-  for (int max_violations : {1, 2}) {
-    DenseMap map(PointsWithOcclusionCheck(max_violations));
-    for (size_t i = 0; i < kfs.size(); ++i) map.AddKeyframe(static_cast<int64_t>(i), kfs[i]);
-    const auto d = Distances(room, map.Cloud().points);
-    const size_t near = std::upper_bound(d.begin(), d.end(), 0.02) - d.begin();
-    if (max_violations == 1) {
-      EXPECT_LT(near, 0.8 * near_clean) << "a single vote should remove the walls behind it";
-    } else {
-      EXPECT_GT(near, 0.97 * near_clean);
-    }
-  }
+  const BoxRoom room;
+  const size_t near_clean =
+      MapPoints(room, RoomWithAWrongKeyframe(room, 1), PointsWithChecks(0, 0)).near;
+  const auto kfs = RoomWithAWrongKeyframe(room, 0.7);
+  EXPECT_LT(MapPoints(room, kfs, PointsWithChecks(0, 1)).near, 0.8 * near_clean)
+      << "a single vote should remove the walls behind it";
+  EXPECT_GT(MapPoints(room, kfs, PointsWithChecks(0, 2)).near, 0.97 * near_clean);
   // With the free-space check on, the floating keyframe's points are gone
   // before they can block anything: even one vote keeps the walls.
-  MappingConfig both = PointsWithOcclusionCheck(1);
-  both.free_space_max_violations = 2;
-  DenseMap map(both);
-  for (size_t i = 0; i < kfs.size(); ++i) map.AddKeyframe(static_cast<int64_t>(i), kfs[i]);
-  const auto d = Distances(room, map.Cloud().points);
-  EXPECT_GT(std::upper_bound(d.begin(), d.end(), 0.02) - d.begin(), 0.97 * near_clean);
-  EXPECT_LT(d.end() - std::upper_bound(d.begin(), d.end(), 0.1), 1000);
+  const NearAndFar both = MapPoints(room, kfs, PointsWithChecks(2, 1));
+  EXPECT_GT(both.near, 0.97 * near_clean);
+  EXPECT_LT(both.far, 1000u);
 }
 
 TEST(TsdfFusion, UpdatePosesReFusesWithRefinedPoses) {
