@@ -119,9 +119,9 @@ void TsdfVolume::Integrate(const PinholeCamera& camera, const Eigen::Isometry3d&
     block_of[n] = block.get();
   }
   cv::parallel_for_(cv::Range(0, static_cast<int>(new_blocks.size())), [&](const cv::Range& range) {
-    for (int n = range.start; n < range.end; ++n) {
-      const Eigen::Vector3i& b = new_blocks[n];
-      Block* block = block_of[n];
+    for (int bi = range.start; bi < range.end; ++bi) {
+      const Eigen::Vector3i& b = new_blocks[bi];
+      Block* block = block_of[bi];
       const Eigen::Vector3f origin = b.cast<float>() * block_size;
       for (int i = 0; i < kB; ++i) {
         for (int j = 0; j < kB; ++j) {
