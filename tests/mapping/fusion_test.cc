@@ -327,6 +327,32 @@ TEST(PointsFusion, MeshBesideThePointsMapFollowsRefinedPoses) {
   }
 }
 
+TEST(PointsFusion, ReAddingAKeyframeReplacesItInThePointsAndTheMesh) {
+  // A keyframe added again under its id (a host that densified it anew)
+  // replaces its first contribution in both maps, as if it had come once.
+  const BoxRoom room;
+  const auto kfs = Keyframes(room, 4);
+  MappingConfig config;
+  config.voxel_size_m = 0.02;
+  config.pixel_stride = 1;
+  config.mesh = true;
+  config.truncation_m = 0.1;
+  config.consistency_tolerance_m = 0.05;
+  DenseMap once(config), twice(config);
+  KeyframeDepth wrong = kfs[1];
+  const cv::Mat too_far = kfs[1].depth * 1.3;
+  wrong.depth = too_far;
+  twice.AddKeyframe(1, wrong);
+  for (size_t i = 0; i < kfs.size(); ++i) {
+    once.AddKeyframe(static_cast<int64_t>(i), kfs[i]);
+    twice.AddKeyframe(static_cast<int64_t>(i), kfs[i]);
+  }
+  EXPECT_EQ(twice.NumKeyframes(), 4u);
+  EXPECT_EQ(twice.Cloud().size(), once.Cloud().size());
+  EXPECT_EQ(twice.Mesh().triangles.size(), once.Mesh().triangles.size());
+  EXPECT_LT(Quantile(Distances(room, twice.Cloud().points), 0.99), 0.01);
+}
+
 TEST(TsdfFusion, ConfidenceWeightsTheAverage) {
   const BoxRoom room;
   // The same view twice, looking along +z at the far wall (z = 4): once right
