@@ -9,7 +9,9 @@ min_voxel_points: 1        # voxels with fewer fused points are dropped
 free_space_max_violations: 0  # drop points this many keyframes see past (0 = off; s2d densemap: 5)
 free_space_tolerance: 0.1  # ... by more than this fraction of their depth
 free_space_min_margin_m: 0.15  # ... and more than this, metres
+occluded_max_violations: 0  # drop a keyframe's points behind what this many others map in front (0 = off; s2d densemap: 3)
 keep_keyframe_clouds: true # keep per-keyframe clouds so the map can be re-stitched with refined poses
 remove_outliers: false     # statistical outlier removal (PCL) on the final cloud
 outlier_neighbors: 16      # k of the outlier filter
 outlier_std_ratio: 2.0     # drop points with mean k-NN distance > mean + ratio * std
+mesh: false                # also fuse a TSDF beside the points map, for Mesh() / mesh.ply (s2d densemap: true)

@@ -46,15 +46,11 @@ void MappingConfig::Check() const {
              "free_space_min_margin_m", free_space_min_margin_m, "must be >= 0");
   CheckField(occluded_max_violations >= 0, "mapping", "occluded_max_violations",
              occluded_max_violations, "must be >= 0 (0 = off)");
-  if (free_space_max_violations > 0 && fusion == "points") {
+  if (fusion == "points" && (free_space_max_violations > 0 || occluded_max_violations > 0)) {
     CheckField(keep_keyframe_clouds, "mapping", "keep_keyframe_clouds", "false",
-               "the free-space check needs the keyframe clouds: set it true, or "
-               "free_space_max_violations: 0 for a map without them");
-  }
-  if (occluded_max_violations > 0 && fusion == "points") {
-    CheckField(keep_keyframe_clouds, "mapping", "keep_keyframe_clouds", "false",
-               "the occlusion check needs the keyframe clouds: set it true, or "
-               "occluded_max_violations: 0 for a map without them");
+               "the free-space and occlusion checks need the keyframe clouds: set it true, or "
+               "free_space_max_violations: 0 and occluded_max_violations: 0 for a map without "
+               "them");
   }
   CheckField(min_voxel_points >= 1, "mapping", "min_voxel_points", min_voxel_points,
              "must be >= 1");
@@ -350,7 +346,7 @@ struct DenseMap::Impl {
   }
 
   void Integrate(const KeyframeImage& kf) {
-    tsdf->Integrate(kf.camera, kf.world_from_cam, kf.depth, kf.rgb, kf.confidence,
+    tsdf->Integrate(kf.camera, Rays(kf.camera), kf.world_from_cam, kf.depth, kf.rgb, kf.confidence,
                     config.pixel_stride);
   }
 
@@ -371,23 +367,20 @@ struct DenseMap::Impl {
     const Eigen::Vector3f translation = kf.world_from_cam.translation().cast<float>();
     for (size_t i = 0; i < kf.points_in_cam.size(); ++i) {
       if (!keep.empty() && !keep[i]) continue;
-      const Eigen::Vector3f p = rotation * kf.points_in_cam[i] + translation;
-      if (config.voxel_size_m > 0) {
-        into->Add(p, kf.colors[i], kf.weights[i]);
-      } else {
-        into_raw->points.push_back(p);
-        into_raw->colors.push_back(kf.colors[i]);
-      }
+      AddWorldPoint(rotation * kf.points_in_cam[i] + translation, kf.colors[i], kf.weights[i], into,
+                    into_raw);
     }
   }
   void Fuse(const KeyframeCloud& kf) { FuseInto(kf, {}, &grid, &raw); }
 
-  void AddWorldPoint(const Eigen::Vector3f& p, const cv::Vec3b& c, float w) {
+  // Into the voxel grid, or every point into the raw cloud (voxel_size_m 0).
+  void AddWorldPoint(const Eigen::Vector3f& p, const cv::Vec3b& c, float w,
+                     internal::VoxelGrid* into, PointCloud* into_raw) const {
     if (config.voxel_size_m > 0) {
-      grid.Add(p, c, w);
+      into->Add(p, c, w);
     } else {
-      raw.points.push_back(p);
-      raw.colors.push_back(c);
+      into_raw->points.push_back(p);
+      into_raw->colors.push_back(c);
     }
   }
 
@@ -576,7 +569,8 @@ size_t DenseMap::AddKeyframe(int64_t keyframe_id, const KeyframeDepth& given) {
   if (!config.keep_keyframe_clouds) {
     const PointCloud cloud =
         internal::BackProject(keyframe, config, m.Rays(keyframe.camera), keyframe.world_from_cam);
-    for (size_t i = 0; i < cloud.size(); ++i) m.AddWorldPoint(cloud.points[i], cloud.colors[i], 1.f);
+    for (size_t i = 0; i < cloud.size(); ++i)
+      m.AddWorldPoint(cloud.points[i], cloud.colors[i], 1.f, &m.grid, &m.raw);
     m.input_points += cloud.size();
     return cloud.size();
   }

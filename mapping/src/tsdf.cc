@@ -68,9 +68,9 @@ bool TsdfVolume::Sample(const Eigen::Vector3f& point, float* sdf_m, int* keyfram
   return true;
 }
 
-void TsdfVolume::Integrate(const PinholeCamera& camera, const Eigen::Isometry3d& world_from_cam,
-                           const cv::Mat& depth, const cv::Mat& rgb, const cv::Mat& confidence,
-                           int stride) {
+void TsdfVolume::Integrate(const PinholeCamera& camera, const RayTable& rays,
+                           const Eigen::Isometry3d& world_from_cam, const cv::Mat& depth,
+                           const cv::Mat& rgb, const cv::Mat& confidence, int stride) {
   ++integrations_;
   const float voxel = options_.voxel_size;
   const float trunc = options_.truncation;
@@ -79,7 +79,6 @@ void TsdfVolume::Integrate(const PinholeCamera& camera, const Eigen::Isometry3d&
   const Eigen::Vector3f translation = world_from_cam.translation().cast<float>();
 
   // 1. The blocks that the truncation band of any measured pixel passes through.
-  const RayTable rays(camera);
   std::unordered_set<int64_t> touched;
   std::vector<Eigen::Vector3i> new_blocks;
   const int steps = std::max(1, static_cast<int>(std::ceil(2 * trunc / (0.5f * block_size))));
