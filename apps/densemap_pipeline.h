@@ -23,15 +23,28 @@ namespace s2d::app {
 // completeness; box_sequence unchanged), and a point behind the surface 3
 // other keyframes map in front of it along its own ray was predicted too far
 // (kitchen 0.063 -> 0.050 m at 68.2 -> 65.3 %, box 0.030 -> 0.027 m; README
-// "Dense maps"). The points map is the more complete one; a TSDF fused beside
-// it gives mesh.ply.
+// "Dense maps"). Where keyframes overlap, a point with confidence under 0.25
+// gives way to a more confident keyframe's view of the same place (kitchen
+// 0.050 -> 0.047 m at 65.3 -> 63.2 %, the synthetic rooms 0.6-1.0 cm better,
+// box unchanged). The points map is the more complete one; a TSDF fused
+// beside it gives mesh.ply.
 inline MappingConfig DensemapMappingDefaults() {
   MappingConfig mapping;
   mapping.max_depth_step = 0.03;
   mapping.free_space_max_violations = 5;
   mapping.occluded_max_violations = 3;
+  mapping.redundant_below_confidence = 0.25;
   mapping.mesh = true;
   return mapping;
+}
+
+// The mapper's predictor (one LibTorch thread), with a confidence that also
+// falls where the densifier departs from the Delaunay fill, which is what the
+// redundancy check above compares.
+inline DepthPredictorOptions DensemapPredictorDefaults() {
+  DepthPredictorOptions options = DenseMapperPredictorDefaults();
+  options.confidence_disagreement = 0.05;
+  return options;
 }
 
 // Where the stitching poses come from.
@@ -98,7 +111,7 @@ struct DensemapConfig {
 
   VoConfig vo;
   // backend/model_path above override densify.backend/model_path.
-  DepthPredictorOptions densify = DenseMapperPredictorDefaults();  // 1 LibTorch thread
+  DepthPredictorOptions densify = DensemapPredictorDefaults();  // 1 LibTorch thread
   MappingConfig mapping = DensemapMappingDefaults();
 
   template <class V>

@@ -23,6 +23,7 @@ vo:
 densify:
   num_threads: 1   # LibTorch threads of the densify worker: VO has the other core (2 spin in OpenMP barriers)
   max_distance_to_sample_px: 0  # trusted region = convex hull of the samples (no cap)
+  confidence_disagreement: 0.05 # confidence also halves per 5 % the densifier departs from the Delaunay fill
 mapping:
   voxel_size_m: 0.02
   pixel_stride: 2
@@ -31,5 +32,6 @@ mapping:
   free_space_tolerance: 0.1      # ... by more than this fraction of their depth
   free_space_min_margin_m: 0.15  # ... and more than this, metres
   occluded_max_violations: 3     # drop points behind what 3 others map in front (kitchen cnn: 6.3 -> 5.0 cm; README)
+  redundant_below_confidence: 0.25  # where keyframes overlap, points under this confidence give way to a more confident view
   mesh: true             # also fuse a TSDF beside the points map: mesh.ply (truncation_m, min_keyframes, ...)
   remove_outliers: false

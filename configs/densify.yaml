@@ -6,3 +6,4 @@ backend: delaunay
 model_path: ""
 num_threads: 2                   # intra-op threads for the LibTorch backends
 max_distance_to_sample_px: 0     # trusted region cap (px at input resolution); 0 = convex hull only
+confidence_disagreement: 0      # > 0: confidence also halves per this relative departure from the Delaunay fill (s2d densemap: 0.05)

@@ -10,6 +10,7 @@ free_space_max_violations: 0  # drop points this many keyframes see past (0 = of
 free_space_tolerance: 0.1  # ... by more than this fraction of their depth
 free_space_min_margin_m: 0.15  # ... and more than this, metres
 occluded_max_violations: 0  # drop a keyframe's points behind what this many others map in front (0 = off; s2d densemap: 3)
+redundant_below_confidence: 0  # where keyframes overlap, drop points under this confidence seen better by another (0 = off; s2d densemap: 0.25)
 keep_keyframe_clouds: true # keep per-keyframe clouds so the map can be re-stitched with refined poses
 remove_outliers: false     # statistical outlier removal (PCL) on the final cloud
 outlier_neighbors: 16      # k of the outlier filter

@@ -48,6 +48,8 @@ void DepthPredictorOptions::Check() const {
              "confidence_spread", confidence_spread, "must be > 0");
   CheckField(confidence_window_px >= 3 && confidence_window_px % 2 == 1, "densify",
              "confidence_window_px", confidence_window_px, "must be odd and >= 3");
+  CheckField(confidence_disagreement >= 0 && std::isfinite(confidence_disagreement), "densify",
+             "confidence_disagreement", confidence_disagreement, "must be >= 0 (0 = off)");
   CheckField(min_confidence >= 0 && min_confidence <= 1, "densify", "min_confidence",
              min_confidence, "must be in [0, 1] (0 = the convex hull alone)");
 }
@@ -92,6 +94,12 @@ DensePrediction DepthPredictor::Predict(const cv::Mat& rgb, const cv::Mat& spars
   out.trusted = TrustedRegion(sparse, options_.max_distance_to_sample_px);
   out.confidence = DepthConfidence(sparse, options_.confidence_distance_px,
                                    options_.confidence_spread, options_.confidence_window_px);
+  if (options_.confidence_disagreement > 0) {
+    const cv::Mat reference = Name() == "delaunay" ? internal::FillNearest(sparse)
+                                                   : internal::FillDelaunay(sparse);
+    out.confidence = out.confidence.mul(
+        AgreementConfidence(out.depth, reference, options_.confidence_disagreement));
+  }
   out.confidence.setTo(0, out.trusted == 0);
   if (options_.min_confidence > 0) out.trusted.setTo(0, out.confidence < options_.min_confidence);
   out.elapsed_ms =
@@ -129,6 +137,23 @@ cv::Mat DepthConfidence(const cv::Mat& sparse, double distance_px, double spread
     }
   }
   return confidence;
+}
+
+cv::Mat AgreementConfidence(const cv::Mat& depth, const cv::Mat& reference, double relative_ref) {
+  Require(!depth.empty() && depth.type() == CV_32FC1 && reference.type() == CV_32FC1 &&
+              reference.size() == depth.size(),
+          "AgreementConfidence: depth and reference must be CV_32FC1 images of one size");
+  Require(relative_ref > 0, "AgreementConfidence: relative_ref must be > 0");
+  cv::Mat agreement(depth.size(), CV_32F);
+  const float inv_ref = static_cast<float>(1.0 / relative_ref);
+  for (int r = 0; r < depth.rows; ++r) {
+    const float* d = depth.ptr<float>(r);
+    const float* ref = reference.ptr<float>(r);
+    float* a = agreement.ptr<float>(r);
+    for (int c = 0; c < depth.cols; ++c)
+      a[c] = d[c] > 0 ? std::exp2(-std::abs(d[c] - ref[c]) / d[c] * inv_ref) : 0.f;
+  }
+  return agreement;
 }
 
 cv::Mat TrustedRegion(const cv::Mat& sparse, double max_distance_px) {

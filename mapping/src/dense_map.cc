@@ -46,11 +46,14 @@ void MappingConfig::Check() const {
              "free_space_min_margin_m", free_space_min_margin_m, "must be >= 0");
   CheckField(occluded_max_violations >= 0, "mapping", "occluded_max_violations",
              occluded_max_violations, "must be >= 0 (0 = off)");
-  if (fusion == "points" && (free_space_max_violations > 0 || occluded_max_violations > 0)) {
+  CheckField(redundant_below_confidence >= 0 && redundant_below_confidence <= 1, "mapping",
+             "redundant_below_confidence", redundant_below_confidence,
+             "must be in [0, 1] (0 = off)");
+  if (fusion == "points" && AnyVisibilityCheck()) {
     CheckField(keep_keyframe_clouds, "mapping", "keep_keyframe_clouds", "false",
-               "the free-space and occlusion checks need the keyframe clouds: set it true, or "
-               "free_space_max_violations: 0 and occluded_max_violations: 0 for a map without "
-               "them");
+               "the free-space, occlusion and redundancy checks need the keyframe clouds: set "
+               "it true, or free_space_max_violations: 0, occluded_max_violations: 0 and "
+               "redundant_below_confidence: 0 for a map without them");
   }
   CheckField(min_voxel_points >= 1, "mapping", "min_voxel_points", min_voxel_points,
              "must be >= 1");
@@ -143,7 +146,8 @@ bool OnDepthEdge(const cv::Mat& depth, int u, int v, float max_step) {
 }
 
 PointCloud BackProject(const KeyframeDepth& kf, const MappingConfig& config,
-                       const RayTable& rays, const Eigen::Isometry3d& world_from_cam) {
+                       const RayTable& rays, const Eigen::Isometry3d& world_from_cam,
+                       std::vector<float>* confidence) {
   CheckKeyframe(kf);
   const Eigen::Matrix3f rotation = world_from_cam.rotation().cast<float>();
   const Eigen::Vector3f translation = world_from_cam.translation().cast<float>();
@@ -158,6 +162,7 @@ PointCloud BackProject(const KeyframeDepth& kf, const MappingConfig& config,
     const float* depth = kf.depth.ptr<float>(v);
     const uint8_t* trusted = kf.trusted.empty() ? nullptr : kf.trusted.ptr<uint8_t>(v);
     const cv::Vec3b* rgb = kf.rgb.empty() ? nullptr : kf.rgb.ptr<cv::Vec3b>(v);
+    const float* conf = kf.confidence.empty() ? nullptr : kf.confidence.ptr<float>(v);
     for (int u = 0; u < kf.depth.cols; u += stride) {
       const float z = depth[u];
       // NaN fails both comparisons and is dropped too.
@@ -168,6 +173,7 @@ PointCloud BackProject(const KeyframeDepth& kf, const MappingConfig& config,
       const Eigen::Vector3f point_in_cam(ray.x() * z, ray.y() * z, z);
       cloud.points.push_back(rotation * point_in_cam + translation);
       cloud.colors.push_back(rgb ? rgb[u] : cv::Vec3b(160, 160, 160));
+      if (confidence) confidence->push_back(conf ? conf[u] : 1.f);
     }
   }
   return cloud;
@@ -210,8 +216,9 @@ int64_t VoxelGrid::Key(const Eigen::Vector3f& p) const {
   return (index(p.x()) << 42) | (index(p.y()) << 21) | index(p.z());
 }
 
-void VoxelGrid::Add(const Eigen::Vector3f& p, const cv::Vec3b& c, float weight) {
+void VoxelGrid::Add(const Eigen::Vector3f& p, const cv::Vec3b& c, float weight, float value) {
   Voxel& voxel = Find(Key(p));
+  voxel.value_sum += double(weight) * value;
   voxel.sum += weight * p.cast<double>();
   voxel.color_sum += weight * Eigen::Vector3d(c[0], c[1], c[2]);
   voxel.weight += weight;
@@ -290,6 +297,14 @@ std::vector<float> VoxelGrid::Weights() const {
   return weights;
 }
 
+std::vector<float> VoxelGrid::Values() const {
+  std::vector<float> values;
+  values.reserve(voxels_.size());
+  for (const Voxel& voxel : voxels_)
+    values.push_back(voxel.weight > 0 ? static_cast<float>(voxel.value_sum / voxel.weight) : 0.f);
+  return values;
+}
+
 }  // namespace internal
 
 PointCloud BackProjectTrusted(const KeyframeDepth& keyframe, const MappingConfig& config) {
@@ -322,6 +337,7 @@ struct DenseMap::Impl {
     std::vector<Eigen::Vector3f> points_in_cam;
     std::vector<cv::Vec3b> colors;
     std::vector<float> weights;
+    std::vector<float> confidence;  // per point: the densifier's, averaged (1 without)
   };
 
   // tsdf: what integration needs to run again with another pose.
@@ -455,7 +471,8 @@ struct DenseMap::Impl {
   // a point behind the surface that occluded_max_violations other keyframes
   // map in front of it along its own keyframe's ray (same tolerance and
   // margin) was predicted too far. Only points that pass the free-space check
-  // count as such a surface, so a floating keyframe blocks nothing.
+  // count as such a surface, so a floating keyframe blocks nothing. Then the
+  // redundancy check (DropRedundant) among the points both keep.
   std::vector<std::vector<char>> VisibilityChecked() const {
     std::vector<const KeyframeCloud*> kfs;
     std::vector<SeenDepth> seen;
@@ -490,36 +507,80 @@ struct DenseMap::Impl {
         }
       }
     });
-    if (config.occluded_max_violations <= 0) return keep;
     std::vector<std::vector<char>> kept = keep;
-    cv::parallel_for_(cv::Range(0, n), [&](const cv::Range& range) {
-      for (int j = range.start; j < range.end; ++j) {
-        const SeenDepth& mine = seen[j];
-        // Per cell: how many other keyframes map a point in front of this one's
-        // nearest surface there (`last` counts each keyframe once).
-        std::vector<int> in_front(mine.nearest.size(), 0), last(mine.nearest.size(), -1);
-        for (int k = 0; k < n; ++k) {
-          if (k == j) continue;
-          const Eigen::Isometry3f j_from_k =
-              mine.cam_from_world * kfs[k]->world_from_cam.cast<float>();
-          for (size_t i = 0; i < kfs[k]->points_in_cam.size(); ++i) {
-            if (!keep[k][i]) continue;
-            const Eigen::Vector3f q = j_from_k * kfs[k]->points_in_cam[i];
-            const int cell = mine.CellOf(q);
-            if (cell < 0 || last[cell] == k) continue;
-            if (in_front_of(q.z(), mine.nearest[cell])) {
-              last[cell] = k;
-              ++in_front[cell];
+    if (config.occluded_max_violations > 0) {
+      cv::parallel_for_(cv::Range(0, n), [&](const cv::Range& range) {
+        for (int j = range.start; j < range.end; ++j) {
+          const SeenDepth& mine = seen[j];
+          // Per cell: how many other keyframes map a point in front of this one's
+          // nearest surface there (`last` counts each keyframe once).
+          std::vector<int> in_front(mine.nearest.size(), 0), last(mine.nearest.size(), -1);
+          for (int k = 0; k < n; ++k) {
+            if (k == j) continue;
+            const Eigen::Isometry3f j_from_k =
+                mine.cam_from_world * kfs[k]->world_from_cam.cast<float>();
+            for (size_t i = 0; i < kfs[k]->points_in_cam.size(); ++i) {
+              if (!keep[k][i]) continue;
+              const Eigen::Vector3f q = j_from_k * kfs[k]->points_in_cam[i];
+              const int cell = mine.CellOf(q);
+              if (cell < 0 || last[cell] == k) continue;
+              if (in_front_of(q.z(), mine.nearest[cell])) {
+                last[cell] = k;
+                ++in_front[cell];
+              }
             }
           }
+          for (size_t i = 0; i < kept[j].size(); ++i) {
+            const int cell = mine.CellOf(kfs[j]->points_in_cam[i]);
+            if (cell >= 0 && in_front[cell] >= config.occluded_max_violations) kept[j][i] = 0;
+          }
         }
-        for (size_t i = 0; i < kept[j].size(); ++i) {
-          const int cell = mine.CellOf(kfs[j]->points_in_cam[i]);
-          if (cell >= 0 && in_front[cell] >= config.occluded_max_violations) kept[j][i] = 0;
+      });
+    }
+    if (config.redundant_below_confidence > 0) DropRedundant(kfs, seen, in_front_of, &kept);
+    return kept;
+  }
+
+  // The redundancy check: a point less confident than
+  // redundant_below_confidence goes where another keyframe's kept point, at
+  // least that confident and more confident than it, lies in the same cell of
+  // that keyframe's view, unless that keyframe's surface there is in front of
+  // the point (then it does not see the point's place).
+  template <class InFrontOf>
+  void DropRedundant(const std::vector<const KeyframeCloud*>& kfs,
+                     const std::vector<SeenDepth>& seen, const InFrontOf& in_front_of,
+                     std::vector<std::vector<char>>* kept) const {
+    const int n = static_cast<int>(kfs.size());
+    const float threshold = static_cast<float>(config.redundant_below_confidence);
+    // Per keyframe and cell: its most confident kept point's confidence.
+    std::vector<std::vector<float>> best(kfs.size());
+    for (int b = 0; b < n; ++b) {
+      best[b].assign(seen[b].nearest.size(), 0.f);
+      for (size_t i = 0; i < kfs[b]->points_in_cam.size(); ++i) {
+        const int cell = (*kept)[b][i] ? seen[b].CellOf(kfs[b]->points_in_cam[i]) : -1;
+        if (cell >= 0) best[b][cell] = std::max(best[b][cell], kfs[b]->confidence[i]);
+      }
+    }
+    cv::parallel_for_(cv::Range(0, n), [&](const cv::Range& range) {
+      for (int k = range.start; k < range.end; ++k) {
+        const Eigen::Isometry3f world_from_k = kfs[k]->world_from_cam.cast<float>();
+        std::vector<char>& keep = (*kept)[k];
+        for (size_t i = 0; i < keep.size(); ++i) {
+          const float confidence = kfs[k]->confidence[i];
+          if (!keep[i] || confidence >= threshold) continue;
+          const Eigen::Vector3f w = world_from_k * kfs[k]->points_in_cam[i];
+          for (int b = 0; b < n; ++b) {
+            if (b == k) continue;
+            const Eigen::Vector3f q = seen[b].cam_from_world * w;
+            const int cell = seen[b].CellOf(q);
+            if (cell < 0 || best[b][cell] < threshold || best[b][cell] <= confidence) continue;
+            if (in_front_of(seen[b].nearest[cell], q.z())) continue;
+            keep[i] = 0;
+            break;
+          }
         }
       }
     });
-    return kept;
   }
 
   MappingConfig config;
@@ -574,8 +635,9 @@ size_t DenseMap::AddKeyframe(int64_t keyframe_id, const KeyframeDepth& given) {
     m.input_points += cloud.size();
     return cloud.size();
   }
+  std::vector<float> confidence;
   const PointCloud in_cam = internal::BackProject(keyframe, config, m.Rays(keyframe.camera),
-                                                  Eigen::Isometry3d::Identity());
+                                                  Eigen::Isometry3d::Identity(), &confidence);
   Impl::KeyframeCloud kf;
   kf.camera = keyframe.camera;
   kf.world_from_cam = keyframe.world_from_cam;
@@ -584,15 +646,18 @@ size_t DenseMap::AddKeyframe(int64_t keyframe_id, const KeyframeDepth& given) {
     // Half the map voxel: keeps detail for re-posing while bounding the size.
     internal::VoxelGrid local(config.voxel_size_m * 0.5);
     local.Reserve(in_cam.size());
-    for (size_t i = 0; i < in_cam.size(); ++i) local.Add(in_cam.points[i], in_cam.colors[i], 1.f);
+    for (size_t i = 0; i < in_cam.size(); ++i)
+      local.Add(in_cam.points[i], in_cam.colors[i], 1.f, confidence[i]);
     PointCloud down = local.Cloud(0);
     kf.points_in_cam = std::move(down.points);
     kf.colors = std::move(down.colors);
     kf.weights = local.Weights();
+    kf.confidence = local.Values();
   } else {
     kf.points_in_cam = in_cam.points;
     kf.colors = in_cam.colors;
     kf.weights.assign(in_cam.size(), 1.f);
+    kf.confidence = std::move(confidence);
   }
   m.input_points += in_cam.size();
   m.keyframes[keyframe_id] = std::move(kf);
@@ -648,7 +713,7 @@ PointCloud DenseMap::Cloud() const {
     cloud.points = std::move(mesh.vertices);
     cloud.colors = std::move(mesh.colors);
   } else {
-    if (m.config.free_space_max_violations > 0 || m.config.occluded_max_violations > 0) {
+    if (m.config.AnyVisibilityCheck()) {
       // The checks judge each keyframe's own points; the survivors are fused anew.
       const std::vector<std::vector<char>> keep = m.VisibilityChecked();
       internal::VoxelGrid kept(m.config.voxel_size_m > 0 ? m.config.voxel_size_m : 1.0);

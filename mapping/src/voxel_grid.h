@@ -24,8 +24,10 @@ class RayTable {
   std::vector<Eigen::Vector2f> table_;  // empty without distortion
 };
 
+// confidence (optional): each point's kf.confidence (1 where it has none).
 PointCloud BackProject(const KeyframeDepth& kf, const MappingConfig& config, const RayTable& rays,
-                       const Eigen::Isometry3d& world_from_cam);
+                       const Eigen::Isometry3d& world_from_cam,
+                       std::vector<float>* confidence = nullptr);
 // The depth of every pixel BackProject would map (others 0); *strided_count:
 // how many of them lie on the pixel_stride grid (the points BackProject gives).
 cv::Mat MappableDepth(const KeyframeDepth& kf, const MappingConfig& config, size_t* strided_count);
@@ -37,9 +39,11 @@ cv::Mat MappableDepth(const KeyframeDepth& kf, const MappingConfig& config, size
 class VoxelGrid {
  public:
   explicit VoxelGrid(double voxel_size_m) : inv_size_(static_cast<float>(1.0 / voxel_size_m)) {}
-  void Add(const Eigen::Vector3f& p, const cv::Vec3b& c, float weight);
+  // value: any per-point number averaged with the same weights (Values()).
+  void Add(const Eigen::Vector3f& p, const cv::Vec3b& c, float weight, float value = 0);
   PointCloud Cloud(double min_weight) const;
   std::vector<float> Weights() const;
+  std::vector<float> Values() const;  // the weighted mean value per voxel, same order
   size_t size() const { return voxels_.size(); }
   void Clear();
   void Reserve(size_t voxels);
@@ -49,6 +53,7 @@ class VoxelGrid {
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
     Eigen::Vector3d color_sum = Eigen::Vector3d::Zero();
     double weight = 0;
+    double value_sum = 0;
   };
   static constexpr int64_t kEmpty = -1;  // keys are >= 0
   int64_t Key(const Eigen::Vector3f& p) const;

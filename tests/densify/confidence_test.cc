@@ -1,5 +1,6 @@
-// Per-pixel confidence of a fill: distance to the nearest sample and the
-// disagreement of the samples around a pixel, and the trusted region it limits.
+// Per-pixel confidence of a fill: distance to the nearest sample, the
+// disagreement of the samples around a pixel and with a second fill, and the
+// trusted region it limits.
 #include <cmath>
 
 #include <gtest/gtest.h>
@@ -69,6 +70,49 @@ TEST(DepthConfidence, EveryBackendReturnsItAndTheTrustedRegionHonoursTheThreshol
   DepthPredictorOptions bad;
   bad.backend = "nearest";
   bad.min_confidence = 1.5;
+  EXPECT_THROW(bad.Check(), Error);
+}
+
+TEST(AgreementConfidence, HalvesPerRelativeDifference) {
+  const cv::Mat depth(2, 3, CV_32F, cv::Scalar(2.f));
+  cv::Mat reference = depth.clone();
+  reference.at<float>(0, 1) = 2.1f;  // 5 % off
+  reference.at<float>(0, 2) = 1.8f;  // 10 % off, the other way
+  cv::Mat with_hole = depth.clone();
+  with_hole.at<float>(1, 0) = 0.f;
+  const cv::Mat a = AgreementConfidence(with_hole, reference, 0.05);
+  EXPECT_FLOAT_EQ(a.at<float>(0, 0), 1.f);
+  EXPECT_NEAR(a.at<float>(0, 1), 0.5f, 1e-4f);
+  EXPECT_NEAR(a.at<float>(0, 2), 0.25f, 1e-4f);
+  EXPECT_EQ(a.at<float>(1, 0), 0.f);  // no depth, no confidence
+  EXPECT_THROW(AgreementConfidence(depth, reference, 0), Error);
+  EXPECT_THROW(AgreementConfidence(depth, cv::Mat(3, 2, CV_32F, cv::Scalar(1)), 0.05), Error);
+}
+
+TEST(AgreementConfidence, ThePredictorMultipliesItInAgainstASecondFill) {
+  // Samples 2 m on the left, 3 m on the right: fills differ near the edge.
+  const cv::Mat sparse = Grid(20, 2.f, 3.f);
+  const cv::Mat rgb(sparse.size(), CV_8UC3, cv::Scalar(90, 90, 90));
+  for (const std::string backend : {"nearest", "delaunay", "bilateral"}) {
+    SCOPED_TRACE(backend);
+    DepthPredictorOptions o;
+    o.backend = backend;
+    const DensePrediction plain = DepthPredictor::Create(o)->Predict(rgb, sparse);
+    o.confidence_disagreement = 0.05;
+    const DensePrediction both = DepthPredictor::Create(o)->Predict(rgb, sparse);
+    // The delaunay backend is compared with the nearest-sample fill, the others with Delaunay.
+    DepthPredictorOptions second;
+    second.backend = backend == "delaunay" ? "nearest" : "delaunay";
+    const cv::Mat reference = DepthPredictor::Create(second)->Predict(rgb, sparse).depth;
+    const cv::Mat expected =
+        plain.confidence.mul(AgreementConfidence(plain.depth, reference, 0.05));
+    EXPECT_LT(cv::norm(both.confidence, expected, cv::NORM_INF), 1e-6);
+    // Near the edge the fills disagree, so the confidence falls there.
+    EXPECT_LT(cv::sum(both.confidence)[0], cv::sum(plain.confidence)[0]);
+  }
+  DepthPredictorOptions bad;
+  bad.backend = "nearest";
+  bad.confidence_disagreement = -1;
   EXPECT_THROW(bad.Check(), Error);
 }
 

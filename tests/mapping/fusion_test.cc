@@ -1,6 +1,6 @@
 // TSDF fusion: averaging noisy keyframes, the multi-view consistency check,
 // re-fusion with refined poses, and the mesh PLY; the points fusion's
-// free-space check.
+// free-space, occlusion and redundancy checks.
 #include <algorithm>
 #include <filesystem>
 #include <map>
@@ -251,6 +251,28 @@ TEST(PointsFusion, OcclusionCheckKeepsTheWallsOneKeyframeFloatsInFrontOf) {
   const NearAndFar both = MapPoints(room, kfs, PointsWithChecks(2, 1));
   EXPECT_GT(both.near, 0.97 * near_clean);
   EXPECT_LT(both.far, 1000u);
+}
+
+TEST(PointsFusion, RedundancyCheckDropsTheLessConfidentCopyOfAPlace) {
+  // Keyframe 2 again, 6 % too far and unsure (confidence 0.1) where the
+  // others are sure (0.9): within the free-space tolerance, so only the
+  // redundancy check can tell which copy of the walls to keep.
+  const BoxRoom room;
+  std::vector<KeyframeDepth> kfs = RoomWithAWrongKeyframe(room, 1.06);
+  for (KeyframeDepth& kf : kfs) kf.confidence = cv::Mat(kf.depth.size(), CV_32F, cv::Scalar(0.9));
+  kfs.back().confidence = cv::Mat(kfs.back().depth.size(), CV_32F, cv::Scalar(0.1));
+  MappingConfig redundancy = PointsWithChecks(0, 0);
+  redundancy.redundant_below_confidence = 0.25;
+  const NearAndFar unchecked = MapPoints(room, kfs, PointsWithChecks(0, 0));
+  const NearAndFar checked = MapPoints(room, kfs, redundancy);
+  EXPECT_GT(unchecked.far, 2000u) << "the unsure copy is in the unchecked map";
+  EXPECT_LT(checked.far, 0.1 * unchecked.far) << "the redundancy check kept the unsure copy";
+  EXPECT_GT(checked.near, 0.99 * unchecked.near) << "the check also removed the sure walls";
+  // Alone, or beside keyframes no more sure than itself, it keeps every point.
+  const std::vector<KeyframeDepth> alone = {kfs.back()};
+  EXPECT_EQ(MapPoints(room, alone, redundancy).far, MapPoints(room, alone, PointsWithChecks(0, 0)).far);
+  for (KeyframeDepth& kf : kfs) kf.confidence = kfs.back().confidence;
+  EXPECT_EQ(MapPoints(room, kfs, redundancy).far, unchecked.far);
 }
 
 TEST(TsdfFusion, UpdatePosesReFusesWithRefinedPoses) {

@@ -308,11 +308,27 @@ TEST(MappingConfig, CheckNamesTheBadField) {
     config.Check();
     FAIL() << "no throw";
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("occlusion check"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("occlusion"), std::string::npos) << e.what();
   }
   config = MappingConfig();
   config.occluded_max_violations = -1;
   EXPECT_THROW(config.Check(), Error);
+  // And the redundancy check, whose threshold is a confidence.
+  config = MappingConfig();
+  config.redundant_below_confidence = 0.25;
+  config.keep_keyframe_clouds = false;
+  try {
+    config.Check();
+    FAIL() << "no throw";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("redundant_below_confidence: 0"), std::string::npos)
+        << e.what();
+  }
+  for (const double bad : {-0.1, 1.5}) {
+    config = MappingConfig();
+    config.redundant_below_confidence = bad;
+    EXPECT_THROW(config.Check(), Error) << bad;
+  }
 }
 
 PointCloud RandomCloud(size_t n, bool normals) {

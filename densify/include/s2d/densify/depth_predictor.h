@@ -27,6 +27,12 @@ struct DepthPredictorOptions {
   double confidence_distance_px = 20;  // px, > 0
   double confidence_spread = 0.1;      // relative depth spread (max - min) / max, > 0
   int confidence_window_px = 31;       // px, odd, >= 3
+  // Where the backend departs from a plain interpolation of the same samples,
+  // it guesses: the confidence also halves every confidence_disagreement of
+  // relative difference between its depth and the Delaunay fill's (the
+  // delaunay backend is compared with the nearest-sample fill). Costs one
+  // extra fill per call (0 = off; `s2d densemap` uses 0.05).
+  double confidence_disagreement = 0;
   // Trusted region = convex hull of the samples ∩ confidence >= min_confidence
   // (0 = the hull alone, the paper's region).
   double min_confidence = 0;
@@ -40,6 +46,7 @@ struct DepthPredictorOptions {
     v("confidence_distance_px", confidence_distance_px);
     v("confidence_spread", confidence_spread);
     v("confidence_window_px", confidence_window_px);
+    v("confidence_disagreement", confidence_disagreement);
     v("min_confidence", min_confidence);
   }
   void Check() const;  // throws s2d::Error naming the bad field
@@ -48,7 +55,9 @@ struct DepthPredictorOptions {
 struct DensePrediction {
   cv::Mat depth;    // CV_32F metres at the input image's resolution
   cv::Mat trusted;  // CV_8U, 255 inside the trusted region (convex hull ∩ confidence >= min)
-  cv::Mat confidence;  // CV_32F in [0, 1] (DepthConfidence), 0 outside the convex hull
+  // CV_32F in [0, 1] (DepthConfidence, times AgreementConfidence with
+  // confidence_disagreement), 0 outside the convex hull
+  cv::Mat confidence;
   double elapsed_ms = 0;
 };
 
@@ -96,5 +105,10 @@ cv::Mat TrustedRegion(const cv::Mat& sparse, double max_distance_px = 0);
 // samples -> all zero. Throws s2d::Error on a bad image or parameter.
 cv::Mat DepthConfidence(const cv::Mat& sparse, double distance_px, double spread_ref,
                         int window_px);
+
+// CV_32F in [0, 1]: 2^-(|depth - reference| / depth / relative_ref) per pixel,
+// 0 where depth is not positive. depth and reference: CV_32F of one size.
+// Throws s2d::Error on a bad image or relative_ref <= 0.
+cv::Mat AgreementConfidence(const cv::Mat& depth, const cv::Mat& reference, double relative_ref);
 
 }  // namespace s2d

@@ -44,7 +44,7 @@ struct MappingConfig {
   double max_depth_step = 0.0;
   int min_voxel_points = 1;       // voxels with fewer fused points are left out of Cloud()
   // Visibility checks (points fusion; need keep_keyframe_clouds). Each judges
-  // every keyframe's own points, and Cloud() fuses the points both keep.
+  // every keyframe's own points, and Cloud() fuses the points all keep.
   // Free space: a point in front of the depth another keyframe maps along the
   // same ray, by more than free_space_tolerance of that depth and more than
   // free_space_min_margin_m, lies in space that keyframe sees through, so one
@@ -65,6 +65,15 @@ struct MappingConfig {
   // Cost per Cloud() call: keyframe points x keyframes, on OpenCV's threads
   // (kitchen_sequence, 53 keyframes, 2 cores: about 0.5 s for both).
   int occluded_max_violations = 0;
+  // Redundancy: where keyframes overlap, the least confident copy of a place
+  // goes. A point whose confidence (KeyframeDepth::confidence) is below this
+  // is left out where a point of another keyframe that the two checks above
+  // keep, at least this confident and more confident than it, lies in the
+  // same 4x4-pixel cell of that keyframe's view, unless that keyframe's
+  // surface there lies in front of the point (same tolerance and margin).
+  // Places only one keyframe maps keep their points, whatever the confidence
+  // (0 = off; `s2d densemap` uses 0.25).
+  double redundant_below_confidence = 0;
   bool keep_keyframe_clouds = true;  // keep per-keyframe clouds (camera frame, voxelised) so
                                      // UpdatePoses() can re-stitch with refined poses
   bool remove_outliers = false;   // statistical outlier removal in Cloud() (PCL)
@@ -98,6 +107,7 @@ struct MappingConfig {
     v("free_space_tolerance", free_space_tolerance);
     v("free_space_min_margin_m", free_space_min_margin_m);
     v("occluded_max_violations", occluded_max_violations);
+    v("redundant_below_confidence", redundant_below_confidence);
     v("keep_keyframe_clouds", keep_keyframe_clouds);
     v("mesh", mesh);
     v("remove_outliers", remove_outliers);
@@ -106,6 +116,10 @@ struct MappingConfig {
     v("truncation_m", truncation_m);
     v("min_keyframes", min_keyframes);
     v("consistency_tolerance_m", consistency_tolerance_m);
+  }
+  bool AnyVisibilityCheck() const {
+    return free_space_max_violations > 0 || occluded_max_violations > 0 ||
+           redundant_below_confidence > 0;
   }
   void Check() const;  // throws s2d::Error naming the bad field and value
 };
@@ -140,7 +154,8 @@ struct KeyframeDepth {
   cv::Mat depth;    // CV_32F metres, 0 = none
   cv::Mat trusted;  // CV_8U, non-zero = trusted; empty = every pixel with depth is trusted
   // CV_32F in [0, 1], the densifier's per-pixel confidence: the weight of the
-  // pixel in TSDF fusion (empty = 1 everywhere; points fusion ignores it).
+  // pixel in TSDF fusion and what the redundancy check of points fusion
+  // compares (empty = 1 everywhere).
   cv::Mat confidence;
   // Multiplies depth: how much the map's scale at this keyframe changed since
   // the depth was made (a monocular map's loop closure rescales it; 1 = none).

@@ -64,8 +64,8 @@ struct DenseMapperOptions {
   int queue_capacity = 4;            // keyframes waiting for the worker, >= 1
   std::string when_full = "block";   // QueueFullPolicy: "block", "drop_oldest", "reject"
   int min_sparse_samples = 20;       // keyframes with fewer samples are skipped, >= 3
-  // Fusion weight of each pixel = the densifier's confidence (mapping.fusion
-  // tsdf), else 1.
+  // Hand the densifier's confidence to the map: each pixel's TSDF weight and
+  // what mapping.redundant_below_confidence compares; else 1 everywhere.
   bool weight_by_confidence = true;
 
   template <class V>
