@@ -66,6 +66,11 @@ void AddEvalCommand(CLI::App& app) {
   cmd->add_option("--panels", options.num_panels, "frames with a panel PNG")
       ->capture_default_str();
   cmd->add_option("--seed", options.seed, "sampling seed")->capture_default_str();
+  cmd->add_option("--confidence-disagreement", options.confidence_disagreement,
+                  "sparsification curves: the confidence also halves per this relative "
+                  "difference from the Delaunay fill (the delaunay fill: from the nearest "
+                  "fill), as densify.confidence_disagreement; 0 = off")
+      ->capture_default_str();
   cmd->add_option("-o,--output", options.output_dir,
                   "folder for eval.csv, eval.md, per_frame.csv, accuracy_vs_samples.png, "
                   "panel_*.png");

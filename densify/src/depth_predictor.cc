@@ -94,13 +94,18 @@ DensePrediction DepthPredictor::Predict(const cv::Mat& rgb, const cv::Mat& spars
   out.trusted = TrustedRegion(sparse, options_.max_distance_to_sample_px);
   out.confidence = DepthConfidence(sparse, options_.confidence_distance_px,
                                    options_.confidence_spread, options_.confidence_window_px);
+  out.confidence.setTo(0, out.trusted == 0);
+  out.sample_confidence = out.confidence;
   if (options_.confidence_disagreement > 0) {
     const cv::Mat reference = Name() == "delaunay" ? internal::FillNearest(sparse)
                                                    : internal::FillDelaunay(sparse);
-    out.confidence = out.confidence.mul(
-        AgreementConfidence(out.depth, reference, options_.confidence_disagreement));
+    // Into a new image: sample_confidence shares the old one.
+    cv::Mat combined;
+    cv::multiply(out.sample_confidence,
+                 AgreementConfidence(out.depth, reference, options_.confidence_disagreement),
+                 combined);
+    out.confidence = combined;
   }
-  out.confidence.setTo(0, out.trusted == 0);
   if (options_.min_confidence > 0) out.trusted.setTo(0, out.confidence < options_.min_confidence);
   out.elapsed_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();

@@ -100,6 +100,10 @@ void CheckKeyframe(const KeyframeDepth& kf) {
     Require(kf.rgb.type() == CV_8UC3 && kf.rgb.size() == kf.depth.size(),
             "mapping: keyframe rgb must be CV_8UC3 of the depth's size");
   }
+  if (!kf.tsdf_weight.empty()) {
+    Require(kf.tsdf_weight.type() == CV_32FC1 && kf.tsdf_weight.size() == kf.depth.size(),
+            "mapping: keyframe tsdf_weight must be CV_32F of the depth's size");
+  }
   if (!kf.confidence.empty()) {
     Require(kf.confidence.type() == CV_32FC1 && kf.confidence.size() == kf.depth.size(),
             "mapping: keyframe confidence must be CV_32F of the depth's size");
@@ -345,7 +349,7 @@ struct DenseMap::Impl {
     PinholeCamera camera;
     Eigen::Isometry3d world_from_cam;
     cv::Mat depth;  // MappableDepth, depth_scale applied
-    cv::Mat rgb, confidence;
+    cv::Mat rgb, weight;  // weight: KeyframeDepth::tsdf_weight, else its confidence
     double depth_scale = 1;
   };
 
@@ -362,7 +366,7 @@ struct DenseMap::Impl {
   }
 
   void Integrate(const KeyframeImage& kf) {
-    tsdf->Integrate(kf.camera, Rays(kf.camera), kf.world_from_cam, kf.depth, kf.rgb, kf.confidence,
+    tsdf->Integrate(kf.camera, Rays(kf.camera), kf.world_from_cam, kf.depth, kf.rgb, kf.weight,
                     config.pixel_stride);
   }
 
@@ -614,7 +618,9 @@ size_t DenseMap::AddKeyframe(int64_t keyframe_id, const KeyframeDepth& given) {
     size_t count = 0;
     Impl::KeyframeImage image{
         keyframe.camera, keyframe.world_from_cam, internal::MappableDepth(keyframe, config, &count),
-        keyframe.rgb,    keyframe.confidence,     keyframe.depth_scale};
+        keyframe.rgb,
+        keyframe.tsdf_weight.empty() ? keyframe.confidence : keyframe.tsdf_weight,
+        keyframe.depth_scale};
     if (!config.keep_keyframe_clouds) {
       m.Integrate(image);
     } else {

@@ -208,7 +208,10 @@ struct DenseMapper::Impl {
     depth.rgb = kf.rgb;
     depth.depth = dense.depth;
     depth.trusted = dense.trusted;
-    if (options.weight_by_confidence) depth.confidence = dense.confidence;
+    if (options.weight_by_confidence) {
+      depth.confidence = dense.confidence;
+      depth.tsdf_weight = dense.sample_confidence;  // empty from a host densifier: confidence
+    }
     size_t map_keyframes = 0;
     {
       std::lock_guard<std::mutex> lock(map_mutex);

@@ -70,7 +70,7 @@ bool TsdfVolume::Sample(const Eigen::Vector3f& point, float* sdf_m, int* keyfram
 
 void TsdfVolume::Integrate(const PinholeCamera& camera, const RayTable& rays,
                            const Eigen::Isometry3d& world_from_cam, const cv::Mat& depth,
-                           const cv::Mat& rgb, const cv::Mat& confidence, int stride) {
+                           const cv::Mat& rgb, const cv::Mat& weight, int stride) {
   ++integrations_;
   const float voxel = options_.voxel_size;
   const float trunc = options_.truncation;
@@ -161,7 +161,7 @@ void TsdfVolume::Integrate(const PinholeCamera& camera, const RayTable& rays,
             }
             const float sdf = d - pc.z();
             if (sdf < -trunc) continue;  // behind the surface: unknown
-            const float w = confidence.empty() ? 1.f : confidence.at<float>(v, u);
+            const float w = weight.empty() ? 1.f : weight.at<float>(v, u);
             if (!(w > 0)) continue;
             Voxel& voxel_ref = block->voxels[(i * kB + j) * kB + k];
             const float t = std::min(1.f, sdf / trunc);

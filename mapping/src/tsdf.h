@@ -33,12 +33,12 @@ class TsdfVolume {
 
   // depth: CV_32F metres, 0 = not measured (already masked: trusted, in range,
   // off depth edges); allocation walks every stride-th pixel, the update projects
-  // each voxel into the full image. confidence: CV_32F weights or empty (1).
+  // each voxel into the full image. weight: CV_32F per-pixel weights or empty (1).
   // rgb: CV_8UC3 or empty (grey). rays: the camera's (DenseMap caches one per
   // camera, so a distorted camera is not undistorted anew for each keyframe).
   void Integrate(const PinholeCamera& camera, const RayTable& rays,
                  const Eigen::Isometry3d& world_from_cam, const cv::Mat& depth, const cv::Mat& rgb,
-                 const cv::Mat& confidence, int stride);
+                 const cv::Mat& weight, int stride);
   void Clear();
   TriangleMesh ExtractMesh() const;
   size_t NumBlocks() const { return blocks_.size(); }

@@ -107,6 +107,9 @@ TEST(AgreementConfidence, ThePredictorMultipliesItInAgainstASecondFill) {
     const cv::Mat expected =
         plain.confidence.mul(AgreementConfidence(plain.depth, reference, 0.05));
     EXPECT_LT(cv::norm(both.confidence, expected, cv::NORM_INF), 1e-6);
+    // The samples' confidence alone stays beside it (the TSDF's weight).
+    EXPECT_EQ(cv::norm(both.sample_confidence, plain.confidence, cv::NORM_INF), 0);
+    EXPECT_EQ(cv::norm(plain.sample_confidence, plain.confidence, cv::NORM_INF), 0);
     // Near the edge the fills disagree, so the confidence falls there.
     EXPECT_LT(cv::sum(both.confidence)[0], cv::sum(plain.confidence)[0]);
   }

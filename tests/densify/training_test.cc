@@ -566,6 +566,32 @@ TEST(Training, InitWeightsStartsFromAModelFileAndRefusesAnotherArchitecture) {
   }
 }
 
+TEST(Evaluation, SparsificationRanksBySecondFillAgreementWhenAsked) {
+  EvalOptions o;
+  o.methods = {"nearest", "delaunay"};
+  o.dataset = "synthetic:777:3";
+  o.samples = {100};
+  o.quiet = true;
+  const EvalReport plain = RunEvaluation(o);
+  o.confidence_disagreement = 0.05;
+  const EvalReport agreement = RunEvaluation(o);
+  ASSERT_EQ(plain.sparsification.size(), 2u);
+  ASSERT_EQ(agreement.sparsification.size(), 2u);
+  for (size_t k = 0; k < 2; ++k) {
+    const SparsificationCurve& a = plain.sparsification[k];
+    const SparsificationCurve& b = agreement.sparsification[k];
+    SCOPED_TRACE(a.method);
+    std::printf("%s: AUSE %.4f -> %.4f, RMSE of the most confident half %.4f -> %.4f\n",
+                a.method.c_str(), a.ause, b.ause, a.rmse[9], b.rmse[9]);
+    // The same pixels and errors, ranked otherwise.
+    EXPECT_NEAR(a.rmse.back(), b.rmse.back(), 1e-9);
+    EXPECT_NEAR(a.oracle_rmse[9], b.oracle_rmse[9], 1e-9);
+    EXPECT_GT(std::abs(a.rmse[9] - b.rmse[9]), 1e-4);
+    // Where the two fills disagree, the errors are large: the ranking improves.
+    EXPECT_LT(b.ause, 0.8 * a.ause);
+  }
+}
+
 TEST(Evaluation, TableMatchesComputeDepthMetricsOnTheSamePredictions) {
   EvalOptions o;
   o.methods = {"nearest", "delaunay"};

@@ -58,6 +58,10 @@ struct DensePrediction {
   // CV_32F in [0, 1] (DepthConfidence, times AgreementConfidence with
   // confidence_disagreement), 0 outside the convex hull
   cv::Mat confidence;
+  // DepthConfidence alone (how near and how consistent the samples are), 0
+  // outside the hull: what TSDF fusion weighs each pixel by. The same image
+  // as `confidence` without confidence_disagreement.
+  cv::Mat sample_confidence;
   double elapsed_ms = 0;
 };
 

@@ -153,10 +153,14 @@ struct KeyframeDepth {
   cv::Mat rgb;      // CV_8UC3 RGB (optional: empty -> grey points)
   cv::Mat depth;    // CV_32F metres, 0 = none
   cv::Mat trusted;  // CV_8U, non-zero = trusted; empty = every pixel with depth is trusted
-  // CV_32F in [0, 1], the densifier's per-pixel confidence: the weight of the
-  // pixel in TSDF fusion and what the redundancy check of points fusion
-  // compares (empty = 1 everywhere).
+  // CV_32F in [0, 1], the densifier's per-pixel confidence: what the
+  // redundancy check of points fusion compares, and the pixel's weight in
+  // TSDF fusion unless tsdf_weight is given (empty = 1 everywhere).
   cv::Mat confidence;
+  // CV_32F >= 0, the pixel's weight in TSDF fusion (empty = confidence). With
+  // DenseMapper: DensePrediction::sample_confidence, which makes a better
+  // mesh than the confidence that also counts the disagreement between fills.
+  cv::Mat tsdf_weight;
   // Multiplies depth: how much the map's scale at this keyframe changed since
   // the depth was made (a monocular map's loop closure rescales it; 1 = none).
   // UpdatePoses may set it anew.

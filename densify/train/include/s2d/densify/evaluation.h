@@ -49,6 +49,10 @@ struct EvalOptions {
   std::string output_dir;   // "" = write nothing (tables, CSVs, plot, panels)
   bool quiet = false;
   uint64_t seed = 7;        // sampling seed (per frame and count: mixed)
+  // The sparsification curves' confidence: DepthConfidence, times
+  // AgreementConfidence with this (DepthPredictorOptions::confidence_disagreement;
+  // 0 = DepthConfidence alone).
+  double confidence_disagreement = 0;
 };
 
 struct EvalRow {
@@ -70,8 +74,9 @@ struct EvalRow {
 };
 
 // RMSE against the fraction of pixels kept when the least confident go first
-// (DepthConfidence with the default DepthPredictorOptions; 0 outside the convex
-// hull), and the same for the oracle that drops the largest errors first.
+// (the confidence of DepthPredictor::Predict with the default
+// DepthPredictorOptions and EvalOptions::confidence_disagreement; 0 outside the
+// convex hull), and the same for the oracle that drops the largest errors first.
 struct SparsificationCurve {
   std::string method;
   int samples = 0;
