@@ -254,6 +254,7 @@ EvalReport RunEvaluation(const EvalOptions& options) {
 
   EvalReport report;
   report.dataset = options.dataset;
+  report.confidence_disagreement = options.confidence_disagreement;
   std::map<std::string, int> group_index;
   for (const EvalFrame& f : frames) {
     report.frame_names.push_back(f.name);
@@ -428,8 +429,11 @@ std::string SparsificationMarkdown(const EvalReport& report) {
   std::ostringstream s;
   s << "\nSparsification (RMSE in m of the pixels kept when the least confident go first; "
        "confidence from the distance to the nearest sample and the spread of the samples "
-       "around; 0 outside the convex hull; "
-    << report.sparsification[0].samples
+       "around";
+  if (report.confidence_disagreement > 0)
+    s << ", halved per " << 100 * report.confidence_disagreement
+      << " % of difference from the Delaunay fill (delaunay: from the nearest fill)";
+  s << "; 0 outside the convex hull; " << report.sparsification[0].samples
     << " samples). AUSE: mean gap to the oracle that drops the largest errors first.\n\n";
   s << "| method |";
   const std::vector<size_t> columns = {1, 3, 5, 9, 13, 17, 19};  // 10 % .. 100 %

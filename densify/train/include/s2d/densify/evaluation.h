@@ -90,6 +90,7 @@ struct SparsificationCurve {
 
 struct EvalReport {
   std::string dataset;
+  double confidence_disagreement = 0;  // EvalOptions', for the sparsification table's caption
   // At the panel sample count (EvalOptions::panel_samples, else the largest;
   // none when that is 0), one per method.
   std::vector<SparsificationCurve> sparsification;
