@@ -97,8 +97,8 @@ DensePrediction DepthPredictor::Predict(const cv::Mat& rgb, const cv::Mat& spars
   out.confidence.setTo(0, out.trusted == 0);
   out.sample_confidence = out.confidence;
   if (options_.confidence_disagreement > 0) {
-    const cv::Mat reference = Name() == "delaunay" ? internal::FillNearest(sparse)
-                                                   : internal::FillDelaunay(sparse);
+    const cv::Mat reference =
+        Name() == "delaunay" ? internal::FillNearest(sparse) : internal::FillDelaunay(sparse);
     // Into a new image: sample_confidence shares the old one.
     cv::Mat combined;
     cv::multiply(out.sample_confidence,

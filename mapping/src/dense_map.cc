@@ -149,9 +149,8 @@ bool OnDepthEdge(const cv::Mat& depth, int u, int v, float max_step) {
   return false;
 }
 
-PointCloud BackProject(const KeyframeDepth& kf, const MappingConfig& config,
-                       const RayTable& rays, const Eigen::Isometry3d& world_from_cam,
-                       std::vector<float>* confidence) {
+PointCloud BackProject(const KeyframeDepth& kf, const MappingConfig& config, const RayTable& rays,
+                       const Eigen::Isometry3d& world_from_cam, std::vector<float>* confidence) {
   CheckKeyframe(kf);
   const Eigen::Matrix3f rotation = world_from_cam.rotation().cast<float>();
   const Eigen::Vector3f translation = world_from_cam.translation().cast<float>();
@@ -512,37 +511,48 @@ struct DenseMap::Impl {
       }
     });
     std::vector<std::vector<char>> kept = keep;
-    if (config.occluded_max_violations > 0) {
-      cv::parallel_for_(cv::Range(0, n), [&](const cv::Range& range) {
-        for (int j = range.start; j < range.end; ++j) {
-          const SeenDepth& mine = seen[j];
-          // Per cell: how many other keyframes map a point in front of this one's
-          // nearest surface there (`last` counts each keyframe once).
-          std::vector<int> in_front(mine.nearest.size(), 0), last(mine.nearest.size(), -1);
-          for (int k = 0; k < n; ++k) {
-            if (k == j) continue;
-            const Eigen::Isometry3f j_from_k =
-                mine.cam_from_world * kfs[k]->world_from_cam.cast<float>();
-            for (size_t i = 0; i < kfs[k]->points_in_cam.size(); ++i) {
-              if (!keep[k][i]) continue;
-              const Eigen::Vector3f q = j_from_k * kfs[k]->points_in_cam[i];
-              const int cell = mine.CellOf(q);
-              if (cell < 0 || last[cell] == k) continue;
-              if (in_front_of(q.z(), mine.nearest[cell])) {
-                last[cell] = k;
-                ++in_front[cell];
-              }
-            }
-          }
-          for (size_t i = 0; i < kept[j].size(); ++i) {
-            const int cell = mine.CellOf(kfs[j]->points_in_cam[i]);
-            if (cell >= 0 && in_front[cell] >= config.occluded_max_violations) kept[j][i] = 0;
-          }
-        }
-      });
-    }
+    if (config.occluded_max_violations > 0) DropOccluded(kfs, seen, in_front_of, keep, &kept);
     if (config.redundant_below_confidence > 0) DropRedundant(kfs, seen, in_front_of, &kept);
     return kept;
+  }
+
+  // The occlusion check: a point of keyframe j goes when
+  // occluded_max_violations other keyframes map a point that the free-space
+  // check keeps (`blockers`) in front of j's nearest surface in its cell.
+  template <class InFrontOf>
+  void DropOccluded(const std::vector<const KeyframeCloud*>& kfs,
+                    const std::vector<SeenDepth>& seen, const InFrontOf& in_front_of,
+                    const std::vector<std::vector<char>>& blockers,
+                    std::vector<std::vector<char>>* kept) const {
+    const int n = static_cast<int>(kfs.size());
+    cv::parallel_for_(cv::Range(0, n), [&](const cv::Range& range) {
+      for (int j = range.start; j < range.end; ++j) {
+        const SeenDepth& mine = seen[j];
+        // Per cell: how many other keyframes map a point in front of this one's
+        // nearest surface there (`last` counts each keyframe once).
+        std::vector<int> in_front(mine.nearest.size(), 0), last(mine.nearest.size(), -1);
+        for (int k = 0; k < n; ++k) {
+          if (k == j) continue;
+          const Eigen::Isometry3f j_from_k =
+              mine.cam_from_world * kfs[k]->world_from_cam.cast<float>();
+          for (size_t i = 0; i < kfs[k]->points_in_cam.size(); ++i) {
+            if (!blockers[k][i]) continue;
+            const Eigen::Vector3f q = j_from_k * kfs[k]->points_in_cam[i];
+            const int cell = mine.CellOf(q);
+            if (cell < 0 || last[cell] == k) continue;
+            if (in_front_of(q.z(), mine.nearest[cell])) {
+              last[cell] = k;
+              ++in_front[cell];
+            }
+          }
+        }
+        std::vector<char>& keep = (*kept)[j];
+        for (size_t i = 0; i < keep.size(); ++i) {
+          const int cell = mine.CellOf(kfs[j]->points_in_cam[i]);
+          if (cell >= 0 && in_front[cell] >= config.occluded_max_violations) keep[i] = 0;
+        }
+      }
+    });
   }
 
   // The redundancy check: a point less confident than
@@ -617,7 +627,9 @@ size_t DenseMap::AddKeyframe(int64_t keyframe_id, const KeyframeDepth& given) {
   if (m.tsdf) {
     size_t count = 0;
     Impl::KeyframeImage image{
-        keyframe.camera, keyframe.world_from_cam, internal::MappableDepth(keyframe, config, &count),
+        keyframe.camera,
+        keyframe.world_from_cam,
+        internal::MappableDepth(keyframe, config, &count),
         keyframe.rgb,
         keyframe.tsdf_weight.empty() ? keyframe.confidence : keyframe.tsdf_weight,
         keyframe.depth_scale};

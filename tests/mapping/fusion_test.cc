@@ -270,7 +270,8 @@ TEST(PointsFusion, RedundancyCheckDropsTheLessConfidentCopyOfAPlace) {
   EXPECT_GT(checked.near, 0.99 * unchecked.near) << "the check also removed the sure walls";
   // Alone, or beside keyframes no more sure than itself, it keeps every point.
   const std::vector<KeyframeDepth> alone = {kfs.back()};
-  EXPECT_EQ(MapPoints(room, alone, redundancy).far, MapPoints(room, alone, PointsWithChecks(0, 0)).far);
+  EXPECT_EQ(MapPoints(room, alone, redundancy).far,
+            MapPoints(room, alone, PointsWithChecks(0, 0)).far);
   for (KeyframeDepth& kf : kfs) kf.confidence = kfs.back().confidence;
   EXPECT_EQ(MapPoints(room, kfs, redundancy).far, unchecked.far);
 }
