@@ -25,8 +25,8 @@ namespace s2d::app {
 // (kitchen 0.063 -> 0.050 m at 68.2 -> 65.3 %, box 0.030 -> 0.027 m; README
 // "Dense maps"). Where keyframes overlap, a point with confidence under 0.25
 // gives way to a more confident keyframe's view of the same place (kitchen
-// 0.050 -> 0.047 m at 65.3 -> 63.2 %, the synthetic rooms 0.6-1.0 cm better,
-// box unchanged). The points map is the more complete one; a TSDF fused
+// 0.050 -> 0.047 m at 65.3 -> 63.2 %, the synthetic rooms 0.6-1.5 cm better,
+// box 0.3 mm worse). The points map is the more complete one; a TSDF fused
 // beside it gives mesh.ply.
 inline MappingConfig DensemapMappingDefaults() {
   MappingConfig mapping;
