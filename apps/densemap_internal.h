@@ -96,6 +96,11 @@ Similarity3 AlignMapToGroundTruth(const std::vector<Eigen::Isometry3d>& vo,
 // depth, stays (a far surface through a gap). Returns how many went.
 int DropIsolatedYoungLandmarks(Keyframe* kf, const DensemapConfig& config);
 
+// Takes out of kf the landmarks seen under less parallax than min_parallax_deg
+// (LandmarkObservation::parallax_deg; not those from measured depth): their
+// depth is the least certain. <= 0: none. Returns how many went.
+int DropLowParallaxLandmarks(Keyframe* kf, double min_parallax_deg);
+
 // The sparse depth of an evaluation mode (GT poses and/or GT landmark depth):
 // the VO landmarks projected with the VO pose, samples beyond max_depth_m
 // dropped (counted in *far), then brought to metres (GT poses) or replaced by

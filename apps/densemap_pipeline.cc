@@ -155,6 +155,18 @@ int DropIsolatedYoungLandmarks(Keyframe* kf, const DensemapConfig& config) {
   return dropped;
 }
 
+int DropLowParallaxLandmarks(Keyframe* kf, double min_parallax_deg) {
+  if (min_parallax_deg <= 0) return 0;
+  std::vector<LandmarkObservation>& l = kf->landmarks;
+  const size_t before = l.size();
+  l.erase(std::remove_if(l.begin(), l.end(),
+                         [&](const LandmarkObservation& o) {
+                           return !o.from_measured_depth && o.parallax_deg < min_parallax_deg;
+                         }),
+          l.end());
+  return static_cast<int>(before - l.size());
+}
+
 }  // namespace internal
 
 namespace {
@@ -221,6 +233,8 @@ class KeyframeFeed {
   // queue is full; rethrows an error of its worker).
   void Add(Job job) {
     isolated_landmarks_dropped_ += internal::DropIsolatedYoungLandmarks(&job.keyframe, config_);
+    low_parallax_landmarks_dropped_ +=
+        internal::DropLowParallaxLandmarks(&job.keyframe, config_.min_landmark_parallax_deg);
     const Keyframe& kf = job.keyframe;
     MapperKeyframe m;
     m.id = kf.frame_index;
@@ -273,6 +287,7 @@ class KeyframeFeed {
   }
   double DensifyMae() const { return abs_error_count_ ? abs_error_sum_ / abs_error_count_ : 0; }
   int IsolatedLandmarksDropped() const { return isolated_landmarks_dropped_; }
+  int LowParallaxLandmarksDropped() const { return low_parallax_landmarks_dropped_; }
   int FarSamplesDropped() const {
     return static_cast<int>(far_samples_prepared_ + mapper_->Stats().far_samples_dropped);
   }
@@ -328,6 +343,7 @@ class KeyframeFeed {
   std::string preview_dir_;
   size_t far_samples_prepared_ = 0;  // tracking thread
   int isolated_landmarks_dropped_ = 0;  // tracking thread
+  int low_parallax_landmarks_dropped_ = 0;  // tracking thread
   // Ground truth of the queued keyframes, the ratios: tracking and worker thread.
   mutable std::mutex truth_mutex_;
   std::map<int64_t, Truth> truth_;
@@ -378,7 +394,9 @@ void RunVoPass(const RgbdSequence& sequence, const std::string& sequence_path, s
   std::mutex sequence_mutex;
   RgbdFrame current;
   int current_index = -1;
+  size_t keyframes = 0;  // for the progress line (Keyframes() copies the whole map)
   vo.SetKeyframeCallback([&](const Keyframe& kf) {
+    ++keyframes;
     Job job;
     job.keyframe = kf;
     if (kf.frame_index == current_index) {
@@ -431,7 +449,7 @@ void RunVoPass(const RgbdSequence& sequence, const std::string& sequence_path, s
     if (bar) {
       char extra[96];
       std::snprintf(extra, sizeof(extra), "%s, %zu keyframes", TrackStatusName(r.status),
-                    vo.Keyframes().size());
+                    keyframes);
       bar->Update(i + 1, extra);
     }
   }
@@ -459,6 +477,7 @@ void FinishMap(KeyframeFeed& feed, const VoPass& pass, const DensemapConfig& con
   result->densified_keyframes = static_cast<int>(feed.densified());
   result->far_samples_dropped = feed.FarSamplesDropped();
   result->isolated_landmarks_dropped = feed.IsolatedLandmarksDropped();
+  result->low_parallax_landmarks_dropped = feed.LowParallaxLandmarksDropped();
   result->scale_source = pass.scale_source;
   result->poses = config.poses();
   result->landmarks = config.landmarks();

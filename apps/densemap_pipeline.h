@@ -97,6 +97,12 @@ struct DensemapConfig {
   // cluttered scenes completeness (box_sequence; README, Dense maps).
   int isolated_landmark_neighbours = 0;
   double isolated_landmark_tolerance = 0.1;
+  // > 0: landmarks seen under a narrower parallax than this (degrees,
+  // LandmarkObservation::parallax_deg) are not densified, unless from measured
+  // depth. Off by default: at 2 degrees every map gets more accurate and less
+  // complete (kitchen 0.047 -> 0.043 m at 63.2 -> 60.5 %, box 0.027 -> 0.023
+  // m at 63.1 -> 58.6 %; README "Dense maps").
+  double min_landmark_parallax_deg = 0;
   int queue_capacity = 4;       // keyframes waiting for densify + mapping (tracking blocks when full)
   int preview_every = 5;        // write previews of every n-th densified keyframe (0 = none)
   bool ply_ascii = false;       // map.ply as ASCII instead of binary little-endian
@@ -126,6 +132,7 @@ struct DensemapConfig {
     v("min_sparse_samples", min_sparse_samples);
     v("isolated_landmark_neighbours", isolated_landmark_neighbours);
     v("isolated_landmark_tolerance", isolated_landmark_tolerance);
+    v("min_landmark_parallax_deg", min_landmark_parallax_deg);
     v("queue_capacity", queue_capacity);
     v("preview_every", preview_every);
     v("ply_ascii", ply_ascii);
@@ -165,6 +172,7 @@ struct DensemapResult {
   int densified_keyframes = 0;
   int far_samples_dropped = 0;  // landmark samples beyond mapping.max_depth_m, not densified
   int isolated_landmarks_dropped = 0;  // young landmarks agreeing with none of their neighbours
+  int low_parallax_landmarks_dropped = 0;  // under min_landmark_parallax_deg
   size_t map_points = 0;
   double wall_s = 0;            // VO + densify + mapping (+ writing), without evaluation
   double frames_per_second = 0;

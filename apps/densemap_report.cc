@@ -250,6 +250,9 @@ std::string FormatReport(const DensemapResult& r, const DensemapConfig& config) 
   s << "| keyframes (densified) | " << r.keyframes << " (" << r.densified_keyframes << ") |\n";
   s << "| sparse samples beyond max_depth_m (dropped) | " << r.far_samples_dropped << " |\n";
   s << "| isolated young landmarks (not densified) | " << r.isolated_landmarks_dropped << " |\n";
+  if (r.low_parallax_landmarks_dropped > 0)
+    s << "| low-parallax landmarks (not densified) | " << r.low_parallax_landmarks_dropped
+      << " |\n";
   s << "| map points | " << r.map_points << " (voxel " << config.mapping.voxel_size_m << " m, "
     << config.mapping.fusion << " fusion) |\n";
   if (!r.mesh_path.empty()) s << "| mesh | " << r.mesh_triangles << " triangles (mesh.ply) |\n";

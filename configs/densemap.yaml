@@ -9,6 +9,7 @@ restitch_final_poses: true # re-fuse at the end with the BA-refined keyframe pos
 min_sparse_samples: 20     # keyframes with fewer landmarks in view are not densified
 isolated_landmark_neighbours: 0   # > 0: a young landmark (2 keyframes) off by more than the tolerance from each
 isolated_landmark_tolerance: 0.1  # of its N nearest in the image is not densified (6: kitchen 8.1 -> 7.2 cm, box loses; README)
+min_landmark_parallax_deg: 0   # > 0: landmarks seen under less parallax are not densified (2: more accurate, less complete; README)
 queue_capacity: 4          # keyframes waiting for densify + mapping (tracking blocks when full)
 preview_every: 5           # previews of every n-th densified keyframe in <out>/keyframes (0 = none)
 ply_ascii: false           # map.ply as ASCII (default: binary little-endian; both read by PCL, MeshLab, CloudCompare)

@@ -361,6 +361,19 @@ TEST(DensemapLandmarks, OnlyYoungIsolatedLandmarksAreNotDensified) {
   EXPECT_TRUE(has(seen_often));
   EXPECT_TRUE(has(measured));
   EXPECT_TRUE(has(unknown));
+  // Low parallax: measured depth stays whatever its parallax (0 here).
+  Keyframe wide = kf;
+  for (size_t k = 0; k < wide.landmarks.size(); ++k)
+    wide.landmarks[k].parallax_deg = k % 2 ? 1.0 : 5.0;
+  const size_t narrow = std::count_if(
+      wide.landmarks.begin(), wide.landmarks.end(),
+      [](const LandmarkObservation& o) { return o.parallax_deg < 2 && !o.from_measured_depth; });
+  Keyframe unchanged = wide;
+  EXPECT_EQ(internal::DropLowParallaxLandmarks(&unchanged, 0), 0);
+  EXPECT_EQ(internal::DropLowParallaxLandmarks(&wide, 2.0), static_cast<int>(narrow));
+  EXPECT_EQ(wide.landmarks.size(), kf.landmarks.size() - narrow);
+  for (const LandmarkObservation& o : wide.landmarks)
+    EXPECT_TRUE(o.parallax_deg >= 2 || o.from_measured_depth);
 }
 
 TEST_F(Densemap, MissingModelIsAClearError) {

@@ -82,6 +82,7 @@ TEST(VisualOdometry, SyntheticSequenceWithFirstFrameDepth) {
       } else if (!o.from_measured_depth) {
         EXPECT_GE(o.num_keyframes, 2);
         (o.num_keyframes == 2 ? young : older) += 1;
+        EXPECT_GT(o.parallax_deg, 0.5 * TestConfig().min_triangulation_angle_deg);
       }
     }
   });
@@ -155,6 +156,27 @@ TEST(VisualOdometry, SyntheticSequenceWithFirstFrameDepth) {
     }
   }
   EXPECT_GT(checked, 1000);
+  // Parallax: the widest angle between the rays of the keyframes that list a landmark.
+  std::map<int64_t, std::vector<Eigen::Vector3d>> observers;
+  for (const Keyframe& kf : kfs)
+    for (const LandmarkObservation& o : kf.landmarks)
+      observers[o.landmark_id].push_back(kf.world_from_cam.translation());
+  int with_parallax = 0;
+  for (const Keyframe& kf : kfs) {
+    for (const LandmarkObservation& o : kf.landmarks) {
+      double widest = 0;
+      const auto& centres = observers[o.landmark_id];
+      for (size_t a = 0; a < centres.size(); ++a)
+        for (size_t b = a + 1; b < centres.size(); ++b) {
+          const Eigen::Vector3d ra = (o.point_in_world - centres[a]).normalized();
+          const Eigen::Vector3d rb = (o.point_in_world - centres[b]).normalized();
+          widest = std::max(widest, std::acos(std::clamp(ra.dot(rb), -1.0, 1.0)) * 180 / M_PI);
+        }
+      ASSERT_NEAR(o.parallax_deg, widest, 1e-6) << "landmark " << o.landmark_id;
+      ++with_parallax;
+    }
+  }
+  EXPECT_GT(with_parallax, 1000);
 }
 
 // Map-point fusion: the keyframes share more of their landmarks (each seen by

@@ -71,6 +71,17 @@ Keyframe VisualOdometry::Impl::PublicKeyframe(const KeyframeData& kd) const {
     o.pixel_sigma = 1.0 / kd.frame.features.weight[i];
     o.point_in_world = it->second.point_in_world;
     o.num_keyframes = static_cast<int>(it->second.observations.size());
+    std::vector<Eigen::Vector3d> rays;
+    for (const auto& [kf, kp] : it->second.observations) {
+      if (kf >= static_cast<int>(keyframes.size())) continue;
+      const Eigen::Vector3d centre = keyframes[kf].frame.cam_from_world.inverse().translation();
+      rays.push_back((o.point_in_world - centre).normalized());
+    }
+    double min_cos = 1;
+    for (size_t a = 0; a < rays.size(); ++a)
+      for (size_t b = a + 1; b < rays.size(); ++b)
+        min_cos = std::min(min_cos, rays[a].dot(rays[b]));
+    o.parallax_deg = std::acos(std::clamp(min_cos, -1.0, 1.0)) * 180 / M_PI;
     o.from_measured_depth = it->second.depth_anchored;
     k.landmarks.push_back(o);
   }

@@ -304,6 +304,11 @@ struct LandmarkObservation {
   // (kitchen_sequence: those that stay at 2 are a third of them more than 10 %
   // off the true depth). 0 = not known (e.g. read from a keyframes file).
   int num_keyframes = 0;
+  // The widest angle between two of those keyframes' rays to it, degrees,
+  // when this keyframe was published: its depth is known to about
+  // (pixel error / focal length) / angle, so a few degrees mean a few per
+  // cent (kitchen_sequence: under 3 degrees, 40 % are more than 10 % off).
+  double parallax_deg = 0;
   bool from_measured_depth = false;  // back-projected from the depth given to Track()
 };
 
