@@ -97,12 +97,11 @@ DensePrediction DepthPredictor::Predict(const cv::Mat& rgb, const cv::Mat& spars
   out.confidence.setTo(0, out.trusted == 0);
   out.sample_confidence = out.confidence;
   if (options_.confidence_disagreement > 0) {
-    const cv::Mat reference =
-        Name() == "delaunay" ? internal::FillNearest(sparse) : internal::FillDelaunay(sparse);
     // Into a new image: sample_confidence shares the old one.
     cv::Mat combined;
     cv::multiply(out.sample_confidence,
-                 AgreementConfidence(out.depth, reference, options_.confidence_disagreement),
+                 AgreementConfidence(out.depth, AgreementReference(Name(), sparse),
+                                     options_.confidence_disagreement),
                  combined);
     out.confidence = combined;
   }
@@ -159,6 +158,12 @@ cv::Mat AgreementConfidence(const cv::Mat& depth, const cv::Mat& reference, doub
       a[c] = d[c] > 0 ? std::exp2(-std::abs(d[c] - ref[c]) / d[c] * inv_ref) : 0.f;
   }
   return agreement;
+}
+
+cv::Mat AgreementReference(const std::string& backend, const cv::Mat& sparse) {
+  Require(!sparse.empty() && sparse.type() == CV_32FC1,
+          "AgreementReference: sparse depth must be a non-empty CV_32FC1 image");
+  return backend == "delaunay" ? internal::FillNearest(sparse) : internal::FillDelaunay(sparse);
 }
 
 cv::Mat TrustedRegion(const cv::Mat& sparse, double max_distance_px) {

@@ -273,15 +273,6 @@ EvalReport RunEvaluation(const EvalOptions& options) {
   // Pixels (every 2nd in x and y) of the sparsification curves, per method.
   std::vector<std::vector<std::pair<float, float>>> curve_pixels(methods.size());
   const DepthPredictorOptions confidence_options;
-  // The second fill each method's depth is compared with (as DepthPredictor::Predict does).
-  std::unique_ptr<DepthPredictor> delaunay, nearest;
-  if (options.confidence_disagreement > 0) {
-    DepthPredictorOptions fill;
-    fill.backend = "delaunay";
-    delaunay = DepthPredictor::Create(fill);
-    fill.backend = "nearest";
-    nearest = DepthPredictor::Create(fill);
-  }
 
   ProgressBar progress("eval", options.samples.size() * frames.size());
   size_t done = 0;
@@ -308,9 +299,9 @@ EvalReport RunEvaluation(const EvalOptions& options) {
               s.sparse, confidence_options.confidence_distance_px,
               confidence_options.confidence_spread, confidence_options.confidence_window_px);
           if (options.confidence_disagreement > 0) {
-            DepthPredictor& second = methods[k].name == "delaunay" ? *nearest : *delaunay;
-            confidence = confidence.mul(AgreementConfidence(
-                pred, second.PredictDepth(s.rgb, s.sparse), options.confidence_disagreement));
+            confidence = confidence.mul(
+                AgreementConfidence(pred, AgreementReference(methods[k].name, s.sparse),
+                                    options.confidence_disagreement));
           }
           confidence.setTo(0, TrustedRegion(s.sparse) == 0);
           for (int r = 0; r < pred.rows; r += 2) {

@@ -115,4 +115,9 @@ cv::Mat DepthConfidence(const cv::Mat& sparse, double distance_px, double spread
 // Throws s2d::Error on a bad image or relative_ref <= 0.
 cv::Mat AgreementConfidence(const cv::Mat& depth, const cv::Mat& reference, double relative_ref);
 
+// The plain interpolation a backend's depth is compared with for
+// AgreementConfidence: the Delaunay fill of `sparse`, or for the delaunay
+// backend itself the nearest-sample fill.
+cv::Mat AgreementReference(const std::string& backend, const cv::Mat& sparse);
+
 }  // namespace s2d
