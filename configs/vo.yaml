@@ -91,6 +91,7 @@ loop_min_gap: 30  # candidates are at least this many keyframes older
 loop_max_distance_ratio: 0.5  # candidate camera within ratio * scene depth of the keyframe's
 loop_max_angle_deg: 30  # and its viewing direction within this angle, degrees
 loop_candidates: 3  # candidates verified (most descriptor matches first)
+loop_place_candidates: 3  # also the keyframes most alike in appearance, wherever their pose (0 = by pose only)
 loop_min_inliers: 60  # pose inliers on the old place's landmarks a loop needs
 loop_max_scale_change: 0.25  # a larger scale correction is taken for a wrong loop
 loop_global_ba: true  # after a loop: BA over every keyframe of the segment

@@ -10,5 +10,6 @@ s2d_add_gtest(vo_tests
     depth_scale_test.cc
     keyframes_file_test.cc
     pose_graph_test.cc
+    place_index_test.cc
   LIBS s2d::vo s2d::core opencv_features2d opencv_imgproc)
 target_include_directories(vo_tests PRIVATE ${PROJECT_SOURCE_DIR}/vo/src)

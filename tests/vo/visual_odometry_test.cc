@@ -291,7 +291,8 @@ TEST(VisualOdometry, KidnapRelocalisesIntoTheSameMap) {
 // Seed 1's orbit comes back to its start at about frame 340 (640x480: at
 // 320x240 the VO loses too many frames on this room). Without a loop closure
 // the map's scale drifts by 5 % on the way; the loop back onto frame 0's
-// landmarks takes most of it out.
+// landmarks takes most of it out, also when the candidates come from
+// appearance alone (PlaceIndex).
 TEST(VisualOdometry, LoopClosurePullsTheDriftBack) {
   SynthConfig config;
   config.seed = 1;
@@ -304,9 +305,8 @@ TEST(VisualOdometry, LoopClosurePullsTheDriftBack) {
   // Mean position error of the frames after the loop, in frame 0's world
   // (the VO's map starts at frame 0's camera with its measured scale, so no
   // alignment is fitted: drift shows in full).
-  auto run = [&](bool loop_closure, VoStatistics* stats) {
-    VoConfig c;
-    c.loop_closure = loop_closure;
+  auto run = [&](const char* name, const VoConfig& c, VoStatistics* stats) {
+    const bool loop_closure = c.loop_closure;
     VisualOdometry vo(camera, c);
     int closed_at = -1;
     for (size_t i = 0; i < frames.size(); ++i) {
@@ -338,18 +338,28 @@ TEST(VisualOdometry, LoopClosurePullsTheDriftBack) {
     }
     error /= std::max(n, 1);
     std::printf(
-        "loop closure %s: loops %d (first at frame %d), lost %d, after the loop %.4f m off\n",
-        loop_closure ? "on" : "off", stats->loop_closures, closed_at, stats->lost, error);
+        "%s: loops %d (first at frame %d), lost %d, after the loop %.4f m off\n", name,
+        stats->loop_closures, closed_at, stats->lost, error);
     return error;
   };
-  VoStatistics off_stats, on_stats;
-  const double off = run(false, &off_stats);
-  const double on = run(true, &on_stats);
+  VoConfig no_loops;
+  no_loops.loop_closure = false;
+  // Candidates by appearance only: no keyframe is near enough in the map's
+  // poses, as after a drift of more than half the scene depth.
+  VoConfig by_appearance;
+  by_appearance.loop_max_distance_ratio = 1e-6;
+  VoStatistics off_stats, on_stats, appearance_stats;
+  const double off = run("no loop closing", no_loops, &off_stats);
+  const double on = run("loop closing", VoConfig{}, &on_stats);
+  const double appearance = run("loop closing by appearance only", by_appearance, &appearance_stats);
   EXPECT_EQ(off_stats.loop_closures, 0);
-  EXPECT_GE(on_stats.loop_closures, 1);
-  EXPECT_EQ(on_stats.lost, 0);
-  EXPECT_EQ(on_stats.reinitializations, 1);
+  for (const VoStatistics* s : {&on_stats, &appearance_stats}) {
+    EXPECT_GE(s->loop_closures, 1);
+    EXPECT_EQ(s->lost, 0);
+    EXPECT_EQ(s->reinitializations, 1);
+  }
   EXPECT_LT(on, 0.5 * off);
+  EXPECT_LT(appearance, 0.5 * off);
 }
 
 TEST(VisualOdometry, UnitScaleWithoutDepth) {

@@ -8,9 +8,10 @@
 // made them, and the two places' landmarks merge so that tracking and BA see
 // one map.
 //
-// Candidates come from the map's own poses (near in position and viewing
-// direction), not from a place-recognition index: it finds loops that the
-// drift has not yet carried further than loop_max_distance_ratio x scene depth.
+// Candidates: keyframes near in the map's own poses (position and viewing
+// direction), which finds loops the drift has not yet carried further than
+// loop_max_distance_ratio x scene depth, and those most alike in appearance
+// (PlaceIndex), which finds them however far the drift went.
 #include <algorithm>
 #include <cmath>
 #include <unordered_map>
@@ -33,14 +34,17 @@ std::vector<int> VisualOdometry::Impl::LoopCandidates(int kf) const {
     if (it == landmarks.end()) continue;
     for (const auto& obs : it->second.observations) ++shared[obs.first];
   }
+  // Old enough, and not already tracked against (no loop to close).
+  const auto old_and_unlinked = [&](int id) {
+    if (keyframes[id].segment != segment || id > kf - config.loop_min_gap) return false;
+    auto it = shared.find(id);
+    return it == shared.end() || it->second < config.reloc_min_inliers;
+  };
   const Eigen::Isometry3d world_from_f = f.cam_from_world.inverse();
   const double cos_max = std::cos(config.loop_max_angle_deg * kDegToRad);
   std::vector<std::pair<double, int>> near;  // (distance, keyframe)
   for (const KeyframeData& k : keyframes) {
-    if (k.segment != segment || k.id > kf - config.loop_min_gap) continue;
-    auto it = shared.find(k.id);
-    // Already tracked against: no loop to close.
-    if (it != shared.end() && it->second >= config.reloc_min_inliers) continue;
+    if (!old_and_unlinked(k.id)) continue;
     const Eigen::Isometry3d world_from_k = k.frame.cam_from_world.inverse();
     const double distance = (world_from_k.translation() - world_from_f.translation()).norm();
     if (distance > config.loop_max_distance_ratio * depth) continue;
@@ -50,7 +54,17 @@ std::vector<int> VisualOdometry::Impl::LoopCandidates(int kf) const {
   }
   std::sort(near.begin(), near.end());
   std::vector<int> out;
-  for (const auto& [d, id] : near) out.push_back(id);
+  for (const auto& [d, id] : near) {
+    if (static_cast<int>(out.size()) >= 3 * config.loop_candidates) break;
+    out.push_back(id);
+  }
+  // By appearance, wherever the drifted map puts them.
+  const auto eligible = [&](int id) {
+    return old_and_unlinked(id) && std::find(out.begin(), out.end(), id) == out.end();
+  };
+  for (const auto& [id, votes] :
+       place_index.Query(f.features.descriptors, config.loop_place_candidates, eligible))
+    out.push_back(id);
   return out;
 }
 
@@ -65,7 +79,7 @@ bool VisualOdometry::Impl::CloseLoop(int kf) {
     std::vector<std::pair<int, int>> matches;  // (keypoint of the old keyframe, keypoint of f)
   };
   std::vector<Candidate> ranked;
-  for (size_t c = 0; c < near.size() && c < static_cast<size_t>(3 * config.loop_candidates); ++c) {
+  for (size_t c = 0; c < near.size(); ++c) {
     const Frame& k = keyframes[near[c]].frame;
     const std::vector<int> idx = MappedKeypoints(k);
     if (static_cast<int>(idx.size()) < config.loop_min_inliers) continue;

@@ -94,6 +94,7 @@ int VisualOdometry::Impl::AddKeyframe(Frame frame, int tracked) {
   kd.segment = segment;
   kd.frame = std::move(frame);
   kd.tracked = tracked;
+  place_index.Add(kd.id, kd.frame.features.descriptors);
   keyframes.push_back(std::move(kd));
   ++stats.keyframes;
   return keyframes.back().id;

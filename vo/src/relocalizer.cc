@@ -1,6 +1,6 @@
 // Relocalisation of a frame whose tracking failed: against the recent
-// keyframes first (a short loss: blur, a fast turn), then against every
-// keyframe of the map, ranked by descriptor matches (the camera came back to a
+// keyframes first (a short loss: blur, a fast turn), then against the
+// keyframes of the whole map that look most alike (the camera came back to a
 // place it saw long ago, or was carried elsewhere); failing both, a bridge
 // from the newest keyframe.
 #include <algorithm>
@@ -48,9 +48,9 @@ bool VisualOdometry::Impl::Relocalize(Frame& cur, TrackResult* result) {
     if (static_cast<int>(m.size()) < config.reloc_min_inliers) continue;
     if (RelocalizeAgainst(kf, m, cur, result)) return true;
   }
-  // The whole map: rank the older keyframes by their matches, try the best.
-  // It costs a descriptor match per keyframe, so a long loss tries it only on
-  // every reloc_global_every-th frame.
+  // The whole map: the older keyframes most alike in appearance (PlaceIndex),
+  // ranked by their descriptor matches; the best are tried. A long loss
+  // tries it only on every reloc_global_every-th frame.
   if (consecutive_lost % config.reloc_global_every != 0) return false;
   const auto t0 = Clock::now();
   struct Candidate {
@@ -58,8 +58,12 @@ bool VisualOdometry::Impl::Relocalize(Frame& cur, TrackResult* result) {
     std::vector<std::pair<int, int>> matches;
   };
   std::vector<Candidate> candidates;
-  for (int kf : SegmentKeyframes(static_cast<int>(keyframes.size()))) {
-    if (std::find(recent.begin(), recent.end(), kf) != recent.end()) continue;
+  const auto alike =
+      place_index.Query(cur.features.descriptors, 3 * config.reloc_keyframes, [&](int id) {
+        return keyframes[id].segment == segment &&
+               std::find(recent.begin(), recent.end(), id) == recent.end();
+      });
+  for (const auto& [kf, votes] : alike) {
     const Frame& k = keyframes[kf].frame;
     const std::vector<int> idx = MappedKeypoints(k);
     if (static_cast<int>(idx.size()) < config.reloc_min_inliers) continue;

@@ -68,6 +68,8 @@ void VoConfig::Check() const {
   CheckField(loop_max_angle_deg > 0 && loop_max_angle_deg <= 180, c, "loop_max_angle_deg",
              loop_max_angle_deg, "must be in (0, 180]");
   CheckField(loop_candidates >= 1, c, "loop_candidates", loop_candidates, "must be >= 1");
+  CheckField(loop_place_candidates >= 0, c, "loop_place_candidates", loop_place_candidates,
+             "must be >= 0 (0 = by pose only)");
   CheckField(loop_min_inliers >= 8, c, "loop_min_inliers", loop_min_inliers, "must be >= 8");
   CheckField(loop_max_scale_change > 0, c, "loop_max_scale_change", loop_max_scale_change,
              "must be > 0");

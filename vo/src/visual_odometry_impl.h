@@ -21,6 +21,7 @@
 #include "geometry.h"
 #include "pose_graph.h"
 #include "orb_features.h"
+#include "place_index.h"
 #include "s2d/core/timing.h"
 #include "s2d/vo/visual_odometry.h"
 
@@ -139,6 +140,7 @@ struct VisualOdometry::Impl {
   // Map.
   std::vector<KeyframeData> keyframes;  // index = id
   std::unordered_map<int64_t, Landmark> landmarks;
+  vo::PlaceIndex place_index;  // every keyframe's descriptors, by appearance
   int64_t next_landmark_id = 0;
   int segment = -1;  // current map segment (-1 = none yet)
   bool has_map = false;

@@ -3,8 +3,8 @@
 // map from the first frame's measured depth, or OpenGV five-point initialisation
 // without depth; P3P tracking in RANSAC against a local map, with optical flow
 // as a fallback under blur; Ceres (TinySolver) motion-only refinement, Ceres
-// local bundle adjustment; relocalisation against every keyframe of the map,
-// a five-point bridge from the newest keyframe where the map ran thin, and
+// local bundle adjustment; relocalisation against the keyframes of the whole
+// map that look most alike (a descriptor index, no vocabulary), a five-point bridge from the newest keyframe where the map ran thin, and
 // loop closing (Sim(3) pose graph in Ceres, then BA over the whole map) when
 // the camera comes back to a place it mapped long before.
 // OpenGV and Ceres stay in vo/src (pimpl).
@@ -122,12 +122,14 @@ struct VoConfig {
   int ba_iterations = 10;  // Ceres iterations per local BA
   bool ba_thread = false;  // run local BA on its own thread (not deterministic; README, VO)
   // --- Recovery ---
-  int reloc_keyframes = 5;  // keyframes of the map with the most descriptor matches tried
+  // Keyframes tried, most descriptor matches first: the recent ones, then of
+  // the 3x as many most alike in the whole map.
+  int reloc_keyframes = 5;
   int reloc_ransac_iterations = 3000;  // P3P RANSAC iteration cap when relocalising
   // P3P inliers a relocalisation hypothesis needs; the projection search around
   // it must then find min_tracked_inliers, so a wrong hypothesis is rejected.
   int reloc_min_inliers = 12;
-  int reloc_global_every = 5;  // lost frames: every N-th also searches all keyframes (1 = each)
+  int reloc_global_every = 5;  // lost frames: every N-th also searches the whole map (1 = each)
   // A lost frame that relocalisation cannot place gets a five-point pose from
   // the newest keyframe, scaled by the landmarks both see, and becomes a
   // keyframe: the same map and scale go on where the map ran thin.
@@ -141,7 +143,8 @@ struct VoConfig {
   // At each keyframe, older keyframes of the segment (at least loop_min_gap
   // keyframes back, sharing fewer than reloc_min_inliers landmarks with it)
   // whose camera lies within loop_max_distance_ratio x scene depth and
-  // loop_max_angle_deg of its own are matched by descriptors; the best
+  // loop_max_angle_deg of its own, and the loop_place_candidates most alike
+  // in appearance wherever they are, are matched by descriptors; the best
   // loop_candidates are verified by P3P and a guided search (loop_min_inliers).
   // A loop corrects the keyframes, landmarks and trajectory by a Sim(3) pose
   // graph (consecutive keyframes keep their relative poses, as firmly as the
@@ -151,6 +154,10 @@ struct VoConfig {
   double loop_max_distance_ratio = 0.5;
   double loop_max_angle_deg = 30;
   int loop_candidates = 3;
+  // Candidates by appearance (a descriptor index over every keyframe): they
+  // find a loop after the drift has carried the map's poses apart. 0 = by
+  // pose only.
+  int loop_place_candidates = 3;
   int loop_min_inliers = 60;
   double loop_max_scale_change = 0.25;  // larger scale corrections are taken for wrong loops
   bool loop_global_ba = true;           // after a loop: BA over every keyframe of the segment
@@ -229,6 +236,7 @@ struct VoConfig {
     v("loop_max_distance_ratio", loop_max_distance_ratio);
     v("loop_max_angle_deg", loop_max_angle_deg);
     v("loop_candidates", loop_candidates);
+    v("loop_place_candidates", loop_place_candidates);
     v("loop_min_inliers", loop_min_inliers);
     v("loop_max_scale_change", loop_max_scale_change);
     v("loop_global_ba", loop_global_ba);
