@@ -30,12 +30,13 @@ void PlaceIndex::Add(int id, const cv::Mat& descriptors) {
   Require(id > max_id_, "PlaceIndex: keyframe ids must be new and increasing");
   max_id_ = id;
   ++keyframes_;
+  if (descriptors.empty()) return;
+  const int first = descriptors_.rows;
+  descriptors_.push_back(descriptors);
+  keyframe_of_.resize(descriptors_.rows, id);
   for (int r = 0; r < descriptors.rows; ++r) {
-    const int row = descriptors_.rows;
-    descriptors_.push_back(descriptors.row(r));
-    keyframe_of_.push_back(id);
     const uchar* d = descriptors.ptr<uchar>(r);
-    for (uint32_t c = 0; c < kChunks; ++c) rows_of_word_[Word(d, c)].push_back(row);
+    for (uint32_t c = 0; c < kChunks; ++c) rows_of_word_[Word(d, c)].push_back(first + r);
   }
 }
 
