@@ -55,10 +55,11 @@ VoRun RunVo(const RgbdSequence& sequence, const VoConfig& config, size_t max_fra
     const TrackResult r = vo.Track(frame.rgb, frame.timestamp, metric);
     if (frame.world_from_cam) run.ground_truth.push_back({frame.timestamp, *frame.world_from_cam});
     if (trace) {
+      const std::string loop =
+          r.loop_closed ? " loop closed onto frame " + std::to_string(r.loop_onto_frame) : "";
       std::printf("frame %zu %s (%s) inliers %d features %d%s%s %.1f ms\n", i,
                   TrackStatusName(r.status), TrackMethodName(r.method), r.num_inliers,
-                  r.num_features, r.is_keyframe ? " keyframe" : "",
-                  r.loop_closed ? " loop closed" : "", r.elapsed_ms);
+                  r.num_features, r.is_keyframe ? " keyframe" : "", loop.c_str(), r.elapsed_ms);
     }
     if (i % 10 == 0 || i + 1 == n) {
       std::ostringstream extra;

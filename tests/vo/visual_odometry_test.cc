@@ -312,7 +312,11 @@ TEST(VisualOdometry, LoopClosurePullsTheDriftBack) {
     for (size_t i = 0; i < frames.size(); ++i) {
       const TrackResult r =
           vo.Track(frames[i].rgb, gt[i].timestamp, i == 0 ? frames[0].depth : cv::Mat());
-      if (r.loop_closed && closed_at < 0) closed_at = static_cast<int>(i);
+      if (r.loop_closed && closed_at < 0) {
+        closed_at = static_cast<int>(i);
+        EXPECT_LT(r.loop_onto_frame, 40);  // the orbit's start
+      }
+      if (!r.loop_closed) EXPECT_EQ(r.loop_onto_frame, -1);
     }
     *stats = vo.Statistics();
     // The loop's scale correction is published per keyframe (for dense maps

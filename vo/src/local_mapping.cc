@@ -307,8 +307,9 @@ void VisualOdometry::Impl::InsertKeyframe(Frame& cur, int inliers, TrackResult* 
     cur.cam_from_world = f.cam_from_world;
   }
   const auto t2 = Clock::now();
-  if (CloseLoop(id)) {
+  if (const int onto = CloseLoop(id); onto >= 0) {
     result->loop_closed = true;
+    result->loop_onto_frame = onto;
     cur.cam_from_world = f.cam_from_world;
     cur.landmark_of = f.landmark_of;
   }

@@ -68,10 +68,10 @@ std::vector<int> VisualOdometry::Impl::LoopCandidates(int kf) const {
   return out;
 }
 
-bool VisualOdometry::Impl::CloseLoop(int kf) {
-  if (!config.loop_closure) return false;
+int VisualOdometry::Impl::CloseLoop(int kf) {
+  if (!config.loop_closure) return -1;
   const std::vector<int> near = LoopCandidates(kf);
-  if (near.empty()) return false;
+  if (near.empty()) return -1;
   Frame& f = keyframes[kf].frame;
   // Rank the nearest few by descriptor matches to their landmarks.
   struct Candidate {
@@ -162,9 +162,9 @@ bool VisualOdometry::Impl::CloseLoop(int kf) {
       ApplyBa(std::move(job));
     }
     ++stats.loop_closures;
-    return true;
+    return k.index;
   }
-  return false;
+  return -1;
 }
 
 int VisualOdometry::Impl::SharedLandmarks(int a, int b) const {

@@ -311,11 +311,12 @@ struct VisualOdometry::Impl {
 
   // --- loop closing (loop_closing.cc)
   // Keyframe kf (the newest) against older keyframes of its segment that are
-  // near its pose but share no landmarks with it: descriptor matches, P3P and
-  // a guided search give its pose in the old map and the scale between the
-  // two; a Sim(3) pose graph spreads that correction over the keyframes in
-  // between, and the old landmarks merge with the new. True when it closed.
-  bool CloseLoop(int kf);
+  // near its pose or alike in appearance and not tracked against: descriptor
+  // matches, P3P and a guided search give its pose in the old map and the
+  // scale between the two; a Sim(3) pose graph spreads that correction over
+  // the keyframes in between, and the old landmarks merge with the new.
+  // Returns the old keyframe's frame index when a loop closed, else -1.
+  int CloseLoop(int kf);
   // Older keyframes of the segment that could show kf's place, best first.
   std::vector<int> LoopCandidates(int kf) const;
   // Corrects every keyframe, landmark and pose record of the segment from

@@ -293,6 +293,7 @@ struct TrackResult {
   // A loop was closed at this keyframe: earlier keyframes' poses and
   // landmarks changed (Keyframes() has them; a dense map should re-stitch).
   bool loop_closed = false;
+  int loop_onto_frame = -1;  // the loop's old keyframe (its Track() call index)
   TrackMethod method = TrackMethod::kNone;
   double elapsed_ms = 0;  // whole Track() call
   StageTimes stages;
