@@ -341,9 +341,8 @@ TEST(VisualOdometry, LoopClosurePullsTheDriftBack) {
               .norm();
     }
     error /= std::max(n, 1);
-    std::printf(
-        "%s: loops %d (first at frame %d), lost %d, after the loop %.4f m off\n", name,
-        stats->loop_closures, closed_at, stats->lost, error);
+    std::printf("%s: loops %d (first at frame %d), lost %d, after the loop %.4f m off\n", name,
+                stats->loop_closures, closed_at, stats->lost, error);
     return error;
   };
   VoConfig no_loops;
@@ -355,7 +354,8 @@ TEST(VisualOdometry, LoopClosurePullsTheDriftBack) {
   VoStatistics off_stats, on_stats, appearance_stats;
   const double off = run("no loop closing", no_loops, &off_stats);
   const double on = run("loop closing", VoConfig{}, &on_stats);
-  const double appearance = run("loop closing by appearance only", by_appearance, &appearance_stats);
+  const double appearance =
+      run("loop closing by appearance only", by_appearance, &appearance_stats);
   EXPECT_EQ(off_stats.loop_closures, 0);
   for (const VoStatistics* s : {&on_stats, &appearance_stats}) {
     EXPECT_GE(s->loop_closures, 1);

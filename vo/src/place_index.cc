@@ -1,7 +1,6 @@
 #include "place_index.h"
 
 #include <algorithm>
-
 #include <opencv2/core/hal/hal.hpp>
 
 #include "s2d/core/error.h"

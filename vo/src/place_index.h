@@ -12,11 +12,10 @@
 // the candidates; their Hamming distance decides. A keyframe's score is how
 // many query descriptors have a close match among its descriptors.
 #include <cstdint>
+#include <opencv2/core.hpp>
 #include <unordered_map>
 #include <utility>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 namespace s2d::vo {
 

@@ -12,16 +12,16 @@
 #include <functional>
 #include <future>
 #include <mutex>
+#include <opencv2/core.hpp>
 #include <optional>
 #include <string>
 #include <unordered_map>
-#include <opencv2/core.hpp>
 #include <vector>
 
 #include "geometry.h"
-#include "pose_graph.h"
 #include "orb_features.h"
 #include "place_index.h"
+#include "pose_graph.h"
 #include "s2d/core/timing.h"
 #include "s2d/vo/visual_odometry.h"
 

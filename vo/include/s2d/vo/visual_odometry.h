@@ -4,9 +4,10 @@
 // without depth; P3P tracking in RANSAC against a local map, with optical flow
 // as a fallback under blur; Ceres (TinySolver) motion-only refinement, Ceres
 // local bundle adjustment; relocalisation against the keyframes of the whole
-// map that look most alike (a descriptor index, no vocabulary), a five-point bridge from the newest keyframe where the map ran thin, and
-// loop closing (Sim(3) pose graph in Ceres, then BA over the whole map) when
-// the camera comes back to a place it mapped long before.
+// map that look most alike (a descriptor index, no vocabulary), a five-point
+// bridge from the newest keyframe where the map ran thin, and loop closing
+// (Sim(3) pose graph in Ceres, then BA over the whole map) when the camera
+// comes back to a place it mapped long before.
 // OpenGV and Ceres stay in vo/src (pimpl).
 //
 // Embedding it takes a few lines:
