@@ -338,8 +338,9 @@ void VisualOdometry::Impl::AddDepthPriors(const Frame& f, int c, const std::vect
 // The window: the newest ba_window keyframes of the segment, the oldest
 // ba_fixed of them held fixed (gauge). Older keyframes that observe the
 // window's landmarks join as fixed cameras: their observations keep the
-// window's scale tied to the map instead of letting it float. Keyframes with
-// measured depth add depth priors.
+// window's scale tied to the map instead of letting it float; those of a
+// place mapped long before come first. Keyframes with measured depth add
+// depth priors.
 vo::BaJob VisualOdometry::Impl::MakeBaJob(const std::vector<int>& window) const {
   BaJob job;
   std::unordered_map<int, int> cam_index;
@@ -368,7 +369,8 @@ vo::BaJob VisualOdometry::Impl::MakeBaJob(const std::vector<int>& window) const 
       cam_obs[w].push_back({static_cast<int>(i), it->second});
     }
   }
-  // Fixed observers: the newest older keyframes seeing the window's landmarks.
+  // Fixed observers: older keyframes seeing the window's landmarks, at most
+  // ba_max_observers of them.
   std::vector<std::pair<int, std::pair<int, int>>> outside;  // (kf, (keypoint, point))
   for (size_t p = 0; p < job.landmark_ids.size(); ++p) {
     for (const auto& [kf, kp] : landmarks.at(job.landmark_ids[p]).observations) {
@@ -377,8 +379,14 @@ vo::BaJob VisualOdometry::Impl::MakeBaJob(const std::vector<int>& window) const 
       outside.push_back({kf, {kp, static_cast<int>(p)}});
     }
   }
-  std::sort(outside.begin(), outside.end(),
-            [](const auto& a, const auto& b) { return a.first > b.first; });
+  // Keyframes of a place mapped long before first (a loop closing or a
+  // relocalisation linked the window to them: they hold the scale the map
+  // had there, which the newest keyframes drift with), then the newest.
+  const int old_before = window.front() - config.loop_min_gap;
+  std::sort(outside.begin(), outside.end(), [&](const auto& a, const auto& b) {
+    const bool a_old = a.first <= old_before, b_old = b.first <= old_before;
+    return a_old != b_old ? a_old : a.first > b.first;
+  });
   for (const auto& [kf, obs] : outside) {
     auto it = cam_index.find(kf);
     if (it == cam_index.end()) {
