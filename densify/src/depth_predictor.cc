@@ -96,15 +96,8 @@ DensePrediction DepthPredictor::Predict(const cv::Mat& rgb, const cv::Mat& spars
                                    options_.confidence_spread, options_.confidence_window_px);
   out.confidence.setTo(0, out.trusted == 0);
   out.sample_confidence = out.confidence;
-  if (options_.confidence_disagreement > 0) {
-    // Into a new image: sample_confidence shares the old one.
-    cv::Mat combined;
-    cv::multiply(out.sample_confidence,
-                 AgreementConfidence(out.depth, AgreementReference(Name(), sparse),
-                                     options_.confidence_disagreement),
-                 combined);
-    out.confidence = combined;
-  }
+  out.confidence = CombinedConfidence(out.sample_confidence, out.depth, sparse, Name(),
+                                      options_.confidence_disagreement);
   if (options_.min_confidence > 0) out.trusted.setTo(0, out.confidence < options_.min_confidence);
   out.elapsed_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
@@ -164,6 +157,19 @@ cv::Mat AgreementReference(const std::string& backend, const cv::Mat& sparse) {
   Require(!sparse.empty() && sparse.type() == CV_32FC1,
           "AgreementReference: sparse depth must be a non-empty CV_32FC1 image");
   return backend == "delaunay" ? internal::FillNearest(sparse) : internal::FillDelaunay(sparse);
+}
+
+cv::Mat CombinedConfidence(const cv::Mat& sample_confidence, const cv::Mat& depth,
+                           const cv::Mat& sparse, const std::string& backend, double disagreement) {
+  Require(sample_confidence.type() == CV_32FC1 && sample_confidence.size() == depth.size(),
+          "CombinedConfidence: sample confidence must be CV_32F of the depth's size");
+  if (!(disagreement > 0)) return sample_confidence;
+  // Into a new image: the caller keeps sample_confidence.
+  cv::Mat combined;
+  cv::multiply(sample_confidence,
+               AgreementConfidence(depth, AgreementReference(backend, sparse), disagreement),
+               combined);
+  return combined;
 }
 
 cv::Mat TrustedRegion(const cv::Mat& sparse, double max_distance_px) {

@@ -295,15 +295,12 @@ EvalReport RunEvaluation(const EvalOptions& options) {
                      .count();
         per_frame[k].push_back(ComputeDepthMetrics(pred, s.depth));
         if (m == panel_m && m > 0) {
-          cv::Mat confidence = DepthConfidence(
+          cv::Mat sample_confidence = DepthConfidence(
               s.sparse, confidence_options.confidence_distance_px,
               confidence_options.confidence_spread, confidence_options.confidence_window_px);
-          if (options.confidence_disagreement > 0) {
-            confidence = confidence.mul(
-                AgreementConfidence(pred, AgreementReference(methods[k].name, s.sparse),
-                                    options.confidence_disagreement));
-          }
-          confidence.setTo(0, TrustedRegion(s.sparse) == 0);
+          sample_confidence.setTo(0, TrustedRegion(s.sparse) == 0);
+          const cv::Mat confidence = CombinedConfidence(
+              sample_confidence, pred, s.sparse, methods[k].name, options.confidence_disagreement);
           for (int r = 0; r < pred.rows; r += 2) {
             for (int c = 0; c < pred.cols; c += 2) {
               const float g = s.depth.at<float>(r, c), p = pred.at<float>(r, c);

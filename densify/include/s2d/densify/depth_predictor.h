@@ -120,4 +120,11 @@ cv::Mat AgreementConfidence(const cv::Mat& depth, const cv::Mat& reference, doub
 // backend itself the nearest-sample fill.
 cv::Mat AgreementReference(const std::string& backend, const cv::Mat& sparse);
 
+// What DepthPredictor::Predict makes its `confidence` of: sample_confidence
+// (DepthConfidence, 0 outside the hull) times AgreementConfidence of `depth`
+// against AgreementReference(backend, sparse), as a new image; with
+// disagreement <= 0, sample_confidence itself.
+cv::Mat CombinedConfidence(const cv::Mat& sample_confidence, const cv::Mat& depth,
+                           const cv::Mat& sparse, const std::string& backend, double disagreement);
+
 }  // namespace s2d
