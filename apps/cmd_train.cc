@@ -33,6 +33,9 @@ void AddTrainCommand(CLI::App& app) {
   static int max_iterations = 0;
   static int threads = 0;
   static std::string data_root;
+  static std::string pack_path;
+  static int pack_frames = 0;
+  static int pack_jpeg_quality = 95;
   cmd->add_option("--config,-c", config_path, "training config (configs/train_*.yaml)")
       ->required();
   cmd->add_option("-o,--output", output_dir,
@@ -47,6 +50,16 @@ void AddTrainCommand(CLI::App& app) {
   cmd->add_option("--data-root", data_root,
                   "folder the config's relative train_data / val_data folders are in "
                   "(overrides its data_root)");
+  cmd->add_option("--pack", pack_path,
+                  "do not train: write the frames this config trains on into one file for "
+                  "scripts/train_gpu.py (docs/gpu_training.md)");
+  cmd->add_option("--pack-frames", pack_frames,
+                  "with --pack: this many distinct frames, drawn as training draws them; "
+                  "0 = all")
+      ->capture_default_str();
+  cmd->add_option("--pack-jpeg-quality", pack_jpeg_quality,
+                  "with --pack: colour stored as JPEG of this quality; 0 = lossless PNG")
+      ->capture_default_str();
   cmd->callback([] {
     TrainConfig config;
     LoadYamlConfig(config_path, config);
@@ -56,6 +69,16 @@ void AddTrainCommand(CLI::App& app) {
     config.init_weights = ResolveModelPath(config.init_weights);
     PrintEffectiveConfig("train", config);
     std::fflush(stdout);
+    if (!pack_path.empty()) {
+      PackOptions pack;
+      pack.path = pack_path;
+      pack.max_frames = pack_frames;
+      pack.jpeg_quality = pack_jpeg_quality;
+      const PackReport r = WriteTrainingPack(config, pack);
+      std::printf("pack: %s, %d frames (%d from sensors), %d VO landmark sets, %.1f MB\n",
+                  pack_path.c_str(), r.frames, r.sensor_frames, r.landmark_sets, r.bytes / 1e6);
+      return;
+    }
     // OpenMP reads this before main: all we can do is say so.
     if (std::getenv("OMP_WAIT_POLICY") == nullptr) {
       std::fprintf(stderr,

@@ -50,10 +50,12 @@ def spec_to_text(spec):
 
 
 def write(path, spec, tensors, fp16=False, notes="", version=FORMAT_VERSION):
-    """tensors: list of (name, array-like). Written atomically."""
+    """spec: a dict (spec_to_text) or the spec text itself; tensors: list of
+    (name, array-like). Written atomically."""
     out = bytearray(MAGIC)
     out += struct.pack("<I", version)
-    for block in (spec_to_text(spec).encode(), notes.encode()):
+    spec_text = spec if isinstance(spec, str) else spec_to_text(spec)
+    for block in (spec_text.encode(), notes.encode()):
         out += struct.pack("<I", len(block)) + block
     out += struct.pack("<I", len(tensors))
     for name, value in tensors:

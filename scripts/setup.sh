@@ -7,6 +7,7 @@ PACKAGES=(
   build-essential cmake ninja-build ccache pkg-config
   libopencv-dev libeigen3-dev libceres-dev libopengv-dev libpcl-dev
   libgtest-dev libgmock-dev libtorch-dev python3-torch
+  python3-scipy python3-opencv   # scripts/train_gpu.py (Delaunay, image I/O) and its tests
   libhdf5-dev libyaml-cpp-dev libcli11-dev libdnnl-dev
   ocl-icd-opencl-dev   # dnnl-config.cmake does find_package(OpenCL REQUIRED); only a Recommends of libdnnl-dev
 )

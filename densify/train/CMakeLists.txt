@@ -9,6 +9,7 @@ s2d_add_module(densify_train
     src/training_data.cc
     src/training.cc
     src/evaluation.cc
+    src/training_pack.cc
   PUBLIC_DEPS s2d::densify
   PRIVATE_DEPS s2d::vo torch opencv_imgproc opencv_imgcodecs opencv_features2d)
 target_include_directories(s2d_densify_train PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../src)

@@ -6,9 +6,10 @@ s2d_add_gtest(densify_fills_tests
   LIBS s2d::densify opencv_imgproc)
 # Training / evaluation: uses densify's internal headers and torch.
 find_package(Torch REQUIRED)
+# train_gpu_test.cc runs scripts/train_gpu.py with Debian's python3.
 s2d_add_gtest(densify_training_tests
-  SOURCES training_test.cc
-  LIBS s2d::densify_train s2d::vo torch opencv_imgproc)
+  SOURCES training_test.cc train_gpu_test.cc
+  LIBS s2d::densify_train s2d::vo torch opencv_imgproc opencv_imgcodecs)
 target_include_directories(densify_training_tests PRIVATE ${PROJECT_SOURCE_DIR}/densify/src
                            ${PROJECT_SOURCE_DIR}/densify/train/src)
 # Network, model file, cnn/torchscript backends; calls

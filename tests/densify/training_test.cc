@@ -1,16 +1,18 @@
 // Training and evaluation: losses, augmentation alignment, over-fitting one
 // batch, exact resume, and the evaluation table against ComputeDepthMetrics.
 #define S2D_TRAINING_WITH_TORCH
+#include "s2d/densify/training.h"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
+#include <opencv2/imgproc.hpp>
 #include <random>
 #include <set>
 
-#include <opencv2/imgproc.hpp>
-
 #include "augmentation.h"
+#include "kitchen_keyframes.h"
 #include "network.h"
 #include "s2d/core/dataset.h"
 #include "s2d/core/error.h"
@@ -20,7 +22,6 @@
 #include "s2d/densify/depth_predictor.h"
 #include "s2d/densify/evaluation.h"
 #include "s2d/densify/model_file.h"
-#include "s2d/densify/training.h"
 #include "s2d/vo/keyframes_file.h"
 #include "testing/testing.h"
 #include "training_data.h"
@@ -330,46 +331,12 @@ TEST(Training, RealFramesFromARangeMixWithSyntheticByWeight) {
   EXPECT_THROW(train::MakeTrainSource(c, false), Error);
 }
 
-// VO keyframes of kitchen frames 0-19, written as `s2d vo` writes them: 300
-// landmarks each on a grid of pixels with ground truth, at 1.25 times the true
-// depth (a VO scale error) and seen from a made-up pose. Returns the file.
-std::string WriteKitchenKeyframes(const std::string& dir, int first_frame, int num_frames) {
-  const auto kitchen = OpenSequence(testing::SharedData("kitchen_sequence"));
-  const PinholeCamera camera = kitchen->Camera();
-  Eigen::Isometry3d world_from_cam = Eigen::Isometry3d::Identity();
-  world_from_cam.linear() = Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()).matrix();
-  world_from_cam.translation() = Eigen::Vector3d(0.5, -1, 2);
-  std::vector<Keyframe> keyframes;
-  for (int f = first_frame; f < first_frame + num_frames; ++f) {
-    const cv::Mat depth = kitchen->Frame(f).depth;
-    Keyframe k;
-    k.frame_index = f;
-    k.timestamp = f / 30.0;
-    k.world_from_cam = world_from_cam;
-    for (int v = 20; v < depth.rows && k.landmarks.size() < 300; v += 23) {
-      for (int u = 15; u < depth.cols && k.landmarks.size() < 300; u += 29) {
-        const float z = depth.at<float>(v, u);
-        if (!(z > 0)) continue;
-        LandmarkObservation o;
-        o.landmark_id = static_cast<int64_t>(k.landmarks.size());
-        o.pixel = Eigen::Vector2d(u, v);
-        o.point_in_world = world_from_cam * camera.Unproject(o.pixel, 1.25 * z);
-        k.landmarks.push_back(o);
-      }
-    }
-    keyframes.push_back(k);
-  }
-  const std::string path = JoinPath(dir, "keyframes.txt");
-  WriteKeyframesFile(path, keyframes);
-  return path;
-}
-
 TEST(Training, VoKeyframesGiveTheirLandmarksAsSamples) {
   TrainConfig c = TinyConfig();
   c.data_root = testing::SharedDataDir();
   c.train_data = "kitchen_sequence[0:20]";
   c.landmark_samples =
-      "kitchen_sequence[0:20]=" + WriteKitchenKeyframes(testing::MakeTempDir(), 0, 20);
+      "kitchen_sequence[0:20]=" + testing::WriteKitchenKeyframes(testing::MakeTempDir(), 0, 20);
   c.landmark_samples_share = 1;
   c.Check();
   const auto source = train::MakeTrainSource(c, false);
@@ -404,10 +371,11 @@ TEST(Training, VoKeyframesGiveTheirLandmarksAsSamples) {
   // Bad input: an entry that is not in train_data, a frame past the entry's
   // end, a malformed file, a share without files.
   TrainConfig bad = c;
-  bad.landmark_samples = "kitchen_sequence=" + WriteKitchenKeyframes(testing::MakeTempDir(), 0, 2);
+  bad.landmark_samples =
+      "kitchen_sequence=" + testing::WriteKitchenKeyframes(testing::MakeTempDir(), 0, 2);
   EXPECT_THROW(train::MakeTrainSource(bad, false), Error);
   bad.landmark_samples =
-      "kitchen_sequence[0:20]=" + WriteKitchenKeyframes(testing::MakeTempDir(), 19, 2);
+      "kitchen_sequence[0:20]=" + testing::WriteKitchenKeyframes(testing::MakeTempDir(), 19, 2);
   EXPECT_THROW(train::MakeTrainSource(bad, false), Error);
   const std::string broken = JoinPath(testing::MakeTempDir(), "keyframes.txt");
   AtomicWriteText(broken, "KF 3 0.1 0 0 0 0 0 0 1 2\n7 10 10 0 0 1\n");

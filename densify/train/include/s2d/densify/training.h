@@ -238,6 +238,25 @@ struct TrainReport {
 // resuming without a checkpoint / with a checkpoint of another config.
 TrainReport RunTraining(const TrainConfig& config, const TrainOptions& options);
 
+// `s2d train --pack`: the frames `config` trains on, un-augmented, resized to
+// model.resize_height, with their ground-truth depth and the VO landmark sets
+// of TrainConfig::landmark_samples (already in metres), plus the config as
+// text, in one file for scripts/train_gpu.py, which augments, samples, fills
+// and trains on an accelerator. Format: docs/gpu_training.md. Atomic.
+struct PackOptions {
+  std::string path;
+  int max_frames = 0;     // 0 = every frame; else this many distinct ones, drawn as training draws
+  int jpeg_quality = 95;  // colour as JPEG of this quality; 0 = lossless PNG (about 3x larger)
+  bool verbose = true;    // progress on stderr
+};
+struct PackReport {
+  int frames = 0;
+  int sensor_frames = 0;  // from sequence folders (the rest rendered)
+  int landmark_sets = 0;  // VO keyframes' landmark sets written
+  size_t bytes = 0;
+};
+PackReport WriteTrainingPack(const TrainConfig& config, const PackOptions& options);
+
 // Converts a training checkpoint into a model file (fp16 optional).
 void ExportCheckpoint(const std::string& checkpoint_path, const ModelSpec& spec,
                       const std::string& model_path, bool fp16, const std::string& notes);
