@@ -641,9 +641,11 @@ def mask_near_depth_edges(depth, margin):
     holes = depth <= 0
     lowest = cv2.erode(np.where(holes, FLT_MAX, depth).astype(np.float32), None)
     highest = cv2.dilate(depth, None)
-    band = ((highest > 1.1 * lowest) & ~holes) | (cv2.dilate(holes.astype(np.uint8), None) > 0)
+    hole_border = (cv2.dilate(holes.astype(np.uint8), None) > 0) & ~holes
+    with np.errstate(over="ignore"):  # 1.1 x FLT_MAX beside holes is inf, as in the C++
+        band = ((highest > np.float32(1.1) * lowest) & ~holes) | hole_border
     band = cv2.dilate(band.astype(np.uint8), cv2.getStructuringElement(
-        cv2.MORPH_ELLIPSE, (2 * margin + 1, 2 * margin + 1))) > 0
+        cv2.MORPH_RECT, (2 * margin + 1, 2 * margin + 1))) > 0
     out = depth.copy()
     out[band] = 0
     return out
@@ -721,7 +723,7 @@ class Draws(torch.utils.data.IterableDataset):
 
     def __iter__(self):
         info = torch.utils.data.get_worker_info()
-        rng = np.random.default_rng([self.seed, info.id if info else 0, int(time.time() * 1e6) % (1 << 32)])
+        rng = np.random.default_rng([self.seed, info.id if info else 0])
         while True:
             yield self.draw(rng)[0]
 
@@ -781,15 +783,18 @@ def train(args):
         step, seconds_done = state["step"], state["seconds"]
         print("resumed at step %d (%.1f min done)" % (step, seconds_done / 60), flush=True)
     budget = args.minutes * 60.0
-    # The config's step decay, stretched over this run: as many stages as it
-    # has (epochs / lr_step_epochs), each a fraction of the time budget.
-    stages = max(1, math.ceil(pack.get("epochs", int) / max(1, pack.get("lr_step_epochs", int))))
+    # The config's step decay, stretched over this run: the budget stands for
+    # its `epochs`, and the lr drops every `lr_step_epochs` of them.
+    epochs = max(1, pack.get("epochs", int))
+    step_epochs = max(1, pack.get("lr_step_epochs", int))
     decay = pack.get("lr_decay", float)
     loss_kind = pack.get("loss")
     batch = args.batch if args.batch else pack.get("batch_size", int)
     workers = args.workers if args.workers >= 0 else max(1, (os.cpu_count() or 2) - 1)
     parallel = {"persistent_workers": True, "prefetch_factor": 4} if workers > 0 else {}
-    loader = torch.utils.data.DataLoader(Draws(pack, args.seed + step), batch_size=batch, num_workers=workers,
+    # Seeded by the step it starts at: a resumed run draws anew, not the
+    # draws an uninterrupted run would have made (`s2d train` resumes exactly).
+    loader = torch.utils.data.DataLoader(Draws(pack, args.seed * 1000003 + step), batch_size=batch, num_workers=workers,
                                          pin_memory=device.type == "cuda", **parallel)
     stop = {"now": False}
     signal.signal(signal.SIGTERM, lambda *_: stop.update(now=True))
@@ -811,7 +816,7 @@ def train(args):
         if stop["now"] or elapsed >= budget or (args.steps and step >= args.steps):
             break
         progress = elapsed / budget if not args.steps else step / args.steps
-        lr = lr0 * decay ** min(stages - 1, int(progress * stages))
+        lr = lr0 * decay ** int(min(progress, 0.999999) * epochs / step_epochs)
         for g in optimiser.param_groups:
             g["lr"] = lr
         rgb = item["rgb"].to(device, non_blocking=True).float()

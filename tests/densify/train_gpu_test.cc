@@ -25,6 +25,7 @@
 #include "s2d/densify/sparse_depth.h"
 #include "s2d/densify/training.h"
 #include "testing/testing.h"
+#include "training_data.h"
 
 namespace s2d {
 namespace {
@@ -92,12 +93,20 @@ void WriteSparseMm(const std::string& path, const cv::Mat& sparse_m) {
 TEST(TrainGpuScript, PredictsWhatTheCnnBackendPredicts) {
   REQUIRE_PYTHON();
   const cv::Mat rgb = KitchenRgb(450), depth = KitchenDepth(450);
-  DepthPredictorOptions options;
-  options.model_path = ShippedModel();
-  auto cnn = DepthPredictor::Create(options);
+  // The shipped net, and the same weights as a relative-depth net (depth
+  // divided by the frame's mean on the way in, multiplied on the way out).
+  ModelFile relative = ReadModelFile(ShippedModel());
+  relative.spec.normalise_depth_to = 2.5;
+  const std::string relative_path = JoinPath(testing::MakeTempDir(), "relative.s2dm");
+  WriteModelFile(relative_path, relative, /*fp16_storage=*/true);
   // Uniform samples, and the clustered VO-like corners (Delaunay's long
   // triangles, the bilateral fill's empty reaches, the window min / max).
-  for (const std::string method : {"uniform", "vo"}) {
+  for (const auto& [method, model] : std::vector<std::pair<std::string, std::string>>{
+           {"uniform", ShippedModel()}, {"vo", ShippedModel()}, {"vo", relative_path}}) {
+    SCOPED_TRACE(method + " samples, " + model);
+    DepthPredictorOptions options;
+    options.model_path = model;
+    auto cnn = DepthPredictor::Create(options);
     SamplerOptions sampler;
     sampler.method = method;
     sampler.num_samples = 250;
@@ -112,9 +121,9 @@ TEST(TrainGpuScript, PredictsWhatTheCnnBackendPredicts) {
     WriteRgb(JoinPath(dir, "rgb.png"), rgb);
     WriteSparseMm(JoinPath(dir, "sparse.png"), sparse_read);
     std::string out;
-    ASSERT_EQ(RunCommand(std::string(kPython) + " " + Script() + " predict " + ShippedModel() +
-                             " --rgb " + JoinPath(dir, "rgb.png") + " --sparse " +
-                             JoinPath(dir, "sparse.png") + " -o " + JoinPath(dir, "depth.png"),
+    ASSERT_EQ(RunCommand(std::string(kPython) + " " + Script() + " predict " + model + " --rgb " +
+                             JoinPath(dir, "rgb.png") + " --sparse " + JoinPath(dir, "sparse.png") +
+                             " -o " + JoinPath(dir, "depth.png"),
                          &out),
               0)
         << out;
@@ -178,6 +187,10 @@ TEST(TrainGpuScript, AugmentsAndSamplesAsTraining) {
                           JoinPath(dir, "depth.png") +
                           "', -1).astype(np.float32) / 1000\n"
                           "j = T.color_jitter(rgb, 1.3, 0.7, 1.2)\n"
+                          "m = T.mask_near_depth_edges(depth, 6)\n"
+                          "cv2.imwrite('" +
+                          JoinPath(dir, "masked.png") +
+                          "', np.rint(m * 1000).astype(np.uint16))\n"
                           "cv2.imwrite('" +
                           JoinPath(dir, "jitter.png") +
                           "', cv2.cvtColor(j, cv2.COLOR_RGB2BGR))\n"
@@ -194,6 +207,13 @@ TEST(TrainGpuScript, AugmentsAndSamplesAsTraining) {
   ASSERT_FALSE(jitter.empty()) << out;
   cv::cvtColor(jitter, jitter, cv::COLOR_BGR2RGB);
   EXPECT_LE(cv::norm(jitter, train::ColorJitter(rgb, 1.3, 0.7, 1.2), cv::NORM_INF), 1.0);
+  cv::Mat masked = cv::imread(JoinPath(dir, "masked.png"), cv::IMREAD_UNCHANGED);
+  ASSERT_EQ(masked.type(), CV_16U) << out;
+  masked.convertTo(masked, CV_32F, 1e-3);
+  cv::Mat band = depth.clone();
+  train::MaskNearDepthEdges(&band, 6);
+  EXPECT_LT(cv::countNonZero(band), cv::countNonZero(depth) * 0.9) << "the band is not empty";
+  EXPECT_LT(cv::norm(masked, band, cv::NORM_INF), 1e-3) << "the same pixels masked";
 
   std::istringstream lines(out);
   for (const std::string method : {"orb", "vo"}) {

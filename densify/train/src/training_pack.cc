@@ -77,8 +77,9 @@ void PutBytes(std::string& out, const std::vector<uchar>& bytes) {
   out.append(reinterpret_cast<const char*>(bytes.data()), bytes.size());
 }
 
-// Which frames go in: all of them, or max_frames distinct ones drawn as
-// training draws them (train_weights respected), in the order first drawn.
+// Which frames go in: all of them, or max_frames distinct ones: first the
+// frames with VO landmarks (few, and the only real samples), then the rest
+// drawn as training draws them (train_weights respected).
 std::vector<size_t> ChooseFrames(const train::FrameSource& source, const TrainConfig& config,
                                  int max_frames) {
   std::vector<size_t> frames;
@@ -87,6 +88,10 @@ std::vector<size_t> ChooseFrames(const train::FrameSource& source, const TrainCo
     return frames;
   }
   std::set<size_t> seen;
+  if (config.landmark_samples_share > 0) {
+    for (size_t i = 0; i < source.size() && frames.size() < size_t(max_frames); ++i)
+      if (source.Landmarks(i) && seen.insert(i).second) frames.push_back(i);
+  }
   const uint64_t seed = uint64_t(config.seed) ^ 0x9ACCull;
   for (uint64_t draw = 0; frames.size() < size_t(max_frames) && draw < 100ull * max_frames;
        ++draw) {
@@ -155,9 +160,10 @@ PackReport WriteTrainingPack(const TrainConfig& config, const PackOptions& optio
     if (options.jpeg_quality > 0) {
       cv::imencode(".jpg", bgr, rgb_bytes, {cv::IMWRITE_JPEG_QUALITY, options.jpeg_quality});
     } else {
-      cv::imencode(".png", bgr, rgb_bytes);
+      cv::imencode(".png", bgr, rgb_bytes, {cv::IMWRITE_PNG_COMPRESSION, 9});
     }
-    cv::imencode(".png", depth_mm, depth_bytes);
+    // Level 9: about half OpenCV's default size on depth, at a few ms a frame.
+    cv::imencode(".png", depth_mm, depth_bytes, {cv::IMWRITE_PNG_COMPRESSION, 9});
     out.push_back(sensor ? 1 : 0);
     PutBytes(out, rgb_bytes);
     PutBytes(out, depth_bytes);
