@@ -54,8 +54,8 @@ void AddTrainCommand(CLI::App& app) {
                   "do not train: write the frames this config trains on into one file for "
                   "scripts/train_gpu.py (docs/gpu_training.md)");
   cmd->add_option("--pack-frames", pack_frames,
-                  "with --pack: this many distinct frames, drawn as training draws them; "
-                  "0 = all")
+                  "with --pack: this many distinct frames (those with VO landmarks first, "
+                  "then drawn as training draws them); 0 = all")
       ->capture_default_str();
   cmd->add_option("--pack-jpeg-quality", pack_jpeg_quality,
                   "with --pack: colour stored as JPEG of this quality; 0 = lossless PNG")

@@ -9,6 +9,10 @@
 # corner-sample gain; models/README.md named "a longer run of this mix" as
 # the next experiment. The VO's landmarks are left out: the one CPU run with
 # them lost on every out-of-room set with uniform samples.
+# Measured on the CPU at twice the third run's length
+# (experiments/train_stage5_cpu_2400.yaml, models/README.md "Stage 5"): the
+# corner-sample gain grew (kitchen orb 0.90x at 200) and so did the uniform
+# loss at 500 samples (iclnuim_five 1.04x): judge a GPU run on those rows.
 # The split of stage 4: frames 350-399 a gap, 400-499 the test set; the
 # out-of-room real sets are never trained on.
 #   bash scripts/make_gpu_pack.sh ../shared/data     # writes out/gpu/

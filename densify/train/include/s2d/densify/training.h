@@ -245,8 +245,10 @@ TrainReport RunTraining(const TrainConfig& config, const TrainOptions& options);
 // and trains on an accelerator. Format: docs/gpu_training.md. Atomic.
 struct PackOptions {
   std::string path;
-  int max_frames = 0;     // 0 = every frame; else this many distinct ones, drawn as training draws
-  int jpeg_quality = 95;  // colour as JPEG of this quality; 0 = lossless PNG (about 3x larger)
+  // 0 = every frame; else this many distinct ones: those with VO landmarks
+  // first, then drawn as training draws them.
+  int max_frames = 0;
+  int jpeg_quality = 95;  // colour as JPEG of this quality; 0 = lossless PNG (3.5x the bytes)
   bool verbose = true;    // progress on stderr
 };
 struct PackReport {
