@@ -770,7 +770,10 @@ def train(args):
     if args.init:
         load_model_file(args.init, net)
     net.to(device).train()
-    if device.type == "cuda":
+    # bf16 autocast and channels-last tensors: the fast path on a GPU; --bf16
+    # takes it on any device (the tests run it on a CPU).
+    fast = (device.type == "cuda" or args.bf16) and not args.fp32
+    if fast:
         net = net.to(memory_format=torch.channels_last)
     lr0 = args.lr if args.lr else pack.get("learning_rate", float)
     optimiser = torch.optim.SGD(net.parameters(), lr=lr0, momentum=pack.get("momentum", float),
@@ -805,7 +808,6 @@ def train(args):
     start = time.time()
     last_checkpoint = start
     window_loss, window_images, window_start = 0.0, 0, start
-    amp = device.type == "cuda" and not args.fp32
 
     def checkpoint():
         save_atomic({"net": net.state_dict(), "optimiser": optimiser.state_dict(), "step": step,
@@ -825,9 +827,9 @@ def train(args):
         fills = {k: v.to(device, non_blocking=True) for k, v in item.items() if k not in ("rgb", "sparse", "target")}
         with torch.no_grad():
             x = make_input(spec, rgb, sparse, fills)
-        if device.type == "cuda":
+        if fast:
             x = x.contiguous(memory_format=torch.channels_last)
-        with torch.autocast(device.type, dtype=torch.bfloat16, enabled=amp):
+        with torch.autocast(device.type, dtype=torch.bfloat16, enabled=fast):
             pred = net(x)
         loss = loss_fn(loss_kind, pred.float(), target)
         optimiser.zero_grad(set_to_none=True)
@@ -956,6 +958,8 @@ def main():
     t.add_argument("--device", default="", help="cuda, cpu, ... (default: cuda when there is one)")
     t.add_argument("--seed", type=int, default=1)
     t.add_argument("--fp32", action="store_true", help="no bf16 autocast on CUDA")
+    t.add_argument("--bf16", action="store_true", help="bf16 autocast and channels-last on any device "
+                   "(the default on CUDA)")
     t.add_argument("--fp32-export", action="store_true", help="model file in fp32 (default fp16, as shipped)")
     t.add_argument("--log-seconds", type=float, default=20.0)
     t.add_argument("--checkpoint-minutes", type=float, default=2.0)

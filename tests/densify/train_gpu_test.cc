@@ -326,9 +326,10 @@ TEST(TrainGpuScript, TrainsFromAPackIntoAModelTheCnnBackendLoads) {
   EXPECT_GT(lo, 0.1);
   EXPECT_LT(hi, 10.0);
 
-  // Resume continues the step count.
+  // Resume continues the step count; --bf16 runs the GPU's path (bf16
+  // autocast, channels-last tensors) on the CPU.
   ASSERT_EQ(RunCommand(std::string(kPython) + " " + Script() + " train " + pack.path + " -o " +
-                           run + " --steps 3 --batch 2 --workers 0 --device cpu --resume",
+                           run + " --steps 3 --batch 2 --workers 0 --device cpu --bf16 --resume",
                        &out),
             0)
       << out;
