@@ -336,8 +336,7 @@ Sample MakeTrainSample(const FrameSource& source, const TrainConfig& config,
   return s;
 }
 
-cv::Mat WarpLandmarkSamples(const LandmarkSamples& samples, const cv::Mat& depth,
-                            const cv::Matx23d& transform, cv::Size crop, double scale) {
+std::optional<double> LandmarkDepthToMetres(const LandmarkSamples& samples, const cv::Mat& depth) {
   constexpr size_t kMinWithGroundTruth = 10;
   std::vector<double> ratios;  // ground truth / landmark depth
   for (const LandmarkSample& l : samples) {
@@ -346,8 +345,15 @@ cv::Mat WarpLandmarkSamples(const LandmarkSamples& samples, const cv::Mat& depth
     const float g = depth.at<float>(y, x);
     if (g > 0) ratios.push_back(g / l.z);
   }
-  if (ratios.size() < kMinWithGroundTruth) return cv::Mat();
-  const double to_metres = Median(std::move(ratios)) / scale;
+  if (ratios.size() < kMinWithGroundTruth) return std::nullopt;
+  return Median(std::move(ratios));
+}
+
+cv::Mat WarpLandmarkSamples(const LandmarkSamples& samples, const cv::Mat& depth,
+                            const cv::Matx23d& transform, cv::Size crop, double scale) {
+  const std::optional<double> ratio = LandmarkDepthToMetres(samples, depth);
+  if (!ratio) return cv::Mat();
+  const double to_metres = *ratio / scale;
   cv::Mat sparse(crop, CV_32F, cv::Scalar(0));
   for (const LandmarkSample& l : samples) {
     const cv::Vec3d p(l.u, l.v, 1.0);

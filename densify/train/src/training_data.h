@@ -9,11 +9,11 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <opencv2/core.hpp>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 #include "s2d/core/dataset.h"
 #include "s2d/densify/training.h"
@@ -82,6 +82,11 @@ Sample MakeTrainSample(const FrameSource& source, const TrainConfig& config,
 // unregistered colour/depth pair puts the depth edge a few pixels off the
 // colour edge, and the loss should not learn that offset.
 void MaskNearDepthEdges(cv::Mat* depth, int margin_px);
+// The factor that takes a keyframe's landmark depths to metres: the median
+// ratio of ground-truth depth (`depth`, the source frame's, CV_32F) to
+// landmark depth at the landmarks' pixels; none when fewer than 10 landmarks
+// have ground truth under them.
+std::optional<double> LandmarkDepthToMetres(const LandmarkSamples& samples, const cv::Mat& depth);
 // A keyframe's landmarks moved with the augmentation into the crop (the
 // 2x3 source -> crop pixel map `transform`; depth divided by `scale`, as
 // AugmentAndCrop does with depth), each scaled by the keyframe's median ratio

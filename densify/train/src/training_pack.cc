@@ -10,6 +10,7 @@
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <optional>
 #include <random>
 #include <set>
 #include <sstream>
@@ -30,7 +31,6 @@ namespace {
 constexpr char kPackMagic[8] = {'S', '2', 'D', 'P', 'A', 'C', 'K', '\0'};
 constexpr char kPackEnd[8] = {'S', '2', 'D', 'E', 'N', 'D', '\0', '\0'};
 constexpr uint32_t kPackVersion = 1;
-constexpr size_t kMinLandmarksWithGroundTruth = 10;  // as WarpLandmarkSamples
 
 // The config as "a.b: value" lines (nested structs dotted), for the script.
 struct FlatWriter {
@@ -174,20 +174,13 @@ PackReport WriteTrainingPack(const TrainConfig& config, const PackOptions& optio
     std::vector<std::vector<float>> keyframes;
     if (const auto* sets = source->Landmarks(f)) {
       for (const train::LandmarkSamples& samples : *sets) {
-        std::vector<double> ratios;
-        for (const train::LandmarkSample& l : samples) {
-          const int x = int(std::lround(l.u)), y = int(std::lround(l.v));
-          if (x < 0 || y < 0 || x >= depth.cols || y >= depth.rows) continue;
-          const float g = depth.at<float>(y, x);
-          if (g > 0) ratios.push_back(g / l.z);
-        }
-        if (ratios.size() < kMinLandmarksWithGroundTruth) continue;
-        const double to_metres = Median(std::move(ratios));
+        const std::optional<double> to_metres = train::LandmarkDepthToMetres(samples, depth);
+        if (!to_metres) continue;
         std::vector<float> flat;
         for (const train::LandmarkSample& l : samples) {
           flat.push_back(float((l.u + 0.5) * base - 0.5));
           flat.push_back(float((l.v + 0.5) * base - 0.5));
-          flat.push_back(float(l.z * to_metres));
+          flat.push_back(float(l.z * *to_metres));
         }
         keyframes.push_back(std::move(flat));
       }
