@@ -40,6 +40,7 @@ import s2d_model_file  # noqa: E402
 
 PACK_MAGIC = b"S2DPACK\0"
 PACK_END = b"S2DEND\0\0"
+PACK_VERSION = 2
 MINMAX_LOGIT_OFFSET = 3.0  # ModelSpec::kMinMaxLogitOffset
 SAMPLE_DISTANCE_CAP = 3.0  # ModelSpec::kSampleDistanceCap
 FLT_MAX = np.float32(np.finfo(np.float32).max)
@@ -122,13 +123,16 @@ class Pack:
         if take(8) != PACK_MAGIC:
             raise ValueError("%s: not an s2d training pack (s2d train --pack writes them)" % path)
         version = u32()
-        if version != 1:
-            raise ValueError("%s: pack format %d, this script reads 1" % (path, version))
+        if version != PACK_VERSION:
+            raise ValueError("%s: pack format %d, this script reads %d (write the pack anew with s2d train --pack)"
+                             % (path, version, PACK_VERSION))
         self.spec = Spec(take(u32()).decode())
         self.settings = parse_settings(take(u32()).decode())
         self.frames = []  # (sensor, rgb bytes, depth bytes, [landmark arrays N x 3])
+        self.parts = []  # the train_data part each frame was drawn from
         for _ in range(u32()):
             sensor = take(1)[0] == 1
+            self.parts.append(u32())
             rgb = take(u32())
             depth = take(u32())
             sets = []
@@ -673,16 +677,14 @@ class Draws(torch.utils.data.IterableDataset):
         self.weights = self.frame_weights()
 
     def frame_weights(self):
-        """Sensor and rendered frames drawn in the config's train_weights shares
-        when it names exactly one of each (the stage-4 recipe), else uniformly."""
-        sensor = np.array([f[0] for f in self.pack.frames])
-        w = np.ones(len(sensor))
-        entries = [e.strip() for e in self.pack.get("train_data").split(",") if e.strip()]
-        shares = [float(x) for x in self.pack.get("train_weights").split(",") if x.strip()]
-        if len(entries) == 2 and len(shares) == 2 and "synthetic" in entries and sensor.any() and (~sensor).any():
-            synthetic_share = shares[entries.index("synthetic")] / sum(shares)
-            w[~sensor] = synthetic_share / (~sensor).sum()
-            w[sensor] = (1 - synthetic_share) / sensor.sum()
+        """Each part's packed frames get the part's share of the draws, as
+        s2d train gives it to the part's frames (train_weights)."""
+        shares = [float(x) for x in self.pack.get("pack.part_shares").split(",")]
+        parts = np.array(self.pack.parts)
+        if parts.max() >= len(shares):
+            raise ValueError("%s: a frame of part %d, but pack.part_shares has %d" % (self.pack.path, parts.max(), len(shares)))
+        counts = np.bincount(parts, minlength=len(shares))
+        w = np.array([shares[k] / counts[k] for k in parts])
         return w / w.sum()
 
     def draw(self, rng):
@@ -931,6 +933,11 @@ def inspect(args):
           % (pack.get("sampler.method"), pack.get("sampler.num_samples"), pack.get("sampler.num_samples_max"),
              pack.get("landmark_samples_share"), pack.get("loss")))
     draws = Draws(pack, args.seed)
+    parts = np.array(pack.parts)
+    for k in range(int(parts.max()) + 1):
+        print("part %d: %d frames (%s), %.1f %% of the draws"
+              % (k, int((parts == k).sum()), "sensor" if pack.frames[int(np.argmax(parts == k))][0] else "rendered",
+                 100 * draws.weights[parts == k].sum()))
     rng = np.random.default_rng(args.seed)
     for k in range(args.draws):
         item, meta = draws.draw(rng)

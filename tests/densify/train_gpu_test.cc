@@ -283,6 +283,9 @@ TEST(TrainGpuScript, TrainsFromAPackIntoAModelTheCnnBackendLoads) {
   EXPECT_NE(out.find("12 frames (8 from sensors, 4 rendered)"), std::string::npos) << out;
   EXPECT_NE(out.find("stored 320x240"), std::string::npos) << out;
   EXPECT_NE(out.find("depth_prefill bilateral+delaunay+minmax"), std::string::npos) << out;
+  // train_weights 0.5, 0.5 per part, not per packed frame (that would be 33 / 67 %).
+  EXPECT_NE(out.find("part 0: 4 frames (rendered), 50.0 % of the draws"), std::string::npos) << out;
+  EXPECT_NE(out.find("part 1: 8 frames (sensor), 50.0 % of the draws"), std::string::npos) << out;
   int draws = 0;
   for (size_t at = out.find("draw "); at != std::string::npos; at = out.find("draw ", at + 1)) {
     int k = 0, frame = 0, samples = 0;

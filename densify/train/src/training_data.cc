@@ -119,6 +119,18 @@ class ConcatSource : public FrameSource {
     const size_t k = Part(i);
     return sources_[k]->Landmarks(i - offsets_[k]);
   }
+  size_t Part(size_t i) const override {
+    size_t k = sources_.size() - 1;
+    while (offsets_[k] > i) --k;
+    return k;
+  }
+  std::vector<double> PartShares() const override {
+    double sum = 0;
+    for (double w : weights_) sum += w;
+    std::vector<double> shares;
+    for (double w : weights_) shares.push_back(w / sum);
+    return shares;
+  }
   size_t Pick(uint64_t random) const override {
     double sum = 0;
     for (double w : weights_) sum += w;
@@ -132,11 +144,6 @@ class ConcatSource : public FrameSource {
   }
 
  private:
-  size_t Part(size_t i) const {
-    size_t k = sources_.size() - 1;
-    while (offsets_[k] > i) --k;
-    return k;
-  }
   std::vector<std::unique_ptr<FrameSource>> sources_;
   std::vector<size_t> offsets_;
   std::vector<double> weights_;

@@ -42,6 +42,10 @@ class FrameSource {
   // The VO keyframes of frame i (TrainConfig::landmark_samples), one per VO
   // run that made it a keyframe; null when it has none.
   virtual const std::vector<LandmarkSamples>* Landmarks(size_t /*i*/) const { return nullptr; }
+  // The weighted parts Pick draws from (train_data entries): frame i's part,
+  // and the share of draws each part gets (they sum to 1).
+  virtual size_t Part(size_t /*i*/) const { return 0; }
+  virtual std::vector<double> PartShares() const { return {1.0}; }
 };
 
 // Renders `views_per_scene` random views of each of `num_scenes` rooms (seeds

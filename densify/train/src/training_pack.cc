@@ -30,7 +30,7 @@ namespace {
 
 constexpr char kPackMagic[8] = {'S', '2', 'D', 'P', 'A', 'C', 'K', '\0'};
 constexpr char kPackEnd[8] = {'S', '2', 'D', 'E', 'N', 'D', '\0', '\0'};
-constexpr uint32_t kPackVersion = 1;
+constexpr uint32_t kPackVersion = 2;
 
 // The config as "a.b: value" lines (nested structs dotted), for the script.
 struct FlatWriter {
@@ -119,6 +119,12 @@ PackReport WriteTrainingPack(const TrainConfig& config, const PackOptions& optio
   settings.out << "pack.jpeg_quality: " << options.jpeg_quality << "\n";
   settings.out << "pack.sensor_effects_frozen: "
                << (config.sensor_effects.probability > 0 ? "true" : "false") << "\n";
+  // Each frame names its part, so the script gives the packed frames of a
+  // part that part's share of the draws, however many of them were packed.
+  settings.out << "pack.part_shares: ";
+  const std::vector<double> shares = source->PartShares();
+  for (size_t k = 0; k < shares.size(); ++k) settings.out << (k ? "," : "") << shares[k];
+  settings.out << "\n";
 
   std::string out(kPackMagic, 8);
   PutU32(out, kPackVersion);
@@ -165,6 +171,7 @@ PackReport WriteTrainingPack(const TrainConfig& config, const PackOptions& optio
     // Level 9: about half OpenCV's default size on depth, at a few ms a frame.
     cv::imencode(".png", depth_mm, depth_bytes, {cv::IMWRITE_PNG_COMPRESSION, 9});
     out.push_back(sensor ? 1 : 0);
+    PutU32(out, uint32_t(source->Part(f)));
     PutBytes(out, rgb_bytes);
     PutBytes(out, depth_bytes);
 
