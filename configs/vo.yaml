@@ -33,6 +33,7 @@ ransac_probability: 0.999  # RANSAC confidence
 # Triangulation / landmarks
 min_triangulation_angle_deg: 1.0  # parallax for a new landmark, degrees
 max_reprojection_error_px: 3.0  # landmark / observation rejection, pixels
+epipolar_depth_margin: 0  # > 0: new landmarks matched only on the epipolar segment of the keyframe's landmark depths (5-95 %) widened by this factor (configs/experiments/vo_epipolar_segment.yaml; off: README)
 min_landmark_observations: 2  # culled if fewer after cull_after_keyframes
 triangulation_neighbours: 3  # keyframes new landmarks are triangulated against (most shared landmarks, enough baseline)
 triangulation_window: 20  # ... chosen among the newest this many keyframes

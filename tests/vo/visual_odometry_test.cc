@@ -523,6 +523,34 @@ TEST(VisualOdometry, RandomSeedChangesTheSamplingOnly) {
   }
 }
 
+// epipolar_depth_margin (off by default): new landmarks are matched only where
+// a point of the keyframe's landmark depths projects. Synthetic seed 1's room
+// as `s2d synth --seed 1` renders it, RANSAC seed 2: read from its files, the
+// whole line lost 78 frames at 9.2 % Sim(3) ATE and the segment none at 0.66 %
+// (README, VO). Rendered in memory the whole line holds too (1.18 %), so only
+// the segment's run is checked: it must track the room throughout.
+TEST(VisualOdometry, EpipolarSegmentTracksSeedOnesRoom) {
+  SynthConfig synth;
+  synth.seed = 1;
+  const SyntheticScene scene = SyntheticScene::Generate(synth, synth.seed);
+  const PinholeCamera camera = synth.Camera();
+  const Trajectory gt = scene.MakeTrajectory(synth);
+  VoConfig config;
+  config.random_seed = 2;
+  config.epipolar_depth_margin = 3;
+  VisualOdometry vo(camera, config);
+  for (size_t i = 0; i < gt.size(); ++i) {
+    const RgbdFrame frame = scene.Render(camera, gt[i].world_from_cam, 2);
+    vo.Track(frame.rgb, gt[i].timestamp, i == 0 ? frame.depth : cv::Mat());
+  }
+  const TrajectoryErrors e = EvaluateTrajectory(gt, vo.TrajectoryEstimate());
+  std::printf("lost %d, Sim(3) ATE %.2f %% of the path\n", vo.Statistics().lost,
+              100 * e.ate_sim3_rmse / e.gt_path_length);
+  EXPECT_EQ(vo.Statistics().lost, 0);
+  EXPECT_EQ(e.matched_poses, gt.size());
+  EXPECT_LE(e.ate_sim3_rmse, 0.01 * e.gt_path_length);  // 0.56 % measured
+}
+
 // A pure-rotation stretch (the camera pans 15 degrees in place and back): no
 // new landmarks can be triangulated, tracking must survive or recover.
 TEST(VisualOdometry, PureRotationStretch) {

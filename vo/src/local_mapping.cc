@@ -42,18 +42,35 @@ std::vector<std::pair<int, int>> VisualOdometry::Impl::EpipolarMatches(const Fra
   const Eigen::Matrix3d e = tx * g_from_f.rotation();
   const double max_dist =
       2.0 * config.ransac_threshold_px / (0.5 * (fx + fy));  // normalised units
+  // Only the part of the line where a point of f's depth range would be: a
+  // long line offers many look-alikes, and the ratio test then refuses the
+  // true match.
+  double z_near = 0, z_far = 0;
+  EpipolarDepthRange(f, &z_near, &z_far);
   std::vector<int> best_for_b(g.features.size(), 1 << 20);
   std::vector<std::pair<int, int>> candidates;  // (i, j)
   std::vector<int> cand_dist;
   for (int i : a) {
     const Eigen::Vector2d& nf = f.features.normalized[i];
-    const Eigen::Vector3d l = e * Eigen::Vector3d(nf.x(), nf.y(), 1.0);
+    const Eigen::Vector3d ray(nf.x(), nf.y(), 1.0);
+    const Eigen::Vector3d l = e * ray;
     const double norm = std::hypot(l.x(), l.y());
     if (!(norm > 1e-12)) continue;
+    // The segment s0 -> s1 in g's normalised plane, when both ends lie in front of g.
+    const Eigen::Vector3d near = g_from_f * (z_near * ray), far = g_from_f * (z_far * ray);
+    const bool bounded = z_near > 0 && near.z() > 1e-6 && far.z() > 1e-6;
+    const Eigen::Vector2d s0 = bounded ? Eigen::Vector2d(near.head<2>() / near.z()) : Eigen::Vector2d();
+    const Eigen::Vector2d seg = bounded ? Eigen::Vector2d(far.head<2>() / far.z() - s0) : Eigen::Vector2d();
+    const double seg_len2 = seg.squaredNorm();
+    const double slack = seg_len2 > 0 ? max_dist / std::sqrt(seg_len2) : 0;
     BestTwoMatches m;
     for (int j : b) {
       const Eigen::Vector2d& ng = g.features.normalized[j];
       if (std::abs(l.x() * ng.x() + l.y() * ng.y() + l.z()) > max_dist * norm) continue;
+      if (seg_len2 > 0) {
+        const double t = (ng - s0).dot(seg) / seg_len2;
+        if (t < -slack || t > 1 + slack) continue;
+      }
       m.Offer(vo::Hamming(f.features.descriptors, i, g.features.descriptors, j), j);
     }
     if (!m.Accepted(config.max_hamming, config.ratio_test)) continue;
@@ -70,6 +87,23 @@ std::vector<std::pair<int, int>> VisualOdometry::Impl::EpipolarMatches(const Fra
     out.push_back(candidates[k]);
   }
   return out;
+}
+
+void VisualOdometry::Impl::EpipolarDepthRange(const Frame& f, double* z_near, double* z_far) const {
+  std::vector<double> z;
+  for (int64_t id : f.landmark_of) {
+    auto it = id >= 0 ? landmarks.find(id) : landmarks.end();
+    if (it == landmarks.end()) continue;
+    const double d = (f.cam_from_world * it->second.point_in_world).z();
+    if (d > 0) z.push_back(d);
+  }
+  *z_near = *z_far = 0;
+  if (config.epipolar_depth_margin <= 0 || static_cast<int>(z.size()) < config.min_scale_samples)
+    return;  // unbounded
+  std::sort(z.begin(), z.end());
+  const double lo = z[z.size() / 20], hi = z[z.size() - 1 - z.size() / 20];
+  *z_near = lo / config.epipolar_depth_margin;
+  *z_far = hi * config.epipolar_depth_margin;
 }
 
 std::vector<int> VisualOdometry::Impl::TriangulationNeighbours(const Frame& cur) const {

@@ -80,6 +80,8 @@ void VoConfig::Check() const {
              ransac_probability, "must be in (0, 1)");
   CheckField(min_triangulation_angle_deg >= 0, c, "min_triangulation_angle_deg",
              min_triangulation_angle_deg, "must be >= 0");
+  CheckField(epipolar_depth_margin == 0 || epipolar_depth_margin >= 1, c, "epipolar_depth_margin",
+             epipolar_depth_margin, "must be 0 (the whole line) or >= 1");
   CheckField(max_reprojection_error_px > 0, c, "max_reprojection_error_px",
              max_reprojection_error_px, "must be > 0");
   CheckField(min_landmark_observations >= 2, c, "min_landmark_observations",

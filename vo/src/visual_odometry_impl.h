@@ -272,6 +272,10 @@ struct VisualOdometry::Impl {
   std::vector<std::pair<int, int>> EpipolarMatches(const Frame& f, const Frame& g,
                                                    const std::vector<int>& a,
                                                    const std::vector<int>& b) const;
+  // The depths new landmarks of f are searched for: its landmarks' 5th and
+  // 95th percentiles widened by epipolar_depth_margin; 0, 0 (unbounded) when
+  // it has fewer than min_scale_samples landmarks or the margin is 0.
+  void EpipolarDepthRange(const Frame& f, double* z_near, double* z_far) const;
   // Keyframes to triangulate new landmarks with: among the newest
   // triangulation_window of the segment, those sharing the most landmarks with
   // cur and far enough from it for parallax.

@@ -65,6 +65,11 @@ struct VoConfig {
   // --- Triangulation / landmarks ---
   double min_triangulation_angle_deg = 1.0;  // parallax for a new landmark, degrees
   double max_reprojection_error_px = 3.0;    // landmark / observation rejection, pixels
+  // New landmarks are matched along the part of the epipolar line where the
+  // keyframe's landmark depths (5th-95th percentile) put them, widened by this
+  // factor both ways (0 = the whole line, the default: on, the textured rooms
+  // gain and the kitchen and box maps lose a few mm; README, VO).
+  double epipolar_depth_margin = 0;
   int min_landmark_observations = 2;         // culled if fewer after cull_after_keyframes
   int cull_after_keyframes = 3;              // keyframes after creation before culling
   // New landmarks are triangulated against up to triangulation_neighbours
@@ -195,6 +200,7 @@ struct VoConfig {
     v("ransac_probability", ransac_probability);
     v("min_triangulation_angle_deg", min_triangulation_angle_deg);
     v("max_reprojection_error_px", max_reprojection_error_px);
+    v("epipolar_depth_margin", epipolar_depth_margin);
     v("min_landmark_observations", min_landmark_observations);
     v("cull_after_keyframes", cull_after_keyframes);
     v("triangulation_neighbours", triangulation_neighbours);
