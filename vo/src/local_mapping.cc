@@ -58,10 +58,12 @@ std::vector<std::pair<int, int>> VisualOdometry::Impl::EpipolarMatches(const Fra
     if (!(norm > 1e-12)) continue;
     // The segment s0 -> s1 in g's normalised plane, when both ends lie in front of g.
     const Eigen::Vector3d near = g_from_f * (z_near * ray), far = g_from_f * (z_far * ray);
-    const bool bounded = z_near > 0 && near.z() > 1e-6 && far.z() > 1e-6;
-    const Eigen::Vector2d s0 = bounded ? Eigen::Vector2d(near.head<2>() / near.z()) : Eigen::Vector2d();
-    const Eigen::Vector2d seg = bounded ? Eigen::Vector2d(far.head<2>() / far.z() - s0) : Eigen::Vector2d();
-    const double seg_len2 = seg.squaredNorm();
+    Eigen::Vector2d s0 = Eigen::Vector2d::Zero(), seg = Eigen::Vector2d::Zero();
+    if (z_near > 0 && near.z() > 1e-6 && far.z() > 1e-6) {
+      s0 = near.head<2>() / near.z();
+      seg = far.head<2>() / far.z() - s0;
+    }
+    const double seg_len2 = seg.squaredNorm();  // 0: the whole line
     const double slack = seg_len2 > 0 ? max_dist / std::sqrt(seg_len2) : 0;
     BestTwoMatches m;
     for (int j : b) {
