@@ -35,6 +35,7 @@ struct VoRun {
   std::vector<Eigen::Vector3d> landmarks;
   std::string scale_source;
   double seconds = 0;
+  double final_ba_ms = 0;  // final_global_ba, after the last frame (not in seconds)
 };
 
 VoRun RunVo(const RgbdSequence& sequence, const VoConfig& config, size_t max_frames,
@@ -68,6 +69,7 @@ VoRun RunVo(const RgbdSequence& sequence, const VoConfig& config, size_t max_fra
     }
   }
   run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (config.final_global_ba) run.final_ba_ms = vo.GlobalBundleAdjust();
   run.estimate = vo.TrajectoryEstimate();
   progress.Finish();
   run.stats = vo.Statistics();
@@ -110,6 +112,9 @@ void PrintRun(const VoRun& run) {
       "(tracking: features + matching + pose %.2f); BA %.2f per keyframe\n",
       s.median.features_ms, s.median.matching_ms, s.median.pose_ms, s.median.mapping_ms,
       s.median_total_ms, s.median_tracking_ms, s.median.ba_ms);
+  if (run.final_ba_ms > 0)
+    std::printf("final global BA over every keyframe: %.0f ms (final_global_ba)\n",
+                run.final_ba_ms);
 }
 
 void PrintErrors(const TrajectoryErrors& e) {

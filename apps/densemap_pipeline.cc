@@ -454,6 +454,11 @@ void RunVoPass(const RgbdSequence& sequence, const std::string& sequence_path, s
     }
   }
   if (bar) bar->Finish();
+  if (config.vo.final_global_ba) {
+    const Stopwatch t;
+    vo.GlobalBundleAdjust();
+    stages->Add("final global BA", t);
+  }
   pass->keyframes = vo.Keyframes();
   pass->scale_source = vo.ScaleSource();
   pass->trajectory = vo.TrajectoryEstimate();

@@ -523,6 +523,43 @@ TEST(VisualOdometry, RandomSeedChangesTheSamplingOnly) {
   }
 }
 
+// GlobalBundleAdjust: one BA over every keyframe refines the older keyframes
+// that local BA left behind; tracking goes on after it in the same map.
+TEST(VisualOdometry, GlobalBundleAdjustRefinesAndTrackingGoesOn) {
+  const SynthSequence& seq = Sequence();
+  VisualOdometry vo(seq.camera, TestConfig());
+  const size_t half = 200;
+  for (size_t i = 0; i < half; ++i)
+    vo.Track(seq.frames[i].rgb, seq.frames[i].timestamp, i == 0 ? seq.frames[0].depth : cv::Mat());
+  const Trajectory gt_half(seq.gt.begin(), seq.gt.begin() + half);
+  const TrajectoryErrors before = EvaluateTrajectory(gt_half, vo.TrajectoryEstimate());
+  const std::vector<Keyframe> kf_before = vo.Keyframes();
+  const double ms = vo.GlobalBundleAdjust();
+  const TrajectoryErrors after = EvaluateTrajectory(gt_half, vo.TrajectoryEstimate());
+  const std::vector<Keyframe> kf_after = vo.Keyframes();
+  ASSERT_EQ(kf_before.size(), kf_after.size());
+  double moved = 0;
+  for (size_t k = 0; k < kf_after.size(); ++k)
+    moved = std::max(moved, (kf_after[k].world_from_cam.translation() -
+                             kf_before[k].world_from_cam.translation())
+                                .norm());
+  std::printf(
+      "global BA %.0f ms over %zu keyframes: ATE %.2f -> %.2f mm, keyframes moved up to %.2f mm\n",
+      ms, kf_after.size(), 1000 * before.ate_se3_rmse, 1000 * after.ate_se3_rmse, 1000 * moved);
+  EXPECT_GT(ms, 0);
+  EXPECT_GT(moved, 1e-5);  // it changed the map
+  // The oldest keyframe and the first frame's depth hold gauge and scale: no drift.
+  EXPECT_LT(after.ate_se3_rmse, before.ate_se3_rmse);  // 11.41 -> 10.96 mm measured
+  EXPECT_NEAR(kf_after.front().world_from_cam.translation().norm(),
+              kf_before.front().world_from_cam.translation().norm(), 1e-9);
+  for (size_t i = half; i < seq.frames.size(); ++i)
+    vo.Track(seq.frames[i].rgb, seq.frames[i].timestamp, cv::Mat());
+  EXPECT_EQ(vo.Statistics().lost, 0);
+  EXPECT_EQ(vo.Statistics().reinitializations, 1);
+  const TrajectoryErrors all = EvaluateTrajectory(seq.gt, vo.TrajectoryEstimate());
+  EXPECT_LE(all.ate_sim3_rmse, 0.01 * all.gt_path_length);
+}
+
 // epipolar_depth_margin (off by default): new landmarks are matched only where
 // a point of the keyframe's landmark depths projects. Synthetic seed 1's room
 // as `s2d synth --seed 1` renders it, RANSAC seed 2: read from its files, the

@@ -462,7 +462,19 @@ void VisualOdometry::Impl::StartLocalBa() {
                          });
 }
 
-void VisualOdometry::Impl::ApplyBa(BaJob job) {
+double VisualOdometry::Impl::GlobalBa(int iterations, bool record_time) {
+  const std::vector<int> all = SegmentKeyframes(static_cast<int>(keyframes.size()));
+  if (all.size() < 2) return 0;
+  const auto t0 = Clock::now();
+  BaJob job = MakeBaJob(all);
+  vo::BundleAdjust(fx, fy, config.huber_px, iterations > 0 ? iterations : 2 * config.ba_iterations,
+                   &job.problem);
+  job.ms = MsSince(t0);
+  ApplyBa(std::move(job), record_time);
+  return MsSince(t0);
+}
+
+void VisualOdometry::Impl::ApplyBa(BaJob job, bool record_time) {
   for (size_t c = 0; c < job.kf_ids.size(); ++c) {
     if (!job.problem.camera_fixed[c])
       keyframes[job.kf_ids[c]].frame.cam_from_world = job.problem.cam_from_world[c];
@@ -486,7 +498,7 @@ void VisualOdometry::Impl::ApplyBa(BaJob job) {
     l.observations = keep;
     if (l.observations.size() < (l.depth_anchored ? 1u : 2u)) RemoveLandmark(job.landmark_ids[p]);
   }
-  t_ba.push_back(job.ms);
+  if (record_time) t_ba.push_back(job.ms);
 }
 
 void VisualOdometry::Impl::PollBa() {

@@ -152,15 +152,9 @@ int VisualOdometry::Impl::CloseLoop(int kf) {
       l.observations.push_back({kf, static_cast<int>(j)});
     }
     for (int k2 : CovisibleKeyframes(kf, 5)) FuseInto(ids, k2);
-    if (config.loop_global_ba) {
-      // The pose graph spread the correction evenly; BA over the whole segment
-      // puts it where the landmarks hold the poses least.
-      const auto t0 = vo::Clock::now();
-      BaJob job = MakeBaJob(SegmentKeyframes(static_cast<int>(keyframes.size())));
-      vo::BundleAdjust(fx, fy, config.huber_px, 2 * config.ba_iterations, &job.problem);
-      job.ms = vo::MsSince(t0);
-      ApplyBa(std::move(job));
-    }
+    // The pose graph spread the correction evenly; BA over the whole segment
+    // puts it where the landmarks hold the poses least.
+    if (config.loop_global_ba) GlobalBa(0, /*record_time=*/true);
     ++stats.loop_closures;
     return k.index;
   }

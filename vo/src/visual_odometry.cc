@@ -398,6 +398,12 @@ std::vector<Keyframe> VisualOdometry::Keyframes() const {
   return out;
 }
 
+double VisualOdometry::GlobalBundleAdjust(int iterations) {
+  std::lock_guard<std::recursive_mutex> lock(impl_->mutex);
+  impl_->WaitBa();
+  return impl_->GlobalBa(iterations, /*record_time=*/false);
+}
+
 Trajectory VisualOdometry::TrajectoryEstimate() const {
   std::lock_guard<std::recursive_mutex> lock(impl_->mutex);
   const_cast<Impl*>(impl_.get())->WaitBa();

@@ -309,7 +309,11 @@ struct VisualOdometry::Impl {
   // fixed, older observers of their landmarks added as fixed cameras).
   vo::BaJob MakeBaJob(const std::vector<int>& window) const;
 
-  void ApplyBa(BaJob job);
+  // record_time false: a BA outside the keyframe loop, not in the per-keyframe BA times.
+  void ApplyBa(BaJob job, bool record_time = true);
+  // BA over every keyframe of the segment (iterations 0: 2 x ba_iterations);
+  // returns its milliseconds, 0 with under 2 keyframes.
+  double GlobalBa(int iterations, bool record_time);
   void PollBa();
   void WaitBa();
 

@@ -167,6 +167,9 @@ struct VoConfig {
   int loop_min_inliers = 60;
   double loop_max_scale_change = 0.25;  // larger scale corrections are taken for wrong loops
   bool loop_global_ba = true;           // after a loop: BA over every keyframe of the segment
+  // For the callers that end a sequence (s2d vo, densemap, evalmap): one
+  // GlobalBundleAdjust() after the last frame. Track() never reads it.
+  bool final_global_ba = true;
   int random_seed = 0;  // RANSAC sampling; another seed shows how much a result owes to chance
   // An image identical to the previous one (a stalling driver repeats frames)
   // keeps the previous pose and is left out of the motion model. Off: on
@@ -247,6 +250,7 @@ struct VoConfig {
     v("loop_min_inliers", loop_min_inliers);
     v("loop_max_scale_change", loop_max_scale_change);
     v("loop_global_ba", loop_global_ba);
+    v("final_global_ba", final_global_ba);
     v("random_seed", random_seed);
     v("skip_repeated_images", skip_repeated_images);
   }
@@ -375,6 +379,12 @@ class VisualOdometry {
   // kLost / kInitializing. Throws s2d::Error on a wrong image size or type.
   TrackResult Track(const cv::Mat& rgb, double timestamp, const cv::Mat& metric_depth = cv::Mat());
 
+  // Bundle adjustment over every keyframe of the current map segment, its
+  // oldest keyframe and the measured depth holding the gauge and the scale
+  // (iterations 0: twice ba_iterations). Meant for the end of a sequence: local
+  // BA leaves the older keyframes as they were when the window moved on.
+  // Track() may go on after it. Returns its milliseconds (0: under 2 keyframes).
+  double GlobalBundleAdjust(int iterations = 0);
   std::vector<Keyframe> Keyframes() const;  // current state (after BA)
   // Poses of tracked frames only (lost frames are absent, not invented).
   Trajectory TrajectoryEstimate() const;
