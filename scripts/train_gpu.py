@@ -934,7 +934,7 @@ def inspect(args):
              pack.get("landmark_samples_share"), pack.get("loss")))
     draws = Draws(pack, args.seed)
     parts = np.array(pack.parts)
-    for k in range(int(parts.max()) + 1):
+    for k in np.unique(parts):  # parts --pack-frames left no frame of are not drawn
         print("part %d: %d frames (%s), %.1f %% of the draws"
               % (k, int((parts == k).sum()), "sensor" if pack.frames[int(np.argmax(parts == k))][0] else "rendered",
                  100 * draws.weights[parts == k].sum()))

@@ -547,9 +547,9 @@ TEST(VisualOdometry, GlobalBundleAdjustRefinesAndTrackingGoesOn) {
       "global BA %.0f ms over %zu keyframes: ATE %.2f -> %.2f mm, keyframes moved up to %.2f mm\n",
       ms, kf_after.size(), 1000 * before.ate_se3_rmse, 1000 * after.ate_se3_rmse, 1000 * moved);
   EXPECT_GT(ms, 0);
-  EXPECT_GT(moved, 1e-5);  // it changed the map
-  // The oldest keyframe and the first frame's depth hold gauge and scale: no drift.
+  EXPECT_GT(moved, 1e-5);                              // it changed the map
   EXPECT_LT(after.ate_se3_rmse, before.ate_se3_rmse);  // 11.41 -> 10.96 mm measured
+  // The oldest keyframe holds the gauge.
   EXPECT_NEAR(kf_after.front().world_from_cam.translation().norm(),
               kf_before.front().world_from_cam.translation().norm(), 1e-9);
   for (size_t i = half; i < seq.frames.size(); ++i)

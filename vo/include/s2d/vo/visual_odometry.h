@@ -65,10 +65,10 @@ struct VoConfig {
   // --- Triangulation / landmarks ---
   double min_triangulation_angle_deg = 1.0;  // parallax for a new landmark, degrees
   double max_reprojection_error_px = 3.0;    // landmark / observation rejection, pixels
-  // New landmarks are matched along the part of the epipolar line where the
-  // keyframe's landmark depths (5th-95th percentile) put them, widened by this
-  // factor both ways (0 = the whole line, the default: on, the textured rooms
-  // gain and the kitchen and box maps lose a few mm; README, VO).
+  // > 0: new landmarks are matched only on the part of the epipolar line where
+  // the keyframe's landmark depths (5th-95th percentile), widened by this
+  // factor both ways, put them. 0 (the default): the whole line. On, the
+  // textured rooms gain and the kitchen and box maps lose a few mm (README, VO).
   double epipolar_depth_margin = 0;
   int min_landmark_observations = 2;         // culled if fewer after cull_after_keyframes
   int cull_after_keyframes = 3;              // keyframes after creation before culling
