@@ -564,8 +564,8 @@ TEST(VisualOdometry, GlobalBundleAdjustRefinesAndTrackingGoesOn) {
 // a point of the keyframe's landmark depths projects. Synthetic seed 1's room
 // as `s2d synth --seed 1` renders it, RANSAC seed 2: read from its files, the
 // whole line lost 78 frames at 9.2 % Sim(3) ATE and the segment none at 0.66 %
-// (README, VO). Rendered in memory the whole line holds too (1.18 %), so only
-// the segment's run is checked: it must track the room throughout.
+// (README, VO). Rendered in memory (no PNG rounding) the whole line's run is
+// another run, so only the segment's is checked: it must track the room.
 TEST(VisualOdometry, EpipolarSegmentTracksSeedOnesRoom) {
   SynthConfig synth;
   synth.seed = 1;
