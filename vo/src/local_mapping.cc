@@ -94,13 +94,7 @@ std::vector<std::pair<int, int>> VisualOdometry::Impl::EpipolarMatches(const Fra
 void VisualOdometry::Impl::EpipolarDepthRange(const Frame& f, double* z_near, double* z_far) const {
   *z_near = *z_far = 0;  // unbounded
   if (config.epipolar_depth_margin <= 0) return;
-  std::vector<double> z;
-  for (int64_t id : f.landmark_of) {
-    auto it = id >= 0 ? landmarks.find(id) : landmarks.end();
-    if (it == landmarks.end()) continue;
-    const double d = (f.cam_from_world * it->second.point_in_world).z();
-    if (d > 0) z.push_back(d);
-  }
+  std::vector<double> z = LandmarkDepths(f);
   if (static_cast<int>(z.size()) < config.min_scale_samples) return;
   std::sort(z.begin(), z.end());
   const double lo = z[z.size() / 20], hi = z[z.size() - 1 - z.size() / 20];

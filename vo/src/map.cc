@@ -116,7 +116,7 @@ double VisualOdometry::Impl::ErrorSq(const Frame& f, int kp, const Eigen::Isomet
   return w * w * vo::ReprojectionErrorSq(cam_from_world, x, f.features.normalized[kp], fx, fy);
 }
 
-double VisualOdometry::Impl::MedianSceneDepth(const Frame& f) const {
+std::vector<double> VisualOdometry::Impl::LandmarkDepths(const Frame& f) const {
   std::vector<double> z;
   for (int64_t id : f.landmark_of) {
     if (id < 0) continue;
@@ -125,7 +125,11 @@ double VisualOdometry::Impl::MedianSceneDepth(const Frame& f) const {
     const double d = (f.cam_from_world * it->second.point_in_world).z();
     if (d > 0) z.push_back(d);
   }
-  return Median(z);
+  return z;
+}
+
+double VisualOdometry::Impl::MedianSceneDepth(const Frame& f) const {
+  return Median(LandmarkDepths(f));
 }
 
 std::vector<int> VisualOdometry::Impl::OldPlaceKeyframes(int kf) const {

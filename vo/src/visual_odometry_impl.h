@@ -195,6 +195,8 @@ struct VisualOdometry::Impl {
   // (coarse pyramid levels localise keypoints less precisely).
   double ErrorSq(const Frame& f, int kp, const Eigen::Isometry3d& cam_from_world,
                  const Eigen::Vector3d& x) const;
+  // Depths (z > 0) of the landmarks frame f observes, in its camera.
+  std::vector<double> LandmarkDepths(const Frame& f) const;
   double MedianSceneDepth(const Frame& f) const;
   // Landmarks of the recent keyframes of this segment plus those of the last
   // frame, of old_place_keyframes and of `also` (keyframe ids).
