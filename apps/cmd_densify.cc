@@ -22,6 +22,7 @@
 #include "s2d/core/image_io.h"
 #include "s2d/core/limits.h"
 #include "s2d/core/metrics.h"
+#include "s2d/core/text.h"
 #include "s2d/densify/depth_predictor.h"
 #include "s2d/densify/sparse_depth.h"
 #include "yaml_config.h"
@@ -214,12 +215,6 @@ void RunDensify(const DensifyArgs& args) {
   }
 }
 
-std::string JoinNames(const std::vector<std::string>& names, const char* sep) {
-  std::string s;
-  for (const std::string& n : names) s += (s.empty() ? "" : sep) + n;
-  return s;
-}
-
 }  // namespace
 
 void AddDensifyCommand(CLI::App& app) {
@@ -244,13 +239,13 @@ void AddDensifyCommand(CLI::App& app) {
   cmd->add_option("--samples", args.sampler.num_samples, "number of samples for --depth")
       ->capture_default_str();
   cmd->add_option("--sampler", args.sampler.method,
-                  "sampler for --depth: " + JoinNames(SamplerMethods(), ", "))
+                  "sampler for --depth: " + Join(SamplerMethods(), ", "))
       ->capture_default_str();
   cmd->add_option("--lidar-beams", args.sampler.lidar_beams, "beams for --sampler lidar")
       ->capture_default_str();
   cmd->add_option("--seed", args.seed, "sampler seed")->capture_default_str();
   cmd->add_option("--backend", args.backend,
-                  JoinNames(DepthPredictor::AvailableBackends(), "|") +
+                  Join(DepthPredictor::AvailableBackends(), "|") +
                       " (default: the config's, cnn)");
   cmd->add_option("--model", args.model_path,
                   "model file for cnn / torchscript (cnn default: the shipped model, " +

@@ -1,5 +1,6 @@
 // `s2d evaltraj gt.txt est.txt`: ATE after Sim(3) and SE(3) Umeyama alignment
-// and RPE over a frame delta, TUM trajectories in, association as TUM's tools.
+// and RPE over a frame delta, TUM trajectories in, association as TUM's tools;
+// the scale of each 100-frame window and their spread (scale drift).
 #include <cstdio>
 #include <string>
 
@@ -16,6 +17,7 @@ struct EvalTrajRun {
   std::string groundtruth, estimate;
   int delta = 1;
   double max_dt = 0.02;  // s
+  std::string gt_camera_offset;  // "x,y,z" metres; empty = none
 
   template <class V>
   void VisitFields(V& v) {
@@ -23,6 +25,7 @@ struct EvalTrajRun {
     v("estimate", estimate);
     v("delta", delta);
     v("max_dt", max_dt);
+    v("gt_camera_offset", gt_camera_offset);
   }
 };
 
@@ -33,9 +36,12 @@ void AddEvalTrajCommand(CLI::App& app) {
       "evaltraj",
       "Compare an estimated trajectory with ground truth (TUM format 'timestamp tx ty tz qx "
       "qy qz qw'): ATE after Sim(3) and SE(3) alignment, RPE");
-  static std::string gt_path, est_path;
-  static int delta = 1;
-  static double max_dt = 0.02;
+  // Reset on each registration: a process may parse more than one command line (tests).
+  static std::string gt_path, est_path, gt_camera_offset;
+  static int delta;
+  static double max_dt;
+  gt_path.clear(), est_path.clear(), gt_camera_offset.clear();
+  delta = 1, max_dt = 0.02;
   cmd->add_option("groundtruth", gt_path, "ground-truth trajectory (TUM format)")
       ->required()
       ->check(CLI::ExistingFile);
@@ -45,9 +51,16 @@ void AddEvalTrajCommand(CLI::App& app) {
   cmd->add_option("--delta", delta, "RPE frame delta (matched poses)")->check(CLI::PositiveNumber);
   cmd->add_option("--max-dt", max_dt, "timestamp association window, s")
       ->check(CLI::PositiveNumber);
+  cmd->add_option("--gt-camera-offset", gt_camera_offset,
+                  "x,y,z (metres): the estimate's camera sits there in the ground truth's camera "
+                  "frame, so ground-truth positions move by R * offset first; e.g. -0.025,0,0 "
+                  "for a Kinect v1 whose ground truth is the depth camera's");
   cmd->callback([] {
-    PrintEffectiveConfig("evaltraj", EvalTrajRun{gt_path, est_path, delta, max_dt});
-    const Trajectory gt = ReadTumTrajectory(gt_path);
+    PrintEffectiveConfig("evaltraj",
+                         EvalTrajRun{gt_path, est_path, delta, max_dt, gt_camera_offset});
+    Trajectory gt = ReadTumTrajectory(gt_path);
+    if (!gt_camera_offset.empty())
+      gt = OffsetCameraTrajectory(gt, ParseCameraOffset(gt_camera_offset));
     const Trajectory est = ReadTumTrajectory(est_path);
     const TrajectoryErrors e = EvaluateTrajectory(gt, est, delta, max_dt);
     std::printf("ground truth:    %s (%zu poses)\n", gt_path.c_str(), gt.size());
@@ -61,6 +74,11 @@ void AddEvalTrajCommand(CLI::App& app) {
                 e.rpe_delta, e.rpe_trans_rmse, e.rpe_rot_rmse_deg);
     if (e.gt_path_length > 0) {
       std::printf("ATE Sim(3) / path length: %.2f %%\n", 100 * e.ate_sim3_rmse / e.gt_path_length);
+    }
+    if (e.window_scales.size() >= 2) {
+      std::printf("Sim(3) scale per %d ground-truth frames:", e.scale_window);
+      for (double scale : e.window_scales) std::printf(" %.3f", scale);
+      std::printf(" -> scale drift %.2f %%\n", 100 * e.scale_drift);
     }
   });
 }

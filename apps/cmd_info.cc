@@ -2,6 +2,7 @@
 // resolution, depth range over sampled frames, intrinsics and their source,
 // ground-truth poses); for a model file (*.s2dm) print what it carries.
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <set>
@@ -19,7 +20,10 @@
 
 namespace s2d::app {
 
-PinholeCamera ParseCamera(const std::string& text) {
+namespace {
+
+// "a,b,c" -> numbers; throws naming the option and the item that is not one.
+std::vector<double> ParseNumbers(const std::string& text, const std::string& option) {
   std::vector<double> v;
   for (const std::string& item : Split(text, ',')) {
     try {
@@ -27,9 +31,24 @@ PinholeCamera ParseCamera(const std::string& text) {
       v.push_back(std::stod(item, &used));
       if (used != item.size()) throw std::invalid_argument(item);
     } catch (const std::exception&) {
-      throw Error("--camera '" + text + "': '" + item + "' is not a number");
+      throw Error(option + " '" + text + "': '" + item + "' is not a number");
     }
   }
+  return v;
+}
+
+}  // namespace
+
+Eigen::Vector3d ParseCameraOffset(const std::string& text) {
+  const std::vector<double> v = ParseNumbers(text, "--gt-camera-offset");
+  if (v.size() != 3 || !std::isfinite(v[0]) || !std::isfinite(v[1]) || !std::isfinite(v[2]))
+    throw Error("--gt-camera-offset '" + text +
+                "': expected three finite numbers x,y,z in metres, e.g. -0.025,0,0");
+  return {v[0], v[1], v[2]};
+}
+
+PinholeCamera ParseCamera(const std::string& text) {
+  const std::vector<double> v = ParseNumbers(text, "--camera");
   if ((v.size() != 4 && v.size() != 8 && v.size() != 9) || v[0] == 0 || v[1] == 0) {
     throw Error("--camera '" + text +
                 "': expected fx,fy,cx,cy with fx, fy non-zero, optionally followed by "

@@ -18,6 +18,7 @@
 #include "s2d/core/file_util.h"
 #include "s2d/core/metrics.h"
 #include "s2d/core/progress.h"
+#include "s2d/core/text.h"
 #include "s2d/mapping/dense_map.h"
 #include "s2d/vo/depth_scale.h"
 #include "s2d/vo/keyframes_file.h"
@@ -153,10 +154,13 @@ void PrintDepthScale(const MapDepthScale& d, bool trace) {
   std::printf(" -> spread %.2f %%\n", 100 * d.spread);
 }
 
-bool Evaluate(const VoRun& run, TrajectoryErrors* e) {
+// `gt_camera_offset`: where the tracked camera sits in the ground truth's
+// camera frame (zero: the same camera).
+bool Evaluate(const VoRun& run, const Eigen::Vector3d& gt_camera_offset, TrajectoryErrors* e) {
   if (run.ground_truth.size() < 3 || run.estimate.size() < 3) return false;
   try {
-    *e = EvaluateTrajectory(run.ground_truth, run.estimate);
+    *e = EvaluateTrajectory(OffsetCameraTrajectory(run.ground_truth, gt_camera_offset),
+                            run.estimate);
   } catch (const Error& err) {
     std::printf("trajectory evaluation skipped: %s\n", err.what());
     return false;
@@ -169,20 +173,25 @@ bool Evaluate(const VoRun& run, TrajectoryErrors* e) {
 void AddVoCommand(CLI::App& app) {
   auto* cmd =
       app.add_subcommand("vo", "Monocular visual odometry: trajectory, keyframes, landmarks");
-  static std::string sequence_path, out_dir, config_path, format, camera;
+  static std::string sequence_path, out_dir, config_path, format, camera, gt_camera_offset;
   static int max_frames = 0;
   static bool bench = false, trace = false;
   cmd->add_option("sequence", sequence_path,
                   "sequence folder (any reader: tum, frame, nyu, synthetic ...)")
       ->required();
   cmd->add_option("-o,--output", out_dir,
-                  "output folder (trajectory.txt, keyframes.txt, landmarks.ply)");
+                  "output folder (trajectory.txt, keyframes.txt, landmarks.ply; groundtruth.txt "
+                  "where the sequence has poses, for s2d evaltraj)");
   cmd->add_option("--config", config_path, "YAML config (see configs/vo.yaml)");
   cmd->add_option("--format", format, "force a sequence format instead of detecting it");
   cmd->add_option("--camera", camera,
                   "override the sequence's intrinsics: fx,fy,cx,cy (pixels), optionally "
                   "followed by OpenCV's distortion k1,k2,p1,p2[,k3]; e.g. when its file holds "
                   "another camera's");
+  cmd->add_option("--gt-camera-offset", gt_camera_offset,
+                  "x,y,z (metres): where the tracked camera sits in the ground truth's camera "
+                  "frame; the ATE and scale drift are measured against ground truth moved there "
+                  "(e.g. -0.025,0,0 for a Kinect v1 whose poses are the depth camera's)");
   cmd->add_option("--max-frames", max_frames, "process at most N frames (0 = all)");
   cmd->add_flag("--trace", trace,
                 "print one line per frame (status, how its pose was found, inliers, features, "
@@ -198,20 +207,25 @@ void AddVoCommand(CLI::App& app) {
     SequenceOptions options;
     options.format = format;
     if (!camera.empty()) options.camera = ParseCamera(camera);
+    const Eigen::Vector3d offset =
+        gt_camera_offset.empty() ? Eigen::Vector3d::Zero() : ParseCameraOffset(gt_camera_offset);
     const auto sequence = OpenSequence(sequence_path, options);
     std::printf("sequence %s (%s): %zu frames, camera %s\n", sequence->Name().c_str(),
                 sequence->Format().c_str(), sequence->size(),
                 sequence->Camera().ToString().c_str());
+    if (!gt_camera_offset.empty())
+      std::printf("ground truth moved to the tracked camera: offset %.4f %.4f %.4f m\n", offset.x(),
+                  offset.y(), offset.z());
     std::fflush(stdout);
     // Created before the work, so that an unwritable -o fails at once.
     std::optional<RunOutputs> outputs;
-    if (!out_dir.empty())
-      outputs.emplace(out_dir,
-                      std::vector<std::string>{"trajectory.txt", "keyframes.txt", "landmarks.ply"});
+    std::vector<std::string> files = {"trajectory.txt", "keyframes.txt", "landmarks.ply"};
+    if (sequence->HasGroundTruthPoses()) files.push_back("groundtruth.txt");
+    if (!out_dir.empty()) outputs.emplace(out_dir, files);
     const VoRun run = RunVo(*sequence, config, max_frames, "vo", trace);
     PrintRun(run);
     TrajectoryErrors e;
-    const bool has_errors = Evaluate(run, &e);
+    const bool has_errors = Evaluate(run, offset, &e);
     if (has_errors) PrintErrors(e);
     const std::optional<MapDepthScale> depth_scale = DepthScaleOf(run, *sequence);
     if (depth_scale) PrintDepthScale(*depth_scale, trace);
@@ -220,15 +234,18 @@ void AddVoCommand(CLI::App& app) {
       WriteTumTrajectory(outputs->Path("trajectory.txt"), run.estimate);
       WriteKeyframesFile(outputs->Path("keyframes.txt"), run.keyframes);
       WriteLandmarksPly(outputs->Path("landmarks.ply"), run.landmarks);
+      // The sequence's own poses (no offset), with the frames' timestamps.
+      if (sequence->HasGroundTruthPoses())
+        WriteTumTrajectory(outputs->Path("groundtruth.txt"), run.ground_truth);
       outputs->Commit();
-      std::printf("wrote %s/{trajectory.txt, keyframes.txt, landmarks.ply}\n", out_dir.c_str());
+      std::printf("wrote %s/{%s}\n", out_dir.c_str(), Join(files, ", ").c_str());
     }
     if (bench) {
       VoConfig threaded = config;
       threaded.ba_thread = !config.ba_thread;
       const VoRun run2 = RunVo(*sequence, threaded, max_frames, "vo (bench)");
       TrajectoryErrors e2;
-      const bool has_errors2 = Evaluate(run2, &e2);
+      const bool has_errors2 = Evaluate(run2, offset, &e2);
       const VoRun* runs[2] = {config.ba_thread ? &run2 : &run, config.ba_thread ? &run : &run2};
       const TrajectoryErrors* errs[2] = {config.ba_thread ? &e2 : &e, config.ba_thread ? &e : &e2};
       const bool has[2] = {config.ba_thread ? has_errors2 : has_errors,

@@ -3,6 +3,8 @@
 #include <CLI/CLI.hpp>
 #include <string>
 
+#include <Eigen/Core>
+
 #include "s2d/core/camera.h"
 
 namespace s2d::app {
@@ -21,5 +23,9 @@ void AddLidarCommand(CLI::App& app);      // cmd_lidar.cc
 // --camera "fx,fy,cx,cy" -> camera with width/height 0 (taken from the images);
 // throws s2d::Error naming the option. Defined in cmd_info.cc.
 PinholeCamera ParseCamera(const std::string& text);
+// --gt-camera-offset "x,y,z" (metres, in the ground truth's camera frame: where
+// the tracked camera sits on the rig, OffsetCameraTrajectory); throws
+// s2d::Error naming the option. Defined in cmd_info.cc.
+Eigen::Vector3d ParseCameraOffset(const std::string& text);
 
 }  // namespace s2d::app

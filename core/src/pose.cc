@@ -18,6 +18,13 @@ Eigen::Isometry3d PoseFromTq(const Eigen::Vector3d& t, const Eigen::Quaterniond&
   return pose;
 }
 
+Trajectory OffsetCameraTrajectory(const Trajectory& trajectory,
+                                  const Eigen::Vector3d& camera_offset) {
+  Trajectory moved = trajectory;
+  for (StampedPose& pose : moved) pose.world_from_cam.translation() += pose.world_from_cam.linear() * camera_offset;
+  return moved;
+}
+
 Trajectory ReadTumTrajectory(const std::string& path) {
   std::ifstream in(path);
   if (!in) ThrowFileError(path, "cannot open trajectory file");

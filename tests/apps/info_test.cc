@@ -166,5 +166,39 @@ TEST(EvalTrajCommand, ScaledEstimateAlignsWithSim3Only) {
   EXPECT_EQ(out.find("ATE SE(3):       0.0000"), std::string::npos) << out;
 }
 
+// --gt-camera-offset: an estimate of a camera 2.5 cm beside the ground truth's
+// one, on a rig that turns, matches exactly only once the ground truth is
+// moved there; the per-window scales show the difference as drift.
+TEST(EvalTrajCommand, CameraOffsetMovesTheGroundTruthToTheEstimatesCamera) {
+  const std::string dir = testing::MakeTempDir();
+  Trajectory gt;
+  for (int i = 0; i < 300; ++i) {
+    const double turn = i < 100 ? 0 : i < 200 ? 0.015 * (i - 100) : 1.5;
+    const Eigen::Quaterniond q(Eigen::AngleAxisd(turn, Eigen::Vector3d::UnitY()));
+    gt.push_back({i / 30.0, PoseFromTq(Eigen::Vector3d(0.003 * i, 0, 0), q)});
+  }
+  const Eigen::Vector3d offset(-0.025, 0, 0);
+  WriteTumTrajectory(dir + "/gt.txt", gt);
+  WriteTumTrajectory(dir + "/est.txt", OffsetCameraTrajectory(gt, offset));
+  const std::string plain =
+      testing::RunCommand(AddEvalTrajCommand, {"evaltraj", dir + "/gt.txt", dir + "/est.txt"});
+  EXPECT_NE(plain.find("Sim(3) scale per 100 ground-truth frames:"), std::string::npos) << plain;
+  EXPECT_EQ(plain.find("scale drift 0.00 %"), std::string::npos) << plain;
+  const std::string moved = testing::RunCommand(
+      AddEvalTrajCommand,
+      {"evaltraj", dir + "/gt.txt", dir + "/est.txt", "--gt-camera-offset", "-0.025,0,0"});
+  EXPECT_NE(moved.find("ATE SE(3):       0.0000 m"), std::string::npos) << moved;
+  EXPECT_NE(moved.find("1.000 1.000 1.000 -> scale drift 0.00 %"), std::string::npos) << moved;
+  try {
+    testing::RunCommand(AddEvalTrajCommand, {"evaltraj", dir + "/gt.txt", dir + "/est.txt",
+                                             "--gt-camera-offset", "0.02,0"});
+    ADD_FAILURE() << "two numbers accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("--gt-camera-offset '0.02,0': expected three"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace s2d::app

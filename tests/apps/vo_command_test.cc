@@ -11,6 +11,7 @@
 #include "commands.h"
 #include "run_command.h"
 #include "s2d/core/file_util.h"
+#include "s2d/core/pose.h"
 #include "testing/testing.h"
 
 namespace s2d::app {
@@ -32,10 +33,14 @@ TEST(VoCommand, OutputsReplaceTheEarlierRunAsOneUnit) {
   const std::string out = testing::RunCommand(
       AddVoCommand, {"vo", testing::SharedData("box_sequence"), "--max-frames", "20", "-o", dir});
   EXPECT_NE(out.find("wrote " + dir), std::string::npos) << out;
-  EXPECT_EQ(ListDirectory(dir), (std::vector<std::string>{"keyframes.txt", "landmarks.ply",
-                                                          "manifest.txt", "trajectory.txt"}));
+  // box_sequence has poses: groundtruth.txt, for s2d evaltraj.
+  EXPECT_EQ(ListDirectory(dir),
+            (std::vector<std::string>{"groundtruth.txt", "keyframes.txt", "landmarks.ply",
+                                      "manifest.txt", "trajectory.txt"}));
+  EXPECT_EQ(ReadTumTrajectory(dir + "/groundtruth.txt").size(), 20u);
   EXPECT_NE(ReadTextFile(dir + "/trajectory.txt"), "stale");
-  EXPECT_NE(ReadTextFile(dir + "/manifest.txt").find("\nkeyframes.txt\nlandmarks.ply\ntrajectory.txt\n"),
+  EXPECT_NE(ReadTextFile(dir + "/manifest.txt")
+                .find("\ngroundtruth.txt\nkeyframes.txt\nlandmarks.ply\ntrajectory.txt\n"),
             std::string::npos);
 }
 

@@ -6,6 +6,7 @@
 #include <random>
 
 #include "s2d/core/error.h"
+#include "s2d/core/pose.h"
 
 namespace s2d {
 namespace {
@@ -171,6 +172,29 @@ TEST(EvaluateTrajectory, NoisyPositionsGiveNoiseSizedAte) {
   EXPECT_NEAR(err.sim3_scale, 1.0, 0.02);
   // Relative translation error of two independent noisy positions: sqrt(2) x.
   EXPECT_NEAR(err.rpe_trans_rmse, std::sqrt(2.0) * expected, 0.3 * expected);
+}
+
+// A perfect trajectory of a camera a few centimetres from the one the ground
+// truth follows shows scale drift when the rig turns (the kitchen_sequence
+// trap: a Kinect's colour and depth cameras); evaluated against the ground
+// truth brought to that camera, it shows none.
+TEST(EvaluateTrajectory, CameraOffsetLooksLikeScaleDriftUntilTheGroundTruthIsMoved) {
+  Trajectory gt;
+  for (int i = 0; i < 300; ++i) {
+    // Slow sideways motion; the middle 100 frames turn a quarter turn and barely move.
+    const double turn = i < 100 ? 0 : i < 200 ? 0.5 * M_PI * (i - 100) / 100 : 0.5 * M_PI;
+    const double x = i < 100 ? 0.004 * i : i < 200 ? 0.4 + 0.0005 * (i - 100) : 0.45 + 0.004 * (i - 200);
+    const Eigen::Quaterniond q(Eigen::AngleAxisd(turn, Eigen::Vector3d::UnitY()));
+    gt.push_back({i / 30.0, PoseFromTq(Eigen::Vector3d(x, 0, 0.001 * i), q)});
+  }
+  const Eigen::Vector3d offset(-0.025, 0, 0);
+  const Trajectory colour_camera = OffsetCameraTrajectory(gt, offset);
+  const TrajectoryErrors against_depth_camera = EvaluateTrajectory(gt, colour_camera);
+  ASSERT_EQ(against_depth_camera.window_scales.size(), 3u);
+  EXPECT_GT(against_depth_camera.scale_drift, 0.1);
+  const TrajectoryErrors against_moved = EvaluateTrajectory(colour_camera, colour_camera);
+  EXPECT_LT(against_moved.scale_drift, 1e-9);
+  EXPECT_LT(against_moved.ate_se3_rmse, 1e-9);
 }
 
 TEST(EvaluateTrajectory, TooFewMatchesThrows) {

@@ -1,5 +1,6 @@
 #include "s2d/core/pose.h"
 
+#include <cmath>
 #include <fstream>
 
 #include <gtest/gtest.h>
@@ -25,6 +26,32 @@ TEST(TumTrajectory, WriteReadRoundTrip) {
     EXPECT_NEAR(back[i].timestamp, t[i].timestamp, 1e-6);
     EXPECT_TRUE(back[i].world_from_cam.matrix().isApprox(t[i].world_from_cam.matrix(), 1e-7));
   }
+}
+
+// A camera turning in place: a second camera mounted 2.5 cm to its side moves
+// on a circle of that radius and keeps the first one's orientation.
+TEST(OffsetCameraTrajectory, MovesPositionsByTheRotatedOffsetOnly) {
+  Trajectory turning;
+  for (int i = 0; i < 8; ++i) {
+    const Eigen::Quaterniond q(Eigen::AngleAxisd(0.25 * M_PI * i, Eigen::Vector3d::UnitY()));
+    turning.push_back({0.1 * i, PoseFromTq(Eigen::Vector3d(1, 2, 3), q)});
+  }
+  const Eigen::Vector3d offset(-0.025, 0, 0);
+  const Trajectory moved = OffsetCameraTrajectory(turning, offset);
+  ASSERT_EQ(moved.size(), turning.size());
+  for (size_t i = 0; i < turning.size(); ++i) {
+    EXPECT_EQ(moved[i].timestamp, turning[i].timestamp);
+    EXPECT_TRUE(moved[i].world_from_cam.linear().isApprox(turning[i].world_from_cam.linear()));
+    const Eigen::Vector3d from_centre =
+        moved[i].world_from_cam.translation() - Eigen::Vector3d(1, 2, 3);
+    EXPECT_NEAR(from_centre.norm(), 0.025, 1e-12);
+    // The offset seen from the moved camera is the offset given.
+    EXPECT_TRUE((turning[i].world_from_cam.inverse() * moved[i].world_from_cam.translation())
+                    .isApprox(offset, 1e-12));
+  }
+  // Half a turn apart, the mounted camera is on the other side of the centre.
+  EXPECT_NEAR((moved[4].world_from_cam.translation() - moved[0].world_from_cam.translation()).norm(),
+              0.05, 1e-12);
 }
 
 TEST(TumTrajectory, BadLineNamesFileAndLine) {

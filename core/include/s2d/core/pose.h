@@ -19,6 +19,14 @@ Trajectory ReadTumTrajectory(const std::string& path);
 // Written atomically (temporary file + rename).
 void WriteTumTrajectory(const std::string& path, const Trajectory& trajectory);
 
+// The trajectory of a second camera rigidly mounted at `camera_offset`
+// (metres, in each pose's camera frame): positions move by R * offset,
+// orientations and timestamps stay. E.g. ground truth given for a Kinect's
+// depth camera, brought to its colour camera (about 2.5 cm along x), which is
+// the one a monocular VO tracks.
+Trajectory OffsetCameraTrajectory(const Trajectory& trajectory,
+                                  const Eigen::Vector3d& camera_offset);
+
 // Parses a 4x4 row-major matrix (whitespace separated) into an isometry; the
 // rotation block is re-orthonormalised. Throws naming `path` on failure.
 Eigen::Isometry3d ReadMatrix4x4File(const std::string& path);

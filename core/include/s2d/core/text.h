@@ -1,6 +1,6 @@
 #pragma once
 // Splitting and trimming of the short lists that options and small text files
-// hold: frame ranges "0:350:5", sampler mixes "uniform+orb", comma lists.
+// hold (and write): frame ranges "0:350:5", sampler mixes "uniform+orb", comma lists.
 #include <string>
 #include <vector>
 
@@ -18,6 +18,13 @@ inline std::vector<std::string> Split(const std::string& text, char separator) {
     }
   }
   return fields;
+}
+
+// The fields with `separator` between them (Split's inverse).
+inline std::string Join(const std::vector<std::string>& fields, const std::string& separator) {
+  std::string text;
+  for (size_t i = 0; i < fields.size(); ++i) text += (i > 0 ? separator : "") + fields[i];
+  return text;
 }
 
 // Without leading and trailing spaces, tabs and carriage returns.
