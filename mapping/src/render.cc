@@ -196,7 +196,12 @@ cv::Mat RenderMapViews(const PointCloud& cloud, const TriangleMesh& mesh, const 
   const cv::Scalar background(30, 30, 36);
   cv::Mat top(options.height, options.width, CV_8UC3, background);
   cv::Mat persp(options.height, options.width, CV_8UC3, background);
-  const auto label = [](cv::Mat& img, const std::string& text) {
+  // On a dark box of its own: the map may reach the corner, in any colour.
+  const auto label = [&background](cv::Mat& img, const std::string& text) {
+    int baseline = 0;
+    const cv::Size size = cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, 0.6, 1, &baseline);
+    cv::rectangle(img, cv::Rect(4, 24 - size.height - 6, size.width + 12, size.height + baseline + 10),
+                  background, cv::FILLED);
     cv::putText(img, text, cv::Point(10, 24), cv::FONT_HERSHEY_SIMPLEX, 0.6,
                 cv::Scalar(240, 240, 240), 1, cv::LINE_AA);
   };
