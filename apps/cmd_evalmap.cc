@@ -19,6 +19,7 @@ void AddEvalmapCommand(CLI::App& app) {
   static std::vector<std::string> backends = {"gt", "cnn", "delaunay", "nearest", "ipbasic",
                                               "bilateral"};
   static int max_frames = 0;
+  static double landmark_noise = 0, landmark_outliers = 0;
   cmd->add_option("sequence", sequence,
                   "sequence with GT depth and poses; none = the default synthetic sequence");
   cmd->add_option("-o,--output", out_dir, "output folder (one sub-folder per backend)")
@@ -39,6 +40,12 @@ void AddEvalmapCommand(CLI::App& app) {
   cmd->add_option("--landmarks", landmarks,
                   "sparse depth from 'vo' landmarks (default) or 'gt': ground-truth depth at the "
                   "VO's landmark pixels (same pixels, true depth)");
+  cmd->add_option("--landmark-noise", landmark_noise,
+                  "with --landmarks gt or --causes: each ground-truth sample times 1 + N(0, sigma) "
+                  "(landmark_noise)");
+  cmd->add_option("--landmark-outliers", landmark_outliers,
+                  "with --landmarks gt or --causes: this share of the ground-truth samples 10-40 % "
+                  "nearer or farther (landmark_outliers)");
   cmd->add_flag("--causes", causes,
                 "separate the causes of map error: run VO poses + VO landmarks, GT poses + VO "
                 "landmarks and GT poses + GT landmark depth on the same keyframes (overrides "
@@ -57,8 +64,14 @@ void AddEvalmapCommand(CLI::App& app) {
     if (!fusion.empty()) config.mapping.fusion = fusion;
     if (!poses.empty()) config.pose_source = poses;
     if (!landmarks.empty()) config.landmark_depth = landmarks;
+    if (landmark_noise > 0) config.landmark_noise = landmark_noise;
+    if (landmark_outliers > 0) config.landmark_outliers = landmark_outliers;
     config.evaluate = true;
     config.Check();
+    if ((config.landmark_noise > 0 || config.landmark_outliers > 0) && !causes &&
+        config.landmark_depth != "gt")
+      throw Error("landmark_noise / landmark_outliers perturb ground-truth samples: use them "
+                  "with --landmarks gt or --causes (the VO's landmarks are left as they are)");
     PrintEffectiveConfig("evalmap", config);
     std::fflush(stdout);
     std::string path = sequence;

@@ -2,6 +2,8 @@
 // the ideal densifier, densify error and the map's alignment to ground truth.
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -92,8 +94,29 @@ cv::Mat EvaluationSparseDepth(const Job& job, const PinholeCamera& camera,
       for (int c = 0; c < sparse.cols; ++c)
         if (z[c] > 0) z[c] = g[c] > 0 && g[c] * scale <= max_depth ? g[c] * scale : 0.f;
     }
+    if (config.landmark_noise > 0 || config.landmark_outliers > 0)
+      PerturbSamples(config.landmark_noise, config.landmark_outliers,
+                     static_cast<uint32_t>(kf.frame_index), &sparse);
   }
   return sparse;
+}
+
+void PerturbSamples(double noise, double outliers, uint32_t seed, cv::Mat* sparse) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> gauss(0, noise > 0 ? noise : 1);
+  std::uniform_real_distribution<double> uniform(0, 1);
+  for (int r = 0; r < sparse->rows; ++r) {
+    float* z = sparse->ptr<float>(r);
+    for (int c = 0; c < sparse->cols; ++c) {
+      if (!(z[c] > 0)) continue;
+      double factor = noise > 0 ? std::max(0.5, 1 + gauss(rng)) : 1.0;
+      if (uniform(rng) < outliers) {
+        const double off = 0.1 + 0.3 * uniform(rng);
+        factor *= uniform(rng) < 0.5 ? 1 - off : 1 + off;
+      }
+      z[c] = static_cast<float>(z[c] * factor);
+    }
+  }
 }
 
 DensePrediction IdealPrediction(const cv::Mat& gt, const cv::Mat& sparse, PoseSource poses,

@@ -3,6 +3,7 @@
 // keyframe job the VO hands over, and the evaluation modes (densemap_eval.cc),
 // which know ground truth and so stay out of the DenseMapper library.
 #include <algorithm>
+#include <cstdint>
 #include <mutex>
 #include <optional>
 #include <string>
@@ -104,11 +105,18 @@ int DropLowParallaxLandmarks(Keyframe* kf, double min_parallax_deg);
 // The sparse depth of an evaluation mode (GT poses and/or GT landmark depth):
 // the VO landmarks projected with the VO pose, samples beyond max_depth_m
 // dropped (counted in *far), then brought to metres (GT poses) or replaced by
-// GT depth at the same pixels (GT landmarks). *vo_per_gt: the keyframe's VO
+// GT depth at the same pixels (GT landmarks; perturbed as landmark_noise and
+// landmark_outliers say). *vo_per_gt: the keyframe's VO
 // units per metre at its landmarks (0 without GT depth). Empty when fewer than
 // min_samples remain. Throws s2d::Error when the ground truth it needs is missing.
 cv::Mat EvaluationSparseDepth(const Job& job, const PinholeCamera& camera,
                               const DensemapConfig& config, size_t* far, double* vo_per_gt);
+
+// Multiplies each sample of `sparse` by 1 + N(0, noise) (at least 0.5), then
+// moves an `outliers` share of them 10-40 % nearer or farther (half each).
+// The random draws are seeded by `seed` alone, so a keyframe gets the same
+// perturbation in every run.
+void PerturbSamples(double noise, double outliers, uint32_t seed, cv::Mat* sparse);
 
 // The ideal densifier (backend gt): the true depth in the units of the sparse
 // samples (the VO's scale: GT depth times the samples' median ratio; with GT

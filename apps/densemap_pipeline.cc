@@ -86,6 +86,10 @@ void DensemapConfig::Check() const {
              "must be 'vo' or 'gt'");
   CheckField(landmark_depth == "vo" || landmark_depth == "gt", "densemap", "landmark_depth",
              landmark_depth, "must be 'vo' or 'gt'");
+  CheckField(landmark_noise >= 0 && landmark_noise <= 0.5, "densemap", "landmark_noise",
+             landmark_noise, "must be in [0, 0.5] (a relative sigma)");
+  CheckField(landmark_outliers >= 0 && landmark_outliers <= 1, "densemap", "landmark_outliers",
+             landmark_outliers, "must be in [0, 1] (a share of the samples)");
   CheckField(min_sparse_samples >= 3, "densemap", "min_sparse_samples", min_sparse_samples,
              "must be >= 3 (a trusted region needs a triangle)");
   CheckField(isolated_landmark_neighbours >= 0, "densemap", "isolated_landmark_neighbours",

@@ -84,6 +84,13 @@ struct DensemapConfig {
   // depth at the same pixels (evaluation: separates landmark-depth error from
   // the densifier's; needs a sequence with ground-truth depth).
   std::string landmark_depth = "vo";
+  // Evaluation, only where the samples are ground-truth depth (landmark_depth
+  // gt, evalmap --causes' third run): each true depth times 1 + N(0,
+  // landmark_noise), and a landmark_outliers share of them 10-40 % nearer or
+  // farther (half each); seeded by the frame index. How much landmark error
+  // of a known kind costs the map (internal::PerturbSamples). 0 = exact.
+  double landmark_noise = 0;
+  double landmark_outliers = 0;
   bool restitch_final_poses = true;  // re-fuse at the end with the BA-refined keyframe poses
   // Fusion weight of each pixel = the densifier's confidence (mapping.fusion
   // tsdf; densify.confidence_*), else 1.
@@ -127,6 +134,8 @@ struct DensemapConfig {
     v("max_frames", max_frames);
     v("pose_source", pose_source);
     v("landmark_depth", landmark_depth);
+    v("landmark_noise", landmark_noise);
+    v("landmark_outliers", landmark_outliers);
     v("restitch_final_poses", restitch_final_poses);
     v("weight_by_confidence", weight_by_confidence);
     v("min_sparse_samples", min_sparse_samples);

@@ -16,6 +16,7 @@ namespace s2d::app {
 
 namespace internal {
 namespace {
+
 // Sparse samples drawn bigger so that they are visible in a preview.
 cv::Mat SparsePreview(const cv::Mat& sparse, double max_m) {
   cv::Mat grown;
@@ -47,6 +48,16 @@ void WriteKeyframePreviews(const std::string& base, const cv::Mat& rgb, const De
 }  // namespace internal
 
 namespace {
+// ", perturbed: ..." when landmark_noise / landmark_outliers are set, else "".
+std::string PerturbationText(const DensemapConfig& config) {
+  if (!(config.landmark_noise > 0) && !(config.landmark_outliers > 0)) return "";
+  char text[160];
+  std::snprintf(text, sizeof(text),
+                " perturbed: x (1 + N(0, %.3f)), %.1f %% of the samples 10-40 %% off",
+                config.landmark_noise, 100 * config.landmark_outliers);
+  return text;
+}
+
 double MsPerCall(const std::vector<StageTime>& stages, const std::string& name, bool cpu = false) {
   for (const StageTime& s : stages)
     if (s.name == name && s.calls) return (cpu ? s.cpu_ms : s.total_ms) / s.calls;
@@ -146,6 +157,8 @@ std::string FormatEvalmapReport(const EvalmapResult& r, const DensemapConfig& co
       << config.mapping.min_keyframes << " keyframes agree within "
       << config.mapping.consistency_tolerance_m << " m";
   s << ") |\n";
+  if (!PerturbationText(config).empty())
+    s << "| ground-truth landmark depth (landmark_depth gt) |" << PerturbationText(config) << " |\n";
   if (!r.backends.empty() && r.backends.front().ate) {
     std::snprintf(line, sizeof(line), "| ATE (Sim(3), RMSE) | %.4f m |\n",
                   r.backends.front().ate->ate_sim3_rmse);
@@ -242,7 +255,7 @@ std::string FormatReport(const DensemapResult& r, const DensemapConfig& config) 
     << " |\n";
   s << "| landmark depth | "
     << (r.landmarks == LandmarkDepth::kVo ? "vo (triangulated)" : "gt (GT depth at the VO landmark pixels)")
-    << " |\n";
+    << (r.landmarks == LandmarkDepth::kGt ? PerturbationText(config) : "") << " |\n";
   s << "| scale | " << r.scale_source << " |\n";
   s << "| frames | " << r.frames << " |\n";
   s << "| tracked / lost / initialising | " << r.tracked << " / " << r.lost << " / "

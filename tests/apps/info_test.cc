@@ -103,6 +103,19 @@ TEST(EvalCommand, SampleCountsMustBeWholeNonNegativeNumbers) {
 }
 
 // A model file: its architecture, input, size and notes; a corrupt one names the file.
+// The perturbation applies to ground-truth samples only: asked for with the
+// VO's landmarks, it is an error before any work, not a silent no-op.
+TEST(EvalmapCommand, LandmarkNoiseNeedsGroundTruthSamples) {
+  try {
+    testing::RunCommand(AddEvalmapCommand, {"evalmap", "--landmark-noise", "0.02", "-o",
+                                            testing::MakeTempDir() + "/out"});
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("--landmarks gt or --causes"), std::string::npos)
+        << e.what();
+  }
+}
+
 TEST(InfoCommand, DescribesAModelFile) {
   const std::string dir = testing::MakeTempDir();
   ModelFile file;

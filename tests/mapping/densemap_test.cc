@@ -1,5 +1,6 @@
 // End-to-end: synthetic sequence -> VO -> sparse -> densify -> map, against GT.
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
@@ -374,6 +375,63 @@ TEST(DensemapLandmarks, OnlyYoungIsolatedLandmarksAreNotDensified) {
   EXPECT_EQ(wide.landmarks.size(), kf.landmarks.size() - narrow);
   for (const LandmarkObservation& o : wide.landmarks)
     EXPECT_TRUE(o.parallax_deg >= 2 || o.from_measured_depth);
+}
+
+// The perturbation of ground-truth samples: the noise has the sigma asked
+// for, the outliers their share and their 10-40 % band, the empty pixels stay
+// empty, and a seed always gives the same image.
+TEST(DensemapLandmarks, PerturbedSamplesHaveTheNoiseAndOutliersAskedFor) {
+  cv::Mat truth(240, 320, CV_32F, cv::Scalar(0));
+  for (int r = 0; r < truth.rows; r += 3)
+    for (int c = 0; c < truth.cols; c += 3) truth.at<float>(r, c) = 1.0f + 0.01f * (c % 50);
+  const auto ratios = [&](const cv::Mat& perturbed) {
+    std::vector<double> out;
+    for (int r = 0; r < truth.rows; ++r)
+      for (int c = 0; c < truth.cols; ++c) {
+        const float t = truth.at<float>(r, c), p = perturbed.at<float>(r, c);
+        EXPECT_EQ(t > 0, p > 0) << "pixel " << r << "," << c;
+        if (t > 0) out.push_back(p / t);
+      }
+    return out;
+  };
+  cv::Mat exact = truth.clone();
+  internal::PerturbSamples(0, 0, 1, &exact);
+  EXPECT_EQ(cv::norm(exact, truth, cv::NORM_INF), 0);
+
+  cv::Mat noisy = truth.clone();
+  internal::PerturbSamples(0.02, 0, 1, &noisy);
+  double sum = 0, sum2 = 0;
+  const std::vector<double> n = ratios(noisy);
+  for (double x : n) sum += x - 1, sum2 += (x - 1) * (x - 1);
+  EXPECT_NEAR(sum / n.size(), 0, 0.001);
+  EXPECT_NEAR(std::sqrt(sum2 / n.size()), 0.02, 0.001);
+
+  cv::Mat spiky = truth.clone();
+  internal::PerturbSamples(0, 0.2, 1, &spiky);
+  size_t off = 0, nearer = 0;
+  for (double x : ratios(spiky)) {
+    if (std::abs(x - 1) < 1e-6) continue;
+    ++off;
+    nearer += x < 1;
+    EXPECT_GE(std::abs(x - 1), 0.1 - 1e-6);
+    EXPECT_LE(std::abs(x - 1), 0.4 + 1e-6);
+  }
+  EXPECT_NEAR(static_cast<double>(off) / n.size(), 0.2, 0.02);
+  EXPECT_NEAR(static_cast<double>(nearer) / off, 0.5, 0.05);
+
+  cv::Mat again = truth.clone();
+  internal::PerturbSamples(0, 0.2, 1, &again);
+  EXPECT_EQ(cv::norm(again, spiky, cv::NORM_INF), 0);
+  cv::Mat other_seed = truth.clone();
+  internal::PerturbSamples(0, 0.2, 2, &other_seed);
+  EXPECT_GT(cv::norm(other_seed, spiky, cv::NORM_INF), 0);
+
+  DensemapConfig c;
+  c.landmark_noise = -0.1;
+  EXPECT_THROW(c.Check(), Error);
+  c.landmark_noise = 0;
+  c.landmark_outliers = 1.5;
+  EXPECT_THROW(c.Check(), Error);
 }
 
 TEST_F(Densemap, MissingModelIsAClearError) {
