@@ -245,8 +245,7 @@ void AddDensifyCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--seed", args.seed, "sampler seed")->capture_default_str();
   cmd->add_option("--backend", args.backend,
-                  Join(DepthPredictor::AvailableBackends(), "|") +
-                      " (default: the config's, cnn)");
+                  Join(DepthPredictor::AvailableBackends(), "|") + " (default: the config's, cnn)");
   cmd->add_option("--model", args.model_path,
                   "model file for cnn / torchscript (cnn default: the shipped model, " +
                       std::string(kShippedModel) + ")");

@@ -70,8 +70,9 @@ void AddEvalmapCommand(CLI::App& app) {
     config.Check();
     if ((config.landmark_noise > 0 || config.landmark_outliers > 0) && !causes &&
         config.landmark_depth != "gt")
-      throw Error("landmark_noise / landmark_outliers perturb ground-truth samples: use them "
-                  "with --landmarks gt or --causes (the VO's landmarks are left as they are)");
+      throw Error(
+          "landmark_noise / landmark_outliers perturb ground-truth samples: use them "
+          "with --landmarks gt or --causes (the VO's landmarks are left as they are)");
     PrintEffectiveConfig("evalmap", config);
     std::fflush(stdout);
     std::string path = sequence;

@@ -16,7 +16,6 @@ namespace s2d::app {
 
 namespace internal {
 namespace {
-
 // Sparse samples drawn bigger so that they are visible in a preview.
 cv::Mat SparsePreview(const cv::Mat& sparse, double max_m) {
   cv::Mat grown;
@@ -158,7 +157,8 @@ std::string FormatEvalmapReport(const EvalmapResult& r, const DensemapConfig& co
       << config.mapping.consistency_tolerance_m << " m";
   s << ") |\n";
   if (!PerturbationText(config).empty())
-    s << "| ground-truth landmark depth (landmark_depth gt) |" << PerturbationText(config) << " |\n";
+    s << "| ground-truth landmark depth (landmark_depth gt) |" << PerturbationText(config)
+      << " |\n";
   if (!r.backends.empty() && r.backends.front().ate) {
     std::snprintf(line, sizeof(line), "| ATE (Sim(3), RMSE) | %.4f m |\n",
                   r.backends.front().ate->ate_sim3_rmse);
@@ -254,7 +254,8 @@ std::string FormatReport(const DensemapResult& r, const DensemapConfig& config) 
     << (r.poses == PoseSource::kVo && config.restitch_final_poses ? " (final BA-refined keyframe poses)" : "")
     << " |\n";
   s << "| landmark depth | "
-    << (r.landmarks == LandmarkDepth::kVo ? "vo (triangulated)" : "gt (GT depth at the VO landmark pixels)")
+    << (r.landmarks == LandmarkDepth::kVo ? "vo (triangulated)"
+                                          : "gt (GT depth at the VO landmark pixels)")
     << (r.landmarks == LandmarkDepth::kGt ? PerturbationText(config) : "") << " |\n";
   s << "| scale | " << r.scale_source << " |\n";
   s << "| frames | " << r.frames << " |\n";

@@ -21,7 +21,8 @@ Eigen::Isometry3d PoseFromTq(const Eigen::Vector3d& t, const Eigen::Quaterniond&
 Trajectory OffsetCameraTrajectory(const Trajectory& trajectory,
                                   const Eigen::Vector3d& camera_offset) {
   Trajectory moved = trajectory;
-  for (StampedPose& pose : moved) pose.world_from_cam.translation() += pose.world_from_cam.linear() * camera_offset;
+  for (StampedPose& pose : moved)
+    pose.world_from_cam.translation() += pose.world_from_cam.linear() * camera_offset;
   return moved;
 }
 

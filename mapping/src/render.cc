@@ -200,7 +200,8 @@ cv::Mat RenderMapViews(const PointCloud& cloud, const TriangleMesh& mesh, const 
   const auto label = [&background](cv::Mat& img, const std::string& text) {
     int baseline = 0;
     const cv::Size size = cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, 0.6, 1, &baseline);
-    cv::rectangle(img, cv::Rect(4, 24 - size.height - 6, size.width + 12, size.height + baseline + 10),
+    cv::rectangle(img,
+                  cv::Rect(4, 24 - size.height - 6, size.width + 12, size.height + baseline + 10),
                   background, cv::FILLED);
     cv::putText(img, text, cv::Point(10, 24), cv::FONT_HERSHEY_SIMPLEX, 0.6,
                 cv::Scalar(240, 240, 240), 1, cv::LINE_AA);

@@ -102,7 +102,6 @@ TEST(EvalCommand, SampleCountsMustBeWholeNonNegativeNumbers) {
   }
 }
 
-// A model file: its architecture, input, size and notes; a corrupt one names the file.
 // The perturbation applies to ground-truth samples only: asked for with the
 // VO's landmarks, it is an error before any work, not a silent no-op.
 TEST(EvalmapCommand, LandmarkNoiseNeedsGroundTruthSamples) {
@@ -116,6 +115,7 @@ TEST(EvalmapCommand, LandmarkNoiseNeedsGroundTruthSamples) {
   }
 }
 
+// A model file: its architecture, input, size and notes; a corrupt one names the file.
 TEST(InfoCommand, DescribesAModelFile) {
   const std::string dir = testing::MakeTempDir();
   ModelFile file;

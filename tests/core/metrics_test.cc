@@ -183,7 +183,9 @@ TEST(EvaluateTrajectory, CameraOffsetLooksLikeScaleDriftUntilTheGroundTruthIsMov
   for (int i = 0; i < 300; ++i) {
     // Slow sideways motion; the middle 100 frames turn a quarter turn and barely move.
     const double turn = i < 100 ? 0 : i < 200 ? 0.5 * M_PI * (i - 100) / 100 : 0.5 * M_PI;
-    const double x = i < 100 ? 0.004 * i : i < 200 ? 0.4 + 0.0005 * (i - 100) : 0.45 + 0.004 * (i - 200);
+    const double x = i < 100   ? 0.004 * i
+                     : i < 200 ? 0.4 + 0.0005 * (i - 100)
+                               : 0.45 + 0.004 * (i - 200);
     const Eigen::Quaterniond q(Eigen::AngleAxisd(turn, Eigen::Vector3d::UnitY()));
     gt.push_back({i / 30.0, PoseFromTq(Eigen::Vector3d(x, 0, 0.001 * i), q)});
   }

@@ -50,8 +50,9 @@ TEST(OffsetCameraTrajectory, MovesPositionsByTheRotatedOffsetOnly) {
                     .isApprox(offset, 1e-12));
   }
   // Half a turn apart, the mounted camera is on the other side of the centre.
-  EXPECT_NEAR((moved[4].world_from_cam.translation() - moved[0].world_from_cam.translation()).norm(),
-              0.05, 1e-12);
+  EXPECT_NEAR(
+      (moved[4].world_from_cam.translation() - moved[0].world_from_cam.translation()).norm(), 0.05,
+      1e-12);
 }
 
 TEST(TumTrajectory, BadLineNamesFileAndLine) {
