@@ -53,6 +53,7 @@ void AddDensemapCommand(CLI::App& app) {
     if (no_eval) config.evaluate = false;
     if (ascii) config.ply_ascii = true;
     config.Check();
+    config.CheckPerturbationApplies(false);
     PrintEffectiveConfig("densemap", config);
     std::fflush(stdout);
     std::string path = sequence;

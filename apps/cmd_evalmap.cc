@@ -68,11 +68,7 @@ void AddEvalmapCommand(CLI::App& app) {
     if (landmark_outliers > 0) config.landmark_outliers = landmark_outliers;
     config.evaluate = true;
     config.Check();
-    if ((config.landmark_noise > 0 || config.landmark_outliers > 0) && !causes &&
-        config.landmark_depth != "gt")
-      throw Error(
-          "landmark_noise / landmark_outliers perturb ground-truth samples: use them "
-          "with --landmarks gt or --causes (the VO's landmarks are left as they are)");
+    config.CheckPerturbationApplies(causes);
     PrintEffectiveConfig("evalmap", config);
     std::fflush(stdout);
     std::string path = sequence;

@@ -110,6 +110,14 @@ void DensemapConfig::Check() const {
   d.Check();
 }
 
+void DensemapConfig::CheckPerturbationApplies(bool separating_causes) const {
+  if ((landmark_noise > 0 || landmark_outliers > 0) && !separating_causes && landmark_depth != "gt")
+    throw Error(
+        "landmark_noise / landmark_outliers perturb ground-truth samples: use them with "
+        "landmark_depth gt (evalmap --landmarks gt) or evalmap --causes; the VO's landmarks are "
+        "left as they are");
+}
+
 std::string EnsureDefaultSequence(const std::string& dir, const DensemapConfig& config) {
   const std::string rgb_txt = JoinPath(dir, "rgb.txt");
   if (FileExists(rgb_txt) && FileExists(JoinPath(dir, "groundtruth.txt"))) {

@@ -156,6 +156,10 @@ struct DensemapConfig {
     v("mapping", mapping);
   }
   void Check() const;  // throws s2d::Error naming the bad field
+  // landmark_noise / landmark_outliers act on ground-truth samples only:
+  // throws unless a run has them (landmark_depth gt, or evalmap --causes'
+  // third run, `separating_causes`), so that they are never silently ignored.
+  void CheckPerturbationApplies(bool separating_causes) const;
   PoseSource poses() const { return ParsePoseSource(pose_source); }
   LandmarkDepth landmarks() const { return ParseLandmarkDepth(landmark_depth); }
 };

@@ -110,7 +110,8 @@ TEST(EvalmapCommand, LandmarkNoiseNeedsGroundTruthSamples) {
                                             testing::MakeTempDir() + "/out"});
     ADD_FAILURE() << "no error";
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("--landmarks gt or --causes"), std::string::npos)
+    EXPECT_NE(std::string(e.what()).find("evalmap --landmarks gt) or evalmap --causes"),
+              std::string::npos)
         << e.what();
   }
 }

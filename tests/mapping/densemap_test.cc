@@ -432,6 +432,12 @@ TEST(DensemapLandmarks, PerturbedSamplesHaveTheNoiseAndOutliersAskedFor) {
   c.landmark_noise = 0;
   c.landmark_outliers = 1.5;
   EXPECT_THROW(c.Check(), Error);
+  // Never silently ignored: with the VO's landmarks only, no run would use it.
+  c.landmark_outliers = 0.1;
+  EXPECT_THROW(c.CheckPerturbationApplies(false), Error);
+  EXPECT_NO_THROW(c.CheckPerturbationApplies(true));
+  c.landmark_depth = "gt";
+  EXPECT_NO_THROW(c.CheckPerturbationApplies(false));
 }
 
 TEST_F(Densemap, MissingModelIsAClearError) {
