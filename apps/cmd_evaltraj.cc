@@ -75,12 +75,15 @@ void AddEvalTrajCommand(CLI::App& app) {
     if (e.gt_path_length > 0) {
       std::printf("ATE Sim(3) / path length: %.2f %%\n", 100 * e.ate_sim3_rmse / e.gt_path_length);
     }
-    if (e.window_scales.size() >= 2) {
-      std::printf("Sim(3) scale per %d ground-truth frames:", e.scale_window);
-      for (double scale : e.window_scales) std::printf(" %.3f", scale);
-      std::printf(" -> scale drift %.2f %%\n", 100 * e.scale_drift);
-    }
+    PrintWindowScales(e);
   });
+}
+
+void PrintWindowScales(const TrajectoryErrors& e) {
+  if (e.window_scales.size() < 2) return;
+  std::printf("Sim(3) scale per %d ground-truth frames:", e.scale_window);
+  for (double scale : e.window_scales) std::printf(" %.3f", scale);
+  std::printf(" -> scale drift %.2f %%\n", 100 * e.scale_drift);
 }
 
 }  // namespace s2d::app

@@ -6,6 +6,7 @@
 #include <Eigen/Core>
 
 #include "s2d/core/camera.h"
+#include "s2d/core/metrics.h"
 
 namespace s2d::app {
 
@@ -27,5 +28,8 @@ PinholeCamera ParseCamera(const std::string& text);
 // the tracked camera sits on the rig, OffsetCameraTrajectory); throws
 // s2d::Error naming the option. Defined in cmd_info.cc.
 Eigen::Vector3d ParseCameraOffset(const std::string& text);
+// "Sim(3) scale per N ground-truth frames: ... -> scale drift X %" (s2d vo and
+// s2d evaltraj); nothing with fewer than 2 windows. Defined in cmd_evaltraj.cc.
+void PrintWindowScales(const TrajectoryErrors& errors);
 
 }  // namespace s2d::app

@@ -156,9 +156,9 @@ std::string FormatEvalmapReport(const EvalmapResult& r, const DensemapConfig& co
       << config.mapping.min_keyframes << " keyframes agree within "
       << config.mapping.consistency_tolerance_m << " m";
   s << ") |\n";
-  if (!PerturbationText(config).empty())
-    s << "| ground-truth landmark depth (landmark_depth gt) |" << PerturbationText(config)
-      << " |\n";
+  const std::string perturbation = PerturbationText(config);
+  if (!perturbation.empty())
+    s << "| ground-truth landmark depth (landmark_depth gt) |" << perturbation << " |\n";
   if (!r.backends.empty() && r.backends.front().ate) {
     std::snprintf(line, sizeof(line), "| ATE (Sim(3), RMSE) | %.4f m |\n",
                   r.backends.front().ate->ate_sim3_rmse);
