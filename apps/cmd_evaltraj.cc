@@ -53,8 +53,9 @@ void AddEvalTrajCommand(CLI::App& app) {
       ->check(CLI::PositiveNumber);
   cmd->add_option("--gt-camera-offset", gt_camera_offset,
                   "x,y,z (metres): the estimate's camera sits there in the ground truth's camera "
-                  "frame, so ground-truth positions move by R * offset first; e.g. -0.025,0,0 "
-                  "for a Kinect v1 whose ground truth is the depth camera's");
+                  "frame, so ground-truth positions move by R * offset first; e.g. 0.025,0,0 "
+                  "for a Kinect v1 whose ground truth is the depth camera's (its colour camera "
+                  "sits about 2.5 cm along the depth camera's +x)");
   cmd->callback([] {
     PrintEffectiveConfig("evaltraj",
                          EvalTrajRun{gt_path, est_path, delta, max_dt, gt_camera_offset});

@@ -43,7 +43,7 @@ Eigen::Vector3d ParseCameraOffset(const std::string& text) {
   const std::vector<double> v = ParseNumbers(text, "--gt-camera-offset");
   if (v.size() != 3 || !std::isfinite(v[0]) || !std::isfinite(v[1]) || !std::isfinite(v[2]))
     throw Error("--gt-camera-offset '" + text +
-                "': expected three finite numbers x,y,z in metres, e.g. -0.025,0,0");
+                "': expected three finite numbers x,y,z in metres, e.g. 0.025,0,0");
   return {v[0], v[1], v[2]};
 }
 
