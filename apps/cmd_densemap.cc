@@ -22,9 +22,17 @@ void AddDensemapCommand(CLI::App& app) {
       "densemap",
       "Dense 3D map from monocular VO landmarks densified by the CNN (no sequence: the built-in "
       "synthetic demo)");
-  static std::string sequence, out_dir = "out", config_path, backend, model, poses;
-  static int max_frames = 0;
-  static bool no_eval = false, ascii = false;
+  // Reset on each registration: a process may parse more than one command line (tests).
+  static std::string sequence, out_dir, config_path, backend, model, poses, camera, register_depth,
+      fusion;
+  static int max_frames;
+  static bool no_eval, ascii;
+  for (std::string* text :
+       {&sequence, &config_path, &backend, &model, &poses, &camera, &register_depth, &fusion})
+    text->clear();
+  out_dir = "out";
+  max_frames = 0;
+  no_eval = false, ascii = false;
   cmd->add_option("sequence", sequence,
                   "sequence folder (TUM, frame-%06d, NYU raw / HDF5 scene, synthetic, ...); "
                   "none = render the default synthetic sequence into <out>/synthetic_sequence");
@@ -33,7 +41,9 @@ void AddDensemapCommand(CLI::App& app) {
   cmd->add_option("--backend", backend, BackendHelp());
   cmd->add_option("--model", model, "model file for --backend cnn / torchscript");
   cmd->add_option("--max-frames", max_frames, "use only the first N frames");
-  static std::string fusion;
+  cmd->add_option("--camera", camera,
+                  "override the sequence's intrinsics: fx,fy,cx,cy[,k1,k2,p1,p2[,k3]] (camera)");
+  cmd->add_option("--register-depth", register_depth, kRegisterDepthHelp);
   cmd->add_option(
       "--fusion", fusion,
       "mapping.fusion: 'points' (per-voxel average of the points; with mapping.mesh, the "
@@ -48,6 +58,8 @@ void AddDensemapCommand(CLI::App& app) {
     if (!backend.empty()) config.backend = backend;
     if (!model.empty()) config.model_path = model;
     if (max_frames > 0) config.max_frames = max_frames;
+    if (!camera.empty()) config.camera = camera;
+    if (!register_depth.empty()) config.register_depth = register_depth;
     if (!fusion.empty()) config.mapping.fusion = fusion;
     if (!poses.empty()) config.pose_source = poses;
     if (no_eval) config.evaluate = false;

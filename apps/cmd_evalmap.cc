@@ -14,12 +14,23 @@ void AddEvalmapCommand(CLI::App& app) {
       "evalmap",
       "Compare dense maps of densify backends against the ground-truth map (GT depth + poses); VO "
       "runs once and every backend densifies the same keyframes");
-  static std::string sequence, out_dir = "out_evalmap", config_path, model, poses, landmarks;
-  static bool causes = false;
-  static std::vector<std::string> backends = {"gt", "cnn", "delaunay", "nearest", "ipbasic",
-                                              "bilateral"};
-  static int max_frames = 0;
-  static double landmark_noise = 0, landmark_outliers = 0;
+  // Reset on each registration: a process may parse more than one command line (tests).
+  static std::string sequence, out_dir, config_path, model, poses, landmarks, camera,
+      register_depth, fusion;
+  static bool causes;
+  static std::vector<std::string> backends;
+  static int max_frames;
+  static double landmark_noise, landmark_outliers;
+  static std::vector<double> min_confidences;
+  for (std::string* text :
+       {&sequence, &config_path, &model, &poses, &landmarks, &camera, &register_depth, &fusion})
+    text->clear();
+  out_dir = "out_evalmap";
+  causes = false;
+  backends = {"gt", "cnn", "delaunay", "nearest", "ipbasic", "bilateral"};
+  max_frames = 0;
+  landmark_noise = 0, landmark_outliers = 0;
+  min_confidences.clear();
   cmd->add_option("sequence", sequence,
                   "sequence with GT depth and poses; none = the default synthetic sequence");
   cmd->add_option("-o,--output", out_dir, "output folder (one sub-folder per backend)")
@@ -28,7 +39,9 @@ void AddEvalmapCommand(CLI::App& app) {
   cmd->add_option("--backends", backends, "backends to compare")->delimiter(',')->capture_default_str();
   cmd->add_option("--model", model, "model file for the cnn backend");
   cmd->add_option("--max-frames", max_frames, "use only the first N frames");
-  static std::string fusion;
+  cmd->add_option("--camera", camera,
+                  "override the sequence's intrinsics: fx,fy,cx,cy[,k1,k2,p1,p2[,k3]] (camera)");
+  cmd->add_option("--register-depth", register_depth, kRegisterDepthHelp);
   cmd->add_option(
       "--fusion", fusion,
       "mapping.fusion: 'points' (per-voxel average of the points; with mapping.mesh, the "
@@ -50,7 +63,6 @@ void AddEvalmapCommand(CLI::App& app) {
                 "separate the causes of map error: run VO poses + VO landmarks, GT poses + VO "
                 "landmarks and GT poses + GT landmark depth on the same keyframes (overrides "
                 "--poses and --landmarks)");
-  static std::vector<double> min_confidences;
   cmd->add_option("--min-confidence", min_confidences,
                   "run every setting once per densify.min_confidence in this list (e.g. "
                   "0,0.25,0.5,0.7): the report's tables get a row per value and "
@@ -61,6 +73,8 @@ void AddEvalmapCommand(CLI::App& app) {
     if (!config_path.empty()) LoadYamlConfig(config_path, config);
     if (!model.empty()) config.model_path = model;
     if (max_frames > 0) config.max_frames = max_frames;
+    if (!camera.empty()) config.camera = camera;
+    if (!register_depth.empty()) config.register_depth = register_depth;
     if (!fusion.empty()) config.mapping.fusion = fusion;
     if (!poses.empty()) config.pose_source = poses;
     if (!landmarks.empty()) config.landmark_depth = landmarks;

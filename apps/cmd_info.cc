@@ -61,6 +61,31 @@ PinholeCamera ParseCamera(const std::string& text) {
   return camera;
 }
 
+DepthRegistration ParseDepthRegistration(const std::string& text) {
+  const std::vector<double> v = ParseNumbers(text, "--register-depth");
+  const bool finite = std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x); });
+  if (v.size() != 7 || !finite || v[0] == 0 || v[1] == 0) {
+    throw Error("--register-depth '" + text +
+                "': expected fx,fy,cx,cy,x,y,z: the depth images' intrinsics (fx, fy non-zero) "
+                "and where the colour camera sits in the depth camera's frame, in metres "
+                "(e.g. 585,585,320,240,0.03,0,0; scripts/rgbd_edge_alignment.py estimates them)");
+  }
+  DepthRegistration r;
+  r.depth_camera = PinholeCamera(v[0], v[1], v[2], v[3], 0, 0);
+  CheckIntrinsics(r.depth_camera, "--register-depth '" + text + "'");
+  r.depth_from_colour.translation() = Eigen::Vector3d(v[4], v[5], v[6]);
+  return r;
+}
+
+SequenceOptions ParseSequenceOptions(const std::string& format, const std::string& camera,
+                                     const std::string& register_depth) {
+  SequenceOptions options;
+  options.format = format;
+  if (!camera.empty()) options.camera = ParseCamera(camera);
+  if (!register_depth.empty()) options.depth_registration = ParseDepthRegistration(register_depth);
+  return options;
+}
+
 namespace {
 
 struct Range {
@@ -201,10 +226,7 @@ void AddInfoCommand(CLI::App& app) {
     if (IsModelFile(path) || std::filesystem::path(path).extension() == kModelFileExtension) {
       return PrintModelInfo(path);
     }
-    SequenceOptions options;
-    options.format = format;
-    if (!camera.empty()) options.camera = ParseCamera(camera);
-    PrintInfo(path, options, samples);
+    PrintInfo(path, ParseSequenceOptions(format, camera, ""), samples);
   });
 }
 

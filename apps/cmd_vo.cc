@@ -171,9 +171,16 @@ bool Evaluate(const VoRun& run, const Eigen::Vector3d& gt_camera_offset, Traject
 void AddVoCommand(CLI::App& app) {
   auto* cmd =
       app.add_subcommand("vo", "Monocular visual odometry: trajectory, keyframes, landmarks");
-  static std::string sequence_path, out_dir, config_path, format, camera, gt_camera_offset;
-  static int max_frames = 0;
-  static bool bench = false, trace = false;
+  // Reset on each registration: a process may parse more than one command line (tests).
+  static std::string sequence_path, out_dir, config_path, format, camera, register_depth,
+      gt_camera_offset;
+  static int max_frames;
+  static bool bench, trace;
+  for (std::string* text : {&sequence_path, &out_dir, &config_path, &format, &camera,
+                            &register_depth, &gt_camera_offset})
+    text->clear();
+  max_frames = 0;
+  bench = false, trace = false;
   cmd->add_option("sequence", sequence_path,
                   "sequence folder (any reader: tum, frame, nyu, synthetic ...)")
       ->required();
@@ -186,6 +193,7 @@ void AddVoCommand(CLI::App& app) {
                   "override the sequence's intrinsics: fx,fy,cx,cy (pixels), optionally "
                   "followed by OpenCV's distortion k1,k2,p1,p2[,k3]; e.g. when its file holds "
                   "another camera's");
+  cmd->add_option("--register-depth", register_depth, kRegisterDepthHelp);
   cmd->add_option("--gt-camera-offset", gt_camera_offset,
                   "x,y,z (metres): where the tracked camera sits in the ground truth's camera "
                   "frame; the ATE and scale drift are measured against ground truth moved there "
@@ -203,9 +211,7 @@ void AddVoCommand(CLI::App& app) {
     if (!config_path.empty()) LoadYamlConfig(config_path, config);
     config.Check();
     PrintEffectiveConfig("vo", config);
-    SequenceOptions options;
-    options.format = format;
-    if (!camera.empty()) options.camera = ParseCamera(camera);
+    const SequenceOptions options = ParseSequenceOptions(format, camera, register_depth);
     const Eigen::Vector3d offset =
         gt_camera_offset.empty() ? Eigen::Vector3d::Zero() : ParseCameraOffset(gt_camera_offset);
     const auto sequence = OpenSequence(sequence_path, options);

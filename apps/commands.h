@@ -1,11 +1,11 @@
 #pragma once
 // Every `s2d <command>` registers itself here; main.cc lists them in order.
 #include <CLI/CLI.hpp>
+#include <Eigen/Core>
 #include <string>
 
-#include <Eigen/Core>
-
 #include "s2d/core/camera.h"
+#include "s2d/core/dataset.h"
 #include "s2d/core/metrics.h"
 
 namespace s2d::app {
@@ -24,6 +24,20 @@ void AddLidarCommand(CLI::App& app);      // cmd_lidar.cc
 // --camera "fx,fy,cx,cy" -> camera with width/height 0 (taken from the images);
 // throws s2d::Error naming the option. Defined in cmd_info.cc.
 PinholeCamera ParseCamera(const std::string& text);
+// --register-depth "fx,fy,cx,cy,x,y,z": the depth images' own intrinsics and
+// the colour camera's position in the depth camera's frame (metres; no
+// rotation), SequenceOptions::depth_registration; throws s2d::Error naming the
+// option. Defined in cmd_info.cc.
+DepthRegistration ParseDepthRegistration(const std::string& text);
+inline constexpr const char* kRegisterDepthHelp =
+    "fx,fy,cx,cy,x,y,z: the depth images are a camera of their own, not registered to the "
+    "colour images (e.g. 7-Scenes): its intrinsics, and where the colour camera sits in its "
+    "frame (metres); each frame's depth is projected into the colour camera (--camera, else "
+    "the sequence's) and ground-truth poses move to it. scripts/rgbd_edge_alignment.py "
+    "estimates both";
+// SequenceOptions from the options above ("" = not given).
+SequenceOptions ParseSequenceOptions(const std::string& format, const std::string& camera,
+                                     const std::string& register_depth);
 // --gt-camera-offset "x,y,z" (metres, in the ground truth's camera frame: where
 // the tracked camera sits on the rig, OffsetCameraTrajectory); throws
 // s2d::Error naming the option. Defined in cmd_info.cc.

@@ -13,6 +13,7 @@
 #include <optional>
 #include <sstream>
 
+#include "commands.h"
 #include "densemap_internal.h"
 #include "frame_prefetcher.h"
 #include "s2d/core/dataset.h"
@@ -82,6 +83,7 @@ void DensemapConfig::Check() const {
   CheckField(backend == "gt" || std::find(backends.begin(), backends.end(), backend) != backends.end(),
              "densemap", "backend", backend, "unknown backend (see s2d densemap --help)");
   CheckField(max_frames >= 0, "densemap", "max_frames", max_frames, "must be >= 0");
+  ParseSequenceOptions("", camera, register_depth);  // throws naming the option and the item
   CheckField(pose_source == "vo" || pose_source == "gt", "densemap", "pose_source", pose_source,
              "must be 'vo' or 'gt'");
   CheckField(landmark_depth == "vo" || landmark_depth == "gt", "densemap", "landmark_depth",
@@ -597,7 +599,8 @@ struct OpenedSequence {
 OpenedSequence OpenChecked(const std::string& sequence_path, const DensemapConfig& config,
                            bool needs_depth) {
   OpenedSequence s;
-  s.sequence = OpenSequence(sequence_path);
+  s.sequence =
+      OpenSequence(sequence_path, ParseSequenceOptions("", config.camera, config.register_depth));
   if (s.sequence->size() == 0) throw Error(sequence_path + ": the sequence has no frames");
   s.num_frames = config.max_frames > 0 ? std::min<size_t>(s.sequence->size(), config.max_frames)
                                        : s.sequence->size();

@@ -74,6 +74,11 @@ struct DensemapConfig {
   std::string backend = "cnn";
   std::string model_path = kShippedModel;  // relative: cwd, installed data, repo (model_path.h)
   int max_frames = 0;          // frames of the sequence to use (0 = all)
+  // The sequence's intrinsics overridden ("fx,fy,cx,cy[,k1,k2,p1,p2[,k3]]"),
+  // and its depth registered into the colour camera ("fx,fy,cx,cy,x,y,z",
+  // SequenceOptions::depth_registration); "" = as the sequence has them.
+  std::string camera;
+  std::string register_depth;
   // "vo": stitch with the VO keyframe poses; "gt": with ground-truth poses
   // (isolates densification from VO error; needs a sequence with poses and
   // depth: the VO landmark depths are brought to metres per keyframe with the
@@ -132,6 +137,8 @@ struct DensemapConfig {
     v("backend", backend);
     v("model_path", model_path);
     v("max_frames", max_frames);
+    v("camera", camera);
+    v("register_depth", register_depth);
     v("pose_source", pose_source);
     v("landmark_depth", landmark_depth);
     v("landmark_noise", landmark_noise);

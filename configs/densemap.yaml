@@ -4,6 +4,9 @@ backend: cnn               # gt (ideal) | cnn | torchscript | nearest | delaunay
                            # cnn = the shipped model (models/README.md: as good as the bilateral fill, not better)
 model_path: models/s2d_rgbd_r18_upproj_synth.s2dm   # relative: current folder, then an installed share/s2d, then the repository
 max_frames: 0              # 0 = all frames
+camera: ""                 # "" = the sequence's intrinsics, else fx,fy,cx,cy[,k1,k2,p1,p2[,k3]] (--camera)
+register_depth: ""         # "" = depth registered to colour, else the depth camera's fx,fy,cx,cy and the colour
+                           # camera's x,y,z in its frame (--register-depth; scripts/rgbd_edge_alignment.py)
 pose_source: vo            # vo | gt (ground-truth poses for stitching)
 restitch_final_poses: true # re-fuse at the end with the BA-refined keyframe poses
 min_sparse_samples: 20     # keyframes with fewer landmarks in view are not densified

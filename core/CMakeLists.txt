@@ -13,6 +13,7 @@ s2d_add_module(core
     src/synthetic.cc
     src/synthetic_render.cc
     src/readers/common.cc
+    src/readers/depth_registration.cc
     src/readers/tum.cc
     src/readers/frame_layout.cc
     src/readers/nyu_raw.cc

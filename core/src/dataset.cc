@@ -172,6 +172,8 @@ std::unique_ptr<RgbdSequence> OpenSequence(const std::string& path,
   bool has_range = false;
   const std::string folder = SplitFrameRange(path, &range, &has_range);
   auto sequence = OpenFolder(folder, options);
+  if (options.depth_registration)
+    sequence = readers::WithRegisteredDepth(std::move(sequence), *options.depth_registration);
   if (!has_range) return sequence;
   const size_t n = sequence->size();
   if (range.end == 0 || range.end > n) range.end = n;

@@ -85,6 +85,28 @@ TEST(InfoCommand, CameraFlagTakesOpenCvDistortion) {
   }
 }
 
+// --register-depth: the depth camera's fx,fy,cx,cy, then where the colour
+// camera sits in its frame; anything else is an error naming the option,
+// in evalmap too (before any work).
+TEST(InfoCommand, RegisterDepthTakesIntrinsicsThenTheColourCamerasPosition) {
+  const DepthRegistration r = ParseDepthRegistration("585,580,320,240,0.03,-0.01,0.002");
+  EXPECT_DOUBLE_EQ(r.depth_camera.fx(), 585);
+  EXPECT_DOUBLE_EQ(r.depth_camera.fy(), 580);
+  EXPECT_TRUE(r.depth_from_colour.linear().isIdentity());
+  EXPECT_TRUE(r.depth_from_colour.translation().isApprox(Eigen::Vector3d(0.03, -0.01, 0.002)));
+  for (const char* bad : {"585,585,320,240", "585,585,320,240,0.03,0,nan", "0,585,320,240,0,0,0"}) {
+    EXPECT_THROW(ParseDepthRegistration(bad), Error) << bad;
+  }
+  try {
+    testing::RunCommand(AddEvalmapCommand, {"evalmap", "--register-depth", "585,585,320,240", "-o",
+                                            testing::MakeTempDir() + "/out"});
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("--register-depth '585,585,320,240'"), std::string::npos)
+        << e.what();
+  }
+}
+
 // `--samples 12abc` ran as 12 and `-5` went on to the sampler.
 TEST(EvalCommand, SampleCountsMustBeWholeNonNegativeNumbers) {
   for (const char* item : {"12abc", "-5", "x"}) {

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -162,25 +163,70 @@ TEST(NyuRaw, ProjectedDepthEdgesMeetColourEdges) {
   // -rotation, an easy sign to get wrong) must align clearly worse.
   Eigen::Isometry3d flipped = NyuRgbFromDepth();
   flipped.translation() *= -1;
-  const PinholeCamera depth_cam = NyuDepthCamera(), rgb_cam = PinholeCamera::NyuColor();
-  cv::Mat wrong(480, 640, CV_32F, cv::Scalar(0));
-  for (int r = 0; r < 480; ++r) {
-    for (int c = 0; c < 640; ++c) {
-      const float z = raw.at<float>(r, c);
-      if (!(z > 0)) continue;
-      const Eigen::Vector3d p = flipped * depth_cam.Unproject(Eigen::Vector2d(c, r), z);
-      Eigen::Vector2d px;
-      if (!rgb_cam.Project(p, &px)) continue;
-      const int u = static_cast<int>(std::lround(px.x())),
-                v = static_cast<int>(std::lround(px.y()));
-      if (u < 0 || v < 0 || u >= 640 || v >= 480) continue;
-      float& o = wrong.at<float>(v, u);
-      if (o == 0 || p.z() < o) o = static_cast<float>(p.z());
-    }
-  }
+  const cv::Mat wrong =
+      ProjectDepthIntoCamera(raw, NyuDepthCamera(), PinholeCamera::NyuColor(), flipped);
   const double good = EdgeAlignment(f.depth, f.rgb), bad = EdgeAlignment(wrong, f.rgb);
   std::printf("NYU raw edge alignment: %.1f (flipped baseline %.1f)\n", good, bad);
   EXPECT_GT(good, 1.3 * bad);
+}
+
+TEST(DepthRegistration, EachPointLandsWhereTheOtherCameraSeesIt) {
+  const PinholeCamera depth_cam(585, 585, 320, 240, 640, 480);
+  const PinholeCamera colour_cam(526.5, 526.5, 322, 238, 640, 480);
+  Eigen::Isometry3d colour_from_depth = Eigen::Isometry3d::Identity();
+  colour_from_depth.linear() = Eigen::AngleAxisd(0.05, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  colour_from_depth.translation() = Eigen::Vector3d(-0.03, 0.01, 0);
+  cv::Mat depth(480, 640, CV_32F, cv::Scalar(0));
+  depth.at<float>(50, 100) = 1.5f;  // a far point and a near one that hides it
+  depth.at<float>(300, 400) = 3.0f;
+  depth.at<float>(301, 400) = 2.0f;
+  const cv::Mat out = ProjectDepthIntoCamera(depth, depth_cam, colour_cam, colour_from_depth);
+  ASSERT_EQ(out.size(), cv::Size(640, 480));
+  // Where each point should land, and the nearest depth per pixel.
+  std::map<std::pair<int, int>, double> expected;
+  for (const auto& [px, z] : std::vector<std::pair<Eigen::Vector2d, double>>{
+           {{100, 50}, 1.5}, {{400, 300}, 3.0}, {{400, 301}, 2.0}}) {
+    const Eigen::Vector3d p = colour_from_depth * depth_cam.Unproject(px, z);
+    const Eigen::Vector2d q = colour_cam.Project(p);
+    const std::pair<int, int> at(static_cast<int>(std::lround(q.y())),
+                                 static_cast<int>(std::lround(q.x())));
+    auto it = expected.find(at);
+    if (it == expected.end() || p.z() < it->second) expected[at] = p.z();
+  }
+  int nonzero = 0;
+  for (int r = 0; r < out.rows; ++r)
+    for (int c = 0; c < out.cols; ++c) nonzero += out.at<float>(r, c) > 0;
+  EXPECT_EQ(nonzero, static_cast<int>(expected.size()));
+  for (const auto& [at, z] : expected) EXPECT_NEAR(out.at<float>(at.first, at.second), z, 1e-5);
+  EXPECT_THROW(
+      ProjectDepthIntoCamera(depth, colour_cam.Resized(320, 240), colour_cam, colour_from_depth),
+      Error);
+}
+
+TEST(DepthRegistration, KitchenDepthRegisteredMeetsColourEdgesAndPosesMoveToTheColourCamera) {
+  // kitchen_sequence's depth is the depth camera's (585 px); its colour camera,
+  // fitted by scripts/rgbd_edge_alignment.py, is 526.5 px, 3 cm along x.
+  SequenceOptions options;
+  options.camera = PinholeCamera(526.5, 526.5, 322, 238, 0, 0);
+  DepthRegistration r;
+  r.depth_camera = PinholeCamera(585, 585, 320, 240, 0, 0);
+  r.depth_from_colour.translation() = Eigen::Vector3d(0.03, 0, 0);
+  options.depth_registration = r;
+  const auto as_given = OpenSequence(SharedData("kitchen_sequence[0:500:100]"));
+  const auto registered = OpenSequence(SharedData("kitchen_sequence[0:500:100]"), options);
+  EXPECT_NE(registered->CameraSource().find("depth registered"), std::string::npos);
+  double before = 0, after = 0;
+  for (size_t i = 0; i < as_given->size(); ++i) {
+    const RgbdFrame a = as_given->Frame(i), b = registered->Frame(i);
+    EXPECT_DOUBLE_EQ(b.camera.fx(), 526.5);
+    before += EdgeAlignment(a.depth, a.rgb);
+    after += EdgeAlignment(b.depth, b.rgb);
+    ASSERT_TRUE(a.world_from_cam && b.world_from_cam);
+    const Eigen::Vector3d moved = b.world_from_cam->translation() - a.world_from_cam->translation();
+    EXPECT_NEAR((moved - a.world_from_cam->linear() * Eigen::Vector3d(0.03, 0, 0)).norm(), 0, 1e-9);
+  }
+  std::printf("kitchen edge alignment: as given %.1f, registered %.1f\n", before, after);
+  EXPECT_GT(after, 1.2 * before);
 }
 
 // A raw scene folder built from the single frame under raw names.

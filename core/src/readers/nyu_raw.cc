@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
-#include <mutex>
 
 #include "readers/readers.h"
 #include "s2d/core/error.h"
@@ -85,53 +84,14 @@ Eigen::Isometry3d NyuRgbFromDepth() {
   return rgb_from_depth;
 }
 
-namespace {
-
-// Undistorted normalised coordinates of every depth pixel, computed once
-// (Gauss-Newton undistortion of 300k pixels costs ~0.1 s).
-const std::vector<Eigen::Vector2f>& DepthRays() {
-  static std::once_flag once;
-  static std::vector<Eigen::Vector2f> rays;
-  std::call_once(once, [] {
-    const PinholeCamera cam = NyuDepthCamera();
-    rays.resize(static_cast<size_t>(kNyuWidth) * kNyuHeight);
-    for (int r = 0; r < kNyuHeight; ++r) {
-      for (int c = 0; c < kNyuWidth; ++c) {
-        const Eigen::Vector3d p = cam.Unproject(Eigen::Vector2d(c, r), 1.0);
-        rays[static_cast<size_t>(r) * kNyuWidth + c] = Eigen::Vector2f(p.x(), p.y());
-      }
-    }
-  });
-  return rays;
-}
-
-}  // namespace
-
 cv::Mat ProjectNyuDepthToRgb(const cv::Mat& depth_m) {
   Require(depth_m.type() == CV_32F && depth_m.cols == kNyuWidth && depth_m.rows == kNyuHeight,
           "ProjectNyuDepthToRgb: expected 640x480 CV_32F depth of the NYU depth camera");
-  const std::vector<Eigen::Vector2f>& rays = DepthRays();
-  const PinholeCamera rgb_cam = PinholeCamera::NyuColor();
-  const Eigen::Isometry3d rgb_from_depth = NyuRgbFromDepth();
-  cv::Mat out(kNyuHeight, kNyuWidth, CV_32F, cv::Scalar(0));
-  for (int r = 0; r < kNyuHeight; ++r) {
-    const float* z = depth_m.ptr<float>(r);
-    for (int c = 0; c < kNyuWidth; ++c) {
-      if (!(z[c] > 0)) continue;
-      const Eigen::Vector2f& ray = rays[static_cast<size_t>(r) * kNyuWidth + c];
-      const Eigen::Vector3d p_depth(ray.x() * z[c], ray.y() * z[c], z[c]);
-      const Eigen::Vector3d p_rgb = rgb_from_depth * p_depth;
-      Eigen::Vector2d px;
-      if (!rgb_cam.Project(p_rgb, &px)) continue;
-      const int u = static_cast<int>(std::lround(px.x()));
-      const int v = static_cast<int>(std::lround(px.y()));
-      if (u < 0 || v < 0 || u >= kNyuWidth || v >= kNyuHeight) continue;
-      float& dst = out.at<float>(v, u);
-      const float depth = static_cast<float>(p_rgb.z());
-      if (dst == 0 || depth < dst) dst = depth;  // z-buffer: nearest wins
-    }
-  }
-  return out;
+  // The depth pixels' rays, computed once (Gauss-Newton undistortion of 300k
+  // pixels costs ~0.1 s).
+  static const std::vector<Eigen::Vector2f> rays = readers::PixelRays(NyuDepthCamera());
+  return readers::ProjectDepthAlongRays(depth_m, rays, PinholeCamera::NyuColor(),
+                                        NyuRgbFromDepth());
 }
 
 RgbdFrame ReadNyuRawFrame(const std::string& rgb_ppm, const std::string& depth_pgm) {

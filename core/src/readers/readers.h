@@ -100,6 +100,16 @@ std::unique_ptr<RgbdSequence> OpenColorDepth(const std::string& dir, const Seque
 std::unique_ptr<RgbdSequence> OpenImagePairs(const std::string& dir, const SequenceOptions& o);
 
 // Layout probes used by detection (cheap: directory listings only).
+// Depth of one camera seen from another (ProjectDepthIntoCamera), given each
+// depth pixel's undistorted normalised ray (PixelRays; row-major).
+cv::Mat ProjectDepthAlongRays(const cv::Mat& depth_m, const std::vector<Eigen::Vector2f>& rays,
+                              const PinholeCamera& target,
+                              const Eigen::Isometry3d& target_from_depth);
+std::vector<Eigen::Vector2f> PixelRays(const PinholeCamera& camera);
+// SequenceOptions::depth_registration applied to every frame of base.
+std::unique_ptr<RgbdSequence> WithRegisteredDepth(std::unique_ptr<RgbdSequence> base,
+                                                  const DepthRegistration& registration);
+
 bool LooksLikeTum(const std::string& dir);
 bool LooksLikeFrameLayout(const std::string& dir);
 bool LooksLikeNyuRaw(const std::string& dir);

@@ -1,6 +1,7 @@
 #pragma once
 // One interface for every RGB-D dataset layout. Frames are loaded lazily from
 // disk by Frame(i); opening a sequence validates its index files up front.
+#include <Eigen/Geometry>
 #include <memory>
 #include <optional>
 #include <string>
@@ -26,12 +27,25 @@ class RgbdSequence {
   virtual bool HasDepth() const = 0;
 };
 
+// Depth images taken by a camera of their own, not registered to the colour
+// images (e.g. Microsoft 7-Scenes, whose intrinsics file is the depth
+// camera's). scripts/rgbd_edge_alignment.py estimates both from the images.
+struct DepthRegistration {
+  PinholeCamera depth_camera;  // of the depth images; width/height 0 = the images'
+  // The colour camera's pose in the depth camera's frame.
+  Eigen::Isometry3d depth_from_colour = Eigen::Isometry3d::Identity();
+};
+
 struct SequenceOptions {
   // Format name to force instead of detecting it from the folder ("" = detect).
   std::string format;
   // Intrinsics that override the dataset's; width/height 0 = take them from
-  // the images.
+  // the images. With depth_registration: the colour camera's.
   std::optional<PinholeCamera> camera;
+  // Set: every frame's depth is projected into the colour camera (nearest
+  // point wins), and ground-truth poses, the depth camera's, move to the
+  // colour camera (world_from_depth * depth_from_colour).
+  std::optional<DepthRegistration> depth_registration;
 };
 
 // Detects the layout of `path` (see README, "Datasets"). Throws if none matches.

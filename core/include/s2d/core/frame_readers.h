@@ -26,6 +26,13 @@ Eigen::Matrix3d ReadMatrix3x3File(const std::string& path);
 // CV_8UC1/3 or CV_16UC1/3 (P6 channels in file order, i.e. RGB).
 cv::Mat ReadNetpbm(const std::string& path, bool little_endian = false);
 
+// Depth (CV_32F metres, 0 = none) of depth_camera seen from target: each
+// pixel's point moves by target_from_depth and is projected with target's
+// intrinsics (and distortion); nearest point wins. Returns target's size.
+cv::Mat ProjectDepthIntoCamera(const cv::Mat& depth_m, const PinholeCamera& depth_camera,
+                               const PinholeCamera& target,
+                               const Eigen::Isometry3d& target_from_depth);
+
 // ---- NYU Depth v2 raw (toolbox semantics) --------------------------------
 // Raw depth PGM samples: 11-bit Kinect disparity, little-endian despite the header.
 cv::Mat ReadNyuRawDisparity(const std::string& depth_pgm);  // CV_16U
