@@ -197,8 +197,8 @@ void AddVoCommand(CLI::App& app) {
   cmd->add_option("--gt-camera-offset", gt_camera_offset,
                   "x,y,z (metres): where the tracked camera sits in the ground truth's camera "
                   "frame; the ATE and scale drift are measured against ground truth moved there "
-                  "(e.g. 0.025,0,0 for a Kinect v1 whose poses are the depth camera's: its colour camera "
-                  "sits about 2.5 cm along the depth camera's +x)");
+                  "(e.g. 0.025,0,0 for a Kinect v1 whose poses are the depth camera's: its "
+                  "colour camera sits about 2.5 cm along the depth camera's +x)");
   cmd->add_option("--max-frames", max_frames, "process at most N frames (0 = all)");
   cmd->add_flag("--trace", trace,
                 "print one line per frame (status, how its pose was found, inliers, features, "

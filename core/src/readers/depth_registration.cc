@@ -22,7 +22,8 @@ cv::Mat ProjectDepthAlongRays(const cv::Mat& depth_m, const std::vector<Eigen::V
     for (int c = 0; c < depth_m.cols; ++c) {
       if (!(z[c] > 0)) continue;
       const Eigen::Vector2f& ray = rays[static_cast<size_t>(r) * depth_m.cols + c];
-      const Eigen::Vector3d point = target_from_depth * Eigen::Vector3d(ray.x() * z[c], ray.y() * z[c], z[c]);
+      const Eigen::Vector3d point =
+          target_from_depth * Eigen::Vector3d(ray.x() * z[c], ray.y() * z[c], z[c]);
       Eigen::Vector2d px;
       if (!target.Project(point, &px)) continue;
       const int u = static_cast<int>(std::lround(px.x()));
@@ -61,7 +62,8 @@ class RegisteredDepthSequence : public RgbdSequence {
   RgbdFrame Frame(size_t i) const override {
     RgbdFrame frame = base_->Frame(i);
     if (!frame.depth.empty()) {
-      const PinholeCamera depth_camera = ResolveOverride(registration_.depth_camera, frame.depth.size());
+      const PinholeCamera depth_camera =
+          ResolveOverride(registration_.depth_camera, frame.depth.size());
       if (depth_camera.width() != frame.depth.cols || depth_camera.height() != frame.depth.rows)
         throw Error(Name() + ": frame " + std::to_string(i) + "'s depth is " +
                     std::to_string(frame.depth.cols) + "x" + std::to_string(frame.depth.rows) +
@@ -70,7 +72,8 @@ class RegisteredDepthSequence : public RgbdSequence {
       frame.depth = ProjectDepthIntoCamera(frame.depth, depth_camera, frame.camera,
                                            registration_.depth_from_colour.inverse());
     }
-    if (frame.world_from_cam) frame.world_from_cam = *frame.world_from_cam * registration_.depth_from_colour;
+    if (frame.world_from_cam)
+      frame.world_from_cam = *frame.world_from_cam * registration_.depth_from_colour;
     return frame;
   }
   PinholeCamera Camera() const override { return base_->Camera(); }

@@ -4,6 +4,7 @@
 // RGB-D depth. Every function throws s2d::Error naming the file on bad input.
 // Formats and their units: docs/datasets.md.
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 #include <string>
 
