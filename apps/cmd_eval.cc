@@ -17,6 +17,7 @@ struct EvalRun {
   std::vector<std::string> models;
   std::vector<std::string> methods;
   std::string dataset;
+  std::string camera, register_depth;  // "" = as the dataset has them
   std::vector<int> samples;
   SamplerOptions sampler;
   int max_frames = 0;
@@ -30,6 +31,8 @@ struct EvalRun {
     v("models", models);
     v("methods", methods);
     v("dataset", dataset);
+    v("camera", camera);
+    v("register_depth", register_depth);
     v("samples", samples);
     v("sampler", sampler);
     v("max_frames", max_frames);
@@ -45,9 +48,14 @@ struct EvalRun {
 void AddEvalCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "eval", "Evaluate models and classical fills side by side (the paper's table, fig. 7)");
+  // Reset on each registration: a process may parse more than one command line (tests).
   static std::vector<std::string> models, methods;
-  static std::string dataset, samples_text = "0,20,50,200,500";
+  static std::string dataset, samples_text, camera, register_depth;
   static EvalOptions options;
+  models.clear(), methods.clear();
+  dataset.clear(), camera.clear(), register_depth.clear();
+  samples_text = "0,20,50,200,500";
+  options = EvalOptions();
   cmd->add_option("--model", models, "trained model file(s) (.s2dm)");
   cmd->add_option("--method", methods,
                   "classical fill(s): nearest, delaunay, ipbasic, bilateral (comma or repeat)")
@@ -56,6 +64,9 @@ void AddEvalCommand(CLI::App& app) {
                   "sequence folder with ground-truth depth, or "
                   "synthetic:<seed>:<frames>[:<plain wall chance>]")
       ->required();
+  cmd->add_option("--camera", camera,
+                  "override the dataset folder's intrinsics: fx,fy,cx,cy[,k1,k2,p1,p2[,k3]]");
+  cmd->add_option("--register-depth", register_depth, kRegisterDepthHelp);
   cmd->add_option("--samples", samples_text, "comma-separated sample counts")
       ->capture_default_str();
   cmd->add_option("--sampler", options.sampler.method,
@@ -79,6 +90,7 @@ void AddEvalCommand(CLI::App& app) {
     for (const auto& m : models) options.methods.push_back("model:" + ResolveModelPath(m));
     for (const auto& m : methods) options.methods.push_back(m);
     options.dataset = dataset;
+    options.sequence = ParseSequenceOptions("", camera, register_depth);
     options.samples.clear();
     for (const std::string& item : Split(samples_text, ',')) {
       int value = -1;
@@ -96,6 +108,8 @@ void AddEvalCommand(CLI::App& app) {
     for (const auto& m : models) run.models.push_back(ResolveModelPath(m));
     run.methods = methods;
     run.dataset = options.dataset;
+    run.camera = camera;
+    run.register_depth = register_depth;
     run.samples = options.samples;
     run.sampler = options.sampler;
     run.max_frames = options.max_frames;

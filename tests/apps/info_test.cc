@@ -87,7 +87,7 @@ TEST(InfoCommand, CameraFlagTakesOpenCvDistortion) {
 
 // --register-depth: the depth camera's fx,fy,cx,cy, then where the colour
 // camera sits in its frame; anything else is an error naming the option,
-// in evalmap too (before any work).
+// in evalmap and eval too (before any work).
 TEST(InfoCommand, RegisterDepthTakesIntrinsicsThenTheColourCamerasPosition) {
   const DepthRegistration r = ParseDepthRegistration("585,580,320,240,0.03,-0.01,0.002");
   EXPECT_DOUBLE_EQ(r.depth_camera.fx(), 585);
@@ -97,13 +97,20 @@ TEST(InfoCommand, RegisterDepthTakesIntrinsicsThenTheColourCamerasPosition) {
   for (const char* bad : {"585,585,320,240", "585,585,320,240,0.03,0,nan", "0,585,320,240,0,0,0"}) {
     EXPECT_THROW(ParseDepthRegistration(bad), Error) << bad;
   }
-  try {
-    testing::RunCommand(AddEvalmapCommand, {"evalmap", "--register-depth", "585,585,320,240", "-o",
-                                            testing::MakeTempDir() + "/out"});
-    ADD_FAILURE() << "no error";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("--register-depth '585,585,320,240'"), std::string::npos)
-        << e.what();
+  const std::string out = testing::MakeTempDir() + "/out";
+  const std::vector<std::vector<std::string>> command_lines = {
+      {"evalmap", "--register-depth", "585,585,320,240", "-o", out},
+      {"eval", "--method", "delaunay", "--dataset", testing::SharedData("nyu_five"),
+       "--register-depth", "585,585,320,240", "-o", out}};
+  for (const auto& args : command_lines) {
+    try {
+      testing::RunCommand(args[0] == "eval" ? AddEvalCommand : AddEvalmapCommand, args);
+      ADD_FAILURE() << "no error from " << args[0];
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("--register-depth '585,585,320,240'"),
+                std::string::npos)
+          << e.what();
+    }
   }
 }
 

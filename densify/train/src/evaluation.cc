@@ -135,7 +135,7 @@ Interval BootstrapMeanRatio(const std::vector<double>& a, const std::vector<doub
 }
 
 std::vector<EvalFrame> LoadEvalFrames(const std::string& dataset, int max_frames,
-                                      int num_threads) {
+                                      int num_threads, const SequenceOptions& sequence_options) {
   std::vector<EvalFrame> frames;
   if (dataset.rfind("synthetic:", 0) == 0) {
     int seed = 0, count = 0;
@@ -161,7 +161,7 @@ std::vector<EvalFrame> LoadEvalFrames(const std::string& dataset, int max_frames
     }
     return frames;
   }
-  const auto sequence = OpenSequence(dataset);
+  const auto sequence = OpenSequence(dataset, sequence_options);
   if (!sequence->HasDepth())
     throw Error(dataset + ": the sequence has no ground-truth depth to evaluate against");
   const size_t n = sequence->size();
@@ -248,7 +248,7 @@ EvalReport RunEvaluation(const EvalOptions& options) {
   }
 
   const std::vector<EvalFrame> frames =
-      LoadEvalFrames(options.dataset, options.max_frames, options.num_threads);
+      LoadEvalFrames(options.dataset, options.max_frames, options.num_threads, options.sequence);
   if (frames.empty()) throw Error("eval: " + options.dataset + ": no frames");
   if (!options.output_dir.empty()) MakeDirectories(options.output_dir);
 

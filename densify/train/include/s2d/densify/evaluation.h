@@ -7,6 +7,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "s2d/core/dataset.h"
 #include "s2d/core/metrics.h"
 #include "s2d/densify/sparse_depth.h"
 
@@ -26,16 +27,20 @@ struct EvalFrame {
 // rooms with seeds seed, seed + 1, ... rendered at 320x240 (keep the seed away
 // from the training seeds); p is the chance of each wall and the ceiling being
 // plain paint (SynthConfig::plain_wall_chance, 0 if left out). Anything else:
-// a folder OpenSequence() reads. At most max_frames frames (evenly spaced;
-// 0 = all). Frames without depth are an error.
+// a folder OpenSequence() reads, with sequence_options. At most max_frames
+// frames (evenly spaced; 0 = all). Frames without depth are an error.
 std::vector<EvalFrame> LoadEvalFrames(const std::string& dataset, int max_frames,
-                                      int num_threads = 2);
+                                      int num_threads = 2,
+                                      const SequenceOptions& sequence_options = {});
 
 struct EvalOptions {
   // "model:<path>" (or a path ending in .s2dm) = a trained model; otherwise a
   // classical DepthPredictor backend: nearest, delaunay, ipbasic, bilateral.
   std::vector<std::string> methods;
   std::string dataset;
+  // How a dataset folder is opened: intrinsics override, depth registration
+  // (e.g. kitchen_sequence's unregistered depth; docs/datasets.md).
+  SequenceOptions sequence;
   std::vector<int> samples = {0, 20, 50, 200, 500};
   SamplerOptions sampler;  // num_samples is replaced by each entry of `samples`
   int max_frames = 0;      // 0 = all
