@@ -107,8 +107,7 @@ TEST(InfoCommand, RegisterDepthTakesIntrinsicsThenTheColourCamerasPosition) {
       testing::RunCommand(args[0] == "eval" ? AddEvalCommand : AddEvalmapCommand, args);
       ADD_FAILURE() << "no error from " << args[0];
     } catch (const Error& e) {
-      EXPECT_NE(std::string(e.what()).find("--register-depth '585,585,320,240'"),
-                std::string::npos)
+      EXPECT_NE(std::string(e.what()).find("--register-depth '585,585,320,240'"), std::string::npos)
           << e.what();
     }
   }

@@ -134,8 +134,8 @@ Interval BootstrapMeanRatio(const std::vector<double>& a, const std::vector<doub
   return {at(0.025), at(0.975)};
 }
 
-std::vector<EvalFrame> LoadEvalFrames(const std::string& dataset, int max_frames,
-                                      int num_threads, const SequenceOptions& sequence_options) {
+std::vector<EvalFrame> LoadEvalFrames(const std::string& dataset, int max_frames, int num_threads,
+                                      const SequenceOptions& sequence_options) {
   std::vector<EvalFrame> frames;
   if (dataset.rfind("synthetic:", 0) == 0) {
     int seed = 0, count = 0;
