@@ -12,7 +12,8 @@ warp with the smallest mean distance (a chamfer fit):
 s is the ratio of the colour camera's focal length to the depth camera's, b
 the colour camera's position along the depth camera's x axis (metres, its
 parallax falls with the depth z), du, dv a principal-point difference.
-Registered depth gives s = 1, b = 0. Only a diagnostic: where colour edges
+Registered depth gives s = 1, b = 0. The last line gives the fit as s2d's
+--camera and --register-depth options (docs/datasets.md). Only a diagnostic: where colour edges
 are everywhere (dense texture) or the depth has few discontinuities, the
 distances barely change with the warp; the script then says that the
 per-frame fits disagree and the fit is not to be trusted.
@@ -118,6 +119,8 @@ def main():
           f"the depth camera's x, principal-point shift ({du:+d}, {dv:+d}) px")
     print(f"=> colour intrinsics about fx = fy = {s * k[0, 0]:.1f}, cx = {k[0, 2] + du:g}, "
           f"cy = {k[1, 2] + dv:g}, if the depth camera's are right")
+    print(f"s2d options: --camera {s * k[0, 0]:g},{s * k[1, 1]:g},{k[0, 2] + du:g},{k[1, 2] + dv:g} "
+          f"--register-depth {k[0, 0]:g},{k[1, 1]:g},{k[0, 2]:g},{k[1, 2]:g},{b:g},0,0")
 
 
 if __name__ == "__main__":
