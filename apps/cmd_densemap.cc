@@ -41,8 +41,7 @@ void AddDensemapCommand(CLI::App& app) {
   cmd->add_option("--backend", backend, BackendHelp());
   cmd->add_option("--model", model, "model file for --backend cnn / torchscript");
   cmd->add_option("--max-frames", max_frames, "use only the first N frames");
-  cmd->add_option("--camera", camera,
-                  "override the sequence's intrinsics: fx,fy,cx,cy[,k1,k2,p1,p2[,k3]] (camera)");
+  cmd->add_option("--camera", camera, kCameraHelp);
   cmd->add_option("--register-depth", register_depth, kRegisterDepthHelp);
   cmd->add_option(
       "--fusion", fusion,

@@ -64,8 +64,7 @@ void AddEvalCommand(CLI::App& app) {
                   "sequence folder with ground-truth depth, or "
                   "synthetic:<seed>:<frames>[:<plain wall chance>]")
       ->required();
-  cmd->add_option("--camera", camera,
-                  "override the dataset folder's intrinsics: fx,fy,cx,cy[,k1,k2,p1,p2[,k3]]");
+  cmd->add_option("--camera", camera, kCameraHelp);
   cmd->add_option("--register-depth", register_depth, kRegisterDepthHelp);
   cmd->add_option("--samples", samples_text, "comma-separated sample counts")
       ->capture_default_str();

@@ -39,8 +39,7 @@ void AddEvalmapCommand(CLI::App& app) {
   cmd->add_option("--backends", backends, "backends to compare")->delimiter(',')->capture_default_str();
   cmd->add_option("--model", model, "model file for the cnn backend");
   cmd->add_option("--max-frames", max_frames, "use only the first N frames");
-  cmd->add_option("--camera", camera,
-                  "override the sequence's intrinsics: fx,fy,cx,cy[,k1,k2,p1,p2[,k3]] (camera)");
+  cmd->add_option("--camera", camera, kCameraHelp);
   cmd->add_option("--register-depth", register_depth, kRegisterDepthHelp);
   cmd->add_option(
       "--fusion", fusion,

@@ -29,6 +29,9 @@ PinholeCamera ParseCamera(const std::string& text);
 // rotation), SequenceOptions::depth_registration; throws s2d::Error naming the
 // option. Defined in cmd_info.cc.
 DepthRegistration ParseDepthRegistration(const std::string& text);
+inline constexpr const char* kCameraHelp =
+    "override the sequence's intrinsics: fx,fy,cx,cy[,k1,k2,p1,p2[,k3]] (OpenCV's distortion); "
+    "with --register-depth, the colour camera's";
 inline constexpr const char* kRegisterDepthHelp =
     "fx,fy,cx,cy,x,y,z: the depth images are a camera of their own, not registered to the "
     "colour images (e.g. 7-Scenes): its intrinsics, and where the colour camera sits in its "

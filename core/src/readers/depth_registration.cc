@@ -1,6 +1,8 @@
 // Depth images of one camera seen from another (unregistered RGB-D): the
 // projection itself, and the sequence wrapper that applies it to every frame.
 #include <cmath>
+#include <memory>
+#include <mutex>
 #include <utility>
 
 #include "readers/readers.h"
@@ -69,8 +71,8 @@ class RegisteredDepthSequence : public RgbdSequence {
                     std::to_string(frame.depth.cols) + "x" + std::to_string(frame.depth.rows) +
                     ", the registration's depth camera " + std::to_string(depth_camera.width()) +
                     "x" + std::to_string(depth_camera.height()));
-      frame.depth = ProjectDepthIntoCamera(frame.depth, depth_camera, frame.camera,
-                                           registration_.depth_from_colour.inverse());
+      frame.depth = ProjectDepthAlongRays(frame.depth, *RaysOf(depth_camera), frame.camera,
+                                          registration_.depth_from_colour.inverse());
     }
     if (frame.world_from_cam)
       frame.world_from_cam = *frame.world_from_cam * registration_.depth_from_colour;
@@ -84,8 +86,25 @@ class RegisteredDepthSequence : public RgbdSequence {
   bool HasDepth() const override { return base_->HasDepth(); }
 
  private:
+  // The depth pixels' rays, computed once per depth image size (with lens
+  // distortion 300k undistortions, ~0.1 s), not per frame. Frame() may run on
+  // several threads (the frame prefetcher).
+  std::shared_ptr<const std::vector<Eigen::Vector2f>> RaysOf(
+      const PinholeCamera& depth_camera) const {
+    std::lock_guard<std::mutex> lock(rays_mutex_);
+    const cv::Size size(depth_camera.width(), depth_camera.height());
+    if (!rays_ || size != rays_size_) {
+      rays_ = std::make_shared<const std::vector<Eigen::Vector2f>>(PixelRays(depth_camera));
+      rays_size_ = size;
+    }
+    return rays_;
+  }
+
   std::unique_ptr<RgbdSequence> base_;
   DepthRegistration registration_;
+  mutable std::mutex rays_mutex_;
+  mutable std::shared_ptr<const std::vector<Eigen::Vector2f>> rays_;
+  mutable cv::Size rays_size_;
 };
 
 }  // namespace
