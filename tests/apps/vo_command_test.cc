@@ -1,4 +1,5 @@
-// `s2d vo -o`: its three files are one unit (RunOutputs), replacing an earlier
+// `s2d vo -o`: its files (trajectory, keyframes, landmarks, and the sequence's
+// poses where it has them) are one unit (RunOutputs), replacing an earlier
 // run's and removing a killed run's leftovers.
 #include <sys/wait.h>
 #include <unistd.h>
