@@ -20,61 +20,12 @@
 
 namespace s2d::app {
 
-namespace {
-
-// "a,b,c" -> numbers; throws naming the option and the item that is not one.
-std::vector<double> ParseNumbers(const std::string& text, const std::string& option) {
-  std::vector<double> v;
-  for (const std::string& item : Split(text, ',')) {
-    try {
-      size_t used = 0;
-      v.push_back(std::stod(item, &used));
-      if (used != item.size()) throw std::invalid_argument(item);
-    } catch (const std::exception&) {
-      throw Error(option + " '" + text + "': '" + item + "' is not a number");
-    }
-  }
-  return v;
-}
-
-}  // namespace
-
 Eigen::Vector3d ParseCameraOffset(const std::string& text) {
   const std::vector<double> v = ParseNumbers(text, "--gt-camera-offset");
   if (v.size() != 3 || !std::isfinite(v[0]) || !std::isfinite(v[1]) || !std::isfinite(v[2]))
     throw Error("--gt-camera-offset '" + text +
                 "': expected three finite numbers x,y,z in metres, e.g. 0.025,0,0");
   return {v[0], v[1], v[2]};
-}
-
-PinholeCamera ParseCamera(const std::string& text) {
-  const std::vector<double> v = ParseNumbers(text, "--camera");
-  if ((v.size() != 4 && v.size() != 8 && v.size() != 9) || v[0] == 0 || v[1] == 0) {
-    throw Error("--camera '" + text +
-                "': expected fx,fy,cx,cy with fx, fy non-zero, optionally followed by "
-                "OpenCV's distortion k1,k2,p1,p2[,k3]");
-  }
-  Distortion distortion;
-  if (v.size() >= 8) distortion = {v[4], v[5], v[6], v[7], v.size() == 9 ? v[8] : 0.0};
-  const PinholeCamera camera(v[0], v[1], v[2], v[3], 0, 0, distortion);
-  CheckIntrinsics(camera, "--camera '" + text + "'");
-  return camera;
-}
-
-DepthRegistration ParseDepthRegistration(const std::string& text) {
-  const std::vector<double> v = ParseNumbers(text, "--register-depth");
-  const bool finite = std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x); });
-  if (v.size() != 7 || !finite || v[0] == 0 || v[1] == 0) {
-    throw Error("--register-depth '" + text +
-                "': expected fx,fy,cx,cy,x,y,z: the depth images' intrinsics (fx, fy non-zero) "
-                "and where the colour camera sits in the depth camera's frame, in metres "
-                "(e.g. 585,585,320,240,0.03,0,0; scripts/rgbd_edge_alignment.py estimates them)");
-  }
-  DepthRegistration r;
-  r.depth_camera = PinholeCamera(v[0], v[1], v[2], v[3], 0, 0);
-  CheckIntrinsics(r.depth_camera, "--register-depth '" + text + "'");
-  r.depth_from_colour.translation() = Eigen::Vector3d(v[4], v[5], v[6]);
-  return r;
 }
 
 SequenceOptions ParseSequenceOptions(const std::string& format, const std::string& camera,

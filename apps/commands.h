@@ -21,14 +21,8 @@ void AddDensemapCommand(CLI::App& app);   // cmd_densemap.cc
 void AddEvalmapCommand(CLI::App& app);    // cmd_evalmap.cc
 void AddLidarCommand(CLI::App& app);      // cmd_lidar.cc
 
-// --camera "fx,fy,cx,cy" -> camera with width/height 0 (taken from the images);
-// throws s2d::Error naming the option. Defined in cmd_info.cc.
-PinholeCamera ParseCamera(const std::string& text);
-// --register-depth "fx,fy,cx,cy,x,y,z": the depth images' own intrinsics and
-// the colour camera's position in the depth camera's frame (metres; no
-// rotation), SequenceOptions::depth_registration; throws s2d::Error naming the
-// option. Defined in cmd_info.cc.
-DepthRegistration ParseDepthRegistration(const std::string& text);
+// ParseCamera and ParseDepthRegistration (s2d/core/dataset.h) read --camera and
+// --register-depth.
 inline constexpr const char* kCameraHelp =
     "override the sequence's intrinsics: fx,fy,cx,cy[,k1,k2,p1,p2[,k3]] (OpenCV's distortion); "
     "with --register-depth, the colour camera's";

@@ -1,6 +1,8 @@
 // Format detection and dispatch to the readers in src/readers/ (one per layout).
 #include "s2d/core/dataset.h"
 
+#include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <functional>
 #include <vector>
@@ -8,6 +10,7 @@
 #include "readers/readers.h"
 #include "s2d/core/error.h"
 #include "s2d/core/file_util.h"
+#include "s2d/core/limits.h"
 #include "s2d/core/text.h"
 
 namespace s2d {
@@ -182,6 +185,36 @@ std::unique_ptr<RgbdSequence> OpenSequence(const std::string& path,
                              " but the sequence has " + std::to_string(n) + " frames");
   return std::make_unique<FrameRangeSequence>(std::move(sequence), range,
                                               path.substr(folder.size()));
+}
+
+PinholeCamera ParseCamera(const std::string& text, const std::string& what) {
+  const std::vector<double> v = ParseNumbers(text, what);
+  if ((v.size() != 4 && v.size() != 8 && v.size() != 9) || v[0] == 0 || v[1] == 0) {
+    throw Error(what + " '" + text +
+                "': expected fx,fy,cx,cy with fx, fy non-zero, optionally followed by "
+                "OpenCV's distortion k1,k2,p1,p2[,k3]");
+  }
+  Distortion distortion;
+  if (v.size() >= 8) distortion = {v[4], v[5], v[6], v[7], v.size() == 9 ? v[8] : 0.0};
+  const PinholeCamera camera(v[0], v[1], v[2], v[3], 0, 0, distortion);
+  CheckIntrinsics(camera, what + " '" + text + "'");
+  return camera;
+}
+
+DepthRegistration ParseDepthRegistration(const std::string& text, const std::string& what) {
+  const std::vector<double> v = ParseNumbers(text, what);
+  const bool finite = std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x); });
+  if (v.size() != 7 || !finite || v[0] == 0 || v[1] == 0) {
+    throw Error(what + " '" + text +
+                "': expected fx,fy,cx,cy,x,y,z: the depth images' intrinsics (fx, fy non-zero) "
+                "and where the colour camera sits in the depth camera's frame, in metres "
+                "(e.g. 585,585,320,240,0.03,0,0; scripts/rgbd_edge_alignment.py estimates them)");
+  }
+  DepthRegistration r;
+  r.depth_camera = PinholeCamera(v[0], v[1], v[2], v[3], 0, 0);
+  CheckIntrinsics(r.depth_camera, what + " '" + text + "'");
+  r.depth_from_colour.translation() = Eigen::Vector3d(v[4], v[5], v[6]);
+  return r;
 }
 
 }  // namespace s2d

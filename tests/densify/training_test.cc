@@ -331,6 +331,54 @@ TEST(Training, RealFramesFromARangeMixWithSyntheticByWeight) {
   EXPECT_THROW(train::MakeTrainSource(c, false), Error);
 }
 
+// register_depth / sequence_camera open an entry as s2d vo --register-depth
+// --camera opens it: the depth the net learns from is the colour camera's.
+TEST(Training, UnregisteredDepthIsProjectedIntoTheColourCameraOfItsEntry) {
+  TrainConfig c = TinyConfig();
+  c.data_root = testing::SharedDataDir();
+  c.train_data = "kitchen_sequence[0:20], kitchen_sequence[20:30]";
+  c.val_data = "kitchen_sequence[40:42]";
+  c.register_depth = "kitchen_sequence[0:20]=585,585,320,240,0.03,0,0; "
+                     "kitchen_sequence[40:42]=585,585,320,240,0.03,0,0";
+  c.sequence_camera = "kitchen_sequence[0:20]=526.5,526.5,322,238";
+  const auto source = train::MakeTrainSource(c, false);
+  ASSERT_EQ(source->size(), 30u);
+  SequenceOptions registered;
+  registered.camera = ParseCamera("526.5,526.5,322,238");
+  registered.depth_registration = ParseDepthRegistration("585,585,320,240,0.03,0,0");
+  const std::string kitchen = testing::SharedData("kitchen_sequence");
+  const auto expected = OpenSequence(kitchen + "[0:20]", registered);
+  const auto as_given = OpenSequence(kitchen);
+  cv::Mat rgb, depth;
+  source->Get(5, &rgb, &depth);
+  EXPECT_EQ(cv::norm(depth, expected->Frame(5).depth, cv::NORM_INF), 0);
+  EXPECT_GT(cv::norm(depth, as_given->Frame(5).depth, cv::NORM_INF), 0.1);
+  source->Get(20 + 3, &rgb, &depth);  // the second entry is not named: as given
+  EXPECT_EQ(cv::norm(depth, as_given->Frame(23).depth, cv::NORM_INF), 0);
+  const auto options = train::SequenceOptionsByEntry(c);
+  ASSERT_EQ(options.count("kitchen_sequence[40:42]"), 1u);
+  EXPECT_TRUE(options.at("kitchen_sequence[40:42]").depth_registration.has_value());
+  EXPECT_FALSE(options.at("kitchen_sequence[40:42]").camera.has_value());
+  EXPECT_EQ(options.count("kitchen_sequence[20:30]"), 0u);
+
+  for (const char* bad : {"kitchen_sequence=585,585,320,240,0.03,0,0",  // not an entry
+                          "kitchen_sequence[0:20]=585,585,320,240,0.03,0",
+                          "kitchen_sequence[0:20]=585,585,320,240,0.03,0,x",
+                          "585,585,320,240,0.03,0,0", "synthetic=585,585,320,240,0.03,0,0"}) {
+    TrainConfig b = c;
+    b.register_depth = bad;
+    if (std::string(bad).rfind("synthetic", 0) == 0) b.train_data += ", synthetic";
+    try {
+      train::MakeTrainSource(b, false);
+      ADD_FAILURE() << bad << " was accepted";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("train.register_depth"), std::string::npos) << e.what();
+    }
+  }
+  c.sequence_camera = "kitchen_sequence[0:20]=0,526.5,322,238";
+  EXPECT_THROW(train::SequenceOptionsByEntry(c), Error);
+}
+
 TEST(Training, VoKeyframesGiveTheirLandmarksAsSamples) {
   TrainConfig c = TinyConfig();
   c.data_root = testing::SharedDataDir();

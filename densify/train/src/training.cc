@@ -185,6 +185,8 @@ std::string Fingerprint(const TrainConfig& c) {
   if (c.sensor_effects.probability > 0) s << "/sensor-effects-" << c.sensor_effects.probability;
   if (c.landmark_samples_share > 0)
     s << "/landmarks-" << c.landmark_samples_share << "-" << c.landmark_samples;
+  if (!c.register_depth.empty()) s << "/register-depth-" << c.register_depth;
+  if (!c.sequence_camera.empty()) s << "/camera-" << c.sequence_camera;
   return s.str();
 }
 
@@ -292,9 +294,12 @@ struct Validation {
 Validation MakeValidation(const TrainConfig& config, bool verbose) {
   Validation v;
   if (config.val_data.empty()) return v;
+  const std::map<std::string, SequenceOptions> options = SequenceOptionsByEntry(config);
+  const auto val_options = options.find(Trim(config.val_data));
   const std::vector<EvalFrame> frames =
       LoadEvalFrames(ResolveDataPath(config, config.val_data), config.max_val_frames,
-                     config.num_threads);
+                     config.num_threads,
+                     val_options == options.end() ? SequenceOptions{} : val_options->second);
   for (size_t i = 0; i < frames.size(); ++i) {
     SamplerOptions sampler = config.sampler;
     if (!config.model.UsesDepth()) sampler.num_samples = 0;

@@ -171,7 +171,8 @@ std::string ResolveDataPath(const TrainConfig& config, const std::string& entry)
 namespace {
 
 // A sequence folder, or a folder of sequence folders (nyudepthv2/train/<scene>).
-void AddSequences(const std::string& path, SequenceSource* source, bool verbose) {
+void AddSequences(const std::string& path, const SequenceOptions& options, SequenceSource* source,
+                  bool verbose) {
   FrameRange range;
   bool has_range = false;
   if (!IsDirectory(SplitFrameRange(path, &range, &has_range)))
@@ -183,14 +184,14 @@ void AddSequences(const std::string& path, SequenceSource* source, bool verbose)
     for (const std::string& name : ListDirectory(path)) {
       const std::string sub = JoinPath(path, name);
       if (!IsDirectory(sub)) continue;
-      AddSequences(sub, source, false);
+      AddSequences(sub, options, source, false);
       ++added;
     }
     if (added == 0) throw;
     if (verbose) std::fprintf(stderr, "train data: %s: %d sequences\n", path.c_str(), added);
     return;
   }
-  auto sequence = OpenSequence(path);
+  auto sequence = OpenSequence(path, options);
   if (!sequence->HasDepth())
     throw Error(path + ": this sequence has no ground-truth depth to train on");
   if (verbose)
@@ -199,7 +200,47 @@ void AddSequences(const std::string& path, SequenceSource* source, bool verbose)
   source->Add(std::move(sequence));
 }
 
+// "<entry>=<text>; ..." of TrainConfig `field`, each text read by `parse`
+// into the entry's options.
+template <class Parse>
+void ReadEntryOptions(const TrainConfig& config, const std::string& field, const std::string& text,
+                      Parse parse, std::map<std::string, SequenceOptions>* options) {
+  std::vector<std::string> entries = SplitList(config.train_data);
+  if (!config.val_data.empty()) entries.push_back(Trim(config.val_data));
+  for (const std::string& raw : Split(text, ';')) {
+    const std::string item = Trim(raw);
+    if (item.empty()) continue;
+    const size_t eq = item.rfind('=');
+    const std::string entry = eq == std::string::npos ? "" : Trim(item.substr(0, eq));
+    const std::string numbers = eq == std::string::npos ? "" : Trim(item.substr(eq + 1));
+    if (entry.empty() || numbers.empty())
+      throw Error("train." + field + ": '" + item + "' is not '<train_data entry>=<numbers>'");
+    if (std::find(entries.begin(), entries.end(), entry) == entries.end())
+      throw Error("train." + field + ": '" + entry +
+                  "' is neither one of train_data's entries ('" + config.train_data +
+                  "') nor val_data ('" + config.val_data + "')");
+    if (entry.rfind("synthetic", 0) == 0)
+      throw Error("train." + field + ": '" + entry + "' is rendered, not read from a sequence");
+    parse(numbers, "train." + field + " (" + entry + ")", &(*options)[entry]);
+  }
+}
+
 }  // namespace
+
+std::map<std::string, SequenceOptions> SequenceOptionsByEntry(const TrainConfig& config) {
+  std::map<std::string, SequenceOptions> options;
+  ReadEntryOptions(config, "register_depth", config.register_depth,
+                   [](const std::string& text, const std::string& what, SequenceOptions* o) {
+                     o->depth_registration = ParseDepthRegistration(text, what);
+                   },
+                   &options);
+  ReadEntryOptions(config, "sequence_camera", config.sequence_camera,
+                   [](const std::string& text, const std::string& what, SequenceOptions* o) {
+                     o->camera = ParseCamera(text, what);
+                   },
+                   &options);
+  return options;
+}
 
 void RenderSyntheticViews(int scene_seed, int num_views, int width, int height,
                           double plain_wall_chance, int num_threads, std::vector<cv::Mat>* rgbs,
@@ -274,6 +315,7 @@ std::unique_ptr<FrameSource> MakeTrainSource(const TrainConfig& config, bool ver
                   config.train_data + "')");
     landmark_files.push_back({entry, path});
   }
+  const std::map<std::string, SequenceOptions> options = SequenceOptionsByEntry(config);
   auto all = std::make_unique<ConcatSource>();
   for (size_t e = 0; e < entries.size(); ++e) {
     std::unique_ptr<FrameSource> part;
@@ -281,7 +323,10 @@ std::unique_ptr<FrameSource> MakeTrainSource(const TrainConfig& config, bool ver
       part = MakeSyntheticPool(config.synthetic, config.num_threads, verbose);
     } else {
       auto sequences = std::make_unique<SequenceSource>();
-      AddSequences(ResolveDataPath(config, entries[e]), sequences.get(), verbose);
+      const auto entry_options = options.find(entries[e]);
+      AddSequences(ResolveDataPath(config, entries[e]),
+                   entry_options == options.end() ? SequenceOptions{} : entry_options->second,
+                   sequences.get(), verbose);
       for (const auto& [entry, path] : landmark_files) {
         if (entry != entries[e]) continue;
         if (sequences->num_sequences() != 1)

@@ -65,6 +65,11 @@ std::unique_ptr<FrameSource> MakeTrainSource(const TrainConfig& config, bool ver
 std::string ResolveDataPath(const TrainConfig& config, const std::string& entry);
 // Splits a comma-separated list, trimming blanks and dropping empty entries.
 std::vector<std::string> SplitList(const std::string& s);
+// How each train_data / val_data entry is opened (TrainConfig::register_depth
+// and sequence_camera), by entry as written there; entries not named open with
+// the defaults. Throws s2d::Error naming the field and the item for a
+// malformed item or an entry that is neither.
+std::map<std::string, SequenceOptions> SequenceOptionsByEntry(const TrainConfig& config);
 
 // One network-ready sample: crop-size rgb (CV_8UC3), sparse and dense depth
 // (CV_32F m). prefilled: the depth channel (net::PrefillDepth) when the

@@ -48,6 +48,16 @@ struct SequenceOptions {
   std::optional<DepthRegistration> depth_registration;
 };
 
+// The text forms of a camera and a registration, as s2d's options and config
+// fields write them. Each throws s2d::Error naming `what` (the option or the
+// field), the text and the problem.
+// "fx,fy,cx,cy[,k1,k2,p1,p2[,k3]]" (OpenCV's distortion): width/height 0, the images'.
+PinholeCamera ParseCamera(const std::string& text, const std::string& what = "--camera");
+// "fx,fy,cx,cy,x,y,z": the depth images' intrinsics and where the colour camera
+// sits in the depth camera's frame (metres; no rotation).
+DepthRegistration ParseDepthRegistration(const std::string& text,
+                                         const std::string& what = "--register-depth");
+
 // Detects the layout of `path` (see README, "Datasets"). Throws if none matches.
 std::string DetectSequenceFormat(const std::string& path);
 // Opens `path` with the detected (or forced) format. Throws s2d::Error naming

@@ -1,8 +1,11 @@
 #pragma once
 // Splitting and trimming of the short lists that options and small text files
 // hold (and write): frame ranges "0:350:5", sampler mixes "uniform+orb", comma lists.
+#include <stdexcept>
 #include <string>
 #include <vector>
+
+#include "s2d/core/error.h"
 
 namespace s2d {
 
@@ -33,6 +36,22 @@ inline std::string Trim(const std::string& s) {
   if (b == std::string::npos) return "";
   const size_t e = s.find_last_not_of(" \t\r");
   return s.substr(b, e - b + 1);
+}
+
+// "a,b,c" -> numbers; throws s2d::Error naming `what` (an option or a config
+// field), the text and the item that is not a number.
+inline std::vector<double> ParseNumbers(const std::string& text, const std::string& what) {
+  std::vector<double> numbers;
+  for (const std::string& item : Split(text, ',')) {
+    try {
+      size_t used = 0;
+      numbers.push_back(std::stod(item, &used));
+      if (used != item.size()) throw std::invalid_argument(item);
+    } catch (const std::exception&) {
+      throw Error(what + " '" + text + "': '" + item + "' is not a number");
+    }
+  }
+  return numbers;
 }
 
 }  // namespace s2d

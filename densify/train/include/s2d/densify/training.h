@@ -107,6 +107,17 @@ struct TrainConfig {
   // from ("" = the working directory), so a recipe names its data the same way
   // on every machine (`s2d train --data-root`).
   std::string data_root;
+  // Sequences whose depth images come from a camera of their own, not
+  // registered to the colour images (kitchen_sequence, 7-Scenes): each
+  // frame's depth is projected into the colour camera, as `s2d vo
+  // --register-depth` does. "<entry>=fx,fy,cx,cy,x,y,z; ..." gives the depth
+  // camera's intrinsics and where the colour camera sits in its frame
+  // (metres); sequence_camera "<entry>=fx,fy,cx,cy; ..." overrides an entry's
+  // intrinsics (with register_depth: the colour camera's, as --camera). An
+  // entry is one of train_data's or val_data, written as there; ';' separates
+  // the entries because the numbers take the commas.
+  std::string register_depth;
+  std::string sequence_camera;
   SyntheticDataConfig synthetic;
   // Frames from sequence folders (real sensors): the loss ignores ground truth
   // within this many pixels (of the network input) of a depth edge or hole.
@@ -170,6 +181,8 @@ struct TrainConfig {
     v("train_data", train_data);
     v("train_weights", train_weights);
     v("data_root", data_root);
+    v("register_depth", register_depth);
+    v("sequence_camera", sequence_camera);
     v("synthetic", synthetic);
     v("sensor_edge_margin_px", sensor_edge_margin_px);
     v("sensor_effects", sensor_effects);
