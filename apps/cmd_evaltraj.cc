@@ -76,15 +76,27 @@ void AddEvalTrajCommand(CLI::App& app) {
     if (e.gt_path_length > 0) {
       std::printf("ATE Sim(3) / path length: %.2f %%\n", 100 * e.ate_sim3_rmse / e.gt_path_length);
     }
-    PrintWindowScales(e);
+    PrintScaleDriftAndRotationGain(e);
   });
 }
 
-void PrintWindowScales(const TrajectoryErrors& e) {
-  if (e.window_scales.size() < 2) return;
-  std::printf("Sim(3) scale per %d ground-truth frames:", e.scale_window);
-  for (double scale : e.window_scales) std::printf(" %.3f", scale);
-  std::printf(" -> scale drift %.2f %%\n", 100 * e.scale_drift);
+void PrintScaleDriftAndRotationGain(const TrajectoryErrors& e) {
+  if (e.window_scales.size() >= 2) {
+    std::printf("Sim(3) scale per %d ground-truth frames:", e.scale_window);
+    for (double scale : e.window_scales) std::printf(" %.3f", scale);
+    std::printf(" -> scale drift %.2f %%\n", 100 * e.scale_drift);
+  }
+  if (e.rotation_gain_all > 0) {
+    // A focal length off by a factor k scales the turns about x and y by 1/k.
+    const double x = e.rotation_gain.x(), y = e.rotation_gain.y();
+    const char* hint = x < 0.95 && y < 0.95   ? " (under 1 about x and y: focal length too long?)"
+                       : x > 1.05 && y > 1.05 ? " (over 1 about x and y: focal length too short?)"
+                                              : "";
+    std::printf(
+        "rotation gain (estimate / ground truth, rotations over %d poses): %.3f; x %.3f, y %.3f, "
+        "roll %.3f%s\n",
+        e.rotation_delta, e.rotation_gain_all, x, y, e.rotation_gain.z(), hint);
+  }
 }
 
 }  // namespace s2d::app

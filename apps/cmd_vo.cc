@@ -125,7 +125,7 @@ void PrintErrors(const TrajectoryErrors& e) {
       e.ate_sim3_rmse, Percent(e.ate_sim3_rmse, e.gt_path_length), e.gt_path_length,
       e.ate_se3_rmse, Percent(e.ate_se3_rmse, e.gt_path_length), e.sim3_scale, e.rpe_delta,
       e.rpe_trans_rmse, e.rpe_rot_rmse_deg, e.matched_poses);
-  PrintWindowScales(e);
+  PrintScaleDriftAndRotationGain(e);
 }
 
 // The map's scale against the sequence's measured depth (frame 0's depth is

@@ -39,8 +39,9 @@ SequenceOptions ParseSequenceOptions(const std::string& format, const std::strin
 // the tracked camera sits on the rig, OffsetCameraTrajectory); throws
 // s2d::Error naming the option. Defined in cmd_info.cc.
 Eigen::Vector3d ParseCameraOffset(const std::string& text);
-// "Sim(3) scale per N ground-truth frames: ... -> scale drift X %" (s2d vo and
-// s2d evaltraj); nothing with fewer than 2 windows. Defined in cmd_evaltraj.cc.
-void PrintWindowScales(const TrajectoryErrors& errors);
+// "Sim(3) scale per N ground-truth frames: ... -> scale drift X %" (nothing
+// with fewer than 2 windows) and "rotation gain ..." (s2d vo and s2d
+// evaltraj). Defined in cmd_evaltraj.cc.
+void PrintScaleDriftAndRotationGain(const TrajectoryErrors& errors);
 
 }  // namespace s2d::app

@@ -2,7 +2,9 @@
 # Densify benchmark table (models/README.md): `s2d eval` of one or more models
 # against the best classical fill, at 50, 200 and 500 samples, per sampler:
 #   - kitchen_sequence frames 400-499, the real held-out set (training recipes
-#     may use frames 0-349 of the same room: 50 frames of gap);
+#     may use frames 0-349 of the same room: 50 frames of gap), as given and
+#     with its depth registered to colour (the fit of
+#     scripts/rgbd_edge_alignment.py; docs/datasets.md);
 #   - the out-of-room real sets no recipe trains on (box_sequence, nyu_five,
 #     iclnuim_five, single_frames);
 #   - the synthetic hold-out (rooms 800000.., never trained on), and the same
@@ -25,17 +27,21 @@ OUT=${OUT:-out/bench_densify}
 mkdir -p "$OUT"
 model_args=()
 for m in "${MODELS[@]}"; do model_args+=(--model "$m"); done
-sets=("kitchen_test|$DATA/kitchen_sequence[400:500]" "box|$DATA/box_sequence"
+# name|dataset[|options of s2d eval that open it]
+kitchen_registration="--camera 526.5,526.5,322,238 --register-depth 585,585,320,240,0.03,0,0"
+sets=("kitchen_test|$DATA/kitchen_sequence[400:500]"
+      "kitchen_test_registered|$DATA/kitchen_sequence[400:500]|$kitchen_registration"
+      "box|$DATA/box_sequence"
       "nyu_five|$DATA/nyu_five" "iclnuim_five|$DATA/iclnuim_five"
       "single_frames|$DATA/single_frames" "synthetic_holdout|synthetic:800000:48"
       "synthetic_plain_holdout|synthetic:800000:48:1")
 for entry in "${sets[@]}"; do
-  name=${entry%%|*}
-  dataset=${entry#*|}
+  IFS='|' read -r name dataset open_options <<<"$entry"
+  read -r -a open_args <<<"$open_options"
   for sampler in $SAMPLERS; do
     dir="$OUT/${name}_$sampler"
     echo "[bench_densify] $name, sampler $sampler" >&2
-    "$S2D" eval "${model_args[@]}" --method delaunay,bilateral --dataset "$dataset" \
+    "$S2D" eval "${model_args[@]}" --method delaunay,bilateral --dataset "$dataset" "${open_args[@]}" \
       --samples 50,200,500 --sampler "$sampler" --panels 2 -o "$dir" >"$dir.log" 2>&1 ||
       { cat "$dir.log"; exit 1; }
     echo "## $name, --sampler $sampler"

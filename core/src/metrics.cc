@@ -258,6 +258,27 @@ TrajectoryErrors EvaluateTrajectory(const Trajectory& gt, const Trajectory& est,
     out.rpe_trans_rmse = std::sqrt(se_t / count);
     out.rpe_rot_rmse_deg = std::sqrt(se_r / count);
   }
+
+  const size_t rotation_delta = static_cast<size_t>(out.rotation_delta);
+  Eigen::Vector3d est_dot_gt = Eigen::Vector3d::Zero(), gt_dot_gt = Eigen::Vector3d::Zero();
+  size_t pairs = 0;
+  for (size_t k = 0; k + rotation_delta < matches.size(); ++k, ++pairs) {
+    const auto relative = [&](const Trajectory& t, size_t a, size_t b) {
+      const Eigen::AngleAxisd r(t[a].world_from_cam.linear().transpose() *
+                                t[b].world_from_cam.linear());
+      return Eigen::Vector3d(r.angle() * r.axis());
+    };
+    const Eigen::Vector3d g = relative(gt, matches[k].first, matches[k + rotation_delta].first);
+    const Eigen::Vector3d e = relative(est, matches[k].second, matches[k + rotation_delta].second);
+    est_dot_gt += e.cwiseProduct(g);
+    gt_dot_gt += g.cwiseProduct(g);
+  }
+  // An axis the camera hardly turns about (RMS under 0.006 degrees) has no gain to measure.
+  const double min_turn = static_cast<double>(pairs) * 1e-4 * 1e-4;
+  for (int axis = 0; axis < 3; ++axis)
+    if (gt_dot_gt[axis] > min_turn) out.rotation_gain[axis] = est_dot_gt[axis] / gt_dot_gt[axis];
+  if (pairs > 0 && gt_dot_gt.sum() > min_turn)
+    out.rotation_gain_all = est_dot_gt.sum() / gt_dot_gt.sum();
   return out;
 }
 

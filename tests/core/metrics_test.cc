@@ -150,11 +150,44 @@ TEST(EvaluateTrajectory, Sim3TransformedTrajectoryAlignsBack) {
   EXPECT_LT(err.rpe_trans_rmse, 1e-9);
   EXPECT_LT(err.rpe_rot_rmse_deg, 1e-5);
   EXPECT_GT(err.ate_se3_rmse, 0.1);  // without scale the alignment cannot fit
+  // The same relative rotations: a gain of 1 about the axes the camera turns.
+  EXPECT_NEAR(err.rotation_gain_all, 1, 1e-9);
+  EXPECT_NEAR(err.rotation_gain.x(), 1, 1e-9);
+  EXPECT_NEAR(err.rotation_gain.y(), 1, 1e-9);
   double length = 0;
   for (size_t i = 1; i < gt.size(); ++i) {
     length += (gt[i].world_from_cam.translation() - gt[i - 1].world_from_cam.translation()).norm();
   }
   EXPECT_NEAR(err.gt_path_length, length, 1e-9);
+}
+
+// An estimate that pans 10 % too little about the camera's y (what a focal
+// length 10 % too long gives) has a y gain of 0.9, in any world frame.
+TEST(EvaluateTrajectory, RotationGainIsHowMuchOfEachTurnTheEstimateMakes) {
+  std::mt19937 rng(5);
+  const Eigen::Matrix3d world = RandomRotation(rng);
+  Trajectory gt, est;
+  for (int i = 0; i < 60; ++i) {
+    const double pan = 0.5 * std::sin(i / 10.0);
+    StampedPose g;
+    g.timestamp = i / 30.0;
+    g.world_from_cam.linear() = Eigen::AngleAxisd(pan, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    g.world_from_cam.translation() = Eigen::Vector3d(0.01 * i, 0, 0);
+    StampedPose e = g;
+    e.world_from_cam.linear() =
+        world * Eigen::AngleAxisd(0.9 * pan, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    e.world_from_cam.translation() = world * g.world_from_cam.translation();
+    gt.push_back(g);
+    est.push_back(e);
+  }
+  const TrajectoryErrors err = EvaluateTrajectory(gt, est);
+  EXPECT_EQ(err.rotation_delta, 15);
+  EXPECT_NEAR(err.rotation_gain.y(), 0.9, 1e-9);
+  EXPECT_NEAR(err.rotation_gain_all, 0.9, 1e-9);
+  EXPECT_EQ(err.rotation_gain.x(), 0);  // no turn about x to measure
+  // Too few poses for one pair: no gain.
+  const Trajectory few_gt(gt.begin(), gt.begin() + 10), few_est(est.begin(), est.begin() + 10);
+  EXPECT_EQ(EvaluateTrajectory(few_gt, few_est).rotation_gain_all, 0);
 }
 
 TEST(EvaluateTrajectory, NoisyPositionsGiveNoiseSizedAte) {
