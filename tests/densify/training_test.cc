@@ -338,8 +338,9 @@ TEST(Training, UnregisteredDepthIsProjectedIntoTheColourCameraOfItsEntry) {
   c.data_root = testing::SharedDataDir();
   c.train_data = "kitchen_sequence[0:20], kitchen_sequence[20:30]";
   c.val_data = "kitchen_sequence[40:42]";
-  c.register_depth = "kitchen_sequence[0:20]=585,585,320,240,0.03,0,0; "
-                     "kitchen_sequence[40:42]=585,585,320,240,0.03,0,0";
+  c.register_depth =
+      "kitchen_sequence[0:20]=585,585,320,240,0.03,0,0; "
+      "kitchen_sequence[40:42]=585,585,320,240,0.03,0,0";
   c.sequence_camera = "kitchen_sequence[0:20]=526.5,526.5,322,238";
   const auto source = train::MakeTrainSource(c, false);
   ASSERT_EQ(source->size(), 30u);

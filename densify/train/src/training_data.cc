@@ -216,9 +216,8 @@ void ReadEntryOptions(const TrainConfig& config, const std::string& field, const
     if (entry.empty() || numbers.empty())
       throw Error("train." + field + ": '" + item + "' is not '<train_data entry>=<numbers>'");
     if (std::find(entries.begin(), entries.end(), entry) == entries.end())
-      throw Error("train." + field + ": '" + entry +
-                  "' is neither one of train_data's entries ('" + config.train_data +
-                  "') nor val_data ('" + config.val_data + "')");
+      throw Error("train." + field + ": '" + entry + "' is neither one of train_data's entries ('" +
+                  config.train_data + "') nor val_data ('" + config.val_data + "')");
     if (entry.rfind("synthetic", 0) == 0)
       throw Error("train." + field + ": '" + entry + "' is rendered, not read from a sequence");
     parse(numbers, "train." + field + " (" + entry + ")", &(*options)[entry]);
@@ -229,16 +228,18 @@ void ReadEntryOptions(const TrainConfig& config, const std::string& field, const
 
 std::map<std::string, SequenceOptions> SequenceOptionsByEntry(const TrainConfig& config) {
   std::map<std::string, SequenceOptions> options;
-  ReadEntryOptions(config, "register_depth", config.register_depth,
-                   [](const std::string& text, const std::string& what, SequenceOptions* o) {
-                     o->depth_registration = ParseDepthRegistration(text, what);
-                   },
-                   &options);
-  ReadEntryOptions(config, "sequence_camera", config.sequence_camera,
-                   [](const std::string& text, const std::string& what, SequenceOptions* o) {
-                     o->camera = ParseCamera(text, what);
-                   },
-                   &options);
+  ReadEntryOptions(
+      config, "register_depth", config.register_depth,
+      [](const std::string& text, const std::string& what, SequenceOptions* o) {
+        o->depth_registration = ParseDepthRegistration(text, what);
+      },
+      &options);
+  ReadEntryOptions(
+      config, "sequence_camera", config.sequence_camera,
+      [](const std::string& text, const std::string& what, SequenceOptions* o) {
+        o->camera = ParseCamera(text, what);
+      },
+      &options);
   return options;
 }
 
