@@ -3,7 +3,9 @@
 #include <H5Cpp.h>
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -227,6 +229,30 @@ TEST(DepthRegistration, KitchenDepthRegisteredMeetsColourEdgesAndPosesMoveToTheC
   }
   std::printf("kitchen edge alignment: as given %.1f, registered %.1f\n", before, after);
   EXPECT_GT(after, 1.2 * before);
+}
+
+// scripts/rgbd_pose_consistency.py on kitchen_sequence: its KinectFusion
+// poses agree with its depth images at the depth camera's 585 px, and with
+// its colour images only at a shorter focal length (README, VO).
+TEST(DepthRegistration, PoseConsistencyScriptFindsTheDepthCamerasFocalLength) {
+  const std::string command = "/usr/bin/python3 " + testing::SourceDir() +
+                              "/scripts/rgbd_pose_consistency.py " +
+                              SharedData("kitchen_sequence") + " --every 100 2>&1";
+  FILE* pipe = popen(command.c_str(), "r");
+  ASSERT_NE(pipe, nullptr);
+  std::string out;
+  std::array<char, 512> line;
+  while (fgets(line.data(), static_cast<int>(line.size()), pipe)) out += line.data();
+  ASSERT_EQ(pclose(pipe), 0) << out;
+  const size_t depth = out.find("best per pair:");
+  const size_t colour = out.find("best per pair:", depth + 1);
+  ASSERT_NE(colour, std::string::npos) << out;
+  double depth_median = 0, colour_median = 0;
+  ASSERT_EQ(std::sscanf(out.c_str() + out.find("median", depth), "median %lf", &depth_median), 1);
+  ASSERT_EQ(std::sscanf(out.c_str() + out.find("median", colour), "median %lf", &colour_median), 1);
+  EXPECT_EQ(depth_median, 585) << out;
+  EXPECT_GE(colour_median, 475) << out;
+  EXPECT_LE(colour_median, 550) << out;
 }
 
 // A raw scene folder built from the single frame under raw names.

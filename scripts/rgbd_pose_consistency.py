@@ -1,0 +1,171 @@
+#!/usr/bin/env python3
+"""Which focal lengths make a sequence's ground-truth poses agree with its images.
+
+For a frame-%06d sequence (7-Scenes layout: frame-N.color.{png,jpg},
+frame-N.depth.png in millimetres, frame-N.pose.txt camera-to-world 4x4 of the
+depth camera, camera-intrinsics.txt), two checks over pairs of frames GAP
+apart:
+
+1. Depth against poses: frame i's depth, lifted with focal length f, moved by
+   the ground-truth relative pose and projected into frame i + GAP, is
+   compared with that frame's depth (mean |difference| of the pixels within
+   10 cm). Poses made by KinectFusion from these depth images agree best at
+   the focal length KinectFusion used.
+2. Colour against poses: ORB matches between the two colour images; each
+   match is lifted with frame i's depth registered into a colour camera of
+   focal length f (the depth camera's intrinsics from the file, the colour
+   camera at --baseline along its x, principal point --colour-centre), moved
+   by the ground truth and projected into frame i + GAP; the distance to its
+   match (median over matches within 30 px) is smallest near the colour
+   camera's true focal length, if the poses are right.
+
+A diagnostic, not a calibration: the spread of the per-pair best values says
+how much to trust it. Usage:
+  /usr/bin/python3 scripts/rgbd_pose_consistency.py SEQUENCE [--gap 15] [--every 20]
+      [--baseline 0.03] [--colour-centre 322,238]
+"""
+import argparse
+import glob
+import os
+
+import cv2
+import numpy as np
+
+DEPTH_FOCALS = [500, 525, 545, 565, 585, 605, 625]
+COLOUR_FOCALS = [450, 475, 500, 526.5, 550, 585]
+
+
+def read_intrinsics(sequence):
+    k = np.loadtxt(os.path.join(sequence, "camera-intrinsics.txt"))
+    return k[0, 0], k[1, 1], k[0, 2], k[1, 2]
+
+
+def read_depth_m(stem):
+    depth = cv2.imread(stem + ".depth.png", cv2.IMREAD_UNCHANGED)
+    if depth is None:
+        raise SystemExit(f"{stem}.depth.png: cannot read the depth image")
+    depth = depth.astype(np.float64)
+    depth[(depth == 0) | (depth == 65535)] = 0
+    return depth / 1000.0
+
+
+def read_grey(stem):
+    path = next((p for p in (stem + ".color.png", stem + ".color.jpg") if os.path.exists(p)), None)
+    grey = cv2.imread(path, cv2.IMREAD_GRAYSCALE) if path else None
+    if grey is None:
+        raise SystemExit(f"{stem}: cannot read the colour image")
+    return grey
+
+
+def read_pose(stem):
+    pose = np.loadtxt(stem + ".pose.txt")
+    if pose.shape != (4, 4) or not np.all(np.isfinite(pose)):
+        raise SystemExit(f"{stem}.pose.txt: not a finite 4x4 matrix")
+    return pose
+
+
+def lift(u, v, z, f, cx, cy):
+    return np.stack([(u - cx) * z / f, (v - cy) * z / f, z])
+
+
+def project(points, f, cx, cy):
+    return f * points[0] / points[2] + cx, f * points[1] / points[2] + cy
+
+
+def depth_residual_mm(depth_a, depth_b, b_from_a, f, cx, cy):
+    """Mean |depth_b - depth_a moved into b| over pixels that land and agree within 10 cm."""
+    v, u = np.nonzero(depth_a > 0)
+    points = b_from_a[:3, :3] @ lift(u, v, depth_a[v, u], f, cx, cy) + b_from_a[:3, 3:]
+    pu, pv = project(points, f, cx, cy)
+    pu, pv = np.round(pu).astype(int), np.round(pv).astype(int)
+    h, w = depth_b.shape
+    inside = (points[2] > 0.1) & (pu >= 0) & (pu < w) & (pv >= 0) & (pv < h)
+    measured = depth_b[pv[inside], pu[inside]]
+    difference = measured - points[2][inside]
+    difference = difference[(measured > 0) & (np.abs(difference) < 0.10)]
+    return 1000 * np.mean(np.abs(difference)) if len(difference) else np.nan
+
+
+def register(depth, depth_intrinsics, baseline, f, cx, cy):
+    """Depth image seen from a colour camera at +baseline along x with focal f (nearest wins)."""
+    fd, _, cxd, cyd = depth_intrinsics
+    v, u = np.nonzero(depth > 0)
+    points = lift(u, v, depth[v, u], fd, cxd, cyd)
+    points[0] -= baseline
+    pu, pv = project(points, f, cx, cy)
+    pu, pv = np.round(pu).astype(int), np.round(pv).astype(int)
+    h, w = depth.shape
+    inside = (points[2] > 0) & (pu >= 0) & (pu < w) & (pv >= 0) & (pv < h)
+    out = np.full(depth.shape, np.inf)
+    np.minimum.at(out, (pv[inside], pu[inside]), points[2][inside])
+    out[np.isinf(out)] = 0
+    return out
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("sequence")
+    parser.add_argument("--gap", type=int, default=15, help="frames between the two of a pair")
+    parser.add_argument("--every", type=int, default=20, help="frames between pairs")
+    parser.add_argument("--baseline", type=float, default=0.03,
+                        help="colour camera along the depth camera's x, metres")
+    parser.add_argument("--colour-centre", default="322,238", help="colour principal point")
+    args = parser.parse_args()
+    stems = sorted(p[: -len(".depth.png")] for p in glob.glob(os.path.join(args.sequence,
+                                                                           "frame-*.depth.png")))
+    if len(stems) <= args.gap:
+        raise SystemExit(f"{args.sequence}: {len(stems)} frame-*.depth.png, need more than --gap")
+    intrinsics = read_intrinsics(args.sequence)
+    fd, _, cxd, cyd = intrinsics
+    cx, cy = (float(x) for x in args.colour_centre.split(","))
+    rig = np.eye(4)
+    rig[0, 3] = args.baseline  # colour camera in the depth camera's frame
+    orb = cv2.ORB_create(1500)
+    matcher = cv2.BFMatcher(cv2.NORM_HAMMING, crossCheck=True)
+    depth_rows, colour_rows = [], []
+    for i in range(0, len(stems) - args.gap, args.every):
+        a, b = stems[i], stems[i + args.gap]
+        pose_a, pose_b = read_pose(a), read_pose(b)
+        depth_a, depth_b = read_depth_m(a), read_depth_m(b)
+        b_from_a = np.linalg.inv(pose_b) @ pose_a
+        depth_rows.append([depth_residual_mm(depth_a, depth_b, b_from_a, f, cxd, cyd)
+                           for f in DEPTH_FOCALS])
+        grey_a, grey_b = read_grey(a), read_grey(b)
+        keys_a, desc_a = orb.detectAndCompute(grey_a, None)
+        keys_b, desc_b = orb.detectAndCompute(grey_b, None)
+        if desc_a is None or desc_b is None:
+            continue
+        matches = matcher.match(desc_a, desc_b)
+        pa = np.array([keys_a[m.queryIdx].pt for m in matches])
+        pb = np.array([keys_b[m.trainIdx].pt for m in matches])
+        colour_b_from_a = np.linalg.inv(pose_b @ rig) @ (pose_a @ rig)
+        row = []
+        for f in COLOUR_FOCALS:
+            depth = register(depth_a, intrinsics, args.baseline, f, cx, cy)
+            z = depth[np.round(pa[:, 1]).astype(int).clip(0, depth.shape[0] - 1),
+                      np.round(pa[:, 0]).astype(int).clip(0, depth.shape[1] - 1)]
+            has = z > 0
+            points = colour_b_from_a[:3, :3] @ lift(pa[has, 0], pa[has, 1], z[has], f, cx, cy)
+            points += colour_b_from_a[:3, 3:]
+            pu, pv = project(points, f, cx, cy)
+            error = np.hypot(pu - pb[has, 0], pv - pb[has, 1])
+            error = error[error < 30]
+            row.append(np.median(error) if len(error) else np.nan)
+        colour_rows.append(row)
+    depth_rows, colour_rows = np.array(depth_rows), np.array(colour_rows)
+    print(f"{args.sequence}: {len(depth_rows)} pairs {args.gap} frames apart")
+    print("1. depth moved by the poses, mean |difference| (mm), median over pairs:")
+    print("   focal " + " ".join(f"{f:7.1f}" for f in DEPTH_FOCALS))
+    print("   mm    " + " ".join(f"{x:7.2f}" for x in np.nanmedian(depth_rows, axis=0)))
+    best = np.array(DEPTH_FOCALS)[np.nanargmin(depth_rows, axis=1)]
+    print(f"   best per pair: {np.min(best)}-{np.max(best)} px (median {np.median(best):.0f})")
+    print(f"2. ORB matches moved by the poses (depth camera {fd:g} px at {cxd:g},{cyd:g}; colour "
+          f"camera at +{args.baseline:g} m, centre {cx:g},{cy:g}), median distance (px):")
+    print("   focal " + " ".join(f"{f:7.1f}" for f in COLOUR_FOCALS))
+    print("   px    " + " ".join(f"{x:7.2f}" for x in np.nanmedian(colour_rows, axis=0)))
+    best = np.array(COLOUR_FOCALS)[np.nanargmin(colour_rows, axis=1)]
+    print(f"   best per pair: {np.min(best):g}-{np.max(best):g} px (median {np.median(best):g})")
+
+
+if __name__ == "__main__":
+    main()
