@@ -78,9 +78,10 @@ struct TrajectoryErrors {
   double scale_drift = 0;
   // Rotation gain: per camera axis, the least-squares slope of the estimate's
   // relative rotation vectors over rotation_delta matched poses on the
-  // ground truth's (a scalar for all three axes in `all`). 1 = right; below 1
-  // the estimate turns too little, as a focal length that is too long makes
-  // it do about x and y (the roll, z, does not depend on it). 0 = no pairs.
+  // ground truth's; rotation_gain_all is one slope over the three axes.
+  // 1 = right; below 1 the estimate turns too little, as a focal length that
+  // is too long makes it do about x and y (the roll, z, does not depend on
+  // it). 0 = no pairs, or an axis the camera hardly turns about.
   int rotation_delta = 15;
   Eigen::Vector3d rotation_gain = Eigen::Vector3d::Zero();
   double rotation_gain_all = 0;
