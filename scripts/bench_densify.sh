@@ -14,6 +14,8 @@
 # and samples, so the ratios are paired.
 # Usage: bash scripts/bench_densify.sh [data_dir] [model ...]
 #   data_dir: the sample data (default ../shared/data); models: default the shipped one.
+#   SAMPLERS (default "uniform orb vo") and SETS (default all; names as in `sets`
+#   below) pick the rows.
 # Output: out/bench_densify/<set>_<sampler>/eval.md and a summary on stdout.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -37,6 +39,7 @@ sets=("kitchen_test|$DATA/kitchen_sequence[400:500]"
       "synthetic_plain_holdout|synthetic:800000:48:1")
 for entry in "${sets[@]}"; do
   IFS='|' read -r name dataset open_options <<<"$entry"
+  [ -z "${SETS:-}" ] || [[ " $SETS " == *" $name "* ]] || continue
   read -r -a open_args <<<"$open_options"
   for sampler in $SAMPLERS; do
     dir="$OUT/${name}_$sampler"
