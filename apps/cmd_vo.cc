@@ -37,6 +37,9 @@ struct VoRun {
   std::string scale_source;
   double seconds = 0;
   double final_ba_ms = 0;  // final_global_ba, after the last frame (not in seconds)
+  double fx = 0;           // the camera's, for the focal length check
+  double focal_scale = 0;  // focal_length_check: EstimateFocalScale(), 0 = not run
+  double focal_check_ms = 0;
 };
 
 VoRun RunVo(const RgbdSequence& sequence, const VoConfig& config, size_t max_frames,
@@ -71,6 +74,14 @@ VoRun RunVo(const RgbdSequence& sequence, const VoConfig& config, size_t max_fra
   }
   run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (config.final_global_ba) run.final_ba_ms = vo.GlobalBundleAdjust();
+  run.fx = sequence.Camera().fx();
+  if (config.focal_length_check) {
+    const auto t_check = std::chrono::steady_clock::now();
+    run.focal_scale = vo.EstimateFocalScale();
+    run.focal_check_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_check)
+            .count();
+  }
   run.estimate = vo.TrajectoryEstimate();
   progress.Finish();
   run.stats = vo.Statistics();
@@ -116,6 +127,15 @@ void PrintRun(const VoRun& run) {
   if (run.final_ba_ms > 0)
     std::printf("final global BA over every keyframe: %.0f ms (final_global_ba)\n",
                 run.final_ba_ms);
+  if (run.focal_scale > 0) {
+    std::printf(
+        "focal length check (the final BA with fx, fy free, not applied): the images prefer "
+        "%.3f x the given fx %.1f = %.1f px, %.0f ms (focal_length_check)%s\n",
+        run.focal_scale, run.fx, run.focal_scale * run.fx, run.focal_check_ms,
+        std::abs(run.focal_scale - 1) > 0.03
+            ? "; over 3 % off: try --camera with it (a run with the estimate moves further)"
+            : "");
+  }
 }
 
 void PrintErrors(const TrajectoryErrors& e) {

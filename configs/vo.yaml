@@ -97,5 +97,6 @@ loop_min_inliers: 60  # pose inliers on the old place's landmarks a loop needs
 loop_max_scale_change: 0.25  # a larger scale correction is taken for a wrong loop
 loop_global_ba: true  # after a loop: BA over every keyframe of the segment
 final_global_ba: true  # after the last frame (s2d vo, densemap, evalmap): one BA over every keyframe (kitchen: Sim(3) ATE 0.82 -> 0.78 %, 91 ms)
+focal_length_check: true  # s2d vo: the focal length the final BA prefers with fx, fy free (printed, not applied)
 random_seed: 0  # RANSAC sampling; runs with other seeds show how much a result owes to chance
 skip_repeated_images: false  # an image identical to the previous one keeps its pose and is left out of the motion model (configs/experiments/vo_skip_repeated_images.yaml)

@@ -486,5 +486,44 @@ TEST(BundleAdjustment, DepthPriorsFixTheScale) {
   EXPECT_LT(mean_point_error / gt.points_in_world.size(), 0.02);
 }
 
+// Pixels seen through a 640 px lens, normalised as if it were 600 px: with the
+// focal scale free the BA finds the factor, 640 / 600, and the true map.
+// Cameras that turn as they move make the focal length observable.
+TEST(BundleAdjustment, FreeFocalScaleFindsTheLensThePixelsCameThrough) {
+  std::mt19937 rng(13);
+  const double given = 600, truth = 640;
+  BaProblem problem;
+  for (int c = 0; c < 6; ++c) {
+    Eigen::Isometry3d world_from_cam = Eigen::Isometry3d::Identity();
+    world_from_cam.translation() = Eigen::Vector3d(0.12 * c, 0.03 * c, 0.02 * c);
+    world_from_cam.linear() = (Eigen::AngleAxisd(0.06 * c, Eigen::Vector3d::UnitY()) *
+                               Eigen::AngleAxisd(0.04 * c, Eigen::Vector3d::UnitX()))
+                                  .toRotationMatrix();
+    problem.cam_from_world.push_back(world_from_cam.inverse());
+    problem.camera_fixed.push_back(c < 2);
+  }
+  problem.points_in_world = RandomPoints(rng, 200);
+  const std::vector<Eigen::Isometry3d> true_cameras = problem.cam_from_world;
+  const std::vector<Eigen::Vector3d> true_points = problem.points_in_world;
+  for (size_t p = 0; p < true_points.size(); ++p) {
+    for (int c = 0; c < 6; ++c) {
+      const Eigen::Vector2d n = Observe(true_cameras[c], true_points[p], rng, 0);
+      problem.observations.push_back({c, static_cast<int>(p), n * truth / given});
+    }
+  }
+  BaProblem fixed_focal = problem;  // the wrong lens leaves residuals no pose explains
+  const BaSummary with_given = BundleAdjust(given, given, 2.0, 100, &fixed_focal);
+  ASSERT_TRUE(with_given.usable);
+  EXPECT_GT(with_given.final_cost, 1e-3);
+  EXPECT_FALSE(fixed_focal.focal_scale.has_value());
+  problem.focal_scale = 1.0;
+  const BaSummary s = BundleAdjust(given, given, 2.0, 100, &problem);
+  ASSERT_TRUE(s.usable);
+  EXPECT_NEAR(*problem.focal_scale, truth / given, 1e-4);
+  EXPECT_LT(s.final_cost, 1e-8);
+  for (int c = 0; c < 6; ++c)
+    EXPECT_LT(RotationErrorDeg(problem.cam_from_world[c], true_cameras[c]), 1e-3) << c;
+}
+
 }  // namespace
 }  // namespace s2d::vo

@@ -560,6 +560,38 @@ TEST(VisualOdometry, GlobalBundleAdjustRefinesAndTrackingGoesOn) {
   EXPECT_LE(all.ate_sim3_rmse, 0.01 * all.gt_path_length);
 }
 
+// The focal length check on the rendered room: about 1 with the true camera;
+// with a focal length 7 % too short it asks for a longer one, and the map is
+// left as it was.
+TEST(VisualOdometry, FocalScaleEstimateFindsAWrongFocalLength) {
+  const SynthSequence& seq = Sequence();
+  const auto estimate = [&](double factor, std::vector<Keyframe>* before,
+                            std::vector<Keyframe>* after) {
+    const PinholeCamera& c = seq.camera;
+    const PinholeCamera camera(factor * c.fx(), factor * c.fy(), c.cx(), c.cy(), c.width(),
+                               c.height());
+    VisualOdometry vo(camera, TestConfig());
+    for (size_t i = 0; i < 150; ++i)
+      vo.Track(seq.frames[i].rgb, seq.frames[i].timestamp, i == 0 ? seq.frames[0].depth : cv::Mat());
+    vo.GlobalBundleAdjust();
+    *before = vo.Keyframes();
+    const double scale = vo.EstimateFocalScale();
+    *after = vo.Keyframes();
+    return scale;
+  };
+  std::vector<Keyframe> before, after;
+  const double right = estimate(1.0, &before, &after);
+  const double short_focal = estimate(0.93, &before, &after);
+  std::printf("focal scale: %.4f with the true camera, %.4f with fx, fy x 0.93 (truth %.4f)\n",
+              right, short_focal, 1 / 0.93);
+  EXPECT_NEAR(right, 1.0, 0.01);
+  EXPECT_GT(short_focal, 1.02);
+  EXPECT_LT(short_focal, 1 / 0.93 + 0.02);
+  ASSERT_EQ(before.size(), after.size());
+  for (size_t k = 0; k < before.size(); ++k)
+    EXPECT_TRUE(before[k].world_from_cam.isApprox(after[k].world_from_cam, 0)) << "keyframe " << k;
+}
+
 // epipolar_depth_margin (off by default): new landmarks are matched only where
 // a point of the keyframe's landmark depths projects. Synthetic seed 1's room
 // as `s2d synth --seed 1` renders it, RANSAC seed 2: read from its files, the

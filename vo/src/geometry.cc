@@ -56,6 +56,14 @@ struct ReprojectionCost {
       : n_(n), fx_(weight * fx), fy_(weight * fy) {}
   template <class T>
   bool operator()(const T* pose, const T* point, T* residual) const {
+    const T unit_scale(1);
+    return (*this)(pose, point, &unit_scale, residual);
+  }
+  // focal_scale: the camera's focal lengths are fx, fy times it. The
+  // observation n was normalised with fx, fy, so the pixel residual is
+  // fx * (scale * x / z - n.x).
+  template <class T>
+  bool operator()(const T* pose, const T* point, const T* focal_scale, T* residual) const {
     T p[3];
     ceres::AngleAxisRotatePoint(pose, point, p);
     p[0] += pose[3];
@@ -64,8 +72,8 @@ struct ReprojectionCost {
     // Points behind the camera get a large but finite residual (never NaN).
     T z = p[2];
     if (z < T(1e-6)) z = T(1e-6);
-    residual[0] = T(fx_) * (p[0] / z - T(n_.x()));
-    residual[1] = T(fy_) * (p[1] / z - T(n_.y()));
+    residual[0] = T(fx_) * (focal_scale[0] * p[0] / z - T(n_.x()));
+    residual[1] = T(fy_) * (focal_scale[0] * p[1] / z - T(n_.y()));
     return true;
   }
   Eigen::Vector2d n_;
@@ -394,13 +402,22 @@ BaSummary BundleAdjust(double fx, double fy, double huber_px, int max_iterations
     for (int k = 0; k < 3; ++k) points[3 * i + k] = ba->points_in_world[i][k];
   }
   ceres::Problem problem;
+  double focal_scale = ba->focal_scale.value_or(1);
   for (const BaObservation& o : ba->observations) {
-    auto* cost = new ceres::AutoDiffCostFunction<ReprojectionCost, 2, 6, 3>(
-        new ReprojectionCost(o.normalized, fx, fy, o.weight));
-    problem.AddResidualBlock(cost, new ceres::HuberLoss(huber_px), &cams[6 * o.camera],
-                             &points[3 * o.point]);
+    auto* reprojection = new ReprojectionCost(o.normalized, fx, fy, o.weight);
+    if (ba->focal_scale) {
+      problem.AddResidualBlock(
+          new ceres::AutoDiffCostFunction<ReprojectionCost, 2, 6, 3, 1>(reprojection),
+          new ceres::HuberLoss(huber_px), &cams[6 * o.camera], &points[3 * o.point],
+          &focal_scale);
+    } else {
+      problem.AddResidualBlock(
+          new ceres::AutoDiffCostFunction<ReprojectionCost, 2, 6, 3>(reprojection),
+          new ceres::HuberLoss(huber_px), &cams[6 * o.camera], &points[3 * o.point]);
+    }
   }
   if (problem.NumResidualBlocks() == 0) return out;
+  if (ba->focal_scale) problem.SetParameterLowerBound(&focal_scale, 0, 0.2);
   for (const BaDepthPrior& d : ba->depth_priors) {
     if (!(d.depth_m > 0) || ba->depth_prior_sigma <= 0) continue;
     auto* cost = new ceres::AutoDiffCostFunction<DepthPriorCost, 1, 6, 3>(
@@ -419,6 +436,7 @@ BaSummary BundleAdjust(double fx, double fy, double huber_px, int max_iterations
     const Eigen::Isometry3d pose = FromParams(&cams[6 * i]);
     if (IsFinite(pose)) ba->cam_from_world[i] = pose;
   }
+  if (ba->focal_scale && std::isfinite(focal_scale)) ba->focal_scale = focal_scale;
   for (size_t i = 0; i < ba->points_in_world.size(); ++i) {
     const Eigen::Vector3d p(points[3 * i], points[3 * i + 1], points[3 * i + 2]);
     if (p.allFinite()) ba->points_in_world[i] = p;

@@ -6,6 +6,7 @@
 // points; residuals are scaled by the focal lengths to be in pixels.
 #include <Eigen/Geometry>
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 namespace s2d::vo {
@@ -105,6 +106,9 @@ struct BaProblem {
   std::vector<BaDepthPrior> depth_priors;
   // Relative depth error that costs as much as a huber_px reprojection error.
   double depth_prior_sigma = 0.02;
+  // Refined too when set: one factor on fx and fy for every camera (the
+  // principal point stays), starting from 1. Self-calibration of the focal length.
+  std::optional<double> focal_scale;
 };
 struct BaSummary {
   bool usable = false;

@@ -468,6 +468,15 @@ double VisualOdometry::Impl::GlobalBa(int iterations, bool record_time) {
   return MsSince(t0);
 }
 
+double VisualOdometry::Impl::FocalScale(int iterations) const {
+  const std::vector<int> all = SegmentKeyframes(static_cast<int>(keyframes.size()));
+  if (all.size() < 2) return 0;
+  BaJob job = MakeBaJob(all);
+  job.problem.focal_scale = 1.0;
+  const vo::BaSummary summary = vo::BundleAdjust(fx, fy, config.huber_px, iterations, &job.problem);
+  return summary.usable ? *job.problem.focal_scale : 0;
+}
+
 void VisualOdometry::Impl::ApplyBa(BaJob job, bool record_time) {
   for (size_t c = 0; c < job.kf_ids.size(); ++c) {
     if (!job.problem.camera_fixed[c])

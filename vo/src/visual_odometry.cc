@@ -404,6 +404,12 @@ double VisualOdometry::GlobalBundleAdjust(int iterations) {
   return impl_->GlobalBa(iterations, /*record_time=*/false);
 }
 
+double VisualOdometry::EstimateFocalScale(int iterations) const {
+  std::lock_guard<std::recursive_mutex> lock(impl_->mutex);
+  const_cast<Impl*>(impl_.get())->WaitBa();
+  return impl_->FocalScale(iterations);
+}
+
 Trajectory VisualOdometry::TrajectoryEstimate() const {
   std::lock_guard<std::recursive_mutex> lock(impl_->mutex);
   const_cast<Impl*>(impl_.get())->WaitBa();

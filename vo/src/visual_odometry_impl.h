@@ -316,6 +316,9 @@ struct VisualOdometry::Impl {
   // BA over every keyframe of the segment (iterations 0: 2 x ba_iterations);
   // returns its milliseconds, 0 with under 2 keyframes.
   double GlobalBa(int iterations, bool record_time);
+  // GlobalBa's problem with the focal scale free, solved and not applied; its
+  // scale (0: under 2 keyframes or no usable solution).
+  double FocalScale(int iterations) const;
   void PollBa();
   void WaitBa();
 

@@ -170,6 +170,8 @@ struct VoConfig {
   // For the callers that end a sequence (s2d vo, densemap, evalmap): one
   // GlobalBundleAdjust() after the last frame. Track() never reads it.
   bool final_global_ba = true;
+  // s2d vo: after the final global BA, EstimateFocalScale() and print it.
+  bool focal_length_check = true;
   int random_seed = 0;  // RANSAC sampling; another seed shows how much a result owes to chance
   // An image identical to the previous one (a stalling driver repeats frames)
   // keeps the previous pose and is left out of the motion model. Off: on
@@ -251,6 +253,7 @@ struct VoConfig {
     v("loop_max_scale_change", loop_max_scale_change);
     v("loop_global_ba", loop_global_ba);
     v("final_global_ba", final_global_ba);
+    v("focal_length_check", focal_length_check);
     v("random_seed", random_seed);
     v("skip_repeated_images", skip_repeated_images);
   }
@@ -385,6 +388,15 @@ class VisualOdometry {
   // BA leaves the older keyframes as they were when the window moved on.
   // Track() may go on after it. Returns its milliseconds (0: under 2 keyframes).
   double GlobalBundleAdjust(int iterations = 0);
+  // A check of the camera's focal length: GlobalBundleAdjust()'s problem with
+  // one more unknown, a common factor on fx and fy, solved on a copy (nothing
+  // here changes). Returns that factor: about 1 when the images agree with
+  // the camera given, 0.95 when they prefer a focal length 5 % shorter; 0
+  // with under 2 keyframes or no usable solution. The map was built with the
+  // given focal length and holds on to it, so a far-off one moves only part
+  // of the way (box_sequence from 525 px: to 591, truth about 620): a run
+  // with the estimate gets closer.
+  double EstimateFocalScale(int iterations = 200) const;
   std::vector<Keyframe> Keyframes() const;  // current state (after BA)
   // Poses of tracked frames only (lost frames are absent, not invented).
   Trajectory TrajectoryEstimate() const;
