@@ -380,6 +380,34 @@ TEST(Training, UnregisteredDepthIsProjectedIntoTheColourCameraOfItsEntry) {
   EXPECT_THROW(train::SequenceOptionsByEntry(c), Error);
 }
 
+// A VO keyframe's landmarks at 0.8 of a 2 m wall: the median ratio takes them
+// to 2 m; two kilometres-away ones (nearly parallel rays) are dropped, as the
+// app drops samples beyond mapping.max_depth_m, and do not move the ratio.
+TEST(Training, LandmarkSamplesInMetresDropTheFarOnes) {
+  const cv::Mat wall(48, 64, CV_32F, cv::Scalar(2.0f));
+  train::LandmarkSamples samples;
+  for (int i = 0; i < 20; ++i) samples.push_back({3.0f * i, 2.0f * i, 1.6f});
+  samples.push_back({10, 10, 3000});
+  samples.push_back({20, 30, 900});
+  const std::optional<train::LandmarkSamples> metric =
+      train::LandmarkSamplesInMetres(samples, wall, 10);
+  ASSERT_TRUE(metric.has_value());
+  ASSERT_EQ(metric->size(), 20u);
+  for (const train::LandmarkSample& l : *metric) EXPECT_NEAR(l.z, 2.0, 1e-5);
+  const cv::Mat sparse = train::WarpLandmarkSamples(samples, wall, cv::Matx23d(1, 0, 0, 0, 1, 0),
+                                                    wall.size(), 1.0, 10);
+  double far = 0;
+  cv::minMaxLoc(sparse, nullptr, &far);
+  EXPECT_NEAR(far, 2.0, 1e-5);
+  EXPECT_EQ(cv::countNonZero(sparse), 20);
+  // Fewer than 10 under ground truth: no ratio, no samples.
+  const train::LandmarkSamples few(samples.begin(), samples.begin() + 9);
+  EXPECT_FALSE(train::LandmarkSamplesInMetres(few, wall, 10).has_value());
+  EXPECT_TRUE(train::WarpLandmarkSamples(few, wall, cv::Matx23d(1, 0, 0, 0, 1, 0), wall.size(), 1.0,
+                                         10)
+                  .empty());
+}
+
 TEST(Training, VoKeyframesGiveTheirLandmarksAsSamples) {
   TrainConfig c = TinyConfig();
   c.data_root = testing::SharedDataDir();

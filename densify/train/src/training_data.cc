@@ -377,7 +377,7 @@ Sample MakeTrainSample(const FrameSource& source, const TrainConfig& config,
       const cv::Size crop(spec.input_width, spec.input_height);
       s.sparse = WarpLandmarkSamples(samples, depth,
                                      AugmentTransform(rgb.size(), params, spec.resize_height, crop),
-                                     crop, params.scale);
+                                     crop, params.scale, config.landmark_samples_max_depth_m);
     }
     if (s.sparse.empty()) s.sparse = SampleSparseDepth(s.depth, s.rgb, config.sampler, rng());
   } else {
@@ -389,7 +389,8 @@ Sample MakeTrainSample(const FrameSource& source, const TrainConfig& config,
   return s;
 }
 
-std::optional<double> LandmarkDepthToMetres(const LandmarkSamples& samples, const cv::Mat& depth) {
+std::optional<LandmarkSamples> LandmarkSamplesInMetres(const LandmarkSamples& samples,
+                                                       const cv::Mat& depth, double max_depth_m) {
   constexpr size_t kMinWithGroundTruth = 10;
   std::vector<double> ratios;  // ground truth / landmark depth
   for (const LandmarkSample& l : samples) {
@@ -399,21 +400,27 @@ std::optional<double> LandmarkDepthToMetres(const LandmarkSamples& samples, cons
     if (g > 0) ratios.push_back(g / l.z);
   }
   if (ratios.size() < kMinWithGroundTruth) return std::nullopt;
-  return Median(std::move(ratios));
+  const double to_metres = Median(std::move(ratios));
+  LandmarkSamples metric;
+  for (const LandmarkSample& l : samples) {
+    const double z = l.z * to_metres;
+    if (z <= max_depth_m) metric.push_back({l.u, l.v, static_cast<float>(z)});
+  }
+  return metric;
 }
 
 cv::Mat WarpLandmarkSamples(const LandmarkSamples& samples, const cv::Mat& depth,
-                            const cv::Matx23d& transform, cv::Size crop, double scale) {
-  const std::optional<double> ratio = LandmarkDepthToMetres(samples, depth);
-  if (!ratio) return cv::Mat();
-  const double to_metres = *ratio / scale;
+                            const cv::Matx23d& transform, cv::Size crop, double scale,
+                            double max_depth_m) {
+  const std::optional<LandmarkSamples> metric = LandmarkSamplesInMetres(samples, depth, max_depth_m);
+  if (!metric) return cv::Mat();
   cv::Mat sparse(crop, CV_32F, cv::Scalar(0));
-  for (const LandmarkSample& l : samples) {
+  for (const LandmarkSample& l : *metric) {
     const cv::Vec3d p(l.u, l.v, 1.0);
     const int x = static_cast<int>(std::lround(transform.row(0).dot(p.t())));
     const int y = static_cast<int>(std::lround(transform.row(1).dot(p.t())));
     if (x < 0 || y < 0 || x >= crop.width || y >= crop.height) continue;
-    const float z = static_cast<float>(l.z * to_metres);
+    const float z = static_cast<float>(l.z / scale);
     float& out = sparse.at<float>(y, x);
     if (out == 0 || z < out) out = z;  // two on one pixel: the nearer occludes
   }

@@ -91,19 +91,23 @@ Sample MakeTrainSample(const FrameSource& source, const TrainConfig& config,
 // unregistered colour/depth pair puts the depth edge a few pixels off the
 // colour edge, and the loss should not learn that offset.
 void MaskNearDepthEdges(cv::Mat* depth, int margin_px);
-// The factor that takes a keyframe's landmark depths to metres: the median
-// ratio of ground-truth depth (`depth`, the source frame's, CV_32F) to
-// landmark depth at the landmarks' pixels; none when fewer than 10 landmarks
-// have ground truth under them.
-std::optional<double> LandmarkDepthToMetres(const LandmarkSamples& samples, const cv::Mat& depth);
-// A keyframe's landmarks moved with the augmentation into the crop (the
-// 2x3 source -> crop pixel map `transform`; depth divided by `scale`, as
-// AugmentAndCrop does with depth), each scaled by the keyframe's median ratio
-// of ground-truth depth (`depth`, the source frame's) to landmark depth.
-// CV_32F crop-size sparse depth; empty when fewer than 10 landmarks have
-// ground truth under them (then the ratio is not known).
+// A keyframe's landmarks with their depth in metres: times the median ratio
+// of ground-truth depth (`depth`, the source frame's, CV_32F) to landmark
+// depth at their pixels, then those beyond max_depth_m dropped, as the app
+// drops them (mapping.max_depth_m): nearly parallel rays put a few of a
+// VO keyframe's landmarks kilometres away (kitchen_sequence with a keyframe
+// every 1-2 frames: some keyframes' farthest is 8000 x their median), and
+// one of them would swamp the net's mean-depth normalisation. None when
+// fewer than 10 landmarks have ground truth under them.
+std::optional<LandmarkSamples> LandmarkSamplesInMetres(const LandmarkSamples& samples,
+                                                       const cv::Mat& depth, double max_depth_m);
+// LandmarkSamplesInMetres moved with the augmentation into the crop (the 2x3
+// source -> crop pixel map `transform`; depth divided by `scale`, as
+// AugmentAndCrop does with depth). CV_32F crop-size sparse depth; empty when
+// LandmarkSamplesInMetres has none.
 cv::Mat WarpLandmarkSamples(const LandmarkSamples& samples, const cv::Mat& depth,
-                            const cv::Matx23d& transform, cv::Size crop, double scale);
+                            const cv::Matx23d& transform, cv::Size crop, double scale,
+                            double max_depth_m);
 // Non-augmented sample (resize + centre crop, sampling seeded by `seed`).
 Sample MakeEvalSample(const cv::Mat& rgb, const cv::Mat& depth, const ModelSpec& spec,
                       const SamplerOptions& sampler, uint64_t seed);

@@ -176,18 +176,18 @@ PackReport WriteTrainingPack(const TrainConfig& config, const PackOptions& optio
     PutBytes(out, depth_bytes);
 
     // The VO's landmarks of this frame: pixels moved to the stored size, depth
-    // in metres by the keyframe's median ratio to the ground truth (what
-    // WarpLandmarkSamples does per draw).
+    // in metres as WarpLandmarkSamples takes them per draw.
     std::vector<std::vector<float>> keyframes;
     if (const auto* sets = source->Landmarks(f)) {
       for (const train::LandmarkSamples& samples : *sets) {
-        const std::optional<double> to_metres = train::LandmarkDepthToMetres(samples, depth);
-        if (!to_metres) continue;
+        const std::optional<train::LandmarkSamples> metric =
+            train::LandmarkSamplesInMetres(samples, depth, config.landmark_samples_max_depth_m);
+        if (!metric) continue;
         std::vector<float> flat;
-        for (const train::LandmarkSample& l : samples) {
+        for (const train::LandmarkSample& l : *metric) {
           flat.push_back(float((l.u + 0.5) * base - 0.5));
           flat.push_back(float((l.v + 0.5) * base - 0.5));
-          flat.push_back(float(l.z * *to_metres));
+          flat.push_back(l.z);
         }
         keyframes.push_back(std::move(flat));
       }

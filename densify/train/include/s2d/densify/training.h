@@ -138,6 +138,9 @@ struct TrainConfig {
   // noise, not the VO's scale drift. The samples move with the augmentation.
   std::string landmark_samples;
   double landmark_samples_share = 0;
+  // Landmarks deeper than this (in metres, after the median ratio) are not
+  // samples: the app drops them too (mapping.max_depth_m).
+  double landmark_samples_max_depth_m = 10;
   // Fine-tuning: start from this model file's weights instead of a random
   // init (e.g. the shipped synthetic model, then train on NYU). Its
   // architecture and depth_scale must match `model`, except that a model
@@ -188,6 +191,7 @@ struct TrainConfig {
     v("sensor_effects", sensor_effects);
     v("landmark_samples", landmark_samples);
     v("landmark_samples_share", landmark_samples_share);
+    v("landmark_samples_max_depth_m", landmark_samples_max_depth_m);
     v("init_weights", init_weights);
     v("val_data", val_data);
     v("max_val_frames", max_val_frames);
