@@ -403,9 +403,9 @@ TEST(Training, LandmarkSamplesInMetresDropTheFarOnes) {
   // Fewer than 10 under ground truth: no ratio, no samples.
   const train::LandmarkSamples few(samples.begin(), samples.begin() + 9);
   EXPECT_FALSE(train::LandmarkSamplesInMetres(few, wall, 10).has_value());
-  EXPECT_TRUE(train::WarpLandmarkSamples(few, wall, cv::Matx23d(1, 0, 0, 0, 1, 0), wall.size(), 1.0,
-                                         10)
-                  .empty());
+  EXPECT_TRUE(
+      train::WarpLandmarkSamples(few, wall, cv::Matx23d(1, 0, 0, 0, 1, 0), wall.size(), 1.0, 10)
+          .empty());
 }
 
 TEST(Training, VoKeyframesGiveTheirLandmarksAsSamples) {

@@ -572,7 +572,8 @@ TEST(VisualOdometry, FocalScaleEstimateFindsAWrongFocalLength) {
                                c.height());
     VisualOdometry vo(camera, TestConfig());
     for (size_t i = 0; i < 150; ++i)
-      vo.Track(seq.frames[i].rgb, seq.frames[i].timestamp, i == 0 ? seq.frames[0].depth : cv::Mat());
+      vo.Track(seq.frames[i].rgb, seq.frames[i].timestamp,
+               i == 0 ? seq.frames[0].depth : cv::Mat());
     vo.GlobalBundleAdjust();
     *before = vo.Keyframes();
     const double scale = vo.EstimateFocalScale();

@@ -408,8 +408,7 @@ BaSummary BundleAdjust(double fx, double fy, double huber_px, int max_iterations
     if (ba->focal_scale) {
       problem.AddResidualBlock(
           new ceres::AutoDiffCostFunction<ReprojectionCost, 2, 6, 3, 1>(reprojection),
-          new ceres::HuberLoss(huber_px), &cams[6 * o.camera], &points[3 * o.point],
-          &focal_scale);
+          new ceres::HuberLoss(huber_px), &cams[6 * o.camera], &points[3 * o.point], &focal_scale);
     } else {
       problem.AddResidualBlock(
           new ceres::AutoDiffCostFunction<ReprojectionCost, 2, 6, 3>(reprojection),

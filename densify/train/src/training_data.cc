@@ -412,7 +412,8 @@ std::optional<LandmarkSamples> LandmarkSamplesInMetres(const LandmarkSamples& sa
 cv::Mat WarpLandmarkSamples(const LandmarkSamples& samples, const cv::Mat& depth,
                             const cv::Matx23d& transform, cv::Size crop, double scale,
                             double max_depth_m) {
-  const std::optional<LandmarkSamples> metric = LandmarkSamplesInMetres(samples, depth, max_depth_m);
+  const std::optional<LandmarkSamples> metric =
+      LandmarkSamplesInMetres(samples, depth, max_depth_m);
   if (!metric) return cv::Mat();
   cv::Mat sparse(crop, CV_32F, cv::Scalar(0));
   for (const LandmarkSample& l : *metric) {
