@@ -1,3 +1,6 @@
+# Result: 2026-12-17 models/README.md "The VO's own landmarks as samples"; rerun
+# 2026-12-24 with landmark samples beyond 10 m dropped, the same ratios to a few
+# hundredths ("Registered kitchen frames"). Not shipped.
 # Stage-4 variant: train_stage4_relative_edge_band_uniform.yaml (relative depth,
 # the edge band on real frames, half the draws uniform) where a kitchen frame
 # the VO made a keyframe takes that keyframe's own landmarks as its samples

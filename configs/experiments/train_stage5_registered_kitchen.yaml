@@ -1,4 +1,6 @@
-# Result: (pending; models/README.md, "Registered kitchen frames")
+# Result (2026-12-24, CPU): kitchen 400-499 orb 0.92 / 0.93 / 0.90 x the best fill
+# (shipped 1.04 / 1.00 / 1.04); its other rows were not measured (models/README.md,
+# "Registered kitchen frames"). Not shipped.
 # The third run's recipe (../train_gpu_stage5.yaml, 1200 iterations: relative
 # depth, the edge band, half the draws uniform) with kitchen_sequence's depth
 # registered to its colour images (the fit of scripts/rgbd_edge_alignment.py,

@@ -1,4 +1,7 @@
-# Result: (pending; models/README.md, "Registered kitchen frames")
+# Result (2026-12-24, CPU): registered kitchen 400-499 orb 0.82 / 0.82 / 0.81 x the
+# best fill, but uniform samples lose out of room (box 1.18x, nyu_five 1.03x at 200) and
+# the kitchen map is 0.8 cm worse than the shipped net's (models/README.md,
+# "Registered kitchen frames"). Not shipped.
 # train_stage5_registered_kitchen.yaml where a kitchen frame the VO made a
 # keyframe takes that keyframe's landmarks as its samples with probability
 # 0.7, as train_stage4_vo_landmarks.yaml does on the frames as given. There the
