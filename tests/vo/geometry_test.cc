@@ -523,6 +523,8 @@ TEST(BundleAdjustment, FreeFocalScaleFindsTheLensThePixelsCameThrough) {
   EXPECT_LT(s.final_cost, 1e-8);
   for (int c = 0; c < 6; ++c)
     EXPECT_LT(RotationErrorDeg(problem.cam_from_world[c], true_cameras[c]), 1e-3) << c;
+  for (size_t p = 0; p < true_points.size(); ++p)
+    EXPECT_LT((problem.points_in_world[p] - true_points[p]).norm(), 1e-4) << p;
 }
 
 }  // namespace

@@ -96,7 +96,7 @@ void MaskNearDepthEdges(cv::Mat* depth, int margin_px);
 // depth at their pixels, then those beyond max_depth_m dropped, as the app
 // drops them (mapping.max_depth_m): nearly parallel rays put a few of a
 // VO keyframe's landmarks kilometres away (kitchen_sequence with a keyframe
-// every 1-2 frames: some keyframes' farthest is 8000 x their median), and
+// every 1-2 frames: up to 14 600 x their keyframe's median depth), and
 // one of them would swamp the net's mean-depth normalisation. None when
 // fewer than 10 landmarks have ground truth under them.
 std::optional<LandmarkSamples> LandmarkSamplesInMetres(const LandmarkSamples& samples,

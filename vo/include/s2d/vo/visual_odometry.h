@@ -394,7 +394,7 @@ class VisualOdometry {
   // the camera given, 0.95 when they prefer a focal length 5 % shorter; 0
   // with under 2 keyframes or no usable solution. The map was built with the
   // given focal length and holds on to it, so a far-off one moves only part
-  // of the way (box_sequence from 525 px: to 591, truth about 620): a run
+  // of the way (box_sequence from 525 px: to 582, its calibration 615): a run
   // with the estimate gets closer.
   double EstimateFocalScale(int iterations = 200) const;
   std::vector<Keyframe> Keyframes() const;  // current state (after BA)
