@@ -408,6 +408,38 @@ TEST(Training, LandmarkSamplesInMetresDropTheFarOnes) {
           .empty());
 }
 
+// landmark_samples_depth: ground_truth keeps the landmarks' pixels and gives
+// each the depth under it: a sloped wall, landmarks at a wrong 0.8 of it with
+// noise, one over a hole (dropped).
+TEST(Training, LandmarkPixelsCanTakeTheGroundTruthDepth) {
+  cv::Mat slope(48, 64, CV_32F);
+  for (int y = 0; y < slope.rows; ++y)
+    for (int x = 0; x < slope.cols; ++x) slope.at<float>(y, x) = 1.0f + 0.05f * x;
+  slope.at<float>(40, 10) = 0;  // a hole, off the landmarks' diagonal
+  train::LandmarkSamples samples;
+  for (int i = 0; i < 20; ++i)
+    samples.push_back({3.0f * i, 2.0f * i, 0.8f * (1.0f + 0.15f * i) * (i % 2 ? 1.1f : 0.9f)});
+  samples.push_back({10, 40, 2.0f});
+  const std::optional<train::LandmarkSamples> truth =
+      train::LandmarkSamplesInMetres(samples, slope, 10, /*ground_truth_depth=*/true);
+  ASSERT_TRUE(truth.has_value());
+  ASSERT_EQ(truth->size(), 20u);
+  for (const train::LandmarkSample& l : *truth)
+    EXPECT_FLOAT_EQ(l.z, slope.at<float>(static_cast<int>(l.v), static_cast<int>(l.u)));
+  // The VO's depth, for contrast, keeps its noise: 10 % off either way.
+  const std::optional<train::LandmarkSamples> vo = train::LandmarkSamplesInMetres(samples, slope, 10);
+  ASSERT_TRUE(vo.has_value());
+  EXPECT_EQ(vo->size(), 21u);
+  EXPECT_GT(std::abs((*vo)[1].z / slope.at<float>(2, 3) - 1), 0.05);
+  const cv::Mat sparse = train::WarpLandmarkSamples(samples, slope, cv::Matx23d(1, 0, 0, 0, 1, 0),
+                                                    slope.size(), 2.0, 10, true);
+  EXPECT_EQ(cv::countNonZero(sparse), 20);
+  EXPECT_FLOAT_EQ(sparse.at<float>(38, 57), slope.at<float>(38, 57) / 2);  // depth / scale
+  TrainConfig c = TinyConfig();
+  c.landmark_samples_depth = "truth";
+  EXPECT_THROW(c.Check(), Error);
+}
+
 TEST(Training, VoKeyframesGiveTheirLandmarksAsSamples) {
   TrainConfig c = TinyConfig();
   c.data_root = testing::SharedDataDir();

@@ -81,6 +81,8 @@ void TrainConfig::Check() const {
              "landmark_samples_share", landmark_samples_share, "must be in [0, 1]");
   CheckField(landmark_samples_max_depth_m > 0, "train", "landmark_samples_max_depth_m",
              landmark_samples_max_depth_m, "must be > 0");
+  CheckField(landmark_samples_depth == "vo" || landmark_samples_depth == "ground_truth", "train",
+             "landmark_samples_depth", landmark_samples_depth, "must be vo or ground_truth");
   CheckField(landmark_samples_share == 0 || !landmark_samples.empty(), "train",
              "landmark_samples_share", landmark_samples_share,
              "needs landmark_samples (the VO keyframes files)");
@@ -187,7 +189,8 @@ std::string Fingerprint(const TrainConfig& c) {
   if (c.sensor_effects.probability > 0) s << "/sensor-effects-" << c.sensor_effects.probability;
   if (c.landmark_samples_share > 0)
     s << "/landmarks-" << c.landmark_samples_share << "-" << c.landmark_samples << "-max-"
-      << c.landmark_samples_max_depth_m;
+      << c.landmark_samples_max_depth_m
+      << (c.landmark_samples_depth == "vo" ? "" : "-depth-" + c.landmark_samples_depth);
   if (!c.register_depth.empty()) s << "/register-depth-" << c.register_depth;
   if (!c.sequence_camera.empty()) s << "/camera-" << c.sequence_camera;
   return s.str();

@@ -377,7 +377,8 @@ Sample MakeTrainSample(const FrameSource& source, const TrainConfig& config,
       const cv::Size crop(spec.input_width, spec.input_height);
       s.sparse = WarpLandmarkSamples(samples, depth,
                                      AugmentTransform(rgb.size(), params, spec.resize_height, crop),
-                                     crop, params.scale, config.landmark_samples_max_depth_m);
+                                     crop, params.scale, config.landmark_samples_max_depth_m,
+                                     config.landmark_samples_depth == "ground_truth");
     }
     if (s.sparse.empty()) s.sparse = SampleSparseDepth(s.depth, s.rgb, config.sampler, rng());
   } else {
@@ -390,7 +391,8 @@ Sample MakeTrainSample(const FrameSource& source, const TrainConfig& config,
 }
 
 std::optional<LandmarkSamples> LandmarkSamplesInMetres(const LandmarkSamples& samples,
-                                                       const cv::Mat& depth, double max_depth_m) {
+                                                       const cv::Mat& depth, double max_depth_m,
+                                                       bool ground_truth_depth) {
   constexpr size_t kMinWithGroundTruth = 10;
   std::vector<double> ratios;  // ground truth / landmark depth
   for (const LandmarkSample& l : samples) {
@@ -403,7 +405,12 @@ std::optional<LandmarkSamples> LandmarkSamplesInMetres(const LandmarkSamples& sa
   const double to_metres = Median(std::move(ratios));
   LandmarkSamples metric;
   for (const LandmarkSample& l : samples) {
-    const double z = l.z * to_metres;
+    double z = l.z * to_metres;
+    if (ground_truth_depth) {
+      const int x = static_cast<int>(std::lround(l.u)), y = static_cast<int>(std::lround(l.v));
+      z = x >= 0 && y >= 0 && x < depth.cols && y < depth.rows ? depth.at<float>(y, x) : 0;
+      if (z <= 0) continue;  // a hole: no depth to give this pixel
+    }
     if (z <= max_depth_m) metric.push_back({l.u, l.v, static_cast<float>(z)});
   }
   return metric;
@@ -411,9 +418,9 @@ std::optional<LandmarkSamples> LandmarkSamplesInMetres(const LandmarkSamples& sa
 
 cv::Mat WarpLandmarkSamples(const LandmarkSamples& samples, const cv::Mat& depth,
                             const cv::Matx23d& transform, cv::Size crop, double scale,
-                            double max_depth_m) {
+                            double max_depth_m, bool ground_truth_depth) {
   const std::optional<LandmarkSamples> metric =
-      LandmarkSamplesInMetres(samples, depth, max_depth_m);
+      LandmarkSamplesInMetres(samples, depth, max_depth_m, ground_truth_depth);
   if (!metric) return cv::Mat();
   cv::Mat sparse(crop, CV_32F, cv::Scalar(0));
   for (const LandmarkSample& l : *metric) {

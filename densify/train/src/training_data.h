@@ -98,16 +98,19 @@ void MaskNearDepthEdges(cv::Mat* depth, int margin_px);
 // VO keyframe's landmarks kilometres away (kitchen_sequence with a keyframe
 // every 1-2 frames: up to 14 600 x their keyframe's median depth), and
 // one of them would swamp the net's mean-depth normalisation. None when
-// fewer than 10 landmarks have ground truth under them.
+// fewer than 10 landmarks have ground truth under them. With
+// ground_truth_depth each sample takes the depth under its pixel instead
+// (TrainConfig::landmark_samples_depth), and those over holes are dropped.
 std::optional<LandmarkSamples> LandmarkSamplesInMetres(const LandmarkSamples& samples,
-                                                       const cv::Mat& depth, double max_depth_m);
+                                                       const cv::Mat& depth, double max_depth_m,
+                                                       bool ground_truth_depth = false);
 // LandmarkSamplesInMetres moved with the augmentation into the crop (the 2x3
 // source -> crop pixel map `transform`; depth divided by `scale`, as
 // AugmentAndCrop does with depth). CV_32F crop-size sparse depth; empty when
 // LandmarkSamplesInMetres has none.
 cv::Mat WarpLandmarkSamples(const LandmarkSamples& samples, const cv::Mat& depth,
                             const cv::Matx23d& transform, cv::Size crop, double scale,
-                            double max_depth_m);
+                            double max_depth_m, bool ground_truth_depth = false);
 // Non-augmented sample (resize + centre crop, sampling seeded by `seed`).
 Sample MakeEvalSample(const cv::Mat& rgb, const cv::Mat& depth, const ModelSpec& spec,
                       const SamplerOptions& sampler, uint64_t seed);

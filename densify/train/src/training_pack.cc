@@ -181,7 +181,8 @@ PackReport WriteTrainingPack(const TrainConfig& config, const PackOptions& optio
     if (const auto* sets = source->Landmarks(f)) {
       for (const train::LandmarkSamples& samples : *sets) {
         const std::optional<train::LandmarkSamples> metric =
-            train::LandmarkSamplesInMetres(samples, depth, config.landmark_samples_max_depth_m);
+            train::LandmarkSamplesInMetres(samples, depth, config.landmark_samples_max_depth_m,
+                                           config.landmark_samples_depth == "ground_truth");
         if (!metric) continue;
         std::vector<float> flat;
         for (const train::LandmarkSample& l : *metric) {

@@ -141,6 +141,11 @@ struct TrainConfig {
   // Landmarks deeper than this (in metres, after the median ratio) are not
   // samples: the app drops them too (mapping.max_depth_m).
   double landmark_samples_max_depth_m = 10;
+  // "vo": the landmarks' own depth, as above. "ground_truth": only their
+  // pixels; each sample takes the ground-truth depth under it (landmarks over
+  // holes dropped), so the net sees where the VO finds corners without the
+  // triangulation noise, as `s2d eval --sampler orb` gives it exact depth.
+  std::string landmark_samples_depth = "vo";
   // Fine-tuning: start from this model file's weights instead of a random
   // init (e.g. the shipped synthetic model, then train on NYU). Its
   // architecture and depth_scale must match `model`, except that a model
@@ -192,6 +197,7 @@ struct TrainConfig {
     v("landmark_samples", landmark_samples);
     v("landmark_samples_share", landmark_samples_share);
     v("landmark_samples_max_depth_m", landmark_samples_max_depth_m);
+    v("landmark_samples_depth", landmark_samples_depth);
     v("init_weights", init_weights);
     v("val_data", val_data);
     v("max_val_frames", max_val_frames);
