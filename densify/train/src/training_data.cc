@@ -243,6 +243,12 @@ std::map<std::string, SequenceOptions> SequenceOptionsByEntry(const TrainConfig&
   return options;
 }
 
+SequenceOptions OptionsOfEntry(const std::map<std::string, SequenceOptions>& options,
+                               const std::string& entry) {
+  const auto it = options.find(entry);
+  return it == options.end() ? SequenceOptions{} : it->second;
+}
+
 void RenderSyntheticViews(int scene_seed, int num_views, int width, int height,
                           double plain_wall_chance, int num_threads, std::vector<cv::Mat>* rgbs,
                           std::vector<cv::Mat>* depths) {
@@ -324,9 +330,7 @@ std::unique_ptr<FrameSource> MakeTrainSource(const TrainConfig& config, bool ver
       part = MakeSyntheticPool(config.synthetic, config.num_threads, verbose);
     } else {
       auto sequences = std::make_unique<SequenceSource>();
-      const auto entry_options = options.find(entries[e]);
-      AddSequences(ResolveDataPath(config, entries[e]),
-                   entry_options == options.end() ? SequenceOptions{} : entry_options->second,
+      AddSequences(ResolveDataPath(config, entries[e]), OptionsOfEntry(options, entries[e]),
                    sequences.get(), verbose);
       for (const auto& [entry, path] : landmark_files) {
         if (entry != entries[e]) continue;

@@ -70,6 +70,9 @@ std::vector<std::string> SplitList(const std::string& s);
 // the defaults. Throws s2d::Error naming the field and the item for a
 // malformed item or an entry that is neither.
 std::map<std::string, SequenceOptions> SequenceOptionsByEntry(const TrainConfig& config);
+// The options of `entry` in that map, the defaults where it is not named.
+SequenceOptions OptionsOfEntry(const std::map<std::string, SequenceOptions>& options,
+                               const std::string& entry);
 
 // One network-ready sample: crop-size rgb (CV_8UC3), sparse and dense depth
 // (CV_32F m). prefilled: the depth channel (net::PrefillDepth) when the
