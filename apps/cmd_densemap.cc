@@ -43,11 +43,7 @@ void AddDensemapCommand(CLI::App& app) {
   cmd->add_option("--max-frames", max_frames, "use only the first N frames");
   cmd->add_option("--camera", camera, kCameraHelp);
   cmd->add_option("--register-depth", register_depth, kRegisterDepthHelp);
-  cmd->add_option(
-      "--fusion", fusion,
-      "mapping.fusion: 'points' (per-voxel average of the points; with mapping.mesh, the "
-      "default, also mesh.ply from a TSDF beside it) or 'tsdf' (signed distance "
-      "fusion, multi-view check: the map is the mesh's vertices)");
+  cmd->add_option("--fusion", fusion, kFusionHelp);
   cmd->add_option("--poses", poses, "stitch with 'vo' (default) or 'gt' poses");
   cmd->add_flag("--no-eval", no_eval, "skip the ground-truth evaluation");
   cmd->add_flag("--ascii", ascii, "write map.ply as ASCII (default: binary little-endian)");

@@ -41,11 +41,7 @@ void AddEvalmapCommand(CLI::App& app) {
   cmd->add_option("--max-frames", max_frames, "use only the first N frames");
   cmd->add_option("--camera", camera, kCameraHelp);
   cmd->add_option("--register-depth", register_depth, kRegisterDepthHelp);
-  cmd->add_option(
-      "--fusion", fusion,
-      "mapping.fusion: 'points' (per-voxel average of the points; with mapping.mesh, the "
-      "default, also mesh.ply from a TSDF beside it) or 'tsdf' (signed distance "
-      "fusion, multi-view check: the map is the mesh's vertices)");
+  cmd->add_option("--fusion", fusion, kFusionHelp);
   cmd->add_option("--poses", poses,
                   "stitch with 'vo' (default) or 'gt' poses (VO still picks the keyframes and "
                   "gives the landmarks)");

@@ -32,6 +32,11 @@ inline constexpr const char* kRegisterDepthHelp =
     "frame (metres); each frame's depth is projected into the colour camera (--camera, else "
     "the sequence's) and ground-truth poses move to it. scripts/rgbd_edge_alignment.py "
     "estimates both";
+// --fusion of densemap and evalmap (DensemapConfig's mapping.fusion).
+inline constexpr const char* kFusionHelp =
+    "mapping.fusion: 'points' (per-voxel average of the points; with mapping.mesh, the "
+    "default, also mesh.ply from a TSDF beside it) or 'tsdf' (signed distance "
+    "fusion, multi-view check: the map is the mesh's vertices)";
 // SequenceOptions from the options above ("" = not given).
 SequenceOptions ParseSequenceOptions(const std::string& format, const std::string& camera,
                                      const std::string& register_depth);
