@@ -427,7 +427,8 @@ TEST(Training, LandmarkPixelsCanTakeTheGroundTruthDepth) {
   for (const train::LandmarkSample& l : *truth)
     EXPECT_FLOAT_EQ(l.z, slope.at<float>(static_cast<int>(l.v), static_cast<int>(l.u)));
   // The VO's depth, for contrast, keeps its noise: 10 % off either way.
-  const std::optional<train::LandmarkSamples> vo = train::LandmarkSamplesInMetres(samples, slope, 10);
+  const std::optional<train::LandmarkSamples> vo =
+      train::LandmarkSamplesInMetres(samples, slope, 10);
   ASSERT_TRUE(vo.has_value());
   EXPECT_EQ(vo->size(), 21u);
   EXPECT_GT(std::abs((*vo)[1].z / slope.at<float>(2, 3) - 1), 0.05);

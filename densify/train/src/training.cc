@@ -300,10 +300,9 @@ struct Validation {
 Validation MakeValidation(const TrainConfig& config, bool verbose) {
   Validation v;
   if (config.val_data.empty()) return v;
-  const std::vector<EvalFrame> frames =
-      LoadEvalFrames(ResolveDataPath(config, config.val_data), config.max_val_frames,
-                     config.num_threads,
-                     OptionsOfEntry(SequenceOptionsByEntry(config), Trim(config.val_data)));
+  const std::vector<EvalFrame> frames = LoadEvalFrames(
+      ResolveDataPath(config, config.val_data), config.max_val_frames, config.num_threads,
+      OptionsOfEntry(SequenceOptionsByEntry(config), Trim(config.val_data)));
   for (size_t i = 0; i < frames.size(); ++i) {
     SamplerOptions sampler = config.sampler;
     if (!config.model.UsesDepth()) sampler.num_samples = 0;
