@@ -1,4 +1,7 @@
-# Result: (pending)
+# Result (2026-12-25, CPU): as its noisy twin (registered kitchen orb 0.82x at 200, box
+# uniform 1.14 vs 1.18x): on registered frames the VO's depth error is not what costs
+# the uniform rows (models/README.md, "The landmarks' pixels with ground-truth depth").
+# Not shipped.
 # train_stage5_registered_vo_landmarks.yaml with the landmarks' pixels only:
 # each sample takes the (registered) ground-truth depth under it
 # (landmark_samples_depth), without the VO's triangulation noise. Same
