@@ -19,10 +19,15 @@ apart:
    match (median over matches within 30 px) is smallest near the colour
    camera's true focal length, if the poses are right.
 
-A diagnostic, not a calibration: the spread of the per-pair best values says
-how much to trust it. Usage:
+3. With --fit: the colour camera (fx, fy, cx, cy, k1, k2) that moves those
+   matches onto each other best under the ground truth (robust least squares
+   over all pairs, the depth registered with the fitted camera, twice), and
+   the same fit on the even and the odd pairs alone, as its spread.
+
+A diagnostic, not a calibration: the spread of the per-pair best values (and
+of the halves' fits) says how much to trust it. Usage:
   /usr/bin/python3 scripts/rgbd_pose_consistency.py SEQUENCE [--gap 15] [--every 20]
-      [--baseline 0.03] [--colour-centre 322,238]
+      [--baseline 0.03] [--colour-centre 322,238] [--fit]
 """
 import argparse
 import glob
@@ -30,6 +35,7 @@ import os
 
 import cv2
 import numpy as np
+from scipy.optimize import least_squares
 
 DEPTH_FOCALS = [500, 525, 545, 565, 585, 605, 625]
 COLOUR_FOCALS = [450, 475, 500, 526.5, 550, 585]
@@ -102,6 +108,38 @@ def register(depth, depth_intrinsics, baseline, f, cx, cy):
     return out
 
 
+def transfer_residuals(camera, pairs):
+    """Pixel offsets of each match after lifting, moving by the pose and projecting."""
+    fx, fy, cx, cy, k1, k2 = camera
+    k = np.array([[fx, 0, cx], [0, fy, cy], [0, 0, 1.0]])
+    distortion = np.array([k1, k2, 0, 0])
+    out = []
+    for b_from_a, pa, pb, z in pairs:
+        rays = cv2.undistortPoints(pa.reshape(-1, 1, 2), k, distortion).reshape(-1, 2)
+        points = b_from_a[:3, :3] @ np.stack([rays[:, 0] * z, rays[:, 1] * z, z]) + b_from_a[:3, 3:]
+        projected, _ = cv2.projectPoints(points.T, np.zeros(3), np.zeros(3), k, distortion)
+        out.append((projected.reshape(-1, 2) - pb).ravel())
+    return np.concatenate(out)
+
+
+def fit_colour_camera(matches, intrinsics, baseline, start):
+    """Robust fit of (fx, fy, cx, cy, k1, k2); the depth is re-registered with each estimate."""
+    camera = np.array(start, dtype=np.float64)
+    for _ in range(2):
+        pairs = []
+        for b_from_a, depth_a, pa, pb in matches:
+            depth = register(depth_a, intrinsics, baseline, 0.5 * (camera[0] + camera[1]),
+                             camera[2], camera[3])
+            z = depth[np.round(pa[:, 1]).astype(int).clip(0, depth.shape[0] - 1),
+                      np.round(pa[:, 0]).astype(int).clip(0, depth.shape[1] - 1)]
+            has = z > 0
+            pairs.append((b_from_a, pa[has], pb[has], z[has]))
+        fit = least_squares(transfer_residuals, camera, args=(pairs,), loss="soft_l1",
+                            f_scale=2.0, diff_step=1e-4)
+        camera = fit.x
+    return camera, np.median(np.abs(fit.fun))
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("sequence")
@@ -110,6 +148,8 @@ def main():
     parser.add_argument("--baseline", type=float, default=0.03,
                         help="colour camera along the depth camera's x, metres")
     parser.add_argument("--colour-centre", default="322,238", help="colour principal point")
+    parser.add_argument("--fit", action="store_true",
+                        help="also fit the colour camera to the matches under the ground truth")
     args = parser.parse_args()
     stems = sorted(p[: -len(".depth.png")] for p in glob.glob(os.path.join(args.sequence,
                                                                            "frame-*.depth.png")))
@@ -123,6 +163,7 @@ def main():
     orb = cv2.ORB_create(1500)
     matcher = cv2.BFMatcher(cv2.NORM_HAMMING, crossCheck=True)
     depth_rows, colour_rows = [], []
+    fit_matches = []  # (colour b_from_a, depth of a, matched pixels in a and b)
     for i in range(0, len(stems) - args.gap, args.every):
         a, b = stems[i], stems[i + args.gap]
         pose_a, pose_b = read_pose(a), read_pose(b)
@@ -139,6 +180,12 @@ def main():
         pa = np.array([keys_a[m.queryIdx].pt for m in matches])
         pb = np.array([keys_b[m.trainIdx].pt for m in matches])
         colour_b_from_a = np.linalg.inv(pose_b @ rig) @ (pose_a @ rig)
+        if args.fit:
+            # Fundamental-matrix RANSAC, so that the fit sees no mismatches.
+            _, inliers = cv2.findFundamentalMat(pa, pb, cv2.FM_RANSAC, 1.5, 0.999)
+            if inliers is not None:
+                keep = inliers.ravel() > 0
+                fit_matches.append((colour_b_from_a, depth_a, pa[keep], pb[keep]))
         row = []
         for f in COLOUR_FOCALS:
             depth = register(depth_a, intrinsics, args.baseline, f, cx, cy)
@@ -165,6 +212,16 @@ def main():
     print("   px    " + " ".join(f"{x:7.2f}" for x in np.nanmedian(colour_rows, axis=0)))
     best = np.array(COLOUR_FOCALS)[np.nanargmin(colour_rows, axis=1)]
     print(f"   best per pair: {np.min(best):g}-{np.max(best):g} px (median {np.median(best):g})")
+    if not args.fit:
+        return
+    start = [526.5, 526.5, cx, cy, 0, 0]
+    print(f"3. the colour camera fitted to the matches of {len(fit_matches)} pairs under the "
+          "ground truth: fx fy cx cy k1 k2, median |residual| (px)")
+    for name, subset in (("all pairs", fit_matches), ("even pairs", fit_matches[0::2]),
+                         ("odd pairs", fit_matches[1::2])):
+        camera, residual = fit_colour_camera(subset, intrinsics, args.baseline, start)
+        print(f"   {name:10s} " + " ".join(f"{x:7.1f}" for x in camera[:4]) +
+              " ".join(f" {x:6.3f}" for x in camera[4:]) + f"   {residual:.2f}")
 
 
 if __name__ == "__main__":

@@ -382,7 +382,7 @@ Sample MakeTrainSample(const FrameSource& source, const TrainConfig& config,
       s.sparse = WarpLandmarkSamples(samples, depth,
                                      AugmentTransform(rgb.size(), params, spec.resize_height, crop),
                                      crop, params.scale, config.landmark_samples_max_depth_m,
-                                     config.landmark_samples_depth == "ground_truth");
+                                     config.LandmarkSamplesTakeGroundTruthDepth());
     }
     if (s.sparse.empty()) s.sparse = SampleSparseDepth(s.depth, s.rgb, config.sampler, rng());
   } else {
@@ -398,23 +398,20 @@ std::optional<LandmarkSamples> LandmarkSamplesInMetres(const LandmarkSamples& sa
                                                        const cv::Mat& depth, double max_depth_m,
                                                        bool ground_truth_depth) {
   constexpr size_t kMinWithGroundTruth = 10;
-  std::vector<double> ratios;  // ground truth / landmark depth
-  for (const LandmarkSample& l : samples) {
+  // The ground truth under a landmark's pixel; 0 off the image or over a hole.
+  const auto depth_under = [&depth](const LandmarkSample& l) {
     const int x = static_cast<int>(std::lround(l.u)), y = static_cast<int>(std::lround(l.v));
-    if (x < 0 || y < 0 || x >= depth.cols || y >= depth.rows) continue;
-    const float g = depth.at<float>(y, x);
-    if (g > 0) ratios.push_back(g / l.z);
-  }
+    return x >= 0 && y >= 0 && x < depth.cols && y < depth.rows ? depth.at<float>(y, x) : 0.0f;
+  };
+  std::vector<double> ratios;  // ground truth / landmark depth
+  for (const LandmarkSample& l : samples)
+    if (const float g = depth_under(l); g > 0) ratios.push_back(g / l.z);
   if (ratios.size() < kMinWithGroundTruth) return std::nullopt;
   const double to_metres = Median(std::move(ratios));
   LandmarkSamples metric;
   for (const LandmarkSample& l : samples) {
-    double z = l.z * to_metres;
-    if (ground_truth_depth) {
-      const int x = static_cast<int>(std::lround(l.u)), y = static_cast<int>(std::lround(l.v));
-      z = x >= 0 && y >= 0 && x < depth.cols && y < depth.rows ? depth.at<float>(y, x) : 0;
-      if (z <= 0) continue;  // a hole: no depth to give this pixel
-    }
+    const double z = ground_truth_depth ? depth_under(l) : l.z * to_metres;
+    if (z <= 0) continue;  // a hole: no depth to give this pixel
     if (z <= max_depth_m) metric.push_back({l.u, l.v, static_cast<float>(z)});
   }
   return metric;

@@ -182,7 +182,7 @@ PackReport WriteTrainingPack(const TrainConfig& config, const PackOptions& optio
       for (const train::LandmarkSamples& samples : *sets) {
         const std::optional<train::LandmarkSamples> metric =
             train::LandmarkSamplesInMetres(samples, depth, config.landmark_samples_max_depth_m,
-                                           config.landmark_samples_depth == "ground_truth");
+                                           config.LandmarkSamplesTakeGroundTruthDepth());
         if (!metric) continue;
         std::vector<float> flat;
         for (const train::LandmarkSample& l : *metric) {

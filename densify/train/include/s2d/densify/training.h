@@ -146,6 +146,9 @@ struct TrainConfig {
   // holes dropped), so the net sees where the VO finds corners without the
   // triangulation noise, as `s2d eval --sampler orb` gives it exact depth.
   std::string landmark_samples_depth = "vo";
+  bool LandmarkSamplesTakeGroundTruthDepth() const {
+    return landmark_samples_depth == "ground_truth";
+  }
   // Fine-tuning: start from this model file's weights instead of a random
   // init (e.g. the shipped synthetic model, then train on NYU). Its
   // architecture and depth_scale must match `model`, except that a model
