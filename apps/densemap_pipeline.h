@@ -106,7 +106,7 @@ struct DensemapConfig {
   // of its this many nearest landmarks in the image is not densified
   // (internal::DropIsolatedYoungLandmarks). Off by default: it sharpens room-
   // scale maps (kitchen_sequence, the synthetic rooms) but costs close-range,
-  // cluttered scenes completeness (box_sequence; README, Dense maps).
+  // cluttered scenes completeness (box_sequence; docs/results/dense_maps.md).
   int isolated_landmark_neighbours = 0;
   double isolated_landmark_tolerance = 0.1;
   // > 0: landmarks seen under a narrower parallax than this (degrees,

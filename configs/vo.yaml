@@ -55,7 +55,7 @@ huber_px: 2.0  # Huber loss width, pixels
 # Constant-velocity prior on the camera centre while tracking, sigma = ratio x
 # median scene depth; 0 = off. 0.002 halves the kitchen Sim(3) error when the
 # focal length is 5-15 % off, but costs accuracy on box_sequence and the
-# synthetic rooms (README, VO section), so it is off.
+# synthetic rooms (docs/results/vo.md), so it is off.
 motion_prior_depth_ratio: 0.0
 guess_min_inlier_ratio: 1.0  # skip P3P RANSAC when the refined prediction keeps this fraction of matches (1 = always RANSAC; faster, less accurate)
 flow_fallback: true  # optical flow of the last frame's map points when ORB matching fails (motion blur)
@@ -76,7 +76,7 @@ ba_fixed: 1  # oldest keyframes of the window held fixed (gauge)
 ba_max_observers: 20  # older keyframes seeing the window's landmarks, held fixed (scale)
 depth_prior_sigma: 0.02  # BA weight of measured depth: relative error worth huber_px (0 = off)
 ba_iterations: 10  # Ceres iterations per local BA
-ba_thread: false  # run local BA on its own thread (not deterministic: README, VO)
+ba_thread: false  # run local BA on its own thread (not deterministic: docs/results/vo.md)
 
 # Recovery
 reloc_keyframes: 5  # keyframes of the map with the most descriptor matches tried for relocalisation

@@ -233,7 +233,7 @@ TEST(DepthRegistration, KitchenDepthRegisteredMeetsColourEdgesAndPosesMoveToTheC
 
 // scripts/rgbd_pose_consistency.py on kitchen_sequence: its KinectFusion
 // poses agree with its depth images at the depth camera's 585 px, and with
-// its colour images only at a shorter focal length (README, VO).
+// its colour images only at a shorter focal length (docs/results/vo.md).
 TEST(DepthRegistration, PoseConsistencyScriptFindsTheDepthCamerasFocalLength) {
   const std::string command = "/usr/bin/python3 " + testing::SourceDir() +
                               "/scripts/rgbd_pose_consistency.py " +

@@ -597,7 +597,7 @@ TEST(VisualOdometry, FocalScaleEstimateFindsAWrongFocalLength) {
 // a point of the keyframe's landmark depths projects. Synthetic seed 1's room
 // as `s2d synth --seed 1` renders it, RANSAC seed 2: read from its files, the
 // whole line lost 78 frames at 9.2 % Sim(3) ATE and the segment none at 0.66 %
-// (README, VO). Rendered in memory (no PNG rounding) the whole line's run is
+// (docs/results/vo.md). Rendered in memory (no PNG rounding) the whole line's run is
 // another run, so only the segment's is checked: it must track the room.
 TEST(VisualOdometry, EpipolarSegmentTracksSeedOnesRoom) {
   SynthConfig synth;

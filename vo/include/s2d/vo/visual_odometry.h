@@ -68,7 +68,7 @@ struct VoConfig {
   // > 0: new landmarks are matched only on the part of the epipolar line where
   // the keyframe's landmark depths (5th-95th percentile), widened by this
   // factor both ways, put them. 0 (the default): the whole line. On, the
-  // textured rooms gain and the kitchen and box maps lose a few mm (README, VO).
+  // textured rooms gain and the kitchen and box maps lose a few mm (docs/results/vo.md).
   double epipolar_depth_margin = 0;
   int min_landmark_observations = 2;         // culled if fewer after cull_after_keyframes
   int cull_after_keyframes = 3;              // keyframes after creation before culling
@@ -126,7 +126,7 @@ struct VoConfig {
   double depth_prior_sigma =
       0.02;                // BA weight of measured depth: relative error worth huber_px (0 = off)
   int ba_iterations = 10;  // Ceres iterations per local BA
-  bool ba_thread = false;  // run local BA on its own thread (not deterministic; README, VO)
+  bool ba_thread = false;  // run local BA on its own thread (not deterministic; docs/results/vo.md)
   // --- Recovery ---
   // Keyframes tried, most descriptor matches first: the recent ones, then of
   // the 3x as many most alike in the whole map.
@@ -175,7 +175,7 @@ struct VoConfig {
   int random_seed = 0;  // RANSAC sampling; another seed shows how much a result owes to chance
   // An image identical to the previous one (a stalling driver repeats frames)
   // keeps the previous pose and is left out of the motion model. Off: on
-  // kitchen_sequence (47 repeats) it lost over RANSAC seeds (README, VO).
+  // kitchen_sequence (47 repeats) it lost over RANSAC seeds (docs/results/vo.md).
   bool skip_repeated_images = false;
 
   template <class V>
