@@ -19,15 +19,19 @@ apart:
    match (median over matches within 30 px) is smallest near the colour
    camera's true focal length, if the poses are right.
 
-3. With --fit: the colour camera (fx, fy, cx, cy, k1, k2) that moves those
-   matches onto each other best under the ground truth (robust least squares
-   over all pairs, the depth registered with the fitted camera, twice), and
-   the same fit on the even and the odd pairs alone, as its spread.
+3. With --fit: the colour camera's focal lengths fx, fy (with --fit-centre
+   also cx, cy, with --fit-distortion also k1, k2) that move those matches
+   onto each other best under the ground truth (robust least squares over all
+   pairs, the depth registered with the fitted camera, twice), and the same
+   fit on the even and the odd pairs alone, as its spread. The principal
+   point and the distortion trade against the rotation of each pair and the
+   focal length: free them only with many pairs (--every 10), and compare
+   the halves.
 
 A diagnostic, not a calibration: the spread of the per-pair best values (and
 of the halves' fits) says how much to trust it. Usage:
   /usr/bin/python3 scripts/rgbd_pose_consistency.py SEQUENCE [--gap 15] [--every 20]
-      [--baseline 0.03] [--colour-centre 322,238] [--fit]
+      [--baseline 0.03] [--colour-centre 322,238] [--fit [--fit-centre] [--fit-distortion]]
 """
 import argparse
 import glob
@@ -122,21 +126,28 @@ def transfer_residuals(camera, pairs):
     return np.concatenate(out)
 
 
-def fit_colour_camera(matches, intrinsics, baseline, start):
-    """Robust fit of (fx, fy, cx, cy, k1, k2); the depth is re-registered with each estimate."""
+def fit_colour_camera(matches, intrinsics, baseline, start, free):
+    """Robust fit of the first `free` of (fx, fy, cx, cy, k1, k2), the rest held at `start`;
+    the depth is re-registered with each estimate."""
     camera = np.array(start, dtype=np.float64)
     for _ in range(2):
         pairs = []
         for b_from_a, depth_a, pa, pb in matches:
             depth = register(depth_a, intrinsics, baseline, 0.5 * (camera[0] + camera[1]),
-                             camera[2], camera[3])
-            z = depth[np.round(pa[:, 1]).astype(int).clip(0, depth.shape[0] - 1),
-                      np.round(pa[:, 0]).astype(int).clip(0, depth.shape[1] - 1)]
-            has = z > 0
+                             camera[2], camera[3]).astype(np.float32)
+            # Only matches on one surface: at a depth edge a few pixels of
+            # registration error give the match another surface's depth.
+            window = np.ones((5, 5), np.uint8)
+            nearest, farthest = cv2.erode(depth, window), cv2.dilate(depth, window)
+            rows = np.round(pa[:, 1]).astype(int).clip(0, depth.shape[0] - 1)
+            cols = np.round(pa[:, 0]).astype(int).clip(0, depth.shape[1] - 1)
+            z = depth[rows, cols].astype(np.float64)
+            has = (nearest[rows, cols] > 0) & (farthest[rows, cols] - nearest[rows, cols] < 0.03 * z)
             pairs.append((b_from_a, pa[has], pb[has], z[has]))
-        fit = least_squares(transfer_residuals, camera, args=(pairs,), loss="soft_l1",
-                            f_scale=2.0, diff_step=1e-4)
-        camera = fit.x
+        fit = least_squares(lambda x, rest=camera[len(free):]:
+                            transfer_residuals(np.r_[x, rest], pairs),
+                            camera[:len(free)], loss="soft_l1", f_scale=2.0, diff_step=1e-4)
+        camera[:len(free)] = fit.x
     return camera, np.median(np.abs(fit.fun))
 
 
@@ -150,6 +161,9 @@ def main():
     parser.add_argument("--colour-centre", default="322,238", help="colour principal point")
     parser.add_argument("--fit", action="store_true",
                         help="also fit the colour camera to the matches under the ground truth")
+    parser.add_argument("--fit-centre", action="store_true", help="with --fit: also cx, cy")
+    parser.add_argument("--fit-distortion", action="store_true",
+                        help="with --fit: also cx, cy, k1, k2")
     args = parser.parse_args()
     stems = sorted(p[: -len(".depth.png")] for p in glob.glob(os.path.join(args.sequence,
                                                                            "frame-*.depth.png")))
@@ -215,11 +229,14 @@ def main():
     if not args.fit:
         return
     start = [526.5, 526.5, cx, cy, 0, 0]
+    free = "fx fy cx cy k1 k2" if args.fit_distortion else (
+        "fx fy cx cy" if args.fit_centre else "fx fy")
+    free = free.split()
     print(f"3. the colour camera fitted to the matches of {len(fit_matches)} pairs under the "
-          "ground truth: fx fy cx cy k1 k2, median |residual| (px)")
+          f"ground truth ({' '.join(free)} free): fx fy cx cy k1 k2, median |residual| (px)")
     for name, subset in (("all pairs", fit_matches), ("even pairs", fit_matches[0::2]),
                          ("odd pairs", fit_matches[1::2])):
-        camera, residual = fit_colour_camera(subset, intrinsics, args.baseline, start)
+        camera, residual = fit_colour_camera(subset, intrinsics, args.baseline, start, free)
         print(f"   {name:10s} " + " ".join(f"{x:7.1f}" for x in camera[:4]) +
               " ".join(f" {x:6.3f}" for x in camera[4:]) + f"   {residual:.2f}")
 

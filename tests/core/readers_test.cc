@@ -11,6 +11,7 @@
 #include <map>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <utility>
 
 #include "s2d/core/dataset.h"
 #include "s2d/core/error.h"
@@ -253,6 +254,38 @@ TEST(DepthRegistration, PoseConsistencyScriptFindsTheDepthCamerasFocalLength) {
   EXPECT_EQ(depth_median, 585) << out;
   EXPECT_GE(colour_median, 475) << out;
   EXPECT_LE(colour_median, 550) << out;
+}
+
+// --fit: the colour camera's focal lengths under the ground-truth poses land
+// near a Kinect v1 colour camera's (about 525 px), far from the depth
+// camera's 585 px that the sequence ships; the two halves of the pairs agree.
+TEST(DepthRegistration, PoseConsistencyScriptFitsTheColourCamera) {
+  const std::string command = "/usr/bin/python3 " + testing::SourceDir() +
+                              "/scripts/rgbd_pose_consistency.py " +
+                              SharedData("kitchen_sequence") + " --gap 10 --every 10 --fit 2>&1";
+  FILE* pipe = popen(command.c_str(), "r");
+  ASSERT_NE(pipe, nullptr);
+  std::string out;
+  std::array<char, 512> line;
+  while (fgets(line.data(), static_cast<int>(line.size()), pipe)) out += line.data();
+  ASSERT_EQ(pclose(pipe), 0) << out;
+  const auto focal_lengths = [&out](const std::string& row) {
+    const size_t at = out.find(row);
+    std::pair<double, double> f{0, 0};
+    if (at == std::string::npos ||
+        std::sscanf(out.c_str() + at + row.size(), "%lf %lf", &f.first, &f.second) != 2)
+      ADD_FAILURE() << "no row '" << row << "' in:\n" << out;
+    return f;
+  };
+  const auto [fx, fy] = focal_lengths("all pairs");
+  const auto [even_fx, even_fy] = focal_lengths("even pairs");
+  const auto [odd_fx, odd_fy] = focal_lengths("odd pairs");
+  EXPECT_GT(fx, 495) << out;
+  EXPECT_LT(fx, 545) << out;
+  EXPECT_GT(fy, 505) << out;
+  EXPECT_LT(fy, 555) << out;
+  EXPECT_LT(std::abs(even_fx - odd_fx), 40) << out;
+  EXPECT_LT(std::abs(even_fy - odd_fy), 40) << out;
 }
 
 // A raw scene folder built from the single frame under raw names.
