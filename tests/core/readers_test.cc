@@ -232,19 +232,25 @@ TEST(DepthRegistration, KitchenDepthRegisteredMeetsColourEdgesAndPosesMoveToTheC
   EXPECT_GT(after, 1.2 * before);
 }
 
+// Runs scripts/rgbd_pose_consistency.py on kitchen_sequence with `options`;
+// its stdout and stderr go to *out. False when it cannot start or fails.
+bool RunPoseConsistencyScript(const std::string& options, std::string* out) {
+  const std::string command = "/usr/bin/python3 " + testing::SourceDir() +
+                              "/scripts/rgbd_pose_consistency.py " +
+                              SharedData("kitchen_sequence") + " " + options + " 2>&1";
+  FILE* pipe = popen(command.c_str(), "r");
+  if (!pipe) return false;
+  std::array<char, 512> line;
+  while (fgets(line.data(), static_cast<int>(line.size()), pipe)) *out += line.data();
+  return pclose(pipe) == 0;
+}
+
 // scripts/rgbd_pose_consistency.py on kitchen_sequence: its KinectFusion
 // poses agree with its depth images at the depth camera's 585 px, and with
 // its colour images only at a shorter focal length (docs/results/vo.md).
 TEST(DepthRegistration, PoseConsistencyScriptFindsTheDepthCamerasFocalLength) {
-  const std::string command = "/usr/bin/python3 " + testing::SourceDir() +
-                              "/scripts/rgbd_pose_consistency.py " +
-                              SharedData("kitchen_sequence") + " --every 100 2>&1";
-  FILE* pipe = popen(command.c_str(), "r");
-  ASSERT_NE(pipe, nullptr);
   std::string out;
-  std::array<char, 512> line;
-  while (fgets(line.data(), static_cast<int>(line.size()), pipe)) out += line.data();
-  ASSERT_EQ(pclose(pipe), 0) << out;
+  ASSERT_TRUE(RunPoseConsistencyScript("--every 100", &out)) << out;
   const size_t depth = out.find("best per pair:");
   const size_t colour = out.find("best per pair:", depth + 1);
   ASSERT_NE(colour, std::string::npos) << out;
@@ -260,15 +266,8 @@ TEST(DepthRegistration, PoseConsistencyScriptFindsTheDepthCamerasFocalLength) {
 // near a Kinect v1 colour camera's (about 525 px), far from the depth
 // camera's 585 px that the sequence ships; the two halves of the pairs agree.
 TEST(DepthRegistration, PoseConsistencyScriptFitsTheColourCamera) {
-  const std::string command = "/usr/bin/python3 " + testing::SourceDir() +
-                              "/scripts/rgbd_pose_consistency.py " +
-                              SharedData("kitchen_sequence") + " --gap 10 --every 10 --fit 2>&1";
-  FILE* pipe = popen(command.c_str(), "r");
-  ASSERT_NE(pipe, nullptr);
   std::string out;
-  std::array<char, 512> line;
-  while (fgets(line.data(), static_cast<int>(line.size()), pipe)) out += line.data();
-  ASSERT_EQ(pclose(pipe), 0) << out;
+  ASSERT_TRUE(RunPoseConsistencyScript("--gap 10 --every 10 --fit", &out)) << out;
   const auto focal_lengths = [&out](const std::string& row) {
     const size_t at = out.find(row);
     std::pair<double, double> f{0, 0};
