@@ -144,9 +144,13 @@ def fit_colour_camera(matches, intrinsics, baseline, start, free):
             z = depth[rows, cols].astype(np.float64)
             has = (nearest[rows, cols] > 0) & (farthest[rows, cols] - nearest[rows, cols] < 0.03 * z)
             pairs.append((b_from_a, pa[has], pb[has], z[has]))
-        fit = least_squares(lambda x, rest=camera[len(free):]:
-                            transfer_residuals(np.r_[x, rest], pairs),
-                            camera[:len(free)], loss="soft_l1", f_scale=2.0, diff_step=1e-4)
+        held = camera[len(free):].copy()
+
+        def residuals(x):
+            return transfer_residuals(np.r_[x, held], pairs)
+
+        fit = least_squares(residuals, camera[:len(free)], loss="soft_l1", f_scale=2.0,
+                            diff_step=1e-4)
         camera[:len(free)] = fit.x
     return camera, np.median(np.abs(fit.fun))
 
@@ -194,7 +198,7 @@ def main():
         pa = np.array([keys_a[m.queryIdx].pt for m in matches])
         pb = np.array([keys_b[m.trainIdx].pt for m in matches])
         colour_b_from_a = np.linalg.inv(pose_b @ rig) @ (pose_a @ rig)
-        if args.fit:
+        if args.fit and len(pa) >= 8:
             # Fundamental-matrix RANSAC, so that the fit sees no mismatches.
             _, inliers = cv2.findFundamentalMat(pa, pb, cv2.FM_RANSAC, 1.5, 0.999)
             if inliers is not None:
@@ -228,6 +232,8 @@ def main():
     print(f"   best per pair: {np.min(best):g}-{np.max(best):g} px (median {np.median(best):g})")
     if not args.fit:
         return
+    if len(fit_matches) < 2:
+        raise SystemExit(f"{args.sequence}: {len(fit_matches)} pairs with matches, --fit needs 2")
     start = [526.5, 526.5, cx, cy, 0, 0]
     free = "fx fy cx cy k1 k2" if args.fit_distortion else (
         "fx fy cx cy" if args.fit_centre else "fx fy")
