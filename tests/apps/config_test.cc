@@ -53,7 +53,7 @@ TEST(Configs, EveryConfigPathNamedInTheDocsExists) {
   const std::string root = testing::SourceDir();
   std::vector<std::string> docs = {"README.md", "models/README.md", "scripts/demo.sh",
                                    "scripts/test.sh"};
-  for (const std::string dir : {"docs", "configs", "configs/experiments", "apps"}) {
+  for (const std::string dir : {"docs", "docs/results", "configs", "configs/experiments", "apps"}) {
     for (const auto& entry : std::filesystem::directory_iterator(root + "/" + dir)) {
       if (entry.is_regular_file()) docs.push_back(dir + "/" + entry.path().filename().string());
     }
