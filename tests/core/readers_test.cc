@@ -3,7 +3,6 @@
 #include <H5Cpp.h>
 #include <gtest/gtest.h>
 
-#include <array>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -235,14 +234,10 @@ TEST(DepthRegistration, KitchenDepthRegisteredMeetsColourEdgesAndPosesMoveToTheC
 // Runs scripts/rgbd_pose_consistency.py on kitchen_sequence with `options`;
 // its stdout and stderr go to *out. False when it cannot start or fails.
 bool RunPoseConsistencyScript(const std::string& options, std::string* out) {
-  const std::string command = "/usr/bin/python3 " + testing::SourceDir() +
-                              "/scripts/rgbd_pose_consistency.py " +
-                              SharedData("kitchen_sequence") + " " + options + " 2>&1";
-  FILE* pipe = popen(command.c_str(), "r");
-  if (!pipe) return false;
-  std::array<char, 512> line;
-  while (fgets(line.data(), static_cast<int>(line.size()), pipe)) *out += line.data();
-  return pclose(pipe) == 0;
+  return testing::RunShell("/usr/bin/python3 " + testing::SourceDir() +
+                               "/scripts/rgbd_pose_consistency.py " +
+                               SharedData("kitchen_sequence") + " " + options,
+                           out) == 0;
 }
 
 // scripts/rgbd_pose_consistency.py on kitchen_sequence: its KinectFusion

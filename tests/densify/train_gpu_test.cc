@@ -5,7 +5,6 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <array>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -50,23 +49,13 @@ bool PythonModulesAvailable() {
                << " lacks torch, scipy or cv2 (scripts/setup.sh installs " \
                   "python3-torch python3-scipy python3-opencv)"
 
-// Runs a command; returns its exit status and fills `output` with stdout + stderr.
-int RunCommand(const std::string& command, std::string* output) {
-  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
-  if (!pipe) return -1;
-  std::array<char, 4096> buffer;
-  output->clear();
-  while (fgets(buffer.data(), int(buffer.size()), pipe)) *output += buffer.data();
-  return pclose(pipe);
-}
-
 // Python code run with train_gpu's functions in scope (as T).
 int RunPython(const std::string& code, std::string* output) {
   const std::string dir = testing::MakeTempDir();
   const std::string path = JoinPath(dir, "snippet.py");
   AtomicWriteText(path, "import sys\nsys.path.insert(0, '" + testing::SourceDir() +
                             "/scripts')\nimport numpy as np, cv2\nimport train_gpu as T\n" + code);
-  return RunCommand(std::string(kPython) + " " + path, output);
+  return testing::RunShell(std::string(kPython) + " " + path, output);
 }
 
 cv::Mat KitchenRgb(int frame) {
@@ -121,11 +110,12 @@ TEST(TrainGpuScript, PredictsWhatTheCnnBackendPredicts) {
     WriteRgb(JoinPath(dir, "rgb.png"), rgb);
     WriteSparseMm(JoinPath(dir, "sparse.png"), sparse_read);
     std::string out;
-    ASSERT_EQ(RunCommand(std::string(kPython) + " " + Script() + " predict " + model + " --rgb " +
-                             JoinPath(dir, "rgb.png") + " --sparse " + JoinPath(dir, "sparse.png") +
-                             " -o " + JoinPath(dir, "depth.png"),
-                         &out),
-              0)
+    ASSERT_EQ(
+        testing::RunShell(std::string(kPython) + " " + Script() + " predict " + model + " --rgb " +
+                              JoinPath(dir, "rgb.png") + " --sparse " +
+                              JoinPath(dir, "sparse.png") + " -o " + JoinPath(dir, "depth.png"),
+                          &out),
+        0)
         << out;
     cv::Mat theirs = cv::imread(JoinPath(dir, "depth.png"), cv::IMREAD_UNCHANGED);
     ASSERT_EQ(theirs.type(), CV_16U) << out;
@@ -276,8 +266,8 @@ TEST(TrainGpuScript, TrainsFromAPackIntoAModelTheCnnBackendLoads) {
 
   std::string out;
   ASSERT_EQ(
-      RunCommand(std::string(kPython) + " " + Script() + " inspect " + pack.path + " --draws 6",
-                 &out),
+      testing::RunShell(
+          std::string(kPython) + " " + Script() + " inspect " + pack.path + " --draws 6", &out),
       0)
       << out;
   EXPECT_NE(out.find("12 frames (8 from sensors, 4 rendered)"), std::string::npos) << out;
@@ -302,11 +292,11 @@ TEST(TrainGpuScript, TrainsFromAPackIntoAModelTheCnnBackendLoads) {
   EXPECT_EQ(draws, 6);
 
   const std::string run = JoinPath(dir, "run");
-  ASSERT_EQ(
-      RunCommand(std::string(kPython) + " " + Script() + " train " + pack.path + " -o " + run +
-                     " --steps 2 --batch 2 --workers 0 --device cpu --init " + ShippedModel(),
-                 &out),
-      0)
+  ASSERT_EQ(testing::RunShell(
+                std::string(kPython) + " " + Script() + " train " + pack.path + " -o " + run +
+                    " --steps 2 --batch 2 --workers 0 --device cpu --init " + ShippedModel(),
+                &out),
+            0)
       << out;
   const std::string model = JoinPath(run, "model.s2dm");
   const ModelFile trained = ReadModelFile(model), shipped = ReadModelFile(ShippedModel());
@@ -331,10 +321,11 @@ TEST(TrainGpuScript, TrainsFromAPackIntoAModelTheCnnBackendLoads) {
 
   // Resume continues the step count; --bf16 runs the GPU's path (bf16
   // autocast, channels-last tensors) on the CPU.
-  ASSERT_EQ(RunCommand(std::string(kPython) + " " + Script() + " train " + pack.path + " -o " +
-                           run + " --steps 3 --batch 2 --workers 0 --device cpu --bf16 --resume",
-                       &out),
-            0)
+  ASSERT_EQ(
+      testing::RunShell(std::string(kPython) + " " + Script() + " train " + pack.path + " -o " +
+                            run + " --steps 3 --batch 2 --workers 0 --device cpu --bf16 --resume",
+                        &out),
+      0)
       << out;
   EXPECT_NE(out.find("resumed at step 2"), std::string::npos) << out;
   EXPECT_NE(out.find("3 steps of batch 2"), std::string::npos) << out;
@@ -359,8 +350,8 @@ TEST(TrainGpuScript, PacksVoLandmarksInMetres) {
   EXPECT_EQ(report.landmark_sets, 6);
   std::string out;
   ASSERT_EQ(
-      RunCommand(std::string(kPython) + " " + Script() + " inspect " + pack.path + " --draws 5",
-                 &out),
+      testing::RunShell(
+          std::string(kPython) + " " + Script() + " inspect " + pack.path + " --draws 5", &out),
       0)
       << out;
   int draws = 0;
@@ -393,7 +384,7 @@ TEST(TrainGpuScript, TruncatedPackIsAClearError) {
   const std::string cut = JoinPath(dir, "cut.pack");
   AtomicWriteText(cut, bytes.substr(0, bytes.size() / 2));
   std::string out;
-  EXPECT_NE(RunCommand(std::string(kPython) + " " + Script() + " inspect " + cut, &out), 0);
+  EXPECT_NE(testing::RunShell(std::string(kPython) + " " + Script() + " inspect " + cut, &out), 0);
   EXPECT_NE(out.find(cut + ": truncated"), std::string::npos) << out;
   pack.jpeg_quality = 30;
   EXPECT_THROW(WriteTrainingPack(c, pack), Error);

@@ -1,11 +1,12 @@
 #include "testing/testing.h"
 
+#include <gtest/gtest.h>
+
+#include <array>
 #include <cstdio>
 #include <filesystem>
 #include <random>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 namespace s2d::testing {
 namespace {
@@ -70,6 +71,15 @@ std::string MakeTempDir() {
   std::filesystem::create_directories(dir);
   Cleaner().Add(dir.string(), /*suite_level=*/info == nullptr);
   return dir.string();
+}
+
+int RunShell(const std::string& command, std::string* output) {
+  output->clear();
+  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
+  if (!pipe) return -1;
+  std::array<char, 4096> buffer;
+  while (fgets(buffer.data(), static_cast<int>(buffer.size()), pipe)) *output += buffer.data();
+  return pclose(pipe);
 }
 
 }  // namespace s2d::testing

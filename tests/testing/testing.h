@@ -12,5 +12,8 @@ std::string SourceDir();
 // removed when the test (or, made in SetUpTestSuite, the suite) passes, and
 // kept, with its path printed, when it fails.
 std::string MakeTempDir();
+// Runs `command` in a shell; *output gets its stdout and stderr. Returns the
+// exit status as pclose gives it (0 = success, -1 = could not start).
+int RunShell(const std::string& command, std::string* output);
 
 }  // namespace s2d::testing
