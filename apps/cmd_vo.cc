@@ -52,8 +52,8 @@ VoRun RunVo(const RgbdSequence& sequence, const VoConfig& config, size_t max_fra
   for (size_t i = 0; i < n; ++i) {
     const RgbdFrame frame = sequence.Frame(i);
     cv::Mat metric;
-    if (config.use_first_frame_depth && i == 0 && !frame.depth.empty()) {
-      metric = frame.depth;  // the paper's scale protocol
+    if (config.PassesDepthOf(i) && !frame.depth.empty()) {
+      metric = frame.depth;  // the paper's scale protocol: the first frame only
     } else if (!frame.sparse_depth.empty()) {
       metric = frame.sparse_depth;
     }

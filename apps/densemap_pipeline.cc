@@ -436,10 +436,9 @@ void RunVoPass(const RgbdSequence& sequence, const std::string& sequence_path, s
     current_index = static_cast<int>(i);
     stages->Add("load frame (wait for prefetch)", t);
     // The paper's scale protocol, as `s2d vo`: metric depth of the first frame
-    // only. (Depth on every frame until initialisation took the VO down another
-    // path on the default sequence: 30 frames lost at its end.)
+    // only, unless vo.use_every_frame_depth asks for RGB-D odometry.
     cv::Mat metric_depth;
-    if (config.vo.use_first_frame_depth && i == 0) metric_depth = current.depth;
+    if (config.vo.PassesDepthOf(i)) metric_depth = current.depth;
     t.Restart();
     const double cpu = ThreadCpuSeconds();
     const TrackResult r = vo.Track(current.rgb, current.timestamp, metric_depth);

@@ -24,6 +24,7 @@ synth_frames: 300          # frames of the default synthetic sequence (no sequen
 synth_seed: 1              # its scene seed
 vo:
   use_first_frame_depth: true   # the paper's scale protocol: metric depth of the first frame
+  use_every_frame_depth: false  # RGB-D odometry: every frame's depth (measured depth holds the scale)
 densify:
   num_threads: 1   # LibTorch threads of the densify worker: VO has the other core (2 spin in OpenMP barriers)
   max_distance_to_sample_px: 0  # trusted region = convex hull of the samples (no cap)

@@ -43,6 +43,7 @@ cull_after_keyframes: 3  # keyframes after creation before culling
 
 # Scale
 use_first_frame_depth: true  # apps: pass the first frame's depth as metric_depth
+use_every_frame_depth: false  # apps: pass every frame's depth (RGB-D odometry: measured depth holds the scale; not the paper's protocol)
 min_depth_m: 0.1  # valid measured depth range, metres
 max_depth_m: 20.0  # valid measured depth range, metres
 min_scale_samples: 10  # depth samples needed for a metric scale

@@ -28,10 +28,20 @@ apart:
    focal length: free them only with many pairs (--every 10), and compare
    the halves.
 
+4. With --pnp FX,FY,CX,CY (this check alone): each frame's ORB matches
+   lifted with its own depth in that colour camera (registered as above, or
+   as given where the sequence's depth is registered: an intrinsics.K.txt
+   instead of camera-intrinsics.txt), the next frame's pose by P3P RANSAC and
+   refinement, and that rotation against the ground truth's: the median angle
+   ratio and the per-axis slopes (x, y, roll). At the right calibration and
+   with poses that agree with the images they are 1; a focal length too long
+   makes them smaller. A VO's rotation gain can be no better than this.
+
 A diagnostic, not a calibration: the spread of the per-pair best values (and
 of the halves' fits) says how much to trust it. Usage:
   /usr/bin/python3 scripts/rgbd_pose_consistency.py SEQUENCE [--gap 15] [--every 20]
       [--baseline 0.03] [--colour-centre 322,238] [--fit [--fit-centre] [--fit-distortion]]
+      [--pnp FX,FY,CX,CY]
 """
 import argparse
 import glob
@@ -47,6 +57,17 @@ COLOUR_FOCALS = [450, 475, 500, 526.5, 550, 585]
 
 def read_intrinsics(sequence):
     k = np.loadtxt(os.path.join(sequence, "camera-intrinsics.txt"))
+    return k[0, 0], k[1, 1], k[0, 2], k[1, 2]
+
+
+def read_registered_intrinsics(sequence):
+    """fx, fy, cx, cy of a sequence whose depth is registered to colour
+    (intrinsics.K.txt), or None for the 7-Scenes layout (camera-intrinsics.txt:
+    the depth camera's)."""
+    path = os.path.join(sequence, "intrinsics.K.txt")
+    if not os.path.exists(path):
+        return None
+    k = np.loadtxt(path)
     return k[0, 0], k[1, 1], k[0, 2], k[1, 2]
 
 
@@ -134,15 +155,9 @@ def fit_colour_camera(matches, intrinsics, baseline, start, free):
         pairs = []
         for b_from_a, depth_a, pa, pb in matches:
             depth = register(depth_a, intrinsics, baseline, 0.5 * (camera[0] + camera[1]),
-                             camera[2], camera[3]).astype(np.float32)
-            # Only matches on one surface: at a depth edge a few pixels of
-            # registration error give the match another surface's depth.
-            window = np.ones((5, 5), np.uint8)
-            nearest, farthest = cv2.erode(depth, window), cv2.dilate(depth, window)
-            rows = np.round(pa[:, 1]).astype(int).clip(0, depth.shape[0] - 1)
-            cols = np.round(pa[:, 0]).astype(int).clip(0, depth.shape[1] - 1)
-            z = depth[rows, cols].astype(np.float64)
-            has = (nearest[rows, cols] > 0) & (farthest[rows, cols] - nearest[rows, cols] < 0.03 * z)
+                             camera[2], camera[3])
+            z = one_surface_depth(depth, pa)
+            has = z > 0
             pairs.append((b_from_a, pa[has], pb[has], z[has]))
         held = camera[len(free):].copy()
 
@@ -153,6 +168,86 @@ def fit_colour_camera(matches, intrinsics, baseline, start, free):
                             diff_step=1e-4)
         camera[:len(free)] = fit.x
     return camera, np.median(np.abs(fit.fun))
+
+
+def one_surface_depth(depth, pixels, holes_are_edges=True):
+    """Depth at each pixel, 0 where its 5x5 window holds another surface (more
+    than 3 % nearer or farther): a few pixels of registration error there would
+    give a match another surface's depth. A hole in the window counts as an edge
+    (registration leaves them behind occluding edges) unless holes_are_edges is
+    False (a sensor whose depth is a sparse pattern of dots)."""
+    depth = depth.astype(np.float32)
+    window = np.ones((5, 5), np.uint8)
+    nearest = cv2.erode(depth if holes_are_edges else
+                        np.where(depth > 0, depth, np.inf).astype(np.float32), window)
+    farthest = cv2.dilate(depth, window)
+    rows = np.round(pixels[:, 1]).astype(int).clip(0, depth.shape[0] - 1)
+    cols = np.round(pixels[:, 0]).astype(int).clip(0, depth.shape[1] - 1)
+    z = depth[rows, cols].astype(np.float64)
+    step = farthest[rows, cols] - nearest[rows, cols]
+    keep = (z > 0) & (nearest[rows, cols] > 0) & (step < 0.03 * z)
+    return np.where(keep, z, 0.0)
+
+
+def pnp_rotation_gain(args, stems, colour_camera):
+    """Check 4: P3P poses from each frame's own depth against the ground truth's rotations."""
+    fx, fy, cx, cy = colour_camera
+    k = np.array([[fx, 0, cx], [0, fy, cy], [0, 0, 1.0]])
+    registered = read_registered_intrinsics(args.sequence)
+    depth_intrinsics = None if registered else read_intrinsics(args.sequence)
+    rig = np.eye(4)
+    if not registered:
+        rig[0, 3] = args.baseline
+    orb = cv2.ORB_create(1500)
+    matcher = cv2.BFMatcher(cv2.NORM_HAMMING, crossCheck=True)
+    estimated, truth = [], []
+    for i in range(0, len(stems) - args.gap, args.every):
+        a, b = stems[i], stems[i + args.gap]
+        grey_a, grey_b = read_grey(a), read_grey(b)
+        if np.array_equal(grey_a, grey_b):
+            continue  # a stalled capture repeats its image
+        depth = read_depth_m(a)
+        if not registered:
+            depth = register(depth, depth_intrinsics, args.baseline, 0.5 * (fx + fy), cx, cy)
+        keys_a, desc_a = orb.detectAndCompute(grey_a, None)
+        keys_b, desc_b = orb.detectAndCompute(grey_b, None)
+        if desc_a is None or desc_b is None:
+            continue
+        matches = matcher.match(desc_a, desc_b)
+        pa = np.array([keys_a[m.queryIdx].pt for m in matches]).reshape(-1, 2)
+        pb = np.array([keys_b[m.trainIdx].pt for m in matches]).reshape(-1, 2)
+        # The registered sequences' depth here is a sensor's dot pattern (box_sequence).
+        z = one_surface_depth(depth, pa, holes_are_edges=not registered)
+        has = z > 0
+        if has.sum() < 30:
+            continue
+        points = np.stack([(pa[has, 0] - cx) * z[has] / fx, (pa[has, 1] - cy) * z[has] / fy,
+                           z[has]], axis=1)
+        ok, rvec, tvec, inliers = cv2.solvePnPRansac(points, pb[has], k, None,
+                                                     iterationsCount=500, reprojectionError=2.0,
+                                                     flags=cv2.SOLVEPNP_EPNP)
+        if not ok or inliers is None or len(inliers) < 20:
+            continue
+        rvec, tvec = cv2.solvePnPRefineLM(points[inliers[:, 0]], pb[has][inliers[:, 0]], k, None,
+                                          rvec, tvec)
+        b_from_a = np.linalg.inv(read_pose(b) @ rig) @ (read_pose(a) @ rig)
+        estimated.append(np.degrees(rvec.ravel()))
+        truth.append(np.degrees(cv2.Rodrigues(b_from_a[:3, :3])[0].ravel()))
+    estimated, truth = np.array(estimated).reshape(-1, 3), np.array(truth).reshape(-1, 3)
+    turned = np.linalg.norm(truth, axis=1) > 1.0  # the ratio of small angles is noise
+    if turned.sum() < 2:
+        raise SystemExit(f"{args.sequence}: {turned.sum()} pairs with a pose and a turn over "
+                         "1 degree, --pnp needs 2")
+    ratio = np.median(np.linalg.norm(estimated[turned], axis=1) /
+                      np.linalg.norm(truth[turned], axis=1))
+    slopes = np.sum(estimated * truth, axis=0) / np.sum(truth * truth, axis=0)
+    layout = "its depth registered as given" if registered else (
+        f"its depth registered at +{args.baseline:g} m")
+    print(f"4. two-frame PnP on each frame, {layout}, colour camera "
+          f"{fx:g},{fy:g},{cx:g},{cy:g}, {len(truth)} pairs {args.gap} frames apart:")
+    print(f"   rotation against the ground truth: median angle ratio {ratio:.3f} "
+          f"({turned.sum()} pairs turning over 1 degree)")
+    print(f"   per-axis slope x / y / roll: {slopes[0]:.3f} / {slopes[1]:.3f} / {slopes[2]:.3f}")
 
 
 def main():
@@ -168,11 +263,22 @@ def main():
     parser.add_argument("--fit-centre", action="store_true", help="with --fit: also cx, cy")
     parser.add_argument("--fit-distortion", action="store_true",
                         help="with --fit: also cx, cy, k1, k2")
+    parser.add_argument("--pnp", metavar="FX,FY,CX,CY",
+                        help="only check 4: two-frame PnP rotations in this colour camera")
     args = parser.parse_args()
     stems = sorted(p[: -len(".depth.png")] for p in glob.glob(os.path.join(args.sequence,
                                                                            "frame-*.depth.png")))
     if len(stems) <= args.gap:
         raise SystemExit(f"{args.sequence}: {len(stems)} frame-*.depth.png, need more than --gap")
+    if args.pnp:
+        try:
+            colour_camera = [float(x) for x in args.pnp.split(",")]
+        except ValueError:
+            colour_camera = []
+        if len(colour_camera) != 4 or min(colour_camera) <= 0:
+            raise SystemExit(f"--pnp {args.pnp}: expected four positive numbers fx,fy,cx,cy")
+        pnp_rotation_gain(args, stems, colour_camera)
+        return
     intrinsics = read_intrinsics(args.sequence)
     fd, _, cxd, cyd = intrinsics
     cx, cy = (float(x) for x in args.colour_centre.split(","))

@@ -231,13 +231,47 @@ TEST(DepthRegistration, KitchenDepthRegisteredMeetsColourEdgesAndPosesMoveToTheC
   EXPECT_GT(after, 1.2 * before);
 }
 
-// Runs scripts/rgbd_pose_consistency.py on kitchen_sequence with `options`;
-// its stdout and stderr go to *out. False when it cannot start or fails.
-bool RunPoseConsistencyScript(const std::string& options, std::string* out) {
+// Runs scripts/rgbd_pose_consistency.py on `sequence` (kitchen_sequence
+// unless named) with `options`; its stdout and stderr go to *out. False when
+// it cannot start or fails.
+bool RunPoseConsistencyScript(const std::string& options, std::string* out,
+                              const std::string& sequence = "kitchen_sequence") {
   return testing::RunShell("/usr/bin/python3 " + testing::SourceDir() +
-                               "/scripts/rgbd_pose_consistency.py " +
-                               SharedData("kitchen_sequence") + " " + options,
+                               "/scripts/rgbd_pose_consistency.py " + SharedData(sequence) + " " +
+                               options,
                            out) == 0;
+}
+
+// The median angle ratio of --pnp's two-frame PnP rotations to the ground
+// truth's (0 when the script fails or prints none).
+double PnpRotationRatio(const std::string& sequence, const std::string& options) {
+  std::string out;
+  double ratio = 0;
+  const bool ran = RunPoseConsistencyScript(options, &out, sequence);
+  const size_t at = out.find("median angle ratio");
+  if (!ran || at == std::string::npos ||
+      std::sscanf(out.c_str() + at, "median angle ratio %lf", &ratio) != 1)
+    ADD_FAILURE() << sequence << " " << options << ":\n" << out;
+  std::printf("%s %s: median angle ratio %.3f\n", sequence.c_str(), options.c_str(), ratio);
+  return ratio;
+}
+
+// --pnp on box_sequence, whose depth is registered and calibration known: at
+// its focal length the images turn as its ground truth does; 9 % too long a
+// focal length shows as rotations that large (the ratio follows the focal
+// length). On kitchen_sequence at the colour camera fitted under the ground
+// truth the images turn 7 % less than its poses: the VO's rotation gain there
+// (0.93) is no worse than PnP on the true depth (docs/results/vo.md).
+TEST(DepthRegistration, PoseConsistencyScriptPnpRotationGain) {
+  const double box =
+      PnpRotationRatio("box_sequence", "--gap 5 --every 2 --pnp 615.195,615.195,298.443,247.519");
+  EXPECT_NEAR(box, 1.0, 0.03);
+  EXPECT_GT(PnpRotationRatio("box_sequence", "--gap 5 --every 2 --pnp 560,560,298.443,247.519"),
+            box + 0.03);
+  const double kitchen =
+      PnpRotationRatio("kitchen_sequence", "--gap 10 --every 10 --pnp 524.1,530.3,312.8,240.8");
+  EXPECT_GT(kitchen, 0.85);
+  EXPECT_LT(kitchen, 0.97);
 }
 
 // scripts/rgbd_pose_consistency.py on kitchen_sequence: its KinectFusion

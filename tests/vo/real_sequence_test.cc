@@ -23,19 +23,21 @@ struct KitchenRun {
 };
 
 // Runs the VO over kitchen_sequence as `s2d vo` does (the first frame's depth
-// only): the frames `use` keeps (all when it is empty), in order; `on_frame`
-// sees each frame's result.
+// only, unless `config` asks for every frame's): the frames `use` keeps (all
+// when it is empty), in order; `on_frame` sees each frame's result.
 KitchenRun RunKitchen(const PinholeCamera* camera, const std::function<bool(size_t)>& use = {},
-                      const std::function<void(size_t, const TrackResult&)>& on_frame = {}) {
+                      const std::function<void(size_t, const TrackResult&)>& on_frame = {},
+                      const VoConfig& config = {}) {
   const auto sequence = OpenSequence(testing::SharedData("kitchen_sequence"));
   EXPECT_EQ(sequence->size(), 500u);
-  VisualOdometry vo(camera ? *camera : sequence->Camera(), VoConfig{});
+  VisualOdometry vo(camera ? *camera : sequence->Camera(), config);
   Trajectory gt;
   KitchenRun run;
   for (size_t i = 0; i < sequence->size(); ++i) {
     if (use && !use(i)) continue;
     const RgbdFrame frame = sequence->Frame(i);
-    const TrackResult r = vo.Track(frame.rgb, frame.timestamp, i == 0 ? frame.depth : cv::Mat());
+    const TrackResult r =
+        vo.Track(frame.rgb, frame.timestamp, config.PassesDepthOf(i) ? frame.depth : cv::Mat());
     run.lost += r.status == TrackStatus::kLost;
     if (on_frame) on_frame(i, r);
     if (!frame.world_from_cam) {
@@ -66,6 +68,25 @@ TEST(VisualOdometryReal, KitchenFirst150FramesHoldOneMap) {
   EXPECT_EQ(run.stats.reinitializations, 1);  // one map segment
   EXPECT_EQ(run.errors.matched_poses, 150u);
   EXPECT_LE(run.errors.ate_sim3_rmse, 0.02 * run.errors.gt_path_length);
+}
+
+// RGB-D odometry (use_every_frame_depth): the keyframes' measured depth holds
+// the map's scale in BA. Monocular, the same frames' keyframes spread 1-2 %
+// (the test above allows 5 %); with depth every keyframe is within 1 %.
+TEST(VisualOdometryReal, KitchenWithEveryFramesDepthHoldsTheMapScale) {
+  VoConfig config;
+  config.use_every_frame_depth = true;
+  const KitchenRun run = RunKitchen(
+      nullptr, [](size_t i) { return i < 150; }, {}, config);
+  EXPECT_EQ(run.lost, 0);
+  EXPECT_EQ(run.stats.reinitializations, 1);
+  // Measured 1.9 %, above the monocular run's: this sequence's depth is not
+  // registered to its colour (docs/results/vo.md).
+  EXPECT_LE(run.errors.ate_sim3_rmse, 0.03 * run.errors.gt_path_length);
+  EXPECT_GE(run.depth_scale.keyframes.size(), 10u);
+  for (const KeyframeDepthScale& k : run.depth_scale.keyframes) {
+    EXPECT_NEAR(k.ratio, 1.0, 0.01) << "keyframe at frame " << k.frame_index;
+  }
 }
 
 // The whole walk with the sequence's own intrinsics file: the targets

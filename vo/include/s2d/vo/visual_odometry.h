@@ -88,6 +88,10 @@ struct VoConfig {
   int fuse_neighbours = 0;
   // --- Scale ---
   bool use_first_frame_depth = true;  // apps: pass the first frame's depth as metric_depth
+  // apps: pass every frame's depth (RGB-D odometry: the keyframes' measured
+  // depth holds the map's scale in BA). Not the paper's protocol; it tells how
+  // much of an error is the monocular scale's.
+  bool use_every_frame_depth = false;
   double min_depth_m = 0.1;           // valid measured depth range, metres
   double max_depth_m = 20.0;          // valid measured depth range, metres
   int min_scale_samples = 10;         // depth samples needed for a metric scale
@@ -213,6 +217,7 @@ struct VoConfig {
     v("triangulation_max_pair_scale_error", triangulation_max_pair_scale_error);
     v("fuse_neighbours", fuse_neighbours);
     v("use_first_frame_depth", use_first_frame_depth);
+    v("use_every_frame_depth", use_every_frame_depth);
     v("min_depth_m", min_depth_m);
     v("max_depth_m", max_depth_m);
     v("min_scale_samples", min_scale_samples);
@@ -258,6 +263,10 @@ struct VoConfig {
     v("skip_repeated_images", skip_repeated_images);
   }
   void Check() const;  // throws s2d::Error naming the bad field and value
+  // Whether the apps pass frame `index`'s measured depth to Track().
+  bool PassesDepthOf(size_t index) const {
+    return use_every_frame_depth || (use_first_frame_depth && index == 0);
+  }
 };
 
 enum class TrackStatus {
