@@ -53,7 +53,7 @@ VoRun RunVo(const RgbdSequence& sequence, const VoConfig& config, size_t max_fra
     const RgbdFrame frame = sequence.Frame(i);
     cv::Mat metric;
     if (config.PassesDepthOf(i) && !frame.depth.empty()) {
-      metric = frame.depth;  // the paper's scale protocol: the first frame only
+      metric = frame.depth;  // the first frame's (the paper's scale protocol) or every frame's
     } else if (!frame.sparse_depth.empty()) {
       metric = frame.sparse_depth;
     }

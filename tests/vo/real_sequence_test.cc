@@ -71,8 +71,9 @@ TEST(VisualOdometryReal, KitchenFirst150FramesHoldOneMap) {
 }
 
 // RGB-D odometry (use_every_frame_depth): the keyframes' measured depth holds
-// the map's scale in BA. Monocular, the same frames' keyframes spread 1-2 %
-// (the test above allows 5 %); with depth every keyframe is within 1 %.
+// the map's scale in BA. Monocular, the same frames' map depth scale spreads
+// 0.8 % (the whole walk 1.7 %, every keyframe within 10 % below); with depth
+// every keyframe is within 1 % (measured spread 0.18 %).
 TEST(VisualOdometryReal, KitchenWithEveryFramesDepthHoldsTheMapScale) {
   VoConfig config;
   config.use_every_frame_depth = true;
@@ -80,8 +81,8 @@ TEST(VisualOdometryReal, KitchenWithEveryFramesDepthHoldsTheMapScale) {
       nullptr, [](size_t i) { return i < 150; }, {}, config);
   EXPECT_EQ(run.lost, 0);
   EXPECT_EQ(run.stats.reinitializations, 1);
-  // Measured 1.9 %, above the monocular run's: this sequence's depth is not
-  // registered to its colour (docs/results/vo.md).
+  // Measured 1.9 %, the monocular run 0.9 %: this sequence's colour images
+  // and depth disagree with its poses (docs/results/vo.md).
   EXPECT_LE(run.errors.ate_sim3_rmse, 0.03 * run.errors.gt_path_length);
   EXPECT_GE(run.depth_scale.keyframes.size(), 10u);
   for (const KeyframeDepthScale& k : run.depth_scale.keyframes) {
