@@ -31,11 +31,11 @@ apart:
 4. With --pnp FX,FY,CX,CY (this check alone): each frame's ORB matches
    lifted with its own depth in that colour camera (registered as above, or
    as given where the sequence's depth is registered: an intrinsics.K.txt
-   instead of camera-intrinsics.txt), the next frame's pose by P3P RANSAC and
+   instead of camera-intrinsics.txt), frame i + GAP's pose by PnP RANSAC and
    refinement, and that rotation against the ground truth's: the median angle
    ratio and the per-axis slopes (x, y, roll). At the right calibration and
    with poses that agree with the images they are 1; a focal length too long
-   makes them smaller. A VO's rotation gain can be no better than this.
+   makes them smaller. A VO that follows the images reads about the same gain.
 
 A diagnostic, not a calibration: the spread of the per-pair best values (and
 of the halves' fits) says how much to trust it. Usage:
@@ -190,7 +190,7 @@ def one_surface_depth(depth, pixels, holes_are_edges=True):
 
 
 def pnp_rotation_gain(args, stems, colour_camera):
-    """Check 4: P3P poses from each frame's own depth against the ground truth's rotations."""
+    """Check 4: PnP poses from each frame's own depth against the ground truth's rotations."""
     fx, fy, cx, cy = colour_camera
     k = np.array([[fx, 0, cx], [0, fy, cy], [0, 0, 1.0]])
     registered = read_registered_intrinsics(args.sequence)
