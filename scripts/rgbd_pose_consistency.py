@@ -193,7 +193,7 @@ def pnp_rotation_gain(args, stems, colour_camera):
     """Check 4: PnP poses from each frame's own depth against the ground truth's rotations."""
     fx, fy, cx, cy = colour_camera
     k = np.array([[fx, 0, cx], [0, fy, cy], [0, 0, 1.0]])
-    registered = read_registered_intrinsics(args.sequence)
+    registered = read_registered_intrinsics(args.sequence) is not None
     depth_intrinsics = None if registered else read_intrinsics(args.sequence)
     rig = np.eye(4)
     if not registered:
@@ -216,7 +216,8 @@ def pnp_rotation_gain(args, stems, colour_camera):
         matches = matcher.match(desc_a, desc_b)
         pa = np.array([keys_a[m.queryIdx].pt for m in matches]).reshape(-1, 2)
         pb = np.array([keys_b[m.trainIdx].pt for m in matches]).reshape(-1, 2)
-        # The registered sequences' depth here is a sensor's dot pattern (box_sequence).
+        # Depth registered as shipped may be a sensor's dot pattern (box_sequence):
+        # its holes are not edges.
         z = one_surface_depth(depth, pa, holes_are_edges=not registered)
         has = z > 0
         if has.sum() < 30:
