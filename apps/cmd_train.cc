@@ -36,6 +36,7 @@ void AddTrainCommand(CLI::App& app) {
   static std::string pack_path;
   static int pack_frames = 0;
   static int pack_jpeg_quality = 95;
+  static std::string init_weights;
   cmd->add_option("--config,-c", config_path, "training config (configs/train_*.yaml)")
       ->required();
   cmd->add_option("-o,--output", output_dir,
@@ -43,6 +44,9 @@ void AddTrainCommand(CLI::App& app) {
                   "curves.png, loss.png")
       ->capture_default_str();
   cmd->add_flag("--resume", resume, "continue from <output>/checkpoint.pt");
+  cmd->add_option("--init-weights", init_weights,
+                  "start from this model file instead of the config's init_weights (e.g. a "
+                  "run of your own, out-train/<run>/model.s2dm, which no config may name)");
   cmd->add_option("--max-iterations", max_iterations,
                   "stop (with a checkpoint) after this many iterations in this run; 0 = no limit");
   cmd->add_option("--threads", threads,
@@ -65,6 +69,7 @@ void AddTrainCommand(CLI::App& app) {
     LoadYamlConfig(config_path, config);
     if (threads > 0) config.num_threads = threads;
     if (!data_root.empty()) config.data_root = data_root;
+    if (!init_weights.empty()) config.init_weights = init_weights;
     // Like every --model: the working directory, then an installed tree, then the repository.
     config.init_weights = ResolveModelPath(config.init_weights);
     PrintEffectiveConfig("train", config);

@@ -7,11 +7,12 @@
 # distance channel, 0.35 of the kitchen draws on landmark pixels) trained on
 # from its own 1200-iteration net for 2400 more iterations at the lower rates
 # (0.0005, then 0.000125 in epoch 3): do the uniform-sample rows it lost come
-# back with more training, or is that the mix? Needs that run's net first:
+# back with more training, or is that the mix? Needs that run's net first, as
+# --init-weights (without it this recipe starts from the shipped net):
 #   OMP_WAIT_POLICY=PASSIVE s2d train --config configs/experiments/train_stage4_distance_share035_longer.yaml \
+#       --init-weights out-train/vo_landmark_pixels_distance_share035/model.s2dm \
 #       --data-root <folder holding kitchen_sequence> -o out-train/distance_share035_longer
 extends: train_stage4_vo_landmark_pixels_distance_share035.yaml
-init_weights: out-train/vo_landmark_pixels_distance_share035/model.s2dm
 epochs: 3
 iterations_per_epoch: 800
 learning_rate: 0.0005

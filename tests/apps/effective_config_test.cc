@@ -78,5 +78,21 @@ TEST(EffectiveConfig, EvalTrajPrintsItsRun) {
   EXPECT_EQ(c["max_dt"].as<double>(), 0.02);
 }
 
+// --init-weights replaces the config's starting model, so that a run of one's
+// own can seed a recipe (no config may name a file outside the repository):
+// the training then fails on that file, not on the config's.
+TEST(TrainCommand, InitWeightsFromTheCommandLineReplaceTheConfigs) {
+  const std::string missing = testing::MakeTempDir() + "/no_such_model.s2dm";
+  try {
+    testing::RunCommand(
+        AddTrainCommand,
+        {"train", "--config", testing::SourceDir() + "/configs/train_shipped.yaml",
+         "--init-weights", missing, "-o", testing::MakeTempDir(), "--max-iterations", "1"});
+    ADD_FAILURE() << "training started from a model file that does not exist";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find(missing), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace s2d::app
