@@ -60,15 +60,10 @@ def read_intrinsics(sequence):
     return k[0, 0], k[1, 1], k[0, 2], k[1, 2]
 
 
-def read_registered_intrinsics(sequence):
-    """fx, fy, cx, cy of a sequence whose depth is registered to colour
-    (intrinsics.K.txt), or None for the 7-Scenes layout (camera-intrinsics.txt:
-    the depth camera's)."""
-    path = os.path.join(sequence, "intrinsics.K.txt")
-    if not os.path.exists(path):
-        return None
-    k = np.loadtxt(path)
-    return k[0, 0], k[1, 1], k[0, 2], k[1, 2]
+def has_registered_depth(sequence):
+    """True for a sequence whose depth is registered to colour (intrinsics.K.txt),
+    False for the 7-Scenes layout (camera-intrinsics.txt: the depth camera's)."""
+    return os.path.exists(os.path.join(sequence, "intrinsics.K.txt"))
 
 
 def read_depth_m(stem):
@@ -86,6 +81,19 @@ def read_grey(stem):
     if grey is None:
         raise SystemExit(f"{stem}: cannot read the colour image")
     return grey
+
+
+def orb_matches(orb, matcher, grey_a, grey_b):
+    """Pixels (n x 2 each) of the cross-checked ORB matches of two images, or
+    None when either has no keypoints."""
+    keys_a, desc_a = orb.detectAndCompute(grey_a, None)
+    keys_b, desc_b = orb.detectAndCompute(grey_b, None)
+    if desc_a is None or desc_b is None:
+        return None
+    matches = matcher.match(desc_a, desc_b)
+    pa = np.array([keys_a[m.queryIdx].pt for m in matches]).reshape(-1, 2)
+    pb = np.array([keys_b[m.trainIdx].pt for m in matches]).reshape(-1, 2)
+    return pa, pb
 
 
 def read_pose(stem):
@@ -193,7 +201,7 @@ def pnp_rotation_gain(args, stems, colour_camera):
     """Check 4: PnP poses from each frame's own depth against the ground truth's rotations."""
     fx, fy, cx, cy = colour_camera
     k = np.array([[fx, 0, cx], [0, fy, cy], [0, 0, 1.0]])
-    registered = read_registered_intrinsics(args.sequence) is not None
+    registered = has_registered_depth(args.sequence)
     depth_intrinsics = None if registered else read_intrinsics(args.sequence)
     rig = np.eye(4)
     if not registered:
@@ -209,13 +217,10 @@ def pnp_rotation_gain(args, stems, colour_camera):
         depth = read_depth_m(a)
         if not registered:
             depth = register(depth, depth_intrinsics, args.baseline, 0.5 * (fx + fy), cx, cy)
-        keys_a, desc_a = orb.detectAndCompute(grey_a, None)
-        keys_b, desc_b = orb.detectAndCompute(grey_b, None)
-        if desc_a is None or desc_b is None:
+        matched = orb_matches(orb, matcher, grey_a, grey_b)
+        if matched is None:
             continue
-        matches = matcher.match(desc_a, desc_b)
-        pa = np.array([keys_a[m.queryIdx].pt for m in matches]).reshape(-1, 2)
-        pb = np.array([keys_b[m.trainIdx].pt for m in matches]).reshape(-1, 2)
+        pa, pb = matched
         # Depth registered as shipped may be a sensor's dot pattern (box_sequence):
         # its holes are not edges.
         z = one_surface_depth(depth, pa, holes_are_edges=not registered)
@@ -297,13 +302,10 @@ def main():
         depth_rows.append([depth_residual_mm(depth_a, depth_b, b_from_a, f, cxd, cyd)
                            for f in DEPTH_FOCALS])
         grey_a, grey_b = read_grey(a), read_grey(b)
-        keys_a, desc_a = orb.detectAndCompute(grey_a, None)
-        keys_b, desc_b = orb.detectAndCompute(grey_b, None)
-        if desc_a is None or desc_b is None:
+        matched = orb_matches(orb, matcher, grey_a, grey_b)
+        if matched is None:
             continue
-        matches = matcher.match(desc_a, desc_b)
-        pa = np.array([keys_a[m.queryIdx].pt for m in matches])
-        pb = np.array([keys_b[m.trainIdx].pt for m in matches])
+        pa, pb = matched
         colour_b_from_a = np.linalg.inv(pose_b @ rig) @ (pose_a @ rig)
         if args.fit and len(pa) >= 8:
             # Fundamental-matrix RANSAC, so that the fit sees no mismatches.
