@@ -79,6 +79,42 @@ TEST(TrainingLoss, RmseIsTheMeanOfPerImageRmse) {
   EXPECT_EQ(g.slice(0, 6, 9).abs().sum().item<double>(), 0);
 }
 
+TEST(TrainingLoss, RmseVsFillWeighsEachImageByItsFill) {
+  // The images of RmseIsTheMeanOfPerImageRmse (RMSE sqrt(12.5), 1, none) with
+  // fill RMSEs 4, 0.5 and 9: weights 1/4 and 2 (image 2 has no valid pixel),
+  // so image 1, whose fill is already good, counts eight times image 0.
+  const torch::Tensor target =
+      torch::tensor({1.f, 1.f, 0.f, 2.f, 0.f, 0.f, 0.f, 0.f, 0.f}).view({3, 1, 1, 3});
+  const torch::Tensor pred =
+      torch::tensor({4.f, 5.f, 7.f, 3.f, 8.f, 8.f, 1.f, 1.f, 1.f}).view({3, 1, 1, 3});
+  const torch::Tensor fill_rmse = torch::tensor({4.0, 0.5, 9.0}, torch::kFloat64);
+  const double expected = (std::sqrt(12.5) / 4 + 1.0 * 2) / (0.25 + 2);
+  EXPECT_NEAR(train::MaskedLoss("rmse_vs_fill", pred, target, fill_rmse).item<double>(),
+              expected, 1e-6);
+  // Equal fills: the plain mean of per-image RMSE.
+  EXPECT_NEAR(train::MaskedLoss("rmse_vs_fill", pred, target, torch::ones({3})).item<double>(),
+              train::MaskedLoss("rmse", pred, target).item<double>(), 1e-6);
+  EXPECT_THROW(train::MaskedLoss("rmse_vs_fill", pred, target), Error);
+}
+
+TEST(TrainingLoss, BetterFillRmseTakesTheBetterOfBilateralAndDelaunay) {
+  train::Sample s;
+  s.depth = (cv::Mat_<float>(1, 4) << 2, 2, 0, 2);  // pixel 2: a hole, not counted
+  // Channels: bilateral errors 1, 1, -, 1 (RMSE 1); Delaunay 0, 0, -, 2 (RMSE
+  // sqrt(4 / 3)); the window min and max are ignored.
+  s.prefilled = cv::Mat(1, 4, CV_32FC4);
+  const float fills[4][4] = {{3, 2, 0, 9}, {3, 2, 0, 9}, {7, 7, 0, 9}, {3, 4, 0, 9}};
+  for (int x = 0; x < 4; ++x)
+    s.prefilled.at<cv::Vec4f>(0, x) = cv::Vec4f(fills[x][0], fills[x][1], fills[x][2], fills[x][3]);
+  EXPECT_NEAR(train::BetterFillRmse(s), 1.0, 1e-9);
+  s.prefilled.at<cv::Vec4f>(0, 3)[0] = 5;  // bilateral RMSE sqrt(11 / 3): Delaunay is better
+  EXPECT_NEAR(train::BetterFillRmse(s), std::sqrt(4.0 / 3), 1e-9);
+  s.depth.setTo(0);
+  EXPECT_EQ(train::BetterFillRmse(s), 0);
+  s.prefilled = cv::Mat(1, 4, CV_32F, cv::Scalar(2));  // one channel: not the gated fills
+  EXPECT_THROW(train::BetterFillRmse(s), Error);
+}
+
 TEST(TrainingLoss, MatchesHandComputedValues) {
   // Errors on valid pixels: 1, -2, 0.5, 4 (target 0 = invalid, ignored).
   const torch::Tensor target = torch::tensor({1.f, 2.f, 3.f, 0.f, 5.f, 0.f}).view({1, 1, 2, 3});
@@ -516,6 +552,23 @@ TEST(Training, BatchLoaderPrefillsTheDepthChannel) {
           << prefill;
     }
   }
+}
+
+TEST(Training, RmseVsFillTrainsOnTheGatedFillsOnly) {
+  TrainConfig c = TinyConfig();
+  c.loss = "rmse_vs_fill";
+  EXPECT_THROW(c.Check(), Error);  // no pre-fill: no baseline to weigh by
+  c.model.depth_prefill = "bilateral+delaunay";
+  c.model.predict_residual = true;
+  c.Check();
+  c.epochs = 1;
+  TrainOptions options;
+  options.output_dir = testing::MakeTempDir() + "/run";
+  options.quiet = true;
+  const TrainReport report = RunTraining(c, options);
+  ASSERT_TRUE(report.finished);
+  ASSERT_EQ(report.iteration_losses.size(), 3u);
+  for (double loss : report.iteration_losses) EXPECT_TRUE(std::isfinite(loss) && loss > 0);
 }
 
 TEST(Training, ResumeGivesTheSameRunAsNoInterruption) {

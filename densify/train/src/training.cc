@@ -31,8 +31,8 @@
 namespace s2d {
 namespace {
 // The losses train::MaskedLoss knows; the config check and its errors list them.
-const std::vector<std::string> kLosses = {"l1", "l2", "berhu", "rmse"};
-const char* const kLossList = "l1, l2, berhu or rmse";
+const std::vector<std::string> kLosses = {"l1", "l2", "berhu", "rmse", "rmse_vs_fill"};
+const char* const kLossList = "l1, l2, berhu, rmse or rmse_vs_fill";
 }  // namespace
 
 
@@ -57,6 +57,9 @@ void TrainConfig::Check() const {
   CheckField(!train_data.empty(), "train", "train_data", train_data, "must not be empty");
   CheckField(std::find(kLosses.begin(), kLosses.end(), loss) != kLosses.end(), "train", "loss",
              loss, (std::string("must be ") + kLossList).c_str());
+  CheckField(loss != "rmse_vs_fill" || model.depth_prefill.rfind("bilateral+delaunay", 0) == 0,
+             "train", "loss", loss,
+             "needs model.depth_prefill bilateral+delaunay[+minmax] (its baseline is those fills)");
   CheckField(model.output_height == model.input_height &&
                  model.output_width == model.input_width,
              "train", "model.output_height", model.output_height,
@@ -93,9 +96,9 @@ void TrainConfig::Check() const {
 namespace train {
 
 torch::Tensor MaskedLoss(const std::string& kind, const torch::Tensor& pred,
-                         const torch::Tensor& target) {
+                         const torch::Tensor& target, const torch::Tensor& fill_rmse) {
   const torch::Tensor mask = target > 0;
-  if (kind == "rmse") {
+  if (kind == "rmse" || kind == "rmse_vs_fill") {
     // The metric of s2d eval and the paper's tables: each image's RMSE over
     // its valid pixels, averaged over the images that have any. The 1e-8
     // keeps sqrt's gradient finite at zero error.
@@ -105,7 +108,15 @@ torch::Tensor MaskedLoss(const std::string& kind, const torch::Tensor& pred,
     const torch::Tensor has_pixels = count > 0;
     if (!has_pixels.any().item<bool>()) return (pred * 0).sum();
     const torch::Tensor rmse = (sq.sum(1) / count.clamp_min(1) + 1e-8).sqrt();
-    return rmse.masked_select(has_pixels).mean();
+    if (kind == "rmse") return rmse.masked_select(has_pixels).mean();
+    // The goal is a ratio to the best fill. Unweighted, the images with
+    // large errors (few or clustered samples) drown those whose fill is
+    // already good (many samples), where the net must still beat it.
+    if (!fill_rmse.defined() || fill_rmse.numel() != pred.size(0))
+      throw Error("loss rmse_vs_fill needs one fill RMSE per image");
+    const torch::Tensor w =
+        fill_rmse.to(pred.scalar_type()).clamp_min(1e-3).reciprocal().masked_select(has_pixels);
+    return (rmse.masked_select(has_pixels) * w).sum() / w.sum();
   }
   const torch::Tensor diff = (pred - target).masked_select(mask);
   if (diff.numel() == 0) return (pred * 0).sum();  // keeps the graph, gradient 0
@@ -518,7 +529,13 @@ TrainReport RunTraining(const TrainConfig& config, const TrainOptions& options) 
       torch::Tensor x = StackInputs(config.model, batch.samples);
       torch::Tensor target = StackTargets(config.model, batch.samples);
       torch::Tensor pred = net->forward(x);
-      torch::Tensor loss = MaskedLoss(config.loss, pred, target);
+      torch::Tensor fill_rmse;
+      if (config.loss == "rmse_vs_fill") {
+        fill_rmse = torch::empty({static_cast<int64_t>(batch.samples.size())}, torch::kFloat64);
+        for (size_t i = 0; i < batch.samples.size(); ++i)
+          fill_rmse[static_cast<int64_t>(i)] = BetterFillRmse(batch.samples[i]);
+      }
+      torch::Tensor loss = MaskedLoss(config.loss, pred, target, fill_rmse);
       opt.zero_grad();
       loss.backward();
       opt.step();

@@ -436,6 +436,24 @@ cv::Mat WarpLandmarkSamples(const LandmarkSamples& samples, const cv::Mat& depth
   return sparse;
 }
 
+double BetterFillRmse(const Sample& sample) {
+  Require(sample.prefilled.channels() >= 2 && sample.prefilled.size() == sample.depth.size(),
+          "training sample: rmse_vs_fill needs the bilateral and Delaunay fills of the crop");
+  double sum[2] = {0, 0};
+  int64_t count = 0;
+  for (int y = 0; y < sample.depth.rows; ++y) {
+    const float* d = sample.depth.ptr<float>(y);
+    const float* f = sample.prefilled.ptr<float>(y);
+    const int k = sample.prefilled.channels();
+    for (int x = 0; x < sample.depth.cols; ++x) {
+      if (!(d[x] > 0)) continue;
+      ++count;
+      for (int c = 0; c < 2; ++c) sum[c] += double(f[k * x + c] - d[x]) * (f[k * x + c] - d[x]);
+    }
+  }
+  return count == 0 ? 0 : std::sqrt(std::min(sum[0], sum[1]) / count);
+}
+
 void MaskNearDepthEdges(cv::Mat* depth, int margin_px) {
   CV_Assert(depth->type() == CV_32F);
   const cv::Mat holes = *depth <= 0;

@@ -80,6 +80,12 @@ SequenceOptions OptionsOfEntry(const std::map<std::string, SequenceOptions>& opt
 struct Sample {
   cv::Mat rgb, sparse, depth, prefilled;
 };
+// The RMSE (m) on the valid pixels of `depth` of the better of the first two
+// channels of `prefilled` (the bilateral and Delaunay fills of a
+// "bilateral+delaunay..." pre-fill): the baseline the loss rmse_vs_fill
+// measures each image against. 0 where depth has no valid pixel.
+double BetterFillRmse(const Sample& sample);
+
 struct Batch {
   int64_t index = 0;  // global batch (iteration) index
   std::vector<Sample> samples;

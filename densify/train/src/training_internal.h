@@ -29,8 +29,11 @@ namespace s2d::train {
 // Mean loss over pixels with target > 0: "l1", "l2" or "berhu" (c = 0.2 max
 // |error| over the batch's valid pixels, treated as a constant); "rmse" is the
 // mean over images of each image's RMSE on its valid pixels. pred and target:
-// same shape (N, 1, H, W), target in network units.
+// same shape (N, 1, H, W), target in network units. "rmse_vs_fill" weighs
+// each image's RMSE by 1 / fill_rmse[i] (N values, the RMSE of that image's
+// better classical fill; FillRmse), the weights normalised to mean 1 over
+// the images that have valid pixels.
 torch::Tensor MaskedLoss(const std::string& kind, const torch::Tensor& pred,
-                         const torch::Tensor& target);
+                         const torch::Tensor& target, const torch::Tensor& fill_rmse = {});
 }  // namespace s2d::train
 #endif
