@@ -734,7 +734,9 @@ class Draws(torch.utils.data.IterableDataset):
 # Training
 
 
-def loss_fn(kind, pred, target):
+def loss_fn(kind, pred, target, fills=None):
+    """MaskedLoss (training.cc). fills: N x 2 x H x W, the bilateral and
+    Delaunay channels of the input, for rmse_vs_fill (BetterFillRmse)."""
     valid = target > 0
     err = (pred - target)[valid]
     if kind == "l1":
@@ -745,11 +747,17 @@ def loss_fn(kind, pred, target):
         c = (0.2 * err.abs().max()).detach().clamp_min(1e-6)
         a = err.abs()
         return torch.where(a <= c, a, (a * a + c * c) / (2 * c)).mean()
-    if kind == "rmse":
-        per = ((pred - target).square() * valid).sum((1, 2, 3)) / valid.sum((1, 2, 3)).clamp_min(1)
+    if kind in ("rmse", "rmse_vs_fill"):
+        count = valid.sum((1, 2, 3)).clamp_min(1)
+        rmse = (((pred - target).square() * valid).sum((1, 2, 3)) / count + 1e-8).sqrt()
         has = valid.sum((1, 2, 3)) > 0
-        return per[has].sqrt().mean()
-    raise ValueError("loss '%s' is not l1, l2, berhu or rmse" % kind)
+        if kind == "rmse":
+            return rmse[has].mean()
+        with torch.no_grad():
+            fill_sq = ((fills - target).square() * valid).sum((2, 3)) / count.view(-1, 1)
+            weight = fill_sq.min(1).values.sqrt().clamp_min(1e-3).reciprocal()[has]
+        return (rmse[has] * weight).sum() / weight.sum()
+    raise ValueError("loss '%s' is not l1, l2, berhu, rmse or rmse_vs_fill" % kind)
 
 
 def save_atomic(obj, path):
@@ -833,7 +841,8 @@ def train(args):
             x = x.contiguous(memory_format=torch.channels_last)
         with torch.autocast(device.type, dtype=torch.bfloat16, enabled=fast):
             pred = net(x)
-        loss = loss_fn(loss_kind, pred.float(), target)
+        gated_fills = x[:, spec.rgb_channels():spec.rgb_channels() + 2].float()
+        loss = loss_fn(loss_kind, pred.float(), target, gated_fills if loss_kind == "rmse_vs_fill" else None)
         optimiser.zero_grad(set_to_none=True)
         loss.backward()
         optimiser.step()

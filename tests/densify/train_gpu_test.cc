@@ -1,7 +1,8 @@
 // scripts/train_gpu.py against the C++ it stands in for: its fills and network
-// predict what the cnn backend predicts, its augmentation and samplers are
-// training's, and a pack written by `s2d train --pack` trains into a model
+// predict what the cnn backend predicts, its augmentation, samplers and
+// losses are training's, and a pack written by `s2d train --pack` trains into a model
 // file the cnn backend loads. Runs Debian's python3 (torch, scipy, cv2).
+#define S2D_TRAINING_WITH_TORCH  // for train::MaskedLoss
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -25,6 +26,7 @@
 #include "s2d/densify/training.h"
 #include "testing/testing.h"
 #include "training_data.h"
+#include "training_internal.h"
 
 namespace s2d {
 namespace {
@@ -232,6 +234,53 @@ TEST(TrainGpuScript, AugmentsAndSamplesAsTraining) {
     EXPECT_EQ(count, total) << method;
     EXPECT_GT(double(shared), 0.9 * double(total)) << method << ": " << shared << " of " << total;
   }
+}
+
+// The script's losses are training's: the same numbers from the same
+// prediction, target (holes included) and fills.
+TEST(TrainGpuScript, LossesAreTrainings) {
+  REQUIRE_PYTHON();
+  const int n = 3, h = 2, w = 4;
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> depth(0.5f, 6.f);
+  torch::Tensor pred = torch::empty({n, 1, h, w}), target = torch::empty({n, 1, h, w});
+  torch::Tensor fill_rmse = torch::empty({n}, torch::kFloat64);
+  std::string lists[4];  // pred, target, bilateral, Delaunay: Python list items
+  for (int i = 0; i < n; ++i) {
+    train::Sample sample;
+    sample.depth = cv::Mat(h, w, CV_32F);
+    sample.prefilled = cv::Mat(h, w, CV_32FC4, cv::Scalar::all(0));
+    for (int p = 0; p < h * w; ++p) {
+      const float t = (p + i) % 3 == 0 ? 0.f : depth(rng);  // a third are holes
+      const float values[4] = {depth(rng), t, depth(rng), depth(rng)};
+      pred.view(-1)[i * h * w + p] = values[0];
+      target.view(-1)[i * h * w + p] = t;
+      sample.depth.at<float>(p / w, p % w) = t;
+      sample.prefilled.at<cv::Vec4f>(p / w, p % w) = cv::Vec4f(values[2], values[3], 0, 0);
+      for (int k = 0; k < 4; ++k) lists[k] += std::to_string(values[k]) + ",";
+    }
+    fill_rmse[i] = train::BetterFillRmse(sample);
+  }
+  const std::string view = "]).view(" + std::to_string(n) + ", 1, " + std::to_string(h) + ", " +
+                           std::to_string(w) + ")\n";
+  std::string out;
+  ASSERT_EQ(RunPython("import torch\n"
+                      "pred = torch.tensor([" + lists[0] + view +
+                      "target = torch.tensor([" + lists[1] + view +
+                      "fills = torch.cat([torch.tensor([" + lists[2] + view +
+                      ", torch.tensor([" + lists[3] + view + "], 1)\n"
+                      "print('rmse %.7f' % T.loss_fn('rmse', pred, target).item())\n"
+                      "print('vs fill %.7f' % T.loss_fn('rmse_vs_fill', pred, target, fills).item())\n",
+                      &out),
+            0)
+      << out;
+  double rmse = 0, vs_fill = 0;
+  ASSERT_EQ(std::sscanf(out.c_str(), "rmse %lf\nvs fill %lf", &rmse, &vs_fill), 2) << out;
+  // to_string keeps 6 decimals: the script sees the values to 5e-7.
+  EXPECT_NEAR(rmse, train::MaskedLoss("rmse", pred, target).item<double>(), 1e-5);
+  EXPECT_NEAR(vs_fill, train::MaskedLoss("rmse_vs_fill", pred, target, fill_rmse).item<double>(),
+              1e-5);
+  EXPECT_GT(std::abs(vs_fill - rmse), 1e-3) << "the weights must matter here";
 }
 
 TrainConfig TinyRealAndSyntheticConfig() {

@@ -1,7 +1,6 @@
 #include "training_data.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -15,6 +14,7 @@
 #include "network.h"
 #include "s2d/core/error.h"
 #include "s2d/core/file_util.h"
+#include "s2d/core/progress.h"
 #include "s2d/core/synthetic.h"
 #include "s2d/core/text.h"
 #include "s2d/core/timing.h"
@@ -277,19 +277,15 @@ void RenderSyntheticViews(int scene_seed, int num_views, int width, int height,
 std::unique_ptr<FrameSource> MakeSyntheticPool(const SyntheticDataConfig& config,
                                                int num_threads, bool verbose) {
   auto pool = std::make_unique<MemorySource>();
-  const auto start = std::chrono::steady_clock::now();
+  std::optional<ProgressBar> progress;  // a line per tenth in a log, a bar on a terminal
+  if (verbose) progress.emplace("synthetic pool (scenes)", config.num_scenes);
   for (int k = 0; k < config.num_scenes; ++k) {
     RenderSyntheticViews(config.seed + k, config.views_per_scene, config.render_width,
                          config.render_height, config.plain_wall_chance, num_threads, &pool->rgbs_,
                          &pool->depths_);
-    if (verbose) {
-      const double s =
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-      std::fprintf(stderr, "\rsynthetic pool: scene %d/%d, %zu frames, %.0f s", k + 1,
-                   config.num_scenes, pool->rgbs_.size(), s);
-    }
+    if (progress) progress->Update(k + 1, std::to_string(pool->rgbs_.size()) + " frames");
   }
-  if (verbose) std::fprintf(stderr, "\n");
+  if (progress) progress->Finish(std::to_string(pool->rgbs_.size()) + " frames");
   return pool;
 }
 

@@ -20,7 +20,7 @@
 #include "augmentation.h"
 #include "s2d/core/error.h"
 #include "s2d/core/file_util.h"
-#include "s2d/core/timing.h"
+#include "s2d/core/progress.h"
 #include "s2d/densify/model_file.h"
 #include "s2d/densify/training.h"
 #include "training_data.h"
@@ -31,6 +31,12 @@ namespace {
 constexpr char kPackMagic[8] = {'S', '2', 'D', 'P', 'A', 'C', 'K', '\0'};
 constexpr char kPackEnd[8] = {'S', '2', 'D', 'E', 'N', 'D', '\0', '\0'};
 constexpr uint32_t kPackVersion = 2;
+
+std::string FormatMegabytes(size_t bytes) {
+  char text[32];
+  std::snprintf(text, sizeof(text), "%.1f MB", bytes / 1e6);
+  return text;
+}
 
 // The config as "a.b: value" lines (nested structs dotted), for the script.
 struct FlatWriter {
@@ -138,7 +144,8 @@ PackReport WriteTrainingPack(const TrainConfig& config, const PackOptions& optio
 
   PackReport report;
   const int resize_height = config.model.resize_height;
-  const SteadyClock::time_point start = SteadyClock::now();
+  std::optional<ProgressBar> progress;  // a line per tenth in a log, a bar on a terminal
+  if (options.verbose) progress.emplace("pack (frames)", frames.size());
   for (size_t n = 0; n < frames.size(); ++n) {
     const size_t f = frames[n];
     cv::Mat rgb, depth;
@@ -201,12 +208,9 @@ PackReport WriteTrainingPack(const TrainConfig& config, const PackOptions& optio
     report.frames += 1;
     report.sensor_frames += sensor ? 1 : 0;
     report.landmark_sets += int(keyframes.size());
-    if (options.verbose && ((n + 1) % 100 == 0 || n + 1 == frames.size())) {
-      std::fprintf(stderr, "\rpack: %zu / %zu frames, %.1f MB, %.0f s", n + 1, frames.size(),
-                   out.size() / 1e6, MsSince(start) / 1000);
-      if (n + 1 == frames.size()) std::fprintf(stderr, "\n");
-    }
+    if (progress) progress->Update(n + 1, FormatMegabytes(out.size()));
   }
+  if (progress) progress->Finish(FormatMegabytes(out.size()));
   out.append(kPackEnd, 8);
   AtomicWrite(options.path, [&](const std::string& tmp) {
     std::ofstream file(tmp, std::ios::binary);
