@@ -27,7 +27,7 @@ synthetic:
   render_height: 240
 val_data: "synthetic:900000:24"   # rooms never used for training
 max_val_frames: 24
-loss: l1            # l1 (the paper), l2, berhu, or rmse (mean of per-image RMSE, the eval metric)
+loss: l1            # l1 (the paper), l2, berhu, rmse (mean of per-image RMSE, the eval metric) or rmse_vs_fill (each image's RMSE weighed by 1 / its better fill's; needs the gated fills)
 batch_size: 8
 epochs: 3
 iterations_per_epoch: 1000

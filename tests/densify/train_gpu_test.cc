@@ -263,17 +263,15 @@ TEST(TrainGpuScript, LossesAreTrainings) {
   }
   const std::string view = "]).view(" + std::to_string(n) + ", 1, " + std::to_string(h) + ", " +
                            std::to_string(w) + ")\n";
+  std::string code = "import torch\n";
+  code += "pred = torch.tensor([" + lists[0] + view;
+  code += "target = torch.tensor([" + lists[1] + view;
+  code += "fills = torch.cat([torch.tensor([" + lists[2] + view;
+  code += ", torch.tensor([" + lists[3] + view + "], 1)\n";
+  code += "print('rmse %.7f' % T.loss_fn('rmse', pred, target).item())\n";
+  code += "print('vs fill %.7f' % T.loss_fn('rmse_vs_fill', pred, target, fills).item())\n";
   std::string out;
-  ASSERT_EQ(RunPython("import torch\n"
-                      "pred = torch.tensor([" + lists[0] + view +
-                      "target = torch.tensor([" + lists[1] + view +
-                      "fills = torch.cat([torch.tensor([" + lists[2] + view +
-                      ", torch.tensor([" + lists[3] + view + "], 1)\n"
-                      "print('rmse %.7f' % T.loss_fn('rmse', pred, target).item())\n"
-                      "print('vs fill %.7f' % T.loss_fn('rmse_vs_fill', pred, target, fills).item())\n",
-                      &out),
-            0)
-      << out;
+  ASSERT_EQ(RunPython(code, &out), 0) << out;
   double rmse = 0, vs_fill = 0;
   ASSERT_EQ(std::sscanf(out.c_str(), "rmse %lf\nvs fill %lf", &rmse, &vs_fill), 2) << out;
   // to_string keeps 6 decimals: the script sees the values to 5e-7.

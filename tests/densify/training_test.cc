@@ -89,8 +89,8 @@ TEST(TrainingLoss, RmseVsFillWeighsEachImageByItsFill) {
       torch::tensor({4.f, 5.f, 7.f, 3.f, 8.f, 8.f, 1.f, 1.f, 1.f}).view({3, 1, 1, 3});
   const torch::Tensor fill_rmse = torch::tensor({4.0, 0.5, 9.0}, torch::kFloat64);
   const double expected = (std::sqrt(12.5) / 4 + 1.0 * 2) / (0.25 + 2);
-  EXPECT_NEAR(train::MaskedLoss("rmse_vs_fill", pred, target, fill_rmse).item<double>(),
-              expected, 1e-6);
+  EXPECT_NEAR(train::MaskedLoss("rmse_vs_fill", pred, target, fill_rmse).item<double>(), expected,
+              1e-6);
   // Equal fills: the plain mean of per-image RMSE.
   EXPECT_NEAR(train::MaskedLoss("rmse_vs_fill", pred, target, torch::ones({3})).item<double>(),
               train::MaskedLoss("rmse", pred, target).item<double>(), 1e-6);

@@ -164,8 +164,12 @@ struct TrainConfig {
   int max_val_frames = 48;    // cap on validation frames (evenly spaced), 0 = all
   AugmentConfig augment;
 
-  // "l1", "l2", "berhu" (c = 0.2 max |error| in the batch) or "rmse" (mean of
-  // per-image RMSE: the evaluation metric itself).
+  // "l1", "l2", "berhu" (c = 0.2 max |error| in the batch), "rmse" (mean of
+  // per-image RMSE: the evaluation metric itself) or "rmse_vs_fill" (each
+  // image's RMSE weighed by 1 / its better fill's, bilateral or Delaunay, so
+  // that an image whose fill is already good counts as much as one whose fill
+  // is poor, as in the ratio to the best fill; needs a bilateral+delaunay
+  // depth_prefill).
   std::string loss = "l1";
   int batch_size = 8;         // images per SGD step
   int epochs = 20;
