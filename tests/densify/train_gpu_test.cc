@@ -1,7 +1,7 @@
 // scripts/train_gpu.py against the C++ it stands in for: its fills and network
 // predict what the cnn backend predicts, its augmentation, samplers and
-// losses are training's, and a pack written by `s2d train --pack` trains into a model
-// file the cnn backend loads. Runs Debian's python3 (torch, scipy, cv2).
+// losses are training's, and a pack written by `s2d train --pack` trains into
+// a model file the cnn backend loads. Runs Debian's python3 (torch, scipy, cv2).
 #define S2D_TRAINING_WITH_TORCH  // for train::MaskedLoss
 #include <gtest/gtest.h>
 

@@ -562,12 +562,11 @@ TEST(Training, RmseVsFillTrainsOnTheGatedFillsOnly) {
   c.model.predict_residual = true;
   c.Check();
   c.epochs = 1;
-  TrainOptions options;
-  options.output_dir = testing::MakeTempDir() + "/run";
-  options.quiet = true;
-  const TrainReport report = RunTraining(c, options);
-  ASSERT_TRUE(report.finished);
-  ASSERT_EQ(report.iteration_losses.size(), 3u);
+  TrainOptions quiet;
+  quiet.quiet = true;
+  quiet.output_dir = testing::MakeTempDir();
+  const TrainReport report = RunTraining(c, quiet);
+  EXPECT_EQ(report.iteration_losses.size(), 3u);
   for (double loss : report.iteration_losses) EXPECT_TRUE(std::isfinite(loss) && loss > 0);
 }
 

@@ -435,12 +435,12 @@ cv::Mat WarpLandmarkSamples(const LandmarkSamples& samples, const cv::Mat& depth
 double BetterFillRmse(const Sample& sample) {
   Require(sample.prefilled.channels() >= 2 && sample.prefilled.size() == sample.depth.size(),
           "training sample: rmse_vs_fill needs the bilateral and Delaunay fills of the crop");
+  const int k = sample.prefilled.channels();
   double sum[2] = {0, 0};
   int64_t count = 0;
   for (int y = 0; y < sample.depth.rows; ++y) {
     const float* d = sample.depth.ptr<float>(y);
     const float* f = sample.prefilled.ptr<float>(y);
-    const int k = sample.prefilled.channels();
     for (int x = 0; x < sample.depth.cols; ++x) {
       if (!(d[x] > 0)) continue;
       ++count;

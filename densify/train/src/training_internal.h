@@ -31,7 +31,7 @@ namespace s2d::train {
 // mean over images of each image's RMSE on its valid pixels. pred and target:
 // same shape (N, 1, H, W), target in network units. "rmse_vs_fill" weighs
 // each image's RMSE by 1 / fill_rmse[i] (N values, the RMSE of that image's
-// better classical fill; FillRmse), the weights normalised to mean 1 over
+// better classical fill; BetterFillRmse), the weights normalised to mean 1 over
 // the images that have valid pixels.
 torch::Tensor MaskedLoss(const std::string& kind, const torch::Tensor& pred,
                          const torch::Tensor& target, const torch::Tensor& fill_rmse = {});
