@@ -15,8 +15,10 @@
 # Usage: bash scripts/bench_densify.sh [data_dir] [model ...]
 #   data_dir: the sample data (default ../shared/data); models: default the shipped one.
 #   SAMPLERS (default "uniform orb vo") and SETS (default all; names as in `sets`
-#   below) pick the rows.
-# Output: out/bench_densify/<set>_<sampler>/eval.md and a summary on stdout.
+#   below) pick the rows. HEADROOM=1 also runs s2d_bench_fill_pair on each row
+#   (what an oracle blend of the fills could reach; models/README.md).
+# Output: out/bench_densify/<set>_<sampler>/eval.md (and headroom_<n>.md) and a
+# summary on stdout.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 DATA=${1:-../shared/data}
@@ -24,6 +26,7 @@ shift || true
 MODELS=("$@")
 [ ${#MODELS[@]} -gt 0 ] || MODELS=(models/s2d_rgbd_r18_upproj_synth.s2dm)
 S2D=${S2D:-build/apps/s2d}
+FILL_PAIR=${FILL_PAIR:-build/densify/s2d_bench_fill_pair}
 SAMPLERS=${SAMPLERS:-uniform orb vo}
 OUT=${OUT:-out/bench_densify}
 mkdir -p "$OUT"
@@ -50,5 +53,11 @@ for entry in "${sets[@]}"; do
     echo "## $name, --sampler $sampler"
     # The paired-ratio table of eval.md.
     sed -n '/^| method | samples | RMSE (m) \[95/,/^$/p' "$dir/eval.md"
+    [ "${HEADROOM:-0}" = 1 ] || continue
+    for n in 50 200 500; do
+      "$FILL_PAIR" --dataset "$dataset" "${open_args[@]}" --samples "$n" --sampler "$sampler" \
+        >"$dir/headroom_$n.md" 2>"$dir/headroom_$n.log" || { cat "$dir/headroom_$n.log"; exit 1; }
+      cat "$dir/headroom_$n.md"
+    done
   done
 done

@@ -6,6 +6,7 @@
 // height 240). RMSE is the mean of per-frame RMSEs over pixels with ground truth.
 //
 //   s2d_bench_fill_pair [--dataset synthetic:800000:48] [--samples 200]
+//                       [--sampler uniform|orb|...] [--camera C --register-depth R]
 //
 // Rows: each fill; their mean (an untrained gated network outputs exactly this);
 // the oracle that picks per pixel the better of the two; the oracle that picks
@@ -21,6 +22,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "s2d/core/dataset.h"
 #include "s2d/core/error.h"
 #include "s2d/densify/depth_predictor.h"
 #include "s2d/densify/evaluation.h"
@@ -85,14 +87,23 @@ double BlockChoiceSquaredError(const std::vector<cv::Mat>& candidates, const cv:
 int main(int argc, char** argv) {
   std::string dataset = "synthetic:800000:48";
   int samples = 200;
+  std::string sampler_method = s2d::SamplerOptions().method, camera, register_depth;
   CLI::App app{"Headroom of a per-pixel choice between the bilateral and Delaunay fills"};
   app.add_option("--dataset", dataset, "as s2d eval --dataset");
-  app.add_option("--samples", samples, "uniform samples per frame")->check(CLI::PositiveNumber);
+  app.add_option("--samples", samples, "samples per frame")->check(CLI::PositiveNumber);
+  app.add_option("--sampler", sampler_method, "as s2d eval --sampler")->capture_default_str();
+  app.add_option("--camera", camera, "as s2d eval --camera");
+  app.add_option("--register-depth", register_depth, "as s2d eval --register-depth");
   CLI11_PARSE(app, argc, argv);
   try {
     s2d::ModelSpec geometry;  // s2d eval's crop for our models: height 240, centre 228x304
     s2d::SamplerOptions sampler;
     sampler.num_samples = samples;
+    sampler.method = sampler_method;
+    s2d::SequenceOptions sequence;
+    if (!camera.empty()) sequence.camera = s2d::ParseCamera(camera);
+    if (!register_depth.empty())
+      sequence.depth_registration = s2d::ParseDepthRegistration(register_depth);
     const uint64_t eval_seed = s2d::EvalOptions().seed;
     s2d::DepthPredictorOptions o;
     o.backend = "bilateral";
@@ -100,7 +111,7 @@ int main(int argc, char** argv) {
     o.backend = "delaunay";
     const auto delaunay_fill = s2d::DepthPredictor::Create(o);
 
-    const auto frames = s2d::LoadEvalFrames(dataset, 0, 2);
+    const auto frames = s2d::LoadEvalFrames(dataset, 0, 2, sequence);
     enum { kBil, kDel, kMean, kPixelOracle, kMin, kMax, kChoice2, kChoice4, kRows };
     std::vector<double> rmse(kRows + std::size(kBlocks), 0);
     for (size_t i = 0; i < frames.size(); ++i) {
@@ -135,8 +146,9 @@ int main(int argc, char** argv) {
       sq[kChoice4] = BlockChoiceSquaredError({bil, del, window_min, window_max}, s.depth, 8);
       for (size_t k = 0; k < rmse.size(); ++k) rmse[k] += std::sqrt(sq[k] / valid) / frames.size();
     }
-    std::printf("%s, %d uniform samples, %zu frames (s2d eval's crop and samples)\n\n",
-                dataset.c_str(), samples, frames.size());
+    std::printf("%s%s, %d samples (sampler %s), %zu frames (s2d eval's crop and samples)\n\n",
+                dataset.c_str(), register_depth.empty() ? "" : " (depth registered)", samples,
+                sampler.method.c_str(), frames.size());
     std::printf("| depth | RMSE (m) | vs bilateral |\n|---|---:|---:|\n");
     const auto row = [&](const std::string& name, double v) {
       std::printf("| %s | %.3f | %.2fx |\n", name.c_str(), v, v / rmse[kBil]);
