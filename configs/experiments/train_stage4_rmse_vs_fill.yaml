@@ -1,3 +1,8 @@
+# Result (2026-12-25, CPU, 26 min): the uniform rows out of room come back (box 0.94x,
+# nyu_five 0.88x, iclnuim_five 0.87x at 200) and the kitchen map is not worse (0.0450 m),
+# but most of the corner gain goes (kitchen 400-499 orb 0.97 / 0.92 / 0.94x) and the
+# synthetic hold-out with uniform samples loses (0.82 vs 0.80x at 200) (models/README.md,
+# "Each image weighed by its fill"). Not shipped.
 # train_stage4_vo_landmark_pixels_distance_share035.yaml (same data, seed and
 # length) with loss rmse_vs_fill: each image's RMSE weighed by 1 / the RMSE of
 # its better classical fill. Every landmark recipe so far gained with corner

@@ -1,3 +1,6 @@
+# Result (2026-12-25, CPU, 49 min): every row within 0.02x of the 1200-iteration run's
+# (models/README.md, "Each image weighed by its fill"): with this loss the run has
+# settled. Not shipped.
 # train_stage4_rmse_vs_fill.yaml trained on from its own 1200-iteration net for
 # 2400 more iterations at the lower rates (0.0005, then 0.000125 in epoch 3),
 # as train_stage4_distance_share035_longer.yaml did with plain RMSE: there more

@@ -1,3 +1,7 @@
+# Result (2026-12-25, CPU, 25 min): the synthetic hold-out comes back to the shipped
+# net's (0.175 m at 200), but the registered kitchen frames with uniform samples gain
+# only 2 mm (0.168 vs the shipped net's 0.162 m at 200) and nyu_five orb loses at 50
+# (models/README.md, "Each image weighed by its fill"). Not shipped.
 # train_stage4_rmse_vs_fill.yaml on kitchen_sequence's depth projected into its
 # colour camera (the fit of scripts/rgbd_edge_alignment.py, docs/datasets.md),
 # with the landmark pixels of VO runs over those registered frames. The
