@@ -1,3 +1,6 @@
+# Result (2026-12-25, CPU, 31 min): kitchen 400-499 uniform 0.85 / 0.89 / 0.94x the best
+# fill, where every mix was; its own training frames 0.81 / 0.83 / 0.87x; the registered
+# test frames 1.06x at 200 (models/README.md, "A kitchen specialist"). Not shipped.
 # A diagnostic, not a candidate: the stage-4 recipe on kitchen frames 0-349
 # alone, uniform samples only (50-1000 per frame). A net that has seen nothing
 # but this room and this sampler bounds what a mix can reach on the kitchen

@@ -700,8 +700,8 @@ cv::Mat PrefillDepth(const ModelSpec& spec, const cv::Mat& rgb, const cv::Mat& s
   if (spec.depth_prefill == "nearest") return internal::FillNearest(sparse_m);
   if (spec.depth_prefill == "delaunay") return internal::FillDelaunay(sparse_m);
   if (spec.depth_prefill == "bilateral") return internal::FillBilateral(rgb, sparse_m);
-  if (spec.depth_prefill.rfind("bilateral+delaunay", 0) == 0) {  // the gated fills
-    const cv::Mat nearest = internal::FillNearest(sparse_m);     // both extrapolate with it
+  if (spec.HasFillPair()) {
+    const cv::Mat nearest = internal::FillNearest(sparse_m);  // both extrapolate with it
     std::vector<cv::Mat> fills{internal::FillBilateral(rgb, sparse_m, nearest),
                                internal::FillDelaunay(sparse_m, nearest)};
     if (spec.DepthChannels() == 4) {  // + "+minmax"

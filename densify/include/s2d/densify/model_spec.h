@@ -101,6 +101,9 @@ struct ModelSpec {
     if (depth_prefill == "bilateral+delaunay") return 2;
     return depth_prefill == "bilateral+delaunay+minmax" ? 4 : 1;
   }
+  // The first two depth channels are the bilateral and the Delaunay fill, the
+  // ones the gated head blends ("bilateral+delaunay[+minmax]").
+  bool HasFillPair() const { return DepthChannels() >= 2; }
   int InputChannels() const { return RgbChannels() + DepthChannels() + (sample_distance ? 1 : 0); }
   int RgbChannels() const { return UsesRgb() ? 3 : 0; }  // first in the input, then depth
   bool UsesRgb() const { return modality != "d"; }
