@@ -57,8 +57,7 @@ void TrainConfig::Check() const {
   CheckField(!train_data.empty(), "train", "train_data", train_data, "must not be empty");
   CheckField(std::find(kLosses.begin(), kLosses.end(), loss) != kLosses.end(), "train", "loss",
              loss, (std::string("must be ") + kLossList).c_str());
-  CheckField(loss != "rmse_vs_fill" || model.HasFillPair(),
-             "train", "loss", loss,
+  CheckField(loss != "rmse_vs_fill" || model.HasFillPair(), "train", "loss", loss,
              "needs model.depth_prefill bilateral+delaunay[+minmax] (its baseline is those fills)");
   CheckField(model.output_height == model.input_height &&
                  model.output_width == model.input_width,
