@@ -17,7 +17,7 @@
 #   SAMPLERS (default "uniform orb vo") and SETS (default all; names as in `sets`
 #   below) pick the rows. HEADROOM=1 also runs s2d_bench_fill_pair on each row
 #   (what an oracle blend of the fills could reach; models/README.md).
-# Output: out/bench_densify/<set>_<sampler>/eval.md (and headroom_<n>.md) and a
+# Output: out/bench_densify/<set>_<sampler>/eval.md (and headroom.md) and a
 # summary on stdout.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -54,10 +54,8 @@ for entry in "${sets[@]}"; do
     # The paired-ratio table of eval.md.
     sed -n '/^| method | samples | RMSE (m) \[95/,/^$/p' "$dir/eval.md"
     [ "${HEADROOM:-0}" = 1 ] || continue
-    for n in 50 200 500; do
-      "$FILL_PAIR" --dataset "$dataset" "${open_args[@]}" --samples "$n" --sampler "$sampler" \
-        >"$dir/headroom_$n.md" 2>"$dir/headroom_$n.log" || { cat "$dir/headroom_$n.log"; exit 1; }
-      cat "$dir/headroom_$n.md"
-    done
+    "$FILL_PAIR" --dataset "$dataset" "${open_args[@]}" --samples 50,200,500 --sampler "$sampler" \
+      >"$dir/headroom.md" 2>"$dir/headroom.log" || { cat "$dir/headroom.log"; exit 1; }
+    cat "$dir/headroom.md"
   done
 done

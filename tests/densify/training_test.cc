@@ -566,7 +566,8 @@ TEST(Training, RmseVsFillTrainsOnTheGatedFillsOnly) {
   quiet.quiet = true;
   quiet.output_dir = testing::MakeTempDir();
   const TrainReport report = RunTraining(c, quiet);
-  EXPECT_EQ(report.iteration_losses.size(), 3u);
+  ASSERT_TRUE(report.finished);
+  ASSERT_EQ(report.iteration_losses.size(), 3u);
   for (double loss : report.iteration_losses) EXPECT_TRUE(std::isfinite(loss) && loss > 0);
 }
 
