@@ -33,6 +33,8 @@ mapping:
   voxel_size_m: 0.02
   pixel_stride: 2
   max_depth_step: 0.03   # flying pixels on depth edges: mean map error -20 %, completeness -2 points (densemap_pipeline.h)
+  depth_ramp_reach_px: 8  # ... and edges smoothed over many pixels: 8 px apart more than 10 % (kitchen cnn 4.6 -> 3.9 cm; README)
+  max_depth_ramp: 0.1
   free_space_max_violations: 5   # drop points 5 keyframes see past (kitchen cnn: median 8.1 -> 6.2 cm; README)
   free_space_tolerance: 0.1      # ... by more than this fraction of their depth
   free_space_min_margin_m: 0.15  # ... and more than this, metres

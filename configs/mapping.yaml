@@ -5,6 +5,8 @@ min_depth_m: 0.1           # depths outside [min, max] are not mapped, metres
 max_depth_m: 10.0          # metres
 pixel_stride: 2            # back-project every n-th pixel in x and y
 max_depth_step: 0.03       # drop depth-edge ("flying") pixels: 4-neighbour jump > 3 % of the depth (0 = keep)
+depth_ramp_reach_px: 0    # > 0: also drop pixels whose depth differs from the pixel this far away in x or y (s2d densemap: 8)
+max_depth_ramp: 0.1        # ... by more than this fraction of their depth (a depth edge smoothed over many pixels)
 min_voxel_points: 1        # voxels with fewer fused points are dropped
 free_space_max_violations: 0  # drop points this many keyframes see past (0 = off; s2d densemap: 5)
 free_space_tolerance: 0.1  # ... by more than this fraction of their depth

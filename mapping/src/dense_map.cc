@@ -38,6 +38,10 @@ void MappingConfig::Check() const {
              "must be in [1, 64]");
   CheckField(max_depth_step >= 0 && std::isfinite(max_depth_step), "mapping", "max_depth_step",
              max_depth_step, "must be >= 0 (0 = keep depth-edge pixels)");
+  CheckField(depth_ramp_reach_px >= 0 && depth_ramp_reach_px <= 64, "mapping",
+             "depth_ramp_reach_px", depth_ramp_reach_px, "must be in [0, 64] (0 = off)");
+  CheckField(max_depth_ramp > 0 && std::isfinite(max_depth_ramp), "mapping", "max_depth_ramp",
+             max_depth_ramp, "must be > 0");
   CheckField(free_space_max_violations >= 0, "mapping", "free_space_max_violations",
              free_space_max_violations, "must be >= 0 (0 = off)");
   CheckField(free_space_tolerance > 0 && free_space_tolerance < 1, "mapping",
@@ -136,17 +140,22 @@ Eigen::Vector2f RayTable::Ray(int u, int v) const {
 }
 
 // True when a 4-neighbour's depth differs from depth(u, v) by more than
-// max_step * depth(u, v); a neighbour without depth (0) counts as an edge.
-bool OnDepthEdge(const cv::Mat& depth, int u, int v, float max_step) {
+// max_depth_step of it, or the pixel depth_ramp_reach_px away in x or y by
+// more than max_depth_ramp of it; a pixel without depth (0) counts as an edge.
+bool OnDepthEdge(const cv::Mat& depth, int u, int v, const MappingConfig& config) {
   const float z = depth.at<float>(v, u);
-  const int du[4] = {1, -1, 0, 0}, dv[4] = {0, 0, 1, -1};
-  for (int k = 0; k < 4; ++k) {
-    const int x = u + du[k], y = v + dv[k];
-    if (x < 0 || y < 0 || x >= depth.cols || y >= depth.rows) continue;
-    const float n = depth.at<float>(y, x);
-    if (!(std::abs(n - z) <= max_step * z)) return true;
-  }
-  return false;
+  const auto differs = [&](int reach, double fraction) {
+    const float tolerance = static_cast<float>(fraction) * z;
+    const int du[4] = {reach, -reach, 0, 0}, dv[4] = {0, 0, reach, -reach};
+    for (int k = 0; k < 4; ++k) {
+      const int x = u + du[k], y = v + dv[k];
+      if (x < 0 || y < 0 || x >= depth.cols || y >= depth.rows) continue;
+      if (!(std::abs(depth.at<float>(y, x) - z) <= tolerance)) return true;
+    }
+    return false;
+  };
+  return (config.max_depth_step > 0 && differs(1, config.max_depth_step)) ||
+         (config.depth_ramp_reach_px > 0 && differs(config.depth_ramp_reach_px, config.max_depth_ramp));
 }
 
 PointCloud BackProject(const KeyframeDepth& kf, const MappingConfig& config, const RayTable& rays,
@@ -157,7 +166,7 @@ PointCloud BackProject(const KeyframeDepth& kf, const MappingConfig& config, con
   const float min_depth = static_cast<float>(config.min_depth_m);
   const float max_depth = static_cast<float>(config.max_depth_m);
   const int stride = config.pixel_stride;
-  const float max_step = static_cast<float>(config.max_depth_step);
+  const bool edge_test = config.max_depth_step > 0 || config.depth_ramp_reach_px > 0;
   PointCloud cloud;
   cloud.points.reserve(static_cast<size_t>(kf.depth.total() / (stride * stride)));
   cloud.colors.reserve(cloud.points.capacity());
@@ -171,7 +180,7 @@ PointCloud BackProject(const KeyframeDepth& kf, const MappingConfig& config, con
       // NaN fails both comparisons and is dropped too.
       if (!(z >= min_depth && z <= max_depth)) continue;
       if (trusted && trusted[u] == 0) continue;
-      if (max_step > 0 && OnDepthEdge(kf.depth, u, v, max_step)) continue;
+      if (edge_test && OnDepthEdge(kf.depth, u, v, config)) continue;
       const Eigen::Vector2f ray = rays.Ray(u, v);
       const Eigen::Vector3f point_in_cam(ray.x() * z, ray.y() * z, z);
       cloud.points.push_back(rotation * point_in_cam + translation);
@@ -187,7 +196,7 @@ PointCloud BackProject(const KeyframeDepth& kf, const MappingConfig& config, con
 cv::Mat MappableDepth(const KeyframeDepth& kf, const MappingConfig& config, size_t* strided_count) {
   const float min_depth = static_cast<float>(config.min_depth_m);
   const float max_depth = static_cast<float>(config.max_depth_m);
-  const float max_step = static_cast<float>(config.max_depth_step);
+  const bool edge_test = config.max_depth_step > 0 || config.depth_ramp_reach_px > 0;
   cv::Mat out(kf.depth.size(), CV_32F, cv::Scalar(0));
   size_t count = 0;
   for (int v = 0; v < kf.depth.rows; ++v) {
@@ -198,7 +207,7 @@ cv::Mat MappableDepth(const KeyframeDepth& kf, const MappingConfig& config, size
       const float z = depth[u];
       if (!(z >= min_depth && z <= max_depth)) continue;
       if (trusted && trusted[u] == 0) continue;
-      if (max_step > 0 && OnDepthEdge(kf.depth, u, v, max_step)) continue;
+      if (edge_test && OnDepthEdge(kf.depth, u, v, config)) continue;
       o[u] = z;
       count += v % config.pixel_stride == 0 && u % config.pixel_stride == 0;
     }

@@ -136,6 +136,39 @@ TEST(BackProject, DepthEdgeFilterDropsFlyingPixelsOnly) {
   EXPECT_THROW(config.Check(), Error);
 }
 
+// A depth edge the densifier smoothed over 32 columns: each step (under 4 %)
+// passes max_depth_step, so the ramp stands in mid-air; the ramp test drops
+// it and keeps the room's surfaces. A VGA camera, as the test's reach and
+// ramp are meant for (a surface steeper than about 80 degrees counts as a ramp).
+TEST(BackProject, RampFilterDropsADepthEdgeSmoothedOverManyPixels) {
+  const BoxRoom room;
+  const PinholeCamera vga(525, 525, 319.5, 239.5, 640, 480);
+  KeyframeDepth kf = room.Render(vga, PoseAt({0, 0, 0}, 0.2));
+  MappingConfig config;
+  config.pixel_stride = 1;
+  config.max_depth_step = 0.05;
+  const size_t clean = BackProjectTrusted(kf, config).size();
+  config.depth_ramp_reach_px = 8;
+  config.max_depth_ramp = 0.1;
+  const size_t clean_filtered = BackProjectTrusted(kf, config).size();
+  EXPECT_GE(clean_filtered, clean * 95 / 100);  // the sphere's rim and the grazing walls lose 3.5 %
+  for (int v = 0; v < kf.depth.rows; ++v) {
+    for (int u = 100; u < 132; ++u) kf.depth.at<float>(v, u) = 1.f + (u - 100) / 31.f;
+  }
+  config.depth_ramp_reach_px = 0;
+  EXPECT_GT(MaxSurfaceDistance(room, BackProjectTrusted(kf, config)), 0.2);
+  config.depth_ramp_reach_px = 8;
+  const PointCloud filtered = BackProjectTrusted(kf, config);
+  EXPECT_LT(MaxSurfaceDistance(room, filtered), 1e-3);
+  // The ramp goes, with the reach on either side of it, and no more.
+  EXPECT_GE(filtered.size(), clean_filtered - (32u + 2 * 8u) * 480u);
+  config.depth_ramp_reach_px = -1;
+  EXPECT_THROW(config.Check(), Error);
+  config.depth_ramp_reach_px = 8;
+  config.max_depth_ramp = 0;
+  EXPECT_THROW(config.Check(), Error);
+}
+
 TEST(BackProject, RejectsMismatchedInputs) {
   const BoxRoom room;
   KeyframeDepth kf = room.Render(SmallCamera(), PoseAt({0, 0, 0}, 0));

@@ -42,6 +42,13 @@ struct MappingConfig {
   // more than this fraction of its own depth lies on a depth edge, where the
   // densifiers blend foreground and background; it is not mapped (0 = off).
   double max_depth_step = 0.0;
+  // Ramps: a densifier often smooths a depth edge over several pixels, each
+  // step under max_depth_step, and the pixels between lie in mid-air. A pixel
+  // whose depth differs from that of the pixel depth_ramp_reach_px away in x or
+  // y by more than max_depth_ramp of its own is not mapped either (0 = off).
+  // A surface seen at a grazing angle must stay under the ramp to be kept.
+  int depth_ramp_reach_px = 0;
+  double max_depth_ramp = 0.1;
   int min_voxel_points = 1;       // voxels with fewer fused points are left out of Cloud()
   // Visibility checks (points fusion; need keep_keyframe_clouds). Each judges
   // every keyframe's own points, and Cloud() fuses the points all keep.
@@ -102,6 +109,8 @@ struct MappingConfig {
     v("max_depth_m", max_depth_m);
     v("pixel_stride", pixel_stride);
     v("max_depth_step", max_depth_step);
+    v("depth_ramp_reach_px", depth_ramp_reach_px);
+    v("max_depth_ramp", max_depth_ramp);
     v("min_voxel_points", min_voxel_points);
     v("free_space_max_violations", free_space_max_violations);
     v("free_space_tolerance", free_space_tolerance);
