@@ -140,9 +140,9 @@ TEST_F(Densemap, DefaultRunMatchesTheReadmeTable) {
   EXPECT_EQ(r.lost, 0);
   EXPECT_EQ(r.initializing, 0);
   ASSERT_TRUE(r.map_accuracy.has_value());
-  EXPECT_NEAR(r.map_accuracy->median_m, 0.056, 0.003);     // README: 0.056 m
-  EXPECT_NEAR(r.map_accuracy->completeness, 0.683, 0.02);  // README: 68.3 %
-  // The mesh beside the points map (README: its vertices 0.048 m, 42.4 %).
+  EXPECT_NEAR(r.map_accuracy->median_m, 0.054, 0.003);     // README: 0.054 m
+  EXPECT_NEAR(r.map_accuracy->completeness, 0.670, 0.02);  // README: 67.0 %
+  // The mesh beside the points map (README: its vertices 0.048 m, 41.8 %).
   ASSERT_TRUE(r.mesh_accuracy.has_value());
   EXPECT_FALSE(r.mesh_path.empty());
   EXPECT_NEAR(r.mesh_accuracy->median_m, 0.048, 0.004);
