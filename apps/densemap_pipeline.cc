@@ -5,6 +5,7 @@
 // are one unit (RunOutputs). Densification, the queue, fusion, re-stitching and
 // the map files are the library's (mapping/dense_mapper.h).
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <functional>
@@ -102,6 +103,8 @@ void DensemapConfig::Check() const {
   CheckField(preview_every >= 0, "densemap", "preview_every", preview_every, "must be >= 0");
   CheckField(gt_frame_step >= 1, "densemap", "gt_frame_step", gt_frame_step, "must be >= 1");
   CheckField(gt_voxel_size_m > 0, "densemap", "gt_voxel_size_m", gt_voxel_size_m, "must be > 0");
+  CheckField(gt_max_depth_m > 0 && std::isfinite(gt_max_depth_m), "densemap", "gt_max_depth_m",
+             gt_max_depth_m, "must be > 0");
   CheckField(completeness_threshold_m > 0, "densemap", "completeness_threshold_m",
              completeness_threshold_m, "must be > 0");
   CheckField(synth_frames >= 2, "densemap", "synth_frames", synth_frames, "must be >= 2");
@@ -391,7 +394,7 @@ MappingConfig GroundTruthMappingConfig(const DensemapConfig& config) {
   m.voxel_size_m = config.gt_voxel_size_m;
   m.pixel_stride = 2;
   m.keep_keyframe_clouds = false;
-  m.max_depth_m = config.mapping.max_depth_m;
+  m.max_depth_m = config.gt_max_depth_m;
   return m;
 }
 

@@ -126,6 +126,9 @@ struct DensemapConfig {
   bool evaluate = true;            // ATE + map accuracy/completeness
   int gt_frame_step = 5;           // GT map from every n-th frame
   double gt_voxel_size_m = 0.01;   // voxel of the GT map, metres
+  // Depth range of the GT map, metres: its own, so that mapping.max_depth_m
+  // changes the map and not the surface it is measured against.
+  double gt_max_depth_m = 10.0;
   double completeness_threshold_m = 0.05;  // GT point counts as covered within this, metres
   // Built-in default sequence (no sequence argument).
   int synth_frames = 300;  // frames of the default synthetic sequence
@@ -159,6 +162,7 @@ struct DensemapConfig {
     v("evaluate", evaluate);
     v("gt_frame_step", gt_frame_step);
     v("gt_voxel_size_m", gt_voxel_size_m);
+    v("gt_max_depth_m", gt_max_depth_m);
     v("completeness_threshold_m", completeness_threshold_m);
     v("synth_frames", synth_frames);
     v("synth_seed", synth_seed);

@@ -19,6 +19,7 @@ ply_ascii: false           # map.ply as ASCII (default: binary little-endian; bo
 evaluate: true             # ATE and map accuracy where the sequence has ground truth
 gt_frame_step: 5           # ground-truth map from every n-th frame
 gt_voxel_size_m: 0.01      # voxel of the ground-truth map, metres
+gt_max_depth_m: 10.0       # depth range of the ground-truth map, metres (apart from mapping.max_depth_m)
 completeness_threshold_m: 0.05  # a GT point is covered by a map point within this, metres
 synth_frames: 300          # frames of the default synthetic sequence (no sequence argument)
 synth_seed: 1              # its scene seed
