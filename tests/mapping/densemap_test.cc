@@ -62,6 +62,23 @@ TEST_F(Densemap, GroundTruthDepthAndPosesGiveAMapWithinOneCentimetre) {
   EXPECT_LT(r.densify_mae_m, 1e-6);
 }
 
+// A shorter mapping range maps less of the room, measured against the same
+// ground truth: the GT map keeps its own range (gt_max_depth_m).
+TEST_F(Densemap, MappingRangeLeavesTheGroundTruthMapAlone) {
+  const DensemapResult full = RunDensemap(Seq(), Out("range_full"), Config("gt", "gt"), false);
+  DensemapConfig c = Config("gt", "gt");
+  c.mapping.max_depth_m = 2.5;
+  const DensemapResult near = RunDensemap(Seq(), Out("range_near"), c, false);
+  ASSERT_TRUE(full.map_accuracy.has_value() && near.map_accuracy.has_value());
+  EXPECT_EQ(near.map_accuracy->gt_points, full.map_accuracy->gt_points);
+  EXPECT_LT(near.map_accuracy->map_points, full.map_accuracy->map_points * 9 / 10);
+  EXPECT_LT(near.map_accuracy->completeness, full.map_accuracy->completeness);
+  c.gt_max_depth_m = 2.5;
+  const DensemapResult near_gt = RunDensemap(Seq(), Out("range_near_gt"), c, false);
+  ASSERT_TRUE(near_gt.map_accuracy.has_value());
+  EXPECT_LT(near_gt.map_accuracy->gt_points, full.map_accuracy->gt_points);
+}
+
 TEST_F(Densemap, GroundTruthDepthWithVoPosesIsBoundedByVoError) {
   const DensemapResult r = RunDensemap(Seq(), Out("gt_vo"), Config("gt", "vo"), false);
   ASSERT_GE(r.tracked, 15);  // VO initialisation may take a third of this short clip
