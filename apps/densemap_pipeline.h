@@ -17,9 +17,9 @@ namespace s2d::app {
 
 // Densified depth blends foreground and background across depth edges; the
 // map drops those pixels (default synthetic sequence, cnn: mean map error
-// 0.146 -> 0.118 m, completeness 72.2 -> 70.0 %), and so does it where the
-// densifier smooths an edge over many pixels: depths 8 px apart that differ by
-// more than 10 % (kitchen_sequence, cnn: 0.046 -> 0.039 m at 64.6 -> 61.2 %,
+// 0.146 -> 0.118 m, completeness 72.2 -> 70.0 %), and likewise the ramps a
+// densifier smooths an edge into: depths 8 px apart that differ by more than
+// 10 % (kitchen_sequence, cnn: 0.046 -> 0.039 m at 64.6 -> 61.2 %,
 // box_sequence 0.028 -> 0.023 m, every synthetic room better). A point that 5 other
 // keyframes see past is a wrong prediction floating in free space
 // (kitchen_sequence, cnn: map median 0.081 -> 0.062 m at 69.3 -> 68.1 %

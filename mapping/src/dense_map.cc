@@ -155,7 +155,8 @@ bool OnDepthEdge(const cv::Mat& depth, int u, int v, const MappingConfig& config
     return false;
   };
   return (config.max_depth_step > 0 && differs(1, config.max_depth_step)) ||
-         (config.depth_ramp_reach_px > 0 && differs(config.depth_ramp_reach_px, config.max_depth_ramp));
+         (config.depth_ramp_reach_px > 0 &&
+          differs(config.depth_ramp_reach_px, config.max_depth_ramp));
 }
 
 PointCloud BackProject(const KeyframeDepth& kf, const MappingConfig& config, const RayTable& rays,
