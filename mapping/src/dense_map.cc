@@ -142,6 +142,7 @@ Eigen::Vector2f RayTable::Ray(int u, int v) const {
 // True when a 4-neighbour's depth differs from depth(u, v) by more than
 // max_depth_step of it, or the pixel depth_ramp_reach_px away in x or y by
 // more than max_depth_ramp of it; a pixel without depth (0) counts as an edge.
+// Both tests off (0): never.
 bool OnDepthEdge(const cv::Mat& depth, int u, int v, const MappingConfig& config) {
   const float z = depth.at<float>(v, u);
   const auto differs = [&](int reach, double fraction) {
@@ -167,7 +168,6 @@ PointCloud BackProject(const KeyframeDepth& kf, const MappingConfig& config, con
   const float min_depth = static_cast<float>(config.min_depth_m);
   const float max_depth = static_cast<float>(config.max_depth_m);
   const int stride = config.pixel_stride;
-  const bool edge_test = config.max_depth_step > 0 || config.depth_ramp_reach_px > 0;
   PointCloud cloud;
   cloud.points.reserve(static_cast<size_t>(kf.depth.total() / (stride * stride)));
   cloud.colors.reserve(cloud.points.capacity());
@@ -181,7 +181,7 @@ PointCloud BackProject(const KeyframeDepth& kf, const MappingConfig& config, con
       // NaN fails both comparisons and is dropped too.
       if (!(z >= min_depth && z <= max_depth)) continue;
       if (trusted && trusted[u] == 0) continue;
-      if (edge_test && OnDepthEdge(kf.depth, u, v, config)) continue;
+      if (OnDepthEdge(kf.depth, u, v, config)) continue;
       const Eigen::Vector2f ray = rays.Ray(u, v);
       const Eigen::Vector3f point_in_cam(ray.x() * z, ray.y() * z, z);
       cloud.points.push_back(rotation * point_in_cam + translation);
@@ -197,7 +197,6 @@ PointCloud BackProject(const KeyframeDepth& kf, const MappingConfig& config, con
 cv::Mat MappableDepth(const KeyframeDepth& kf, const MappingConfig& config, size_t* strided_count) {
   const float min_depth = static_cast<float>(config.min_depth_m);
   const float max_depth = static_cast<float>(config.max_depth_m);
-  const bool edge_test = config.max_depth_step > 0 || config.depth_ramp_reach_px > 0;
   cv::Mat out(kf.depth.size(), CV_32F, cv::Scalar(0));
   size_t count = 0;
   for (int v = 0; v < kf.depth.rows; ++v) {
@@ -208,7 +207,7 @@ cv::Mat MappableDepth(const KeyframeDepth& kf, const MappingConfig& config, size
       const float z = depth[u];
       if (!(z >= min_depth && z <= max_depth)) continue;
       if (trusted && trusted[u] == 0) continue;
-      if (edge_test && OnDepthEdge(kf.depth, u, v, config)) continue;
+      if (OnDepthEdge(kf.depth, u, v, config)) continue;
       o[u] = z;
       count += v % config.pixel_stride == 0 && u % config.pixel_stride == 0;
     }
